@@ -1,0 +1,1 @@
+//! Experiment files: manifest (TOML) + traces (CSV). (Being written.)

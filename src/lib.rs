@@ -1,0 +1,4 @@
+pub mod experiment;
+pub mod integrator;
+pub mod material;
+pub mod scene;
