@@ -532,6 +532,10 @@ impl Dopri5 {
         for i in r {
             let sc = scales[i % bl];
             if sc.is_infinite() {
+                // Not error-controlled, but it must stay finite.
+                if !self.y1[i].is_finite() {
+                    return (f64::NAN, i);
+                }
                 continue;
             }
             let den = rtol * (sc + z[i].abs().max(self.y1[i].abs()));

@@ -14,6 +14,8 @@ pub struct SensorSet {
     pub beads: Vec<usize>,
     /// (k_left, k_right) per sensor; k_right = 0 for bead N without a wall.
     k: Vec<(f64, f64)>,
+    /// Stiffness of every contact (index 0 unused, N+1 the wall).
+    kc: Vec<f64>,
     n: usize,
 }
 
@@ -27,8 +29,14 @@ impl SensorSet {
         SensorSet {
             beads: beads.to_vec(),
             k,
+            kc: chain.k.clone(),
             n: chain.n,
         }
+    }
+
+    /// Stiffness of contact c (1..=N+1).
+    pub fn k_contact(&self, c: usize) -> f64 {
+        self.kc[c]
     }
 
     /// Reading of sensor j given the positions `y(i, off)` (`off` 0: y, 2: ∂y/∂α, 4: ∂y/∂γ);
@@ -72,6 +80,9 @@ impl SensorSet {
 /// Accumulates sensor readings at the requested times, step by step.
 pub struct SensorRecorder {
     set: SensorSet,
+    /// Recorded contacts and their stiffness.
+    contacts: Vec<(usize, f64)>,
+    contact_force: DMatrix<f64>,
     times_ms: Vec<f64>,
     next: usize,
     sens: bool,
@@ -81,13 +92,16 @@ pub struct SensorRecorder {
 }
 
 impl SensorRecorder {
-    pub fn new(set: SensorSet, times_us: &[f64], sens: bool) -> Self {
+    pub fn new(set: SensorSet, contacts: &[usize], times_us: &[f64], sens: bool) -> Self {
         let (nt, ns) = (times_us.len(), set.beads.len());
         let sz = if sens { (nt, ns) } else { (0, 0) };
         let times_ms: Vec<f64> = times_us.iter().map(|t| t * 1e-3).collect();
         // Samples at or before the impact read zero.
         let next = times_ms.iter().take_while(|&&t| t <= 0.0).count();
+        let contacts: Vec<(usize, f64)> = contacts.iter().map(|&c| (c, set.k_contact(c))).collect();
         SensorRecorder {
+            contact_force: DMatrix::zeros(nt, contacts.len()),
+            contacts,
             set,
             times_ms,
             next,
@@ -117,16 +131,29 @@ impl SensorRecorder {
                     self.dg[(i, j)] = fg;
                 }
             }
+            for (j, &(c, k)) in self.contacts.iter().enumerate() {
+                let right = if c <= self.set.n { value(c, 0, t) } else { 0.0 };
+                let d = value(c - 1, 0, t) - right;
+                self.contact_force[(i, j)] = if d > 0.0 { k * d * d.sqrt() } else { 0.0 };
+            }
             self.next += 1;
         }
     }
 
-    /// Forces and (if recorded) the α and γ derivatives.
-    pub fn finish(self) -> (DMatrix<f64>, Option<DMatrix<f64>>, Option<DMatrix<f64>>) {
+    /// Forces, (if recorded) the α and γ derivatives, and the contact forces.
+    #[allow(clippy::type_complexity)]
+    pub fn finish(
+        self,
+    ) -> (
+        DMatrix<f64>,
+        Option<DMatrix<f64>>,
+        Option<DMatrix<f64>>,
+        DMatrix<f64>,
+    ) {
         if self.sens {
-            (self.force, Some(self.da), Some(self.dg))
+            (self.force, Some(self.da), Some(self.dg), self.contact_force)
         } else {
-            (self.force, None, None)
+            (self.force, None, None, self.contact_force)
         }
     }
 }

@@ -61,6 +61,9 @@ pub struct Request {
     pub times_us: Vec<f64>,
     /// Also compute ∂F/∂α and ∂F/∂γ.
     pub sensitivities: bool,
+    /// Contacts (1..=N, and N+1 for the wall) whose force `k δ^{3/2}` to record as well
+    /// (default: none).
+    pub contacts: Vec<usize>,
 }
 
 impl Request {
@@ -71,6 +74,7 @@ impl Request {
             sensors,
             times_us: (0..=n).map(|i| i as f64 * step_us).collect(),
             sensitivities,
+            contacts: Vec::new(),
         }
     }
 }
@@ -112,6 +116,10 @@ pub struct Simulation {
     pub dforce_dalpha: Option<DMatrix<f64>>,
     /// ∂F/∂γ (N per unit γ), times × sensors, when asked for.
     pub dforce_dgamma: Option<DMatrix<f64>>,
+    /// Requested contact forces (N), times × contacts.
+    pub contact_force: DMatrix<f64>,
+    /// The state at the last requested time, `(y_i, v_i)` for beads 0..=N (mm, mm/ms).
+    pub final_state: Vec<f64>,
     pub stats: SimStats,
 }
 
@@ -132,6 +140,8 @@ pub enum SimError {
     Params(#[from] ParamsError),
     #[error("sensor bead {bead} is outside the chain (expected 1..={n})")]
     SensorOutOfRange { bead: usize, n: usize },
+    #[error("contact {contact} is outside the chain (expected 1..={max})")]
+    ContactOutOfRange { contact: usize, max: usize },
     #[error("sample time {value} µs at index {index} is {problem}")]
     BadTime {
         index: usize,
@@ -198,6 +208,10 @@ impl Simulator {
                 });
             }
         }
+        let max = self.chain.n + usize::from(self.chain.wall);
+        if let Some(&c) = req.contacts.iter().find(|&&c| c < 1 || c > max) {
+            return Err(SimError::ContactOutOfRange { contact: c, max });
+        }
         for (i, &t) in req.times_us.iter().enumerate() {
             if !t.is_finite() {
                 return Err(SimError::BadTime {
@@ -263,7 +277,7 @@ impl Simulator {
             scales,
             skip: s.skip_inactive,
             win: 0..0,
-            rec: SensorRecorder::new(set, &req.times_us, SENS),
+            rec: SensorRecorder::new(set, &req.contacts, &req.times_us, SENS),
         };
         let t_end_ms = req.times_us.last().copied().unwrap_or(0.0) * 1e-3;
         let win = if s.skip_inactive {
@@ -298,13 +312,28 @@ impl Simulator {
         } else {
             Dopri5Stats::default()
         };
-        let (force, da, dg) = sys.rec.finish();
+        // Bring frozen beads up to the final time.
+        let (lo, t_frozen) = (sys.win.start, std::mem::take(&mut sys.t_frozen));
+        let (force, da, dg, cf) = sys.rec.finish();
+        let mut final_state = Vec::with_capacity(2 * chain.n_bodies());
+        for i in 0..chain.n_bodies() {
+            let (y, v) = (z[bs * i], z[bs * i + 1]);
+            let y = if i < lo && s.skip_inactive && t_end_ms > 0.0 {
+                y + v * (t_end_ms - t_frozen[i])
+            } else {
+                y
+            };
+            final_state.push(y);
+            final_state.push(v);
+        }
         Ok(Simulation {
             times_us: req.times_us.clone(),
             sensors: req.sensors.clone(),
             force,
             dforce_dalpha: da,
             dforce_dgamma: dg,
+            contact_force: cf,
+            final_state,
             stats: stats.into(),
         })
     }
