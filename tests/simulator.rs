@@ -55,7 +55,9 @@ fn reference_figures_gamma_zero() {
     let (_, t20) = peak_refined(&c(0), t);
     let (_, t50) = peak_refined(&c(2), t);
     let speed = 30.0 * 2.0 * 2.38 / (t50 - t20) * 1e3; // mm/µs → m/s
-    assert!((speed - 733.8).abs() < 0.1, "wave speed {speed} m/s");
+    // The reference times its peaks on a 0.2 µs grid: ±0.2 µs on a 194.6 µs transit is
+    // ±0.75 m/s.
+    assert!((speed - 733.8).abs() < 0.8, "wave speed {speed} m/s");
 }
 
 #[test]
