@@ -88,7 +88,8 @@ impl Manifest {
     }
 
     /// The manifest as TOML text, keys in the documented order; floats are written so that
-    /// they parse back to the same `f64`.
+    /// they parse back to the same `f64`. (What the loader rejects — an empty name, a
+    /// non-physical value — is written as is, and rejected on loading.)
     pub fn to_toml_string(&self) -> String {
         let s = |v: &str| toml::Value::String(v.to_string()).to_string();
         let f = |v: f64| toml::Value::Float(v).to_string();
