@@ -131,7 +131,7 @@ impl Dopri5Settings {
         if !(self.rtol.is_finite() && self.rtol > 0.0 && self.rtol < 1.0) {
             return bad(format!("rtol = {} (expected 0 < rtol < 1)", self.rtol));
         }
-        if !(self.h_max > 0.0) {
+        if self.h_max.is_nan() || self.h_max <= 0.0 {
             return bad(format!("h_max = {} (expected > 0)", self.h_max));
         }
         if let Some(h) = self.h_init {
@@ -554,7 +554,7 @@ impl Dopri5 {
                     (e5 / den).powi(2)
                 }
             };
-            if !(q <= worst.0) {
+            if q.is_nan() || q > worst.0 {
                 worst = (q, i);
             }
             sum += q;
@@ -660,8 +660,7 @@ impl Dopri5 {
                     self.rcont[0][i] = ydiff;
                     self.rcont[1][i] = bspl;
                     self.rcont[2][i] = ydiff - h * k[12][i] - bspl;
-                    for m in 0..4 {
-                        let d = &DOP853_D[m];
+                    for (m, d) in DOP853_D.iter().enumerate() {
                         let mut acc = 0.0;
                         for j in 0..16 {
                             if d[j] != 0.0 {

@@ -130,9 +130,9 @@ impl Chain {
         let mass: Vec<f64> = scene.beads.iter().map(|b| b.mass_g()).collect();
         let inv_mass = mass.iter().map(|m| 1.0 / m).collect();
         let mut k = vec![0.0; n + 2];
-        for c in 1..=n {
-            let (a, b) = (&scene.beads[c - 1], &scene.beads[c]);
-            k[c] = hertz_stiffness(&a.material, a.radius_mm, &b.material, b.radius_mm);
+        for (c, pair) in scene.beads.windows(2).enumerate() {
+            let (a, b) = (&pair[0], &pair[1]);
+            k[c + 1] = hertz_stiffness(&a.material, a.radius_mm, &b.material, b.radius_mm);
         }
         if scene.wall {
             let b = &scene.beads[n];

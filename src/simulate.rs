@@ -20,7 +20,7 @@ use std::ops::Range;
 /// Settings of a simulation; see each field for its default.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SimSettings {
-    /// Relative tolerance of the integrator's local error test (default 1e-9: traces within
+    /// Relative tolerance of the integrator's local error test (default 3e-9: traces within
     /// 1e-6 of the peak force of a 1e-13 reference on the paper's scenes; see the README's
     /// work-precision table).
     pub rtol: f64,
@@ -41,7 +41,7 @@ pub struct SimSettings {
 impl Default for SimSettings {
     fn default() -> Self {
         SimSettings {
-            rtol: 1e-9,
+            rtol: 3e-9,
             sensitivities_in_error_control: false,
             skip_inactive: true,
             front_force_rel: 1e-12,
@@ -72,7 +72,10 @@ impl Request {
         let n = (until_us / step_us + 1e-9).floor() as usize;
         Request {
             sensors,
-            times_us: (0..=n).map(|i| i as f64 * step_us).collect(),
+            // Rounded to 1e-9 µs so that 0.2-µs grids print as 0.6, not 0.6000000000000001.
+            times_us: (0..=n)
+                .map(|i| (i as f64 * step_us * 1e9).round() / 1e9)
+                .collect(),
             sensitivities,
             contacts: Vec::new(),
         }

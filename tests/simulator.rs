@@ -42,21 +42,30 @@ fn reference_figures_gamma_zero() {
     req.contacts = vec![20, 40, 50];
     let sim = simulate(&scene, Params::new(1.0, 0.0), &req, tight()).unwrap();
     let t = &sim.times_us;
-    let c = |j: usize| sim.contact_force.column(j).iter().copied().collect::<Vec<_>>();
+    let c = |j: usize| {
+        sim.contact_force
+            .column(j)
+            .iter()
+            .copied()
+            .collect::<Vec<_>>()
+    };
     // MODEL.md: 93.45 N contact peak in the bulk, 66.11 N sensor peak, on its 0.2 µs grid
     // (printed to 4 figures).
     // The converged peak is 93.4656 N at every bulk contact; a 0.2 µs grid maximum falls
     // below the true peak by up to ½|F''|(0.1 µs)² ≈ 0.02 N depending on the grid's phase,
     // which is the reference's last-figure uncertainty.
     let (f40, _) = peak_refined(&c(1), t);
-    assert!(f40 > 93.45 - 0.006 && f40 < 93.45 + 0.02, "contact peak {f40}");
+    assert!(
+        f40 > 93.45 - 0.006 && f40 < 93.45 + 0.02,
+        "contact peak {f40}"
+    );
     let (s40, _) = peak(&sim.column(40).unwrap(), t);
     assert!((s40 - 66.11).abs() < 0.006, "sensor peak {s40}");
     let (_, t20) = peak_refined(&c(0), t);
     let (_, t50) = peak_refined(&c(2), t);
     let speed = 30.0 * 2.0 * 2.38 / (t50 - t20) * 1e3; // mm/µs → m/s
-    // The reference times its peaks on a 0.2 µs grid: ±0.2 µs on a 194.6 µs transit is
-    // ±0.75 m/s.
+                                                       // The reference times its peaks on a 0.2 µs grid: ±0.2 µs on a 194.6 µs transit is
+                                                       // ±0.75 m/s.
     assert!((speed - 733.8).abs() < 0.8, "wave speed {speed} m/s");
 }
 
@@ -64,15 +73,29 @@ fn reference_figures_gamma_zero() {
 fn reference_figures_dissipative() {
     let scene = Scene::paper(Material::steel(), 70, 1.77);
     let req = Request::grid(PAPER_SENSORS.to_vec(), 520.0, 0.2, false);
-    let sim = simulate(&scene, Params::new(1.81, -5.58), &req, SimSettings::default()).unwrap();
+    let sim = simulate(
+        &scene,
+        Params::new(1.81, -5.58),
+        &req,
+        SimSettings::default(),
+    )
+    .unwrap();
     let peaks = [51.43, 44.73, 38.53, 34.07, 29.36, 25.15, 23.03, 20.87];
     let times = [63.0, 111.0, 166.0, 216.0, 281.0, 356.0, 402.0, 456.0];
     for (j, &b) in PAPER_SENSORS.iter().enumerate() {
         let (m, t) = peak(&sim.column(b).unwrap(), &sim.times_us);
         // Figures are printed to 0.01 N; the grid maximum is compared with the grid maximum.
-        assert!((m - peaks[j]).abs() < 0.006, "bead {b}: peak {m} vs {}", peaks[j]);
+        assert!(
+            (m - peaks[j]).abs() < 0.006,
+            "bead {b}: peak {m} vs {}",
+            peaks[j]
+        );
         // Times are printed rounded to the µs.
-        assert!((t - times[j]).abs() <= 0.5, "bead {b}: time {t} vs {}", times[j]);
+        assert!(
+            (t - times[j]).abs() <= 0.5,
+            "bead {b}: time {t} vs {}",
+            times[j]
+        );
     }
 }
 
@@ -92,21 +115,34 @@ fn wave_speed_follows_nesterenko() {
         let mut req = Request::grid(vec![], until, 0.05, false);
         req.contacts = vec![20, 50];
         let sim = simulate(&scene, Params::new(1.0, 0.0), &req, tight()).unwrap();
-        let col = |j: usize| sim.contact_force.column(j).iter().copied().collect::<Vec<_>>();
+        let col = |j: usize| {
+            sim.contact_force
+                .column(j)
+                .iter()
+                .copied()
+                .collect::<Vec<_>>()
+        };
         let (f20, t20) = peak_refined(&col(0), &sim.times_us);
         let (_, t50) = peak_refined(&col(1), &sim.times_us);
         let speed = 30.0 * 2.0 * r / (t50 - t20) * 1e3; // m/s
-        // V_s = 0.6802 [2E / (a ρ^{3/2} (1-ν²))]^{1/3} F_m^{1/6}, a = 2R; in g-mm-ms units
-        // the result is in mm/ms = m/s.
+                                                        // V_s = 0.6802 [2E / (a ρ^{3/2} (1-ν²))]^{1/3} F_m^{1/6}, a = 2R; in g-mm-ms units
+                                                        // the result is in mm/ms = m/s.
         let a = 2.0 * r;
-        let nest = 0.6802 * (2.0 * e / (a * rho.powf(1.5) * (1.0 - nu * nu))).powf(1.0 / 3.0)
+        let nest = 0.6802
+            * (2.0 * e / (a * rho.powf(1.5) * (1.0 - nu * nu))).powf(1.0 / 3.0)
             * f20.powf(1.0 / 6.0);
-        assert!((speed / nest - 1.0).abs() < 0.02, "v {v}: {speed} vs Nesterenko {nest}");
+        assert!(
+            (speed / nest - 1.0).abs() < 0.02,
+            "v {v}: {speed} vs Nesterenko {nest}"
+        );
         logs.push((f20.ln(), speed.ln()));
     }
     // Least-squares slope of log V against log F_m.
     let n = logs.len() as f64;
-    let (mx, my) = (logs.iter().map(|p| p.0).sum::<f64>() / n, logs.iter().map(|p| p.1).sum::<f64>() / n);
+    let (mx, my) = (
+        logs.iter().map(|p| p.0).sum::<f64>() / n,
+        logs.iter().map(|p| p.1).sum::<f64>() / n,
+    );
     let sxy: f64 = logs.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
     let sxx: f64 = logs.iter().map(|p| (p.0 - mx).powi(2)).sum();
     let slope = sxy / sxx;
@@ -167,7 +203,12 @@ fn skipping_matches_full_integration() {
     let b = simulate(&scene, p, &req, full).unwrap();
     let fmax = b.force.max();
     assert!((&a.force - &b.force).abs().max() < 1e-8 * fmax);
-    assert!(a.stats.bead_evals < b.stats.bead_evals / 2, "{:?} vs {:?}", a.stats, b.stats);
+    assert!(
+        a.stats.bead_evals < b.stats.bead_evals / 2,
+        "{:?} vs {:?}",
+        a.stats,
+        b.stats
+    );
 }
 
 /// ∂F/∂θ from the sensitivity equations against central differences of tight solves, through
@@ -195,17 +236,37 @@ fn sensitivities_match_finite_differences() {
         rtol: 1e-13,
         ..Default::default()
     };
-    for (a, g) in [(1.0, -5.0), (1.02, -3.0), (1.81, -5.58), (1.5, -0.05), (2.2, -40.0)] {
+    for (a, g) in [
+        (1.0, -5.0),
+        (1.02, -3.0),
+        (1.81, -5.58),
+        (1.5, -0.05),
+        (2.2, -40.0),
+    ] {
         let sim = simulate(&scene, Params::new(a, g), &req, settings).unwrap();
-        for (which, analytic) in [(0, sim.dforce_dalpha.unwrap()), (1, sim.dforce_dgamma.unwrap())] {
-            let h = if which == 0 { 1e-4 } else { 1e-4 * g.abs().max(1.0) };
+        for (which, analytic) in [
+            (0, sim.dforce_dalpha.unwrap()),
+            (1, sim.dforce_dgamma.unwrap()),
+        ] {
+            let h = if which == 0 {
+                1e-4
+            } else {
+                1e-4 * g.abs().max(1.0)
+            };
             let at = |d: f64| {
-                let p = if which == 0 { Params::new(a + d, g) } else { Params::new(a, g + d) };
+                let p = if which == 0 {
+                    Params::new(a + d, g)
+                } else {
+                    Params::new(a, g + d)
+                };
                 simulate(&scene, p, &fwd, plain).unwrap().force
             };
             let fd = (at(h) - at(-h)) / (2.0 * h);
             let rel = (&fd - &analytic).norm() / analytic.norm();
-            assert!(rel < 1e-5, "(α, γ) = ({a}, {g}), param {which}: relative error {rel:e}");
+            assert!(
+                rel < 1e-5,
+                "(α, γ) = ({a}, {g}), param {which}: relative error {rel:e}"
+            );
         }
     }
 }
@@ -217,10 +278,28 @@ fn error_falls_with_tolerance() {
     let scene = Scene::paper(Material::steel(), 70, 1.55);
     let req = Request::grid(PAPER_SENSORS.to_vec(), 560.0, 0.2, false);
     let p = Params::new(1.74, -4.9);
-    let reference = simulate(&scene, p, &req, SimSettings { rtol: 1e-13, ..Default::default() }).unwrap();
+    let reference = simulate(
+        &scene,
+        p,
+        &req,
+        SimSettings {
+            rtol: 1e-13,
+            ..Default::default()
+        },
+    )
+    .unwrap();
     let fmax = reference.force.max();
     let err = |rtol: f64| {
-        let s = simulate(&scene, p, &req, SimSettings { rtol, ..Default::default() }).unwrap();
+        let s = simulate(
+            &scene,
+            p,
+            &req,
+            SimSettings {
+                rtol,
+                ..Default::default()
+            },
+        )
+        .unwrap();
         (&s.force - &reference.force).abs().max() / fmax
     };
     let (e7, e10) = (err(1e-7), err(1e-10));
@@ -258,7 +337,13 @@ fn stress_parameters_and_scenes() {
     let steel = Material::steel();
     for &n in &[1usize, 2] {
         for &v in &[0.01, 10.0] {
-            for &(a, g) in &[(0.5, -100.0), (3.0, -100.0), (0.5, 0.0), (1.0, -1e-3), (3.0, 0.0)] {
+            for &(a, g) in &[
+                (0.5, -100.0),
+                (3.0, -100.0),
+                (0.5, 0.0),
+                (1.0, -1e-3),
+                (3.0, 0.0),
+            ] {
                 let scene = Scene::paper(steel.clone(), n, v);
                 check_finite_or_typed(&scene, Params::new(a, g), 300.0);
             }
@@ -291,9 +376,21 @@ fn bad_values_are_named_errors() {
     let req = Request::grid(vec![3], 50.0, 1.0, false);
     let e = simulate(&scene, Params::new(0.0, -1.0), &req, SimSettings::default()).unwrap_err();
     assert!(e.to_string().contains("alpha = 0"), "{e}");
-    let e = simulate(&scene, Params::new(f64::NAN, -1.0), &req, SimSettings::default()).unwrap_err();
+    let e = simulate(
+        &scene,
+        Params::new(f64::NAN, -1.0),
+        &req,
+        SimSettings::default(),
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("alpha = NaN"), "{e}");
-    let e = simulate(&scene, Params::new(1.0, f64::INFINITY), &req, SimSettings::default()).unwrap_err();
+    let e = simulate(
+        &scene,
+        Params::new(1.0, f64::INFINITY),
+        &req,
+        SimSettings::default(),
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("gamma = inf"), "{e}");
     let bad = Request::grid(vec![11], 50.0, 1.0, false);
     let e = simulate(&scene, Params::new(1.0, -1.0), &bad, SimSettings::default()).unwrap_err();
@@ -305,11 +402,25 @@ fn bad_values_are_named_errors() {
         times_us: vec![1.0, 3.0, 2.0],
         ..req.clone()
     };
-    let e = simulate(&scene, Params::new(1.0, -1.0), &unsorted, SimSettings::default()).unwrap_err();
+    let e = simulate(
+        &scene,
+        Params::new(1.0, -1.0),
+        &unsorted,
+        SimSettings::default(),
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("2 µs"), "{e}");
     // Anti-dissipative γ > 0 blows up: a typed error with its time and bead, not NaN.
     let req = Request::grid(vec![3], 5000.0, 1.0, false);
-    match simulate(&scene, Params::new(1.0, 1e4), &req, SimSettings { max_steps: 100_000, ..Default::default() }) {
+    match simulate(
+        &scene,
+        Params::new(1.0, 1e4),
+        &req,
+        SimSettings {
+            max_steps: 100_000,
+            ..Default::default()
+        },
+    ) {
         Ok(sim) => assert!(sim.force.iter().all(|x| x.is_finite())),
         Err(e) => assert!(matches!(e, SimError::Integration { .. }), "{e}"),
     }
