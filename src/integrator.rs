@@ -587,24 +587,27 @@ impl Dopri5 {
     ) -> bool {
         let bl = sys.block_len();
         let r = bl * win.start..bl * win.end;
-        let (c, a): (&[f64], Vec<&[f64]>) = match self.settings.method {
-            Method::Dopri5 => (&DOPRI5_C, DOPRI5_A.iter().map(|x| &x[..]).collect()),
-            Method::Dop853 => (
-                &DOP853_C[..13],
-                DOP853_A[..13].iter().map(|x| &x[..]).collect(),
-            ),
+        let method = self.settings.method;
+        let c: &'static [f64] = match method {
+            Method::Dopri5 => &DOPRI5_C,
+            Method::Dop853 => &DOP853_C[..13],
+        };
+        let a = |s: usize| -> &'static [f64] {
+            match method {
+                Method::Dopri5 => &DOPRI5_A[s],
+                Method::Dop853 => &DOP853_A[s],
+            }
         };
         let fsal = c.len() - 1;
         let mut ok = true;
         st.rhs_evals += fsal;
         st.block_evals += fsal * win.len();
-        for sidx in 1..fsal {
-            combine(&mut self.ytmp, z, h, &a[sidx][..sidx], &self.k, r.clone());
-            let (head, tail) = self.k.split_at_mut(sidx);
-            let _ = head;
-            ok &= sys.rhs(t + c[sidx] * h, &self.ytmp, win.clone(), &mut tail[0]);
+        for (sidx, &cs) in c.iter().enumerate().take(fsal).skip(1) {
+            combine(&mut self.ytmp, z, h, &a(sidx)[..sidx], &self.k, r.clone());
+            let (_, tail) = self.k.split_at_mut(sidx);
+            ok &= sys.rhs(t + cs * h, &self.ytmp, win.clone(), &mut tail[0]);
         }
-        combine(&mut self.y1, z, h, &a[fsal][..fsal], &self.k, r);
+        combine(&mut self.y1, z, h, &a(fsal)[..fsal], &self.k, r);
         ok &= sys.rhs(t + h, &self.y1, win, &mut self.k[fsal]);
         ok
     }
@@ -621,52 +624,46 @@ impl Dopri5 {
     ) {
         let bl = sys.block_len();
         let r = bl * win.start..bl * win.end;
-        match self.settings.method {
-            Method::Dopri5 => {
-                let k = &self.k;
-                for i in r {
-                    let ydiff = self.y1[i] - z[i];
-                    let bspl = h * k[0][i] - ydiff;
-                    self.rcont[0][i] = ydiff;
-                    self.rcont[1][i] = bspl;
-                    self.rcont[2][i] = ydiff - h * k[6][i] - bspl;
+        if self.settings.method == Method::Dop853 {
+            st.rhs_evals += 3;
+            st.block_evals += 3 * win.len();
+            for sidx in 13..16 {
+                combine(
+                    &mut self.ytmp,
+                    z,
+                    h,
+                    &DOP853_A[sidx][..sidx],
+                    &self.k,
+                    r.clone(),
+                );
+                let (_, tail) = self.k.split_at_mut(sidx);
+                sys.rhs(
+                    t + DOP853_C[sidx] * h,
+                    &self.ytmp,
+                    win.clone(),
+                    &mut tail[0],
+                );
+            }
+        }
+        // The Hermite part shared by both extensions, then each method's own terms.
+        let fsal = self.fsal();
+        let k = &self.k;
+        for i in r {
+            let ydiff = self.y1[i] - z[i];
+            let bspl = h * k[0][i] - ydiff;
+            self.rcont[0][i] = ydiff;
+            self.rcont[1][i] = bspl;
+            self.rcont[2][i] = ydiff - h * k[fsal][i] - bspl;
+            match self.settings.method {
+                Method::Dopri5 => {
                     self.rcont[3][i] = h * (0..7).map(|j| DOPRI5_D[j] * k[j][i]).sum::<f64>();
                 }
-            }
-            Method::Dop853 => {
-                st.rhs_evals += 3;
-                st.block_evals += 3 * win.len();
-                for sidx in 13..16 {
-                    combine(
-                        &mut self.ytmp,
-                        z,
-                        h,
-                        &DOP853_A[sidx][..sidx],
-                        &self.k,
-                        r.clone(),
-                    );
-                    let (_, tail) = self.k.split_at_mut(sidx);
-                    sys.rhs(
-                        t + DOP853_C[sidx] * h,
-                        &self.ytmp,
-                        win.clone(),
-                        &mut tail[0],
-                    );
-                }
-                let k = &self.k;
-                for i in r {
-                    let ydiff = self.y1[i] - z[i];
-                    let bspl = h * k[0][i] - ydiff;
-                    self.rcont[0][i] = ydiff;
-                    self.rcont[1][i] = bspl;
-                    self.rcont[2][i] = ydiff - h * k[12][i] - bspl;
+                Method::Dop853 => {
                     for (m, d) in DOP853_D.iter().enumerate() {
-                        let mut acc = 0.0;
-                        for j in 0..16 {
-                            if d[j] != 0.0 {
-                                acc += d[j] * k[j][i];
-                            }
-                        }
+                        let acc: f64 = (0..16)
+                            .filter(|&j| d[j] != 0.0)
+                            .map(|j| d[j] * k[j][i])
+                            .sum();
                         self.rcont[3 + m][i] = h * acc;
                     }
                 }
