@@ -27,17 +27,7 @@ fn main() {
     let sensors = vec![9, 16, 24, 31, 40, 50, 56, 63];
     let scene = Scene::paper(Material::steel(), 70, 1.55);
     let req = Request::grid(sensors.clone(), 560.0, 0.2, false);
-    let reference = simulate(
-        &scene,
-        p,
-        &req,
-        SimSettings {
-            rtol: 1e-13,
-            ..Default::default()
-        },
-    )
-    .unwrap();
-    let fmax = reference.force.max();
+    let reference = simulate(&scene, p, &req, SimSettings::reference()).unwrap();
     println!("| rtol | median ms (forward) | median ms (+sensitivities) | steps | rejected | error / peak |");
     println!("|---|---|---|---|---|---|");
     for rtol in [1e-6, 1e-7, 1e-8, 3e-9, 1e-9, 1e-10] {
@@ -47,7 +37,7 @@ fn main() {
         };
         let mut sim = Simulator::new(&scene, settings).unwrap();
         let out = sim.run(p, &req).unwrap();
-        let err = (&out.force - &reference.force).abs().max() / fmax;
+        let err = out.relative_error(&reference);
         let t_fwd = median_ms(|| drop(sim.run(p, &req).unwrap()), 31);
         let req_s = Request {
             sensitivities: true,

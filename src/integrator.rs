@@ -61,7 +61,7 @@ pub enum Method {
 
 /// Settings of the integrator; see each field for its default.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Dopri5Settings {
+pub struct IntegratorSettings {
     /// The Runge–Kutta pair (default [`Method::Dopri5`]).
     pub method: Method,
     /// Relative tolerance of the local error (default 1e-7).
@@ -81,9 +81,9 @@ pub struct Dopri5Settings {
     pub beta: Option<f64>,
 }
 
-impl Default for Dopri5Settings {
+impl Default for IntegratorSettings {
     fn default() -> Self {
-        Dopri5Settings {
+        IntegratorSettings {
             method: Method::default(),
             rtol: 1e-7,
             h_max: f64::INFINITY,
@@ -98,7 +98,7 @@ impl Default for Dopri5Settings {
 
 /// Counters of one integration.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
-pub struct Dopri5Stats {
+pub struct IntegratorStats {
     pub accepted: usize,
     pub rejected: usize,
     /// Steps retried because the window had to widen.
@@ -124,7 +124,7 @@ pub enum IntegratorError {
     Settings(String),
 }
 
-impl Dopri5Settings {
+impl IntegratorSettings {
     /// Checks the settings.
     pub fn validate(&self) -> Result<(), IntegratorError> {
         let bad = |s: String| Err(IntegratorError::Settings(s));
@@ -314,17 +314,17 @@ impl DenseStep<'_> {
 }
 
 /// The embedded explicit Runge–Kutta integrator, with caller-reusable buffers.
-pub struct Dopri5 {
-    pub settings: Dopri5Settings,
+pub struct Integrator {
+    pub settings: IntegratorSettings,
     k: Vec<Vec<f64>>,
     ytmp: Vec<f64>,
     y1: Vec<f64>,
     rcont: Vec<Vec<f64>>,
 }
 
-impl Dopri5 {
-    pub fn new(settings: Dopri5Settings) -> Self {
-        Dopri5 {
+impl Integrator {
+    pub fn new(settings: IntegratorSettings) -> Self {
+        Integrator {
             settings,
             k: Vec::new(),
             ytmp: Vec::new(),
@@ -365,7 +365,7 @@ impl Dopri5 {
         z: &mut [f64],
         mut win: Range<usize>,
         mut observe: F,
-    ) -> Result<Dopri5Stats, IntegratorError> {
+    ) -> Result<IntegratorStats, IntegratorError> {
         self.settings.validate()?;
         let s = self.settings;
         let bl = sys.block_len();
@@ -373,7 +373,7 @@ impl Dopri5 {
         assert_eq!(z.len(), n, "state length must be block_len * n_blocks");
         self.resize(n);
         let scales: Vec<f64> = sys.error_scales().to_vec();
-        let mut st = Dopri5Stats::default();
+        let mut st = IntegratorStats::default();
         let mut t = t0;
         if t_end <= t0 {
             return Ok(st);
@@ -583,7 +583,7 @@ impl Dopri5 {
         h: f64,
         z: &[f64],
         win: Range<usize>,
-        st: &mut Dopri5Stats,
+        st: &mut IntegratorStats,
     ) -> bool {
         let bl = sys.block_len();
         let r = bl * win.start..bl * win.end;
@@ -620,7 +620,7 @@ impl Dopri5 {
         h: f64,
         z: &[f64],
         win: Range<usize>,
-        st: &mut Dopri5Stats,
+        st: &mut IntegratorStats,
     ) {
         let bl = sys.block_len();
         let r = bl * win.start..bl * win.end;
@@ -681,7 +681,7 @@ impl Dopri5 {
         win: Range<usize>,
         scales: &[f64],
         span: f64,
-        st: &mut Dopri5Stats,
+        st: &mut IntegratorStats,
     ) -> f64 {
         let bl = sys.block_len();
         let r = bl * win.start..bl * win.end;
@@ -758,12 +758,12 @@ mod tests {
         }
     }
 
-    fn solve(method: Method, rtol: f64, h_fixed: Option<f64>) -> (f64, Dopri5Stats) {
+    fn solve(method: Method, rtol: f64, h_fixed: Option<f64>) -> (f64, IntegratorStats) {
         let mut sys = Oscillator {
             omega: 2.0,
             scales: [1.0, 1.0],
         };
-        let mut settings = Dopri5Settings {
+        let mut settings = IntegratorSettings {
             method,
             rtol,
             ..Default::default()
@@ -776,7 +776,7 @@ mod tests {
         }
         let mut z = vec![1.0, 0.0];
         let mut dense_err: f64 = 0.0;
-        let st = Dopri5::new(settings)
+        let st = Integrator::new(settings)
             .integrate(&mut sys, 0.0, 10.0, &mut z, 0..1, |s| {
                 let tm = s.t0 + 0.37 * s.h;
                 dense_err = dense_err.max((s.eval(0, tm) - (2.0 * tm).cos()).abs());
@@ -825,7 +825,7 @@ mod tests {
                 omega: 1.0,
                 scales: [1.0, 1.0],
             };
-            let settings = Dopri5Settings {
+            let settings = IntegratorSettings {
                 method,
                 rtol: 0.999,
                 h_init: Some(h),
@@ -834,7 +834,7 @@ mod tests {
             };
             let mut z = vec![1.0, 0.0];
             let mut worst: f64 = 0.0;
-            Dopri5::new(settings)
+            Integrator::new(settings)
                 .integrate(&mut sys, 0.0, 1.0, &mut z, 0..1, |s| {
                     // Local interpolation error: compare with the exact solution through the
                     // step's own start point.

@@ -9,7 +9,7 @@
 //! when none is asked for, and everything after the last requested time.
 
 use crate::integrator::{
-    DenseStep, Dopri5, Dopri5Settings, Dopri5Stats, IntegratorError, Method, OdeSystem,
+    DenseStep, Integrator, IntegratorError, IntegratorSettings, IntegratorStats, Method, OdeSystem,
 };
 use crate::model::{Chain, Params, ParamsError};
 use crate::scene::{Scene, SceneError};
@@ -95,8 +95,8 @@ pub struct SimStats {
     pub window_changes: usize,
 }
 
-impl From<Dopri5Stats> for SimStats {
-    fn from(s: Dopri5Stats) -> Self {
+impl From<IntegratorStats> for SimStats {
+    fn from(s: IntegratorStats) -> Self {
         SimStats {
             accepted: s.accepted,
             rejected: s.rejected,
@@ -127,6 +127,12 @@ pub struct Simulation {
 }
 
 impl Simulation {
+    /// Max |F − F_ref| over the record divided by the reference's peak force: the accuracy
+    /// measure of the work-precision table. Both must record the same times and sensors.
+    pub fn relative_error(&self, reference: &Simulation) -> f64 {
+        (&self.force - &reference.force).abs().max() / reference.force.max()
+    }
+
     /// Column of sensor bead `bead`, if recorded.
     pub fn column(&self, bead: usize) -> Option<Vec<f64>> {
         let j = self.sensors.iter().position(|&b| b == bead)?;
@@ -163,6 +169,14 @@ pub enum SimError {
 }
 
 impl SimSettings {
+    /// The reference accuracy of the tests and benchmarks: rtol 1e-13, otherwise default.
+    pub fn reference() -> Self {
+        SimSettings {
+            rtol: 1e-13,
+            ..Default::default()
+        }
+    }
+
     pub fn validate(&self) -> Result<(), SimError> {
         if !(self.rtol.is_finite() && self.rtol > 0.0 && self.rtol < 1.0) {
             return Err(SimError::Settings(format!(
@@ -188,7 +202,7 @@ impl SimSettings {
 pub struct Simulator {
     pub chain: Chain,
     pub settings: SimSettings,
-    integrator: Dopri5,
+    integrator: Integrator,
 }
 
 impl Simulator {
@@ -197,7 +211,7 @@ impl Simulator {
         Ok(Simulator {
             chain: Chain::new(scene)?,
             settings,
-            integrator: Dopri5::new(Dopri5Settings::default()),
+            integrator: Integrator::new(IntegratorSettings::default()),
         })
     }
 
@@ -290,7 +304,7 @@ impl Simulator {
         };
         sys.win = win.clone();
         let mut z = chain.initial_state(bs);
-        self.integrator.settings = Dopri5Settings {
+        self.integrator.settings = IntegratorSettings {
             method: s.method,
             rtol: s.rtol,
             max_steps: s.max_steps,
@@ -313,7 +327,7 @@ impl Simulator {
                     }
                 })?
         } else {
-            Dopri5Stats::default()
+            IntegratorStats::default()
         };
         // Bring frozen beads up to the final time.
         let (lo, t_frozen) = (sys.win.start, std::mem::take(&mut sys.t_frozen));

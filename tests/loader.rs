@@ -25,14 +25,8 @@ fn write(dir: &Path, name: &str, content: impl AsRef<[u8]>) -> PathBuf {
     p
 }
 
-const MANIFEST: &str = r#"name = "steel-01"
-material = "steel"
-beads = 70
-radius_mm = 2.38
-wall = true
-impact_velocity_m_s = 1.77
-traces = "steel-01.csv"
-"#;
+mod common;
+use common::MANIFEST;
 
 const CSV: &str = "time_us,bead_9,bead_16\n0,0,0\n0.2,1.5,0\n0.4,3.25,0.01\n";
 

@@ -10,14 +10,8 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-const MANIFEST: &str = r#"name = "steel-01"
-material = "steel"
-beads = 70
-radius_mm = 2.38
-wall = true
-impact_velocity_m_s = 1.77
-traces = "steel-01.csv"
-"#;
+mod common;
+use common::MANIFEST;
 
 const MANIFEST_TABLE: &str = r#"beads = 12
 impact_velocity_m_s = 0.79

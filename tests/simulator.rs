@@ -201,8 +201,8 @@ fn skipping_matches_full_integration() {
     };
     let a = simulate(&scene, p, &req, tight()).unwrap();
     let b = simulate(&scene, p, &req, full).unwrap();
-    let fmax = b.force.max();
-    assert!((&a.force - &b.force).abs().max() < 1e-8 * fmax);
+    assert!(a.relative_error(&b) < 1e-8);
+
     assert!(
         a.stats.bead_evals < b.stats.bead_evals / 2,
         "{:?} vs {:?}",
@@ -278,17 +278,7 @@ fn error_falls_with_tolerance() {
     let scene = Scene::paper(Material::steel(), 70, 1.55);
     let req = Request::grid(PAPER_SENSORS.to_vec(), 560.0, 0.2, false);
     let p = Params::new(1.74, -4.9);
-    let reference = simulate(
-        &scene,
-        p,
-        &req,
-        SimSettings {
-            rtol: 1e-13,
-            ..Default::default()
-        },
-    )
-    .unwrap();
-    let fmax = reference.force.max();
+    let reference = simulate(&scene, p, &req, SimSettings::reference()).unwrap();
     let err = |rtol: f64| {
         let s = simulate(
             &scene,
@@ -300,7 +290,7 @@ fn error_falls_with_tolerance() {
             },
         )
         .unwrap();
-        (&s.force - &reference.force).abs().max() / fmax
+        s.relative_error(&reference)
     };
     let (e7, e10) = (err(1e-7), err(1e-10));
     let slope = (e7 / e10).log10() / 3.0;
