@@ -1,11 +1,8 @@
-//! The `granfit` command line.
+//! The `granfit` command line. One module per subcommand in `src/cli/`.
+
+mod cli;
 
 use clap::{Parser, Subcommand};
-use granfit::experiment::{load_manifest, Traces};
-use granfit::simulate::{Request, SimSettings, Simulation, Simulator};
-use granfit::Params;
-use std::io::Write;
-use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -25,72 +22,15 @@ enum Cmd {
     ///
     /// By default the sensors and sample times are those of the manifest's traces file; without
     /// one, give --sensors and --until-us (and optionally --step-us).
-    Simulate {
-        /// Experiment manifest (TOML).
-        manifest: PathBuf,
-        /// Dissipation exponent α (> 0).
-        #[arg(long, allow_hyphen_values = true)]
-        alpha: f64,
-        /// Dissipation prefactor γ (< 0 dissipates), mm/ms² per (mm/ms)^α.
-        #[arg(long, allow_hyphen_values = true)]
-        gamma: f64,
-        /// Output CSV (default: stdout). Never one of the inputs.
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Integrator relative tolerance (default 3e-9).
-        #[arg(long)]
-        rtol: Option<f64>,
-        /// Sensor beads, comma separated (default: the traces file's columns).
-        #[arg(long, value_delimiter = ',')]
-        sensors: Option<Vec<usize>>,
-        /// Last sample time in µs (default: the traces file's times).
-        #[arg(long)]
-        until_us: Option<f64>,
-        /// Sampling interval in µs with --until-us (default 0.2).
-        #[arg(long, default_value_t = 0.2)]
-        step_us: f64,
-        /// Also write ∂F/∂α and ∂F/∂γ columns (`dalpha_bead_<n>`, `dgamma_bead_<n>`).
-        #[arg(long)]
-        sensitivities: bool,
-    },
-}
-
-/// A failure with its exit code: 2 for bad input, 1 for anything else.
-struct Failure {
-    code: u8,
-    message: String,
-}
-
-fn input_error(message: impl Into<String>) -> Failure {
-    Failure {
-        code: 2,
-        message: message.into(),
-    }
+    Simulate(cli::simulate::Args),
+    /// Write synthetic experiments (manifest + traces CSV + truth file).
+    Synth(cli::synth::Args),
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
-    let result = match cli.cmd {
-        Cmd::Simulate {
-            manifest,
-            alpha,
-            gamma,
-            out,
-            rtol,
-            sensors,
-            until_us,
-            step_us,
-            sensitivities,
-        } => simulate_cmd(
-            &manifest,
-            Params::new(alpha, gamma),
-            out.as_deref(),
-            rtol,
-            sensors,
-            until_us,
-            step_us,
-            sensitivities,
-        ),
+    let result = match Cli::parse().cmd {
+        Cmd::Simulate(a) => cli::simulate::run(a),
+        Cmd::Synth(a) => cli::synth::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -99,131 +39,4 @@ fn main() -> ExitCode {
             ExitCode::from(f.code)
         }
     }
-}
-
-#[allow(clippy::too_many_arguments)]
-fn simulate_cmd(
-    manifest: &Path,
-    params: Params,
-    out: Option<&Path>,
-    rtol: Option<f64>,
-    sensors: Option<Vec<usize>>,
-    until_us: Option<f64>,
-    step_us: f64,
-    sensitivities: bool,
-) -> Result<(), Failure> {
-    params.validate().map_err(|e| input_error(e.to_string()))?;
-    let exp = load_manifest(manifest).map_err(|e| input_error(e.to_string()))?;
-    if let Some(out) = out {
-        let inputs = [Some(exp.manifest_path.clone()), exp.traces_path.clone()];
-        if inputs.iter().flatten().any(|p| same_file(p, out)) {
-            return Err(input_error(format!(
-                "--out {} is one of the inputs; granfit never overwrites its inputs",
-                out.display()
-            )));
-        }
-    }
-    let (sensors, times_us) = match (&exp.traces, sensors, until_us) {
-        (_, Some(s), Some(until)) => {
-            if !(step_us.is_finite() && step_us > 0.0) {
-                return Err(input_error(format!(
-                    "--step-us {step_us} (expected a finite interval > 0 µs)"
-                )));
-            }
-            if !(until.is_finite() && until > 0.0) {
-                return Err(input_error(format!(
-                    "--until-us {until} (expected a finite time > 0 µs)"
-                )));
-            }
-            (s, Request::grid(vec![], until, step_us, false).times_us)
-        }
-        (Some(tr), s, None) => (s.unwrap_or_else(|| tr.beads.clone()), tr.time_us.clone()),
-        (None, _, _) => {
-            return Err(input_error(format!(
-                "{}: no traces file; give --sensors and --until-us to choose what to record",
-                manifest.display()
-            )))
-        }
-        (Some(_), None, Some(_)) => {
-            return Err(input_error("--until-us needs --sensors as well"));
-        }
-    };
-    let settings = SimSettings {
-        rtol: rtol.unwrap_or(SimSettings::default().rtol),
-        ..Default::default()
-    };
-    let req = Request {
-        sensors,
-        times_us,
-        sensitivities,
-        contacts: vec![],
-    };
-    let mut sim = Simulator::new(&exp.scene(), settings).map_err(|e| input_error(e.to_string()))?;
-    sim.check_request(&req)
-        .map_err(|e| input_error(format!("{}: {e}", manifest.display())))?;
-    let result = sim.run(params, &req).map_err(|e| Failure {
-        code: 1,
-        message: format!("{}: {e}", manifest.display()),
-    })?;
-    let text = to_csv(&result).map_err(|e| Failure {
-        code: 1,
-        message: e,
-    })?;
-    match out {
-        Some(path) => std::fs::write(path, text).map_err(|e| Failure {
-            code: 1,
-            message: format!("cannot write {}: {e}", path.display()),
-        }),
-        None => std::io::stdout()
-            .write_all(text.as_bytes())
-            .map_err(|e| Failure {
-                code: 1,
-                message: format!("cannot write to stdout: {e}"),
-            }),
-    }
-}
-
-fn same_file(a: &Path, b: &Path) -> bool {
-    match (a.canonicalize(), b.canonicalize()) {
-        (Ok(x), Ok(y)) => x == y,
-        _ => a == b,
-    }
-}
-
-/// CSV in the traces layout (`time_us,bead_<n>,...`), sensitivities appended when present.
-fn to_csv(sim: &Simulation) -> Result<String, String> {
-    let columns = |m: &nalgebra::DMatrix<f64>| -> Vec<Vec<f64>> {
-        (0..m.ncols())
-            .map(|j| m.column(j).iter().copied().collect())
-            .collect()
-    };
-    let traces = Traces {
-        time_us: sim.times_us.clone(),
-        beads: sim.sensors.clone(),
-        forces: columns(&sim.force),
-    };
-    let (Some(da), Some(dg)) = (&sim.dforce_dalpha, &sim.dforce_dgamma) else {
-        return traces.to_csv_string().map_err(|e| e.to_string());
-    };
-    let mut s = String::from("time_us");
-    for b in &sim.sensors {
-        s.push_str(&format!(",bead_{b}"));
-    }
-    for prefix in ["dalpha", "dgamma"] {
-        for b in &sim.sensors {
-            s.push_str(&format!(",{prefix}_bead_{b}"));
-        }
-    }
-    s.push('\n');
-    for (i, t) in sim.times_us.iter().enumerate() {
-        s.push_str(&t.to_string());
-        for m in [&sim.force, da, dg] {
-            for j in 0..m.ncols() {
-                s.push(',');
-                s.push_str(&m[(i, j)].to_string());
-            }
-        }
-        s.push('\n');
-    }
-    Ok(s)
 }

@@ -1,0 +1,10 @@
+//! `granfit synth`: synthetic experiments (being written).
+
+use super::{input_error, Failure};
+
+#[derive(clap::Args)]
+pub struct Args {}
+
+pub fn run(_a: Args) -> Result<(), Failure> {
+    Err(input_error("granfit synth is not implemented yet"))
+}
