@@ -7,12 +7,15 @@
 //! speeds in m/s); files carry time in µs.
 
 pub mod experiment;
+pub mod fit;
 pub mod integrator;
 pub mod material;
 pub mod model;
+pub mod objective;
 pub mod scene;
 pub mod sensors;
 pub mod simulate;
+pub mod synth;
 
 pub use model::Params;
 pub use scene::Scene;

@@ -25,12 +25,18 @@ enum Cmd {
     Simulate(cli::simulate::Args),
     /// Write synthetic experiments (manifest + traces CSV + truth file).
     Synth(cli::synth::Args),
+    /// Fit (α, γ) to one or more experiments.
+    Fit(cli::fit::Args),
+    /// Fit experiments and print a Table-I-style table per material.
+    Table(cli::table::Args),
 }
 
 fn main() -> ExitCode {
     let result = match Cli::parse().cmd {
         Cmd::Simulate(a) => cli::simulate::run(a),
         Cmd::Synth(a) => cli::synth::run(a),
+        Cmd::Fit(a) => cli::fit::run(a),
+        Cmd::Table(a) => cli::table::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,7 +1,9 @@
 //! Subcommands of the `granfit` binary, and the failure type they share.
 
+pub mod fit;
 pub mod simulate;
 pub mod synth;
+pub mod table;
 
 /// A failure with its exit code: 2 for bad input, 1 for anything else.
 pub struct Failure {

@@ -1,0 +1,2 @@
+//! Fit benchmarks (being written).
+fn main() {}

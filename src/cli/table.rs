@@ -1,0 +1,10 @@
+//! `granfit table` (being written).
+
+use super::{input_error, Failure};
+
+#[derive(clap::Args)]
+pub struct Args {}
+
+pub fn run(_a: Args) -> Result<(), Failure> {
+    Err(input_error("granfit table is not implemented yet"))
+}
