@@ -28,6 +28,12 @@ pub trait OdeSystem {
     /// `rtol * (scale + |z|)`); a scale of `f64::INFINITY` excludes the component from error
     /// control.
     fn error_scales(&self) -> &[f64];
+    /// After an accepted step ending at `t`, the system may change `z` (the jump of the
+    /// sensitivities at a switching point found by [`OdeSystem::observe`]); returns whether it
+    /// did. The default does nothing.
+    fn apply_jumps(&mut self, _t: f64, _z: &mut [f64]) -> bool {
+        false
+    }
     /// After an accepted step ending at `t`: the new window. The default keeps it.
     fn adapt_window(&mut self, _t: f64, _z: &mut [f64], win: Range<usize>) -> Range<usize> {
         win
@@ -481,8 +487,9 @@ impl Integrator {
                 if last {
                     return Ok(st);
                 }
+                let jumped = sys.apply_jumps(t, z);
                 let w = sys.adapt_window(t, z, win.clone());
-                if w != win {
+                if w != win || jumped {
                     st.window_changes += 1;
                     win = w;
                     st.rhs_evals += 1;

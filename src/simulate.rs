@@ -295,6 +295,7 @@ impl Simulator {
             skip: s.skip_inactive,
             win: 0..0,
             rec: SensorRecorder::new(set, &req.contacts, &req.times_us, SENS),
+            jumps: Vec::new(),
         };
         let t_end_ms = req.times_us.last().copied().unwrap_or(0.0) * 1e-3;
         let win = if s.skip_inactive {
@@ -382,6 +383,8 @@ struct ChainSystem<'a, const SENS: bool> {
     skip: bool,
     win: Range<usize>,
     rec: SensorRecorder,
+    /// Sensitivity jumps found in the last step: (bead, Δ∂v/∂α, Δ∂v/∂γ, time of the switch).
+    jumps: Vec<(usize, f64, f64, f64)>,
 }
 
 impl<const SENS: bool> ChainSystem<'_, SENS> {
@@ -401,6 +404,114 @@ impl<const SENS: bool> ChainSystem<'_, SENS> {
         if SENS {
             z[b + 2] += z[b + 3] * dt;
             z[b + 4] += z[b + 5] * dt;
+        }
+    }
+}
+
+impl<const SENS: bool> ChainSystem<'_, SENS> {
+    /// Contacts that opened or closed during the step: locates each switch time τ on the dense
+    /// output and records the jump of the velocity sensitivities of the two beads whose damping
+    /// term switches, `Δs = (f⁻ - f⁺) dτ/dθ` with `dτ/dθ = -(∂δ/∂θ) / δ̇`.
+    fn find_switches(&mut self, step: &DenseStep) {
+        let (lo, hi) = (self.win.start, self.win.end - 1);
+        let n = self.chain.n;
+        let bs = Self::BS;
+        let last_contact = if hi == n && self.chain.wall {
+            n + 1
+        } else {
+            hi
+        };
+        let tf = &self.t_frozen;
+        let comp = |i: usize, off: usize, t: f64| -> f64 {
+            if i < lo {
+                let b = bs * i;
+                let x = step.start()[b + off];
+                if off % 2 == 0 {
+                    x + step.start()[b + off + 1] * (t - tf[i])
+                } else {
+                    x
+                }
+            } else if i > hi {
+                0.0
+            } else {
+                step.eval(bs * i + off, t)
+            }
+        };
+        let delta = |c: usize, t: f64| -> f64 {
+            if c == n + 1 {
+                comp(n, 0, t)
+            } else {
+                comp(c - 1, 0, t) - comp(c, 0, t)
+            }
+        };
+        let rate = |c: usize, t: f64| -> f64 {
+            if c == n + 1 {
+                comp(n, 1, t)
+            } else {
+                comp(c - 1, 1, t) - comp(c, 1, t)
+            }
+        };
+        for c in lo + 1..=last_contact {
+            // Signs from the exact end points (the dense output at s = 1 can differ by rounding).
+            let ends = |zz: &[f64]| {
+                if c == n + 1 {
+                    zz[bs * n]
+                } else {
+                    zz[bs * (c - 1)] - zz[bs * c]
+                }
+            };
+            let (d0, d1) = (ends(step.start()), ends(step.end()));
+            if (d0 > 0.0) == (d1 > 0.0) {
+                continue;
+            }
+            let (mut a, mut b) = (step.t0, step.t1());
+            for _ in 0..60 {
+                let m = 0.5 * (a + b);
+                if (delta(c, m) > 0.0) == (d0 > 0.0) {
+                    a = m;
+                } else {
+                    b = m;
+                }
+            }
+            let tau = 0.5 * (a + b);
+            let r = rate(c, tau);
+            if r == 0.0 {
+                continue;
+            }
+            let sd = |off: usize| {
+                if c == n + 1 {
+                    comp(n, off, tau)
+                } else {
+                    comp(c - 1, off, tau) - comp(c, off, tau)
+                }
+            };
+            let (dtau_a, dtau_g) = (-sd(2) / r, -sd(4) / r);
+            let rate_k = |k: usize, closed_c: bool| -> f64 {
+                if k == 0 || k > last_contact.max(c) {
+                    return 0.0;
+                }
+                let closed = if k == c {
+                    closed_c
+                } else {
+                    delta(k, tau) > 0.0
+                };
+                if closed {
+                    rate(k, tau)
+                } else {
+                    0.0
+                }
+            };
+            let closing = d1 > 0.0;
+            for bead in [c - 1, c] {
+                if bead > n || bead < lo {
+                    continue;
+                }
+                let l = |closed_c: bool| rate_k(bead, closed_c) - rate_k(bead + 1, closed_c);
+                let before = crate::model::damping(&self.p, l(!closing)).d;
+                let after = crate::model::damping(&self.p, l(closing)).d;
+                let df = before - after;
+                self.jumps.push((bead, df * dtau_a, df * dtau_g, tau));
+            }
         }
     }
 }
@@ -436,7 +547,25 @@ impl<const SENS: bool> OdeSystem for ChainSystem<'_, SENS> {
     fn wants_dense(&self, t1: f64) -> bool {
         self.rec.next_time_ms().is_some_and(|t| t <= t1)
     }
+    fn apply_jumps(&mut self, t: f64, z: &mut [f64]) -> bool {
+        if self.jumps.is_empty() {
+            return false;
+        }
+        let bs = Self::BS;
+        for &(i, dva, dvg, tau) in &self.jumps {
+            let b = bs * i;
+            z[b + 3] += dva;
+            z[b + 2] += dva * (t - tau);
+            z[b + 5] += dvg;
+            z[b + 4] += dvg * (t - tau);
+        }
+        self.jumps.clear();
+        true
+    }
     fn observe(&mut self, step: &DenseStep) {
+        if SENS {
+            self.find_switches(step);
+        }
         let (lo, hi) = (self.win.start, self.win.end - 1);
         let t_frozen = &self.t_frozen;
         let bs = Self::BS;
