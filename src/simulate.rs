@@ -426,7 +426,7 @@ impl<const SENS: bool> ChainSystem<'_, SENS> {
             if i < lo {
                 let b = bs * i;
                 let x = step.start()[b + off];
-                if off % 2 == 0 {
+                if off.is_multiple_of(2) {
                     x + step.start()[b + off + 1] * (t - tf[i])
                 } else {
                     x
