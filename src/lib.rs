@@ -12,6 +12,7 @@ pub mod integrator;
 pub mod material;
 pub mod model;
 pub mod objective;
+pub mod plot;
 pub mod scene;
 pub mod sensors;
 pub mod simulate;
