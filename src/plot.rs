@@ -387,7 +387,7 @@ impl Heatmap {
                     chart.draw_series(pts.into_iter().map(|p| Cross::new(p, 9, c.stroke_width(3))))
                 }
                 Style::Dashed => {
-                    chart.draw_series(DashedLineSeries::new(pts, 8, 5, c.stroke_width(3).into()))
+                    chart.draw_series(DashedLineSeries::new(pts, 8, 5, c.stroke_width(3)))
                 }
                 _ => chart.draw_series(LineSeries::new(pts, c.stroke_width(3))),
             }
