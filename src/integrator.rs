@@ -537,7 +537,8 @@ impl Integrator {
         let (mut sum, mut sum3, mut cnt) = (0.0, 0.0, 0usize);
         let mut worst = (0.0, r.start);
         for i in r {
-            let sc = scales[i % bl];
+            let c = i % bl;
+            let sc = scales[c];
             if sc.is_infinite() {
                 // Not error-controlled, but it must stay finite.
                 if !self.y1[i].is_finite() {
@@ -548,7 +549,13 @@ impl Integrator {
             let den = rtol * (sc + z[i].abs().max(self.y1[i].abs()));
             let q = match self.settings.method {
                 Method::Dopri5 => {
-                    let e: f64 = (0..7).map(|j| DOPRI5_E[j] * k[j][i]).sum::<f64>() * h;
+                    let e = h
+                        * (DOPRI5_E[0] * k[0][i]
+                            + DOPRI5_E[2] * k[2][i]
+                            + DOPRI5_E[3] * k[3][i]
+                            + DOPRI5_E[4] * k[4][i]
+                            + DOPRI5_E[5] * k[5][i]
+                            + DOPRI5_E[6] * k[6][i]);
                     (e / den).powi(2)
                 }
                 Method::Dop853 => {

@@ -89,7 +89,7 @@ fn damping_value(p: &Params, l: f64) -> f64 {
     if l == 0.0 {
         0.0
     } else {
-        -p.gamma * l.signum() * l.abs().powf(p.alpha)
+        -p.gamma * l.signum() * (p.alpha * l.abs().ln()).exp()
     }
 }
 
