@@ -13,6 +13,7 @@ pub mod material;
 pub mod model;
 pub mod objective;
 pub mod plot;
+pub mod scan;
 pub mod scene;
 pub mod sensors;
 pub mod simulate;

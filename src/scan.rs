@@ -1,0 +1,290 @@
+//! Grid scans of the objectives over (α, γ) and the paper's valley-intersection estimate.
+//!
+//! The paper (Fig. 2a, b) maps D(α, γ) (Eq. 2) and Δ_n(α, γ) (Eq. 3) on a grid; each map has a
+//! valley of minima, neither alone fixes both parameters, and the estimate for a sensor is the
+//! intersection of the two valleys; the experiment's estimate is the average over four
+//! sensors. This module owns the grid evaluation (parallel, forward-only simulations through a
+//! caller-supplied closure), the valley extraction and the intersection; it knows nothing of
+//! how D and Δ are computed.
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// An inclusive, evenly spaced axis `start:end:n`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Axis {
+    pub start: f64,
+    pub end: f64,
+    pub n: usize,
+}
+
+/// Why an axis or a scan is unusable.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ScanError {
+    #[error("axis '{text}': {problem} (expected START:END:N with N ≥ 2, e.g. 1.0:2.5:41)")]
+    Axis { text: String, problem: String },
+    #[error("every grid point failed to simulate (first error: {0})")]
+    AllFailed(String),
+}
+
+impl Axis {
+    pub fn new(start: f64, end: f64, n: usize) -> Self {
+        Axis { start, end, n }
+    }
+
+    /// Parses `START:END:N`.
+    pub fn parse(text: &str) -> Result<Self, ScanError> {
+        let bad = |problem: &str| ScanError::Axis {
+            text: text.to_string(),
+            problem: problem.to_string(),
+        };
+        let parts: Vec<&str> = text.split(':').collect();
+        if parts.len() != 3 {
+            return Err(bad("not three fields"));
+        }
+        let start: f64 = parts[0]
+            .trim()
+            .parse()
+            .map_err(|_| bad("START is not a number"))?;
+        let end: f64 = parts[1]
+            .trim()
+            .parse()
+            .map_err(|_| bad("END is not a number"))?;
+        let n: usize = parts[2]
+            .trim()
+            .parse()
+            .map_err(|_| bad("N is not a whole number"))?;
+        if !(start.is_finite() && end.is_finite()) {
+            return Err(bad("START and END must be finite"));
+        }
+        if n < 2 {
+            return Err(bad("N must be at least 2"));
+        }
+        if start == end {
+            return Err(bad("START equals END"));
+        }
+        Ok(Axis { start, end, n })
+    }
+
+    /// The grid values.
+    pub fn values(&self) -> Vec<f64> {
+        (0..self.n)
+            .map(|i| self.start + (self.end - self.start) * i as f64 / (self.n - 1) as f64)
+            .collect()
+    }
+
+    /// Grid spacing.
+    pub fn step(&self) -> f64 {
+        (self.end - self.start).abs() / (self.n - 1) as f64
+    }
+}
+
+/// Values of several objectives on an (α, γ) grid: `maps[k][i][j]` is objective k at
+/// (`alpha[j]`, `gamma[i]`); NaN where the simulation failed.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Grid {
+    pub alpha: Vec<f64>,
+    pub gamma: Vec<f64>,
+    pub names: Vec<String>,
+    pub maps: Vec<Vec<Vec<f64>>>,
+    /// Grid points whose evaluation failed.
+    pub failures: usize,
+}
+
+/// Evaluates `f(α, γ) -> [objective values]` (one value per name) on the grid, in parallel;
+/// `progress` is called once per finished point.
+pub fn evaluate<F, E>(
+    alpha: &Axis,
+    gamma: &Axis,
+    names: Vec<String>,
+    f: F,
+    progress: &(dyn Fn() + Sync),
+) -> Result<Grid, ScanError>
+where
+    F: Fn(f64, f64) -> Result<Vec<f64>, E> + Sync,
+    E: std::fmt::Display,
+{
+    let (av, gv) = (alpha.values(), gamma.values());
+    let points: Vec<(usize, usize)> = (0..gv.len())
+        .flat_map(|i| (0..av.len()).map(move |j| (i, j)))
+        .collect();
+    let results: Vec<Result<Vec<f64>, String>> = points
+        .par_iter()
+        .map(|&(i, j)| {
+            let r = f(av[j], gv[i]).map_err(|e| e.to_string());
+            progress();
+            r
+        })
+        .collect();
+    let k = names.len();
+    let mut maps = vec![vec![vec![f64::NAN; av.len()]; gv.len()]; k];
+    let mut failures = 0;
+    let mut first_error = None;
+    for (&(i, j), r) in points.iter().zip(results) {
+        match r {
+            Ok(v) => {
+                for (m, x) in v.into_iter().take(k).enumerate() {
+                    maps[m][i][j] = x;
+                }
+            }
+            Err(e) => {
+                failures += 1;
+                first_error.get_or_insert(e);
+            }
+        }
+    }
+    if failures == points.len() {
+        return Err(ScanError::AllFailed(first_error.unwrap_or_default()));
+    }
+    Ok(Grid {
+        alpha: av,
+        gamma: gv,
+        names,
+        maps,
+        failures,
+    })
+}
+
+/// The valley of a map: for each α column, the γ of the smallest value, refined by a parabola
+/// through the minimum and its neighbours (clamped to the grid). Columns with no finite value
+/// are skipped. Returns (α, γ_min(α), value there).
+pub fn valley(alpha: &[f64], gamma: &[f64], map: &[Vec<f64>]) -> Vec<(f64, f64, f64)> {
+    let mut out = Vec::new();
+    for (j, &a) in alpha.iter().enumerate() {
+        let col: Vec<f64> = map.iter().map(|row| row[j]).collect();
+        let best = col
+            .iter()
+            .enumerate()
+            .filter(|(_, v)| v.is_finite())
+            .min_by(|x, y| x.1.total_cmp(y.1));
+        let Some((i, &v)) = best else { continue };
+        let (g, val) =
+            if i > 0 && i + 1 < col.len() && col[i - 1].is_finite() && col[i + 1].is_finite() {
+                let (l, c, r) = (col[i - 1], col[i], col[i + 1]);
+                let den = l - 2.0 * c + r;
+                if den > 0.0 {
+                    let off = (0.5 * (l - r) / den).clamp(-1.0, 1.0);
+                    // Non-uniform spacing is not expected; use the local step.
+                    let step = if off >= 0.0 {
+                        gamma[i + 1] - gamma[i]
+                    } else {
+                        gamma[i] - gamma[i - 1]
+                    };
+                    (gamma[i] + off * step, c - 0.25 * (l - r) * off)
+                } else {
+                    (gamma[i], v)
+                }
+            } else {
+                (gamma[i], v)
+            };
+        out.push((a, g, val));
+    }
+    out
+}
+
+/// Where two valley curves γ₁(α), γ₂(α) (on the same α values) cross: linear interpolation of
+/// the first sign change of γ₁ − γ₂, or, if they never cross, the α where they come closest.
+/// Returns (α, γ) and whether it is a true crossing.
+pub fn intersection(a: &[(f64, f64, f64)], b: &[(f64, f64, f64)]) -> Option<((f64, f64), bool)> {
+    let pairs: Vec<(f64, f64, f64)> = a
+        .iter()
+        .filter_map(|&(al, g1, _)| b.iter().find(|p| p.0 == al).map(|&(_, g2, _)| (al, g1, g2)))
+        .collect();
+    if pairs.is_empty() {
+        return None;
+    }
+    let mut crossings = Vec::new();
+    for w in pairs.windows(2) {
+        let (a0, g10, g20) = w[0];
+        let (a1, g11, g21) = w[1];
+        let (d0, d1) = (g10 - g20, g11 - g21);
+        if d0 == 0.0 {
+            crossings.push((a0, g10));
+        } else if d0 * d1 < 0.0 {
+            let t = d0 / (d0 - d1);
+            crossings.push((a0 + t * (a1 - a0), g10 + t * (g11 - g10)));
+        }
+    }
+    if let Some(&last) = pairs.last() {
+        if last.1 == last.2 {
+            crossings.push((last.0, last.1));
+        }
+    }
+    if let Some(&c) = crossings.first() {
+        return Some((c, true));
+    }
+    let closest = pairs
+        .iter()
+        .min_by(|x, y| (x.1 - x.2).abs().total_cmp(&(y.1 - y.2).abs()))?;
+    Some(((closest.0, 0.5 * (closest.1 + closest.2)), false))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn axis_parsing() {
+        let a = Axis::parse("1.0:2.0:11").unwrap();
+        assert_eq!(a.values().len(), 11);
+        assert!((a.step() - 0.1).abs() < 1e-12);
+        for bad in ["1:2", "1:2:1", "a:2:3", "1:1:5", "1:2:x"] {
+            assert!(Axis::parse(bad).is_err(), "{bad}");
+        }
+    }
+
+    /// Two synthetic maps with straight valleys γ = -5.58 - (α - 1.8) and
+    /// γ = -5.58 + 2(α - 1.8), which cross at (1.8, -5.58).
+    #[test]
+    fn valleys_and_their_intersection() {
+        let alpha = Axis::new(1.0, 2.6, 33);
+        let gamma = Axis::new(-8.0, -3.0, 51);
+        let v1 = |a: f64| -5.58 - (a - 1.8);
+        let v2 = |a: f64| -5.58 + 2.0 * (a - 1.8);
+        let g = evaluate(
+            &alpha,
+            &gamma,
+            vec!["D".into(), "delta".into()],
+            |a, g| Ok::<_, String>(vec![(g - v1(a)).powi(2) + 0.01, (g - v2(a)).powi(2) + 0.02]),
+            &|| {},
+        )
+        .unwrap();
+        let c1 = valley(&g.alpha, &g.gamma, &g.maps[0]);
+        let c2 = valley(&g.alpha, &g.gamma, &g.maps[1]);
+        assert_eq!(c1.len(), 33);
+        // A quadratic valley is recovered exactly by the parabola refinement.
+        for &(a, gm, val) in &c1 {
+            assert!((gm - v1(a)).abs() < 1e-9, "{a}: {gm} vs {}", v1(a));
+            assert!((val - 0.01).abs() < 1e-9);
+        }
+        let ((a, gm), crossed) = intersection(&c1, &c2).unwrap();
+        assert!(crossed);
+        assert!(
+            (a - 1.8).abs() < 1e-9 && (gm + 5.58).abs() < 1e-9,
+            "{a} {gm}"
+        );
+    }
+
+    #[test]
+    fn failed_points_are_nan_and_counted() {
+        let ax = Axis::new(0.0, 1.0, 3);
+        let g = evaluate(
+            &ax,
+            &ax,
+            vec!["f".into()],
+            |a, _| if a > 0.9 { Err("boom") } else { Ok(vec![a]) },
+            &|| {},
+        )
+        .unwrap();
+        assert_eq!(g.failures, 3);
+        assert!(g.maps[0][0][2].is_nan());
+        let all = evaluate(
+            &ax,
+            &ax,
+            vec!["f".into()],
+            |_, _| Err::<Vec<f64>, _>("boom"),
+            &|| {},
+        );
+        assert!(matches!(all, Err(ScanError::AllFailed(_))));
+    }
+}
