@@ -1,10 +1,336 @@
-//! `granfit synth`: synthetic experiments (being written).
+//! `granfit synth`: synthetic experiments (manifest + traces CSV + truth file) for one scene,
+//! or the paper's whole programme with `--paper`. The model is in [`granfit::synth`].
 
-use super::{input_error, Failure};
+use super::{failure, input_error, same_file, Failure};
+use granfit::experiment::load_manifest;
+use granfit::material::{Material, PAPER_RADIUS_MM};
+use granfit::synth::{
+    paper_programme, synthesize, write, OutputPaths, SynthError, SynthSettings, SynthSpec,
+    PAPER_BEADS, PAPER_SENSORS,
+};
+use granfit::Params;
+use std::path::PathBuf;
+
+const SINGLE: [&str; 10] = [
+    "scene",
+    "material",
+    "beads",
+    "radius_mm",
+    "no_wall",
+    "velocity",
+    "alpha",
+    "gamma",
+    "sensors",
+    "name",
+];
 
 #[derive(clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// Output folder (created if missing). Writes NAME.toml, NAME.csv and NAME.truth.json.
+    out_dir: PathBuf,
+    /// Make the paper's programme instead of one experiment: steel, PTFE and brass, ten each at
+    /// 1.77, 1.77, 1.55, 1.55, 1.40, 1.40, 1.04, 1.04, 0.79, 0.79 m/s, 70 beads, a wall, sensors
+    /// 9,16,24,31,40,50,56,63, at Table I's (α, γ); named steel-01 … brass-10, each seeded from
+    /// --seed and its name.
+    #[arg(long, conflicts_with_all = SINGLE)]
+    paper: bool,
+    /// Take the chain (material, beads, radius, wall, impact velocity) from this manifest
+    /// (default: none; give --material instead). Its traces are ignored.
+    #[arg(long, conflicts_with_all = ["material", "beads", "radius_mm", "no_wall"])]
+    scene: Option<PathBuf>,
+    /// Material preset: steel | ptfe | brass (required without --paper or --scene).
+    #[arg(long, required_unless_present_any = ["paper", "scene"])]
+    material: Option<String>,
+    /// Chain length N, the striker not counted (default 70).
+    #[arg(long)]
+    beads: Option<usize>,
+    /// Bead radius in mm (default 2.38).
+    #[arg(long, allow_hyphen_values = true)]
+    radius_mm: Option<f64>,
+    /// No rigid wall after bead N (default: a wall).
+    #[arg(long)]
+    no_wall: bool,
+    /// Impact velocity in m/s (required without --paper; default with --scene: the manifest's).
+    #[arg(long, allow_hyphen_values = true, required_unless_present_any = ["paper", "scene"])]
+    velocity: Option<f64>,
+    /// Dissipation exponent α > 0 (required without --paper).
+    #[arg(long, allow_hyphen_values = true, required_unless_present = "paper")]
+    alpha: Option<f64>,
+    /// Dissipation prefactor γ, mm/ms² per (mm/ms)^α; < 0 dissipates (required without --paper).
+    #[arg(long, allow_hyphen_values = true, required_unless_present = "paper")]
+    gamma: Option<f64>,
+    /// Sensor beads, comma separated (default 9,16,24,31,40,50,56,63).
+    #[arg(long, value_delimiter = ',')]
+    sensors: Option<Vec<usize>>,
+    /// Experiment name, the files' stem (default: the material and the velocity, e.g.
+    /// steel-1p77).
+    #[arg(long)]
+    name: Option<String>,
+    /// Sampling interval in µs (default 0.2).
+    #[arg(
+        long,
+        default_value_t = 0.2,
+        hide_default_value = true,
+        allow_hyphen_values = true
+    )]
+    step_us: f64,
+    /// Last recorded time in µs (default: the farthest sensor's pulse peak + 100 µs).
+    #[arg(long, allow_hyphen_values = true)]
+    record_us: Option<f64>,
+    /// White-noise σ as a fraction of the largest clean peak over all sensors (default 0.01).
+    #[arg(
+        long,
+        default_value_t = 0.01,
+        hide_default_value = true,
+        allow_hyphen_values = true
+    )]
+    noise: f64,
+    /// Per-sensor gain error: each trace is multiplied by a draw of N(1, gain_sd) (default 0).
+    #[arg(
+        long,
+        default_value_t = 0.0,
+        hide_default_value = true,
+        allow_hyphen_values = true
+    )]
+    gain_sd: f64,
+    /// Baseline offset added to every sensor, N (default 0).
+    #[arg(
+        long,
+        default_value_t = 0.0,
+        hide_default_value = true,
+        allow_hyphen_values = true
+    )]
+    baseline_n: f64,
+    /// Per-sensor spread of the baseline: offsets drawn from N(baseline_n, baseline_sd_n), N
+    /// (default 0).
+    #[arg(
+        long,
+        default_value_t = 0.0,
+        hide_default_value = true,
+        allow_hyphen_values = true
+    )]
+    baseline_sd_n: f64,
+    /// Trigger-time offset in µs: the true time of the file's t = 0, so t_true = time_us +
+    /// offset; a positive offset shows every pulse that much earlier (default 0).
+    #[arg(
+        long,
+        default_value_t = 0.0,
+        hide_default_value = true,
+        allow_hyphen_values = true
+    )]
+    trigger_offset_us: f64,
+    /// Forces are rounded to a multiple of this, N; 0 keeps full precision (default 1e-4).
+    #[arg(
+        long,
+        default_value_t = 1e-4,
+        hide_default_value = true,
+        allow_hyphen_values = true
+    )]
+    resolution_n: f64,
+    /// Relative tolerance of the clean simulation (default 1e-10).
+    #[arg(
+        long,
+        default_value_t = 1e-10,
+        hide_default_value = true,
+        allow_hyphen_values = true
+    )]
+    rtol: f64,
+    /// Random seed; with --paper the base from which each experiment's seed is derived by name
+    /// (default 1).
+    #[arg(long, default_value_t = 1, hide_default_value = true)]
+    seed: u64,
+    /// Overwrite existing output files (default: refuse, before writing anything).
+    #[arg(long)]
+    force: bool,
+}
 
-pub fn run(_a: Args) -> Result<(), Failure> {
-    Err(input_error("granfit synth is not implemented yet"))
+/// The command-line flag of a [`SynthSettings`] / [`SynthSpec`] field.
+fn flag(field: &str) -> String {
+    match field {
+        "noise_frac" => "--noise".to_string(),
+        f => format!("--{}", f.replace('_', "-")),
+    }
+}
+
+/// A library error as a CLI failure: bad values (exit 2) name the flag.
+fn synth_failure(e: SynthError, context: &str) -> Failure {
+    match e {
+        SynthError::Invalid {
+            field,
+            value,
+            expected,
+        } => input_error(format!(
+            "{context}{} {value} is not allowed (expected {expected})",
+            flag(field)
+        )),
+        e @ (SynthError::Exists(_) | SynthError::EmptyRecord { .. }) => {
+            input_error(format!("{context}{e}"))
+        }
+        SynthError::Sim(e @ granfit::simulate::SimError::Scene(_)) => {
+            input_error(format!("{context}{e}"))
+        }
+        SynthError::Sim(e @ granfit::simulate::SimError::Params(_)) => {
+            input_error(format!("{context}{e}"))
+        }
+        e => failure(format!("{context}{e}")),
+    }
+}
+
+pub fn run(a: Args) -> Result<(), Failure> {
+    let settings = SynthSettings {
+        step_us: a.step_us,
+        record_us: a.record_us,
+        noise_frac: a.noise,
+        gain_sd: a.gain_sd,
+        baseline_n: a.baseline_n,
+        baseline_sd_n: a.baseline_sd_n,
+        trigger_offset_us: a.trigger_offset_us,
+        resolution_n: a.resolution_n,
+        rtol: a.rtol,
+        seed: a.seed,
+    };
+    settings.validate().map_err(|e| synth_failure(e, ""))?;
+    let mut inputs: Vec<PathBuf> = Vec::new();
+    let jobs: Vec<(SynthSpec, Params, SynthSettings)> = if a.paper {
+        paper_programme(a.seed)
+            .into_iter()
+            .map(|p| {
+                let s = SynthSettings {
+                    seed: p.seed,
+                    ..settings
+                };
+                (p.spec, p.params, s)
+            })
+            .collect()
+    } else {
+        let (spec, input) = single_spec(&a)?;
+        inputs.extend(input);
+        let params = Params::new(a.alpha.unwrap_or(f64::NAN), a.gamma.unwrap_or(f64::NAN));
+        params.validate().map_err(|e| {
+            input_error(format!(
+                "--alpha {} --gamma {}: {e}",
+                params.alpha, params.gamma
+            ))
+        })?;
+        spec.validate().map_err(|e| synth_failure(e, ""))?;
+        vec![(spec, params, settings)]
+    };
+
+    // Check every output before writing any.
+    for (spec, _, _) in &jobs {
+        let paths = OutputPaths::new(&a.out_dir, &spec.name);
+        for p in paths.all() {
+            if inputs.iter().any(|i| same_file(i, p)) {
+                return Err(input_error(format!(
+                    "{} is an input (--scene); granfit never overwrites its inputs",
+                    p.display()
+                )));
+            }
+        }
+        if !a.force {
+            if let Some(p) = paths.existing() {
+                return Err(input_error(format!(
+                    "{} exists; refusing to overwrite it (use --force)",
+                    p.display()
+                )));
+            }
+        }
+    }
+
+    for (spec, params, s) in &jobs {
+        let context = format!("{}: ", spec.name);
+        let (exp, truth) = synthesize(spec, *params, s).map_err(|e| synth_failure(e, &context))?;
+        let paths =
+            write(&a.out_dir, &exp, &truth, a.force).map_err(|e| synth_failure(e, &context))?;
+        println!(
+            "{}: {} samples to {} µs, {} sensors, σ = {:.4} N ({}% of {:.3} N), seed {}",
+            paths.manifest.display(),
+            truth.samples,
+            truth.record_us,
+            truth.sensors.len(),
+            truth.noise_sigma_n,
+            100.0 * s.noise_frac,
+            truth.clean_peak_n,
+            truth.seed
+        );
+    }
+    Ok(())
+}
+
+/// The spec of a single experiment from the flags; also the input file, if any.
+fn single_spec(a: &Args) -> Result<(SynthSpec, Option<PathBuf>), Failure> {
+    let sensors = a.sensors.clone().unwrap_or_else(|| PAPER_SENSORS.to_vec());
+    let (mut spec, input) = match &a.scene {
+        Some(path) => {
+            let exp = load_manifest(path).map_err(|e| input_error(e.to_string()))?;
+            let spec = SynthSpec::from_experiment(&exp, "", sensors);
+            (spec, Some(path.clone()))
+        }
+        None => {
+            let name = a.material.as_deref().unwrap_or("");
+            let material = Material::preset(name)
+                .map_err(|e| input_error(format!("--material {name}: {e}")))?;
+            let spec = SynthSpec {
+                name: String::new(),
+                material,
+                beads: a.beads.unwrap_or(PAPER_BEADS),
+                radius_mm: a.radius_mm.unwrap_or(PAPER_RADIUS_MM),
+                wall: !a.no_wall,
+                impact_velocity_m_s: f64::NAN,
+                sensors,
+            };
+            (spec, None)
+        }
+    };
+    if let Some(v) = a.velocity {
+        spec.impact_velocity_m_s = v;
+    }
+    let v = spec.impact_velocity_m_s;
+    if !(v.is_finite() && v > 0.0) {
+        return Err(input_error(format!(
+            "--velocity {v} is not physical (expected a finite speed > 0 m/s)"
+        )));
+    }
+    if let Some(r) = a.radius_mm {
+        if !(r.is_finite() && r > 0.0) {
+            return Err(input_error(format!(
+                "--radius-mm {r} is not physical (expected a finite radius > 0 mm)"
+            )));
+        }
+    }
+    if spec.beads == 0 {
+        return Err(input_error(
+            "--beads 0 is not allowed (expected at least 1 bead)",
+        ));
+    }
+    spec.name = match &a.name {
+        Some(n) => n.clone(),
+        None => default_name(&spec),
+    };
+    Ok((spec, input))
+}
+
+/// `<material>-<velocity with '.' as 'p'>`, e.g. `steel-1p77`.
+fn default_name(spec: &SynthSpec) -> String {
+    let material: String = spec
+        .material
+        .name
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    let material = if material.is_empty() {
+        "synth".to_string()
+    } else {
+        material
+    };
+    format!(
+        "{material}-{}",
+        spec.impact_velocity_m_s.to_string().replace('.', "p")
+    )
 }
