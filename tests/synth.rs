@@ -16,12 +16,28 @@ const STEEL: Params = Params {
     gamma: -5.58,
 };
 
-/// A fresh, empty folder under the system's temporary folder.
-fn tmp(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("granfit-synth-{}-{tag}", std::process::id()));
+/// A fresh, empty folder under cargo's temporary folder for tests, removed when dropped.
+struct Tmp(PathBuf);
+
+impl std::ops::Deref for Tmp {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for Tmp {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn tmp(tag: &str) -> Tmp {
+    let d =
+        Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("synth-{}-{tag}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
-    d
+    Tmp(d)
 }
 
 fn bundled() -> PathBuf {
@@ -126,15 +142,17 @@ fn realistic() -> SynthSettings {
 fn same_seed_same_bytes_other_seed_other_noise() {
     let spec = SynthSpec::paper("steel-x", Material::steel(), 1.55);
     let s = realistic();
-    let (a, ta) = make(&tmp("det-a"), &spec, STEEL, &s);
-    let (b, tb) = make(&tmp("det-b"), &spec, STEEL, &s);
+    let (det_a, det_b) = (tmp("det-a"), tmp("det-b"));
+    let (a, ta) = make(&det_a, &spec, STEEL, &s);
+    let (b, tb) = make(&det_b, &spec, STEEL, &s);
     for (pa, pb) in a.all().into_iter().zip(b.all()) {
         assert_eq!(bytes(pa), bytes(pb), "{} differs", pa.display());
     }
     assert_eq!(ta, tb);
 
     let other = SynthSettings { seed: 8, ..s };
-    let (c, tc) = make(&tmp("det-c"), &spec, STEEL, &other);
+    let det_c = tmp("det-c");
+    let (c, tc) = make(&det_c, &spec, STEEL, &other);
     assert_ne!(bytes(&a.traces), bytes(&c.traces));
     assert_eq!(bytes(&a.manifest), bytes(&c.manifest));
     assert_eq!(tc.samples, ta.samples);
@@ -156,7 +174,8 @@ fn same_seed_same_bytes_other_seed_other_noise() {
         baseline_sd_n: 0.0,
         ..s
     };
-    let (d, _) = make(&tmp("det-d"), &spec, STEEL, &plain);
+    let det_d = tmp("det-d");
+    let (d, _) = make(&det_d, &spec, STEEL, &plain);
     let rd = residuals(&d.manifest);
     for (x, y) in ra.offset.iter().zip(&rd.offset) {
         let (mx, my) = (mean(x), mean(y));
