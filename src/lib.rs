@@ -7,6 +7,7 @@
 //! speeds in m/s); files carry time in µs.
 
 pub mod experiment;
+pub mod figures;
 pub mod fit;
 pub mod integrator;
 pub mod material;

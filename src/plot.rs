@@ -28,6 +28,8 @@ pub enum Style {
     Line,
     Dashed,
     Points,
+    /// Small dots, for dense sampled recordings.
+    Dots,
     /// Points with symmetric vertical error bars (the `Vec` holds the half-widths).
     ErrorBars(Vec<f64>),
     /// A shaded band between `points` (lower) and the given upper values.
@@ -70,6 +72,17 @@ pub struct Figure {
     pub log_x: bool,
     pub log_y: bool,
     pub series: Vec<Series>,
+    /// Where the legend goes (default upper right).
+    pub legend: Legend,
+}
+
+/// Legend placement.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Legend {
+    #[default]
+    UpperRight,
+    UpperLeft,
+    LowerRight,
 }
 
 /// A grid of values `z[i][j]` at (`x[j]`, `y[i]`) with overlaid curves and markers.
@@ -178,11 +191,9 @@ fn range(values: impl Iterator<Item = f64>, log: bool) -> Option<(f64, f64)> {
 impl Figure {
     /// Writes the figure to `path` (.svg or .png).
     pub fn save(&self, path: &Path) -> Result<(), PlotError> {
-        let xs = self
-            .series
-            .iter()
-            .flat_map(|s| s.points.iter().map(|p| p.0));
-        let ys = self.series.iter().flat_map(|s| {
+        let fig = self.to_linear();
+        let xs = fig.series.iter().flat_map(|s| s.points.iter().map(|p| p.0));
+        let ys = fig.series.iter().flat_map(|s| {
             let extra: Vec<f64> = match &s.style {
                 Style::ErrorBars(e) => s
                     .points
@@ -199,9 +210,52 @@ impl Figure {
             path: path.display().to_string(),
             what: "no finite data".into(),
         };
-        let xr = range(xs, self.log_x).ok_or_else(empty)?;
-        let yr = range(ys, self.log_y).ok_or_else(empty)?;
-        with_backend(path, |r| self.draw(r, xr, yr), |r| self.draw(r, xr, yr))
+        let xr = range(xs, false).ok_or_else(empty)?;
+        let yr = range(ys, false).ok_or_else(empty)?;
+        with_backend(path, |r| fig.draw(r, xr, yr), |r| fig.draw(r, xr, yr))
+    }
+
+    /// The figure with logarithmic axes mapped to log10 (drawn on linear axes whose tick
+    /// labels read 10^v: plotters' own log axes label nothing on a range under a decade).
+    /// Non-positive values on a log axis are dropped.
+    fn to_linear(&self) -> Figure {
+        let lx = |x: f64| if self.log_x { x.log10() } else { x };
+        let ly = |y: f64| if self.log_y { y.log10() } else { y };
+        let ok = |p: &(f64, f64)| (!self.log_x || p.0 > 0.0) && (!self.log_y || p.1 > 0.0);
+        let series = self
+            .series
+            .iter()
+            .map(|s| {
+                let keep: Vec<usize> = (0..s.points.len()).filter(|&i| ok(&s.points[i])).collect();
+                let points = keep
+                    .iter()
+                    .map(|&i| (lx(s.points[i].0), ly(s.points[i].1)))
+                    .collect();
+                let style = match &s.style {
+                    Style::ErrorBars(e) if self.log_y => Style::ErrorBars(
+                        keep.iter()
+                            .map(|&i| e[i] / (s.points[i].1 * std::f64::consts::LN_10))
+                            .collect(),
+                    ),
+                    Style::ErrorBars(e) => Style::ErrorBars(keep.iter().map(|&i| e[i]).collect()),
+                    Style::Band(up) => Style::Band(
+                        keep.iter()
+                            .map(|&i| ly(up[i].max(f64::MIN_POSITIVE)))
+                            .collect(),
+                    ),
+                    other => other.clone(),
+                };
+                Series {
+                    points,
+                    style,
+                    ..s.clone()
+                }
+            })
+            .collect();
+        Figure {
+            series,
+            ..self.clone()
+        }
     }
 
     fn draw<DB: DrawingBackend>(
@@ -210,79 +264,81 @@ impl Figure {
         xr: (f64, f64),
         yr: (f64, f64),
     ) -> Result<(), String> {
-        let mut b = ChartBuilder::on(root);
-        b.caption(&self.title, ("sans-serif", 24))
+        let mut chart = ChartBuilder::on(root)
+            .caption(&self.title, ("sans-serif", 24))
             .margin(16)
             .x_label_area_size(50)
-            .y_label_area_size(70);
-        // Four axis combinations share one body.
-        macro_rules! body {
-            ($chart:expr) => {{
-                let mut chart = $chart.map_err(|e| e.to_string())?;
-                chart
-                    .configure_mesh()
-                    .x_desc(&self.x_label)
-                    .y_desc(&self.y_label)
-                    .label_style(("sans-serif", 16))
-                    .axis_desc_style(("sans-serif", 18))
-                    .draw()
-                    .map_err(|e| e.to_string())?;
-                for s in &self.series {
-                    let c = color(s.color);
-                    let pts = s.points.clone();
-                    let anno = match &s.style {
-                        Style::Line => chart.draw_series(LineSeries::new(pts, c.stroke_width(2))),
-                        Style::Dashed => chart.draw_series(DashedLineSeries::new(
-                            pts,
-                            8,
-                            5,
-                            c.stroke_width(2).into(),
-                        )),
-                        Style::Points => chart
-                            .draw_series(pts.into_iter().map(|p| Circle::new(p, 4, c.filled()))),
-                        Style::ErrorBars(e) => {
-                            chart.draw_series(pts.iter().zip(e).map(|(&(x, y), &e)| {
-                                ErrorBar::new_vertical(x, y - e, y, y + e, c.filled(), 8)
-                            }))
-                        }
-                        Style::Band(up) => {
-                            let mut poly: Vec<(f64, f64)> = pts.clone();
-                            poly.extend(pts.iter().zip(up).rev().map(|(p, u)| (p.0, *u)));
-                            chart.draw_series(std::iter::once(Polygon::new(
-                                poly,
-                                c.mix(0.25).filled(),
-                            )))
-                        }
-                    }
-                    .map_err(|e| e.to_string())?;
-                    if !s.label.is_empty() {
-                        let lc = c;
-                        anno.label(&s.label).legend(move |(x, y)| {
-                            PathElement::new(vec![(x, y), (x + 20, y)], lc.stroke_width(3))
-                        });
-                    }
+            .y_label_area_size(70)
+            .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
+            .map_err(|e| e.to_string())?;
+        chart
+            .configure_mesh()
+            .x_desc(&self.x_label)
+            .y_desc(&self.y_label)
+            .x_label_formatter(&|v| tick(*v, self.log_x))
+            .y_label_formatter(&|v| tick(*v, self.log_y))
+            .label_style(("sans-serif", 16))
+            .axis_desc_style(("sans-serif", 18))
+            .draw()
+            .map_err(|e| e.to_string())?;
+        for s in &self.series {
+            let c = color(s.color);
+            let pts = s.points.clone();
+            let anno = match &s.style {
+                Style::Line => chart.draw_series(LineSeries::new(pts, c.stroke_width(2))),
+                Style::Dashed => {
+                    chart.draw_series(DashedLineSeries::new(pts, 8, 5, c.stroke_width(2).into()))
                 }
-                if self.series.iter().any(|s| !s.label.is_empty()) {
-                    chart
-                        .configure_series_labels()
-                        .label_font(("sans-serif", 16))
-                        .background_style(WHITE.mix(0.85))
-                        .border_style(BLACK)
-                        .position(SeriesLabelPosition::UpperRight)
-                        .draw()
-                        .map_err(|e| e.to_string())?;
+                Style::Points => {
+                    chart.draw_series(pts.into_iter().map(|p| Circle::new(p, 4, c.filled())))
                 }
-            }};
+                Style::Dots => chart.draw_series(
+                    pts.into_iter()
+                        .map(|p| Circle::new(p, 1, c.mix(0.6).filled())),
+                ),
+                Style::ErrorBars(e) => chart.draw_series(pts.iter().zip(e).map(|(&(x, y), &e)| {
+                    ErrorBar::new_vertical(x, y - e, y, y + e, c.filled(), 8)
+                })),
+                Style::Band(up) => {
+                    let mut poly: Vec<(f64, f64)> = pts.clone();
+                    poly.extend(pts.iter().zip(up).rev().map(|(p, u)| (p.0, *u)));
+                    chart.draw_series(std::iter::once(Polygon::new(poly, c.mix(0.25).filled())))
+                }
+            }
+            .map_err(|e| e.to_string())?;
+            if !s.label.is_empty() {
+                let lc = c;
+                anno.label(&s.label).legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], lc.stroke_width(3))
+                });
+            }
         }
-        let (x, y) = (xr.0..xr.1, yr.0..yr.1);
-        match (self.log_x, self.log_y) {
-            (false, false) => body!(b.build_cartesian_2d(x, y)),
-            (true, false) => body!(b.build_cartesian_2d(x.log_scale(), y)),
-            (false, true) => body!(b.build_cartesian_2d(x, y.log_scale())),
-            (true, true) => body!(b.build_cartesian_2d(x.log_scale(), y.log_scale())),
+        if self.series.iter().any(|s| !s.label.is_empty()) {
+            chart
+                .configure_series_labels()
+                .label_font(("sans-serif", 16))
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .position(match self.legend {
+                    Legend::UpperRight => SeriesLabelPosition::UpperRight,
+                    Legend::UpperLeft => SeriesLabelPosition::UpperLeft,
+                    Legend::LowerRight => SeriesLabelPosition::LowerRight,
+                })
+                .draw()
+                .map_err(|e| e.to_string())?;
         }
         Ok(())
     }
+}
+
+/// A tick label: the value, or 10^v on a log axis, to 3 significant figures.
+fn tick(v: f64, log: bool) -> String {
+    let x = if log { 10f64.powf(v) } else { v };
+    if x == 0.0 {
+        return "0".into();
+    }
+    let digits = (2 - x.abs().log10().floor() as i32).max(0) as usize;
+    format!("{x:.digits$}")
 }
 
 /// Viridis-like colour ramp for t in [0, 1].

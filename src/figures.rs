@@ -1,0 +1,383 @@
+//! The paper's validation figures, built from an experiment and (fitted) parameters.
+//!
+//! - [`peak_profile`]: F_m(n) along the chain, recording against the model with a ±1 sd band
+//!   (the paper's Fig. 2c);
+//! - [`velocity_vs_force`]: pulse velocity between successive sensors against F_m, log–log,
+//!   with the fitted slope and the 1/6 line (Fig. 2d);
+//! - [`traces_vs_models`]: force against time at one sensor, the recording against
+//!   simulations for several (α, γ) (Figs. 3 and 4);
+//! - [`residuals`]: recording minus model at every sensor.
+//!
+//! Recorded peaks and their times come from the objective's unbiased estimator
+//! ([`crate::objective::find_pulse`]); the error bar of a recorded peak is the noise σ (from the
+//! samples before the first pulse) propagated through the estimator's weights.
+
+use crate::experiment::{Experiment, Traces};
+use crate::model::Params;
+use crate::objective::{find_pulse, PeakRule, Pulse};
+use crate::plot::{Figure, Legend, Series, Style};
+use crate::simulate::{Request, SimError, SimSettings, Simulator};
+
+/// Why a figure could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum FigureError {
+    #[error("{name}: the experiment has no recordings")]
+    NoTraces { name: String },
+    #[error("{name}: sensor bead {bead} is not recorded")]
+    NoSensor { name: String, bead: usize },
+    #[error("{name}, bead {bead}: {message}")]
+    Pulse {
+        name: String,
+        bead: usize,
+        message: String,
+    },
+    #[error("{name}: {source}")]
+    Simulation {
+        name: String,
+        #[source]
+        source: SimError,
+    },
+}
+
+fn traces(exp: &Experiment) -> Result<&Traces, FigureError> {
+    exp.traces.as_ref().ok_or_else(|| FigureError::NoTraces {
+        name: exp.name.clone(),
+    })
+}
+
+/// The first pulse of every recorded sensor.
+pub fn recorded_pulses(
+    exp: &Experiment,
+    rule: &PeakRule,
+) -> Result<Vec<(usize, Pulse)>, FigureError> {
+    let tr = traces(exp)?;
+    tr.iter()
+        .map(|(bead, col)| {
+            find_pulse(&tr.time_us, col, rule)
+                .map(|p| (bead, p))
+                .map_err(|message| FigureError::Pulse {
+                    name: exp.name.clone(),
+                    bead,
+                    message,
+                })
+        })
+        .collect()
+}
+
+/// Noise σ (N) of a recording: the standard deviation of the samples before the first pulse
+/// rises (the first half of the samples up to its half-rise point), pooled over sensors.
+pub fn noise_sigma(exp: &Experiment, pulses: &[(usize, Pulse)]) -> Result<f64, FigureError> {
+    let tr = traces(exp)?;
+    let (mut s, mut s2, mut n) = (0.0, 0.0, 0usize);
+    for (bead, p) in pulses {
+        let col = tr.column(*bead).unwrap_or(&[]);
+        let t_quiet = p.peak.time_us - 3.0 * p.rise_time_us;
+        let mut local = Vec::new();
+        for (t, &y) in tr.time_us.iter().zip(col) {
+            if *t < t_quiet {
+                local.push(y);
+            }
+        }
+        if local.len() >= 10 {
+            let m = local.iter().sum::<f64>() / local.len() as f64;
+            for y in local {
+                s += y - m;
+                s2 += (y - m).powi(2);
+                n += 1;
+            }
+        }
+    }
+    Ok(if n > 1 {
+        ((s2 - s * s / n as f64) / (n - 1) as f64).max(0.0).sqrt()
+    } else {
+        0.0
+    })
+}
+
+/// ±1 sd points of a 2 × 2 covariance: θ̂ ± √λ_k e_k along its principal axes.
+pub fn sd_points(best: Params, cov: [[f64; 2]; 2]) -> Vec<Params> {
+    let m = nalgebra::Matrix2::new(cov[0][0], cov[0][1], cov[1][0], cov[1][1]);
+    let eig = m.symmetric_eigen();
+    let mut out = Vec::new();
+    for k in 0..2 {
+        let l = eig.eigenvalues[k].max(0.0).sqrt();
+        let e = eig.eigenvectors.column(k);
+        for sign in [-1.0, 1.0] {
+            out.push(Params::new(
+                best.alpha + sign * l * e[0],
+                best.gamma + sign * l * e[1],
+            ));
+        }
+    }
+    out
+}
+
+fn simulator(exp: &Experiment) -> Result<Simulator, FigureError> {
+    let settings = SimSettings {
+        rtol: 1e-7,
+        ..Default::default()
+    };
+    Simulator::new(&exp.scene(), settings).map_err(|source| FigureError::Simulation {
+        name: exp.name.clone(),
+        source,
+    })
+}
+
+/// Peak force of every bead 1..=N over the recording's time span.
+fn model_peaks(
+    exp: &Experiment,
+    sim: &mut Simulator,
+    p: Params,
+) -> Result<Vec<(f64, f64)>, FigureError> {
+    let tr = traces(exp)?;
+    let until = tr.time_us.last().copied().unwrap_or(0.0);
+    let req = Request::grid((1..=exp.beads).collect(), until, 0.2, false);
+    let out = sim.run(p, &req).map_err(|source| FigureError::Simulation {
+        name: exp.name.clone(),
+        source,
+    })?;
+    Ok((0..exp.beads)
+        .map(|j| ((j + 1) as f64, out.force.column(j).max()))
+        .collect())
+}
+
+/// F_m(n) along the chain (Fig. 2c): the recorded peaks with error bars, the model at `best`,
+/// and the band spanned by the models at the ±1 sd points of `cov` (if given).
+pub fn peak_profile(
+    exp: &Experiment,
+    best: Params,
+    cov: Option<[[f64; 2]; 2]>,
+) -> Result<Figure, FigureError> {
+    let rule = PeakRule::default();
+    let pulses = recorded_pulses(exp, &rule)?;
+    let sigma = noise_sigma(exp, &pulses)?;
+    let mut sim = simulator(exp)?;
+    let fit = model_peaks(exp, &mut sim, best)?;
+    let mut series = Vec::new();
+    if let Some(cov) = cov {
+        let mut lo: Vec<f64> = fit.iter().map(|p| p.1).collect();
+        let mut hi = lo.clone();
+        for q in sd_points(best, cov) {
+            for (k, (_, f)) in model_peaks(exp, &mut sim, q)?.into_iter().enumerate() {
+                lo[k] = lo[k].min(f);
+                hi[k] = hi[k].max(f);
+            }
+        }
+        let pts = fit.iter().zip(&lo).map(|(p, l)| (p.0, *l)).collect();
+        series.push(Series::new("model ± 1 sd", pts, Style::Band(hi), 0));
+    }
+    series.push(Series::new(
+        format!("model (α, γ) = ({:.3}, {:.3})", best.alpha, best.gamma),
+        fit,
+        Style::Line,
+        0,
+    ));
+    let bars = pulses
+        .iter()
+        .map(|(_, p)| sigma * p.peak.weights.iter().map(|w| w * w).sum::<f64>().sqrt())
+        .collect();
+    let pts = pulses
+        .iter()
+        .map(|(b, p)| (*b as f64, p.peak.value))
+        .collect();
+    series.push(Series::new(
+        "recording (peak ± 1 sd)",
+        pts,
+        Style::ErrorBars(bars),
+        1,
+    ));
+    Ok(Figure {
+        title: format!(
+            "{}: force maxima along the chain (v_imp = {} m/s)",
+            exp.name, exp.impact_velocity_m_s
+        ),
+        x_label: "bead n".into(),
+        y_label: "peak force F_m (N)".into(),
+        series,
+        ..Default::default()
+    })
+}
+
+/// Pulse velocity between successive sensors (m/s) against the mean of their peak forces (N),
+/// and the least-squares slope of log V against log F_m.
+pub fn pulse_velocities(exp: &Experiment) -> Result<(Vec<(f64, f64)>, Option<f64>), FigureError> {
+    let pulses = recorded_pulses(exp, &PeakRule::default())?;
+    let two_r = 2.0 * exp.radius_mm;
+    let mut pts = Vec::new();
+    for w in pulses.windows(2) {
+        let ((b0, p0), (b1, p1)) = (&w[0], &w[1]);
+        let dt = p1.peak.time_us - p0.peak.time_us;
+        if dt > 0.0 && b1 > b0 {
+            let v = (b1 - b0) as f64 * two_r / dt * 1e3; // mm/µs → m/s
+            pts.push((0.5 * (p0.peak.value + p1.peak.value), v));
+        }
+    }
+    let logs: Vec<(f64, f64)> = pts
+        .iter()
+        .filter(|p| p.0 > 0.0 && p.1 > 0.0)
+        .map(|p| (p.0.ln(), p.1.ln()))
+        .collect();
+    let slope = if logs.len() >= 2 {
+        let n = logs.len() as f64;
+        let mx = logs.iter().map(|p| p.0).sum::<f64>() / n;
+        let my = logs.iter().map(|p| p.1).sum::<f64>() / n;
+        let sxx: f64 = logs.iter().map(|p| (p.0 - mx).powi(2)).sum();
+        let sxy: f64 = logs.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+        (sxx > 0.0).then(|| sxy / sxx)
+    } else {
+        None
+    };
+    Ok((pts, slope))
+}
+
+/// Velocity against force, log–log (Fig. 2d), with the fitted power law and the 1/6 line.
+pub fn velocity_vs_force(exp: &Experiment) -> Result<Figure, FigureError> {
+    let (pts, slope) = pulse_velocities(exp)?;
+    let n = pts.len().max(1) as f64;
+    let mx = pts.iter().map(|p| p.0.ln()).sum::<f64>() / n;
+    let my = pts.iter().map(|p| p.1.ln()).sum::<f64>() / n;
+    let (fmin, fmax) = pts.iter().fold((f64::INFINITY, 0.0f64), |(a, b), p| {
+        (a.min(p.0), b.max(p.0))
+    });
+    let line = |s: f64| {
+        vec![
+            (fmin, (my + s * (fmin.ln() - mx)).exp()),
+            (fmax, (my + s * (fmax.ln() - mx)).exp()),
+        ]
+    };
+    let mut series = vec![Series::new(
+        "recording (successive sensors)",
+        pts.clone(),
+        Style::Points,
+        1,
+    )];
+    if let Some(s) = slope {
+        series.push(Series::new(
+            format!("fit: V ∝ F_m^{s:.3}"),
+            line(s),
+            Style::Line,
+            0,
+        ));
+    }
+    series.push(Series::new("slope 1/6", line(1.0 / 6.0), Style::Dashed, 7));
+    Ok(Figure {
+        title: format!("{}: pulse velocity against force", exp.name),
+        x_label: "peak force F_m (N)".into(),
+        y_label: "pulse velocity V (m/s)".into(),
+        log_x: true,
+        log_y: true,
+        series,
+        legend: Legend::LowerRight,
+    })
+}
+
+/// Force against time at sensor `bead` over its pulse: the recording and the model at each of
+/// `models` (Figs. 3, 4; the span covers the pulse and 150 µs after it, where PTFE shows its
+/// secondary pulse).
+pub fn traces_vs_models(
+    exp: &Experiment,
+    bead: usize,
+    models: &[Params],
+) -> Result<Figure, FigureError> {
+    let tr = traces(exp)?;
+    let col = tr.column(bead).ok_or_else(|| FigureError::NoSensor {
+        name: exp.name.clone(),
+        bead,
+    })?;
+    let pulse = find_pulse(&tr.time_us, col, &PeakRule::default()).map_err(|message| {
+        FigureError::Pulse {
+            name: exp.name.clone(),
+            bead,
+            message,
+        }
+    })?;
+    let (t0, t1) = (
+        pulse.peak.time_us - 8.0 * pulse.rise_time_us,
+        pulse.peak.time_us + 8.0 * pulse.rise_time_us + 150.0,
+    );
+    let keep: Vec<usize> = (0..tr.time_us.len())
+        .filter(|&i| tr.time_us[i] >= t0 && tr.time_us[i] <= t1)
+        .collect();
+    let times: Vec<f64> = keep.iter().map(|&i| tr.time_us[i]).collect();
+    let mut series = vec![Series::new(
+        "recording",
+        keep.iter().map(|&i| (tr.time_us[i], col[i])).collect(),
+        Style::Dots,
+        7,
+    )];
+    let mut sim = simulator(exp)?;
+    for (k, p) in models.iter().enumerate() {
+        let req = Request {
+            sensors: vec![bead],
+            times_us: times.clone(),
+            sensitivities: false,
+            contacts: vec![],
+        };
+        let out = sim
+            .run(*p, &req)
+            .map_err(|source| FigureError::Simulation {
+                name: exp.name.clone(),
+                source,
+            })?;
+        let pts = times
+            .iter()
+            .copied()
+            .zip(out.force.column(0).iter().copied())
+            .collect();
+        series.push(Series::new(
+            format!("model (α, γ) = ({:.2}, {:.2})", p.alpha, p.gamma),
+            pts,
+            Style::Line,
+            k,
+        ));
+    }
+    Ok(Figure {
+        title: format!("{}: force at bead {bead}", exp.name),
+        x_label: "time after impact (µs)".into(),
+        y_label: "force (N)".into(),
+        series,
+        ..Default::default()
+    })
+}
+
+/// Recording minus model at `best`, every sensor, over the whole record.
+pub fn residuals(exp: &Experiment, best: Params) -> Result<Figure, FigureError> {
+    let tr = traces(exp)?;
+    let mut sim = simulator(exp)?;
+    let req = Request {
+        sensors: tr.beads.clone(),
+        times_us: tr.time_us.clone(),
+        sensitivities: false,
+        contacts: vec![],
+    };
+    let out = sim
+        .run(best, &req)
+        .map_err(|source| FigureError::Simulation {
+            name: exp.name.clone(),
+            source,
+        })?;
+    let series = tr
+        .iter()
+        .enumerate()
+        .map(|(j, (bead, col))| {
+            let pts = tr
+                .time_us
+                .iter()
+                .zip(col)
+                .zip(out.force.column(j).iter())
+                .map(|((t, y), f)| (*t, y - f))
+                .collect();
+            Series::new(format!("bead {bead}"), pts, Style::Line, j)
+        })
+        .collect();
+    Ok(Figure {
+        title: format!(
+            "{}: residuals at (α, γ) = ({:.3}, {:.3})",
+            exp.name, best.alpha, best.gamma
+        ),
+        x_label: "time after impact (µs)".into(),
+        y_label: "recording − model (N)".into(),
+        series,
+        ..Default::default()
+    })
+}

@@ -1,0 +1,105 @@
+//! The validation figures on the bundled (synthetic) data: what they show is checked, not only
+//! that they render.
+
+use granfit::experiment::load_manifest;
+use granfit::figures::*;
+use granfit::plot::Style;
+use granfit::synth::Truth;
+use std::path::{Path, PathBuf};
+
+fn manifest(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("data/paper")
+        .join(format!("{name}.toml"))
+}
+
+fn out(name: &str) -> PathBuf {
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join("figures");
+    std::fs::create_dir_all(&d).unwrap();
+    d.join(name)
+}
+
+/// Fig. 2d: log V against log F_m from the recorded arrival times has a slope near the
+/// solitary wave's 1/6 (the paper measures 0.17). The pulses decay, so they are not exact
+/// solitary waves; 0.015 allows for that and for the peak-time noise.
+#[test]
+fn velocity_slope_is_near_one_sixth() {
+    for k in 1..=10 {
+        let exp = load_manifest(&manifest(&format!("steel-{k:02}"))).unwrap();
+        let (pts, slope) = pulse_velocities(&exp).unwrap();
+        assert_eq!(pts.len(), 7);
+        let s = slope.unwrap();
+        assert!((s - 1.0 / 6.0).abs() < 0.015, "steel-{k:02}: slope {s}");
+    }
+}
+
+/// Fig. 2c: at the true parameters, every recorded peak agrees with the model within 4 of its
+/// own error bars, and the error bars are the size 1 % noise implies for a parabola fit over
+/// ~35 samples (σ/√35·c with c≈1.5: between 0.05 % and 1 % of the peak).
+#[test]
+fn peak_profile_agrees_with_the_truth() {
+    let path = manifest("steel-05");
+    let exp = load_manifest(&path).unwrap();
+    let truth = Truth::load(&Truth::path_for_manifest(&path)).unwrap();
+    let fig = peak_profile(&exp, truth.params(), Some([[1e-4, 0.0], [0.0, 1e-2]])).unwrap();
+    let model = fig.series.iter().find(|s| s.style == Style::Line).unwrap();
+    let rec = fig
+        .series
+        .iter()
+        .find(|s| matches!(s.style, Style::ErrorBars(_)))
+        .unwrap();
+    let Style::ErrorBars(bars) = &rec.style else {
+        unreachable!()
+    };
+    for (&(b, f), &e) in rec.points.iter().zip(bars) {
+        let m = model.points[b as usize - 1].1;
+        assert!(
+            e > 5e-4 * f && e < 1e-2 * f,
+            "bead {b}: error bar {e} on {f}"
+        );
+        assert!(
+            (f - m).abs() < 4.0 * e,
+            "bead {b}: recorded {f} vs model {m} (± {e})"
+        );
+    }
+    let band = fig
+        .series
+        .iter()
+        .find(|s| matches!(s.style, Style::Band(_)))
+        .unwrap();
+    let Style::Band(up) = &band.style else {
+        unreachable!()
+    };
+    assert!(band.points.iter().zip(up).all(|(lo, hi)| lo.1 <= *hi));
+    fig.save(&out("fm.svg")).unwrap();
+    let svg = std::fs::read_to_string(out("fm.svg")).unwrap();
+    for text in ["bead n", "peak force F_m (N)", "recording", "model"] {
+        assert!(svg.contains(text), "missing '{text}'");
+    }
+}
+
+#[test]
+fn traces_and_residuals_render() {
+    let path = manifest("ptfe-03");
+    let exp = load_manifest(&path).unwrap();
+    let truth = Truth::load(&Truth::path_for_manifest(&path)).unwrap();
+    let models = [granfit::Params::new(1.0, -1.56), truth.params()];
+    let fig = traces_vs_models(&exp, 40, &models).unwrap();
+    assert_eq!(fig.series.len(), 3);
+    fig.save(&out("ptfe-40.png")).unwrap();
+    let res = residuals(&exp, truth.params()).unwrap();
+    // At the truth the residual is the noise: its RMS is close to the stated σ.
+    let all: Vec<f64> = res
+        .series
+        .iter()
+        .flat_map(|s| s.points.iter().map(|p| p.1))
+        .collect();
+    let rms = (all.iter().map(|r| r * r).sum::<f64>() / all.len() as f64).sqrt();
+    assert!(
+        (rms / truth.noise_sigma_n - 1.0).abs() < 0.05,
+        "rms {rms} vs σ {}",
+        truth.noise_sigma_n
+    );
+    res.save(&out("ptfe-res.svg")).unwrap();
+    assert!(traces_vs_models(&exp, 41, &models).is_err());
+}
