@@ -198,9 +198,12 @@ pub fn peak_profile(
     })
 }
 
+/// (F_m in N, V in m/s) points, and the log–log slope when there are at least two.
+pub type VelocityPoints = (Vec<(f64, f64)>, Option<f64>);
+
 /// Pulse velocity between successive sensors (m/s) against the mean of their peak forces (N),
 /// and the least-squares slope of log V against log F_m.
-pub fn pulse_velocities(exp: &Experiment) -> Result<(Vec<(f64, f64)>, Option<f64>), FigureError> {
+pub fn pulse_velocities(exp: &Experiment) -> Result<VelocityPoints, FigureError> {
     let pulses = recorded_pulses(exp, &PeakRule::default())?;
     let two_r = 2.0 * exp.radius_mm;
     let mut pts = Vec::new();

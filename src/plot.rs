@@ -287,7 +287,7 @@ impl Figure {
             let anno = match &s.style {
                 Style::Line => chart.draw_series(LineSeries::new(pts, c.stroke_width(2))),
                 Style::Dashed => {
-                    chart.draw_series(DashedLineSeries::new(pts, 8, 5, c.stroke_width(2).into()))
+                    chart.draw_series(DashedLineSeries::new(pts, 8, 5, c.stroke_width(2)))
                 }
                 Style::Points => {
                     chart.draw_series(pts.into_iter().map(|p| Circle::new(p, 4, c.filled())))
