@@ -1,1 +1,747 @@
-//! (being written)
+//! What a fit minimises: the paper's distances D (Eq. 2) and Δ_n (Eq. 3), their least-squares
+//! forms, and the combined objective the optimisers of [`crate::fit`] minimise.
+//!
+//! # Windows
+//! Each chosen sensor n is compared over one window `[t_i, t_i + T]` of its recording, found
+//! from the recording alone ([`WindowRule`]): with `t_p` the time of the (unbiased, see below)
+//! peak of the first pulse and `τ` its *half-rise time* (`t_p` minus the time at which the
+//! smoothed recording last crossed half the peak before `t_p`),
+//! `t_i = t_p − 3τ` and `T = max(100 µs, 10τ)`, clipped to the recording. For steel and brass
+//! (τ ≈ 7–11 µs) this is the paper's T ≈ 100 µs starting a little before the pulse's foot; PTFE's
+//! pulses are four times slower (τ ≈ 30 µs) and get proportionally longer windows.
+//!
+//! # Peaks
+//! The maximum of noisy samples over-estimates a peak (by ≈ 2σ at 1 % noise and 0.2 µs
+//! sampling; MODEL.md, Noise). Every peak here is a least-squares parabola through the samples
+//! within `±h` of the top, `h = τ/2` ([`PeakRule`]), evaluated at its vertex. The recording's
+//! half-width `h` is used for the simulated trace as well, so that the parabola's own small
+//! bias on a flat-topped pulse (≈ +0.05 %) cancels between the two. By the envelope theorem the
+//! derivative of the simulated peak is the parabola's derivative at its vertex — the fitted
+//! (smoothed) `∂F/∂θ` at the peak time — with no term from the moving vertex.
+//!
+//! # Residuals and weights
+//! With `N_s` sensors, `F̂_m(n)` the recording's peak, `F̄_m` their mean, `F_m(n; θ)` the
+//! simulated peak and `w_k` trapezoid weights of the window samples (`Σ w_k = T_n`):
+//!
+//! ```text
+//! peak  (D's least-squares form):  r_D(n)   = sqrt(w_D / N_s)            · (F_m(n; θ) − F̂_m(n)) / F̄_m
+//! shape (Δ_n's least-squares form): r_Δ(n,k) = sqrt(w_Δ w_k / (N_s T_n)) · (F(t_k; n, θ) / F_m(n; θ) − F^exp(t_k; n) / F̂_m(n))
+//! objective: Φ(θ) = ½ Σ r² = ½ [w_D mean_n (relative peak error)² + w_Δ mean_n (time-mean squared shape error)]
+//! ```
+//!
+//! The shape residual compares peak-normalised pulses, which is Eq. (3)'s "rescale the
+//! recording so that the maxima match" (`F^exp → F^exp F_m^num / F_m^exp`) divided by the
+//! simulated peak. Default weights `w_D = 1`, `w_Δ = 20` ([`Weights`]). Measured on synthetic
+//! steel and brass recordings (1 % noise, 8 sensors), the standard errors of α̂ and γ̂ are
+//! flat for `w_Δ/w_D` between 10 and 1000 and twice as large at 1:1 (a relative peak error
+//! is less noisy than the same shape error, whose noise the window average does not remove);
+//! 20 keeps the peak term (the paper's D) in the objective, which a single-sensor fit needs.
+//! The standard errors of [`crate::fit`] are valid for any weights.
+//!
+//! # The paper's D and Δ_n
+//! [`Target::paper_metrics`] computes Eq. (2) and Eq. (3) as printed, over the same windows:
+//! `D = mean_n |F̂_m(n) − F_m(n)| / F̄_m` and
+//! `Δ_n = (1/T) ∫ |s F^exp − F| dt / ∫ s F^exp dt` with `s = F_m(n)/F̂_m(n)` (the rescaled
+//! recording in both places; Δ_n is in µs⁻¹ as printed), both with the unbiased peaks above and,
+//! as `d_raw`/`delta_raw`, with raw sample maxima.
+
+use crate::experiment::Experiment;
+use crate::simulate::{Request, Simulation};
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+use serde::Serialize;
+
+/// How each sensor's window `[t_i, t_i + T]` is chosen from its recording (see the module
+/// docs).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct WindowRule {
+    /// Shortest window T in µs (default 100, the paper's "T typically about 100 µs").
+    pub min_length_us: f64,
+    /// Window start before the recorded peak, in half-rise times τ (default 3: the foot of the
+    /// pulse, where it is below 1 % of its peak).
+    pub lead_rise_times: f64,
+    /// Window length in half-rise times when that exceeds `min_length_us` (default 10).
+    pub length_rise_times: f64,
+}
+
+impl Default for WindowRule {
+    fn default() -> Self {
+        WindowRule {
+            min_length_us: 100.0,
+            lead_rise_times: 3.0,
+            length_rise_times: 10.0,
+        }
+    }
+}
+
+/// How peaks are estimated (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct PeakRule {
+    /// Half-width of the parabola fit in half-rise times τ (default 0.5: about 35 samples of a
+    /// steel pulse at 0.2 µs; bias < 0.1 % of the peak at 1 % noise).
+    pub half_width_rise_times: f64,
+    /// Moving-average length (samples, odd) used only to locate the pulse and its half-rise
+    /// crossing in a noisy recording (default 9).
+    pub smoothing_samples: usize,
+}
+
+impl Default for PeakRule {
+    fn default() -> Self {
+        PeakRule {
+            half_width_rise_times: 0.5,
+            smoothing_samples: 9,
+        }
+    }
+}
+
+/// Weights of the combined objective (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Weights {
+    /// Weight `w_D` of the peak (D) residuals (default 1).
+    pub peaks: f64,
+    /// Weight `w_Δ` of the shape (Δ) residuals (default 20; see the module docs).
+    pub shapes: f64,
+}
+
+impl Default for Weights {
+    fn default() -> Self {
+        Weights {
+            peaks: 1.0,
+            shapes: 20.0,
+        }
+    }
+}
+
+/// Everything that defines the objective; see each field for its default.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
+pub struct ObjectiveSettings {
+    /// Window rule (default [`WindowRule::default`]).
+    pub window: WindowRule,
+    /// Peak estimator (default [`PeakRule::default`]).
+    pub peak: PeakRule,
+    /// Weights of the peak and shape residuals (default 1 and 20).
+    pub weights: Weights,
+}
+
+impl ObjectiveSettings {
+    pub fn validate(&self) -> Result<(), ObjectiveError> {
+        let bad = |what: &str, v: f64, exp: &str| {
+            Err(ObjectiveError::Settings(format!(
+                "{what} = {v} (expected {exp})"
+            )))
+        };
+        let w = &self.window;
+        if !(w.min_length_us.is_finite() && w.min_length_us > 0.0) {
+            return bad("window min_length_us", w.min_length_us, "> 0 µs");
+        }
+        if !(w.lead_rise_times.is_finite() && w.lead_rise_times >= 1.0) {
+            return bad("window lead_rise_times", w.lead_rise_times, ">= 1");
+        }
+        if !(w.length_rise_times.is_finite() && w.length_rise_times >= 0.0) {
+            return bad("window length_rise_times", w.length_rise_times, ">= 0");
+        }
+        let p = &self.peak;
+        if !(p.half_width_rise_times.is_finite()
+            && p.half_width_rise_times > 0.0
+            && p.half_width_rise_times <= 1.0)
+        {
+            return bad(
+                "peak half_width_rise_times",
+                p.half_width_rise_times,
+                "in (0, 1]",
+            );
+        }
+        if p.smoothing_samples == 0 || p.smoothing_samples.is_multiple_of(2) {
+            return bad(
+                "peak smoothing_samples",
+                p.smoothing_samples as f64,
+                "an odd count",
+            );
+        }
+        let ws = &self.weights;
+        for (name, v) in [("weights peaks", ws.peaks), ("weights shapes", ws.shapes)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return bad(name, v, "a finite weight >= 0");
+            }
+        }
+        if ws.peaks + ws.shapes <= 0.0 {
+            return Err(ObjectiveError::Settings(
+                "both weights are 0 (expected at least one > 0)".into(),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Why a recording cannot be turned into a fit target.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ObjectiveError {
+    #[error("the experiment has no recordings (traces) to fit")]
+    NoTraces,
+    #[error("sensor bead {bead} is not in the recordings (they have beads {available:?})")]
+    MissingSensor { bead: usize, available: Vec<usize> },
+    #[error("no sensors chosen")]
+    NoSensors,
+    #[error("sensor bead {bead}: {problem}")]
+    NoPulse { bead: usize, problem: String },
+    #[error("invalid objective settings: {0}")]
+    Settings(String),
+}
+
+/// A parabola-vertex peak estimate and its linear sensitivity to the samples it used.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PeakFit {
+    /// Peak value (N).
+    pub value: f64,
+    /// Time of the vertex (µs).
+    pub time_us: f64,
+    /// First sample used (index into the series given to the estimator).
+    pub first: usize,
+    /// `∂value/∂y_{first + j}`: the fitted parabola's value at its vertex as a linear
+    /// function of the samples (envelope theorem: the vertex's motion does not count).
+    pub weights: Vec<f64>,
+}
+
+/// Least-squares parabola through the samples with `|t − t_c| ≤ h`, evaluated at its vertex.
+/// Returns `None` when fewer than 5 samples are in reach or the parabola opens upwards; a vertex
+/// beyond the fitted samples is clamped to them.
+pub fn parabola_peak(t: &[f64], y: &[f64], center: usize, h: f64) -> Option<PeakFit> {
+    let tc = t[center];
+    let mut lo = center;
+    while lo > 0 && tc - t[lo - 1] <= h {
+        lo -= 1;
+    }
+    let mut hi = center;
+    while hi + 1 < t.len() && t[hi + 1] - tc <= h {
+        hi += 1;
+    }
+    if hi - lo + 1 < 5 {
+        return None;
+    }
+    let scale = h.max(1e-12);
+    let mut ata = Matrix3::<f64>::zeros();
+    let mut aty = Vector3::<f64>::zeros();
+    for i in lo..=hi {
+        let x = (t[i] - tc) / scale;
+        let a = Vector3::new(1.0, x, x * x);
+        ata += a * a.transpose();
+        aty += a * y[i];
+    }
+    let inv = ata.try_inverse()?;
+    let c = inv * aty;
+    if c[2] >= 0.0 {
+        return None;
+    }
+    let (x_lo, x_hi) = ((t[lo] - tc) / scale, (t[hi] - tc) / scale);
+    let xv = (-c[1] / (2.0 * c[2])).clamp(x_lo, x_hi);
+    let phi = Vector3::new(1.0, xv, xv * xv);
+    let value = phi.dot(&c);
+    let row = inv * phi; // value = Σ_i (rowᵀ a_i) y_i
+    let weights = (lo..=hi)
+        .map(|i| {
+            let x = (t[i] - tc) / scale;
+            row[0] + row[1] * x + row[2] * x * x
+        })
+        .collect();
+    Some(PeakFit {
+        value,
+        time_us: tc + xv * scale,
+        first: lo,
+        weights,
+    })
+}
+
+fn moving_average(y: &[f64], len: usize) -> Vec<f64> {
+    let half = len / 2;
+    let n = y.len();
+    let mut prefix = Vec::with_capacity(n + 1);
+    prefix.push(0.0);
+    for &v in y {
+        prefix.push(prefix.last().unwrap() + v);
+    }
+    (0..n)
+        .map(|i| {
+            let a = i.saturating_sub(half);
+            let b = (i + half + 1).min(n);
+            (prefix[b] - prefix[a]) / (b - a) as f64
+        })
+        .collect()
+}
+
+/// The first pulse of a recording: its unbiased peak, half-rise time and raw maximum.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Pulse {
+    pub peak: PeakFit,
+    /// Half-rise time τ (µs): peak time minus the last half-peak crossing before it.
+    pub rise_time_us: f64,
+    /// Index of the sample nearest the peak.
+    pub peak_index: usize,
+}
+
+/// Finds the first pulse of a noisy recording (see the module docs): the first stretch where
+/// the smoothed recording exceeds 70 % of its maximum, its top, the half-rise time and the
+/// parabola peak (re-centred once on the vertex).
+pub fn find_pulse(t: &[f64], y: &[f64], rule: &PeakRule) -> Result<Pulse, String> {
+    if t.len() < 10 {
+        return Err(format!("only {} samples", t.len()));
+    }
+    let s = moving_average(y, rule.smoothing_samples);
+    let smax = s.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    if smax.is_nan() || smax <= 0.0 {
+        return Err("no positive force in the recording (expected a pulse)".into());
+    }
+    let start = s
+        .iter()
+        .position(|&v| v >= 0.7 * smax)
+        .ok_or("no pulse found")?;
+    let mut top = start;
+    let mut i = start;
+    while i < s.len() && s[i] >= 0.7 * smax {
+        if s[i] > s[top] {
+            top = i;
+        }
+        i += 1;
+    }
+    let level = 0.5 * s[top];
+    let cross = s[..top]
+        .iter()
+        .rposition(|&v| v < level)
+        .ok_or("the pulse is already above half its peak at the first sample (the recording starts too late)")?;
+    let frac = (level - s[cross]) / (s[cross + 1] - s[cross]);
+    let t_half = t[cross] + frac * (t[cross + 1] - t[cross]);
+    let tau0 = t[top] - t_half;
+    if tau0.is_nan() || tau0 <= 0.0 {
+        return Err("cannot measure the pulse's rise time".into());
+    }
+    let h = rule.half_width_rise_times * tau0;
+    let first = parabola_peak(t, y, top, h)
+        .ok_or_else(|| format!("fewer than 5 samples within {h:.3} µs of the peak, or no peak"))?;
+    let center = nearest(t, first.time_us);
+    let peak = parabola_peak(t, y, center, h).unwrap_or(first);
+    let peak_index = nearest(t, peak.time_us);
+    Ok(Pulse {
+        rise_time_us: peak.time_us - t_half,
+        peak,
+        peak_index,
+    })
+}
+
+fn nearest(t: &[f64], x: f64) -> usize {
+    match t.binary_search_by(|v| v.total_cmp(&x)) {
+        Ok(i) => i,
+        Err(0) => 0,
+        Err(i) if i >= t.len() => t.len() - 1,
+        Err(i) => {
+            if x - t[i - 1] <= t[i] - x {
+                i - 1
+            } else {
+                i
+            }
+        }
+    }
+}
+
+/// One sensor's part of a target: its window of the recording and the recorded peak.
+#[derive(Debug, Clone, Serialize)]
+pub struct SensorTarget {
+    pub bead: usize,
+    /// Window `[t_i, t_i + T]` actually used (µs), after clipping to the recording.
+    pub window_us: (f64, f64),
+    /// Half-rise time τ of the recorded pulse (µs).
+    pub rise_time_us: f64,
+    /// Half-width of the peak parabola (µs), the same for recording and simulation.
+    pub peak_half_width_us: f64,
+    /// Window sample times (µs) and recorded forces (N).
+    pub times_us: Vec<f64>,
+    pub force: Vec<f64>,
+    /// Trapezoid weights of the window samples (µs); they sum to `length_us`.
+    pub dt_us: Vec<f64>,
+    pub length_us: f64,
+    /// The recorded peak (indices relative to the window).
+    pub peak: PeakFit,
+    /// Raw maximum of the window's samples (the paper's literal `max_t F`), N.
+    pub raw_max: f64,
+    /// Row of the simulation (in [`Target::request`]) holding the window's first sample.
+    pub row0: usize,
+    /// Column of this sensor in the simulation.
+    pub col: usize,
+}
+
+/// A fit target: the chosen sensors' windows of one experiment and the simulation request that
+/// records exactly those samples.
+#[derive(Debug, Clone)]
+pub struct Target {
+    pub name: String,
+    pub sensors: Vec<SensorTarget>,
+    /// Sensors and the union of the window times, with sensitivities.
+    pub request: Request,
+    /// Mean recorded peak F̄_m over the chosen sensors (N).
+    pub mean_peak: f64,
+    pub settings: ObjectiveSettings,
+}
+
+/// Residuals (and Jacobian) of the combined objective at one θ.
+#[derive(Debug, Clone)]
+pub struct Evaluation {
+    /// Per sensor: 1 peak residual, then one shape residual per window sample.
+    pub residuals: DVector<f64>,
+    /// `∂r/∂(α, γ)`, rows as `residuals`, when the simulation had sensitivities.
+    pub jacobian: Option<DMatrix<f64>>,
+    /// Simulated peak per sensor and its θ-gradient.
+    pub sim_peaks: Vec<(PeakFit, [f64; 2])>,
+}
+
+impl Evaluation {
+    /// `Φ = ½ ‖r‖²`.
+    pub fn cost(&self) -> f64 {
+        0.5 * self.residuals.norm_squared()
+    }
+}
+
+/// The paper's distances at one θ (see the module docs).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PaperMetrics {
+    /// Eq. (2) with unbiased peaks.
+    pub d: f64,
+    /// Eq. (3) per sensor bead (µs⁻¹), with unbiased peaks.
+    pub delta: Vec<(usize, f64)>,
+    /// Eq. (2) with raw sample maxima (recording: window maximum; simulation: sample maximum).
+    pub d_raw: f64,
+    /// Eq. (3) with raw sample maxima.
+    pub delta_raw: Vec<(usize, f64)>,
+    /// Recorded peaks (unbiased) and simulated peaks per sensor (N).
+    pub peaks: Vec<(usize, f64, f64)>,
+}
+
+impl Target {
+    /// Builds the target of `exp` over `sensors` (default: every recorded sensor).
+    pub fn new(
+        exp: &Experiment,
+        sensors: Option<&[usize]>,
+        settings: &ObjectiveSettings,
+    ) -> Result<Target, ObjectiveError> {
+        settings.validate()?;
+        let traces = exp.traces.as_ref().ok_or(ObjectiveError::NoTraces)?;
+        let beads: Vec<usize> = sensors.map_or_else(|| traces.beads.clone(), <[usize]>::to_vec);
+        if beads.is_empty() {
+            return Err(ObjectiveError::NoSensors);
+        }
+        let t = &traces.time_us;
+        let mut ranges = Vec::new();
+        for &bead in &beads {
+            let y = traces
+                .column(bead)
+                .ok_or_else(|| ObjectiveError::MissingSensor {
+                    bead,
+                    available: traces.beads.clone(),
+                })?;
+            let no_pulse = |problem: String| ObjectiveError::NoPulse { bead, problem };
+            let pulse = find_pulse(t, y, &settings.peak).map_err(no_pulse)?;
+            let tau = pulse.rise_time_us;
+            let w = &settings.window;
+            let start = pulse.peak.time_us - w.lead_rise_times * tau;
+            let len = w.min_length_us.max(w.length_rise_times * tau);
+            let lo = t.partition_point(|&v| v < start);
+            let hi = t.partition_point(|&v| v <= start + len);
+            // The window always holds the samples of the peak fit.
+            let p_hi = pulse.peak.first + pulse.peak.weights.len();
+            let (lo, hi) = (lo.min(pulse.peak.first), hi.max(p_hi).min(t.len()));
+            if hi - lo < 10 {
+                return Err(no_pulse(format!(
+                    "only {} samples in the window [{start:.1}, {:.1}] µs",
+                    hi - lo,
+                    start + len
+                )));
+            }
+            ranges.push((bead, lo..hi, pulse, y));
+        }
+        // The union of the windows, in recording order.
+        let mut used = vec![false; t.len()];
+        for (_, r, _, _) in &ranges {
+            used[r.clone()].iter_mut().for_each(|u| *u = true);
+        }
+        let mut row_of = vec![usize::MAX; t.len()];
+        let mut times = Vec::new();
+        for (i, &u) in used.iter().enumerate() {
+            if u {
+                row_of[i] = times.len();
+                times.push(t[i]);
+            }
+        }
+        let mut out = Vec::new();
+        for (col, (bead, r, pulse, y)) in ranges.into_iter().enumerate() {
+            let tw = t[r.clone()].to_vec();
+            let n = tw.len();
+            let dt: Vec<f64> = (0..n)
+                .map(|k| {
+                    let a = if k > 0 { tw[k - 1] } else { tw[k] };
+                    let b = if k + 1 < n { tw[k + 1] } else { tw[k] };
+                    0.5 * (b - a)
+                })
+                .collect();
+            let mut peak = pulse.peak;
+            peak.first -= r.start;
+            let force = y[r.clone()].to_vec();
+            let raw_max = force.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+            out.push(SensorTarget {
+                bead,
+                window_us: (tw[0], tw[n - 1]),
+                rise_time_us: pulse.rise_time_us,
+                peak_half_width_us: settings.peak.half_width_rise_times * pulse.rise_time_us,
+                length_us: dt.iter().sum(),
+                dt_us: dt,
+                times_us: tw,
+                force,
+                peak,
+                raw_max,
+                row0: row_of[r.start],
+                col,
+            });
+        }
+        let mean_peak = out.iter().map(|s| s.peak.value).sum::<f64>() / out.len() as f64;
+        Ok(Target {
+            name: exp.name.clone(),
+            request: Request {
+                sensors: beads,
+                times_us: times,
+                sensitivities: true,
+                contacts: vec![],
+            },
+            sensors: out,
+            mean_peak,
+            settings: *settings,
+        })
+    }
+
+    /// Number of residuals: per sensor one peak and one per window sample.
+    pub fn n_residuals(&self) -> usize {
+        self.sensors.iter().map(|s| 1 + s.times_us.len()).sum()
+    }
+
+    /// Number of recorded samples the objective uses.
+    pub fn n_samples(&self) -> usize {
+        self.sensors.iter().map(|s| s.times_us.len()).sum()
+    }
+
+    /// White-noise level of each sensor's window (N), from second differences:
+    /// `σ̂² = Σ (y_{k+1} − 2y_k + y_{k−1})² / (6 (n − 2))` (the pulse's own curvature is
+    /// negligible at 0.2 µs sampling).
+    pub fn noise_levels(&self) -> Vec<f64> {
+        self.sensors
+            .iter()
+            .map(|s| {
+                let y = &s.force;
+                let n = y.len();
+                let ss: f64 = (1..n - 1)
+                    .map(|k| (y[k + 1] - 2.0 * y[k] + y[k - 1]).powi(2))
+                    .sum();
+                (ss / (6.0 * (n as f64 - 2.0))).sqrt()
+            })
+            .collect()
+    }
+
+    /// The objective Φ expected at the true θ if the recording were the model plus white noise
+    /// of its [`Target::noise_levels`]: `Φ/noise_floor ≈ 1` for a fit down to the noise, ≫ 1 for
+    /// model error (or a wrong minimum).
+    pub fn noise_floor(&self) -> f64 {
+        let ns = self.sensors.len() as f64;
+        let w = self.settings.weights;
+        let mut phi = 0.0;
+        for (s, sigma) in self.sensors.iter().zip(self.noise_levels()) {
+            let rel = sigma / s.peak.value;
+            let peak_var: f64 = s.peak.weights.iter().map(|w| w * w).sum::<f64>() * sigma * sigma;
+            phi += w.shapes / ns * rel * rel + w.peaks / ns * peak_var / self.mean_peak.powi(2);
+        }
+        0.5 * phi
+    }
+
+    /// The request without sensitivities (forward-only evaluations).
+    pub fn forward_request(&self) -> Request {
+        Request {
+            sensitivities: false,
+            ..self.request.clone()
+        }
+    }
+
+    /// Sensor `s`'s window of a simulation column of `m`.
+    fn window(&self, s: &SensorTarget, m: &DMatrix<f64>) -> Vec<f64> {
+        let n = s.times_us.len();
+        m.view((s.row0, s.col), (n, 1))
+            .iter()
+            .copied()
+            .collect::<Vec<_>>()
+    }
+
+    /// The simulated peak of sensor `s` (same parabola half-width as the recording's, centred
+    /// on the simulation's largest window sample) and its θ-gradient.
+    fn sim_peak(&self, s: &SensorTarget, sim: &Simulation) -> (PeakFit, [f64; 2]) {
+        let f = self.window(s, &sim.force);
+        let top = (0..f.len()).fold(0, |b, i| if f[i] > f[b] { i } else { b });
+        let peak = parabola_peak(&s.times_us, &f, top, s.peak_half_width_us).unwrap_or(PeakFit {
+            value: f[top],
+            time_us: s.times_us[top],
+            first: top,
+            weights: vec![1.0],
+        });
+        let mut grad = [0.0; 2];
+        if let (Some(da), Some(dg)) = (&sim.dforce_dalpha, &sim.dforce_dgamma) {
+            for (j, w) in peak.weights.iter().enumerate() {
+                let row = s.row0 + peak.first + j;
+                grad[0] += w * da[(row, s.col)];
+                grad[1] += w * dg[(row, s.col)];
+            }
+        }
+        (peak, grad)
+    }
+
+    fn check(&self, sim: &Simulation) {
+        assert_eq!(
+            sim.times_us.len(),
+            self.request.times_us.len(),
+            "simulation does not match the target's request"
+        );
+        assert_eq!(sim.sensors, self.request.sensors);
+    }
+
+    /// Residuals of the combined objective (and their Jacobian when `sim` has sensitivities).
+    pub fn evaluate(&self, sim: &Simulation) -> Evaluation {
+        self.check(sim);
+        let ns = self.sensors.len() as f64;
+        let w = self.settings.weights;
+        let c_d = (w.peaks / ns).sqrt();
+        let m = self.n_residuals();
+        let sens = sim.dforce_dalpha.is_some() && sim.dforce_dgamma.is_some();
+        let mut r = DVector::zeros(m);
+        let mut jac = sens.then(|| DMatrix::zeros(m, 2));
+        let mut peaks = Vec::with_capacity(self.sensors.len());
+        let mut i = 0;
+        for s in &self.sensors {
+            let (peak, grad) = self.sim_peak(s, sim);
+            let fm = peak.value;
+            r[i] = c_d * (fm - s.peak.value) / self.mean_peak;
+            if let Some(j) = jac.as_mut() {
+                j[(i, 0)] = c_d * grad[0] / self.mean_peak;
+                j[(i, 1)] = c_d * grad[1] / self.mean_peak;
+            }
+            i += 1;
+            let f = self.window(s, &sim.force);
+            let (da, dg) = match (&sim.dforce_dalpha, &sim.dforce_dgamma) {
+                (Some(a), Some(g)) => (self.window(s, a), self.window(s, g)),
+                _ => (vec![], vec![]),
+            };
+            let fe = s.peak.value;
+            for k in 0..f.len() {
+                let c = (w.shapes * s.dt_us[k] / (ns * s.length_us)).sqrt();
+                r[i] = c * (f[k] / fm - s.force[k] / fe);
+                if let Some(j) = jac.as_mut() {
+                    j[(i, 0)] = c * (da[k] - f[k] / fm * grad[0]) / fm;
+                    j[(i, 1)] = c * (dg[k] - f[k] / fm * grad[1]) / fm;
+                }
+                i += 1;
+            }
+            peaks.push((peak, grad));
+        }
+        Evaluation {
+            residuals: r,
+            jacobian: jac,
+            sim_peaks: peaks,
+        }
+    }
+
+    /// Per sensor: the data residuals `e_k = F^exp(t_k) − F(t_k; θ)` (N) over the window, and the
+    /// influence `g_k = Jᵀ ∂r/∂y_k` of each recorded sample on the normal equations (2 × n), so
+    /// that a perturbation `δy` of the recording moves the Gauss–Newton solution by
+    /// `δθ = −(JᵀJ)⁻¹ Σ_k g_k δy_k`. Used by [`crate::fit`]'s sandwich covariance.
+    pub fn influence(&self, sim: &Simulation, ev: &Evaluation) -> Vec<(Vec<f64>, DMatrix<f64>)> {
+        let jac = ev
+            .jacobian
+            .as_ref()
+            .expect("influence needs an evaluation with a Jacobian");
+        let ns = self.sensors.len() as f64;
+        let w = self.settings.weights;
+        let c_d = (w.peaks / ns).sqrt();
+        let fbar = self.mean_peak;
+        // Row index of each sensor's peak residual.
+        let mut rows = Vec::with_capacity(self.sensors.len());
+        let mut i = 0;
+        for s in &self.sensors {
+            rows.push(i);
+            i += 1 + s.times_us.len();
+        }
+        // ∂r_D(n')/∂F̂(n) = c_D [−δ_{nn'} / F̄ − (F_m(n') − F̂(n')) / (F̄² N_s)]
+        // Σ_{n'} J_D(n')ᵀ (second term) is common to all n.
+        let mut common = [0.0; 2];
+        for ((s, &row), (sim_peak, _)) in self.sensors.iter().zip(&rows).zip(&ev.sim_peaks) {
+            let diff = sim_peak.value - s.peak.value;
+            for a in 0..2 {
+                common[a] -= jac[(row, a)] * c_d * diff / (fbar * fbar * ns);
+            }
+        }
+        let mut out = Vec::with_capacity(self.sensors.len());
+        for (n, s) in self.sensors.iter().enumerate() {
+            let f = self.window(s, &sim.force);
+            let fe = s.peak.value;
+            let row = rows[n];
+            let len = s.times_us.len();
+            let mut g = DMatrix::zeros(2, len);
+            // Through F̂(n): shape residuals r = c (u_num − y/F̂) → ∂r/∂F̂ = c y / F̂².
+            let mut via_peak = common;
+            for a in 0..2 {
+                via_peak[a] -= jac[(row, a)] * c_d / fbar;
+            }
+            for k in 0..len {
+                let c = (w.shapes * s.dt_us[k] / (ns * s.length_us)).sqrt();
+                for a in 0..2 {
+                    let jk = jac[(row + 1 + k, a)];
+                    via_peak[a] += jk * c * s.force[k] / (fe * fe);
+                    g[(a, k)] = -jk * c / fe;
+                }
+            }
+            for (j, wt) in s.peak.weights.iter().enumerate() {
+                for a in 0..2 {
+                    g[(a, s.peak.first + j)] += wt * via_peak[a];
+                }
+            }
+            let e = (0..len).map(|k| s.force[k] - f[k]).collect();
+            out.push((e, g));
+        }
+        out
+    }
+
+    /// The paper's D (Eq. 2) and Δ_n (Eq. 3) at the simulation `sim` (see the module docs).
+    pub fn paper_metrics(&self, sim: &Simulation) -> PaperMetrics {
+        self.check(sim);
+        let mut delta = Vec::new();
+        let mut delta_raw = Vec::new();
+        let mut peaks = Vec::new();
+        let (mut d, mut d_raw) = (0.0, 0.0);
+        let mean_raw =
+            self.sensors.iter().map(|s| s.raw_max).sum::<f64>() / self.sensors.len() as f64;
+        for s in &self.sensors {
+            let f = self.window(s, &sim.force);
+            let num = self.sim_peak(s, sim).0.value;
+            let num_raw = f.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+            d += (s.peak.value - num).abs() / self.mean_peak;
+            d_raw += (s.raw_max - num_raw).abs() / mean_raw;
+            let eq3 = |fm_exp: f64, fm_num: f64| {
+                let sc = fm_num / fm_exp;
+                let (mut num_int, mut den) = (0.0, 0.0);
+                for ((dt, fe), fn_) in s.dt_us.iter().zip(&s.force).zip(&f) {
+                    num_int += dt * (sc * fe - fn_).abs();
+                    den += dt * sc * fe;
+                }
+                num_int / den / s.length_us
+            };
+            delta.push((s.bead, eq3(s.peak.value, num)));
+            delta_raw.push((s.bead, eq3(s.raw_max, num_raw)));
+            peaks.push((s.bead, s.peak.value, num));
+        }
+        let ns = self.sensors.len() as f64;
+        PaperMetrics {
+            d: d / ns,
+            delta,
+            d_raw: d_raw / ns,
+            delta_raw,
+            peaks,
+        }
+    }
+}

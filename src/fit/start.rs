@@ -1,0 +1,111 @@
+//! The deterministic initial guess, and the fallback starts.
+//!
+//! The objective has a long curved valley (the paper's D valley: many (α, γ) give the same
+//! peak decay; Fig. 2a) crossed by the shape term's valley. Gauss–Newton converges from any
+//! point near the D valley, whichever part of it (the shape term pulls it along), so the start
+//! only has to find the valley: at `α₀ = 1.75` (the paper's common exponent) the objective is
+//! scanned with forward-only simulations over γ = −0.25·2^k, k = 0…7 (−0.25 … −32, those
+//! inside the bounds; or 8 points spread over the γ bounds if fewer than 3 are inside), and the
+//! start is the vertex of a parabola in log|γ| through the best point and its neighbours.
+//! Eight forward simulations: about a third of a fit's cost.
+//!
+//! Should the fit from there end on a bound, not converge, or leave residuals far above the
+//! recording's noise floor ([`crate::objective::Target::noise_floor`]), [`fallback_starts`]
+//! gives two more starts along the valley (α = 1.2 and α = 2.5 at the scan's γ) and the next
+//! best scan point; the fit with the lowest objective wins.
+
+use super::problem::FitProblem;
+use super::{Bounds, FitError};
+use crate::model::Params;
+
+/// The exponent the scan holds fixed (clipped to the bounds).
+pub const SCAN_ALPHA: f64 = 1.75;
+
+/// What the scan found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StartScan {
+    /// The start.
+    pub start: Params,
+    /// Scanned points and their objective (failed simulations left out), best first.
+    pub ranked: Vec<(Params, f64)>,
+}
+
+/// The γ values of the scan.
+pub fn scan_gammas(bounds: &Bounds) -> Vec<f64> {
+    let (lo, hi) = bounds.gamma;
+    let inside: Vec<f64> = (0..8)
+        .map(|k| -0.25 * 2f64.powi(k))
+        .filter(|g| *g >= lo && *g <= hi)
+        .collect();
+    if inside.len() >= 3 {
+        return inside;
+    }
+    if hi < 0.0 {
+        // Geometric over [lo, hi] (both negative).
+        let (a, b) = ((-hi).ln(), (-lo).ln());
+        (0..8)
+            .map(|k| -(a + (b - a) * k as f64 / 7.0).exp())
+            .collect()
+    } else {
+        (0..8).map(|k| lo + (hi - lo) * k as f64 / 7.0).collect()
+    }
+}
+
+/// Scans the objective (see the module docs) and returns the start.
+pub fn scan(problem: &FitProblem, bounds: &Bounds) -> Result<StartScan, FitError> {
+    let alpha = SCAN_ALPHA.clamp(bounds.alpha.0, bounds.alpha.1);
+    let gammas = scan_gammas(bounds);
+    let costs: Vec<Option<f64>> = gammas
+        .iter()
+        .map(|&g| problem.forward_cost(Params::new(alpha, g)).ok())
+        .collect();
+    let best = (0..gammas.len())
+        .filter(|&i| costs[i].is_some())
+        .min_by(|&i, &j| costs[i].unwrap().total_cmp(&costs[j].unwrap()))
+        .ok_or_else(|| {
+            FitError::Start(format!(
+                "every simulation of the start scan failed (alpha {alpha}, gamma {gammas:?})"
+            ))
+        })?;
+    let mut gamma = gammas[best];
+    let log_scan = gammas.iter().all(|g| *g < 0.0);
+    if best > 0 && best + 1 < gammas.len() && log_scan {
+        if let (Some(c0), Some(c1), Some(c2)) = (costs[best - 1], costs[best], costs[best + 1]) {
+            let u = |g: f64| (-g).ln();
+            let (u0, u1, u2) = (u(gammas[best - 1]), u(gammas[best]), u(gammas[best + 1]));
+            // Vertex of the parabola through (u_i, c_i).
+            let d01 = (c1 - c0) / (u1 - u0);
+            let d12 = (c2 - c1) / (u2 - u1);
+            let curv = (d12 - d01) / (u2 - u0);
+            if curv > 0.0 {
+                let uv = 0.5 * (u0 + u1) - d01 / (2.0 * curv);
+                let uv = uv.clamp(u0.min(u2), u0.max(u2));
+                gamma = -uv.exp();
+            }
+        }
+    }
+    let mut ranked: Vec<(Params, f64)> = gammas
+        .iter()
+        .zip(&costs)
+        .filter_map(|(&g, c)| c.map(|c| (Params::new(alpha, g), c)))
+        .collect();
+    ranked.sort_by(|a, b| a.1.total_cmp(&b.1));
+    Ok(StartScan {
+        start: bounds.clip(Params::new(alpha, gamma)),
+        ranked,
+    })
+}
+
+/// Further starts for a fit that went wrong (see the module docs).
+pub fn fallback_starts(scan: &StartScan, bounds: &Bounds) -> Vec<Params> {
+    let g = scan.start.gamma;
+    let mut out = vec![
+        bounds.clip(Params::new(1.2, g)),
+        bounds.clip(Params::new(2.5, g)),
+    ];
+    if let Some((p, _)) = scan.ranked.get(1) {
+        out.push(*p);
+    }
+    out.dedup();
+    out
+}
