@@ -29,6 +29,8 @@ enum Cmd {
     Fit(cli::fit::Args),
     /// Fit experiments and print a Table-I-style table per material.
     Table(cli::table::Args),
+    /// Map D(α, γ) and Δ_n(α, γ) on a grid; valleys, their intersection, and the fit beside it.
+    Scan(cli::scan::Args),
 }
 
 fn main() -> ExitCode {
@@ -37,6 +39,7 @@ fn main() -> ExitCode {
         Cmd::Synth(a) => cli::synth::run(a),
         Cmd::Fit(a) => cli::fit::run(a),
         Cmd::Table(a) => cli::table::run(a),
+        Cmd::Scan(a) => cli::scan::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

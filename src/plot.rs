@@ -457,6 +457,7 @@ impl Heatmap {
         if self.curves.iter().any(|s| !s.label.is_empty()) {
             chart
                 .configure_series_labels()
+                .position(SeriesLabelPosition::UpperRight)
                 .label_font(("sans-serif", 16))
                 .background_style(WHITE.mix(0.85))
                 .border_style(BLACK)

@@ -7,6 +7,10 @@
 //! caller-supplied closure), the valley extraction and the intersection; it knows nothing of
 //! how D and Δ are computed.
 
+use crate::experiment::Experiment;
+use crate::model::Params;
+use crate::objective::{ObjectiveError, ObjectiveSettings, Target};
+use crate::simulate::{SimError, SimSettings, Simulator};
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -217,6 +221,183 @@ pub fn intersection(a: &[(f64, f64, f64)], b: &[(f64, f64, f64)]) -> Option<((f6
         .iter()
         .min_by(|x, y| (x.1 - x.2).abs().total_cmp(&(y.1 - y.2).abs()))?;
     Some(((closest.0, 0.5 * (closest.1 + closest.2)), false))
+}
+
+/// Settings of an experiment scan; see each field for its default.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScanSettings {
+    /// Sensors whose Δ_n is mapped and whose valley intersections are averaged (default: four
+    /// recorded sensors spread along the chain, the paper's protocol).
+    pub sensors: Option<Vec<usize>>,
+    /// Objective (windows, peak estimator) — default [`ObjectiveSettings::default`].
+    pub objective: ObjectiveSettings,
+    /// Simulator tolerance of each grid point (default 1e-7: forces within ~5e-5 of the peak,
+    /// well below the 1 % noise the maps resolve).
+    pub rtol: f64,
+}
+
+impl Default for ScanSettings {
+    fn default() -> Self {
+        ScanSettings {
+            sensors: None,
+            objective: ObjectiveSettings::default(),
+            rtol: 1e-7,
+        }
+    }
+}
+
+/// Why an experiment scan failed.
+#[derive(Debug, thiserror::Error)]
+pub enum ExperimentScanError {
+    #[error("{name}: {source}")]
+    Objective {
+        name: String,
+        #[source]
+        source: ObjectiveError,
+    },
+    #[error("{name}: {source}")]
+    Simulation {
+        name: String,
+        #[source]
+        source: SimError,
+    },
+    #[error("{name}: {source}")]
+    Scan {
+        name: String,
+        #[source]
+        source: ScanError,
+    },
+}
+
+/// One sensor's valley intersection.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SensorEstimate {
+    pub bead: usize,
+    /// Curve of minima of Δ_n: (α, γ_min(α), Δ_n there).
+    pub valley: Vec<(f64, f64, f64)>,
+    /// Intersection with the D valley, and whether the valleys truly cross on the grid.
+    pub alpha: f64,
+    pub gamma: f64,
+    pub crossed: bool,
+}
+
+/// Result of [`scan_experiment`].
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ExperimentScan {
+    pub name: String,
+    /// Maps: `D` first, then `delta_bead_<n>` for each scanned sensor.
+    pub grid: Grid,
+    /// Curve of minima of D.
+    pub valley_d: Vec<(f64, f64, f64)>,
+    pub sensors: Vec<SensorEstimate>,
+    /// The paper's estimate: the intersections averaged over the sensors.
+    pub alpha: f64,
+    pub gamma: f64,
+    /// Grid spacings (the resolution of the estimate).
+    pub alpha_step: f64,
+    pub gamma_step: f64,
+}
+
+/// The default scan sensors: four recorded sensors spread evenly along the recorded ones.
+pub fn spread_sensors(recorded: &[usize], k: usize) -> Vec<usize> {
+    let n = recorded.len();
+    if n <= k {
+        return recorded.to_vec();
+    }
+    let mut out: Vec<usize> = (0..k)
+        .map(|i| recorded[((i as f64) * (n - 1) as f64 / (k - 1) as f64).round() as usize])
+        .collect();
+    out.dedup();
+    out
+}
+
+/// Maps D and Δ_n of `exp` on the grid (forward-only simulations, in parallel), extracts the
+/// valleys and their intersections, and averages them (the paper's estimate).
+pub fn scan_experiment(
+    exp: &Experiment,
+    alpha: &Axis,
+    gamma: &Axis,
+    settings: &ScanSettings,
+    progress: &(dyn Fn() + Sync),
+) -> Result<ExperimentScan, ExperimentScanError> {
+    let name = exp.name.clone();
+    let objective = |source| ExperimentScanError::Objective {
+        name: name.clone(),
+        source,
+    };
+    // D over every recorded sensor (the paper's Eq. 2); Δ_n for the scanned ones.
+    let target = Target::new(exp, None, &settings.objective).map_err(objective)?;
+    let recorded: Vec<usize> = target.sensors.iter().map(|s| s.bead).collect();
+    let scanned = match &settings.sensors {
+        Some(s) => {
+            if let Some(&b) = s.iter().find(|b| !recorded.contains(b)) {
+                return Err(objective(ObjectiveError::MissingSensor {
+                    bead: b,
+                    available: recorded,
+                }));
+            }
+            s.clone()
+        }
+        None => spread_sensors(&recorded, 4),
+    };
+    let sim_settings = SimSettings {
+        rtol: settings.rtol,
+        ..Default::default()
+    };
+    let scene = exp.scene();
+    // Validate once so grid points fail only for parameter-dependent reasons.
+    Simulator::new(&scene, sim_settings).map_err(|source| ExperimentScanError::Simulation {
+        name: name.clone(),
+        source,
+    })?;
+    let req = target.forward_request();
+    let mut names = vec!["D".to_string()];
+    names.extend(scanned.iter().map(|b| format!("delta_bead_{b}")));
+    let grid = evaluate(
+        alpha,
+        gamma,
+        names,
+        |a, g| -> Result<Vec<f64>, SimError> {
+            let mut sim = Simulator::new(&scene, sim_settings)?;
+            let out = sim.run(Params::new(a, g), &req)?;
+            let m = target.paper_metrics(&out);
+            let mut v = vec![m.d];
+            for b in &scanned {
+                v.push(m.delta.iter().find(|x| x.0 == *b).map_or(f64::NAN, |x| x.1));
+            }
+            Ok(v)
+        },
+        progress,
+    )
+    .map_err(|source| ExperimentScanError::Scan {
+        name: name.clone(),
+        source,
+    })?;
+    let valley_d = valley(&grid.alpha, &grid.gamma, &grid.maps[0]);
+    let mut sensors = Vec::new();
+    for (k, &bead) in scanned.iter().enumerate() {
+        let v = valley(&grid.alpha, &grid.gamma, &grid.maps[k + 1]);
+        if let Some(((a, g), crossed)) = intersection(&valley_d, &v) {
+            sensors.push(SensorEstimate {
+                bead,
+                valley: v,
+                alpha: a,
+                gamma: g,
+                crossed,
+            });
+        }
+    }
+    let n = sensors.len().max(1) as f64;
+    Ok(ExperimentScan {
+        name,
+        alpha: sensors.iter().map(|s| s.alpha).sum::<f64>() / n,
+        gamma: sensors.iter().map(|s| s.gamma).sum::<f64>() / n,
+        grid,
+        valley_d,
+        sensors,
+        alpha_step: alpha.step(),
+        gamma_step: gamma.step(),
+    })
 }
 
 #[cfg(test)]

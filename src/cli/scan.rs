@@ -1,0 +1,228 @@
+//! `granfit scan`: the paper's D/Δ maps, their valleys and intersection, beside the fit.
+
+use super::{failure, input_error, same_file, Failure};
+use granfit::experiment::load_manifest;
+use granfit::fit::{fit_experiment, FitSettings};
+use granfit::plot::{Heatmap, Series, Style};
+use granfit::scan::{scan_experiment, Axis, ExperimentScan, ScanSettings};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::fmt::Write as _;
+use std::io::IsTerminal;
+use std::path::PathBuf;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Experiment manifest (TOML) with recordings.
+    manifest: PathBuf,
+    /// α grid START:END:N (default: the fitted α ± 0.5, 41 points).
+    #[arg(long)]
+    alpha: Option<String>,
+    /// γ grid START:END:N (default: the fitted γ × [1.4, 0.6], 41 points).
+    #[arg(long, allow_hyphen_values = true)]
+    gamma: Option<String>,
+    /// Map Δ_n of this sensor only (default: four recorded sensors spread along the chain).
+    #[arg(long)]
+    sensor: Option<usize>,
+    /// Output folder for CSVs and figures (default: scan-<name> in the current folder).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Simulator tolerance per grid point (default 1e-7).
+    #[arg(long, default_value_t = 1e-7)]
+    rtol: f64,
+}
+
+pub fn run(a: Args) -> Result<(), Failure> {
+    let exp = load_manifest(&a.manifest).map_err(|e| input_error(e.to_string()))?;
+    if !(a.rtol.is_finite() && a.rtol > 0.0 && a.rtol < 1.0) {
+        return Err(input_error(format!(
+            "--rtol {} (expected 0 < rtol < 1)",
+            a.rtol
+        )));
+    }
+    let parse = |flag: &str, s: &Option<String>| -> Result<Option<Axis>, Failure> {
+        s.as_deref()
+            .map(|t| Axis::parse(t).map_err(|e| input_error(format!("--{flag}: {e}"))))
+            .transpose()
+    };
+    let (alpha, gamma) = (parse("alpha", &a.alpha)?, parse("gamma", &a.gamma)?);
+    // The derivative-based fit: reported beside the paper's estimate, and the default grid's
+    // centre.
+    let fit = fit_experiment(&exp, &FitSettings::default())
+        .map_err(|e| failure(format!("{}: fit failed: {e}", a.manifest.display())))?;
+    let (fa, fg) = (fit.alpha.value, fit.gamma.value);
+    let alpha = alpha.unwrap_or(Axis::new((fa - 0.5).max(0.05), fa + 0.5, 41));
+    let gamma = gamma.unwrap_or(Axis::new(1.4 * fg, 0.6 * fg, 41));
+    let settings = ScanSettings {
+        sensors: a.sensor.map(|b| vec![b]),
+        rtol: a.rtol,
+        ..Default::default()
+    };
+    let out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(format!("scan-{}", exp.name)));
+    std::fs::create_dir_all(&out)
+        .map_err(|e| failure(format!("cannot create {}: {e}", out.display())))?;
+    let bar = ProgressBar::new((alpha.n * gamma.n) as u64);
+    if std::io::stderr().is_terminal() {
+        bar.set_style(
+            ProgressStyle::with_template("scan {bar:40} {pos}/{len} points ({eta})")
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
+    } else {
+        bar.set_draw_target(ProgressDrawTarget::hidden());
+    }
+    let t0 = std::time::Instant::now();
+    let scan = scan_experiment(&exp, &alpha, &gamma, &settings, &|| bar.inc(1))
+        .map_err(|e| input_error(e.to_string()))?;
+    bar.finish_and_clear();
+    let seconds = t0.elapsed().as_secs_f64();
+    let inputs: Vec<PathBuf> = [Some(exp.manifest_path.clone()), exp.traces_path.clone()]
+        .into_iter()
+        .flatten()
+        .collect();
+    let write = |name: &str, text: String| -> Result<PathBuf, Failure> {
+        let p = out.join(name);
+        if inputs.iter().any(|i| same_file(i, &p)) {
+            return Err(input_error(format!(
+                "{} is an input; not overwriting it",
+                p.display()
+            )));
+        }
+        std::fs::write(&p, text)
+            .map_err(|e| failure(format!("cannot write {}: {e}", p.display())))?;
+        Ok(p)
+    };
+    write("grid.csv", grid_csv(&scan))?;
+    write("valleys.csv", valleys_csv(&scan))?;
+    let summary = serde_json::json!({
+        "name": scan.name,
+        "paper_estimate": {"alpha": scan.alpha, "gamma": scan.gamma,
+                           "alpha_step": scan.alpha_step, "gamma_step": scan.gamma_step,
+                           "sensors": scan.sensors.iter().map(|s| serde_json::json!({
+                               "bead": s.bead, "alpha": s.alpha, "gamma": s.gamma, "crossed": s.crossed}))
+                               .collect::<Vec<_>>()},
+        "fit": {"alpha": fa, "gamma": fg, "alpha_std": fit.alpha.std, "gamma_std": fit.gamma.std,
+                "correlation": fit.correlation},
+        "grid": {"alpha": alpha, "gamma": gamma, "failed_points": scan.grid.failures},
+        "seconds": seconds,
+    });
+    write("estimate.json", format!("{summary:#}\n"))?;
+    for (k, name) in scan.grid.names.iter().enumerate() {
+        let fig = heatmap(&scan, k, (fa, fg));
+        for ext in ["svg", "png"] {
+            let p = out.join(format!("{name}.{ext}"));
+            fig.save(&p).map_err(|e| failure(e.to_string()))?;
+        }
+    }
+    println!(
+        "{}: {}×{} scan in {seconds:.2} s → {}",
+        scan.name,
+        alpha.n,
+        gamma.n,
+        out.display()
+    );
+    println!("  sensor  α (intersection)  γ (intersection)  valleys cross");
+    for s in &scan.sensors {
+        println!(
+            "  {:6}  {:17.4}  {:17.4}  {}",
+            s.bead, s.alpha, s.gamma, s.crossed
+        );
+    }
+    println!(
+        "  paper's estimate (mean of sensors): α = {:.4}, γ = {:.4}  (grid steps {:.4}, {:.4})",
+        scan.alpha, scan.gamma, scan.alpha_step, scan.gamma_step
+    );
+    let sd = |s: Option<f64>| s.map_or("—".to_string(), |v| format!("{v:.4}"));
+    println!(
+        "  derivative-based fit:                α = {fa:.4} ± {}, γ = {fg:.4} ± {}",
+        sd(fit.alpha.std),
+        sd(fit.gamma.std)
+    );
+    Ok(())
+}
+
+fn grid_csv(scan: &ExperimentScan) -> String {
+    let g = &scan.grid;
+    let mut s = format!("alpha,gamma,{}\n", g.names.join(","));
+    for (i, gm) in g.gamma.iter().enumerate() {
+        for (j, a) in g.alpha.iter().enumerate() {
+            let _ = write!(s, "{a},{gm}");
+            for m in &g.maps {
+                let _ = write!(s, ",{}", m[i][j]);
+            }
+            s.push('\n');
+        }
+    }
+    s
+}
+
+fn valleys_csv(scan: &ExperimentScan) -> String {
+    let mut s = String::from("map,alpha,gamma_min,value\n");
+    let mut add = |name: &str, v: &[(f64, f64, f64)]| {
+        for (a, g, x) in v {
+            let _ = writeln!(s, "{name},{a},{g},{x}");
+        }
+    };
+    add("D", &scan.valley_d);
+    for e in &scan.sensors {
+        add(&format!("delta_bead_{}", e.bead), &e.valley);
+    }
+    s
+}
+
+/// Map k with the D valley, the sensor's Δ valley, their intersection and the fit marked.
+fn heatmap(scan: &ExperimentScan, k: usize, fit: (f64, f64)) -> Heatmap {
+    let pts = |v: &[(f64, f64, f64)]| v.iter().map(|p| (p.0, p.1)).collect::<Vec<_>>();
+    let mut curves = vec![Series::new(
+        "valley of D",
+        pts(&scan.valley_d),
+        Style::Line,
+        1,
+    )];
+    let sensor = if k > 0 { scan.sensors.get(k - 1) } else { None };
+    if let Some(s) = sensor {
+        curves.push(Series::new(
+            format!("valley of Δ_{}", s.bead),
+            pts(&s.valley),
+            Style::Dashed,
+            7,
+        ));
+        curves.push(Series::new(
+            "intersection",
+            vec![(s.alpha, s.gamma)],
+            Style::Points,
+            3,
+        ));
+    } else {
+        for s in &scan.sensors {
+            curves.push(Series::new("", pts(&s.valley), Style::Dashed, 7));
+        }
+        curves.push(Series::new(
+            "paper's estimate",
+            vec![(scan.alpha, scan.gamma)],
+            Style::Points,
+            3,
+        ));
+    }
+    curves.push(Series::new(
+        "derivative-based fit",
+        vec![fit],
+        Style::Points,
+        2,
+    ));
+    let title = match sensor {
+        Some(s) => format!("{}: Δ_{} (Eq. 3)", scan.name, s.bead),
+        None => format!("{}: D (Eq. 2)", scan.name),
+    };
+    Heatmap {
+        title,
+        x_label: "dissipation exponent α".into(),
+        y_label: "dissipation prefactor γ (mm/ms² per (mm/ms)^α)".into(),
+        x: scan.grid.alpha.clone(),
+        y: scan.grid.gamma.clone(),
+        z: scan.grid.maps[k].clone(),
+        log_z: true,
+        curves,
+    }
+}
