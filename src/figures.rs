@@ -123,14 +123,17 @@ fn simulator(exp: &Experiment) -> Result<Simulator, FigureError> {
     })
 }
 
-/// Peak force of every bead 1..=N over the recording's time span.
+/// Peak force of every bead 1..=N, over the recording's time span stretched so that the pulse
+/// reaches the last bead too (by the ratio of N to the farthest recorded sensor).
 fn model_peaks(
     exp: &Experiment,
     sim: &mut Simulator,
     p: Params,
 ) -> Result<Vec<(f64, f64)>, FigureError> {
     let tr = traces(exp)?;
-    let until = tr.time_us.last().copied().unwrap_or(0.0);
+    let last = tr.beads.iter().copied().max().unwrap_or(exp.beads).max(1);
+    let until =
+        tr.time_us.last().copied().unwrap_or(0.0) * (exp.beads as f64 / last as f64).max(1.0);
     let req = Request::grid((1..=exp.beads).collect(), until, 0.2, false);
     let out = sim.run(p, &req).map_err(|source| FigureError::Simulation {
         name: exp.name.clone(),
@@ -343,7 +346,8 @@ pub fn traces_vs_models(
     })
 }
 
-/// Recording minus model at `best`, every sensor, over the whole record.
+/// Recording minus model at `best`, every sensor, over the whole record; sensor k is shifted
+/// up by k × 8σ (σ: the noise level) so that the traces do not overlap.
 pub fn residuals(exp: &Experiment, best: Params) -> Result<Figure, FigureError> {
     let tr = traces(exp)?;
     let mut sim = simulator(exp)?;
@@ -359,18 +363,22 @@ pub fn residuals(exp: &Experiment, best: Params) -> Result<Figure, FigureError> 
             name: exp.name.clone(),
             source,
         })?;
+    let pulses = recorded_pulses(exp, &PeakRule::default())?;
+    let sigma = noise_sigma(exp, &pulses)?;
+    let step = if sigma > 0.0 { 8.0 * sigma } else { 1.0 };
     let series = tr
         .iter()
         .enumerate()
         .map(|(j, (bead, col))| {
+            let shift = j as f64 * step;
             let pts = tr
                 .time_us
                 .iter()
                 .zip(col)
                 .zip(out.force.column(j).iter())
-                .map(|((t, y), f)| (*t, y - f))
+                .map(|((t, y), f)| (*t, y - f + shift))
                 .collect();
-            Series::new(format!("bead {bead}"), pts, Style::Line, j)
+            Series::new(format!("bead {bead} (+{shift:.3} N)"), pts, Style::Line, j)
         })
         .collect();
     Ok(Figure {
@@ -379,7 +387,7 @@ pub fn residuals(exp: &Experiment, best: Params) -> Result<Figure, FigureError> 
             exp.name, best.alpha, best.gamma
         ),
         x_label: "time after impact (µs)".into(),
-        y_label: "recording − model (N)".into(),
+        y_label: "recording − model, shifted per sensor (N)".into(),
         series,
         ..Default::default()
     })

@@ -31,6 +31,8 @@ enum Cmd {
     Table(cli::table::Args),
     /// Map D(α, γ) and Δ_n(α, γ) on a grid; valleys, their intersection, and the fit beside it.
     Scan(cli::scan::Args),
+    /// Write the validation figures of one experiment (SVG and PNG).
+    Plot(cli::plot::Args),
 }
 
 fn main() -> ExitCode {
@@ -40,6 +42,7 @@ fn main() -> ExitCode {
         Cmd::Fit(a) => cli::fit::run(a),
         Cmd::Table(a) => cli::table::run(a),
         Cmd::Scan(a) => cli::scan::run(a),
+        Cmd::Plot(a) => cli::plot::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

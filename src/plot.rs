@@ -331,14 +331,25 @@ impl Figure {
     }
 }
 
-/// A tick label: the value, or 10^v on a log axis, to 3 significant figures.
+/// A tick label: the value, or 10^v on a log axis, to 3 significant figures (at most 6
+/// decimals, trailing zeros dropped, so that a tick at rounding-level 1e-9 reads 0).
 fn tick(v: f64, log: bool) -> String {
     let x = if log { 10f64.powf(v) } else { v };
-    if x == 0.0 {
+    if x == 0.0 || !x.is_finite() {
         return "0".into();
     }
-    let digits = (2 - x.abs().log10().floor() as i32).max(0) as usize;
-    format!("{x:.digits$}")
+    let digits = (2 - x.abs().log10().floor() as i32).clamp(0, 6) as usize;
+    let s = format!("{x:.digits$}");
+    let s = if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    };
+    if s == "-0" {
+        "0".into()
+    } else {
+        s
+    }
 }
 
 /// Viridis-like colour ramp for t in [0, 1].

@@ -88,12 +88,13 @@ fn traces_and_residuals_render() {
     assert_eq!(fig.series.len(), 3);
     fig.save(&out("ptfe-40.png")).unwrap();
     let res = residuals(&exp, truth.params()).unwrap();
-    // At the truth the residual is the noise: its RMS is close to the stated σ.
-    let all: Vec<f64> = res
-        .series
-        .iter()
-        .flat_map(|s| s.points.iter().map(|p| p.1))
-        .collect();
+    // At the truth the residual is the noise: its RMS about each sensor's shift is close to
+    // the stated σ.
+    let mut all = Vec::new();
+    for s in &res.series {
+        let m = s.points.iter().map(|p| p.1).sum::<f64>() / s.points.len() as f64;
+        all.extend(s.points.iter().map(|p| p.1 - m));
+    }
     let rms = (all.iter().map(|r| r * r).sum::<f64>() / all.len() as f64).sqrt();
     assert!(
         (rms / truth.noise_sigma_n - 1.0).abs() < 0.05,

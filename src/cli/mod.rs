@@ -1,6 +1,7 @@
 //! Subcommands of the `granfit` binary, and the failure type they share.
 
 pub mod fit;
+pub mod plot;
 pub mod scan;
 pub mod simulate;
 pub mod synth;

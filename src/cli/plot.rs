@@ -1,0 +1,130 @@
+//! `granfit plot`: the paper's validation figures for one experiment (Figs. 2c, 2d, 3/4 and the
+//! fit's residuals), as SVG and PNG.
+
+use super::{failure, input_error, Failure};
+use granfit::experiment::load_manifest;
+use granfit::figures::{peak_profile, residuals, traces_vs_models, velocity_vs_force};
+use granfit::fit::{fit_experiment, FitSettings};
+use granfit::plot::Figure;
+use granfit::Params;
+use std::path::{Path, PathBuf};
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Experiment manifest (TOML) with recordings.
+    manifest: PathBuf,
+    /// Output folder (default: plots-<name> in the current folder).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Use this α instead of fitting (needs --gamma; no ±sd band then).
+    #[arg(long, requires = "gamma")]
+    alpha: Option<f64>,
+    /// Use this γ instead of fitting (needs --alpha).
+    #[arg(long, allow_hyphen_values = true, requires = "alpha")]
+    gamma: Option<f64>,
+    /// Sensors for the force-against-time figures (default: the second and the second-to-last
+    /// recorded sensor, as the paper's Fig. 3 shows beads 16 and 56).
+    #[arg(long, value_delimiter = ',')]
+    sensors: Option<Vec<usize>>,
+    /// Extra (α, γ) models for the force-against-time figures, `A,G;A,G` (default: α = 1 and
+    /// α = 1.4 at the fitted γ, beside the fit — the paper's Fig. 4c comparison).
+    #[arg(long, allow_hyphen_values = true)]
+    compare: Option<String>,
+}
+
+fn parse_models(text: &str) -> Result<Vec<Params>, Failure> {
+    text.split(';')
+        .filter(|s| !s.trim().is_empty())
+        .map(|pair| {
+            let v: Vec<&str> = pair.split(',').collect();
+            let num = |s: &str| s.trim().parse::<f64>().ok().filter(|x| x.is_finite());
+            match (
+                v.len(),
+                v.first().and_then(|s| num(s)),
+                v.get(1).and_then(|s| num(s)),
+            ) {
+                (2, Some(a), Some(g)) if a > 0.0 => Ok(Params::new(a, g)),
+                _ => Err(input_error(format!(
+                    "--compare: '{pair}' is not an (α, γ) pair (expected e.g. 1.4,-6 with α > 0)"
+                ))),
+            }
+        })
+        .collect()
+}
+
+pub fn run(a: Args) -> Result<(), Failure> {
+    let exp = load_manifest(&a.manifest).map_err(|e| input_error(e.to_string()))?;
+    let Some(tr) = exp.traces.as_ref() else {
+        return Err(input_error(format!(
+            "{}: no recordings to plot",
+            a.manifest.display()
+        )));
+    };
+    let (best, cov) = match (a.alpha, a.gamma) {
+        (Some(al), Some(g)) => {
+            let p = Params::new(al, g);
+            p.validate().map_err(|e| input_error(e.to_string()))?;
+            (p, None)
+        }
+        _ => {
+            let fit = fit_experiment(&exp, &FitSettings::default())
+                .map_err(|e| failure(format!("{}: fit failed: {e}", a.manifest.display())))?;
+            (fit.params(), fit.uncertainty.as_ref().map(|u| u.covariance))
+        }
+    };
+    let sensors = match a.sensors {
+        Some(s) => s,
+        None => {
+            let b = &tr.beads;
+            let pick = |i: usize| b[i.min(b.len() - 1)];
+            let mut s = vec![pick(1), pick(b.len().saturating_sub(2))];
+            s.dedup();
+            s
+        }
+    };
+    let mut models = match &a.compare {
+        Some(t) => parse_models(t)?,
+        None => vec![Params::new(1.0, best.gamma), Params::new(1.4, best.gamma)],
+    };
+    models.push(best);
+    let out = a
+        .out
+        .unwrap_or_else(|| PathBuf::from(format!("plots-{}", exp.name)));
+    std::fs::create_dir_all(&out)
+        .map_err(|e| failure(format!("cannot create {}: {e}", out.display())))?;
+    let fig_err = |e: granfit::figures::FigureError| failure(e.to_string());
+    let mut figures: Vec<(String, Figure)> = vec![
+        (
+            "peaks_along_chain".into(),
+            peak_profile(&exp, best, cov).map_err(fig_err)?,
+        ),
+        (
+            "velocity_vs_force".into(),
+            velocity_vs_force(&exp).map_err(fig_err)?,
+        ),
+        ("residuals".into(), residuals(&exp, best).map_err(fig_err)?),
+    ];
+    for b in &sensors {
+        let f = traces_vs_models(&exp, *b, &models).map_err(|e| input_error(e.to_string()))?;
+        figures.push((format!("force_bead_{b}"), f));
+    }
+    for (name, fig) in &figures {
+        for ext in ["svg", "png"] {
+            let p: PathBuf = out.join(format!("{name}.{ext}"));
+            save(fig, &p)?;
+        }
+    }
+    println!(
+        "{}: {} figures at (α, γ) = ({:.4}, {:.4}) → {}",
+        exp.name,
+        figures.len(),
+        best.alpha,
+        best.gamma,
+        out.display()
+    );
+    Ok(())
+}
+
+fn save(fig: &Figure, p: &Path) -> Result<(), Failure> {
+    fig.save(p).map_err(|e| failure(e.to_string()))
+}
