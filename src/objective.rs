@@ -112,14 +112,31 @@ impl Default for Weights {
 }
 
 /// Everything that defines the objective; see each field for its default.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct ObjectiveSettings {
+    /// The simulation is recorded every k-th recorded time, k·Δt ≤ this × the fastest pulse's
+    /// half-rise time τ, and interpolated (4-point Lagrange) to every recorded time (default
+    /// 1/15: k = 2 for steel, 3 for brass, 9 for PTFE at 0.2 µs; interpolation error below
+    /// 5e-5 of the peak, under the integrator's at the fit's tolerances, and 2–9 times fewer
+    /// dense-output evaluations, which cost as much as the integration itself). 0: every time.
+    pub sample_step_rise_times: f64,
     /// Window rule (default [`WindowRule::default`]).
     pub window: WindowRule,
     /// Peak estimator (default [`PeakRule::default`]).
     pub peak: PeakRule,
     /// Weights of the peak and shape residuals (default 1 and 20).
     pub weights: Weights,
+}
+
+impl Default for ObjectiveSettings {
+    fn default() -> Self {
+        ObjectiveSettings {
+            sample_step_rise_times: 1.0 / 15.0,
+            window: WindowRule::default(),
+            peak: PeakRule::default(),
+            weights: Weights::default(),
+        }
+    }
 }
 
 impl ObjectiveSettings {
@@ -129,6 +146,10 @@ impl ObjectiveSettings {
                 "{what} = {v} (expected {exp})"
             )))
         };
+        let st = self.sample_step_rise_times;
+        if !(st.is_finite() && (0.0..=0.5).contains(&st)) {
+            return bad("sample_step_rise_times", st, "in [0, 0.5]");
+        }
         let w = &self.window;
         if !(w.min_length_us.is_finite() && w.min_length_us > 0.0) {
             return bad("window min_length_us", w.min_length_us, "> 0 µs");
@@ -278,8 +299,8 @@ pub struct Pulse {
 }
 
 /// Finds the first pulse of a noisy recording (see the module docs): the first stretch where
-/// the smoothed recording exceeds 70 % of its maximum, its top, the half-rise time and the
-/// parabola peak (re-centred once on the vertex).
+/// the smoothed recording rises above 70 % of its maximum (and until it falls below 50 %), its
+/// top, the half-rise time and the parabola peak (re-centred on the vertex).
 pub fn find_pulse(t: &[f64], y: &[f64], rule: &PeakRule) -> Result<Pulse, String> {
     if t.len() < 10 {
         return Err(format!("only {} samples", t.len()));
@@ -293,9 +314,11 @@ pub fn find_pulse(t: &[f64], y: &[f64], rule: &PeakRule) -> Result<Pulse, String
         .iter()
         .position(|&v| v >= 0.7 * smax)
         .ok_or("no pulse found")?;
+    // The pulse lasts until the smoothed recording falls below half the maximum (hysteresis:
+    // noise at the 70 % crossing does not end it).
     let mut top = start;
     let mut i = start;
-    while i < s.len() && s[i] >= 0.7 * smax {
+    while i < s.len() && s[i] >= 0.5 * smax {
         if s[i] > s[top] {
             top = i;
         }
@@ -313,16 +336,74 @@ pub fn find_pulse(t: &[f64], y: &[f64], rule: &PeakRule) -> Result<Pulse, String
         return Err("cannot measure the pulse's rise time".into());
     }
     let h = rule.half_width_rise_times * tau0;
-    let first = parabola_peak(t, y, top, h)
+    let mut peak = parabola_peak(t, y, top, h)
         .ok_or_else(|| format!("fewer than 5 samples within {h:.3} µs of the peak, or no peak"))?;
-    let center = nearest(t, first.time_us);
-    let peak = parabola_peak(t, y, center, h).unwrap_or(first);
+    // Re-centre on the vertex (at most 3 times) so that the fit is symmetric about the top.
+    for _ in 0..3 {
+        let center = nearest(t, peak.time_us);
+        if center == top {
+            break;
+        }
+        top = center;
+        match parabola_peak(t, y, center, h) {
+            Some(p) => peak = p,
+            None => break,
+        }
+    }
     let peak_index = nearest(t, peak.time_us);
     Ok(Pulse {
         rise_time_us: peak.time_us - t_half,
         peak,
         peak_index,
     })
+}
+
+/// Every k-th recorded time (on the global grid of indices) within two steps of a window, and
+/// the last recorded time where a window reaches it: where the simulation is recorded.
+fn node_grid(t: &[f64], ranges: &[std::ops::Range<usize>], k: usize) -> (Vec<usize>, Vec<f64>) {
+    let mut is_node = vec![false; t.len()];
+    for r in ranges {
+        let a = r.start.saturating_sub(2 * k) / k * k;
+        let b = (r.end - 1 + 2 * k).min(t.len() - 1);
+        let mut i = a;
+        while i <= b {
+            is_node[i] = true;
+            i += k;
+        }
+        if r.end - 1 + 2 * k > t.len() - 1 {
+            is_node[t.len() - 1] = true;
+        }
+    }
+    let nodes: Vec<usize> = (0..t.len()).filter(|&i| is_node[i]).collect();
+    let times = nodes.iter().map(|&i| t[i]).collect();
+    (nodes, times)
+}
+
+/// The 4-point Lagrange stencil that interpolates values at the recorded times `nodes`
+/// (indices, with times `node_t`) to recorded sample `i` at time `t`: the first of four
+/// consecutive node positions (two on each side where there are) and the weights.
+fn lagrange_stencil(nodes: &[usize], node_t: &[f64], i: usize, t: f64) -> (usize, [f64; 4]) {
+    let p = nodes.partition_point(|&n| n <= i).saturating_sub(1);
+    if nodes[p] == i {
+        // A node itself: exact.
+        let first = p.saturating_sub(1).min(nodes.len().saturating_sub(4));
+        let mut w = [0.0; 4];
+        w[p - first] = 1.0;
+        return (first, w);
+    }
+    let first = p.saturating_sub(1).min(nodes.len() - 4);
+    let ts = &node_t[first..first + 4];
+    let mut w = [0.0; 4];
+    for a in 0..4 {
+        let mut v = 1.0;
+        for b in 0..4 {
+            if a != b {
+                v *= (t - ts[b]) / (ts[a] - ts[b]);
+            }
+        }
+        w[a] = v;
+    }
+    (first, w)
 }
 
 fn nearest(t: &[f64], x: f64) -> usize {
@@ -360,8 +441,9 @@ pub struct SensorTarget {
     pub peak: PeakFit,
     /// Raw maximum of the window's samples (the paper's literal `max_t F`), N.
     pub raw_max: f64,
-    /// Row of the simulation (in [`Target::request`]) holding the window's first sample.
-    pub row0: usize,
+    /// Per window sample: the first of four simulation rows (in [`Target::request`]) and the
+    /// 4-point Lagrange weights that interpolate the simulation to the sample's time.
+    pub stencil: Vec<(usize, [f64; 4])>,
     /// Column of this sensor in the simulation.
     pub col: usize,
 }
@@ -454,18 +536,49 @@ impl Target {
             }
             ranges.push((bead, lo..hi, pulse, y));
         }
-        // The union of the windows, in recording order.
-        let mut used = vec![false; t.len()];
-        for (_, r, _, _) in &ranges {
-            used[r.clone()].iter_mut().for_each(|u| *u = true);
-        }
-        let mut row_of = vec![usize::MAX; t.len()];
-        let mut times = Vec::new();
-        for (i, &u) in used.iter().enumerate() {
-            if u {
-                row_of[i] = times.len();
-                times.push(t[i]);
-            }
+        // The simulation is sampled on a coarser grid of recorded times (every k-th, k from
+        // the fastest pulse's rise time) and interpolated to every recorded time in a window.
+        let tau_min = ranges
+            .iter()
+            .map(|(_, _, p, _)| p.rise_time_us)
+            .fold(f64::INFINITY, f64::min);
+        let dt_med = {
+            let (_, r, _, _) = &ranges[0];
+            let mut d: Vec<f64> = t[r.clone()].windows(2).map(|w| w[1] - w[0]).collect();
+            d.sort_by(f64::total_cmp);
+            d[d.len() / 2]
+        };
+        let k = if settings.sample_step_rise_times > 0.0 && dt_med > 0.0 {
+            ((settings.sample_step_rise_times * tau_min / dt_med).floor() as usize).clamp(1, 1000)
+        } else {
+            1
+        };
+        let (nodes, times) = node_grid(
+            t,
+            &ranges
+                .iter()
+                .map(|(_, r, _, _)| r.clone())
+                .collect::<Vec<_>>(),
+            k,
+        );
+        // Too few nodes for a 4-point stencil (tiny recordings): every recorded time.
+        let (nodes, times) = if nodes.len() < 4 && k > 1 {
+            node_grid(
+                t,
+                &ranges
+                    .iter()
+                    .map(|(_, r, _, _)| r.clone())
+                    .collect::<Vec<_>>(),
+                1,
+            )
+        } else {
+            (nodes, times)
+        };
+        if nodes.len() < 4 {
+            return Err(ObjectiveError::NoPulse {
+                bead: beads[0],
+                problem: "fewer than 4 samples in the windows".into(),
+            });
         }
         let mut out = Vec::new();
         for (col, (bead, r, pulse, y)) in ranges.into_iter().enumerate() {
@@ -482,6 +595,10 @@ impl Target {
             peak.first -= r.start;
             let force = y[r.clone()].to_vec();
             let raw_max = force.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+            let stencil = r
+                .clone()
+                .map(|i| lagrange_stencil(&nodes, &times, i, t[i]))
+                .collect();
             out.push(SensorTarget {
                 bead,
                 window_us: (tw[0], tw[n - 1]),
@@ -493,7 +610,7 @@ impl Target {
                 force,
                 peak,
                 raw_max,
-                row0: row_of[r.start],
+                stencil,
                 col,
             });
         }
@@ -562,32 +679,37 @@ impl Target {
         }
     }
 
-    /// Sensor `s`'s window of a simulation column of `m`.
+    /// Sensor `s`'s window of a simulation column of `m`, interpolated to the recorded times.
     fn window(&self, s: &SensorTarget, m: &DMatrix<f64>) -> Vec<f64> {
-        let n = s.times_us.len();
-        m.view((s.row0, s.col), (n, 1))
+        let col = m.column(s.col);
+        s.stencil
             .iter()
-            .copied()
-            .collect::<Vec<_>>()
+            .map(|(r, w)| {
+                w[0] * col[*r] + w[1] * col[r + 1] + w[2] * col[r + 2] + w[3] * col[r + 3]
+            })
+            .collect()
     }
 
     /// The simulated peak of sensor `s` (same parabola half-width as the recording's, centred
     /// on the simulation's largest window sample) and its θ-gradient.
-    fn sim_peak(&self, s: &SensorTarget, sim: &Simulation) -> (PeakFit, [f64; 2]) {
-        let f = self.window(s, &sim.force);
+    fn sim_peak(
+        &self,
+        s: &SensorTarget,
+        f: &[f64],
+        d: Option<(&[f64], &[f64])>,
+    ) -> (PeakFit, [f64; 2]) {
         let top = (0..f.len()).fold(0, |b, i| if f[i] > f[b] { i } else { b });
-        let peak = parabola_peak(&s.times_us, &f, top, s.peak_half_width_us).unwrap_or(PeakFit {
+        let peak = parabola_peak(&s.times_us, f, top, s.peak_half_width_us).unwrap_or(PeakFit {
             value: f[top],
             time_us: s.times_us[top],
             first: top,
             weights: vec![1.0],
         });
         let mut grad = [0.0; 2];
-        if let (Some(da), Some(dg)) = (&sim.dforce_dalpha, &sim.dforce_dgamma) {
+        if let Some((da, dg)) = d {
             for (j, w) in peak.weights.iter().enumerate() {
-                let row = s.row0 + peak.first + j;
-                grad[0] += w * da[(row, s.col)];
-                grad[1] += w * dg[(row, s.col)];
+                grad[0] += w * da[peak.first + j];
+                grad[1] += w * dg[peak.first + j];
             }
         }
         (peak, grad)
@@ -615,7 +737,13 @@ impl Target {
         let mut peaks = Vec::with_capacity(self.sensors.len());
         let mut i = 0;
         for s in &self.sensors {
-            let (peak, grad) = self.sim_peak(s, sim);
+            let f = self.window(s, &sim.force);
+            let (da, dg) = match (&sim.dforce_dalpha, &sim.dforce_dgamma) {
+                (Some(a), Some(g)) => (self.window(s, a), self.window(s, g)),
+                _ => (vec![], vec![]),
+            };
+            let d = sens.then_some((da.as_slice(), dg.as_slice()));
+            let (peak, grad) = self.sim_peak(s, &f, d);
             let fm = peak.value;
             r[i] = c_d * (fm - s.peak.value) / self.mean_peak;
             if let Some(j) = jac.as_mut() {
@@ -623,11 +751,6 @@ impl Target {
                 j[(i, 1)] = c_d * grad[1] / self.mean_peak;
             }
             i += 1;
-            let f = self.window(s, &sim.force);
-            let (da, dg) = match (&sim.dforce_dalpha, &sim.dforce_dgamma) {
-                (Some(a), Some(g)) => (self.window(s, a), self.window(s, g)),
-                _ => (vec![], vec![]),
-            };
             let fe = s.peak.value;
             for k in 0..f.len() {
                 let c = (w.shapes * s.dt_us[k] / (ns * s.length_us)).sqrt();
@@ -718,7 +841,7 @@ impl Target {
             self.sensors.iter().map(|s| s.raw_max).sum::<f64>() / self.sensors.len() as f64;
         for s in &self.sensors {
             let f = self.window(s, &sim.force);
-            let num = self.sim_peak(s, sim).0.value;
+            let num = self.sim_peak(s, &f, None).0.value;
             let num_raw = f.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
             d += (s.peak.value - num).abs() / self.mean_peak;
             d_raw += (s.raw_max - num_raw).abs() / mean_raw;

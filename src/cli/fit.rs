@@ -1,10 +1,304 @@
-//! `granfit fit` (being written).
+//! `granfit fit`: fit (α, γ) to experiments, a readable table or one JSON document on stdout.
+//!
+//! Exit codes: 0 when every experiment was fitted; 2 when some input was bad (a manifest or
+//! traces file that does not load, a bad option) — the other experiments are still fitted and
+//! reported; 1 when some fit failed (and no input was bad).
 
 use super::{input_error, Failure};
+use granfit::fit::batch::{run_batch, BatchOptions, BatchResult, EntryError};
+use granfit::fit::report::pm;
+use granfit::fit::uncertainty::CovarianceMethod;
+use granfit::fit::{Bounds, FitSettings, SolverKind};
+use granfit::objective::{ObjectiveSettings, Weights, WindowRule};
+use granfit::Params;
+use std::io::{IsTerminal, Write};
+use std::path::PathBuf;
 
-#[derive(clap::Args)]
-pub struct Args {}
+/// Options shared by `granfit fit` and `granfit table`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct FitOptions {
+    /// Manifests, or folders of manifests (every *.toml directly inside).
+    #[arg(required = true)]
+    pub paths: Vec<PathBuf>,
+    /// Sensor beads to fit, comma separated (default: every recorded sensor).
+    #[arg(long, value_delimiter = ',')]
+    pub sensors: Option<Vec<usize>>,
+    /// Optimiser: gn (bounded Gauss-Newton with a line search) or lbfgs (default gn).
+    #[arg(long, default_value = "gn")]
+    pub solver: String,
+    /// Start α (with --gamma0; default: the deterministic start scan).
+    #[arg(long, allow_hyphen_values = true, requires = "gamma0")]
+    pub alpha0: Option<f64>,
+    /// Start γ (with --alpha0).
+    #[arg(long, allow_hyphen_values = true, requires = "alpha0")]
+    pub gamma0: Option<f64>,
+    /// Bounds ALPHA_LO,ALPHA_HI,GAMMA_LO,GAMMA_HI (default 0.5,3,-50,-1e-6).
+    #[arg(long, allow_hyphen_values = true, value_delimiter = ',', num_args = 1)]
+    pub bounds: Option<Vec<f64>>,
+    /// Shortest comparison window T per sensor, µs (default 100; slower pulses get 10 rise
+    /// times).
+    #[arg(long)]
+    pub window_us: Option<f64>,
+    /// Weights of the peak (D) and shape (Δ) residuals, WD,WS (default 1,20).
+    #[arg(long, value_delimiter = ',', num_args = 1)]
+    pub weights: Option<Vec<f64>>,
+    /// Integrator tolerance while iterating (default 1e-6).
+    #[arg(long)]
+    pub rtol: Option<f64>,
+    /// Integrator tolerance of the polish and the reported point (default 1e-7).
+    #[arg(long)]
+    pub final_rtol: Option<f64>,
+    /// Most optimiser iterations (default 30).
+    #[arg(long)]
+    pub max_iterations: Option<u64>,
+    /// Residual covariance for the standard errors: hac (Newey-West, Andrews' bandwidth) or
+    /// white (independent samples) (default hac).
+    #[arg(long, default_value = "hac")]
+    pub covariance: String,
+}
 
-pub fn run(_a: Args) -> Result<(), Failure> {
-    Err(input_error("granfit fit is not implemented yet"))
+impl FitOptions {
+    /// The fit settings these options describe (defaults for anything not given).
+    pub fn settings(&self) -> Result<FitSettings, Failure> {
+        let d = FitSettings::default();
+        let solver: SolverKind = self.solver.parse().map_err(input_error)?;
+        let bounds = match &self.bounds {
+            None => d.bounds,
+            Some(v) if v.len() == 4 => Bounds {
+                alpha: (v[0], v[1]),
+                gamma: (v[2], v[3]),
+            },
+            Some(v) => {
+                return Err(input_error(format!(
+                    "--bounds takes 4 numbers ALPHA_LO,ALPHA_HI,GAMMA_LO,GAMMA_HI (got {})",
+                    v.len()
+                )))
+            }
+        };
+        let weights = match &self.weights {
+            None => Weights::default(),
+            Some(v) if v.len() == 2 => Weights {
+                peaks: v[0],
+                shapes: v[1],
+            },
+            Some(v) => {
+                return Err(input_error(format!(
+                    "--weights takes 2 numbers WD,WS (got {})",
+                    v.len()
+                )))
+            }
+        };
+        let covariance = match self.covariance.to_ascii_lowercase().as_str() {
+            "hac" => CovarianceMethod::Hac,
+            "white" => CovarianceMethod::White,
+            other => {
+                return Err(input_error(format!(
+                    "--covariance {other} (expected hac or white)"
+                )))
+            }
+        };
+        let s = FitSettings {
+            sensors: self.sensors.clone(),
+            solver,
+            start: match (self.alpha0, self.gamma0) {
+                (Some(a), Some(g)) => Some(Params::new(a, g)),
+                _ => None,
+            },
+            bounds,
+            objective: ObjectiveSettings {
+                window: WindowRule {
+                    min_length_us: self.window_us.unwrap_or(d.objective.window.min_length_us),
+                    ..d.objective.window
+                },
+                weights,
+                ..d.objective
+            },
+            rtol: self.rtol.unwrap_or(d.rtol),
+            final_rtol: self
+                .final_rtol
+                .unwrap_or(d.final_rtol.min(self.rtol.unwrap_or(d.rtol))),
+            max_iterations: self.max_iterations.unwrap_or(d.max_iterations),
+            uncertainty: granfit::fit::uncertainty::UncertaintySettings {
+                method: covariance,
+                ..d.uncertainty
+            },
+            ..d
+        };
+        s.validate().map_err(|e| input_error(e.to_string()))?;
+        Ok(s)
+    }
+
+    /// Runs the batch with a progress bar on stderr when it is a terminal.
+    pub fn run(&self, opts: &BatchOptions) -> Result<BatchResult, Failure> {
+        let settings = self.settings()?;
+        let show = std::io::stderr().is_terminal();
+        let bar = show.then(|| {
+            let b = indicatif::ProgressBar::new(0);
+            b.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "{spinner} fitting [{bar:30}] {pos}/{len} {msg}",
+                )
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+                .progress_chars("=> "),
+            );
+            b
+        });
+        if let Some(b) = &bar {
+            let n = granfit::experiment::discover(&self.paths).map_or(0, |v| v.len());
+            b.set_length(n as u64);
+        }
+        let progress = |name: &str| {
+            if let Some(b) = &bar {
+                b.set_message(name.to_string());
+                b.inc(1);
+            }
+        };
+        let result = run_batch(&self.paths, &settings, opts, &progress);
+        if let Some(b) = bar {
+            b.finish_and_clear();
+        }
+        Ok(result)
+    }
+}
+
+/// The exit status of a batch: errors on stderr, and the code (2 for bad input, 1 for failed
+/// fits).
+pub fn report_errors(result: &BatchResult) -> Result<(), Failure> {
+    for e in &result.entries {
+        if let Err(err) = &e.result {
+            match err {
+                // The loader's messages start with the file.
+                EntryError::Load(le) => eprintln!("granfit: {le}"),
+                EntryError::Fit(fe) => eprintln!("granfit: {}: {fe}", e.path.display()),
+            }
+        }
+    }
+    for m in &result.materials {
+        if let Some(Err(err)) = &m.pooled {
+            eprintln!("granfit: pooled fit of {}: {err}", m.material.name);
+        }
+    }
+    let (bad, failed) = (result.load_errors(), result.fit_errors());
+    let total = result.entries.len();
+    if bad > 0 {
+        Err(Failure {
+            code: 2,
+            message: format!(
+                "{bad} of {total} inputs could not be loaded{}",
+                if failed > 0 {
+                    format!(", {failed} fits failed")
+                } else {
+                    String::new()
+                }
+            ),
+        })
+    } else if failed > 0 {
+        Err(Failure {
+            code: 1,
+            message: format!("{failed} fits failed"),
+        })
+    } else {
+        Ok(())
+    }
+}
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    #[command(flatten)]
+    pub fit: FitOptions,
+    /// One JSON document on stdout instead of the table.
+    #[arg(long)]
+    pub json: bool,
+    /// Per-experiment protocol: joint (all sensors in one fit) or paper (one fit per sensor at
+    /// four sensors spread along the chain, averaged), or both (default joint).
+    #[arg(long, default_value = "joint")]
+    pub protocol: String,
+    /// Also fit one (α, γ) shared by all experiments of each material.
+    #[arg(long)]
+    pub pooled: bool,
+}
+
+pub fn run(a: Args) -> Result<(), Failure> {
+    let paper = match a.protocol.to_ascii_lowercase().as_str() {
+        "joint" => false,
+        "paper" | "both" => true,
+        other => {
+            return Err(input_error(format!(
+                "--protocol {other} (expected joint, paper or both)"
+            )))
+        }
+    };
+    let opts = BatchOptions {
+        paper,
+        pooled: a.pooled,
+    };
+    let result = a.fit.run(&opts)?;
+    let text = if a.json {
+        let mut s = serde_json::to_string_pretty(&result.document())
+            .map_err(|e| super::failure(format!("cannot write JSON: {e}")))?;
+        s.push('\n');
+        s
+    } else {
+        text_report(&result, paper)
+    };
+    std::io::stdout()
+        .write_all(text.as_bytes())
+        .map_err(|e| super::failure(format!("cannot write to stdout: {e}")))?;
+    report_errors(&result)
+}
+
+/// The readable report: one line per experiment, then per-material summaries.
+pub fn text_report(result: &BatchResult, paper: bool) -> String {
+    let mut s = format!(
+        "{:<14} {:<6} {:>17} {:>19} {:>6} {:>8} {:>10} {:>4} {:>5} {:>7}\n",
+        "experiment", "mat.", "α ± sd", "γ ± sd", "corr", "D", "status", "it", "sims", "ms"
+    );
+    for e in &result.entries {
+        let Ok(f) = &e.result else { continue };
+        let r = &f.report;
+        let flag = |b: Option<granfit::fit::BoundSide>| match b {
+            Some(granfit::fit::BoundSide::Lower) => "↓",
+            Some(granfit::fit::BoundSide::Upper) => "↑",
+            None => "",
+        };
+        s.push_str(&format!(
+            "{:<14} {:<6} {:>16}{:1} {:>18}{:1} {:>6.3} {:>8.5} {:>10} {:>4} {:>5} {:>7.1}\n",
+            r.name,
+            r.material,
+            pm(r.alpha.value, r.alpha.std, 4),
+            flag(r.alpha.bound),
+            pm(r.gamma.value, r.gamma.std, 4),
+            flag(r.gamma.bound),
+            r.correlation,
+            r.metrics.first().map_or(f64::NAN, |m| m.d),
+            match r.status {
+                granfit::fit::FitStatus::Converged => "converged",
+                granfit::fit::FitStatus::MaxIterations => "max-iter",
+                granfit::fit::FitStatus::Stalled => "stalled",
+            },
+            r.iterations,
+            r.simulations,
+            r.seconds * 1e3
+        ));
+        if let (true, Some(p)) = (paper, &f.paper) {
+            s.push_str(&format!(
+                "{:<14} {:<6} {:>17} {:>19}   (paper protocol: sensors {:?})\n",
+                "",
+                "",
+                pm(p.alpha, Some(p.alpha_sd), 4),
+                pm(p.gamma, Some(p.gamma_sd), 4),
+                p.sensors
+            ));
+        }
+    }
+    if result.entries.iter().any(|e| {
+        e.result
+            .as_ref()
+            .is_ok_and(|f| f.report.alpha.bound.is_some() || f.report.gamma.bound.is_some())
+    }) {
+        s.push_str("↓/↑: the estimate is on its lower/upper bound; its sd is one-sided\n");
+    }
+    s.push('\n');
+    s.push_str(&granfit::fit::report::table_text(&result.rows()));
+    s
 }

@@ -1,10 +1,58 @@
-//! `granfit table` (being written).
+//! `granfit table`: fit experiments and print a Table-I-style table per material (material,
+//! m, E, ν, α ± sd, γ ± sd over the experiments' joint fits, n; the pooled fit beside it;
+//! with `--paper` the paper's per-sensor protocol too), and write it as CSV.
+//!
+//! Exit codes as `granfit fit`.
 
-use super::{input_error, Failure};
+use super::fit::{report_errors, FitOptions};
+use super::{failure, input_error, same_file, Failure};
+use granfit::fit::batch::BatchOptions;
+use granfit::fit::report::{table_csv, table_text};
+use std::io::Write;
+use std::path::PathBuf;
 
-#[derive(clap::Args)]
-pub struct Args {}
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    #[command(flatten)]
+    pub fit: FitOptions,
+    /// CSV output (default granfit-table.csv in the current folder; never one of the inputs).
+    #[arg(long, default_value = "granfit-table.csv")]
+    pub csv: PathBuf,
+    /// Also run the paper's per-sensor protocol (four sensors per experiment, averaged).
+    #[arg(long)]
+    pub paper: bool,
+    /// Skip the pooled fits (one (α, γ) per material).
+    #[arg(long)]
+    pub no_pooled: bool,
+}
 
-pub fn run(_a: Args) -> Result<(), Failure> {
-    Err(input_error("granfit table is not implemented yet"))
+pub fn run(a: Args) -> Result<(), Failure> {
+    // Refuse to overwrite an input before doing any work.
+    let inputs = granfit::experiment::discover(&a.fit.paths).unwrap_or_default();
+    for m in &inputs {
+        let traces = granfit::experiment::load_manifest(m)
+            .ok()
+            .and_then(|e| e.traces_path);
+        let clash = same_file(m, &a.csv) || traces.as_deref().is_some_and(|t| same_file(t, &a.csv));
+        if clash || a.fit.paths.iter().any(|p| same_file(p, &a.csv)) {
+            return Err(input_error(format!(
+                "--csv {} is one of the inputs; granfit never overwrites its inputs",
+                a.csv.display()
+            )));
+        }
+    }
+    let opts = BatchOptions {
+        paper: a.paper,
+        pooled: !a.no_pooled,
+    };
+    let result = a.fit.run(&opts)?;
+    let rows = result.rows();
+    let mut out = table_text(&rows);
+    out.push_str(&format!("(CSV: {})\n", a.csv.display()));
+    std::io::stdout()
+        .write_all(out.as_bytes())
+        .map_err(|e| failure(format!("cannot write to stdout: {e}")))?;
+    std::fs::write(&a.csv, table_csv(&rows))
+        .map_err(|e| failure(format!("cannot write {}: {e}", a.csv.display())))?;
+    report_errors(&result)
 }

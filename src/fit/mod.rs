@@ -18,11 +18,13 @@
 //! * [`uncertainty`]: sandwich standard errors with a HAC residual covariance.
 //! * [`protocol`]: the paper's per-sensor protocol, summaries over experiments, pooled fits.
 
+pub mod batch;
 pub mod gauss_newton;
 pub mod lbfgs;
 pub mod problem;
 pub mod protocol;
 pub mod qp;
+pub mod report;
 pub mod start;
 pub mod uncertainty;
 
@@ -31,7 +33,7 @@ use crate::model::Params;
 use crate::objective::{ObjectiveError, ObjectiveSettings, PaperMetrics, Target};
 use crate::simulate::{SimError, SimSettings, Simulator};
 use argmin::core::{Executor, State, TerminationReason, TerminationStatus};
-use nalgebra::DVector;
+use nalgebra::{DVector, Matrix2, Vector2};
 use problem::{Evaluator, FitProblem, Member};
 use serde::Serialize;
 use std::time::Instant;
@@ -314,6 +316,10 @@ pub struct FitReport {
     pub noise_floor: f64,
     /// `cost / noise_floor`: ≈ 1 when the model fits down to the noise.
     pub cost_ratio: f64,
+    /// `(JᵀJ, Jᵀr)` at the fit: the local quadratic model of Φ, which lets a pooled fit start
+    /// from the combination of its experiments' fits ([`protocol::fit_pooled`]).
+    #[serde(skip)]
+    pub normal_equations: Option<(Matrix2<f64>, Vector2<f64>)>,
 }
 
 impl FitReport {
@@ -550,6 +556,15 @@ fn finish(
         starts: 1,
         noise_floor: f64::NAN,
         cost_ratio: f64::NAN,
+        normal_equations: {
+            let j = &point.jacobian;
+            let h = j.tr_mul(j);
+            let g = j.tr_mul(&point.residuals);
+            Some((
+                Matrix2::new(h[(0, 0)], h[(0, 1)], h[(1, 0)], h[(1, 1)]),
+                Vector2::new(g[0], g[1]),
+            ))
+        },
     })
 }
 

@@ -1,6 +1,191 @@
-//! Protocols (being written).
-pub struct PaperProtocol;
-pub struct Summary;
-pub fn fit_paper_protocol() {}
-pub fn fit_pooled() {}
-pub fn summarize() {}
+//! The paper's protocol, and better.
+//!
+//! * **The paper's way, per experiment** ([`fit_paper_protocol`]): one fit per sensor, at four
+//!   sensors spread along the chain, averaged (the paper's "(α_j, γ_j) averaged over four
+//!   sensors located throughout the bead chain").
+//! * **Joint fit, per experiment** (the default; [`super::fit_experiment`]): all sensors in one
+//!   objective, with standard errors.
+//! * **Across experiments** ([`summarize`]): mean ± sd of the per-experiment estimates — the
+//!   paper's Table I.
+//! * **Pooled** ([`fit_pooled`]): one (α, γ) shared by all experiments of a material, fitted to
+//!   all their recordings at once, with standard errors from the stacked sandwich.
+
+use super::{fit_experiment, fit_experiments, FitError, FitReport, FitSettings};
+use crate::experiment::Experiment;
+use crate::model::Params;
+use serde::Serialize;
+
+/// `count` sensors spread along the chain out of `available` (sorted by bead): the first, the
+/// last and evenly spaced ones in between (all of them if there are no more than `count`).
+pub fn spread_sensors(available: &[usize], count: usize) -> Vec<usize> {
+    let mut s = available.to_vec();
+    s.sort_unstable();
+    s.dedup();
+    if s.len() <= count {
+        return s;
+    }
+    if count < 2 {
+        return s
+            .get(s.len() / 2)
+            .into_iter()
+            .copied()
+            .take(count)
+            .collect();
+    }
+    let n = s.len() - 1;
+    let mut out: Vec<usize> = (0..count)
+        .map(|i| s[((i * n) as f64 / (count - 1) as f64).round() as usize])
+        .collect();
+    out.dedup();
+    out
+}
+
+/// Sensors per experiment in the paper's protocol.
+pub const PAPER_SENSORS_PER_EXPERIMENT: usize = 4;
+
+/// The paper's per-sensor protocol for one experiment.
+#[derive(Debug, Clone, Serialize)]
+pub struct PaperProtocol {
+    pub name: String,
+    pub sensors: Vec<usize>,
+    /// One fit per sensor.
+    pub fits: Vec<FitReport>,
+    /// Mean and sample sd of the per-sensor α̂ and γ̂.
+    pub alpha: f64,
+    pub alpha_sd: f64,
+    pub gamma: f64,
+    pub gamma_sd: f64,
+    pub seconds: f64,
+}
+
+/// Fits each of four spread sensors (of `settings.sensors`, or of all recorded ones) on its own
+/// and averages. `start` (e.g. the joint fit) replaces the start scan of each fit.
+pub fn fit_paper_protocol(
+    exp: &Experiment,
+    settings: &FitSettings,
+    start: Option<Params>,
+) -> Result<PaperProtocol, FitError> {
+    let t0 = std::time::Instant::now();
+    let available = settings
+        .sensors
+        .clone()
+        .unwrap_or_else(|| exp.sensors().to_vec());
+    let sensors = spread_sensors(&available, PAPER_SENSORS_PER_EXPERIMENT);
+    let mut fits = Vec::with_capacity(sensors.len());
+    for &bead in &sensors {
+        let s = FitSettings {
+            sensors: Some(vec![bead]),
+            start: start.map(|p| settings.bounds.clip(p)).or(settings.start),
+            ..settings.clone()
+        };
+        fits.push(fit_experiment(exp, &s)?);
+    }
+    let (alpha, alpha_sd) = mean_sd(fits.iter().map(|f| f.alpha.value));
+    let (gamma, gamma_sd) = mean_sd(fits.iter().map(|f| f.gamma.value));
+    Ok(PaperProtocol {
+        name: exp.name.clone(),
+        sensors,
+        fits,
+        alpha,
+        alpha_sd,
+        gamma,
+        gamma_sd,
+        seconds: t0.elapsed().as_secs_f64(),
+    })
+}
+
+/// Mean and sample standard deviation (NaN for fewer than two values).
+pub fn mean_sd(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let v: Vec<f64> = values.collect();
+    let n = v.len() as f64;
+    let mean = v.iter().sum::<f64>() / n;
+    let sd = if v.len() > 1 {
+        (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
+    } else {
+        f64::NAN
+    };
+    (mean, sd)
+}
+
+/// Mean ± sd of estimates over experiments (the paper's Table I).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Summary {
+    pub alpha_mean: f64,
+    pub alpha_sd: f64,
+    pub gamma_mean: f64,
+    pub gamma_sd: f64,
+    /// Number of experiments.
+    pub n: usize,
+}
+
+/// Summary of `(α̂, γ̂)` pairs.
+pub fn summarize(estimates: &[Params]) -> Summary {
+    let (alpha_mean, alpha_sd) = mean_sd(estimates.iter().map(|p| p.alpha));
+    let (gamma_mean, gamma_sd) = mean_sd(estimates.iter().map(|p| p.gamma));
+    Summary {
+        alpha_mean,
+        alpha_sd,
+        gamma_mean,
+        gamma_sd,
+        n: estimates.len(),
+    }
+}
+
+/// The minimiser of the sum of the experiments' local quadratic models of Φ at their own fits
+/// (`Σ_e H_e (θ − θ̂_e) + g_e = 0`, `H_e = JᵀJ`, `g_e = Jᵀr`): the pooled optimum to first
+/// order, from the joint fits alone. `None` if a fit has no normal equations or the sum is
+/// singular.
+pub fn combine(fits: &[&FitReport]) -> Option<Params> {
+    let mut h = nalgebra::Matrix2::zeros();
+    let mut b = nalgebra::Vector2::zeros();
+    for f in fits {
+        let (he, ge) = f.normal_equations?;
+        let th = nalgebra::Vector2::new(f.alpha.value, f.gamma.value);
+        h += he;
+        b += he * th - ge;
+    }
+    let x = h.try_inverse()? * b;
+    (x[0].is_finite() && x[1].is_finite()).then(|| Params::new(x[0], x[1]))
+}
+
+/// One (α, γ) for all `exps` (of one material). With their joint fits `joint` (same order),
+/// it starts from [`combine`] and iterates at `final_rtol` only (the start is already within a
+/// fraction of a standard error: typically one simulation per experiment); without, it is an
+/// ordinary fit of the stacked residuals (start scan, loop and polish).
+pub fn fit_pooled(
+    exps: &[&Experiment],
+    settings: &FitSettings,
+    joint: &[&FitReport],
+) -> Result<FitReport, FitError> {
+    let start = if joint.is_empty() {
+        None
+    } else {
+        combine(joint).or_else(|| {
+            let p: Vec<Params> = joint.iter().map(|f| f.params()).collect();
+            let s = summarize(&p);
+            Some(Params::new(s.alpha_mean, s.gamma_mean))
+        })
+    };
+    let s = match start {
+        Some(p) => FitSettings {
+            start: Some(settings.bounds.clip(p)),
+            rtol: settings.final_rtol,
+            ..settings.clone()
+        },
+        None => settings.clone(),
+    };
+    fit_experiments(exps, &s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spread() {
+        let s = [9, 16, 24, 31, 40, 50, 56, 63];
+        assert_eq!(spread_sensors(&s, 4), vec![9, 24, 50, 63]);
+        assert_eq!(spread_sensors(&[9, 16], 4), vec![9, 16]);
+        assert_eq!(spread_sensors(&s, 2), vec![9, 63]);
+    }
+}

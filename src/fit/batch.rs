@@ -1,0 +1,262 @@
+//! Many experiments at once: what `granfit fit` and `granfit table` run.
+//!
+//! Manifests are loaded and fitted in parallel (rayon). A file that fails to load or to fit
+//! is reported in its entry and does not stop the others. Then, per material: mean ± sd of the
+//! joint fits (Table I), optionally the pooled fit (one (α, γ) for all its experiments, started
+//! from the mean of their joint fits) and the paper's per-sensor protocol (each per-sensor fit
+//! started from the experiment's joint fit).
+
+use super::protocol::{fit_paper_protocol, fit_pooled, summarize, PaperProtocol, Summary};
+use super::report::{ErrorJson, ExperimentJson, FitDocument, MaterialRow, PaperJson, PooledJson};
+use super::{fit_experiment, FitError, FitReport, FitSettings};
+use crate::experiment::{discover, load_manifest, Experiment, LoadError};
+use crate::material::{Material, PRESET_NAMES};
+use crate::model::Params;
+use rayon::prelude::*;
+use std::path::PathBuf;
+
+/// What to compute besides the joint fits; see each field for its default.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct BatchOptions {
+    /// The paper's per-sensor protocol per experiment (default false).
+    pub paper: bool,
+    /// A pooled fit per material (default false).
+    pub pooled: bool,
+}
+
+/// Why one entry of a batch has no fit.
+#[derive(Debug, thiserror::Error)]
+pub enum EntryError {
+    /// The manifest or its traces could not be loaded (bad input).
+    #[error(transparent)]
+    Load(#[from] LoadError),
+    /// The fit could not be done.
+    #[error("{0}")]
+    Fit(#[from] FitError),
+}
+
+/// One manifest of a batch.
+#[derive(Debug)]
+pub struct Entry {
+    pub path: PathBuf,
+    pub result: Result<Fitted, EntryError>,
+}
+
+/// A fitted experiment.
+#[derive(Debug)]
+pub struct Fitted {
+    pub experiment: Experiment,
+    pub report: FitReport,
+    pub paper: Option<PaperProtocol>,
+}
+
+/// One material's results.
+#[derive(Debug)]
+pub struct MaterialResult {
+    pub material: Material,
+    /// Indices into [`BatchResult::entries`].
+    pub entries: Vec<usize>,
+    pub summary: Summary,
+    pub pooled: Option<Result<FitReport, FitError>>,
+    pub paper: Option<Summary>,
+}
+
+/// Everything a batch produced.
+#[derive(Debug)]
+pub struct BatchResult {
+    pub entries: Vec<Entry>,
+    pub materials: Vec<MaterialResult>,
+    /// Over all fitted experiments.
+    pub summary: Summary,
+}
+
+impl BatchResult {
+    /// Entries whose file could not be loaded.
+    pub fn load_errors(&self) -> usize {
+        self.entries
+            .iter()
+            .filter(|e| matches!(e.result, Err(EntryError::Load(_))))
+            .count()
+    }
+
+    /// Entries that loaded but could not be fitted (and failed pooled fits).
+    pub fn fit_errors(&self) -> usize {
+        self.entries
+            .iter()
+            .filter(|e| matches!(e.result, Err(EntryError::Fit(_))))
+            .count()
+            + self
+                .materials
+                .iter()
+                .filter(|m| matches!(m.pooled, Some(Err(_))))
+                .count()
+    }
+
+    /// The Table-I rows.
+    pub fn rows(&self) -> Vec<MaterialRow> {
+        self.materials
+            .iter()
+            .map(|m| {
+                let mut row = MaterialRow::new(&m.material, m.summary.clone());
+                row.pooled = m
+                    .pooled
+                    .as_ref()
+                    .and_then(|p| p.as_ref().ok())
+                    .map(|p| PooledJson::new(p, m.entries.len()));
+                row.paper = m.paper.clone();
+                row
+            })
+            .collect()
+    }
+
+    /// The `--json` document.
+    pub fn document(&self) -> FitDocument {
+        let mut experiments = Vec::new();
+        let mut errors = Vec::new();
+        for e in &self.entries {
+            let path = e.path.display().to_string();
+            match &e.result {
+                Ok(f) => {
+                    let mut j = ExperimentJson::new(&path, &f.report, None);
+                    j.paper = f.paper.as_ref().map(PaperJson::new);
+                    experiments.push(j);
+                }
+                Err(err) => errors.push(ErrorJson {
+                    path,
+                    error: err.to_string(),
+                }),
+            }
+        }
+        for m in &self.materials {
+            if let Some(Err(err)) = &m.pooled {
+                errors.push(ErrorJson {
+                    path: format!("pooled fit of {}", m.material.name),
+                    error: err.to_string(),
+                });
+            }
+        }
+        FitDocument {
+            experiments,
+            summary: self.summary.clone(),
+            materials: self.rows(),
+            errors,
+        }
+    }
+}
+
+/// Loads every manifest named by `paths` (files, or folders of `*.toml`), in parallel.
+pub fn load_all(paths: &[PathBuf]) -> Vec<(PathBuf, Result<Experiment, LoadError>)> {
+    let mut files: Vec<(PathBuf, Option<LoadError>)> = Vec::new();
+    for p in paths {
+        match discover(std::slice::from_ref(p)) {
+            Ok(found) => files.extend(found.into_iter().map(|f| (f, None))),
+            Err(e) => files.push((p.clone(), Some(e))),
+        }
+    }
+    files
+        .into_par_iter()
+        .map(|(f, err)| {
+            let r = match err {
+                Some(e) => Err(e),
+                None => load_manifest(&f),
+            };
+            (f, r)
+        })
+        .collect()
+}
+
+fn material_order(m: &Material) -> (usize, String) {
+    let i = PRESET_NAMES
+        .iter()
+        .position(|p| Material::preset(p).is_ok_and(|x| x == *m))
+        .unwrap_or(PRESET_NAMES.len());
+    (i, m.name.clone())
+}
+
+/// Fits everything `paths` name (see the module docs). `progress` is called once per
+/// experiment fitted (from any thread).
+pub fn run_batch(
+    paths: &[PathBuf],
+    settings: &FitSettings,
+    opts: &BatchOptions,
+    progress: &(dyn Fn(&str) + Sync),
+) -> BatchResult {
+    let loaded = load_all(paths);
+    let entries: Vec<Entry> = loaded
+        .into_par_iter()
+        .map(|(path, r)| {
+            let result = r.map_err(EntryError::from).and_then(|exp| {
+                let report = fit_experiment(&exp, settings);
+                progress(&exp.name);
+                let report = report?;
+                let paper = if opts.paper {
+                    Some(fit_paper_protocol(&exp, settings, Some(report.params()))?)
+                } else {
+                    None
+                };
+                Ok(Fitted {
+                    experiment: exp,
+                    report,
+                    paper,
+                })
+            });
+            Entry { path, result }
+        })
+        .collect();
+    // Group by material.
+    let mut groups: Vec<(Material, Vec<usize>)> = Vec::new();
+    for (i, e) in entries.iter().enumerate() {
+        if let Ok(f) = &e.result {
+            let m = &f.experiment.material;
+            match groups.iter_mut().find(|(g, _)| g == m) {
+                Some((_, v)) => v.push(i),
+                None => groups.push((m.clone(), vec![i])),
+            }
+        }
+    }
+    groups.sort_by_key(|(m, _)| material_order(m));
+    let fitted = |i: &usize| entries[*i].result.as_ref().ok();
+    let materials: Vec<MaterialResult> = groups
+        .into_par_iter()
+        .map(|(material, idx)| {
+            let est: Vec<Params> = idx
+                .iter()
+                .filter_map(fitted)
+                .map(|f| f.report.params())
+                .collect();
+            let summary = summarize(&est);
+            let pooled = opts.pooled.then(|| {
+                let fits: Vec<&Fitted> = idx.iter().filter_map(fitted).collect();
+                let exps: Vec<&Experiment> = fits.iter().map(|f| &f.experiment).collect();
+                let joint: Vec<&FitReport> = fits.iter().map(|f| &f.report).collect();
+                fit_pooled(&exps, settings, &joint)
+            });
+            let paper = opts.paper.then(|| {
+                let p: Vec<Params> = idx
+                    .iter()
+                    .filter_map(fitted)
+                    .filter_map(|f| f.paper.as_ref())
+                    .map(|p| Params::new(p.alpha, p.gamma))
+                    .collect();
+                summarize(&p)
+            });
+            MaterialResult {
+                material,
+                entries: idx,
+                summary,
+                pooled,
+                paper,
+            }
+        })
+        .collect();
+    let all: Vec<Params> = entries
+        .iter()
+        .filter_map(|e| e.result.as_ref().ok())
+        .map(|f| f.report.params())
+        .collect();
+    BatchResult {
+        summary: summarize(&all),
+        entries,
+        materials,
+    }
+}
