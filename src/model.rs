@@ -84,8 +84,9 @@ pub struct Damping {
     pub d_gamma: f64,
 }
 
+/// `D(L) = -γ sgn(L)|L|^α` alone (0 at L = 0).
 #[inline(always)]
-fn damping_value(p: &Params, l: f64) -> f64 {
+pub fn damping_value(p: &Params, l: f64) -> f64 {
     if l == 0.0 {
         0.0
     } else {

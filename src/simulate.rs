@@ -32,6 +32,11 @@ pub struct SimSettings {
     /// A bead ahead of the wave joins the integration when the contact force it would feel
     /// exceeds this fraction of the scene's force scale (default 1e-12).
     pub front_force_rel: f64,
+    /// A bead behind the wave is frozen (moved at constant velocity, not integrated) when it is
+    /// not approaching either neighbour and its contact and damping forces are below this
+    /// fraction of the scene's force scale (default 1e-9); woken when a neighbour presses on it
+    /// with 100× that. 0 freezes only beads in exact free flight.
+    pub quiet_force_rel: f64,
     /// Largest number of attempted steps (default 5 000 000).
     pub max_steps: usize,
     /// Runge–Kutta pair (default DOPRI5).
@@ -45,6 +50,7 @@ impl Default for SimSettings {
             sensitivities_in_error_control: false,
             skip_inactive: true,
             front_force_rel: 1e-12,
+            quiet_force_rel: 1e-9,
             max_steps: 5_000_000,
             method: Method::default(),
         }
@@ -193,6 +199,12 @@ impl SimSettings {
                 self.front_force_rel
             )));
         }
+        if !(self.quiet_force_rel.is_finite() && (0.0..1.0).contains(&self.quiet_force_rel)) {
+            return Err(SimError::Settings(format!(
+                "quiet_force_rel = {} (expected in [0, 1))",
+                self.quiet_force_rel
+            )));
+        }
         Ok(())
     }
 }
@@ -291,6 +303,10 @@ impl Simulator {
             veto_right: false,
             delta_act: d_scale * s.front_force_rel.powf(2.0 / 3.0),
             delta_veto: d_scale * (100.0 * s.front_force_rel).powf(2.0 / 3.0),
+            delta_quiet: d_scale * s.quiet_force_rel.powf(2.0 / 3.0),
+            delta_quiet_veto: d_scale * (100.0 * s.quiet_force_rel).powf(2.0 / 3.0),
+            accel_quiet: s.quiet_force_rel * chain.force_scale(),
+            t_end: req.times_us.last().copied().unwrap_or(0.0) * 1e-3,
             scales,
             skip: s.skip_inactive,
             win: 0..0,
@@ -379,6 +395,14 @@ struct ChainSystem<'a, const SENS: bool> {
     /// this (mm); a step is vetoed above `delta_veto`.
     delta_act: f64,
     delta_veto: f64,
+    /// Behind the window: contacts with a frozen bead count as quiet below this compression
+    /// (mm), and a step is vetoed above `delta_quiet_veto`; a bead freezes only if its damping
+    /// force is below `accel_quiet` (N, times its inverse mass).
+    delta_quiet: f64,
+    delta_quiet_veto: f64,
+    accel_quiet: f64,
+    /// End of the integration (ms).
+    t_end: f64,
     scales: [f64; 6],
     skip: bool,
     win: Range<usize>,
@@ -529,7 +553,7 @@ impl<const SENS: bool> OdeSystem for ChainSystem<'_, SENS> {
         let bs = Self::BS;
         let mut ok = true;
         if self.skip {
-            if lo > 0 && self.frozen_y(z, lo - 1, t) > z[bs * lo] {
+            if lo > 0 && self.frozen_y(z, lo - 1, t) - z[bs * lo] > self.delta_quiet_veto {
                 self.veto_left = true;
                 ok = false;
             }
@@ -592,12 +616,34 @@ impl<const SENS: bool> OdeSystem for ChainSystem<'_, SENS> {
         while hi < n && z[bs * hi] > self.delta_act {
             hi += 1;
         }
-        // Freeze beads at the back that are in free flight and separating from both neighbours.
+        // Freeze beads at the back that are quiet (contacts open, or compressed below
+        // `delta_quiet`, and negligible damping) and not approaching either neighbour.
         while lo + 1 < hi {
             let (y, v) = (z[bs * lo], z[bs * lo + 1]);
-            let left_ok = lo == 0 || (self.frozen_y(z, lo - 1, t) < y && z[bs * (lo - 1) + 1] <= v);
-            let right_ok = y < z[bs * (lo + 1)] && v <= z[bs * (lo + 1) + 1];
-            if !(left_ok && right_ok) {
+            let (d_left, v_left) = if lo == 0 {
+                (f64::NEG_INFINITY, f64::NEG_INFINITY)
+            } else {
+                (self.frozen_y(z, lo - 1, t) - y, z[bs * (lo - 1) + 1])
+            };
+            let (d_right, v_right) = (y - z[bs * (lo + 1)], z[bs * (lo + 1) + 1]);
+            let quiet = |d: f64| d < self.delta_quiet || (self.delta_quiet == 0.0 && d < 0.0);
+            // Compressions by the end of the run if nothing acted: the left contact becomes
+            // interior to the frozen stretch (never checked again), so it must stay quiet; the
+            // right one stays watched by the veto.
+            let rest = (self.t_end - t).max(0.0);
+            let left_end = d_left + (v_left - v).max(0.0) * rest;
+            let right_end = d_right + (v - v_right).max(0.0) * rest;
+            if !(quiet(d_left)
+                && quiet(left_end)
+                && quiet(d_right)
+                && right_end < self.delta_quiet_veto)
+            {
+                break;
+            }
+            let rate = |d: f64, r: f64| if d > 0.0 { r } else { 0.0 };
+            let l = rate(d_left, v_left - v) - rate(d_right, v - v_right);
+            let damp = crate::model::damping_value(&self.p, l).abs() * self.chain.mass[lo];
+            if damp > self.accel_quiet {
                 break;
             }
             self.t_frozen[lo] = t;

@@ -234,9 +234,9 @@ fn skipping_matches_full_integration() {
 
 /// ∂F/∂θ from the sensitivity equations (with their jumps at contact switches) against finite
 /// differences of tight solves, through contact openings and closings and the reflection at
-/// the wall. The difference quotient is the 4-point stencil (truncation O(h⁴)); h = 2e-3 keeps
-/// the adaptive solver's step-sequence noise (~4e-8 N / h, measured) below 1e-5 of ∂F/∂θ even
-/// at γ = -0.2, where ∂F/∂α is small.
+/// the wall. The difference quotient is the 4-point stencil (truncation O(h⁴)); h = 2e-3 (×|γ|
+/// for γ, ÷|γ| up to 1e-2 for α when |γ| < 1) keeps the adaptive solver's step-sequence noise
+/// (~4e-8 N / h, measured) below 1e-5 of ∂F/∂θ even at γ = -0.2, where ∂F/∂α is small.
 #[test]
 fn sensitivities_match_finite_differences() {
     let scene = Scene::paper(Material::steel(), 20, 1.6);
@@ -245,10 +245,17 @@ fn sensitivities_match_finite_differences() {
         sensitivities: false,
         ..req.clone()
     };
+    // The exact model: no approximate freezing of quiet beads (its on/off decisions would
+    // put steps into the finite differences; `skipping_matches_full_integration` covers it).
     let settings = SimSettings {
         rtol: 1e-12,
         sensitivities_in_error_control: true,
+        quiet_force_rel: 0.0,
         ..Default::default()
+    };
+    let exact = SimSettings {
+        quiet_force_rel: 0.0,
+        ..SimSettings::reference()
     };
     for (a, g) in [
         (1.0, -5.0),
@@ -262,7 +269,13 @@ fn sensitivities_match_finite_differences() {
             (0, sim.dforce_dalpha.unwrap()),
             (1, sim.dforce_dgamma.unwrap()),
         ] {
-            let h = 2e-3 * if which == 0 { 1.0 } else { g.abs().max(1.0) };
+            // ∂F/∂α ∝ γ: at small |γ| the solver noise (∝ 1/h) needs a longer α step; the
+            // stencil's O(h⁴) truncation stays far below 1e-5 up to h = 1e-2.
+            let h = if which == 0 {
+                (2e-3 / g.abs().min(1.0)).min(1e-2)
+            } else {
+                2e-3 * g.abs().max(1.0)
+            };
             let at = |d: f64| {
                 let p = if which == 0 {
                     Params::new(a + d, g)
