@@ -253,6 +253,8 @@ fn sensitivities_match_finite_differences() {
         quiet_force_rel: 0.0,
         ..Default::default()
     };
+    // Exact skipping only (quiet freezing's on/off decisions would add steps to the finite
+    // differences; `skipping_matches_full_integration` covers it).
     let exact = SimSettings {
         quiet_force_rel: 0.0,
         ..SimSettings::reference()
@@ -282,9 +284,7 @@ fn sensitivities_match_finite_differences() {
                 } else {
                     Params::new(a, g + d)
                 };
-                simulate(&scene, p, &fwd, SimSettings::reference())
-                    .unwrap()
-                    .force
+                simulate(&scene, p, &fwd, exact).unwrap().force
             };
             let fd = ((at(h) - at(-h)) * 8.0 - (at(2.0 * h) - at(-2.0 * h))) / (12.0 * h);
             let rel = (&fd - &analytic).norm() / analytic.norm();
