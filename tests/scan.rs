@@ -12,7 +12,9 @@ fn valley_intersection_agrees_with_the_fit_within_the_grid_spacing() {
     for name in ["steel-03", "brass-06", "ptfe-08"] {
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("data/paper/{name}.toml"));
         let exp = load_manifest(&path).unwrap();
-        let truth = Truth::load(&Truth::path_for_manifest(&path)).unwrap().params();
+        let truth = Truth::load(&Truth::path_for_manifest(&path))
+            .unwrap()
+            .params();
         let fit = fit_experiment(&exp, &FitSettings::default()).unwrap();
         let (fa, fg) = (fit.alpha.value, fit.gamma.value);
         // A 21 × 21 grid around the fit, as `granfit scan` lays it by default (coarser).
@@ -20,11 +22,30 @@ fn valley_intersection_agrees_with_the_fit_within_the_grid_spacing() {
         let gamma = Axis::new(1.4 * fg, 0.6 * fg, 21);
         let scan = scan_experiment(&exp, &alpha, &gamma, &ScanSettings::default(), &|| {}).unwrap();
         assert_eq!(scan.sensors.len(), 4);
-        assert!(scan.sensors.iter().all(|s| s.crossed), "{name}: valleys do not cross");
+        assert!(
+            scan.sensors.iter().all(|s| s.crossed),
+            "{name}: valleys do not cross"
+        );
         let (da, dg) = ((scan.alpha - fa).abs(), (scan.gamma - fg).abs());
-        assert!(da <= alpha.step(), "{name}: α paper {} vs fit {fa} (step {})", scan.alpha, alpha.step());
-        assert!(dg <= gamma.step(), "{name}: γ paper {} vs fit {fg} (step {})", scan.gamma, gamma.step());
-        assert!((scan.alpha - truth.alpha).abs() <= alpha.step(), "{name}: α vs truth");
-        assert!((scan.gamma - truth.gamma).abs() <= gamma.step(), "{name}: γ vs truth");
+        assert!(
+            da <= alpha.step(),
+            "{name}: α paper {} vs fit {fa} (step {})",
+            scan.alpha,
+            alpha.step()
+        );
+        assert!(
+            dg <= gamma.step(),
+            "{name}: γ paper {} vs fit {fg} (step {})",
+            scan.gamma,
+            gamma.step()
+        );
+        assert!(
+            (scan.alpha - truth.alpha).abs() <= alpha.step(),
+            "{name}: α vs truth"
+        );
+        assert!(
+            (scan.gamma - truth.gamma).abs() <= gamma.step(),
+            "{name}: γ vs truth"
+        );
     }
 }
