@@ -1,0 +1,60 @@
+//! Shared helpers of the fit tests (tests/fit_*.rs): synthetic experiments from
+//! `granfit::synth`, and noise replicates of one clean recording.
+#![allow(dead_code)]
+
+use granfit::experiment::Experiment;
+use granfit::material::Material;
+use granfit::synth::{synthesize, SynthSettings, SynthSpec, Truth};
+use granfit::Params;
+use rand::SeedableRng;
+use rand_distr::{Distribution, Normal};
+
+/// A synthetic paper-style experiment (70 beads, wall, sensors 9…63, 0.2 µs) with white noise of
+/// `noise_frac` of its largest clean peak.
+pub fn synth(
+    name: &str,
+    material: Material,
+    v: f64,
+    p: Params,
+    noise_frac: f64,
+    seed: u64,
+) -> (Experiment, Truth) {
+    synth_spec(SynthSpec::paper(name, material, v), p, noise_frac, seed)
+}
+
+pub fn synth_spec(spec: SynthSpec, p: Params, noise_frac: f64, seed: u64) -> (Experiment, Truth) {
+    let settings = SynthSettings {
+        noise_frac,
+        seed,
+        resolution_n: 0.0,
+        ..Default::default()
+    };
+    synthesize(&spec, p, &settings).expect("synthesis")
+}
+
+/// Noise of one replicate: white (`rho = 0`) or AR(1) with lag-1 correlation `rho`, of
+/// marginal standard deviation `sigma`, independent per sensor.
+pub fn add_noise(clean: &Experiment, sigma: f64, rho: f64, seed: u64) -> Experiment {
+    let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+    let nd = Normal::new(0.0, 1.0).unwrap();
+    let mut e = clean.clone();
+    let tr = e.traces.as_mut().expect("traces");
+    let innov = sigma * (1.0 - rho * rho).sqrt();
+    for col in &mut tr.forces {
+        let mut x = sigma * nd.sample(&mut rng);
+        for v in col.iter_mut() {
+            *v += x;
+            x = rho * x + innov * nd.sample(&mut rng);
+        }
+    }
+    e
+}
+
+/// |a − b| ≤ tol, with a message.
+pub fn assert_close(what: &str, got: f64, want: f64, tol: f64) {
+    assert!(
+        (got - want).abs() <= tol,
+        "{what}: got {got}, want {want} ± {tol} (off by {:.3e})",
+        got - want
+    );
+}
