@@ -82,8 +82,24 @@ impl BoundedGaussNewton {
         }
     }
 
+    /// θ clipped into the box, and snapped onto a bound it is within 1e-7 of the box's width
+    /// of (Clarabel's interior-point steps stop ~1e-9 short of an active bound).
     fn clip(&self, v: [f64; 2]) -> DVector<f64> {
-        DVector::from_iterator(2, (0..2).map(|i| v[i].clamp(self.lower[i], self.upper[i])))
+        DVector::from_iterator(
+            2,
+            (0..2).map(|i| {
+                let (lo, hi) = (self.lower[i], self.upper[i]);
+                let tol = 1e-7 * (hi - lo);
+                let x = v[i].clamp(lo, hi);
+                if x - lo <= tol {
+                    lo
+                } else if hi - x <= tol {
+                    hi
+                } else {
+                    x
+                }
+            }),
+        )
     }
 
     /// Tightens the integrator tolerance if it is not final yet; returns whether it did.

@@ -1,0 +1,222 @@
+//! Fits that end on a bound say so; trial points whose simulation fails (or is not finite) are
+//! rejected and the step shortened; a start that cannot be simulated is an error, not NaN.
+
+mod fit_support;
+
+use fit_support::synth;
+use granfit::fit::problem::{Evaluator, Member};
+use granfit::fit::{
+    fit_experiment, fit_members, BoundSide, Bounds, FitError, FitSettings, FitStatus,
+};
+use granfit::material::Material;
+use granfit::objective::{ObjectiveSettings, Target};
+use granfit::simulate::{Request, SimError, Simulation};
+use granfit::{Params, SimSettings, Simulator};
+use std::time::Instant;
+
+#[test]
+fn a_fit_that_ends_on_a_bound_is_flagged() {
+    // Weak damping (γ = −0.3) fitted with γ ≤ −1: γ̂ sits on its upper bound.
+    let (e, _) = synth(
+        "weak",
+        Material::steel(),
+        1.55,
+        Params::new(1.81, -0.3),
+        0.01,
+        51,
+    );
+    let s = FitSettings {
+        bounds: Bounds {
+            alpha: (0.5, 3.0),
+            gamma: (-50.0, -1.0),
+        },
+        ..Default::default()
+    };
+    let r = fit_experiment(&e, &s).unwrap();
+    assert_eq!(r.gamma.bound, Some(BoundSide::Upper), "{r:?}");
+    assert_eq!(r.gamma.value, -1.0);
+    assert!(
+        r.gamma.std.is_some_and(|v| v.is_finite() && v > 0.0),
+        "one-sided sd kept"
+    );
+    assert_eq!(r.alpha.bound, None);
+
+    // α bounded below the truth: α̂ on its upper bound.
+    let (e, _) = synth(
+        "steel",
+        Material::steel(),
+        1.55,
+        Params::new(1.81, -5.58),
+        0.01,
+        52,
+    );
+    let s = FitSettings {
+        bounds: Bounds {
+            alpha: (0.5, 1.5),
+            gamma: (-50.0, -1e-6),
+        },
+        ..Default::default()
+    };
+    let r = fit_experiment(&e, &s).unwrap();
+    assert_eq!(r.alpha.bound, Some(BoundSide::Upper), "{r:?}");
+    assert!((r.alpha.value - 1.5).abs() < 1e-12, "{r:?}");
+    assert!(r.alpha.std.is_some());
+    assert!(r.status == FitStatus::Converged, "{:?}", r.status);
+
+    // An interior fit has no flags.
+    let r = fit_experiment(&e, &FitSettings::default()).unwrap();
+    assert_eq!((r.alpha.bound, r.gamma.bound), (None, None));
+}
+
+/// The simulator, failing (or returning NaN forces) on chosen calls.
+struct Flaky {
+    inner: Simulator,
+    calls: usize,
+    fail_on: Vec<usize>,
+    nan_on: Vec<usize>,
+    /// Fail whenever α exceeds this.
+    fail_above_alpha: f64,
+}
+
+impl Evaluator for Flaky {
+    fn simulate(&mut self, p: Params, req: &Request, rtol: f64) -> Result<Simulation, SimError> {
+        self.calls += 1;
+        if self.fail_on.contains(&self.calls) || p.alpha > self.fail_above_alpha {
+            return Err(SimError::Settings(format!(
+                "injected failure (call {})",
+                self.calls
+            )));
+        }
+        let mut sim = self.inner.simulate(p, req, rtol)?;
+        if self.nan_on.contains(&self.calls) {
+            sim.force.column_mut(0).fill(f64::NAN);
+        }
+        Ok(sim)
+    }
+}
+
+fn flaky_fit(
+    e: &granfit::experiment::Experiment,
+    fail_on: Vec<usize>,
+    nan_on: Vec<usize>,
+    fail_above_alpha: f64,
+    start: Params,
+) -> Result<granfit::fit::FitReport, FitError> {
+    let target = Target::new(e, None, &ObjectiveSettings::default()).unwrap();
+    let flaky = Flaky {
+        inner: Simulator::new(&e.scene(), SimSettings::default()).unwrap(),
+        calls: 0,
+        fail_on,
+        nan_on,
+        fail_above_alpha,
+    };
+    let members = vec![Member {
+        target,
+        evaluator: Box::new(flaky),
+    }];
+    let s = FitSettings {
+        start: Some(start),
+        ..Default::default()
+    };
+    fit_members("flaky".into(), "steel".into(), members, &s, Instant::now())
+}
+
+fn all_finite(r: &granfit::fit::FitReport) -> bool {
+    [r.alpha.value, r.gamma.value, r.cost, r.correlation]
+        .iter()
+        .chain(r.alpha.std.iter())
+        .chain(r.gamma.std.iter())
+        .all(|v| v.is_finite())
+}
+
+#[test]
+fn failed_trial_points_are_rejected_and_the_step_shortened() {
+    let truth = Params::new(1.81, -5.58);
+    let (e, _) = synth("steel", Material::steel(), 1.55, truth, 0.01, 53);
+    let start = Params::new(1.5, -5.0);
+    // Call 1 is the start; calls 2 and 3 are the first trial points (full and half step).
+    let r = flaky_fit(&e, vec![2, 3], vec![], f64::INFINITY, start).unwrap();
+    assert_eq!(r.failed_simulations, 2, "{r:?}");
+    assert_eq!(r.status, FitStatus::Converged);
+    assert!(all_finite(&r));
+    assert!(
+        (r.alpha.value - truth.alpha).abs() < 0.02 && (r.gamma.value - truth.gamma).abs() < 0.1
+    );
+
+    // A trial whose forces are NaN is a failure too.
+    let r = flaky_fit(&e, vec![], vec![2], f64::INFINITY, start).unwrap();
+    assert_eq!(r.failed_simulations, 1, "{r:?}");
+    assert_eq!(r.status, FitStatus::Converged);
+    assert!(all_finite(&r));
+
+    // A region where every simulation fails: the steps stay out of it.
+    let r = flaky_fit(&e, vec![], vec![], 1.83, Params::new(1.4, -6.5)).unwrap();
+    assert!(r.alpha.value <= 1.83 && all_finite(&r), "{r:?}");
+    assert!((r.alpha.value - truth.alpha).abs() < 0.02, "{r:?}");
+}
+
+#[test]
+fn a_start_that_cannot_be_simulated_is_an_error() {
+    let (e, _) = synth(
+        "steel",
+        Material::steel(),
+        1.55,
+        Params::new(1.81, -5.58),
+        0.01,
+        54,
+    );
+    match flaky_fit(&e, vec![1], vec![], f64::INFINITY, Params::new(1.5, -5.0)) {
+        Err(FitError::Start(msg)) => assert!(msg.contains("injected failure"), "{msg}"),
+        other => panic!("expected a start error, got {other:?}"),
+    }
+}
+
+#[test]
+fn settings_are_validated() {
+    let bad = [
+        FitSettings {
+            bounds: Bounds {
+                alpha: (3.0, 0.5),
+                gamma: (-50.0, -1e-6),
+            },
+            ..Default::default()
+        },
+        FitSettings {
+            rtol: 0.0,
+            ..Default::default()
+        },
+        FitSettings {
+            final_rtol: 1e-5,
+            rtol: 1e-7,
+            ..Default::default()
+        },
+        FitSettings {
+            start: Some(Params::new(5.0, -5.0)),
+            ..Default::default()
+        },
+        FitSettings {
+            sensors: Some(vec![]),
+            ..Default::default()
+        },
+    ];
+    for s in bad {
+        assert!(matches!(s.validate(), Err(FitError::Settings(_))), "{s:?}");
+    }
+    assert!(FitSettings::default().validate().is_ok());
+    let (e, _) = synth(
+        "steel",
+        Material::steel(),
+        1.55,
+        Params::new(1.81, -5.58),
+        0.01,
+        55,
+    );
+    let s = FitSettings {
+        sensors: Some(vec![9, 17]),
+        ..Default::default()
+    };
+    match fit_experiment(&e, &s) {
+        Err(FitError::Objective(err)) => assert!(err.to_string().contains("17"), "{err}"),
+        other => panic!("expected a missing-sensor error, got {other:?}"),
+    }
+}
