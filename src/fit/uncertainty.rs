@@ -11,25 +11,28 @@
 //! Cov(θ̂) = H⁻¹ S H⁻¹,   S = Var(Σ_k g_k ε_k),   ε = the recording's errors (noise and model error)
 //! ```
 //!
-//! estimated with the data residuals `e_k = F^exp(t_k) − F(t_k; θ̂)` of each sensor's window
-//! (sensors, and experiments, independent of each other):
+//! estimated from the data residuals `e_k = F^exp(t_k) − F(t_k; θ̂)` of each sensor's window
+//! (sensors, and experiments, independent of each other) by a *prewhitened* Newey–West
+//! estimator (Andrews & Monahan 1992, applied to the residual series):
 //!
-//! ```text
-//! S = c Σ_sensors [ Σ_k s_k s_kᵀ + Σ_{j ≥ 1} w_j Σ_k (s_k s_{k+j}ᵀ + s_{k+j} s_kᵀ) ],  s_k = g_k e_k
-//! ```
+//! 1. ρ = lag-1 autocorrelation of the residuals, pooled over the sensors; φ = clamp(ρ, 0, 0.97);
+//! 2. whiten, `u_k = e_k − φ e_{k−1}` (`u_0 = e_0`), and recolour the influences,
+//!    `h_m = g_m + φ h_{m+1}`, so that `Σ_k g_k e_k = Σ_m h_m u_m` exactly;
+//! 3. `S = c Σ_sensors [ Σ_m s_m s_mᵀ + Σ_{j ≥ 1} w_j Σ_m (s_m s_{m+j}ᵀ + s_{m+j} s_mᵀ) ]`,
+//!    `s_m = h_m u_m`, Bartlett weights `w_j = max(0, 1 − j/b)` (Newey & West 1987), b from
+//!    Andrews' (1991) AR(1) plug-in rule on the whitened residuals,
+//!    `b = 1.1447 (a n)^{1/3}`, `a = 4ρ_u²/((1−ρ_u)²(1+ρ_u)²)`, n the mean window length in
+//!    samples; `c = M/(M−2)` for the two fitted parameters (M recorded samples).
 //!
-//! with Bartlett weights `w_j = max(0, 1 − j/b)` (Newey & West 1987) and the bandwidth `b`
-//! from Andrews' (1991) AR(1) plug-in rule, `b = 1.1447 (a n)^{1/3}`,
-//! `a = 4ρ²/((1−ρ)²(1+ρ)²)`, ρ the lag-1 autocorrelation of the residuals pooled over the
-//! sensors (clamped to ±0.99), n the mean window length in samples; `c = M/(M−2)` for the two
-//! fitted parameters (M recorded samples).
-//!
-//! * **White noise.** ρ ≈ 0, so b ≈ 1–2 samples and `S ≈ σ² Σ g gᵀ`: the classical
-//!   (heteroscedasticity-robust) result, valid for any objective weights.
-//! * **Correlated errors** (model error on densely sampled traces; a naive s²(JᵀJ)⁻¹ is then
-//!   overconfident by a large factor): ρ → 1 widens b to tens of µs and S picks up the
-//!   cross-products between neighbouring samples. [`Uncertainty::inflation`] reports the ratio
-//!   of the HAC standard errors to the white-noise ones.
+//! * **White noise.** ρ ≈ 0: no whitening, b ≈ 1 sample, and `S ≈ σ² Σ g gᵀ`, the classical
+//!   (heteroscedasticity-robust) result, valid for any objective weights. Measured: 200 noise
+//!   replicates cover the truth within ±1 sd in 72 % and ±2 sd in 97.5 % (`tests/fit_calibration.rs`).
+//! * **Correlated errors** (model error on densely sampled traces, where a naive s²(JᵀJ)⁻¹ is
+//!   overconfident by a large factor): the AR(1) part is removed exactly and what remains is
+//!   picked up by the Bartlett sum. For AR(1) errors with ρ = 0.9 per 0.2 µs sample the
+//!   white-noise errors cover the truth within ±2 sd in only ~35–40 % of replicates, these in
+//!   ~95 %. [`Uncertainty::inflation`] reports the ratio of the HAC standard errors to the
+//!   white-noise ones.
 //!
 //! A parameter that ends on a bound keeps its standard error (from the same formula, as if the
 //! bound were not there), and the report flags it as one-sided.
@@ -71,7 +74,9 @@ pub struct Uncertainty {
     pub inflation: [f64; 2],
     /// Lag-1 autocorrelation of the residuals, pooled over sensors.
     pub rho: f64,
-    /// Bartlett bandwidth used (samples).
+    /// AR(1) coefficient the residuals were prewhitened with (0 for white noise).
+    pub prewhitening: f64,
+    /// Bartlett bandwidth used on the prewhitened residuals (samples).
     pub bandwidth_samples: f64,
     pub method: CovarianceMethod,
 }
@@ -79,24 +84,55 @@ pub struct Uncertainty {
 /// One sensor's data residuals `e` and influences `g` (2 × n) over its window.
 pub type Block = (Vec<f64>, DMatrix<f64>);
 
-fn andrews_bandwidth(blocks: &[Block]) -> (f64, f64) {
-    let (mut num, mut den, mut n) = (0.0, 0.0, 0usize);
-    for (e, _) in blocks {
+/// Pooled lag-1 autocorrelation of the residual series.
+fn lag1(series: &[Vec<f64>]) -> f64 {
+    let (mut num, mut den) = (0.0, 0.0);
+    for e in series {
         for k in 1..e.len() {
             num += e[k] * e[k - 1];
         }
         den += e.iter().map(|v| v * v).sum::<f64>();
-        n += e.len();
     }
-    let rho = if den > 0.0 {
-        (num / den).clamp(-0.99, 0.99)
+    if den > 0.0 {
+        num / den
     } else {
         0.0
-    };
-    let mean_n = n as f64 / blocks.len().max(1) as f64;
+    }
+}
+
+/// Andrews' (1991) AR(1) plug-in bandwidth for the Bartlett kernel, n samples.
+fn andrews_bandwidth(rho: f64, n: f64) -> f64 {
+    let rho = rho.clamp(-0.99, 0.99);
     let a = 4.0 * rho * rho / ((1.0 - rho).powi(2) * (1.0 + rho).powi(2));
-    let b = 1.1447 * (a * mean_n).cbrt();
-    (rho, b.clamp(1.0, (mean_n / 2.0).max(1.0)))
+    (1.1447 * (a * n).cbrt()).clamp(1.0, (n / 2.0).max(1.0))
+}
+
+/// Largest AR(1) coefficient used to prewhiten (Andrews & Monahan's cap).
+pub const MAX_PREWHITEN_RHO: f64 = 0.97;
+
+/// Newey–West sum `Σ_k s_k s_kᵀ + Σ_j w_j Σ_k (s_k s_{k+j}ᵀ + s_{k+j} s_kᵀ)` of one series of
+/// 2-vectors, Bartlett weights of bandwidth `b`.
+fn newey_west(s: &[[f64; 2]], b: f64) -> Matrix2<f64> {
+    let outer =
+        |a: [f64; 2], d: [f64; 2]| Matrix2::new(a[0] * d[0], a[0] * d[1], a[1] * d[0], a[1] * d[1]);
+    let n = s.len();
+    let mut out = Matrix2::zeros();
+    for &sk in s {
+        out += outer(sk, sk);
+    }
+    let max_lag = (b.ceil() as usize).min(n.saturating_sub(1));
+    for j in 1..=max_lag {
+        let w = 1.0 - j as f64 / b;
+        if w <= 0.0 {
+            break;
+        }
+        let mut c = Matrix2::zeros();
+        for k in 0..n - j {
+            c += outer(s[k], s[k + j]);
+        }
+        out += (c + c.transpose()) * w;
+    }
+    out
 }
 
 /// `H⁻¹ S H⁻¹` for `H = JᵀJ` (see the module docs). `None` when H is singular or the result
@@ -109,39 +145,52 @@ pub fn sandwich(
     let jtj = jacobian.tr_mul(jacobian);
     let h = Matrix2::new(jtj[(0, 0)], jtj[(0, 1)], jtj[(1, 0)], jtj[(1, 1)]);
     let hinv = h.try_inverse()?;
-    let (rho, auto_b) = andrews_bandwidth(blocks);
-    let b = match settings.method {
-        CovarianceMethod::White => 1.0,
-        CovarianceMethod::Hac => settings.bandwidth_samples.unwrap_or(auto_b).max(1.0),
-    };
+    let residuals: Vec<Vec<f64>> = blocks.iter().map(|(e, _)| e.clone()).collect();
+    let rho = lag1(&residuals);
     let m: usize = blocks.iter().map(|(e, _)| e.len()).sum();
+    let mean_n = m as f64 / blocks.len().max(1) as f64;
     let dof = m as f64 / (m as f64 - 2.0).max(1.0);
+    // Prewhitening: e_k = φ e_{k−1} + u_k (u_0 = e_0) turns Σ g_k e_k into Σ h_m u_m with
+    // h_m = g_m + φ h_{m+1}; the whitened u are nearly independent.
+    let phi = match settings.method {
+        CovarianceMethod::White => 0.0,
+        CovarianceMethod::Hac => rho.clamp(0.0, MAX_PREWHITEN_RHO),
+    };
+    let mut whitened = Vec::with_capacity(blocks.len());
+    let mut recoloured = Vec::with_capacity(blocks.len());
     let mut s_white = Matrix2::zeros();
-    let mut s_hac = Matrix2::zeros();
     for (e, g) in blocks {
         let n = e.len();
         let s: Vec<[f64; 2]> = (0..n)
             .map(|k| [g[(0, k)] * e[k], g[(1, k)] * e[k]])
             .collect();
-        let mut lag0 = Matrix2::zeros();
-        for sk in &s {
-            lag0 += Matrix2::new(sk[0] * sk[0], sk[0] * sk[1], sk[1] * sk[0], sk[1] * sk[1]);
+        s_white += newey_west(&s, 1.0);
+        let u: Vec<f64> = (0..n)
+            .map(|k| if k == 0 { e[0] } else { e[k] - phi * e[k - 1] })
+            .collect();
+        let mut hcol = vec![[0.0; 2]; n];
+        for k in (0..n).rev() {
+            let next = if k + 1 < n { hcol[k + 1] } else { [0.0; 2] };
+            hcol[k] = [g[(0, k)] + phi * next[0], g[(1, k)] + phi * next[1]];
         }
-        s_white += lag0;
-        s_hac += lag0;
-        let max_lag = (b.ceil() as usize).min(n.saturating_sub(1));
-        for j in 1..=max_lag {
-            let w = 1.0 - j as f64 / b;
-            if w <= 0.0 {
-                break;
-            }
-            let mut c = Matrix2::zeros();
-            for k in 0..n - j {
-                let (a, d) = (s[k], s[k + j]);
-                c += Matrix2::new(a[0] * d[0], a[0] * d[1], a[1] * d[0], a[1] * d[1]);
-            }
-            s_hac += (c + c.transpose()) * w;
-        }
+        whitened.push(u);
+        recoloured.push(hcol);
+    }
+    let b = match settings.method {
+        CovarianceMethod::White => 1.0,
+        CovarianceMethod::Hac => settings
+            .bandwidth_samples
+            .unwrap_or_else(|| andrews_bandwidth(lag1(&whitened), mean_n))
+            .max(1.0),
+    };
+    let mut s_hac = Matrix2::zeros();
+    for (u, hcol) in whitened.iter().zip(&recoloured) {
+        let s: Vec<[f64; 2]> = u
+            .iter()
+            .zip(hcol)
+            .map(|(uk, hk)| [hk[0] * uk, hk[1] * uk])
+            .collect();
+        s_hac += newey_west(&s, b);
     }
     let cov_w = hinv * s_white * hinv * dof;
     let cov = match settings.method {
@@ -164,6 +213,7 @@ pub fn sandwich(
         white_std,
         inflation: [std[0] / white_std[0], std[1] / white_std[1]],
         rho,
+        prewhitening: phi,
         bandwidth_samples: b,
         method: settings.method,
     })
