@@ -1,0 +1,237 @@
+//! `granfit fit` and `granfit table`: the JSON document's shape, a bad file in a batch, exit
+//! codes, the CSV table and never overwriting an input.
+
+mod fit_support;
+
+use fit_support::synth;
+use granfit::material::Material;
+use granfit::Params;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn granfit(args: &[&str], cwd: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_granfit"))
+        .args(args)
+        .current_dir(cwd)
+        .output()
+        .expect("run granfit")
+}
+
+/// A fresh folder under the target dir with two synthetic steel experiments.
+fn folder(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    for (i, v) in [1.55, 1.04].iter().enumerate() {
+        let (e, truth) = synth(
+            &format!("steel-{:02}", i + 1),
+            Material::steel(),
+            *v,
+            Params::new(1.81, -5.58),
+            0.01,
+            60 + i as u64,
+        );
+        granfit::synth::write(&dir, &e, &truth, false).unwrap();
+    }
+    dir
+}
+
+#[test]
+fn json_document_has_the_documented_shape() {
+    let dir = folder("fit-json");
+    let out = granfit(&["fit", dir.to_str().unwrap(), "--json"], &dir);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let doc: Value = serde_json::from_slice(&out.stdout).expect("one JSON document on stdout");
+    let exps = doc["experiments"].as_array().unwrap();
+    assert_eq!(exps.len(), 2);
+    let e = &exps[0];
+    assert_eq!(e["name"], "steel-01");
+    for key in [
+        "alpha",
+        "gamma",
+        "alpha_std",
+        "gamma_std",
+        "correlation",
+        "D",
+        "seconds",
+    ] {
+        assert!(e[key].is_f64(), "{key}: {}", e[key]);
+    }
+    for key in ["iterations", "simulations"] {
+        assert!(e[key].is_u64(), "{key}: {}", e[key]);
+    }
+    assert_eq!(e["converged"], Value::Bool(true));
+    assert!((e["alpha"].as_f64().unwrap() - 1.81).abs() < 0.02);
+    assert!(e["alpha_bound"].is_null() && e["gamma_bound"].is_null());
+    let delta = e["delta"].as_object().unwrap();
+    assert_eq!(delta.len(), 8);
+    assert!(delta["bead_16"].is_f64());
+    let s = &doc["summary"];
+    for key in ["alpha_mean", "alpha_sd", "gamma_mean", "gamma_sd"] {
+        assert!(s[key].is_f64(), "summary {key}: {}", s[key]);
+    }
+    assert_eq!(s["n"], 2);
+    assert_eq!(doc["materials"][0]["material"], "steel");
+    assert!(doc["errors"].as_array().unwrap().is_empty());
+
+    // --sensors, --solver, a start, bounds, the paper protocol and a pooled fit.
+    let out = granfit(
+        &[
+            "fit",
+            dir.join("steel-01.toml").to_str().unwrap(),
+            "--json",
+            "--sensors",
+            "9,24,50,63",
+            "--alpha0",
+            "1.5",
+            "--gamma0",
+            "-5",
+            "--bounds",
+            "0.5,3,-20,-0.1",
+            "--protocol",
+            "both",
+            "--pooled",
+        ],
+        &dir,
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let doc: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let e = &doc["experiments"][0];
+    assert_eq!(e["sensors"], serde_json::json!([9, 24, 50, 63]));
+    assert_eq!(e["start"], serde_json::json!([1.5, -5.0]));
+    assert_eq!(e["paper"]["per_sensor"].as_array().unwrap().len(), 4);
+    assert!(doc["materials"][0]["pooled"]["alpha"].is_f64());
+}
+
+#[test]
+fn a_bad_file_fails_clearly_without_stopping_the_batch() {
+    let dir = folder("fit-bad");
+    std::fs::write(
+        dir.join("broken.toml"),
+        "name = \"broken\"\nmaterial = \"unobtainium\"\nbeads = 70\nimpact_velocity_m_s = 1.0\n",
+    )
+    .unwrap();
+    let out = granfit(&["fit", dir.to_str().unwrap(), "--json"], &dir);
+    assert_eq!(out.status.code(), Some(2), "bad input: exit code 2");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("broken.toml"),
+        "the loader's error names the file: {stderr}"
+    );
+    let doc: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(
+        doc["experiments"].as_array().unwrap().len(),
+        2,
+        "the good files are fitted"
+    );
+    let errs = doc["errors"].as_array().unwrap();
+    assert_eq!(errs.len(), 1);
+    assert!(errs[0]["path"].as_str().unwrap().ends_with("broken.toml"));
+
+    // A missing path too, and the readable table still lists the good experiments.
+    let out = granfit(
+        &[
+            "fit",
+            dir.join("steel-01.toml").to_str().unwrap(),
+            "no-such-dir",
+        ],
+        &dir,
+    );
+    assert_eq!(out.status.code(), Some(2));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("steel-01") && text.contains("converged"),
+        "{text}"
+    );
+
+    // Bad options are input errors.
+    for args in [
+        vec!["fit", "steel-01.toml", "--solver", "simplex"],
+        vec!["fit", "steel-01.toml", "--bounds", "1,2,3"],
+        vec!["fit", "steel-01.toml", "--alpha0", "9", "--gamma0", "-5"],
+    ] {
+        let out = granfit(&args, &dir);
+        assert_eq!(
+            out.status.code(),
+            Some(2),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+}
+
+#[test]
+fn table_prints_table_one_and_writes_csv_without_overwriting_inputs() {
+    let dir = folder("fit-table");
+    let out = granfit(&["table", dir.to_str().unwrap()], &dir);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    for col in [
+        "material", "m (g)", "E (GPa)", "ν", "α ± sd", "γ ± sd", "n", "pooled",
+    ] {
+        assert!(text.contains(col), "column {col}: {text}");
+    }
+    assert!(text.contains("steel"));
+    let csv = std::fs::read_to_string(dir.join("granfit-table.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(
+        &header[..9],
+        [
+            "material",
+            "mass_g",
+            "young_gpa",
+            "poisson",
+            "alpha_mean",
+            "alpha_sd",
+            "gamma_mean",
+            "gamma_sd",
+            "n"
+        ]
+    );
+    let row: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(row[0], "steel");
+    assert_eq!(row[8], "2");
+    assert!((row[4].parse::<f64>().unwrap() - 1.81).abs() < 0.02);
+
+    // --csv naming an input is refused and the input is untouched.
+    let manifest = dir.join("steel-01.toml");
+    let before = std::fs::read(&manifest).unwrap();
+    let out = granfit(
+        &[
+            "table",
+            dir.to_str().unwrap(),
+            "--csv",
+            manifest.to_str().unwrap(),
+        ],
+        &dir,
+    );
+    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(std::fs::read(&manifest).unwrap(), before);
+    let traces = dir.join("steel-01.csv");
+    let before = std::fs::read(&traces).unwrap();
+    let out = granfit(
+        &[
+            "table",
+            dir.to_str().unwrap(),
+            "--csv",
+            traces.to_str().unwrap(),
+        ],
+        &dir,
+    );
+    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(std::fs::read(&traces).unwrap(), before);
+}
