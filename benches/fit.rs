@@ -1,2 +1,60 @@
-//! Fit benchmarks (being written).
-fn main() {}
+//! Fit benchmarks (`cargo bench --bench fit`), on the bundled synthetic data (data/paper):
+//!
+//! * `fit/steel-01_file_to_report`: load one 70-bead steel experiment (manifest + 2.8k-row
+//!   CSV) and fit it jointly with standard errors — the target is a median ≤ 60 ms;
+//! * `fit/ptfe-01_file_to_report`, `fit/brass-01_file_to_report`: the same for PTFE and brass;
+//! * `table/paper_30`: what `granfit table data/paper` computes — the 30 experiments loaded and
+//!   fitted in parallel, Table I and a pooled fit per material — target ≤ 1.5 s wall.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use granfit::experiment::load_manifest;
+use granfit::fit::batch::{run_batch, BatchOptions};
+use granfit::fit::{fit_experiment, FitSettings};
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+fn data() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("data/paper")
+}
+
+fn bench(c: &mut Criterion) {
+    let dir = data();
+    if !dir.is_dir() {
+        eprintln!(
+            "data/paper is missing: nothing to benchmark (run `granfit synth data/paper --paper`)"
+        );
+        return;
+    }
+    let settings = FitSettings::default();
+    let mut g = c.benchmark_group("fit");
+    g.sample_size(40).measurement_time(Duration::from_secs(8));
+    for name in ["steel-01", "ptfe-01", "brass-01"] {
+        let m = dir.join(format!("{name}.toml"));
+        g.bench_function(format!("{name}_file_to_report"), |b| {
+            b.iter(|| {
+                let e = load_manifest(&m).unwrap();
+                let r = fit_experiment(&e, &settings).unwrap();
+                assert!(r.alpha.std.is_some());
+                r
+            })
+        });
+    }
+    g.finish();
+    let mut g = c.benchmark_group("table");
+    g.sample_size(10).measurement_time(Duration::from_secs(15));
+    let opts = BatchOptions {
+        paper: false,
+        pooled: true,
+    };
+    g.bench_function("paper_30", |b| {
+        b.iter(|| {
+            let r = run_batch(std::slice::from_ref(&dir), &settings, &opts, &|_| {});
+            assert_eq!(r.entries.len(), 30);
+            r.rows()
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
