@@ -227,7 +227,7 @@ fn jacobian_matches_finite_differences() {
         let col = j.column(k);
         // Sensitivities are accurate to ~1e-3 near contact switches: compare the whole column
         // and the gradient of the (smooth) objective.
-        let err = (&fd - &col).norm() / fd.norm();
+        let err = (&fd - col).norm() / fd.norm();
         assert!(err < 1e-2, "Jacobian column {k}: relative error {err:.2e}");
         let (g_fd, g) = (fd.dot(&ev.residuals), col.dot(&ev.residuals));
         assert!(
