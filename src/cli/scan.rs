@@ -195,8 +195,13 @@ fn heatmap(scan: &ExperimentScan, k: usize, fit: (f64, f64)) -> Heatmap {
             3,
         ));
     } else {
-        for s in &scan.sensors {
-            curves.push(Series::new("", pts(&s.valley), Style::Dashed, 7));
+        for (i, s) in scan.sensors.iter().enumerate() {
+            let label = if i == 0 {
+                "valleys of Δ_n (each sensor)"
+            } else {
+                ""
+            };
+            curves.push(Series::new(label, pts(&s.valley), Style::Dashed, 7));
         }
         curves.push(Series::new(
             "paper's estimate",
