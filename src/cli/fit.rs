@@ -23,7 +23,7 @@ pub struct FitOptions {
     /// Sensor beads to fit, comma separated (default: every recorded sensor).
     #[arg(long, value_delimiter = ',')]
     pub sensors: Option<Vec<usize>>,
-    /// Optimiser: gn (bounded Gauss-Newton with a line search) or lbfgs (default gn).
+    /// Optimiser: gn (bounded Gauss-Newton with a line search) or lbfgs.
     #[arg(long, default_value = "gn")]
     pub solver: String,
     /// Start α (with --gamma0; default: the deterministic start scan).
@@ -51,8 +51,8 @@ pub struct FitOptions {
     /// Most optimiser iterations (default 30).
     #[arg(long)]
     pub max_iterations: Option<u64>,
-    /// Residual covariance for the standard errors: hac (Newey-West, Andrews' bandwidth) or
-    /// white (independent samples) (default hac).
+    /// Residual covariance for the standard errors: hac (AR(1)-prewhitened Newey-West,
+    /// Andrews' bandwidth) or white (independent samples).
     #[arg(long, default_value = "hac")]
     pub covariance: String,
 }
@@ -144,7 +144,13 @@ impl FitOptions {
             b
         });
         if let Some(b) = &bar {
-            let n = granfit::experiment::discover(&self.paths).map_or(0, |v| v.len());
+            let n: usize = self
+                .paths
+                .iter()
+                .map(|p| {
+                    granfit::experiment::discover(std::slice::from_ref(p)).map_or(1, |v| v.len())
+                })
+                .sum();
             b.set_length(n as u64);
         }
         let progress = |name: &str| {
@@ -209,8 +215,9 @@ pub struct Args {
     /// One JSON document on stdout instead of the table.
     #[arg(long)]
     pub json: bool,
-    /// Per-experiment protocol: joint (all sensors in one fit) or paper (one fit per sensor at
-    /// four sensors spread along the chain, averaged), or both (default joint).
+    /// joint: all sensors in one fit per experiment; paper (alias both): also the paper's
+    /// protocol beside it (one fit per sensor at four sensors spread along the chain,
+    /// averaged; each started from the joint fit, which is always done).
     #[arg(long, default_value = "joint")]
     pub protocol: String,
     /// Also fit one (α, γ) shared by all experiments of each material.

@@ -15,7 +15,7 @@ use std::path::PathBuf;
 pub struct Args {
     #[command(flatten)]
     pub fit: FitOptions,
-    /// CSV output (default granfit-table.csv in the current folder; never one of the inputs).
+    /// CSV output, in the current folder unless a path is given; never one of the inputs.
     #[arg(long, default_value = "granfit-table.csv")]
     pub csv: PathBuf,
     /// Also run the paper's per-sensor protocol (four sensors per experiment, averaged).

@@ -173,8 +173,8 @@ fn material_order(m: &Material) -> (usize, String) {
     (i, m.name.clone())
 }
 
-/// Fits everything `paths` name (see the module docs). `progress` is called once per
-/// experiment fitted (from any thread).
+/// Fits everything `paths` name (see the module docs). `progress` is called once per entry
+/// (with the manifest's file stem; from any thread) when it is done.
 pub fn run_batch(
     paths: &[PathBuf],
     settings: &FitSettings,
@@ -186,9 +186,7 @@ pub fn run_batch(
         .into_par_iter()
         .map(|(path, r)| {
             let result = r.map_err(EntryError::from).and_then(|exp| {
-                let report = fit_experiment(&exp, settings);
-                progress(&exp.name);
-                let report = report?;
+                let report = fit_experiment(&exp, settings)?;
                 let paper = if opts.paper {
                     Some(fit_paper_protocol(&exp, settings, Some(report.params()))?)
                 } else {
@@ -200,6 +198,10 @@ pub fn run_batch(
                     paper,
                 })
             });
+            let name = path
+                .file_stem()
+                .map_or_else(String::new, |s| s.to_string_lossy().into_owned());
+            progress(&name);
             Entry { path, result }
         })
         .collect();
