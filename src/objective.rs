@@ -17,7 +17,18 @@
 //! half-width `h` is used for the simulated trace as well, so that the parabola's own small
 //! bias on a flat-topped pulse (≈ +0.05 %) cancels between the two. By the envelope theorem the
 //! derivative of the simulated peak is the parabola's derivative at its vertex — the fitted
-//! (smoothed) `∂F/∂θ` at the peak time — with no term from the moving vertex.
+//! (smoothed) `∂F/∂θ` at the peak time — with no term from the moving vertex. The pulse is
+//! located on a 9-sample moving average (first stretch above 70 % of its maximum, until it falls
+//! below 50 %) and the parabola is re-centred on its vertex. Measured over 400 noise
+//! realisations at 1 % noise (`tests/fit_objective.rs`): mean bias +0.02 … +0.09 % of the peak
+//! (the raw maximum: +1.3 … +5.6 %).
+//!
+//! # Sampling
+//! The simulation is recorded only where the windows need it, and only every k-th recorded
+//! time, k·Δt ≤ τ/15 (k = 2 for steel, 3 for brass, 9 for PTFE at 0.2 µs;
+//! [`ObjectiveSettings::sample_step_rise_times`]); a 4-point Lagrange stencil interpolates it
+//! (and its sensitivities) to every recorded time (error < 5e-5 of the peak). Residuals are
+//! per recorded sample.
 //!
 //! # Residuals and weights
 //! With `N_s` sensors, `F̂_m(n)` the recording's peak, `F̄_m` their mean, `F_m(n; θ)` the
