@@ -49,10 +49,19 @@ fn main() {
             out.stats.accepted, out.stats.rejected
         );
     }
+    let undamped = Params::new(1.74, 0.0);
+    for (label, q) in [
+        ("dissipative (α, γ) = (1.74, −4.9)", p),
+        ("undamped (α, γ) = (1.74, 0)", undamped),
+    ] {
+        scaling(label, q);
+    }
+}
+
+/// Cost against chain length, each run until the wave reaches the last bead.
+fn scaling(label: &str, p: Params) {
     println!();
-    println!(
-        "Scaling (default settings, forward, sensor at the last bead, until the wave reaches it):"
-    );
+    println!("Scaling, {label} (default settings, forward, sensor at the last bead, until the wave reaches it):");
     println!("| N | until µs | median ms | steps | bead evaluations | ms per bead |");
     println!("|---|---|---|---|---|---|");
     for n in [70usize, 188, 1000, 10000] {
