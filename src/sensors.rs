@@ -117,8 +117,8 @@ impl SensorRecorder {
         self.times_ms.get(self.next).copied()
     }
 
-    /// Records every sample in (t0, t1] from `value(bead, off, t)`.
-    pub fn record_step(&mut self, _t0: f64, t1: f64, value: &dyn Fn(usize, usize, f64) -> f64) {
+    /// Records every sample not yet recorded up to `t1` from `value(bead, off, t)`.
+    pub fn record_step(&mut self, t1: f64, value: &dyn Fn(usize, usize, f64) -> f64) {
         let tol = 1e-12 * t1.abs();
         while self.next < self.times_ms.len() && self.times_ms[self.next] <= t1 + tol {
             let i = self.next;

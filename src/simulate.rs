@@ -604,7 +604,7 @@ impl<const SENS: bool> OdeSystem for ChainSystem<'_, SENS> {
                 step.eval(bs * i + off, t)
             }
         };
-        self.rec.record_step(step.t0, step.t1(), &value);
+        self.rec.record_step(step.t1(), &value);
     }
     fn adapt_window(&mut self, t: f64, z: &mut [f64], win: Range<usize>) -> Range<usize> {
         if !self.skip {
