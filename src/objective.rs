@@ -122,6 +122,77 @@ impl Default for Weights {
     }
 }
 
+/// How each sensor's baseline (a constant force offset of the recording) is estimated and
+/// removed before peaks, windows and shapes are computed (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum BaselineRule {
+    /// The mean of the samples before the window start `t_p − 3τ` (at least
+    /// [`BASELINE_MIN_SAMPLES`] of them; otherwise the baseline is taken as 0 and the
+    /// [`Baseline`] says so). Default.
+    #[default]
+    PrePulse,
+    /// No baseline correction (the recording's zero is exact).
+    None,
+}
+
+impl std::str::FromStr for BaselineRule {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s.to_ascii_lowercase().replace('_', "-").as_str() {
+            "pre-pulse" | "prepulse" => Ok(BaselineRule::PrePulse),
+            "none" | "off" => Ok(BaselineRule::None),
+            _ => Err(format!(
+                "unknown baseline rule '{s}' (expected pre-pulse or none)"
+            )),
+        }
+    }
+}
+
+/// Fewest pre-pulse samples [`BaselineRule::PrePulse`] averages (20: the mean is then within
+/// ±0.45σ of the true baseline 95 % of the time for white noise; 40 µs of steel data at 0.2 µs
+/// sampling hold 200).
+pub const BASELINE_MIN_SAMPLES: usize = 20;
+
+/// What the baseline rule did for one sensor.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BaselineStatus {
+    /// Estimated from the pre-pulse samples and subtracted.
+    Estimated,
+    /// Fewer than [`BASELINE_MIN_SAMPLES`] samples before the window: assumed 0.
+    TooFewSamples,
+    /// [`BaselineRule::None`]: assumed 0.
+    Off,
+}
+
+/// One sensor's baseline estimate.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Baseline {
+    pub bead: usize,
+    /// The offset subtracted from the recording (N; 0 unless `status` is `Estimated`).
+    pub value_n: f64,
+    /// Samples it was estimated from (the first `samples` of the recording).
+    pub samples: usize,
+    /// Standard error of the mean for white noise, σ̂/√samples (N; NaN when not estimated).
+    pub std_n: f64,
+    pub status: BaselineStatus,
+}
+
+impl Baseline {
+    /// A sentence for the report when the baseline could not be estimated.
+    pub fn note(&self) -> Option<String> {
+        match self.status {
+            BaselineStatus::TooFewSamples => Some(format!(
+                "bead {}: only {} samples before the window (at least {BASELINE_MIN_SAMPLES} \
+                 needed): baseline assumed 0",
+                self.bead, self.samples
+            )),
+            _ => None,
+        }
+    }
+}
+
 /// Everything that defines the objective; see each field for its default.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct ObjectiveSettings {
@@ -137,6 +208,8 @@ pub struct ObjectiveSettings {
     pub peak: PeakRule,
     /// Weights of the peak and shape residuals (default 1 and 20).
     pub weights: Weights,
+    /// Baseline correction (default [`BaselineRule::PrePulse`]).
+    pub baseline: BaselineRule,
 }
 
 impl Default for ObjectiveSettings {
@@ -146,6 +219,7 @@ impl Default for ObjectiveSettings {
             window: WindowRule::default(),
             peak: PeakRule::default(),
             weights: Weights::default(),
+            baseline: BaselineRule::default(),
         }
     }
 }
@@ -417,6 +491,66 @@ fn lagrange_stencil(nodes: &[usize], node_t: &[f64], i: usize, t: f64) -> (usize
     (first, w)
 }
 
+/// The derivative `d/dt` at `t` of the Lagrange basis on the four nodes `ts`.
+fn lagrange_derivative(ts: &[f64], t: f64) -> [f64; 4] {
+    let mut w = [0.0; 4];
+    for a in 0..4 {
+        let mut sum = 0.0;
+        for b in 0..4 {
+            if b == a {
+                continue;
+            }
+            let mut prod = 1.0 / (ts[a] - ts[b]);
+            for c in 0..4 {
+                if c != a && c != b {
+                    prod *= (t - ts[c]) / (ts[a] - ts[c]);
+                }
+            }
+            sum += prod;
+        }
+        w[a] = sum;
+    }
+    w
+}
+
+/// Applies the baseline rule to one sensor's recording `y` whose (uncorrected) first pulse is
+/// `pulse`: the estimate and the corrected recording.
+fn estimate_baseline(
+    bead: usize,
+    t: &[f64],
+    y: &[f64],
+    pulse: &Pulse,
+    settings: &ObjectiveSettings,
+) -> (Baseline, Vec<f64>) {
+    let none = |samples, status| Baseline {
+        bead,
+        value_n: 0.0,
+        samples,
+        std_n: f64::NAN,
+        status,
+    };
+    match settings.baseline {
+        BaselineRule::None => (none(0, BaselineStatus::Off), y.to_vec()),
+        BaselineRule::PrePulse => {
+            let end = pulse.peak.time_us - settings.window.lead_rise_times * pulse.rise_time_us;
+            let n = t.partition_point(|&v| v < end);
+            if n < BASELINE_MIN_SAMPLES {
+                return (none(n, BaselineStatus::TooFewSamples), y.to_vec());
+            }
+            let mean = y[..n].iter().sum::<f64>() / n as f64;
+            let var = y[..n].iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+            let b = Baseline {
+                bead,
+                value_n: mean,
+                samples: n,
+                std_n: (var / n as f64).sqrt(),
+                status: BaselineStatus::Estimated,
+            };
+            (b, y.iter().map(|v| v - mean).collect())
+        }
+    }
+}
+
 fn nearest(t: &[f64], x: f64) -> usize {
     match t.binary_search_by(|v| v.total_cmp(&x)) {
         Ok(i) => i,
@@ -455,8 +589,18 @@ pub struct SensorTarget {
     /// Per window sample: the first of four simulation rows (in [`Target::request`]) and the
     /// 4-point Lagrange weights that interpolate the simulation to the sample's time.
     pub stencil: Vec<(usize, [f64; 4])>,
+    /// Per window sample: the time derivative (µs⁻¹) of the same Lagrange interpolant, which
+    /// gives `∂F/∂t₀` of the trigger offset ([`Target::evaluate_with`]).
+    pub dstencil: Vec<[f64; 4]>,
     /// Column of this sensor in the simulation.
     pub col: usize,
+    /// Index (into the recording) of the window's first sample.
+    pub first_sample: usize,
+    /// The baseline removed from `force` (and from `pre_force`).
+    pub baseline: Baseline,
+    /// The corrected recording before the window (samples `0..first_sample`), kept when the
+    /// baseline was estimated from them: their influence enters the standard errors.
+    pub pre_force: Vec<f64>,
 }
 
 /// A fit target: the chosen sensors' windows of one experiment and the simulation request that
@@ -479,6 +623,8 @@ pub struct Evaluation {
     pub residuals: DVector<f64>,
     /// `∂r/∂(α, γ)`, rows as `residuals`, when the simulation had sensitivities.
     pub jacobian: Option<DMatrix<f64>>,
+    /// `∂r/∂t₀` (per µs) of the trigger offset, when asked for ([`Target::evaluate_with`]).
+    pub trigger_column: Option<DVector<f64>>,
     /// Simulated peak per sensor and its θ-gradient.
     pub sim_peaks: Vec<(PeakFit, [f64; 2])>,
 }
@@ -521,16 +667,23 @@ impl Target {
         let t = &traces.time_us;
         let mut ranges = Vec::new();
         for &bead in &beads {
-            let y = traces
+            let raw = traces
                 .column(bead)
                 .ok_or_else(|| ObjectiveError::MissingSensor {
                     bead,
                     available: traces.beads.clone(),
                 })?;
             let no_pulse = |problem: String| ObjectiveError::NoPulse { bead, problem };
-            let pulse = find_pulse(t, y, &settings.peak).map_err(no_pulse)?;
-            let tau = pulse.rise_time_us;
             let w = &settings.window;
+            let first = find_pulse(t, raw, &settings.peak).map_err(no_pulse)?;
+            let (baseline, y) = estimate_baseline(bead, t, raw, &first, settings);
+            // The pulse again, on the corrected recording (its half-peak level moved).
+            let pulse = if baseline.value_n != 0.0 {
+                find_pulse(t, &y, &settings.peak).map_err(no_pulse)?
+            } else {
+                first
+            };
+            let tau = pulse.rise_time_us;
             let start = pulse.peak.time_us - w.lead_rise_times * tau;
             let len = w.min_length_us.max(w.length_rise_times * tau);
             let lo = t.partition_point(|&v| v < start);
@@ -545,16 +698,16 @@ impl Target {
                     start + len
                 )));
             }
-            ranges.push((bead, lo..hi, pulse, y));
+            ranges.push((bead, lo..hi, pulse, y, baseline));
         }
         // The simulation is sampled on a coarser grid of recorded times (every k-th, k from
         // the fastest pulse's rise time) and interpolated to every recorded time in a window.
         let tau_min = ranges
             .iter()
-            .map(|(_, _, p, _)| p.rise_time_us)
+            .map(|(_, _, p, _, _)| p.rise_time_us)
             .fold(f64::INFINITY, f64::min);
         let dt_med = {
-            let (_, r, _, _) = &ranges[0];
+            let (_, r, _, _, _) = &ranges[0];
             let mut d: Vec<f64> = t[r.clone()].windows(2).map(|w| w[1] - w[0]).collect();
             d.sort_by(f64::total_cmp);
             d[d.len() / 2]
@@ -568,7 +721,7 @@ impl Target {
             t,
             &ranges
                 .iter()
-                .map(|(_, r, _, _)| r.clone())
+                .map(|(_, r, _, _, _)| r.clone())
                 .collect::<Vec<_>>(),
             k,
         );
@@ -578,7 +731,7 @@ impl Target {
                 t,
                 &ranges
                     .iter()
-                    .map(|(_, r, _, _)| r.clone())
+                    .map(|(_, r, _, _, _)| r.clone())
                     .collect::<Vec<_>>(),
                 1,
             )
@@ -592,7 +745,7 @@ impl Target {
             });
         }
         let mut out = Vec::new();
-        for (col, (bead, r, pulse, y)) in ranges.into_iter().enumerate() {
+        for (col, (bead, r, pulse, y, baseline)) in ranges.into_iter().enumerate() {
             let tw = t[r.clone()].to_vec();
             let n = tw.len();
             let dt: Vec<f64> = (0..n)
@@ -606,10 +759,20 @@ impl Target {
             peak.first -= r.start;
             let force = y[r.clone()].to_vec();
             let raw_max = force.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-            let stencil = r
+            let stencil: Vec<(usize, [f64; 4])> = r
                 .clone()
                 .map(|i| lagrange_stencil(&nodes, &times, i, t[i]))
                 .collect();
+            let dstencil = r
+                .clone()
+                .zip(&stencil)
+                .map(|(i, (first, _))| lagrange_derivative(&times[*first..*first + 4], t[i]))
+                .collect();
+            let pre_force = if baseline.status == BaselineStatus::Estimated {
+                y[..r.start].to_vec()
+            } else {
+                Vec::new()
+            };
             out.push(SensorTarget {
                 bead,
                 window_us: (tw[0], tw[n - 1]),
@@ -622,7 +785,11 @@ impl Target {
                 peak,
                 raw_max,
                 stencil,
+                dstencil,
                 col,
+                first_sample: r.start,
+                baseline,
+                pre_force,
             });
         }
         let mean_peak = out.iter().map(|s| s.peak.value).sum::<f64>() / out.len() as f64;
@@ -690,6 +857,23 @@ impl Target {
         }
     }
 
+    /// The request with every time shifted by the trigger offset `t0_us` (the model is
+    /// compared as `F(t_file + t₀)`), with or without sensitivities. `request_at(0.0, true)` is
+    /// [`Target::request`].
+    pub fn request_at(&self, t0_us: f64, sensitivities: bool) -> Request {
+        Request {
+            sensors: self.request.sensors.clone(),
+            times_us: self.request.times_us.iter().map(|t| t + t0_us).collect(),
+            sensitivities,
+            contacts: self.request.contacts.clone(),
+        }
+    }
+
+    /// The baseline estimate of each sensor.
+    pub fn baselines(&self) -> Vec<Baseline> {
+        self.sensors.iter().map(|s| s.baseline).collect()
+    }
+
     /// Sensor `s`'s window of a simulation column of `m`, interpolated to the recorded times.
     fn window(&self, s: &SensorTarget, m: &DMatrix<f64>) -> Vec<f64> {
         let col = m.column(s.col);
@@ -701,14 +885,24 @@ impl Target {
             .collect()
     }
 
+    /// Sensor `s`'s window of the time derivative of the interpolated simulation column of `m`
+    /// (N/µs): `∂F(t_k + t₀)/∂t₀`.
+    fn window_rate(&self, s: &SensorTarget, m: &DMatrix<f64>) -> Vec<f64> {
+        let col = m.column(s.col);
+        s.stencil
+            .iter()
+            .zip(&s.dstencil)
+            .map(|((r, _), w)| {
+                w[0] * col[*r] + w[1] * col[r + 1] + w[2] * col[r + 2] + w[3] * col[r + 3]
+            })
+            .collect()
+    }
+
     /// The simulated peak of sensor `s` (same parabola half-width as the recording's, centred
-    /// on the simulation's largest window sample) and its θ-gradient.
-    fn sim_peak(
-        &self,
-        s: &SensorTarget,
-        f: &[f64],
-        d: Option<(&[f64], &[f64])>,
-    ) -> (PeakFit, [f64; 2]) {
+    /// on the simulation's largest window sample) and its derivative along each series of
+    /// `derivs` (envelope theorem: the fitted parabola's value at its vertex, linear in the
+    /// samples).
+    fn sim_peak(&self, s: &SensorTarget, f: &[f64], derivs: &[&[f64]]) -> (PeakFit, Vec<f64>) {
         let top = (0..f.len()).fold(0, |b, i| if f[i] > f[b] { i } else { b });
         let peak = parabola_peak(&s.times_us, f, top, s.peak_half_width_us).unwrap_or(PeakFit {
             value: f[top],
@@ -716,13 +910,16 @@ impl Target {
             first: top,
             weights: vec![1.0],
         });
-        let mut grad = [0.0; 2];
-        if let Some((da, dg)) = d {
-            for (j, w) in peak.weights.iter().enumerate() {
-                grad[0] += w * da[peak.first + j];
-                grad[1] += w * dg[peak.first + j];
-            }
-        }
+        let grad = derivs
+            .iter()
+            .map(|d| {
+                peak.weights
+                    .iter()
+                    .enumerate()
+                    .map(|(j, w)| w * d[peak.first + j])
+                    .sum()
+            })
+            .collect();
         (peak, grad)
     }
 
@@ -737,6 +934,14 @@ impl Target {
 
     /// Residuals of the combined objective (and their Jacobian when `sim` has sensitivities).
     pub fn evaluate(&self, sim: &Simulation) -> Evaluation {
+        self.evaluate_with(sim, false)
+    }
+
+    /// [`Target::evaluate`], and with `trigger` also `∂r/∂t₀` of a trigger offset t₀
+    /// ([`Evaluation::trigger_column`]; with or without sensitivities): `sim` was recorded at
+    /// [`Target::request_at`]`(t₀)`, and the derivative of the model `F(t_k + t₀)` is the time
+    /// derivative of the same 4-point Lagrange interpolant that gives the residuals.
+    pub fn evaluate_with(&self, sim: &Simulation, trigger: bool) -> Evaluation {
         self.check(sim);
         let ns = self.sensors.len() as f64;
         let w = self.settings.weights;
@@ -745,21 +950,39 @@ impl Target {
         let sens = sim.dforce_dalpha.is_some() && sim.dforce_dgamma.is_some();
         let mut r = DVector::zeros(m);
         let mut jac = sens.then(|| DMatrix::zeros(m, 2));
+        let mut jt = trigger.then(|| DVector::zeros(m));
         let mut peaks = Vec::with_capacity(self.sensors.len());
         let mut i = 0;
         for s in &self.sensors {
             let f = self.window(s, &sim.force);
             let (da, dg) = match (&sim.dforce_dalpha, &sim.dforce_dgamma) {
-                (Some(a), Some(g)) => (self.window(s, a), self.window(s, g)),
+                (Some(a), Some(g)) if sens => (self.window(s, a), self.window(s, g)),
                 _ => (vec![], vec![]),
             };
-            let d = sens.then_some((da.as_slice(), dg.as_slice()));
-            let (peak, grad) = self.sim_peak(s, &f, d);
+            let dt = if trigger {
+                self.window_rate(s, &sim.force)
+            } else {
+                vec![]
+            };
+            let mut derivs: Vec<&[f64]> = Vec::with_capacity(3);
+            if sens {
+                derivs.push(&da);
+                derivs.push(&dg);
+            }
+            if trigger {
+                derivs.push(&dt);
+            }
+            let (peak, g) = self.sim_peak(s, &f, &derivs);
+            let grad = if sens { [g[0], g[1]] } else { [0.0; 2] };
+            let grad_t = if trigger { g[derivs.len() - 1] } else { 0.0 };
             let fm = peak.value;
             r[i] = c_d * (fm - s.peak.value) / self.mean_peak;
             if let Some(j) = jac.as_mut() {
                 j[(i, 0)] = c_d * grad[0] / self.mean_peak;
                 j[(i, 1)] = c_d * grad[1] / self.mean_peak;
+            }
+            if let Some(j) = jt.as_mut() {
+                j[i] = c_d * grad_t / self.mean_peak;
             }
             i += 1;
             let fe = s.peak.value;
@@ -770,6 +993,9 @@ impl Target {
                     j[(i, 0)] = c * (da[k] - f[k] / fm * grad[0]) / fm;
                     j[(i, 1)] = c * (dg[k] - f[k] / fm * grad[1]) / fm;
                 }
+                if let Some(j) = jt.as_mut() {
+                    j[i] = c * (dt[k] - f[k] / fm * grad_t) / fm;
+                }
                 i += 1;
             }
             peaks.push((peak, grad));
@@ -777,6 +1003,7 @@ impl Target {
         Evaluation {
             residuals: r,
             jacobian: jac,
+            trigger_column: jt,
             sim_peaks: peaks,
         }
     }
@@ -785,11 +1012,30 @@ impl Target {
     /// influence `g_k = Jᵀ ∂r/∂y_k` of each recorded sample on the normal equations (2 × n), so
     /// that a perturbation `δy` of the recording moves the Gauss–Newton solution by
     /// `δθ = −(JᵀJ)⁻¹ Σ_k g_k δy_k`. Used by [`crate::fit`]'s sandwich covariance.
+    /// See [`Target::influence_with`] for the series a baseline estimate adds.
     pub fn influence(&self, sim: &Simulation, ev: &Evaluation) -> Vec<(Vec<f64>, DMatrix<f64>)> {
         let jac = ev
             .jacobian
             .as_ref()
             .expect("influence needs an evaluation with a Jacobian");
+        self.influence_with(sim, ev, jac)
+    }
+
+    /// [`Target::influence`] for any Jacobian `jac` of these residuals (rows as
+    /// [`Evaluation::residuals`], one column per fitted parameter: α, γ, trigger offsets, …);
+    /// the influences are `P × n` for P columns.
+    ///
+    /// When a sensor's baseline was estimated (the mean of its first `n_b` samples, subtracted
+    /// from all), those samples influence the fit too, each by `−(1/n_b) Σ_k g_k`: the sensor's
+    /// series then starts at the recording's first sample (`e` = the corrected samples before
+    /// the window, where the model is zero), so that the HAC sum sees one contiguous series.
+    pub fn influence_with(
+        &self,
+        sim: &Simulation,
+        ev: &Evaluation,
+        jac: &DMatrix<f64>,
+    ) -> Vec<(Vec<f64>, DMatrix<f64>)> {
+        let np = jac.ncols();
         let ns = self.sensors.len() as f64;
         let w = self.settings.weights;
         let c_d = (w.peaks / ns).sqrt();
@@ -803,11 +1049,11 @@ impl Target {
         }
         // ∂r_D(n')/∂F̂(n) = c_D [−δ_{nn'} / F̄ − (F_m(n') − F̂(n')) / (F̄² N_s)]
         // Σ_{n'} J_D(n')ᵀ (second term) is common to all n.
-        let mut common = [0.0; 2];
+        let mut common = vec![0.0; np];
         for ((s, &row), (sim_peak, _)) in self.sensors.iter().zip(&rows).zip(&ev.sim_peaks) {
             let diff = sim_peak.value - s.peak.value;
-            for a in 0..2 {
-                common[a] -= jac[(row, a)] * c_d * diff / (fbar * fbar * ns);
+            for (a, c) in common.iter_mut().enumerate() {
+                *c -= jac[(row, a)] * c_d * diff / (fbar * fbar * ns);
             }
         }
         let mut out = Vec::with_capacity(self.sensors.len());
@@ -816,26 +1062,40 @@ impl Target {
             let fe = s.peak.value;
             let row = rows[n];
             let len = s.times_us.len();
-            let mut g = DMatrix::zeros(2, len);
+            let off = s.pre_force.len();
+            let mut g = DMatrix::zeros(np, off + len);
             // Through F̂(n): shape residuals r = c (u_num − y/F̂) → ∂r/∂F̂ = c y / F̂².
-            let mut via_peak = common;
-            for a in 0..2 {
-                via_peak[a] -= jac[(row, a)] * c_d / fbar;
+            let mut via_peak = common.clone();
+            for (a, v) in via_peak.iter_mut().enumerate() {
+                *v -= jac[(row, a)] * c_d / fbar;
             }
             for k in 0..len {
                 let c = (w.shapes * s.dt_us[k] / (ns * s.length_us)).sqrt();
-                for a in 0..2 {
+                for (a, v) in via_peak.iter_mut().enumerate() {
                     let jk = jac[(row + 1 + k, a)];
-                    via_peak[a] += jk * c * s.force[k] / (fe * fe);
-                    g[(a, k)] = -jk * c / fe;
+                    *v += jk * c * s.force[k] / (fe * fe);
+                    g[(a, off + k)] = -jk * c / fe;
                 }
             }
             for (j, wt) in s.peak.weights.iter().enumerate() {
-                for a in 0..2 {
-                    g[(a, s.peak.first + j)] += wt * via_peak[a];
+                for (a, v) in via_peak.iter().enumerate() {
+                    g[(a, off + s.peak.first + j)] += wt * v;
                 }
             }
-            let e = (0..len).map(|k| s.force[k] - f[k]).collect();
+            let mut e: Vec<f64> = s.pre_force.clone();
+            e.extend((0..len).map(|k| s.force[k] - f[k]));
+            if s.baseline.status == BaselineStatus::Estimated && off > 0 {
+                // The baseline is the mean of the first n_b samples (n_b ≤ off + len).
+                let nb = s.baseline.samples.min(off + len);
+                let total: Vec<f64> = (0..np)
+                    .map(|a| (off..off + len).map(|k| g[(a, k)]).sum::<f64>())
+                    .collect();
+                for k in 0..nb {
+                    for (a, t) in total.iter().enumerate() {
+                        g[(a, k)] -= t / nb as f64;
+                    }
+                }
+            }
             out.push((e, g));
         }
         out
@@ -852,7 +1112,7 @@ impl Target {
             self.sensors.iter().map(|s| s.raw_max).sum::<f64>() / self.sensors.len() as f64;
         for s in &self.sensors {
             let f = self.window(s, &sim.force);
-            let num = self.sim_peak(s, &f, None).0.value;
+            let num = self.sim_peak(s, &f, &[]).0.value;
             let num_raw = f.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
             d += (s.peak.value - num).abs() / self.mean_peak;
             d_raw += (s.raw_max - num_raw).abs() / mean_raw;

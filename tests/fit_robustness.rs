@@ -39,7 +39,19 @@ fn a_fit_that_ends_on_a_bound_is_flagged() {
         r.gamma.std.is_some_and(|v| v.is_finite() && v > 0.0),
         "one-sided sd kept"
     );
-    assert_eq!(r.alpha.bound, None);
+    // With γ held on its bound the best α is far from the truth (here on its own lower
+    // bound): whichever, its flag matches its value.
+    let on_a_bound = r.alpha.value <= 0.5 + 1e-7 || r.alpha.value >= 3.0 - 1e-7;
+    assert_eq!(r.alpha.bound.is_some(), on_a_bound, "{r:?}");
+    // The step is the box-constrained one: the fit gets below the point an α-only-upwards
+    // step would stop at (the fallback start α = 1.2 at γ = −1).
+    let s12 = FitSettings {
+        start: Some(Params::new(1.2, -1.0)),
+        max_iterations: 1,
+        ..s.clone()
+    };
+    let stuck = fit_experiment(&e, &s12).unwrap();
+    assert!(r.cost <= stuck.cost, "{} vs {}", r.cost, stuck.cost);
 
     // α bounded below the truth: α̂ on its upper bound.
     let (e, _) = synth(

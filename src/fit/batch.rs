@@ -188,7 +188,12 @@ pub fn run_batch(
             let result = r.map_err(EntryError::from).and_then(|exp| {
                 let report = fit_experiment(&exp, settings)?;
                 let paper = if opts.paper {
-                    Some(fit_paper_protocol(&exp, settings, Some(report.params()))?)
+                    // Each per-sensor fit starts from the joint fit (its trigger offset too).
+                    let s = FitSettings {
+                        trigger_start_us: settings.fit_trigger.then(|| report.trigger_values_us()),
+                        ..settings.clone()
+                    };
+                    Some(fit_paper_protocol(&exp, &s, Some(report.params()))?)
                 } else {
                     None
                 };

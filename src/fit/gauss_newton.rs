@@ -4,7 +4,8 @@
 //! 1. the step p minimises `½‖J p + r‖²` subject to `lb ≤ θ + p ≤ ub` ([`super::qp`], Clarabel);
 //! 2. if the step is shorter than `step_tol_se` standard errors (κ² = predicted decrease of Φ
 //!    over Φ/m, m residuals: moving θ by κ standard errors changes Φ by about κ²Φ/m), or
-//!    `|p_α| ≤ xtol_alpha` and `|p_γ| ≤ xtol_gamma_rel · |γ|`, θ has converged at the current
+//!    `|p_α| ≤ xtol_alpha`, `|p_γ| ≤ xtol_gamma_rel · |γ|` (and `|p_t₀| ≤ xtol_trigger_us` for
+//!    every trigger offset, when they are fitted), θ has converged at the current
 //!    integrator tolerance: the first time (where the threshold is 5 × `step_tol_se`), the
 //!    tolerance is tightened to `final_rtol` and the iteration repeats at the same θ (a
 //!    *polish*); at `final_rtol` the solver stops ([`FitStatus::Converged`]);
@@ -24,7 +25,7 @@ use super::qp::{box_qp, QpSource};
 use super::FitStatus;
 use argmin::core::{Error, IterState, Problem, Solver, State, TerminationReason, KV};
 use argmin::kv;
-use nalgebra::{DMatrix, DVector, Matrix2, Vector2};
+use nalgebra::{DMatrix, DVector};
 
 /// At the loose integrator tolerance a step shorter than `LOOP_STEP_TOL_FACTOR × step_tol_se`
 /// standard errors ends the loop and starts the polish (default 5: 0.25 standard errors).
@@ -36,12 +37,15 @@ pub type GnState = IterState<DVector<f64>, DVector<f64>, DMatrix<f64>, (), DVect
 /// The solver (see the module docs).
 #[derive(Debug, Clone)]
 pub struct BoundedGaussNewton {
-    pub lower: [f64; 2],
-    pub upper: [f64; 2],
+    /// Bounds of every parameter (α, γ, then the trigger offsets, if fitted).
+    pub lower: Vec<f64>,
+    pub upper: Vec<f64>,
     /// Convergence: |p_α| ≤ this (default 1e-4).
     pub xtol_alpha: f64,
     /// Convergence: |p_γ| ≤ this × |γ| (default 1e-4).
     pub xtol_gamma_rel: f64,
+    /// Convergence: |p_t₀| ≤ this for every trigger offset (µs; default 1e-4).
+    pub xtol_trigger_us: f64,
     /// Convergence: the step is shorter than this many standard errors (default 0.05; while
     /// iterating at the loose tolerance, `LOOP_STEP_TOL_FACTOR` times more).
     pub step_tol_se: f64,
@@ -64,12 +68,14 @@ pub struct BoundedGaussNewton {
 }
 
 impl BoundedGaussNewton {
-    pub fn new(lower: [f64; 2], upper: [f64; 2], final_rtol: f64) -> Self {
+    pub fn new(lower: Vec<f64>, upper: Vec<f64>, final_rtol: f64) -> Self {
+        assert_eq!(lower.len(), upper.len());
         BoundedGaussNewton {
             lower,
             upper,
             xtol_alpha: 1e-4,
             xtol_gamma_rel: 1e-4,
+            xtol_trigger_us: 1e-4,
             step_tol_se: 0.05,
             final_rtol,
             max_backtracks: 12,
@@ -84,10 +90,10 @@ impl BoundedGaussNewton {
 
     /// θ clipped into the box, and snapped onto a bound it is within 1e-7 of the box's width
     /// of (Clarabel's interior-point steps stop ~1e-9 short of an active bound).
-    fn clip(&self, v: [f64; 2]) -> DVector<f64> {
+    fn clip(&self, v: &DVector<f64>) -> DVector<f64> {
         DVector::from_iterator(
-            2,
-            (0..2).map(|i| {
+            v.len(),
+            (0..v.len()).map(|i| {
                 let (lo, hi) = (self.lower[i], self.upper[i]);
                 let tol = 1e-7 * (hi - lo);
                 let x = v[i].clamp(lo, hi);
@@ -142,7 +148,14 @@ impl Solver<FitProblem, GnState> for BoundedGaussNewton {
         let p0 = state
             .take_param()
             .ok_or_else(|| Error::msg("bounded Gauss-Newton needs a start"))?;
-        let p0 = self.clip([p0[0], p0[1]]);
+        if p0.len() != self.lower.len() {
+            return Err(Error::msg(format!(
+                "bounded Gauss-Newton: start has {} parameters, bounds {}",
+                p0.len(),
+                self.lower.len()
+            )));
+        }
+        let p0 = self.clip(&p0);
         let cost = problem.cost(&p0)?;
         Ok((state.param(p0).cost(cost), None))
     }
@@ -166,21 +179,20 @@ impl Solver<FitProblem, GnState> for BoundedGaussNewton {
         };
         let j = problem.jacobian(&x)?;
         let cost = 0.5 * r.norm_squared();
-        let jtj = j.tr_mul(&j);
+        let h = j.tr_mul(&j);
         let g = j.tr_mul(&r);
-        let h = Matrix2::new(jtj[(0, 0)], jtj[(0, 1)], jtj[(1, 0)], jtj[(1, 1)]);
-        let gv = Vector2::new(g[0], g[1]);
-        let lo = [self.lower[0] - x[0], self.lower[1] - x[1]];
-        let hi = [self.upper[0] - x[0], self.upper[1] - x[1]];
-        let (p, src) = box_qp(&h, &gv, lo, hi);
+        let n = x.len();
+        let lo: Vec<f64> = (0..n).map(|i| self.lower[i] - x[i]).collect();
+        let hi: Vec<f64> = (0..n).map(|i| self.upper[i] - x[i]).collect();
+        let (p, src) = box_qp(&h, &g, &lo, &hi);
         if src == QpSource::ActiveSet {
             self.qp_fallbacks += 1;
         }
         let state = state.cost(cost).gradient(g.clone());
-        let slope = gv.dot(&p);
+        let slope = g.dot(&p);
         // The step's length in standard errors: moving θ by κ standard errors changes Φ by
         // about κ² Φ/m (m residuals, Φ ≈ ½ Σ var r_i at the optimum).
-        let predicted = -(slope + 0.5 * p.dot(&(h * p)));
+        let predicted = -(slope + 0.5 * p.dot(&(&h * &p)));
         let kappa = (predicted.max(0.0) / (cost / r.len() as f64).max(f64::MIN_POSITIVE)).sqrt();
         let polished = problem.problem("rtol", |q| Ok(q.rtol() <= self.final_rtol))?;
         let kappa_tol = if polished {
@@ -189,7 +201,8 @@ impl Solver<FitProblem, GnState> for BoundedGaussNewton {
             LOOP_STEP_TOL_FACTOR * self.step_tol_se
         };
         let small = (p[0].abs() <= self.xtol_alpha
-            && p[1].abs() <= self.xtol_gamma_rel * x[1].abs().max(1e-3))
+            && p[1].abs() <= self.xtol_gamma_rel * x[1].abs().max(1e-3)
+            && p.iter().skip(2).all(|v| v.abs() <= self.xtol_trigger_us))
             || kappa <= kappa_tol;
         if small || slope >= 0.0 {
             if self.polish(problem)? {
@@ -202,7 +215,7 @@ impl Solver<FitProblem, GnState> for BoundedGaussNewton {
         let trials = if kappa < 1.0 { 2 } else { self.max_backtracks };
         let mut t = 1.0;
         for _ in 0..trials {
-            let trial = self.clip([x[0] + t * p[0], x[1] + t * p[1]]);
+            let trial = self.clip(&(&x + &p * t));
             match problem.cost(&trial) {
                 Ok(c) if c <= cost + self.armijo * t * slope => {
                     let kv = kv!("step" => t; "cost" => c; "kappa" => kappa;);

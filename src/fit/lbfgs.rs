@@ -18,13 +18,12 @@
 use super::problem::{is_simulation_failure, FitProblem};
 use super::qp::box_qp;
 use super::{FitError, FitSettings, FitStatus};
-use crate::model::Params;
 use argmin::core::{
     CostFunction, Error, Executor, Gradient, IterState, LineSearch, Problem, Solver, State,
     TerminationReason, TerminationStatus, KV,
 };
 use argmin::solver::quasinewton::LBFGS;
-use nalgebra::{DVector, Matrix2, Vector2};
+use nalgebra::DVector;
 use std::cell::Cell;
 use std::rc::Rc;
 
@@ -35,24 +34,31 @@ fn logistic(u: f64) -> f64 {
 /// The fit problem seen through the box transform.
 pub struct Transformed<'a> {
     pub inner: &'a FitProblem,
-    pub lower: [f64; 2],
-    pub upper: [f64; 2],
+    /// Bounds of every parameter (α, γ, then the trigger offsets, if fitted).
+    pub lower: Vec<f64>,
+    pub upper: Vec<f64>,
     /// Φ is divided by this.
     pub scale: f64,
 }
 
 impl Transformed<'_> {
-    pub fn theta(&self, u: &DVector<f64>) -> Params {
-        let t = |i: usize| self.lower[i] + (self.upper[i] - self.lower[i]) * logistic(u[i]);
-        Params::new(t(0), t(1))
+    /// The parameters at `u`.
+    pub fn theta(&self, u: &DVector<f64>) -> DVector<f64> {
+        DVector::from_iterator(
+            u.len(),
+            (0..u.len()).map(|i| self.lower[i] + (self.upper[i] - self.lower[i]) * logistic(u[i])),
+        )
     }
 
-    pub fn to_u(&self, p: Params) -> DVector<f64> {
-        let u = |i: usize, v: f64| {
-            let f = ((v - self.lower[i]) / (self.upper[i] - self.lower[i])).clamp(1e-9, 1.0 - 1e-9);
-            (f / (1.0 - f)).ln()
-        };
-        DVector::from_vec(vec![u(0, p.alpha), u(1, p.gamma)])
+    pub fn to_u(&self, x: &DVector<f64>) -> DVector<f64> {
+        DVector::from_iterator(
+            x.len(),
+            (0..x.len()).map(|i| {
+                let f = ((x[i] - self.lower[i]) / (self.upper[i] - self.lower[i]))
+                    .clamp(1e-9, 1.0 - 1e-9);
+                (f / (1.0 - f)).ln()
+            }),
+        )
     }
 }
 
@@ -60,7 +66,7 @@ impl CostFunction for Transformed<'_> {
     type Param = DVector<f64>;
     type Output = f64;
     fn cost(&self, u: &Self::Param) -> Result<f64, Error> {
-        match self.inner.point(self.theta(u)) {
+        match self.inner.point(&self.theta(u)) {
             Ok(p) => Ok(p.cost / self.scale),
             Err(_) => Ok(f64::INFINITY),
         }
@@ -71,11 +77,11 @@ impl Gradient for Transformed<'_> {
     type Param = DVector<f64>;
     type Gradient = DVector<f64>;
     fn gradient(&self, u: &Self::Param) -> Result<DVector<f64>, Error> {
-        let p = self.inner.point(self.theta(u))?;
+        let p = self.inner.point(&self.theta(u))?;
         let g = p.gradient();
         Ok(DVector::from_iterator(
-            2,
-            (0..2).map(|i| {
+            u.len(),
+            (0..u.len()).map(|i| {
                 let s = logistic(u[i]);
                 g[i] * (self.upper[i] - self.lower[i]) * s * (1.0 - s) / self.scale
             }),
@@ -238,23 +244,24 @@ where
 /// iteration count.
 fn run_once(
     problem: &FitProblem,
-    start: Params,
+    start: &DVector<f64>,
     settings: &FitSettings,
     max_iters: u64,
-) -> Result<(Params, TerminationStatus, u64), FitError> {
-    let b = &settings.bounds;
+) -> Result<(DVector<f64>, TerminationStatus, u64), FitError> {
+    let (lower, upper) = settings.parameter_bounds(problem.n_params());
+    let clipped = settings.clip(start);
     let scale = problem
-        .point(b.clip(start))
+        .point(&clipped)
         .map_err(|e| FitError::Start(e.to_string()))?
         .cost
         .max(f64::MIN_POSITIVE);
     let tp = Transformed {
         inner: problem,
-        lower: b.lower(),
-        upper: b.upper(),
+        lower: lower.clone(),
+        upper: upper.clone(),
         scale,
     };
-    let u0 = tp.to_u(start);
+    let u0 = tp.to_u(&clipped);
     let solver = LBFGS::new(SafeBacktracking::new(), 7)
         .with_tolerance_grad(1e-12)
         .and_then(|s| s.with_tolerance_cost(1e-12))
@@ -277,8 +284,8 @@ fn run_once(
         .ok_or_else(|| FitError::Solver("L-BFGS returned no parameter".into()))?;
     let theta = Transformed {
         inner: problem,
-        lower: b.lower(),
-        upper: b.upper(),
+        lower,
+        upper,
         scale,
     }
     .theta(&u);
@@ -292,19 +299,19 @@ fn run_once(
 /// Runs L-BFGS (loop tolerance, then polish at `final_rtol`).
 pub fn run(
     problem: FitProblem,
-    start: Params,
+    start: &DVector<f64>,
     settings: &FitSettings,
-) -> Result<(FitProblem, Params, FitStatus, u64), FitError> {
+) -> Result<(FitProblem, DVector<f64>, FitStatus, u64), FitError> {
     let max = settings.max_iterations.max(2);
     let (theta, _, it1) = run_once(&problem, start, settings, max)?;
     problem.set_rtol(settings.final_rtol);
-    let (theta, term, it2) = run_once(&problem, theta, settings, max.saturating_sub(it1).max(1))?;
+    let (theta, term, it2) = run_once(&problem, &theta, settings, max.saturating_sub(it1).max(1))?;
     let status = if matches!(
         term,
         TerminationStatus::Terminated(TerminationReason::MaxItersReached)
     ) {
         FitStatus::MaxIterations
-    } else if gn_step_in_se(&problem, theta, settings) <= 0.5 {
+    } else if gn_step_in_se(&problem, &theta, settings) <= 0.5 {
         FitStatus::Converged
     } else {
         FitStatus::Stalled
@@ -314,19 +321,17 @@ pub fn run(
 
 /// Length (in standard errors) of the bounded Gauss–Newton step from θ: how far θ is from the
 /// optimum.
-pub fn gn_step_in_se(problem: &FitProblem, theta: Params, settings: &FitSettings) -> f64 {
-    let Ok(pt) = problem.point(theta) else {
+pub fn gn_step_in_se(problem: &FitProblem, x: &DVector<f64>, settings: &FitSettings) -> f64 {
+    let Ok(pt) = problem.point(x) else {
         return f64::INFINITY;
     };
     let j = &pt.jacobian;
-    let jtj = j.tr_mul(j);
+    let h = j.tr_mul(j);
     let g = j.tr_mul(&pt.residuals);
-    let h = Matrix2::new(jtj[(0, 0)], jtj[(0, 1)], jtj[(1, 0)], jtj[(1, 1)]);
-    let gv = Vector2::new(g[0], g[1]);
-    let b = &settings.bounds;
-    let lo = [b.alpha.0 - theta.alpha, b.gamma.0 - theta.gamma];
-    let hi = [b.alpha.1 - theta.alpha, b.gamma.1 - theta.gamma];
-    let (p, _) = box_qp(&h, &gv, lo, hi);
-    let predicted = -(gv.dot(&p) + 0.5 * p.dot(&(h * p)));
+    let (lower, upper) = settings.parameter_bounds(x.len());
+    let lo: Vec<f64> = (0..x.len()).map(|i| lower[i] - x[i]).collect();
+    let hi: Vec<f64> = (0..x.len()).map(|i| upper[i] - x[i]).collect();
+    let (p, _) = box_qp(&h, &g, &lo, &hi);
+    let predicted = -(g.dot(&p) + 0.5 * p.dot(&(&h * &p)));
     (predicted.max(0.0) / (pt.cost / pt.residuals.len() as f64)).sqrt()
 }

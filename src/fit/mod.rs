@@ -30,10 +30,10 @@ pub mod uncertainty;
 
 use crate::experiment::Experiment;
 use crate::model::Params;
-use crate::objective::{ObjectiveError, ObjectiveSettings, PaperMetrics, Target};
+use crate::objective::{Baseline, ObjectiveError, ObjectiveSettings, PaperMetrics, Target};
 use crate::simulate::{SimError, SimSettings, Simulator};
 use argmin::core::{Executor, State, TerminationReason, TerminationStatus};
-use nalgebra::{DVector, Matrix2, Vector2};
+use nalgebra::{DMatrix, DVector};
 use problem::{Evaluator, FitProblem, Member};
 use serde::Serialize;
 use std::time::Instant;
@@ -145,6 +145,19 @@ pub struct FitSettings {
     pub xtol_gamma_rel: f64,
     /// Standard errors (default HAC with Andrews' bandwidth).
     pub uncertainty: UncertaintySettings,
+    /// Also fit a trigger offset t₀ (µs) per experiment: the model is compared as
+    /// `F(t_file + t₀)`, for recordings whose t = 0 is not exactly the striker's first contact
+    /// (default false; real recordings should turn it on). See [`problem`].
+    pub fit_trigger: bool,
+    /// Bounds of every trigger offset (µs; default ±5: an oscilloscope's trigger is a fraction
+    /// of a µs to a few µs off; a steel pulse rises in ≈ 7 µs).
+    pub trigger_bounds_us: (f64, f64),
+    /// Start of the trigger offsets, one per experiment (default `None`: estimated at the
+    /// start, see [`start`]).
+    pub trigger_start_us: Option<Vec<f64>>,
+    /// Convergence: last step |Δt₀| ≤ this for every trigger offset (µs; default 1e-4, a few
+    /// percent of a steel experiment's standard error of t₀).
+    pub xtol_trigger_us: f64,
 }
 
 impl Default for FitSettings {
@@ -162,15 +175,50 @@ impl Default for FitSettings {
             xtol_alpha: 1e-4,
             xtol_gamma_rel: 1e-4,
             uncertainty: UncertaintySettings::default(),
+            fit_trigger: false,
+            trigger_bounds_us: DEFAULT_TRIGGER_BOUNDS_US,
+            trigger_start_us: None,
+            xtol_trigger_us: 1e-4,
         }
     }
 }
 
+/// Default bounds of a fitted trigger offset (µs).
+pub const DEFAULT_TRIGGER_BOUNDS_US: (f64, f64) = (-5.0, 5.0);
+
 impl FitSettings {
+    /// Lower and upper bounds of a parameter vector of `n` entries: α, γ, then trigger offsets.
+    pub fn parameter_bounds(&self, n: usize) -> (Vec<f64>, Vec<f64>) {
+        let (lo, hi) = (self.bounds.lower(), self.bounds.upper());
+        let (tl, th) = self.trigger_bounds_us;
+        let lower = (0..n).map(|i| if i < 2 { lo[i] } else { tl }).collect();
+        let upper = (0..n).map(|i| if i < 2 { hi[i] } else { th }).collect();
+        (lower, upper)
+    }
+
+    /// A parameter vector clipped into its bounds.
+    pub fn clip(&self, x: &DVector<f64>) -> DVector<f64> {
+        let (lo, hi) = self.parameter_bounds(x.len());
+        DVector::from_iterator(x.len(), (0..x.len()).map(|i| x[i].clamp(lo[i], hi[i])))
+    }
+
     /// Checks every field.
     pub fn validate(&self) -> Result<(), FitError> {
         let bad = |m: String| Err(FitError::Settings(m));
         self.bounds.validate().map_err(FitError::Settings)?;
+        let (tl, th) = self.trigger_bounds_us;
+        if !(tl.is_finite() && th.is_finite() && tl < th) {
+            return bad(format!(
+                "trigger bounds [{tl}, {th}] µs (expected lo < hi, finite)"
+            ));
+        }
+        if let Some(t) = &self.trigger_start_us {
+            if let Some(v) = t.iter().find(|v| !(**v >= tl && **v <= th)) {
+                return bad(format!(
+                    "trigger start {v} µs is outside the trigger bounds [{tl}, {th}] µs"
+                ));
+            }
+        }
         self.objective.validate()?;
         for (name, v) in [("rtol", self.rtol), ("final_rtol", self.final_rtol)] {
             if !(v.is_finite() && v > 0.0 && v < 1e-2) {
@@ -190,6 +238,7 @@ impl FitSettings {
             ("step_tol_se", self.step_tol_se),
             ("xtol_alpha", self.xtol_alpha),
             ("xtol_gamma_rel", self.xtol_gamma_rel),
+            ("xtol_trigger_us", self.xtol_trigger_us),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return bad(format!("{name} = {v} (expected > 0)"));
@@ -316,15 +365,49 @@ pub struct FitReport {
     pub noise_floor: f64,
     /// `cost / noise_floor`: ≈ 1 when the model fits down to the noise.
     pub cost_ratio: f64,
-    /// `(JᵀJ, Jᵀr)` at the fit: the local quadratic model of Φ, which lets a pooled fit start
-    /// from the combination of its experiments' fits ([`protocol::fit_pooled`]).
+    /// The fitted trigger offsets t₀ (µs; the model is compared as `F(t_file + t₀)`), one per
+    /// experiment, when `fit_trigger` is on; empty otherwise.
+    pub trigger_offsets: Vec<Estimate>,
+    /// Where the optimiser started the trigger offsets (µs; empty without `fit_trigger`).
+    pub trigger_start_us: Vec<f64>,
+    /// Per experiment: each fitted sensor's baseline estimate (N), subtracted before the fit.
+    pub baselines: Vec<Vec<Baseline>>,
+    /// `(JᵀJ, Jᵀr)` at the fit, over (α, γ[, t₀ per experiment]): the local quadratic model of
+    /// Φ, which lets a pooled fit start from the combination of its experiments' fits
+    /// ([`protocol::fit_pooled`]).
     #[serde(skip)]
-    pub normal_equations: Option<(Matrix2<f64>, Vector2<f64>)>,
+    pub normal_equations: Option<(DMatrix<f64>, DVector<f64>)>,
 }
 
 impl FitReport {
     pub fn params(&self) -> Params {
         Params::new(self.alpha.value, self.gamma.value)
+    }
+
+    /// The (first) experiment's fitted trigger offset, if fitted.
+    pub fn trigger_offset(&self) -> Option<&Estimate> {
+        self.trigger_offsets.first()
+    }
+
+    /// The fitted trigger offsets' values (µs), one per experiment (empty if not fitted).
+    pub fn trigger_values_us(&self) -> Vec<f64> {
+        self.trigger_offsets.iter().map(|e| e.value).collect()
+    }
+
+    /// What the report must say about the inputs: sensors whose baseline could not be
+    /// estimated (and was taken as 0).
+    pub fn notes(&self) -> Vec<String> {
+        let names: Vec<&str> = self.name.split('+').collect();
+        let mut out = Vec::new();
+        for (i, b) in self.baselines.iter().enumerate() {
+            for note in b.iter().filter_map(Baseline::note) {
+                match (self.baselines.len() > 1, names.get(i)) {
+                    (true, Some(n)) => out.push(format!("{n}: {note}")),
+                    _ => out.push(note),
+                }
+            }
+        }
+        out
     }
 }
 
@@ -373,53 +456,77 @@ pub fn fit_members(
     t0: Instant,
 ) -> Result<FitReport, FitError> {
     settings.validate()?;
-    let mut problem = FitProblem::new(members, settings.rtol);
+    let mut problem = FitProblem::new(members, settings.rtol).with_trigger(settings.fit_trigger);
+    if let (true, Some(t)) = (settings.fit_trigger, &settings.trigger_start_us) {
+        if t.len() != problem.n_members() {
+            return Err(FitError::Settings(format!(
+                "{} trigger starts for {} experiments (expected one per experiment)",
+                t.len(),
+                problem.n_members()
+            )));
+        }
+    }
     let floor: f64 = problem.targets().iter().map(Target::noise_floor).sum();
     let scan = match settings.start {
         Some(_) => None,
-        None => Some(start::scan(&problem, &settings.bounds)?),
+        None => Some(start::scan(&problem, settings)?),
     };
     let first = settings.start.or(scan.as_ref().map(|s| s.start)).unwrap();
+    let t0_start: Vec<f64> = if !settings.fit_trigger {
+        Vec::new()
+    } else if let Some(t) = &settings.trigger_start_us {
+        t.clone()
+    } else if let Some(scan) = &scan {
+        scan.trigger_us.clone()
+    } else {
+        start::trigger_estimate(&problem, first, settings)?
+    };
     let mut runs = 0;
     let mut iterations = 0;
-    let mut best: Option<(Params, FitStatus, f64, Params)> = None;
-    let mut starts = vec![first];
+    let mut best: Option<(DVector<f64>, FitStatus, f64, DVector<f64>)> = None;
+    let mut starts = vec![problem.x_of(first, &t0_start)];
     let mut i = 0;
     while i < starts.len() {
-        let s0 = starts[i];
+        let s0 = starts[i].clone();
         i += 1;
         problem.set_rtol(settings.rtol);
-        let (p, theta, status, iters) = match settings.solver {
-            SolverKind::GaussNewton => run_gauss_newton(problem, s0, settings)?,
-            SolverKind::Lbfgs => lbfgs::run(problem, s0, settings)?,
+        let (p, x, status, iters) = match settings.solver {
+            SolverKind::GaussNewton => run_gauss_newton(problem, &s0, settings)?,
+            SolverKind::Lbfgs => lbfgs::run(problem, &s0, settings)?,
         };
         problem = p;
         runs += 1;
         iterations += iters;
         problem.set_rtol(settings.final_rtol);
-        let cost = problem
-            .point(theta)
-            .map(|pt| pt.cost)
-            .unwrap_or(f64::INFINITY);
+        let cost = problem.point(&x).map(|pt| pt.cost).unwrap_or(f64::INFINITY);
         if best.as_ref().is_none_or(|b| cost < b.2) {
-            best = Some((theta, status, cost, s0));
+            best = Some((x, status, cost, s0));
         }
-        let (theta, status, cost, _) = best.unwrap();
+        let (x, status, cost, _) = best.clone().unwrap();
         let suspicious = status != FitStatus::Converged
-            || on_bound(theta, &settings.bounds)
+            || on_bound(&x, settings)
             || cost > FALLBACK_COST_RATIO * floor;
         if runs == 1 && suspicious {
             if let Some(scan) = &scan {
-                starts.extend(start::fallback_starts(scan, &settings.bounds));
+                let t0 = if settings.fit_trigger {
+                    &scan.trigger_us[..]
+                } else {
+                    &[]
+                };
+                starts.extend(
+                    start::fallback_starts(scan, &settings.bounds)
+                        .into_iter()
+                        .map(|p| problem.x_of(p, t0)),
+                );
             }
         }
         if !suspicious {
             break;
         }
     }
-    let (theta, status, _, start) = best.unwrap();
+    let (x, status, _, start) = best.unwrap();
     let mut report = finish(
-        name, material, problem, theta, status, iterations, start, settings, t0,
+        name, material, problem, &x, status, iterations, &start, settings, t0,
     )?;
     report.starts = runs;
     report.noise_floor = floor;
@@ -431,8 +538,13 @@ pub fn fit_members(
 /// starts of [`start::fallback_starts`] (default 10).
 pub const FALLBACK_COST_RATIO: f64 = 10.0;
 
-fn on_bound(p: Params, b: &Bounds) -> bool {
-    bound_side(p.alpha, b.alpha).is_some() || bound_side(p.gamma, b.gamma).is_some()
+fn on_bound(x: &DVector<f64>, s: &FitSettings) -> bool {
+    let b = &s.bounds;
+    bound_side(x[0], b.alpha).is_some()
+        || bound_side(x[1], b.gamma).is_some()
+        || x.iter()
+            .skip(2)
+            .any(|v| bound_side(*v, s.trigger_bounds_us).is_some())
 }
 
 /// Which bound `v` sits on (within 1e-7 of the box's width).
@@ -449,16 +561,16 @@ pub fn bound_side(v: f64, (lo, hi): (f64, f64)) -> Option<BoundSide> {
 
 fn run_gauss_newton(
     problem: FitProblem,
-    start: Params,
+    start: &DVector<f64>,
     settings: &FitSettings,
-) -> Result<(FitProblem, Params, FitStatus, u64), FitError> {
-    let b = &settings.bounds;
-    let mut solver =
-        gauss_newton::BoundedGaussNewton::new(b.lower(), b.upper(), settings.final_rtol);
+) -> Result<(FitProblem, DVector<f64>, FitStatus, u64), FitError> {
+    let (lower, upper) = settings.parameter_bounds(problem.n_params());
+    let mut solver = gauss_newton::BoundedGaussNewton::new(lower, upper, settings.final_rtol);
     solver.xtol_alpha = settings.xtol_alpha;
     solver.xtol_gamma_rel = settings.xtol_gamma_rel;
+    solver.xtol_trigger_us = settings.xtol_trigger_us;
     solver.step_tol_se = settings.step_tol_se;
-    let x0 = DVector::from_vec(vec![start.alpha, start.gamma]);
+    let x0 = start.clone();
     let res = Executor::new(problem, solver)
         .configure(|s| {
             s.param(x0)
@@ -491,7 +603,7 @@ fn run_gauss_newton(
         .problem
         .take_problem()
         .ok_or_else(|| FitError::Solver("problem lost".into()))?;
-    Ok((problem, Params::new(x[0], x[1]), status, iterations))
+    Ok((problem, x, status, iterations))
 }
 
 /// Evaluates the final point at `final_rtol` and builds the report.
@@ -500,22 +612,26 @@ fn finish(
     name: String,
     material: String,
     problem: FitProblem,
-    theta: Params,
+    x: &DVector<f64>,
     status: FitStatus,
     iterations: u64,
-    start: Params,
+    start: &DVector<f64>,
     settings: &FitSettings,
     t0: Instant,
 ) -> Result<FitReport, FitError> {
     problem.set_rtol(settings.final_rtol);
     let point = problem
-        .point(theta)
+        .point(x)
         .map_err(|e| FitError::Solver(format!("the final point cannot be simulated: {e}")))?;
     let targets = problem.targets();
     let mut blocks = Vec::new();
     let mut metrics = Vec::new();
+    let mut row = 0;
     for (target, (sim, ev)) in targets.iter().zip(&point.members) {
-        blocks.extend(target.influence(sim, ev));
+        let n = ev.residuals.len();
+        let jac = point.jacobian.rows(row, n).into_owned();
+        row += n;
+        blocks.extend(target.influence_with(sim, ev, &jac));
         metrics.push(target.paper_metrics(sim));
     }
     let unc = uncertainty::sandwich(&point.jacobian, &blocks, &settings.uncertainty);
@@ -526,6 +642,14 @@ fn finish(
         .first()
         .map(|t| t.request.sensors.clone())
         .unwrap_or_default();
+    let theta = problem::theta_of(x);
+    let trigger_offsets = (2..x.len())
+        .map(|i| Estimate {
+            value: x[i],
+            std: unc.as_ref().map(|u| u.extra_std[i - 2]),
+            bound: side(x[i], settings.trigger_bounds_us),
+        })
+        .collect();
     Ok(FitReport {
         name,
         material,
@@ -551,19 +675,17 @@ fn finish(
         simulations: counts.simulations,
         failed_simulations: counts.failed,
         seconds: t0.elapsed().as_secs_f64(),
-        start,
+        start: problem::theta_of(start),
         samples: targets.iter().map(Target::n_samples).sum(),
         starts: 1,
         noise_floor: f64::NAN,
         cost_ratio: f64::NAN,
+        trigger_offsets,
+        trigger_start_us: start.iter().skip(2).copied().collect(),
+        baselines: targets.iter().map(Target::baselines).collect(),
         normal_equations: {
             let j = &point.jacobian;
-            let h = j.tr_mul(j);
-            let g = j.tr_mul(&point.residuals);
-            Some((
-                Matrix2::new(h[(0, 0)], h[(0, 1)], h[(1, 0)], h[(1, 1)]),
-                Vector2::new(g[0], g[1]),
-            ))
+            Some((j.tr_mul(j), j.tr_mul(&point.residuals)))
         },
     })
 }

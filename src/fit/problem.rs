@@ -1,6 +1,11 @@
 //! The least-squares problem the optimisers see: θ = (α, γ) in, residuals and Jacobian out,
 //! through argmin's `Operator`, `Jacobian`, `CostFunction` and `Gradient` traits.
 //!
+//! With trigger offsets ([`FitProblem::with_trigger`]) θ = (α, γ, t₀_1, …, t₀_E), one offset per
+//! member (µs): member e is simulated at its recorded times shifted by t₀_e
+//! ([`Target::request_at`]) and its residuals' t₀ column is the time derivative of the
+//! interpolated simulation ([`Target::evaluate_with`]); it is zero in the other members' rows.
+//!
 //! One problem holds one or more *members* (an experiment's [`Target`] and something that
 //! simulates its scene): one for a per-experiment fit, all experiments of a material for a
 //! pooled fit (their residuals are stacked, their simulations run in parallel). Every
@@ -65,6 +70,8 @@ pub struct Member {
 /// Everything computed at one θ.
 #[derive(Debug, Clone)]
 pub struct Point {
+    /// (α, γ[, t₀ per member]).
+    pub x: DVector<f64>,
     pub theta: Params,
     pub rtol: f64,
     /// Per member: the simulation and its evaluation.
@@ -98,9 +105,11 @@ pub struct FitProblem {
     rtol: Cell<f64>,
     cache: RefCell<Option<Rc<Point>>>,
     counts: Cell<Counts>,
+    trigger: bool,
 }
 
-fn theta_of(p: &DVector<f64>) -> Params {
+/// (α, γ) of a parameter vector.
+pub fn theta_of(p: &DVector<f64>) -> Params {
     Params::new(p[0], p[1])
 }
 
@@ -111,7 +120,36 @@ impl FitProblem {
             rtol: Cell::new(rtol),
             cache: RefCell::new(None),
             counts: Cell::new(Counts::default()),
+            trigger: false,
         }
+    }
+
+    /// Fits a trigger offset per member too (see the module docs).
+    pub fn with_trigger(mut self, on: bool) -> Self {
+        self.trigger = on;
+        self
+    }
+
+    /// Whether trigger offsets are parameters.
+    pub fn fits_trigger(&self) -> bool {
+        self.trigger
+    }
+
+    /// Number of parameters: 2, plus one per member with trigger offsets.
+    pub fn n_params(&self) -> usize {
+        2 + if self.trigger { self.members.len() } else { 0 }
+    }
+
+    /// The parameter vector of (α, γ) and the trigger offsets `t0` (ignored without trigger
+    /// offsets; missing ones are 0).
+    pub fn x_of(&self, p: Params, t0: &[f64]) -> DVector<f64> {
+        let mut x = DVector::zeros(self.n_params());
+        x[0] = p.alpha;
+        x[1] = p.gamma;
+        for i in 2..x.len() {
+            x[i] = t0.get(i - 2).copied().unwrap_or(0.0);
+        }
+        x
     }
 
     /// The integrator tolerance of the next evaluations.
@@ -157,17 +195,21 @@ impl FitProblem {
         self.counts.set(c);
     }
 
-    /// Runs every member at θ (in parallel when there are several).
+    /// Runs every member at x (in parallel when there are several).
     fn run_all(
         &self,
-        theta: Params,
+        x: &DVector<f64>,
         forward: bool,
     ) -> Result<Vec<(Simulation, Evaluation)>, SimulationFailed> {
         let rtol = self.rtol.get();
-        let one = |m: &Mutex<Member>| {
+        let theta = theta_of(x);
+        let trigger = self.trigger;
+        let one = |(i, m): (usize, &Mutex<Member>)| {
             let mut m = m.lock().unwrap();
             let Member { target, evaluator } = &mut *m;
-            let req = if forward {
+            let req = if trigger {
+                target.request_at(x[2 + i], !forward)
+            } else if forward {
                 target.forward_request()
             } else {
                 target.request.clone()
@@ -175,7 +217,7 @@ impl FitProblem {
             evaluator
                 .simulate(theta, &req, rtol)
                 .map(|sim| {
-                    let ev = target.evaluate(&sim);
+                    let ev = target.evaluate_with(&sim, trigger);
                     (sim, ev)
                 })
                 .map_err(|source| SimulationFailed {
@@ -186,9 +228,9 @@ impl FitProblem {
                 })
         };
         let results: Vec<_> = if self.members.len() > 1 {
-            self.members.par_iter().map(one).collect()
+            self.members.par_iter().enumerate().map(one).collect()
         } else {
-            self.members.iter().map(one).collect()
+            self.members.iter().enumerate().map(one).collect()
         };
         let failed = results.iter().filter(|r| r.is_err()).count();
         self.count(results.len(), failed, forward);
@@ -218,12 +260,17 @@ impl FitProblem {
 
     /// Forward-difference Jacobians (steps `+FD_STEP_ALPHA` in α and `−FD_STEP_GAMMA_REL·|γ|`
     /// in γ, three forward simulations per member) for where the sensitivities do not exist.
-    fn run_fd(&self, theta: Params) -> Result<Vec<(Simulation, Evaluation)>, SimulationFailed> {
-        let mut base = self.run_all(theta, true)?;
+    /// The trigger columns are the interpolant's time derivative as always.
+    fn run_fd(&self, x: &DVector<f64>) -> Result<Vec<(Simulation, Evaluation)>, SimulationFailed> {
+        let mut base = self.run_all(x, true)?;
         let ha = FD_STEP_ALPHA;
-        let hg = -FD_STEP_GAMMA_REL * theta.gamma.abs().max(1e-2);
-        let pa = self.run_all(Params::new(theta.alpha + ha, theta.gamma), true)?;
-        let pg = self.run_all(Params::new(theta.alpha, theta.gamma + hg), true)?;
+        let hg = -FD_STEP_GAMMA_REL * x[1].abs().max(1e-2);
+        let mut xa = x.clone();
+        xa[0] += ha;
+        let mut xg = x.clone();
+        xg[1] += hg;
+        let pa = self.run_all(&xa, true)?;
+        let pg = self.run_all(&xg, true)?;
         for (((_, ev), (_, ea)), (_, eg)) in base.iter_mut().zip(&pa).zip(&pg) {
             let n = ev.residuals.len();
             let mut j = DMatrix::zeros(n, 2);
@@ -235,49 +282,73 @@ impl FitProblem {
     }
 
     /// The objective `Φ = ½‖r‖²` from forward-only simulations (no Jacobian, not cached).
-    pub fn forward_cost(&self, theta: Params) -> Result<f64, SimulationFailed> {
-        let out = self.run_all(theta, true)?;
+    pub fn forward_cost(&self, x: &DVector<f64>) -> Result<f64, SimulationFailed> {
+        let out = self.run_all(x, true)?;
         Ok(out.iter().map(|(_, ev)| ev.cost()).sum())
     }
 
-    /// Everything at θ, at the current tolerance (cached).
-    pub fn point(&self, theta: Params) -> Result<Rc<Point>, SimulationFailed> {
+    /// Forward-only evaluations of every member at x (no Jacobian, not cached; with trigger
+    /// offsets each has its [`Evaluation::trigger_column`]).
+    pub fn forward(&self, x: &DVector<f64>) -> Result<Vec<Evaluation>, SimulationFailed> {
+        Ok(self
+            .run_all(x, true)?
+            .into_iter()
+            .map(|(_, ev)| ev)
+            .collect())
+    }
+
+    /// Everything at x, at the current tolerance (cached).
+    pub fn point(&self, x: &DVector<f64>) -> Result<Rc<Point>, SimulationFailed> {
+        assert_eq!(
+            x.len(),
+            self.n_params(),
+            "parameter vector of the wrong length"
+        );
         let rtol = self.rtol.get();
         if let Some(p) = self.cache.borrow().as_ref() {
-            if p.theta == theta && p.rtol == rtol {
+            if p.x == *x && p.rtol == rtol {
                 return Ok(p.clone());
             }
         }
+        let theta = theta_of(x);
         let members = if theta.alpha < FD_BELOW_ALPHA {
-            self.run_fd(theta)?
+            self.run_fd(x)?
         } else {
-            let mut members = self.run_all(theta, false)?;
+            let mut members = self.run_all(x, false)?;
             let bad = |ev: &Evaluation| {
                 ev.jacobian
                     .as_ref()
                     .is_none_or(|j| j.iter().any(|v| !v.is_finite()))
             };
             if members.iter().any(|(_, ev)| bad(ev)) {
-                members = self.run_fd(theta)?;
+                members = self.run_fd(x)?;
             }
             members
         };
         let m: usize = members.iter().map(|(_, e)| e.residuals.len()).sum();
         let mut residuals = DVector::zeros(m);
-        let mut jacobian = DMatrix::zeros(m, 2);
+        let mut jacobian = DMatrix::zeros(m, self.n_params());
         let mut i = 0;
-        for (_, ev) in &members {
+        for (e, (_, ev)) in members.iter().enumerate() {
             let n = ev.residuals.len();
             residuals.rows_mut(i, n).copy_from(&ev.residuals);
             let j = ev
                 .jacobian
                 .as_ref()
                 .expect("evaluations with sensitivities have a Jacobian");
-            jacobian.rows_mut(i, n).copy_from(j);
+            jacobian.view_mut((i, 0), (n, 2)).copy_from(j);
+            if self.trigger {
+                let jt = ev
+                    .trigger_column
+                    .as_ref()
+                    .expect("evaluations with trigger offsets have a trigger column");
+                jacobian.view_mut((i, 2 + e), (n, 1)).copy_from(jt);
+            }
             i += n;
         }
         let cost = 0.5 * residuals.norm_squared();
         let p = Rc::new(Point {
+            x: x.clone(),
             theta,
             rtol,
             members,
@@ -294,7 +365,7 @@ impl Operator for FitProblem {
     type Param = DVector<f64>;
     type Output = DVector<f64>;
     fn apply(&self, p: &Self::Param) -> Result<Self::Output, Error> {
-        Ok(self.point(theta_of(p))?.residuals.clone())
+        Ok(self.point(p)?.residuals.clone())
     }
 }
 
@@ -302,7 +373,7 @@ impl Jacobian for FitProblem {
     type Param = DVector<f64>;
     type Jacobian = DMatrix<f64>;
     fn jacobian(&self, p: &Self::Param) -> Result<Self::Jacobian, Error> {
-        Ok(self.point(theta_of(p))?.jacobian.clone())
+        Ok(self.point(p)?.jacobian.clone())
     }
 }
 
@@ -311,7 +382,7 @@ impl CostFunction for FitProblem {
     type Output = f64;
     /// `Φ = ½‖r‖²` (argmin's own Gauss–Newton uses ‖r‖; ours and L-BFGS use Φ).
     fn cost(&self, p: &Self::Param) -> Result<Self::Output, Error> {
-        Ok(self.point(theta_of(p))?.cost)
+        Ok(self.point(p)?.cost)
     }
 }
 
@@ -319,7 +390,7 @@ impl Gradient for FitProblem {
     type Param = DVector<f64>;
     type Gradient = DVector<f64>;
     fn gradient(&self, p: &Self::Param) -> Result<Self::Gradient, Error> {
-        Ok(self.point(theta_of(p))?.gradient())
+        Ok(self.point(p)?.gradient())
     }
 }
 

@@ -134,24 +134,63 @@ pub fn summarize(estimates: &[Params]) -> Summary {
 /// The minimiser of the sum of the experiments' local quadratic models of Φ at their own fits
 /// (`Σ_e H_e (θ − θ̂_e) + g_e = 0`, `H_e = JᵀJ`, `g_e = Jᵀr`): the pooled optimum to first
 /// order, from the joint fits alone. `None` if a fit has no normal equations or the sum is
-/// singular.
+/// singular. See [`combine_with_triggers`] for fits with trigger offsets.
 pub fn combine(fits: &[&FitReport]) -> Option<Params> {
-    let mut h = nalgebra::Matrix2::zeros();
-    let mut b = nalgebra::Vector2::zeros();
+    combine_with_triggers(fits).map(|(p, _)| p)
+}
+
+/// [`combine`], and each experiment's trigger offset at the combined (α, γ) when the fits have
+/// them: a fit's quadratic model over (α, γ, t₀_e) is minimised over t₀_e first (its Schur
+/// complement `H_θθ − H_θt H_tθ / H_tt` enters the sum), then
+/// `t₀_e = t̂₀_e − (H_tθ (θ − θ̂_e) + g_t) / H_tt`.
+pub fn combine_with_triggers(fits: &[&FitReport]) -> Option<(Params, Vec<f64>)> {
+    use nalgebra::{Matrix2, Vector2};
+    let mut h = Matrix2::zeros();
+    let mut b = Vector2::zeros();
+    let mut parts = Vec::with_capacity(fits.len());
     for f in fits {
-        let (he, ge) = f.normal_equations?;
-        let th = nalgebra::Vector2::new(f.alpha.value, f.gamma.value);
-        h += he;
-        b += he * th - ge;
+        let (he, ge) = f.normal_equations.as_ref()?;
+        let th = Vector2::new(f.alpha.value, f.gamma.value);
+        let mut hr = Matrix2::new(he[(0, 0)], he[(0, 1)], he[(1, 0)], he[(1, 1)]);
+        let mut gr = Vector2::new(ge[0], ge[1]);
+        let trig = he.nrows() == 3 && f.trigger_offsets.len() == 1;
+        if trig {
+            let htt = he[(2, 2)];
+            if htt.is_nan() || htt <= 0.0 {
+                return None;
+            }
+            let hta = Vector2::new(he[(2, 0)], he[(2, 1)]);
+            hr -= hta * hta.transpose() / htt;
+            gr -= hta * ge[2] / htt;
+        }
+        h += hr;
+        b += hr * th - gr;
+        parts.push((th, trig));
     }
     let x = h.try_inverse()? * b;
-    (x[0].is_finite() && x[1].is_finite()).then(|| Params::new(x[0], x[1]))
+    if !(x[0].is_finite() && x[1].is_finite()) {
+        return None;
+    }
+    let mut t0 = Vec::new();
+    for (f, (th, trig)) in fits.iter().zip(parts) {
+        if trig {
+            let (he, ge) = f.normal_equations.as_ref()?;
+            let d = x - th;
+            let t = f.trigger_offsets[0].value
+                - (he[(2, 0)] * d[0] + he[(2, 1)] * d[1] + ge[2]) / he[(2, 2)];
+            t0.push(t);
+        }
+    }
+    Some((Params::new(x[0], x[1]), t0))
 }
 
 /// One (α, γ) for all `exps` (of one material). With their joint fits `joint` (same order),
 /// it starts from [`combine`] and iterates at `final_rtol` only (the start is already within a
 /// fraction of a standard error: typically one simulation per experiment); without, it is an
 /// ordinary fit of the stacked residuals (start scan, loop and polish).
+///
+/// With `fit_trigger` each experiment keeps its own trigger offset (the parameters are
+/// (α, γ, t₀_1, …, t₀_E)), started from [`combine_with_triggers`].
 pub fn fit_pooled(
     exps: &[&Experiment],
     settings: &FitSettings,
@@ -160,18 +199,27 @@ pub fn fit_pooled(
     let start = if joint.is_empty() {
         None
     } else {
-        combine(joint).or_else(|| {
+        combine_with_triggers(joint).or_else(|| {
             let p: Vec<Params> = joint.iter().map(|f| f.params()).collect();
             let s = summarize(&p);
-            Some(Params::new(s.alpha_mean, s.gamma_mean))
+            let t0 = joint
+                .iter()
+                .filter_map(|f| f.trigger_offset().map(|t| t.value))
+                .collect();
+            Some((Params::new(s.alpha_mean, s.gamma_mean), t0))
         })
     };
     let s = match start {
-        Some(p) => FitSettings {
-            start: Some(settings.bounds.clip(p)),
-            rtol: settings.final_rtol,
-            ..settings.clone()
-        },
+        Some((p, t0)) => {
+            let (tl, th) = settings.trigger_bounds_us;
+            let t0: Vec<f64> = t0.iter().map(|v| v.clamp(tl, th)).collect();
+            FitSettings {
+                start: Some(settings.bounds.clip(p)),
+                trigger_start_us: (settings.fit_trigger && t0.len() == exps.len()).then_some(t0),
+                rtol: settings.final_rtol,
+                ..settings.clone()
+            }
+        }
         None => settings.clone(),
     };
     fit_experiments(exps, &s)

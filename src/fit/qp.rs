@@ -4,16 +4,19 @@
 //! minimise ½ ‖J p + r‖² = ½ pᵀ (JᵀJ) p + (Jᵀr)ᵀ p + const   subject to   lb ≤ θ + p ≤ ub
 //! ```
 //!
-//! The variables are Jacobi-scaled (`p = D z`, `D = diag(JᵀJ)^{-1/2}`) so that the QP is well
-//! conditioned whatever the units of α and γ. Clarabel's interior-point solution lies ~1e-9
-//! inside an active bound; it is clipped to the box. Should Clarabel not return a solution, the
-//! two-variable QP is solved exactly by enumerating its active sets.
+//! for any number of parameters (α and γ; a trigger offset per experiment with
+//! `fit_trigger`). The variables are Jacobi-scaled (`p = D z`, `D = diag(JᵀJ)^{-1/2}`) so that
+//! the QP is well conditioned whatever the units of α, γ and t₀. Clarabel's interior-point
+//! solution lies ~1e-9 inside an active bound; it is clipped to the box. Should Clarabel not
+//! return a solution, the QP is solved by [`active_set_qp`]: exactly, by enumerating its active
+//! sets, for up to [`EXACT_MAX_VARIABLES`] variables (2 or 3 in a per-experiment fit), else by
+//! projected Gauss–Seidel (convergent for a positive definite Hessian).
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus,
 };
-use nalgebra::{Matrix2, Vector2};
+use nalgebra::{DMatrix, DVector};
 
 /// Which QP solver produced a step.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -22,33 +25,32 @@ pub enum QpSource {
     ActiveSet,
 }
 
+/// Up to this many variables the fallback enumerates all 3ⁿ active sets (729 at 6).
+pub const EXACT_MAX_VARIABLES: usize = 6;
+
 /// Minimises `½ pᵀ h p + gᵀ p` over `lo ≤ p ≤ hi` (`lo ≤ 0 ≤ hi`).
 pub fn box_qp(
-    h: &Matrix2<f64>,
-    g: &Vector2<f64>,
-    lo: [f64; 2],
-    hi: [f64; 2],
-) -> (Vector2<f64>, QpSource) {
-    let d = Vector2::new(scale(h[(0, 0)]), scale(h[(1, 1)]));
-    let hs = Matrix2::new(
-        h[(0, 0)] * d[0] * d[0],
-        h[(0, 1)] * d[0] * d[1],
-        h[(1, 0)] * d[1] * d[0],
-        h[(1, 1)] * d[1] * d[1],
-    );
+    h: &DMatrix<f64>,
+    g: &DVector<f64>,
+    lo: &[f64],
+    hi: &[f64],
+) -> (DVector<f64>, QpSource) {
+    let n = g.len();
+    assert!(h.nrows() == n && h.ncols() == n && lo.len() == n && hi.len() == n);
+    let d = DVector::from_iterator(n, (0..n).map(|i| scale(h[(i, i)])));
+    let mut hs = DMatrix::from_fn(n, n, |i, j| h[(i, j)] * d[i] * d[j]);
     // A tiny ridge keeps the QP strictly convex when JᵀJ is (nearly) singular.
-    let ridge = 1e-12 * (hs[(0, 0)] + hs[(1, 1)]).max(1e-300);
-    let hs = hs + Matrix2::identity() * ridge;
-    let gs = Vector2::new(g[0] * d[0], g[1] * d[1]);
-    let los = [lo[0] / d[0], lo[1] / d[1]];
-    let his = [hi[0] / d[0], hi[1] / d[1]];
-    let (z, source) = clarabel_qp(&hs, &gs, los, his)
+    let ridge = 1e-12 * hs.trace().max(1e-300);
+    for i in 0..n {
+        hs[(i, i)] += ridge;
+    }
+    let gs = g.component_mul(&d);
+    let los: Vec<f64> = (0..n).map(|i| lo[i] / d[i]).collect();
+    let his: Vec<f64> = (0..n).map(|i| hi[i] / d[i]).collect();
+    let (z, source) = clarabel_qp(&hs, &gs, &los, &his)
         .map(|z| (z, QpSource::Clarabel))
-        .unwrap_or_else(|| (active_set_qp(&hs, &gs, los, his), QpSource::ActiveSet));
-    let p = Vector2::new(
-        (z[0] * d[0]).clamp(lo[0], hi[0]),
-        (z[1] * d[1]).clamp(lo[1], hi[1]),
-    );
+        .unwrap_or_else(|| (active_set_qp(&hs, &gs, &los, &his), QpSource::ActiveSet));
+    let p = DVector::from_iterator(n, (0..n).map(|i| (z[i] * d[i]).clamp(lo[i], hi[i])));
     (p, source)
 }
 
@@ -60,34 +62,34 @@ fn scale(hii: f64) -> f64 {
     }
 }
 
-fn clarabel_qp(
-    h: &Matrix2<f64>,
-    g: &Vector2<f64>,
-    lo: [f64; 2],
-    hi: [f64; 2],
-) -> Option<Vector2<f64>> {
+fn clarabel_qp(h: &DMatrix<f64>, g: &DVector<f64>, lo: &[f64], hi: &[f64]) -> Option<DVector<f64>> {
     if !(h.iter().all(|v| v.is_finite()) && g.iter().all(|v| v.is_finite())) {
         return None;
     }
-    // Upper triangle of P, column-compressed: (0,0), (0,1), (1,1).
-    let p = CscMatrix::new(
-        2,
-        2,
-        vec![0, 1, 3],
-        vec![0, 0, 1],
-        vec![h[(0, 0)], h[(0, 1)], h[(1, 1)]],
-    );
-    let q = [g[0], g[1]];
-    // A p + s = b, s ≥ 0:  p_i ≤ hi_i  and  −p_i ≤ −lo_i.
+    let n = g.len();
+    // Upper triangle of P, column-compressed: column j holds rows 0..=j.
+    let (mut colptr, mut rowval, mut nzval) = (vec![0], Vec::new(), Vec::new());
+    for j in 0..n {
+        for i in 0..=j {
+            rowval.push(i);
+            nzval.push(h[(i, j)]);
+        }
+        colptr.push(rowval.len());
+    }
+    let p = CscMatrix::new(n, n, colptr, rowval, nzval);
+    let q: Vec<f64> = g.iter().copied().collect();
+    // A p + s = b, s ≥ 0:  p_i ≤ hi_i  and  −p_i ≤ −lo_i (rows 2i and 2i + 1).
     let a = CscMatrix::new(
-        4,
-        2,
-        vec![0, 2, 4],
-        vec![0, 2, 1, 3],
-        vec![1.0, -1.0, 1.0, -1.0],
+        2 * n,
+        n,
+        (0..=n).map(|j| 2 * j).collect(),
+        (0..2 * n).collect(),
+        (0..2 * n)
+            .map(|k| if k % 2 == 0 { 1.0 } else { -1.0 })
+            .collect(),
     );
-    let b = [hi[0], -lo[0], hi[1], -lo[1]];
-    let cones = [NonnegativeConeT(4)];
+    let b: Vec<f64> = (0..n).flat_map(|i| [hi[i], -lo[i]]).collect();
+    let cones = [NonnegativeConeT(2 * n)];
     let settings = DefaultSettingsBuilder::default()
         .verbose(false)
         .presolve_enable(false)
@@ -99,73 +101,181 @@ fn clarabel_qp(
     match solver.solution.status {
         SolverStatus::Solved | SolverStatus::AlmostSolved => {
             let x = &solver.solution.x;
-            (x[0].is_finite() && x[1].is_finite()).then(|| Vector2::new(x[0], x[1]))
+            x.iter()
+                .all(|v| v.is_finite())
+                .then(|| DVector::from_column_slice(x))
         }
         _ => None,
     }
 }
 
-/// Exact solution of the 2-variable box QP: the best of the unconstrained minimiser (if
-/// feasible), the minimisers along each of the four edges and the four corners.
-pub fn active_set_qp(
-    h: &Matrix2<f64>,
-    g: &Vector2<f64>,
-    lo: [f64; 2],
-    hi: [f64; 2],
-) -> Vector2<f64> {
-    let f = |p: &Vector2<f64>| 0.5 * p.dot(&(h * p)) + g.dot(p);
-    let inside = |p: &Vector2<f64>| (0..2).all(|i| p[i] >= lo[i] - 1e-15 && p[i] <= hi[i] + 1e-15);
-    let mut cands = vec![Vector2::zeros()];
-    if let Some(inv) = h.try_inverse() {
-        let p = -(inv * g);
-        if inside(&p) {
-            cands.push(p);
-        }
+fn qp_value(h: &DMatrix<f64>, g: &DVector<f64>, p: &DVector<f64>) -> f64 {
+    0.5 * p.dot(&(h * p)) + g.dot(p)
+}
+
+/// Solution of the box QP without Clarabel: for up to [`EXACT_MAX_VARIABLES`] variables the
+/// best feasible candidate over all active sets (each variable free, at its lower or at its
+/// upper bound; the free ones from the reduced normal equations) — the exact optimum, since the
+/// optimum's active set is one of them; beyond that, projected Gauss–Seidel sweeps.
+pub fn active_set_qp(h: &DMatrix<f64>, g: &DVector<f64>, lo: &[f64], hi: &[f64]) -> DVector<f64> {
+    let n = g.len();
+    if n > EXACT_MAX_VARIABLES {
+        return gauss_seidel_qp(h, g, lo, hi);
     }
-    for i in 0..2 {
-        let j = 1 - i;
-        for &fix in &[lo[i], hi[i]] {
-            // p_i = fix; minimise over p_j: h_jj p_j + h_ji fix + g_j = 0.
-            let pj = if h[(j, j)] > 0.0 {
-                (-(h[(j, i)] * fix + g[j]) / h[(j, j)]).clamp(lo[j], hi[j])
-            } else {
-                0.0
+    let mut best = DVector::zeros(n);
+    let mut best_f = 0.0; // p = 0 is feasible (lo ≤ 0 ≤ hi)
+    let mut state = vec![0u8; n]; // 0 free, 1 lower, 2 upper
+    loop {
+        let free: Vec<usize> = (0..n).filter(|&i| state[i] == 0).collect();
+        let mut p = DVector::zeros(n);
+        for i in 0..n {
+            p[i] = match state[i] {
+                1 => lo[i],
+                2 => hi[i],
+                _ => 0.0,
             };
-            let mut p = Vector2::zeros();
-            p[i] = fix;
-            p[j] = pj;
-            cands.push(p);
+        }
+        let mut ok = true;
+        if !free.is_empty() {
+            // h_FF p_F = −(g_F + h_FB p_B)
+            let hff = DMatrix::from_fn(free.len(), free.len(), |a, b| h[(free[a], free[b])]);
+            let rhs = DVector::from_iterator(
+                free.len(),
+                free.iter().map(|&i| {
+                    -(g[i]
+                        + (0..n)
+                            .filter(|&j| state[j] != 0)
+                            .map(|j| h[(i, j)] * p[j])
+                            .sum::<f64>())
+                }),
+            );
+            match hff.cholesky() {
+                Some(c) => {
+                    let pf = c.solve(&rhs);
+                    for (a, &i) in free.iter().enumerate() {
+                        p[i] = pf[a];
+                        if !(pf[a] >= lo[i] - 1e-15 && pf[a] <= hi[i] + 1e-15) {
+                            ok = false;
+                        }
+                    }
+                }
+                None => ok = false,
+            }
+        }
+        if ok && p.iter().all(|v| v.is_finite()) {
+            let f = qp_value(h, g, &p);
+            if f < best_f {
+                best_f = f;
+                best = p;
+            }
+        }
+        // Next active set (base-3 counter).
+        let mut k = 0;
+        while k < n && state[k] == 2 {
+            state[k] = 0;
+            k += 1;
+        }
+        if k == n {
+            break;
+        }
+        state[k] += 1;
+    }
+    best
+}
+
+/// Projected Gauss–Seidel for the box QP (positive definite h): sweeps until no variable moves
+/// by more than 1e-13 of its range (at most 10 000 sweeps).
+fn gauss_seidel_qp(h: &DMatrix<f64>, g: &DVector<f64>, lo: &[f64], hi: &[f64]) -> DVector<f64> {
+    let n = g.len();
+    let mut p: DVector<f64> = DVector::zeros(n);
+    for _ in 0..10_000 {
+        let mut moved = 0f64;
+        for i in 0..n {
+            if h[(i, i)].is_nan() || h[(i, i)] <= 0.0 {
+                continue;
+            }
+            let rest: f64 = (0..n).filter(|&j| j != i).map(|j| h[(i, j)] * p[j]).sum();
+            let v = (-(g[i] + rest) / h[(i, i)]).clamp(lo[i], hi[i]);
+            let range = (hi[i] - lo[i]).abs().max(1e-300);
+            moved = moved.max((v - p[i]).abs() / range);
+            p[i] = v;
+        }
+        if moved <= 1e-13 {
+            break;
         }
     }
-    for &a in &[lo[0], hi[0]] {
-        for &b in &[lo[1], hi[1]] {
-            cands.push(Vector2::new(a, b));
-        }
+    if p.iter().all(|v| v.is_finite()) {
+        p
+    } else {
+        DVector::zeros(n)
     }
-    cands
-        .into_iter()
-        .filter(|p| p.iter().all(|v| v.is_finite()))
-        .min_by(|a, b| f(a).total_cmp(&f(b)))
-        .unwrap_or_else(Vector2::zeros)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
+    fn m2(a: f64, b: f64, d: f64) -> DMatrix<f64> {
+        DMatrix::from_row_slice(2, 2, &[a, b, b, d])
+    }
+
     #[test]
     fn clarabel_matches_active_set() {
-        let h = Matrix2::new(4.0, 1.9, 1.9, 1.0);
-        let g = Vector2::new(-3.0, 2.0);
+        let h = m2(4.0, 1.9, 1.0);
+        let g = DVector::from_vec(vec![-3.0, 2.0]);
         for (lo, hi) in [
             ([-10.0, -10.0], [10.0, 10.0]),
             ([-0.1, -10.0], [0.2, 10.0]),
             ([-1.0, -0.5], [0.0, 0.0]),
         ] {
-            let (p, src) = box_qp(&h, &g, lo, hi);
+            let (p, src) = box_qp(&h, &g, &lo, &hi);
             assert_eq!(src, QpSource::Clarabel);
-            let q = active_set_qp(&h, &g, lo, hi);
-            assert!((p - q).norm() < 1e-6, "{p} vs {q}");
+            let q = active_set_qp(&h, &g, &lo, &hi);
+            assert!((&p - &q).norm() < 1e-6, "{p} vs {q}");
         }
+    }
+
+    #[test]
+    fn each_bound_constrains_its_own_variable() {
+        // Regression: the constraint rows once paired p₁ with −lo₀ and −p₀ with hi₁, so that
+        // with γ on its upper bound (hi₁ = 0) α could only increase.
+        let h = m2(1.0, 0.0, 1.0);
+        let g = DVector::from_vec(vec![1.0, -1.0]);
+        let (lo, hi) = ([-0.5, -10.0], [10.0, 0.0]);
+        let (p, src) = box_qp(&h, &g, &lo, &hi);
+        assert_eq!(src, QpSource::Clarabel);
+        assert!((p[0] + 0.5).abs() < 1e-6 && p[1].abs() < 1e-6, "{p}");
+        let q = active_set_qp(&h, &g, &lo, &hi);
+        assert!((&p - &q).norm() < 1e-6, "{p} vs {q}");
+    }
+
+    #[test]
+    fn three_variables_and_many() {
+        // A correlated 3-variable problem (α, γ, t₀-like) in several boxes: Clarabel, the
+        // exact enumeration and Gauss–Seidel agree.
+        let h = DMatrix::from_row_slice(3, 3, &[4.0, 1.9, -1.2, 1.9, 1.0, -0.5, -1.2, -0.5, 2.0]);
+        let g = DVector::from_vec(vec![-3.0, 2.0, 1.0]);
+        for (lo, hi) in [
+            ([-10.0; 3], [10.0; 3]),
+            ([-0.1, -10.0, -0.2], [0.2, 10.0, 0.1]),
+            ([-1.0, -0.5, 0.0], [0.0, 0.0, 0.3]),
+        ] {
+            let (p, src) = box_qp(&h, &g, &lo, &hi);
+            assert_eq!(src, QpSource::Clarabel);
+            let q = active_set_qp(&h, &g, &lo, &hi);
+            let r = gauss_seidel_qp(&h, &g, &lo, &hi);
+            assert!((&p - &q).norm() < 1e-6, "{p} vs {q}");
+            assert!((&r - &q).norm() < 1e-8, "{r} vs {q}");
+        }
+        // 8 variables (a pooled fit of 6 experiments with trigger offsets).
+        let n = 8;
+        let a = DMatrix::from_fn(n + 3, n, |i, j| ((i * 7 + j * 3) % 11) as f64 - 5.0);
+        let h = a.tr_mul(&a);
+        let g = DVector::from_fn(n, |i, _| (i as f64) - 3.5);
+        let lo = vec![-0.05; n];
+        let hi = vec![0.1; n];
+        let (p, _) = box_qp(&h, &g, &lo, &hi);
+        let q = active_set_qp(&h, &g, &lo, &hi);
+        assert!((&p - &q).norm() < 1e-6, "{p} vs {q}");
     }
 }

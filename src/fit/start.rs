@@ -9,14 +9,22 @@
 //! start is the vertex of a parabola in log|γ| through the best point and its neighbours.
 //! Eight forward simulations: about a third of a fit's cost.
 //!
+//! With trigger offsets (`fit_trigger`) each scan point is simulated at t₀ = 0 and its cost is
+//! the minimum over t₀ of the linearised objective: per experiment `δ = −cᵀr / cᵀc` (c the
+//! residuals' t₀ column, [`crate::objective::Target::evaluate_with`]; clipped to the trigger
+//! bounds) — one Gauss–Newton step in t₀ alone, at no extra simulation. The best scan point's δ
+//! is the start of the trigger offsets; with a given start (α, γ), [`trigger_estimate`] does
+//! the same there (one forward simulation per experiment).
+//!
 //! Should the fit from there end on a bound, not converge, or leave residuals far above the
 //! recording's noise floor ([`crate::objective::Target::noise_floor`]), [`fallback_starts`]
 //! gives two more starts along the valley (α = 1.2 and α = 2.5 at the scan's γ) and the next
 //! best scan point; the fit with the lowest objective wins.
 
 use super::problem::FitProblem;
-use super::{Bounds, FitError};
+use super::{Bounds, FitError, FitSettings};
 use crate::model::Params;
+use crate::objective::Evaluation;
 
 /// The exponent the scan holds fixed (clipped to the bounds).
 pub const SCAN_ALPHA: f64 = 1.75;
@@ -28,6 +36,46 @@ pub struct StartScan {
     pub start: Params,
     /// Scanned points and their objective (failed simulations left out), best first.
     pub ranked: Vec<(Params, f64)>,
+    /// Start of the trigger offsets, one per experiment (empty without `fit_trigger`).
+    pub trigger_us: Vec<f64>,
+}
+
+/// The objective of forward evaluations at t₀ = 0, minimised over each experiment's t₀ to first
+/// order (clipped to `bounds`), and those t₀ (see the module docs); without trigger columns the
+/// plain objective.
+pub fn profile_trigger(evals: &[Evaluation], bounds: (f64, f64)) -> (f64, Vec<f64>) {
+    let mut cost = 0.0;
+    let mut t0 = Vec::new();
+    for ev in evals {
+        let rr = ev.residuals.norm_squared();
+        match &ev.trigger_column {
+            Some(c) => {
+                let (cr, cc) = (c.dot(&ev.residuals), c.norm_squared());
+                let d = if cc > 0.0 {
+                    (-cr / cc).clamp(bounds.0, bounds.1)
+                } else {
+                    0.0f64.clamp(bounds.0, bounds.1)
+                };
+                cost += 0.5 * rr + d * cr + 0.5 * d * d * cc;
+                t0.push(d);
+            }
+            None => cost += 0.5 * rr,
+        }
+    }
+    (cost, t0)
+}
+
+/// The trigger offsets' start at a given (α, γ): one t₀-only Gauss–Newton step from 0.
+pub fn trigger_estimate(
+    problem: &FitProblem,
+    p: Params,
+    settings: &FitSettings,
+) -> Result<Vec<f64>, FitError> {
+    let x = problem.x_of(p, &[]);
+    let evals = problem
+        .forward(&x)
+        .map_err(|e| FitError::Start(e.to_string()))?;
+    Ok(profile_trigger(&evals, settings.trigger_bounds_us).1)
 }
 
 /// The γ values of the scan.
@@ -52,13 +100,21 @@ pub fn scan_gammas(bounds: &Bounds) -> Vec<f64> {
 }
 
 /// Scans the objective (see the module docs) and returns the start.
-pub fn scan(problem: &FitProblem, bounds: &Bounds) -> Result<StartScan, FitError> {
+pub fn scan(problem: &FitProblem, settings: &FitSettings) -> Result<StartScan, FitError> {
+    let bounds = &settings.bounds;
     let alpha = SCAN_ALPHA.clamp(bounds.alpha.0, bounds.alpha.1);
     let gammas = scan_gammas(bounds);
-    let costs: Vec<Option<f64>> = gammas
+    let evals: Vec<Option<(f64, Vec<f64>)>> = gammas
         .iter()
-        .map(|&g| problem.forward_cost(Params::new(alpha, g)).ok())
+        .map(|&g| {
+            let x = problem.x_of(Params::new(alpha, g), &[]);
+            problem
+                .forward(&x)
+                .ok()
+                .map(|ev| profile_trigger(&ev, settings.trigger_bounds_us))
+        })
         .collect();
+    let costs: Vec<Option<f64>> = evals.iter().map(|e| e.as_ref().map(|e| e.0)).collect();
     let best = (0..gammas.len())
         .filter(|&i| costs[i].is_some())
         .min_by(|&i, &j| costs[i].unwrap().total_cmp(&costs[j].unwrap()))
@@ -93,6 +149,10 @@ pub fn scan(problem: &FitProblem, bounds: &Bounds) -> Result<StartScan, FitError
     Ok(StartScan {
         start: bounds.clip(Params::new(alpha, gamma)),
         ranked,
+        trigger_us: evals[best]
+            .as_ref()
+            .map(|e| e.1.clone())
+            .unwrap_or_default(),
     })
 }
 

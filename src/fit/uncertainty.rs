@@ -34,10 +34,17 @@
 //!   ~95 %. [`Uncertainty::inflation`] reports the ratio of the HAC standard errors to the
 //!   white-noise ones.
 //!
+//! * **More parameters.** With trigger offsets fitted (`fit_trigger`) θ has a t₀ per
+//!   experiment besides (α, γ) and everything above is the same with `P × P` matrices; the
+//!   reported α and γ standard errors and correlation are the marginal ones from the full
+//!   covariance (t₀'s uncertainty included), `c = M/(M−P)`.
+//! * **Baselines.** A sensor whose baseline was estimated (the mean of its pre-pulse samples)
+//!   contributes those samples too ([`crate::objective::Target::influence_with`]).
+//!
 //! A parameter that ends on a bound keeps its standard error (from the same formula, as if the
 //! bound were not there), and the report flags it as one-sided.
 
-use nalgebra::{DMatrix, Matrix2};
+use nalgebra::DMatrix;
 use serde::Serialize;
 
 /// How the residual covariance is estimated.
@@ -79,9 +86,14 @@ pub struct Uncertainty {
     /// Bartlett bandwidth used on the prewhitened residuals (samples).
     pub bandwidth_samples: f64,
     pub method: CovarianceMethod,
+    /// Covariance of all fitted parameters (α, γ, then the trigger offsets in µs, if fitted).
+    pub full_covariance: Vec<Vec<f64>>,
+    /// Standard errors of the parameters after α and γ (the trigger offsets, µs; empty when
+    /// not fitted).
+    pub extra_std: Vec<f64>,
 }
 
-/// One sensor's data residuals `e` and influences `g` (2 × n) over its window.
+/// One sensor's data residuals `e` and influences `g` (P × n) over its series.
 pub type Block = (Vec<f64>, DMatrix<f64>);
 
 /// Pooled lag-1 autocorrelation of the residual series.
@@ -111,14 +123,23 @@ fn andrews_bandwidth(rho: f64, n: f64) -> f64 {
 pub const MAX_PREWHITEN_RHO: f64 = 0.97;
 
 /// Newey–West sum `Σ_k s_k s_kᵀ + Σ_j w_j Σ_k (s_k s_{k+j}ᵀ + s_{k+j} s_kᵀ)` of one series of
-/// 2-vectors, Bartlett weights of bandwidth `b`.
-fn newey_west(s: &[[f64; 2]], b: f64) -> Matrix2<f64> {
-    let outer =
-        |a: [f64; 2], d: [f64; 2]| Matrix2::new(a[0] * d[0], a[0] * d[1], a[1] * d[0], a[1] * d[1]);
-    let n = s.len();
-    let mut out = Matrix2::zeros();
-    for &sk in s {
-        out += outer(sk, sk);
+/// P-vectors (`s` is n × P, row-major), Bartlett weights of bandwidth `b`.
+fn newey_west(s: &[f64], p: usize, b: f64) -> DMatrix<f64> {
+    let n = s.len() / p;
+    let mut out = DMatrix::zeros(p, p);
+    let mut acc = vec![0.0; p * p];
+    for k in 0..n {
+        let sk = &s[k * p..(k + 1) * p];
+        for a in 0..p {
+            for c in 0..p {
+                acc[a * p + c] += sk[a] * sk[c];
+            }
+        }
+    }
+    for a in 0..p {
+        for c in 0..p {
+            out[(a, c)] = acc[a * p + c];
+        }
     }
     let max_lag = (b.ceil() as usize).min(n.saturating_sub(1));
     for j in 1..=max_lag {
@@ -126,11 +147,20 @@ fn newey_west(s: &[[f64; 2]], b: f64) -> Matrix2<f64> {
         if w <= 0.0 {
             break;
         }
-        let mut c = Matrix2::zeros();
+        acc.iter_mut().for_each(|v| *v = 0.0);
         for k in 0..n - j {
-            c += outer(s[k], s[k + j]);
+            let (sk, sj) = (&s[k * p..(k + 1) * p], &s[(k + j) * p..(k + j + 1) * p]);
+            for a in 0..p {
+                for c in 0..p {
+                    acc[a * p + c] += sk[a] * sj[c];
+                }
+            }
         }
-        out += (c + c.transpose()) * w;
+        for a in 0..p {
+            for c in 0..p {
+                out[(a, c)] += w * (acc[a * p + c] + acc[c * p + a]);
+            }
+        }
     }
     out
 }
@@ -142,14 +172,14 @@ pub fn sandwich(
     blocks: &[Block],
     settings: &UncertaintySettings,
 ) -> Option<Uncertainty> {
-    let jtj = jacobian.tr_mul(jacobian);
-    let h = Matrix2::new(jtj[(0, 0)], jtj[(0, 1)], jtj[(1, 0)], jtj[(1, 1)]);
+    let np = jacobian.ncols();
+    let h = jacobian.tr_mul(jacobian);
     let hinv = h.try_inverse()?;
     let residuals: Vec<Vec<f64>> = blocks.iter().map(|(e, _)| e.clone()).collect();
     let rho = lag1(&residuals);
     let m: usize = blocks.iter().map(|(e, _)| e.len()).sum();
     let mean_n = m as f64 / blocks.len().max(1) as f64;
-    let dof = m as f64 / (m as f64 - 2.0).max(1.0);
+    let dof = m as f64 / (m as f64 - np as f64).max(1.0);
     // Prewhitening: e_k = φ e_{k−1} + u_k (u_0 = e_0) turns Σ g_k e_k into Σ h_m u_m with
     // h_m = g_m + φ h_{m+1}; the whitened u are nearly independent.
     let phi = match settings.method {
@@ -158,20 +188,27 @@ pub fn sandwich(
     };
     let mut whitened = Vec::with_capacity(blocks.len());
     let mut recoloured = Vec::with_capacity(blocks.len());
-    let mut s_white = Matrix2::zeros();
+    let mut s_white = DMatrix::zeros(np, np);
     for (e, g) in blocks {
         let n = e.len();
-        let s: Vec<[f64; 2]> = (0..n)
-            .map(|k| [g[(0, k)] * e[k], g[(1, k)] * e[k]])
+        debug_assert_eq!(g.nrows(), np);
+        let s: Vec<f64> = (0..n)
+            .flat_map(|k| (0..np).map(move |a| g[(a, k)] * e[k]))
             .collect();
-        s_white += newey_west(&s, 1.0);
+        s_white += newey_west(&s, np, 1.0);
         let u: Vec<f64> = (0..n)
             .map(|k| if k == 0 { e[0] } else { e[k] - phi * e[k - 1] })
             .collect();
-        let mut hcol = vec![[0.0; 2]; n];
+        let mut hcol = vec![0.0; n * np];
         for k in (0..n).rev() {
-            let next = if k + 1 < n { hcol[k + 1] } else { [0.0; 2] };
-            hcol[k] = [g[(0, k)] + phi * next[0], g[(1, k)] + phi * next[1]];
+            for a in 0..np {
+                let next = if k + 1 < n {
+                    hcol[(k + 1) * np + a]
+                } else {
+                    0.0
+                };
+                hcol[k * np + a] = g[(a, k)] + phi * next;
+            }
         }
         whitened.push(u);
         recoloured.push(hcol);
@@ -183,23 +220,24 @@ pub fn sandwich(
             .unwrap_or_else(|| andrews_bandwidth(lag1(&whitened), mean_n))
             .max(1.0),
     };
-    let mut s_hac = Matrix2::zeros();
-    for (u, hcol) in whitened.iter().zip(&recoloured) {
-        let s: Vec<[f64; 2]> = u
-            .iter()
-            .zip(hcol)
-            .map(|(uk, hk)| [hk[0] * uk, hk[1] * uk])
-            .collect();
-        s_hac += newey_west(&s, b);
+    let mut s_hac = DMatrix::zeros(np, np);
+    if settings.method == CovarianceMethod::Hac {
+        for (u, hcol) in whitened.iter().zip(&recoloured) {
+            let s: Vec<f64> = (0..u.len())
+                .flat_map(|k| (0..np).map(move |a| hcol[k * np + a] * u[k]))
+                .collect();
+            s_hac += newey_west(&s, np, b);
+        }
     }
-    let cov_w = hinv * s_white * hinv * dof;
+    let cov_w = &hinv * s_white * &hinv * dof;
     let cov = match settings.method {
-        CovarianceMethod::White => cov_w,
-        CovarianceMethod::Hac => hinv * s_hac * hinv * dof,
+        CovarianceMethod::White => cov_w.clone(),
+        CovarianceMethod::Hac => &hinv * s_hac * &hinv * dof,
     };
-    let std = [cov[(0, 0)].sqrt(), cov[(1, 1)].sqrt()];
+    let all_std: Vec<f64> = (0..np).map(|i| cov[(i, i)].sqrt()).collect();
+    let std = [all_std[0], all_std[1]];
     let white_std = [cov_w[(0, 0)].sqrt(), cov_w[(1, 1)].sqrt()];
-    if !(std
+    if !(all_std
         .iter()
         .chain(&white_std)
         .all(|v| v.is_finite() && *v > 0.0))
@@ -216,5 +254,9 @@ pub fn sandwich(
         prewhitening: phi,
         bandwidth_samples: b,
         method: settings.method,
+        full_covariance: (0..np)
+            .map(|i| (0..np).map(|j| cov[(i, j)]).collect())
+            .collect(),
+        extra_std: all_std[2..].to_vec(),
     })
 }
