@@ -3,6 +3,7 @@
 //! * `fit/steel-01_file_to_report`: load one 70-bead steel experiment (manifest + 2.8k-row
 //!   CSV) and fit it jointly with standard errors — the target is a median ≤ 60 ms;
 //! * `fit/ptfe-01_file_to_report`, `fit/brass-01_file_to_report`: the same for PTFE and brass;
+//! * `fit/steel-01_fit_trigger`: steel-01 with the trigger offset fitted too (`--fit-trigger`);
 //! * `table/paper_30`: what `granfit table data/paper` computes — the 30 experiments loaded and
 //!   fitted in parallel, Table I and a pooled fit per material — target ≤ 1.5 s wall.
 
@@ -39,6 +40,19 @@ fn bench(c: &mut Criterion) {
             })
         });
     }
+    let trigger = FitSettings {
+        fit_trigger: true,
+        ..FitSettings::default()
+    };
+    let m = dir.join("steel-01.toml");
+    g.bench_function("steel-01_fit_trigger", |b| {
+        b.iter(|| {
+            let e = load_manifest(&m).unwrap();
+            let r = fit_experiment(&e, &trigger).unwrap();
+            assert!(r.trigger_offset().is_some_and(|t| t.std.is_some()));
+            r
+        })
+    });
     g.finish();
     let mut g = c.benchmark_group("table");
     g.sample_size(10).measurement_time(Duration::from_secs(15));

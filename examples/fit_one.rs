@@ -3,7 +3,11 @@
 //! ```sh
 //! cargo run --release --example fit_one                       # data/paper/steel-01.toml
 //! cargo run --release --example fit_one -- data/paper/ptfe-03.toml
+//! cargo run --release --example fit_one -- my-recording.toml --fit-trigger   # real recordings
 //! ```
+//!
+//! `--fit-trigger` also fits the recording's trigger offset t₀ (the model compared at
+//! `t_file + t₀`); each sensor's baseline is estimated before its pulse and subtracted either way.
 //!
 //! Without the bundled data it fits a synthetic steel experiment made on the spot.
 
@@ -15,8 +19,11 @@ use granfit::Params;
 use std::path::{Path, PathBuf};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let path: PathBuf = std::env::args()
-        .nth(1)
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let fit_trigger = args.iter().any(|a| a == "--fit-trigger");
+    let path: PathBuf = args
+        .iter()
+        .find(|a| !a.starts_with("--"))
         .map(PathBuf::from)
         .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("data/paper/steel-01.toml"));
     let (exp, truth) = if path.exists() {
@@ -33,7 +40,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let (exp, _) = synthesize(&spec, p, &SynthSettings::default())?;
         (exp, Some(p))
     };
-    let r = fit_experiment(&exp, &FitSettings::default())?;
+    let settings = FitSettings {
+        fit_trigger,
+        ..FitSettings::default()
+    };
+    let r = fit_experiment(&exp, &settings)?;
     let sd = |s: Option<f64>| s.map_or("–".to_string(), |v| format!("{v:.4}"));
     println!(
         "{} ({}, {} sensors, {} samples)",
@@ -49,8 +60,22 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         sd(r.gamma.std),
         r.correlation
     );
+    if let Some(t) = r.trigger_offset() {
+        println!("  trigger offset t0 = {:.4} ± {} µs", t.value, sd(t.std));
+    }
     if let Some(t) = truth {
         println!("  truth: alpha {}, gamma {}", t.alpha, t.gamma);
+    }
+    let b = &r.baselines[0];
+    println!(
+        "  baselines (N): {}",
+        b.iter()
+            .map(|b| format!("{}: {:.4}", b.bead, b.value_n))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    for note in r.notes() {
+        println!("  note: {note}");
     }
     let m = &r.metrics[0];
     println!("  D = {:.5} (raw maxima: {:.5})", m.d, m.d_raw);

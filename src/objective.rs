@@ -10,6 +10,30 @@
 //! (τ ≈ 7–11 µs) this is the paper's T ≈ 100 µs starting a little before the pulse's foot; PTFE's
 //! pulses are four times slower (τ ≈ 30 µs) and get proportionally longer windows.
 //!
+//! # Baseline
+//! A real recording carries a constant force offset per sensor. With [`BaselineRule::PrePulse`]
+//! (the default) each sensor's baseline is the **mean of its samples before `t_p − 3τ`** (the
+//! window start: the pulse is below 1 % of its peak there and the chain ahead of the wave is
+//! at rest), `t_p` and `τ` from a first pass of the pulse locator on the raw recording; it is
+//! subtracted from the whole recording and the pulse, window and peak are found again. At
+//! least [`BASELINE_MIN_SAMPLES`] (20) samples are required; with fewer the baseline is taken
+//! as 0 and the [`Baseline`] (and the fit's report) says so. The mean, not the median: it is
+//! linear in the samples, so its influence on the fit (each pre-pulse sample moves it by
+//! `1/n_b`) enters the standard errors exactly ([`Target::influence_with`]). On zero-baseline
+//! data it subtracts a mean of noise (σ/√n_b: 0.07σ for the first steel sensor's ≈ 200
+//! samples), which leaves the recovery and the calibration of the bundled tests unchanged.
+//! [`BaselineRule::None`] trusts the recording's zero.
+//!
+//! # Trigger offset
+//! If the file's `t = 0` is not exactly the striker's first contact, the model is compared as
+//! `F(t_file + t₀)` ([`crate::fit::FitSettings::fit_trigger`]): [`Target::request_at`] shifts
+//! every simulated time by t₀, so the interpolation stencils below stay the same, and
+//! `∂r/∂t₀` is the residuals' derivative through `∂F/∂t₀ = dF/dt`, the time derivative of the
+//! same 4-point Lagrange interpolant ([`SensorTarget::dstencil`]; for the peak residual through
+//! the parabola's weights, as for α and γ). Against central differences of the simulation the
+//! column is accurate to 1e-4 (relative; `tests/fit_trigger.rs`). It needs no sensitivities, so
+//! forward-only evaluations have it too ([`Target::evaluate_with`]).
+//!
 //! # Peaks
 //! The maximum of noisy samples over-estimates a peak (by ≈ 2σ at 1 % noise and 0.2 µs
 //! sampling; MODEL.md, Noise). Every peak here is a least-squares parabola through the samples

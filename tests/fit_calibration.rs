@@ -1,11 +1,13 @@
 //! Calibration of the standard errors: over 200 noise replicates of one synthetic experiment
 //! the truth lies within ±1 sd in 60–76 % of them and within ±2 sd in 90–98 % (white noise); and
 //! with strongly correlated errors (AR(1), ρ = 0.9 per 0.2 µs sample) the HAC errors stay
-//! honest while the white-noise ones are overconfident.
+//! honest while the white-noise ones are overconfident. With a trigger offset and baselines in
+//! the recording, fitted (`fit_trigger`, pre-pulse baselines): the same bands for α, γ and t₀
+//! (200 replicates, measured 66/95 %, 66/94 %, 67/95 %).
 
 mod fit_support;
 
-use fit_support::{add_noise, synth};
+use fit_support::{add_noise, recording, synth};
 use granfit::fit::uncertainty::{CovarianceMethod, UncertaintySettings};
 use granfit::fit::{fit_experiment, FitReport, FitSettings, FitStatus};
 use granfit::material::Material;
@@ -157,4 +159,104 @@ fn hac_errors_are_not_overconfident_for_correlated_errors() {
     let e = add_noise(&clean, 0.01 * truth.clean_peak_n, 0.9, 20_000);
     let w = fit_experiment(&e, &s).unwrap();
     assert!((w.alpha.std.unwrap() / white(&fits[0])[0] - 1.0).abs() < 1e-6);
+}
+
+#[test]
+fn standard_errors_are_calibrated_with_a_fitted_trigger_offset_and_baselines() {
+    // The same bands as for white noise: about ±2.4 binomial sd around 68 % and 95 %.
+    const N: u64 = REPLICATES;
+    const OFFSET_US: f64 = 0.5;
+    let (clean, truth) = recording(
+        "calib-trigger",
+        Material::steel(),
+        1.40,
+        TRUTH,
+        0.0,
+        OFFSET_US,
+        1.0,
+        0.5,
+        3,
+    );
+    let sigma = 0.01 * truth.clean_peak_n;
+    let settings = FitSettings {
+        fit_trigger: true,
+        ..Default::default()
+    };
+    let fits: Vec<FitReport> = (0..N)
+        .into_par_iter()
+        .map(|r| {
+            let e = add_noise(&clean, sigma, 0.0, 30_000 + r);
+            let f = fit_experiment(&e, &settings).expect("fit");
+            assert_eq!(f.status, FitStatus::Converged);
+            f
+        })
+        .collect();
+    let mut c = [[0.0; 2]; 3];
+    let mut mean_sd = [0.0; 3];
+    for f in &fits {
+        let t = f.trigger_offset().unwrap();
+        let z = [
+            (f.alpha.value - TRUTH.alpha) / f.alpha.std.unwrap(),
+            (f.gamma.value - TRUTH.gamma) / f.gamma.std.unwrap(),
+            (t.value - OFFSET_US) / t.std.unwrap(),
+        ];
+        for p in 0..3 {
+            for (k, lim) in [1.0, 2.0].iter().enumerate() {
+                if z[p].abs() <= *lim {
+                    c[p][k] += 1.0 / N as f64;
+                }
+            }
+        }
+        mean_sd[0] += f.alpha.std.unwrap() / N as f64;
+        mean_sd[1] += f.gamma.std.unwrap() / N as f64;
+        mean_sd[2] += t.std.unwrap() / N as f64;
+    }
+    let spread = |g: &dyn Fn(&FitReport) -> f64| {
+        let v: Vec<f64> = fits.iter().map(g).collect();
+        let m = v.iter().sum::<f64>() / v.len() as f64;
+        (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() as f64 - 1.0)).sqrt()
+    };
+    let spreads = [
+        spread(&|f| f.alpha.value),
+        spread(&|f| f.gamma.value),
+        spread(&|f| f.trigger_offset().unwrap().value),
+    ];
+    println!(
+        "trigger offset {OFFSET_US} µs and baselines fitted, {N} replicates: within 1 sd / 2 sd: \
+         alpha {:.0} / {:.0} %, gamma {:.0} / {:.0} %, t0 {:.0} / {:.0} %",
+        100.0 * c[0][0],
+        100.0 * c[0][1],
+        100.0 * c[1][0],
+        100.0 * c[1][1],
+        100.0 * c[2][0],
+        100.0 * c[2][1]
+    );
+    println!(
+        "  mean reported sd: alpha {:.5}, gamma {:.5}, t0 {:.5} µs; sd of the estimates: {:.5}, {:.5}, {:.5} µs",
+        mean_sd[0],
+        mean_sd[1],
+        mean_sd[2],
+        spreads[0],
+        spreads[1],
+        spreads[2]
+    );
+    for (p, name) in ["alpha", "gamma", "t0"].iter().enumerate() {
+        assert!(
+            (0.60..=0.76).contains(&c[p][0]),
+            "{name}: {:.3} within 1 sd",
+            c[p][0]
+        );
+        assert!(
+            (0.90..=0.98).contains(&c[p][1]),
+            "{name}: {:.3} within 2 sd",
+            c[p][1]
+        );
+        // The reported sd is the spread of the estimates (within the ±10 % a sample sd of 200
+        // replicates has, at 2 sd).
+        let ratio = mean_sd[p] / spreads[p];
+        assert!(
+            (0.8..=1.25).contains(&ratio),
+            "{name}: mean reported sd / spread = {ratio:.3}"
+        );
+    }
 }

@@ -3,7 +3,7 @@
 
 mod fit_support;
 
-use fit_support::synth;
+use fit_support::{recording, synth};
 use granfit::material::Material;
 use granfit::Params;
 use serde_json::Value;
@@ -68,6 +68,10 @@ fn json_document_has_the_documented_shape() {
     assert_eq!(e["converged"], Value::Bool(true));
     assert!((e["alpha"].as_f64().unwrap() - 1.81).abs() < 0.02);
     assert!(e["alpha_bound"].is_null() && e["gamma_bound"].is_null());
+    // The baselines subtracted (pre-pulse rule by default), no notes, no trigger offset.
+    assert_eq!(e["baseline_n"].as_object().unwrap().len(), 8);
+    assert!(e["notes"].as_array().unwrap().is_empty());
+    assert!(e.get("trigger_offset_us").is_none());
     let delta = e["delta"].as_object().unwrap();
     assert_eq!(delta.len(), 8);
     assert!(delta["bead_16"].is_f64());
@@ -234,4 +238,106 @@ fn table_prints_table_one_and_writes_csv_without_overwriting_inputs() {
     );
     assert_eq!(out.status.code(), Some(2));
     assert_eq!(std::fs::read(&traces).unwrap(), before);
+}
+
+#[test]
+fn fit_trigger_and_baseline_options() {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("fit-trigger");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    for (i, (v, offset)) in [(1.55, 0.5), (1.04, -1.0)].iter().enumerate() {
+        let (e, truth) = recording(
+            &format!("rec-{:02}", i + 1),
+            Material::steel(),
+            *v,
+            Params::new(1.81, -5.58),
+            0.01,
+            *offset,
+            1.0,
+            0.5,
+            80 + i as u64,
+        );
+        granfit::synth::write(&dir, &e, &truth, false).unwrap();
+    }
+    let d = dir.to_str().unwrap();
+    let json = |args: &[&str]| -> Value {
+        let out = granfit(args, &dir);
+        assert!(
+            out.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_slice(&out.stdout).unwrap()
+    };
+    // --fit-trigger: t0 and its sd per experiment, a t0 per experiment in the pooled fit.
+    let doc = json(&["fit", d, "--json", "--fit-trigger", "--pooled"]);
+    for (i, (e, offset)) in doc["experiments"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip([0.5, -1.0])
+        .enumerate()
+    {
+        let truth =
+            granfit::synth::Truth::load(&dir.join(format!("rec-{:02}.truth.json", i + 1))).unwrap();
+        let (t, sd) = (
+            e["trigger_offset_us"].as_f64().unwrap(),
+            e["trigger_offset_std_us"].as_f64().unwrap(),
+        );
+        assert!((t - offset).abs() < 4.0 * sd, "t0 {t} ± {sd} vs {offset}");
+        assert!((e["alpha"].as_f64().unwrap() - 1.81).abs() < 0.02, "{e}");
+        assert!(e["trigger_offset_bound"].is_null());
+        let b = e["baseline_n"].as_object().unwrap();
+        assert_eq!(b.len(), 8);
+        // Within 0.4σ (4 standard errors of a mean of ≥ 150 samples) of the truth.
+        for st in &truth.sensors {
+            let got = b[&format!("bead_{}", st.bead)].as_f64().unwrap();
+            assert!(
+                (got - st.baseline_n).abs() < 0.4 * truth.noise_sigma_n,
+                "bead {}: baseline {got} vs {}",
+                st.bead,
+                st.baseline_n
+            );
+        }
+        assert!(e["notes"].as_array().unwrap().is_empty());
+    }
+    let pooled = &doc["materials"][0]["pooled"];
+    assert_eq!(pooled["trigger_offsets_us"].as_array().unwrap().len(), 2);
+    assert_eq!(
+        pooled["trigger_offsets_std_us"].as_array().unwrap().len(),
+        2
+    );
+    // The text report has a t0 column.
+    let out = granfit(
+        &["fit", d, "--fit-trigger", "--trigger-bound-us", "3"],
+        &dir,
+    );
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("t0 ± sd (µs)"), "{text}");
+    // Without --fit-trigger no t0 keys; --baseline none subtracts nothing.
+    let doc = json(&["fit", d, "--json", "--baseline", "none"]);
+    let e = &doc["experiments"][0];
+    assert!(e.get("trigger_offset_us").is_none() && e.get("trigger_offset_std_us").is_none());
+    assert!(e["baseline_n"]
+        .as_object()
+        .unwrap()
+        .values()
+        .all(|v| v.as_f64() == Some(0.0)));
+    assert!(doc["materials"][0]["pooled"].is_null());
+    // Bad values are input errors (exit code 2).
+    for args in [
+        vec!["fit", d, "--baseline", "median"],
+        vec!["fit", d, "--trigger-bound-us", "3"],
+        vec!["fit", d, "--fit-trigger", "--trigger-bound-us", "-1"],
+        vec!["table", d, "--fit-trigger", "--trigger-bound-us", "0"],
+    ] {
+        let out = granfit(&args, &dir);
+        assert_eq!(
+            out.status.code(),
+            Some(2),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
 }

@@ -1,5 +1,10 @@
 //! `granfit fit`: fit (α, γ) to experiments, a readable table or one JSON document on stdout.
 //!
+//! Real recordings: `--fit-trigger` fits a trigger offset t₀ per experiment beside (α, γ)
+//! (`--trigger-bound-us`, default ±5 µs), and `--baseline pre-pulse` (the default) subtracts
+//! each sensor's pre-pulse mean; the JSON then has `trigger_offset_us`, `trigger_offset_std_us`,
+//! `baseline_n` and `notes`.
+//!
 //! Exit codes: 0 when every experiment was fitted; 2 when some input was bad (a manifest or
 //! traces file that does not load, a bad option) — the other experiments are still fitted and
 //! reported; 1 when some fit failed (and no input was bad).
@@ -9,7 +14,7 @@ use granfit::fit::batch::{run_batch, BatchOptions, BatchResult, EntryError};
 use granfit::fit::report::pm;
 use granfit::fit::uncertainty::CovarianceMethod;
 use granfit::fit::{Bounds, FitSettings, SolverKind};
-use granfit::objective::{ObjectiveSettings, Weights, WindowRule};
+use granfit::objective::{BaselineRule, ObjectiveSettings, Weights, WindowRule};
 use granfit::Params;
 use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
@@ -55,6 +60,20 @@ pub struct FitOptions {
     /// Andrews' bandwidth) or white (independent samples).
     #[arg(long, default_value = "hac")]
     pub covariance: String,
+    /// Baseline correction per sensor: pre-pulse (subtract the mean of the samples before the
+    /// window, t_peak - 3 rise times; at least 20 of them, else the baseline is taken as 0 and
+    /// the report says so) or none.
+    #[arg(long, default_value = "pre-pulse")]
+    pub baseline: String,
+    /// Also fit a trigger offset t0 per experiment (µs; the model is compared at t_file + t0).
+    /// Real recordings should use it: their t = 0 is rarely exactly the striker's first contact,
+    /// and 0.5 µs off biases α by many standard errors. Off by default (synthetic data have a
+    /// perfect time axis).
+    #[arg(long)]
+    pub fit_trigger: bool,
+    /// Bounds of the trigger offset with --fit-trigger: t0 in [-B, B] µs (default 5).
+    #[arg(long, requires = "fit_trigger")]
+    pub trigger_bound_us: Option<f64>,
 }
 
 impl FitOptions {
@@ -97,6 +116,16 @@ impl FitOptions {
                 )))
             }
         };
+        let baseline: BaselineRule = self.baseline.parse().map_err(input_error)?;
+        let trigger_bounds_us = match self.trigger_bound_us {
+            None => d.trigger_bounds_us,
+            Some(b) if b.is_finite() && b > 0.0 => (-b, b),
+            Some(b) => {
+                return Err(input_error(format!(
+                    "--trigger-bound-us {b} (expected a bound > 0 µs)"
+                )))
+            }
+        };
         let s = FitSettings {
             sensors: self.sensors.clone(),
             solver,
@@ -111,6 +140,7 @@ impl FitOptions {
                     ..d.objective.window
                 },
                 weights,
+                baseline,
                 ..d.objective
             },
             rtol: self.rtol.unwrap_or(d.rtol),
@@ -122,6 +152,8 @@ impl FitOptions {
                 method: covariance,
                 ..d.uncertainty
             },
+            fit_trigger: self.fit_trigger,
+            trigger_bounds_us,
             ..d
         };
         s.validate().map_err(|e| input_error(e.to_string()))?;
@@ -254,22 +286,32 @@ pub fn run(a: Args) -> Result<(), Failure> {
     report_errors(&result)
 }
 
-/// The readable report: one line per experiment, then per-material summaries.
+/// The readable report: one line per experiment (with the trigger offset t₀ when fitted),
+/// notes on the inputs, then per-material summaries.
 pub fn text_report(result: &BatchResult, paper: bool) -> String {
+    let fitted = || result.entries.iter().filter_map(|e| e.result.as_ref().ok());
+    let trigger = fitted().any(|f| !f.report.trigger_offsets.is_empty());
     let mut s = format!(
-        "{:<14} {:<6} {:>17} {:>19} {:>6} {:>8} {:>10} {:>4} {:>5} {:>7}\n",
-        "experiment", "mat.", "α ± sd", "γ ± sd", "corr", "D", "status", "it", "sims", "ms"
+        "{:<14} {:<6} {:>17} {:>19} {:>6}",
+        "experiment", "mat.", "α ± sd", "γ ± sd", "corr"
     );
-    for e in &result.entries {
-        let Ok(f) = &e.result else { continue };
+    if trigger {
+        s.push_str(&format!(" {:>18}", "t0 ± sd (µs)"));
+    }
+    s.push_str(&format!(
+        " {:>8} {:>10} {:>4} {:>5} {:>7}\n",
+        "D", "status", "it", "sims", "ms"
+    ));
+    let flag = |b: Option<granfit::fit::BoundSide>| match b {
+        Some(granfit::fit::BoundSide::Lower) => "↓",
+        Some(granfit::fit::BoundSide::Upper) => "↑",
+        None => "",
+    };
+    let mut notes = Vec::new();
+    for f in fitted() {
         let r = &f.report;
-        let flag = |b: Option<granfit::fit::BoundSide>| match b {
-            Some(granfit::fit::BoundSide::Lower) => "↓",
-            Some(granfit::fit::BoundSide::Upper) => "↑",
-            None => "",
-        };
         s.push_str(&format!(
-            "{:<14} {:<6} {:>16}{:1} {:>18}{:1} {:>6.3} {:>8.5} {:>10} {:>4} {:>5} {:>7.1}\n",
+            "{:<14} {:<6} {:>16}{:1} {:>18}{:1} {:>6.3}",
             r.name,
             r.material,
             pm(r.alpha.value, r.alpha.std, 4),
@@ -277,6 +319,19 @@ pub fn text_report(result: &BatchResult, paper: bool) -> String {
             pm(r.gamma.value, r.gamma.std, 4),
             flag(r.gamma.bound),
             r.correlation,
+        ));
+        if trigger {
+            match r.trigger_offset() {
+                Some(t) => s.push_str(&format!(
+                    " {:>17}{:1}",
+                    pm(t.value, t.std, 4),
+                    flag(t.bound)
+                )),
+                None => s.push_str(&format!(" {:>18}", "–")),
+            }
+        }
+        s.push_str(&format!(
+            " {:>8.5} {:>10} {:>4} {:>5} {:>7.1}\n",
             r.metrics.first().map_or(f64::NAN, |m| m.d),
             match r.status {
                 granfit::fit::FitStatus::Converged => "converged",
@@ -297,13 +352,18 @@ pub fn text_report(result: &BatchResult, paper: bool) -> String {
                 p.sensors
             ));
         }
+        notes.extend(r.notes().into_iter().map(|n| format!("{}: {n}", r.name)));
     }
-    if result.entries.iter().any(|e| {
-        e.result
-            .as_ref()
-            .is_ok_and(|f| f.report.alpha.bound.is_some() || f.report.gamma.bound.is_some())
+    if fitted().any(|f| {
+        let r = &f.report;
+        r.alpha.bound.is_some()
+            || r.gamma.bound.is_some()
+            || r.trigger_offsets.iter().any(|t| t.bound.is_some())
     }) {
         s.push_str("↓/↑: the estimate is on its lower/upper bound; its sd is one-sided\n");
+    }
+    for n in notes {
+        s.push_str(&format!("note: {n}\n"));
     }
     s.push('\n');
     s.push_str(&granfit::fit::report::table_text(&result.rows()));

@@ -11,6 +11,8 @@
 //!   line search that finds no decrease leaves the iterate where it was, so L-BFGS stops on
 //!   its cost tolerance.
 //! * **Polish.** A second run at `final_rtol` starts from the first run's result.
+//! * **Iterations.** The budget is `max_iterations × P/2` for P parameters (`max_iterations`
+//!   for (α, γ); ×1.5 with a trigger offset, where L-BFGS needs ~35 iterations instead of ~21).
 //! * **Status.** At the end the Gauss–Newton step from the final point is computed: the fit
 //!   is [`FitStatus::Converged`] if that step is under half a standard error, else
 //!   [`FitStatus::Stalled`] (or [`FitStatus::MaxIterations`] if argmin stopped on its limit).
@@ -302,7 +304,10 @@ pub fn run(
     start: &DVector<f64>,
     settings: &FitSettings,
 ) -> Result<(FitProblem, DVector<f64>, FitStatus, u64), FitError> {
-    let max = settings.max_iterations.max(2);
+    // L-BFGS builds its curvature from the steps: with P parameters it needs about P/2 times
+    // the iterations it needs for (α, γ) (measured with a trigger offset: 35 instead of 21).
+    let np = problem.n_params() as u64;
+    let max = (settings.max_iterations * np).div_ceil(2).max(2);
     let (theta, _, it1) = run_once(&problem, start, settings, max)?;
     problem.set_rtol(settings.final_rtol);
     let (theta, term, it2) = run_once(&problem, &theta, settings, max.saturating_sub(it1).max(1))?;

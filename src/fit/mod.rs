@@ -17,6 +17,14 @@
 //! * [`start`]: the deterministic initial guess (a coarse scan along the D valley).
 //! * [`uncertainty`]: sandwich standard errors with a HAC residual covariance.
 //! * [`protocol`]: the paper's per-sensor protocol, summaries over experiments, pooled fits.
+//!
+//! **Real recordings.** Each sensor's baseline is estimated before its pulse and subtracted
+//! by default ([`crate::objective::BaselineRule`]); with [`FitSettings::fit_trigger`] a trigger
+//! offset t₀ per experiment (the model compared as `F(t_file + t₀)`, t₀ ∈ ±5 µs by default) is
+//! fitted with (α, γ): θ = (α, γ, t₀) for one experiment, (α, γ, t₀_1, …, t₀_E) for a pooled
+//! fit, whose experiments keep their own offsets. A 0.5 µs offset left unfitted biases a steel
+//! fit's α̂ by ≈ 20 standard errors; fitted, α̂ and γ̂ are unbiased and t₀'s standard error is
+//! ≈ 0.013 µs (`tests/fit_trigger.rs`, `tests/fit_calibration.rs`).
 
 pub mod batch;
 pub mod gauss_newton;
@@ -134,7 +142,8 @@ pub struct FitSettings {
     /// under 5 % of the standard errors at 1 % noise; at 1e-6 throughout the bias reaches
     /// 2e-3 in α, 0.7 standard errors).
     pub final_rtol: f64,
-    /// Most iterations, polish included (default 30).
+    /// Most iterations, polish included (default 30; L-BFGS gets P/2 times as many for P
+    /// parameters, see [`lbfgs`]).
     pub max_iterations: u64,
     /// Convergence: the last step is shorter than this many standard errors (default 0.05;
     /// see [`gauss_newton`]).

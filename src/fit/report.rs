@@ -10,6 +10,11 @@
 //!  "errors": [{"path": "...", "error": "..."}]}
 //! ```
 //!
+//! With `--fit-trigger` each experiment also has `trigger_offset_us` and
+//! `trigger_offset_std_us` (and a pooled fit `trigger_offsets_us`, one per experiment); every
+//! experiment has `baseline_n` (`bead_<n>` keys: the baseline subtracted, N) and `notes`
+//! (e.g. a sensor whose baseline could not be estimated and was taken as 0).
+//!
 //! Non-finite numbers (a missing standard error) are written as `null`.
 
 use super::protocol::{PaperProtocol, Summary};
@@ -60,6 +65,19 @@ pub struct ExperimentJson {
     pub residual_rho: Option<f64>,
     pub alpha_std_white: Option<f64>,
     pub gamma_std_white: Option<f64>,
+    /// The fitted trigger offset t₀ (µs; the model is compared as `F(t_file + t₀)`), its
+    /// standard error and the bound it ended on: only with `--fit-trigger`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub trigger_offset_us: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub trigger_offset_std_us: Option<Option<f64>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub trigger_offset_bound: Option<Option<BoundSide>>,
+    /// The baseline subtracted from each sensor (N; 0 where it was not estimated), `bead_<n>`
+    /// keys.
+    pub baseline_n: BTreeMap<String, f64>,
+    /// What the fit had to assume about the inputs (e.g. a baseline taken as 0).
+    pub notes: Vec<String>,
     /// The paper's per-sensor protocol, when asked for.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub paper: Option<PaperJson>,
@@ -151,6 +169,19 @@ impl ExperimentJson {
             residual_rho: u.map(|u| u.rho),
             alpha_std_white: u.map(|u| u.white_std[0]),
             gamma_std_white: u.map(|u| u.white_std[1]),
+            trigger_offset_us: r.trigger_offset().map(|t| t.value),
+            trigger_offset_std_us: r.trigger_offset().map(|t| t.std),
+            trigger_offset_bound: r.trigger_offset().map(|t| t.bound),
+            baseline_n: r
+                .baselines
+                .first()
+                .map(|b| {
+                    b.iter()
+                        .map(|b| (format!("bead_{}", b.bead), b.value_n))
+                        .collect()
+                })
+                .unwrap_or_default(),
+            notes: r.notes(),
             paper: paper.map(PaperJson::new),
         }
     }
@@ -172,6 +203,11 @@ pub struct PooledJson {
     pub seconds: f64,
     /// Experiments pooled.
     pub n: usize,
+    /// With `--fit-trigger`: each experiment's own trigger offset (µs) and its standard error.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub trigger_offsets_us: Vec<f64>,
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub trigger_offsets_std_us: Vec<Option<f64>>,
 }
 
 impl PooledJson {
@@ -189,6 +225,8 @@ impl PooledJson {
             simulations: r.simulations,
             seconds: r.seconds,
             n,
+            trigger_offsets_us: r.trigger_values_us(),
+            trigger_offsets_std_us: r.trigger_offsets.iter().map(|t| t.std).collect(),
         }
     }
 }

@@ -32,6 +32,45 @@ pub fn synth_spec(spec: SynthSpec, p: Params, noise_frac: f64, seed: u64) -> (Ex
     synthesize(&spec, p, &settings).expect("synthesis")
 }
 
+/// A recording with real-recording defects: a trigger offset (µs; `t_true = time_us +
+/// offset`) and a per-sensor baseline of mean `baseline_sigmas` and spread `spread_sigmas`
+/// noise levels, white noise of `noise_frac` of the largest clean peak (σ; the baseline is in
+/// units of 1 % of that peak when `noise_frac` is 0, for clean recordings to add noise to).
+#[allow(clippy::too_many_arguments)]
+pub fn recording(
+    name: &str,
+    material: Material,
+    v: f64,
+    p: Params,
+    noise_frac: f64,
+    offset_us: f64,
+    baseline_sigmas: f64,
+    spread_sigmas: f64,
+    seed: u64,
+) -> (Experiment, Truth) {
+    let spec = SynthSpec::paper(name, material, v);
+    let clean = SynthSettings {
+        noise_frac: 0.0,
+        resolution_n: 0.0,
+        ..Default::default()
+    };
+    let peak = synthesize(&spec, p, &clean)
+        .expect("synthesis")
+        .1
+        .clean_peak_n;
+    let sigma = if noise_frac > 0.0 { noise_frac } else { 0.01 } * peak;
+    let settings = SynthSettings {
+        noise_frac,
+        seed,
+        resolution_n: 0.0,
+        trigger_offset_us: offset_us,
+        baseline_n: baseline_sigmas * sigma,
+        baseline_sd_n: spread_sigmas * sigma,
+        ..Default::default()
+    };
+    synthesize(&spec, p, &settings).expect("synthesis")
+}
+
 /// Noise of one replicate: white (`rho = 0`) or AR(1) with lag-1 correlation `rho`, of
 /// marginal standard deviation `sigma`, independent per sensor.
 pub fn add_noise(clean: &Experiment, sigma: f64, rho: f64, seed: u64) -> Experiment {
