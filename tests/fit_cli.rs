@@ -270,7 +270,15 @@ fn fit_trigger_and_baseline_options() {
         serde_json::from_slice(&out.stdout).unwrap()
     };
     // --fit-trigger: t0 and its sd per experiment, a t0 per experiment in the pooled fit.
-    let doc = json(&["fit", d, "--json", "--fit-trigger", "--pooled"]);
+    let doc = json(&[
+        "fit",
+        d,
+        "--json",
+        "--fit-trigger",
+        "--pooled",
+        "--protocol",
+        "both",
+    ]);
     for (i, (e, offset)) in doc["experiments"]
         .as_array()
         .unwrap()
@@ -300,6 +308,12 @@ fn fit_trigger_and_baseline_options() {
             );
         }
         assert!(e["notes"].as_array().unwrap().is_empty());
+        // The paper's per-sensor fits (each with its own t0, started from the joint fit's).
+        assert_eq!(e["paper"]["per_sensor"].as_array().unwrap().len(), 4);
+        assert!(
+            (e["paper"]["alpha"].as_f64().unwrap() - 1.81).abs() < 0.15,
+            "{e}"
+        );
     }
     let pooled = &doc["materials"][0]["pooled"];
     assert_eq!(pooled["trigger_offsets_us"].as_array().unwrap().len(), 2);

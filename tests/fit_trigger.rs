@@ -139,6 +139,15 @@ fn offset_and_baseline_are_recovered_with_the_corrections_and_biased_without() {
             1.0,
             0.5,
         ),
+        // α < 1: finite-difference Jacobian in (α, γ), the interpolant's derivative in t₀.
+        (
+            Material::steel(),
+            1.55,
+            Params::new(0.8, -4.0),
+            0.5,
+            1.0,
+            0.5,
+        ),
     ]
     .into_iter()
     .enumerate()
