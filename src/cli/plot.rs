@@ -1,10 +1,10 @@
 //! `granfit plot`: the paper's validation figures for one experiment (Figs. 2c, 2d, 3/4 and the
 //! fit's residuals), as SVG and PNG.
 
-use super::{failure, input_error, Failure};
+use super::{corrected, failure, input_error, Failure, RecordingOptions};
 use granfit::experiment::load_manifest;
 use granfit::figures::{peak_profile, residuals, traces_vs_models, velocity_vs_force};
-use granfit::fit::{fit_experiment, FitSettings};
+use granfit::fit::fit_experiment;
 use granfit::plot::Figure;
 use granfit::Params;
 use std::path::{Path, PathBuf};
@@ -30,6 +30,8 @@ pub struct Args {
     /// α = 1.4 at the fitted γ, beside the fit — the paper's Fig. 4c comparison).
     #[arg(long, allow_hyphen_values = true)]
     compare: Option<String>,
+    #[command(flatten)]
+    recording: RecordingOptions,
 }
 
 fn parse_models(text: &str) -> Result<Vec<Params>, Failure> {
@@ -60,22 +62,24 @@ pub fn run(a: Args) -> Result<(), Failure> {
             a.manifest.display()
         )));
     };
-    let (best, cov) = match (a.alpha, a.gamma) {
+    let (best, cov, exp) = match (a.alpha, a.gamma) {
         (Some(al), Some(g)) => {
             let p = Params::new(al, g);
             p.validate().map_err(|e| input_error(e.to_string()))?;
-            (p, None)
+            (p, None, exp)
         }
         _ => {
-            let fit = fit_experiment(&exp, &FitSettings::default())
+            let fit = fit_experiment(&exp, &a.recording.fit_settings()?)
                 .map_err(|e| failure(format!("{}: fit failed: {e}", a.manifest.display())))?;
-            (fit.params(), fit.uncertainty.as_ref().map(|u| u.covariance))
+            // Plot the recording as the fit read it: baselines removed, time moved by t0.
+            let cov = fit.uncertainty.as_ref().map(|u| u.covariance);
+            (fit.params(), cov, corrected(&exp, &fit))
         }
     };
     let sensors = match a.sensors {
         Some(s) => s,
         None => {
-            let b = &tr.beads;
+            let b = exp.sensors();
             let pick = |i: usize| b[i.min(b.len() - 1)];
             let mut s = vec![pick(1), pick(b.len().saturating_sub(2))];
             s.dedup();

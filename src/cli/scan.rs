@@ -1,8 +1,8 @@
 //! `granfit scan`: the paper's D/Δ maps, their valleys and intersection, beside the fit.
 
-use super::{failure, input_error, same_file, Failure};
+use super::{corrected, failure, input_error, same_file, Failure, RecordingOptions};
 use granfit::experiment::load_manifest;
-use granfit::fit::{fit_experiment, FitSettings};
+use granfit::fit::fit_experiment;
 use granfit::plot::{Heatmap, Series, Style};
 use granfit::scan::{scan_experiment, Axis, ExperimentScan, ScanSettings};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -29,6 +29,8 @@ pub struct Args {
     /// Simulator tolerance per grid point (default 1e-7).
     #[arg(long, default_value_t = 1e-7)]
     rtol: f64,
+    #[command(flatten)]
+    recording: RecordingOptions,
 }
 
 pub fn run(a: Args) -> Result<(), Failure> {
@@ -47,8 +49,11 @@ pub fn run(a: Args) -> Result<(), Failure> {
     let (alpha, gamma) = (parse("alpha", &a.alpha)?, parse("gamma", &a.gamma)?);
     // The derivative-based fit: reported beside the paper's estimate, and the default grid's
     // centre.
-    let fit = fit_experiment(&exp, &FitSettings::default())
+    let fit = fit_experiment(&exp, &a.recording.fit_settings()?)
         .map_err(|e| failure(format!("{}: fit failed: {e}", a.manifest.display())))?;
+    // The maps compare the model with the recording as the fit read it (baselines removed,
+    // time moved by the fitted trigger offset).
+    let exp = corrected(&exp, &fit);
     let (fa, fg) = (fit.alpha.value, fit.gamma.value);
     let alpha = alpha.unwrap_or(Axis::new((fa - 0.5).max(0.05), fa + 0.5, 41));
     let gamma = gamma.unwrap_or(Axis::new(1.4 * fg, 0.6 * fg, 41));
