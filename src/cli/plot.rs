@@ -56,12 +56,12 @@ fn parse_models(text: &str) -> Result<Vec<Params>, Failure> {
 
 pub fn run(a: Args) -> Result<(), Failure> {
     let exp = load_manifest(&a.manifest).map_err(|e| input_error(e.to_string()))?;
-    let Some(tr) = exp.traces.as_ref() else {
+    if exp.traces.is_none() {
         return Err(input_error(format!(
             "{}: no recordings to plot",
             a.manifest.display()
         )));
-    };
+    }
     let (best, cov, exp) = match (a.alpha, a.gamma) {
         (Some(al), Some(g)) => {
             let p = Params::new(al, g);
