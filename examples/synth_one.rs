@@ -4,8 +4,8 @@
 //! with 1% white noise and a 2% gain error, and prints each sensor's truth; pass a folder to
 //! also write the three files there (`cargo run --example synth_one -- /tmp/synth`).
 
+use granfit::io::synth::{synthesize, write, SynthSettings, SynthSpec};
 use granfit::material::Material;
-use granfit::synth::{synthesize, write, SynthSettings, SynthSpec};
 use granfit::Params;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

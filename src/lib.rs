@@ -6,19 +6,25 @@
 //! [`simulate`]; experiment files in [`experiment`]. Units: g, mm, ms internally (forces in N,
 //! speeds in m/s); files carry time in µs.
 
-pub mod experiment;
 pub mod figures;
 pub mod fit;
 pub mod integrator;
+pub mod io;
 pub mod material;
 pub mod model;
 pub mod objective;
-pub mod plot;
 pub mod scan;
 pub mod scene;
 pub mod sensors;
 pub mod simulate;
-pub mod synth;
+
+// Former paths of the io and figures modules (helper C, issue 8); TODO(merge): remove.
+#[doc(hidden)]
+pub use figures as plot;
+#[doc(hidden)]
+pub use io as experiment;
+#[doc(hidden)]
+pub use io::synth;
 
 pub use model::Params;
 pub use scene::Scene;

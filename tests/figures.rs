@@ -1,10 +1,10 @@
 //! The validation figures on the bundled (synthetic) data: what they show is checked, not only
 //! that they render.
 
-use granfit::experiment::load_manifest;
+use granfit::figures::Style;
 use granfit::figures::*;
-use granfit::plot::Style;
-use granfit::synth::Truth;
+use granfit::io::load_manifest;
+use granfit::io::synth::Truth;
 use std::path::{Path, PathBuf};
 
 fn manifest(name: &str) -> PathBuf {

@@ -2,7 +2,7 @@
 //! (each checks the error variant and that the message names the file, the position and the
 //! offending value).
 
-use granfit::experiment::*;
+use granfit::io::*;
 use granfit::material::Material;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -97,11 +97,11 @@ fn valid_manifest_with_preset() {
     let x = load_manifest(&p).unwrap();
     assert_eq!(x.name, "steel-01");
     assert_eq!(x.manifest_path, p);
-    assert_eq!(x.material, Material::steel());
-    assert_eq!(x.beads, 70);
-    assert_eq!(x.radius_mm, 2.38);
-    assert!(x.wall);
-    assert_eq!(x.impact_velocity_m_s, 1.77);
+    assert_eq!(x.chain.material, Material::steel());
+    assert_eq!(x.chain.beads, 70);
+    assert_eq!(x.chain.radius_mm, 2.38);
+    assert!(x.chain.wall);
+    assert_eq!(x.chain.impact_velocity_m_s, 1.77);
     assert_eq!(
         x.traces_path.as_deref(),
         Some(dir.join("steel-01.csv").as_path())
@@ -131,7 +131,7 @@ fn preset_names_are_case_insensitive() {
         "b.toml",
         "material = \"Brass\"\nbeads = 5\nimpact_velocity_m_s = 1\n",
     );
-    assert_eq!(load_manifest(&p).unwrap().material, Material::brass());
+    assert_eq!(load_manifest(&p).unwrap().chain.material, Material::brass());
 }
 
 #[test]
@@ -144,11 +144,14 @@ fn valid_manifest_with_material_table() {
          [material]\nname = \"mysteel\"\nmass_g = 0.45\nyoung_gpa = 193\npoisson = 0.30\n",
     );
     let x = load_manifest(&p).unwrap();
-    assert_eq!(x.material, Material::custom("mysteel", 0.45, 193.0, 0.30));
-    assert_eq!(x.beads, 12);
-    assert_eq!(x.radius_mm, 3.0);
-    assert!(!x.wall);
-    assert_eq!(x.impact_velocity_m_s, 0.79);
+    assert_eq!(
+        x.chain.material,
+        Material::custom("mysteel", 0.45, 193.0, 0.30)
+    );
+    assert_eq!(x.chain.beads, 12);
+    assert_eq!(x.chain.radius_mm, 3.0);
+    assert!(!x.chain.wall);
+    assert_eq!(x.chain.impact_velocity_m_s, 0.79);
     x.scene().validate().unwrap();
 }
 
@@ -160,7 +163,7 @@ fn material_table_name_defaults_to_custom() {
         "c.toml",
         "beads = 2\nimpact_velocity_m_s = 1\n[material]\nmass_g = 1\nyoung_gpa = 2\npoisson = 0\n",
     );
-    assert_eq!(load_manifest(&p).unwrap().material.name, "custom");
+    assert_eq!(load_manifest(&p).unwrap().chain.material.name, "custom");
 }
 
 #[test]
@@ -173,8 +176,8 @@ fn defaults_name_radius_wall_and_no_traces() {
     );
     let x = load_manifest(&p).unwrap();
     assert_eq!(x.name, "ptfe-07");
-    assert_eq!(x.radius_mm, 2.38);
-    assert!(x.wall);
+    assert_eq!(x.chain.radius_mm, 2.38);
+    assert!(x.chain.wall);
     assert_eq!(x.traces_path, None);
     assert_eq!(x.traces, None);
     assert!(x.sensors().is_empty());
@@ -237,8 +240,8 @@ fn round_trip_manifest_and_traces_with_custom_material() {
         1.0 / 7.0,
     );
     x.name = "gen 01 — synthetic".into();
-    x.radius_mm = 2.38 * 1.1;
-    x.wall = false;
+    x.chain.radius_mm = 2.38 * 1.1;
+    x.chain.wall = false;
     x.traces = Some(awkward_traces());
     x.save().unwrap();
     assert_eq!(

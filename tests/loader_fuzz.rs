@@ -2,7 +2,7 @@
 //! `Ok` or `Err` (never panics) on mutated valid files, and writes files that load back exactly.
 //! A few hundred cases each, so the file runs in seconds.
 
-use granfit::experiment::*;
+use granfit::io::*;
 use granfit::material::Material;
 use proptest::prelude::*;
 use proptest::sample::Index;
@@ -245,8 +245,8 @@ proptest! {
         let r = no_panic(&bytes, || load_manifest_bytes(&bytes))?;
         match r {
             Ok(x) => {
-                prop_assert!(x.beads >= 1);
-                prop_assert!(x.radius_mm.is_finite() && x.radius_mm > 0.0);
+                prop_assert!(x.chain.beads >= 1);
+                prop_assert!(x.chain.radius_mm.is_finite() && x.chain.radius_mm > 0.0);
                 prop_assert!(x.scene().validate().is_ok());
             }
             Err(e) => check_err_message(&e)?,
@@ -289,10 +289,10 @@ proptest! {
         match r {
             Ok(x) => {
                 prop_assert!(physical, "accepted:\n{}", text);
-                prop_assert_eq!(x.beads as i64, beads);
-                prop_assert_eq!(x.radius_mm.to_bits(), radius.to_bits());
-                prop_assert_eq!(x.impact_velocity_m_s.to_bits(), v.to_bits());
-                prop_assert_eq!(x.material.poisson.to_bits(), poisson.to_bits());
+                prop_assert_eq!(x.chain.beads as i64, beads);
+                prop_assert_eq!(x.chain.radius_mm.to_bits(), radius.to_bits());
+                prop_assert_eq!(x.chain.impact_velocity_m_s.to_bits(), v.to_bits());
+                prop_assert_eq!(x.chain.material.poisson.to_bits(), poisson.to_bits());
             }
             Err(e) => {
                 prop_assert!(!physical, "rejected:\n{}\n{}", text, e);
@@ -373,8 +373,8 @@ proptest! {
         let material = if preset { Material::ptfe() } else { Material::custom(&name, mass, young, poisson) };
         let path = dir().join("rt.toml");
         let mut x = Experiment::new(&path, material, beads, v);
-        x.radius_mm = radius;
-        x.wall = wall;
+        x.chain.radius_mm = radius;
+        x.chain.wall = wall;
         if name.trim().is_empty() { return Ok(()); }
         x.name = name;
         let text = x.to_manifest().to_toml_string();

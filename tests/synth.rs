@@ -1,12 +1,12 @@
 //! Synthetic experiments (`granfit::synth`, `granfit synth`): determinism, fidelity to the
 //! truth, white noise, no overwriting, and the bundled `data/paper/` programme.
 
-use granfit::experiment::{load_manifest, load_paths};
-use granfit::material::Material;
-use granfit::synth::{
+use granfit::io::synth::{
     paper_programme, synthesize, write, OutputPaths, SynthError, SynthSettings, SynthSpec, Truth,
     PAPER_SENSORS, PAPER_TABLE_I, PAPER_VELOCITIES,
 };
+use granfit::io::{load_manifest, load_paths, ChainSpec};
+use granfit::material::Material;
 use granfit::{Params, Request, SimSettings, Simulator};
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -278,7 +278,7 @@ fn noise_is_white() {
 
 #[test]
 fn clean_signal_is_the_papers_reference() {
-    // MODEL.md's reference figures: steel, (1.81, -5.58), 1.77 m/s.
+    // The reference figures of the model document, `docs/model.md`: steel, (1.81, -5.58), 1.77 m/s.
     let peaks = [51.43, 44.73, 38.53, 34.07, 29.36, 25.15, 23.03, 20.87];
     let times = [63.0, 111.0, 166.0, 216.0, 281.0, 356.0, 402.0, 456.0];
     let spec = SynthSpec::paper("ref", Material::steel(), 1.77);
@@ -475,7 +475,10 @@ fn settings_and_specs_are_validated() {
             ..spec.clone()
         },
         SynthSpec {
-            impact_velocity_m_s: -1.0,
+            chain: ChainSpec {
+                impact_velocity_m_s: -1.0,
+                ..spec.chain.clone()
+            },
             ..spec.clone()
         },
     ];
@@ -531,7 +534,7 @@ fn cli_writes_refuses_and_rejects_bad_values() {
     assert_eq!(code, 0, "{err}");
     assert!(out.contains("c1.toml"), "{out}");
     let exp = load_manifest(&dir.join("c1.toml")).unwrap();
-    assert_eq!(exp.beads, 30);
+    assert_eq!(exp.chain.beads, 30);
     assert_eq!(exp.sensors(), &[5, 10, 20]);
     let truth = Truth::load(&dir.join("c1.truth.json")).unwrap();
     assert_eq!((truth.alpha, truth.gamma), (1.5, -4.0));
@@ -563,7 +566,7 @@ fn cli_writes_refuses_and_rejects_bad_values() {
     ]);
     assert_eq!(code, 0, "{err}");
     let exp = load_manifest(&dir.join("brass-1p04.toml")).unwrap();
-    assert_eq!((exp.beads, exp.wall), (70, true));
+    assert_eq!((exp.chain.beads, exp.chain.wall), (70, true));
     assert_eq!(exp.sensors(), &PAPER_SENSORS);
 
     // From a scene manifest; the scene file itself is never an output.
@@ -587,6 +590,7 @@ fn cli_writes_refuses_and_rejects_bad_values() {
     assert_eq!(
         load_manifest(&dir.join("fromscene.toml"))
             .unwrap()
+            .chain
             .impact_velocity_m_s,
         1.77
     );
@@ -670,11 +674,11 @@ fn paper_programme_is_the_papers() {
     for (i, e) in p.iter().enumerate() {
         let (material, alpha, gamma) = PAPER_TABLE_I[i / 10];
         assert_eq!(e.spec.name, format!("{material}-{:02}", i % 10 + 1));
-        assert_eq!(e.spec.material.name, material);
+        assert_eq!(e.spec.chain.material.name, material);
         assert_eq!(e.params, Params::new(alpha, gamma));
-        assert_eq!(e.spec.impact_velocity_m_s, PAPER_VELOCITIES[i % 10]);
-        assert_eq!(e.spec.beads, 70);
-        assert!(e.spec.wall);
+        assert_eq!(e.spec.chain.impact_velocity_m_s, PAPER_VELOCITIES[i % 10]);
+        assert_eq!(e.spec.chain.beads, 70);
+        assert!(e.spec.chain.wall);
         assert_eq!(e.spec.sensors, PAPER_SENSORS);
     }
     let mut seeds: Vec<u64> = p.iter().map(|e| e.seed).collect();
@@ -713,9 +717,12 @@ fn bundled_data_loads_and_matches_its_truth() {
                 ..Default::default()
             }
         );
-        assert_eq!(exp.impact_velocity_m_s, want.spec.impact_velocity_m_s);
-        assert_eq!(exp.material, want.spec.material);
-        assert_eq!((exp.beads, exp.wall), (70, true));
+        assert_eq!(
+            exp.chain.impact_velocity_m_s,
+            want.spec.chain.impact_velocity_m_s
+        );
+        assert_eq!(exp.chain.material, want.spec.chain.material);
+        assert_eq!((exp.chain.beads, exp.chain.wall), (70, true));
         let tr = exp.traces.as_ref().unwrap();
         assert_eq!(tr.beads, PAPER_SENSORS);
         assert_eq!(tr.n_samples(), truth.samples);

@@ -2,12 +2,13 @@
 //! fit's residuals), as SVG and PNG.
 
 use super::{corrected, failure, input_error, Failure, RecordingOptions};
-use granfit::experiment::load_manifest;
-use granfit::figures::{peak_profile, residuals, traces_vs_models, velocity_vs_force};
+use granfit::figures::{
+    default_models, default_sensors, save_all, validation_figures, FigureError,
+};
 use granfit::fit::fit_experiment;
-use granfit::plot::Figure;
+use granfit::io::load_manifest;
 use granfit::Params;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -76,19 +77,10 @@ pub fn run(a: Args) -> Result<(), Failure> {
             (fit.params(), cov, corrected(&exp, &fit))
         }
     };
-    let sensors = match a.sensors {
-        Some(s) => s,
-        None => {
-            let b = exp.sensors();
-            let pick = |i: usize| b[i.min(b.len() - 1)];
-            let mut s = vec![pick(1), pick(b.len().saturating_sub(2))];
-            s.dedup();
-            s
-        }
-    };
+    let sensors = a.sensors.unwrap_or_else(|| default_sensors(&exp));
     let mut models = match &a.compare {
         Some(t) => parse_models(t)?,
-        None => vec![Params::new(1.0, best.gamma), Params::new(1.4, best.gamma)],
+        None => default_models(best),
     };
     models.push(best);
     let out = a
@@ -96,28 +88,11 @@ pub fn run(a: Args) -> Result<(), Failure> {
         .unwrap_or_else(|| PathBuf::from(format!("plots-{}", exp.name)));
     std::fs::create_dir_all(&out)
         .map_err(|e| failure(format!("cannot create {}: {e}", out.display())))?;
-    let fig_err = |e: granfit::figures::FigureError| failure(e.to_string());
-    let mut figures: Vec<(String, Figure)> = vec![
-        (
-            "peaks_along_chain".into(),
-            peak_profile(&exp, best, cov).map_err(fig_err)?,
-        ),
-        (
-            "velocity_vs_force".into(),
-            velocity_vs_force(&exp).map_err(fig_err)?,
-        ),
-        ("residuals".into(), residuals(&exp, best).map_err(fig_err)?),
-    ];
-    for b in &sensors {
-        let f = traces_vs_models(&exp, *b, &models).map_err(|e| input_error(e.to_string()))?;
-        figures.push((format!("force_bead_{b}"), f));
-    }
-    for (name, fig) in &figures {
-        for ext in ["svg", "png"] {
-            let p: PathBuf = out.join(format!("{name}.{ext}"));
-            save(fig, &p)?;
-        }
-    }
+    let figures = validation_figures(&exp, best, cov, &sensors, &models).map_err(|e| match e {
+        FigureError::NoSensor { .. } => input_error(e.to_string()),
+        e => failure(e.to_string()),
+    })?;
+    save_all(&out, &figures).map_err(|e| failure(e.to_string()))?;
     println!(
         "{}: {} figures at (α, γ) = ({:.4}, {:.4}) → {}",
         exp.name,
@@ -127,8 +102,4 @@ pub fn run(a: Args) -> Result<(), Failure> {
         out.display()
     );
     Ok(())
-}
-
-fn save(fig: &Figure, p: &Path) -> Result<(), Failure> {
-    fig.save(p).map_err(|e| failure(e.to_string()))
 }

@@ -1,8 +1,8 @@
 //! `granfit simulate`: the simulator on a manifest's scene, written as a traces-layout CSV.
 
 use super::{failure, input_error, same_file, Failure};
-use granfit::experiment::{load_manifest, Traces};
-use granfit::simulate::{Request, SimSettings, Simulation, Simulator};
+use granfit::io::{load_manifest, simulation_csv};
+use granfit::simulate::{Request, SimSettings, Simulator};
 use granfit::Params;
 use std::io::Write;
 use std::path::PathBuf;
@@ -104,7 +104,7 @@ pub fn run(a: Args) -> Result<(), Failure> {
     let result = sim
         .run(params, &req)
         .map_err(|e| failure(format!("{}: {e}", manifest.display())))?;
-    let text = to_csv(&result).map_err(failure)?;
+    let text = simulation_csv(&result).map_err(|e| failure(e.to_string()))?;
     match out {
         Some(path) => std::fs::write(path, text)
             .map_err(|e| failure(format!("cannot write {}: {e}", path.display()))),
@@ -112,42 +112,4 @@ pub fn run(a: Args) -> Result<(), Failure> {
             .write_all(text.as_bytes())
             .map_err(|e| failure(format!("cannot write to stdout: {e}"))),
     }
-}
-
-/// CSV in the traces layout (`time_us,bead_<n>,...`), sensitivities appended when present.
-fn to_csv(sim: &Simulation) -> Result<String, String> {
-    let columns = |m: &nalgebra::DMatrix<f64>| -> Vec<Vec<f64>> {
-        (0..m.ncols())
-            .map(|j| m.column(j).iter().copied().collect())
-            .collect()
-    };
-    let traces = Traces {
-        time_us: sim.times_us.clone(),
-        beads: sim.sensors.clone(),
-        forces: columns(&sim.force),
-    };
-    let (Some(da), Some(dg)) = (&sim.dforce_dalpha, &sim.dforce_dgamma) else {
-        return traces.to_csv_string().map_err(|e| e.to_string());
-    };
-    let mut s = String::from("time_us");
-    for b in &sim.sensors {
-        s.push_str(&format!(",bead_{b}"));
-    }
-    for prefix in ["dalpha", "dgamma"] {
-        for b in &sim.sensors {
-            s.push_str(&format!(",{prefix}_bead_{b}"));
-        }
-    }
-    s.push('\n');
-    for (i, t) in sim.times_us.iter().enumerate() {
-        s.push_str(&t.to_string());
-        for m in [&sim.force, da, dg] {
-            for j in 0..m.ncols() {
-                s.push(',');
-                s.push_str(&m[(i, j)].to_string());
-            }
-        }
-        s.push('\n');
-    }
-    Ok(s)
 }

@@ -2,12 +2,12 @@
 //! or the paper's whole programme with `--paper`. The model is in [`granfit::synth`].
 
 use super::{failure, input_error, same_file, Failure};
-use granfit::experiment::load_manifest;
-use granfit::material::{Material, PAPER_RADIUS_MM};
-use granfit::synth::{
+use granfit::io::synth::{
     paper_programme, synthesize, write, OutputPaths, SynthError, SynthSettings, SynthSpec,
     PAPER_BEADS, PAPER_SENSORS,
 };
+use granfit::io::{load_manifest, ChainSpec};
+use granfit::material::{Material, PAPER_RADIUS_MM};
 use granfit::Params;
 use std::path::PathBuf;
 
@@ -38,9 +38,9 @@ pub struct Args {
     /// (default: none; give --material instead). Its traces are ignored.
     #[arg(long, conflicts_with_all = ["material", "beads", "radius_mm", "no_wall"])]
     scene: Option<PathBuf>,
-    /// Material preset: steel | ptfe | brass (required without --paper or --scene).
-    #[arg(long, required_unless_present_any = ["paper", "scene"])]
-    material: Option<String>,
+    /// Material preset (required without --paper or --scene).
+    #[arg(long, value_enum, ignore_case = true, required_unless_present_any = ["paper", "scene"])]
+    material: Option<Preset>,
     /// Chain length N, the striker not counted (default 70).
     #[arg(long)]
     beads: Option<usize>,
@@ -142,6 +142,25 @@ pub struct Args {
     /// Overwrite existing output files (default: refuse, before writing anything).
     #[arg(long)]
     force: bool,
+}
+
+/// The material presets `--material` accepts (those of [`Material::preset`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum Preset {
+    Steel,
+    #[value(alias = "teflon")]
+    Ptfe,
+    Brass,
+}
+
+impl Preset {
+    fn material(self) -> Material {
+        match self {
+            Preset::Steel => Material::steel(),
+            Preset::Ptfe => Material::ptfe(),
+            Preset::Brass => Material::brass(),
+        }
+    }
 }
 
 /// The command-line flag of a [`SynthSettings`] / [`SynthSpec`] field.
@@ -267,25 +286,26 @@ fn single_spec(a: &Args) -> Result<(SynthSpec, Option<PathBuf>), Failure> {
             (spec, Some(path.clone()))
         }
         None => {
-            let name = a.material.as_deref().unwrap_or("");
-            let material = Material::preset(name)
-                .map_err(|e| input_error(format!("--material {name}: {e}")))?;
+            // clap requires --material without --paper and --scene.
+            let material = a.material.map_or_else(Material::steel, Preset::material);
             let spec = SynthSpec {
                 name: String::new(),
-                material,
-                beads: a.beads.unwrap_or(PAPER_BEADS),
-                radius_mm: a.radius_mm.unwrap_or(PAPER_RADIUS_MM),
-                wall: !a.no_wall,
-                impact_velocity_m_s: f64::NAN,
+                chain: ChainSpec {
+                    material,
+                    beads: a.beads.unwrap_or(PAPER_BEADS),
+                    radius_mm: a.radius_mm.unwrap_or(PAPER_RADIUS_MM),
+                    wall: !a.no_wall,
+                    impact_velocity_m_s: f64::NAN,
+                },
                 sensors,
             };
             (spec, None)
         }
     };
     if let Some(v) = a.velocity {
-        spec.impact_velocity_m_s = v;
+        spec.chain.impact_velocity_m_s = v;
     }
-    let v = spec.impact_velocity_m_s;
+    let v = spec.chain.impact_velocity_m_s;
     if !(v.is_finite() && v > 0.0) {
         return Err(input_error(format!(
             "--velocity {v} is not physical (expected a finite speed > 0 m/s)"
@@ -298,39 +318,14 @@ fn single_spec(a: &Args) -> Result<(SynthSpec, Option<PathBuf>), Failure> {
             )));
         }
     }
-    if spec.beads == 0 {
+    if spec.chain.beads == 0 {
         return Err(input_error(
             "--beads 0 is not allowed (expected at least 1 bead)",
         ));
     }
     spec.name = match &a.name {
         Some(n) => n.clone(),
-        None => default_name(&spec),
+        None => spec.default_name(),
     };
     Ok((spec, input))
-}
-
-/// `<material>-<velocity with '.' as 'p'>`, e.g. `steel-1p77`.
-fn default_name(spec: &SynthSpec) -> String {
-    let material: String = spec
-        .material
-        .name
-        .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect();
-    let material = if material.is_empty() {
-        "synth".to_string()
-    } else {
-        material
-    };
-    format!(
-        "{material}-{}",
-        spec.impact_velocity_m_s.to_string().replace('.', "p")
-    )
 }

@@ -1,29 +1,7 @@
 //! "Did you mean …?" suggestions for unknown manifest keys and preset names.
 
 /// Levenshtein (edit) distance between two strings, counted in `char`s.
-pub fn levenshtein(a: &str, b: &str) -> usize {
-    let b: Vec<char> = b.chars().collect();
-    // One row of the DP table: distances from a prefix of `a` to every prefix of `b`.
-    let mut row: Vec<usize> = (0..=b.len()).collect();
-    for (i, ca) in a.chars().enumerate() {
-        let mut diag = i; // row[j - 1] of the previous row
-        if let Some(first) = row.first_mut() {
-            *first = i + 1;
-        }
-        for (j, cb) in b.iter().enumerate() {
-            let (Some(&left), Some(&up)) = (row.get(j), row.get(j + 1)) else {
-                break;
-            };
-            let cost = usize::from(ca != *cb);
-            let value = (diag + cost).min(left + 1).min(up + 1);
-            diag = up;
-            if let Some(cell) = row.get_mut(j + 1) {
-                *cell = value;
-            }
-        }
-    }
-    row.last().copied().unwrap_or(0)
-}
+pub use strsim::levenshtein;
 
 /// Common other names people give the keys (lower case), mapped to the key granfit expects.
 const ALIASES: &[(&str, &str)] = &[

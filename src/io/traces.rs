@@ -6,6 +6,8 @@
 //! increasing (they may be negative: pre-trigger samples).
 
 use super::error::{quote, LoadError, LoadErrorKind, TracesError};
+use crate::simulate::Simulation;
+use nalgebra::DMatrix;
 use std::collections::HashMap;
 use std::io::Write;
 use std::path::Path;
@@ -116,20 +118,18 @@ impl Traces {
 
     /// The CSV text of valid traces (one `\n`-terminated line per row).
     fn render(&self) -> String {
-        let mut out = String::from(TIME_HEADER);
-        for b in &self.beads {
-            out.push_str(&format!(",bead_{b}"));
-        }
-        out.push('\n');
+        let mut w = csv_writer();
+        let header = std::iter::once(TIME_HEADER.to_string())
+            .chain(self.beads.iter().map(|b| bead_column(b)));
+        write_row(&mut w, header);
         for (i, t) in self.time_us.iter().enumerate() {
-            out.push_str(&format!("{t}"));
-            for col in &self.forces {
-                let v = col.get(i).copied().unwrap_or(f64::NAN);
-                out.push_str(&format!(",{v}"));
-            }
-            out.push('\n');
+            let forces = self
+                .forces
+                .iter()
+                .map(|col| col.get(i).copied().unwrap_or(f64::NAN));
+            write_row(&mut w, std::iter::once(*t).chain(forces).map(number));
         }
-        out
+        into_text(w)
     }
 
     /// Writes the CSV layout the loader reads. Numbers are written with `{}` (the shortest
@@ -167,8 +167,74 @@ impl Traces {
 
 /// Reads and parses a traces CSV for a chain of `n_beads` beads (sensors must be in 1..=n_beads).
 pub fn load_traces(path: &Path, n_beads: usize) -> Result<Traces, LoadError> {
-    let bytes = super::read_file(path)?;
+    let bytes = super::load::read_file(path)?;
     parse(&bytes, path, n_beads)
+}
+
+/// The traces layout of a simulation (`time_us,bead_<n>,...`), followed, when it has them, by
+/// the sensitivities `dalpha_bead_<n>,...,dgamma_bead_<n>,...` (∂F/∂α and ∂F/∂γ, N per unit
+/// parameter): what `granfit simulate` writes. Without sensitivities this is
+/// [`Traces::to_csv_string`] of the simulated forces.
+pub fn simulation_csv(sim: &Simulation) -> Result<String, TracesError> {
+    let columns = |m: &DMatrix<f64>| -> Vec<Vec<f64>> {
+        (0..m.ncols())
+            .map(|j| m.column(j).iter().copied().collect())
+            .collect()
+    };
+    let traces = Traces {
+        time_us: sim.times_us.clone(),
+        beads: sim.sensors.clone(),
+        forces: columns(&sim.force),
+    };
+    let (Some(da), Some(dg)) = (&sim.dforce_dalpha, &sim.dforce_dgamma) else {
+        return traces.to_csv_string();
+    };
+    let mut w = csv_writer();
+    let named = |prefix: &'static str| {
+        sim.sensors
+            .iter()
+            .map(move |b| format!("{prefix}{}", bead_column(b)))
+    };
+    let header = std::iter::once(TIME_HEADER.to_string())
+        .chain(named(""))
+        .chain(named("dalpha_"))
+        .chain(named("dgamma_"));
+    write_row(&mut w, header);
+    for (i, t) in sim.times_us.iter().enumerate() {
+        let values = [&sim.force, da, dg]
+            .into_iter()
+            .flat_map(|m| m.row(i).iter().copied().collect::<Vec<_>>());
+        write_row(&mut w, std::iter::once(*t).chain(values).map(number));
+    }
+    Ok(into_text(w))
+}
+
+/// The header of sensor `bead`'s column.
+fn bead_column(bead: &usize) -> String {
+    format!("bead_{bead}")
+}
+
+/// A number as the files write it: `{}`, the shortest text that parses back to the same `f64`.
+fn number(x: f64) -> String {
+    x.to_string()
+}
+
+/// A CSV writer into memory; lines end with `\n`.
+fn csv_writer() -> csv::Writer<Vec<u8>> {
+    csv::WriterBuilder::new()
+        .terminator(csv::Terminator::Any(b'\n'))
+        .from_writer(Vec::new())
+}
+
+fn write_row(w: &mut csv::Writer<Vec<u8>>, fields: impl IntoIterator<Item = String>) {
+    // Writing to memory cannot fail, and every row of a file has as many fields as its header.
+    w.write_record(fields.into_iter().collect::<Vec<_>>())
+        .expect("writing CSV to memory");
+}
+
+fn into_text(w: csv::Writer<Vec<u8>>) -> String {
+    let bytes = w.into_inner().expect("flushing CSV to memory");
+    String::from_utf8(bytes).expect("numbers and column names are UTF-8")
 }
 
 /// A field's text, or an error if it is binary or not UTF-8.

@@ -1,22 +1,25 @@
-//! The paper's validation figures, built from an experiment and (fitted) parameters.
+//! The paper's validation figures, built from an experiment and (fitted) parameters (the model
+//! document, `docs/model.md`, gives the model they compare with).
 //!
-//! - [`peak_profile`]: F_m(n) along the chain, recording against the model with a ±1 sd band
+//! - [`peak_profile`]: F_m(n) along the chain, recording against the model with a ±1 standard-deviation band
 //!   (the paper's Fig. 2c);
 //! - [`velocity_vs_force`]: pulse velocity between successive sensors against F_m, log–log,
 //!   with the fitted slope and the 1/6 line (Fig. 2d);
 //! - [`traces_vs_models`]: force against time at one sensor, the recording against
 //!   simulations for several (α, γ) (Figs. 3 and 4);
-//! - [`residuals`]: recording minus model at every sensor.
+//! - [`residuals`]: recording minus model at every sensor;
+//! - [`validation_figures`]: all of them, as `granfit plot` writes them ([`save_all`]).
 //!
 //! Recorded peaks and their times come from the objective's unbiased estimator
 //! ([`crate::objective::find_pulse`]); the error bar of a recorded peak is the noise σ (from the
 //! samples before the first pulse) propagated through the estimator's weights.
 
-use crate::experiment::{Experiment, Traces};
+use super::{Figure, Legend, PlotError, Series, Style};
+use crate::io::{Experiment, Traces};
 use crate::model::Params;
 use crate::objective::{find_pulse, PeakRule, Pulse};
-use crate::plot::{Figure, Legend, Series, Style};
 use crate::simulate::{Request, SimError, SimSettings, Simulator};
+use std::path::{Path, PathBuf};
 
 /// Why a figure could not be built.
 #[derive(Debug, thiserror::Error)]
@@ -64,6 +67,8 @@ pub fn recorded_pulses(
         .collect()
 }
 
+// TODO(merge): use signal::'s noise estimator (one of the three, with its own
+// definition: here the pooled sample standard deviation before 3 rise times ahead of the peak).
 /// Noise σ (N) of a recording: the standard deviation of the samples before the first pulse
 /// rises (the first half of the samples up to its half-rise point), pooled over sensors.
 pub fn noise_sigma(exp: &Experiment, pulses: &[(usize, Pulse)]) -> Result<f64, FigureError> {
@@ -94,8 +99,8 @@ pub fn noise_sigma(exp: &Experiment, pulses: &[(usize, Pulse)]) -> Result<f64, F
     })
 }
 
-/// ±1 sd points of a 2 × 2 covariance: θ̂ ± √λ_k e_k along its principal axes.
-pub fn sd_points(best: Params, cov: [[f64; 2]; 2]) -> Vec<Params> {
+/// ±1 standard-deviation points of a 2 × 2 covariance: θ̂ ± √λ_k e_k along its principal axes.
+pub fn std_points(best: Params, cov: [[f64; 2]; 2]) -> Vec<Params> {
     let m = nalgebra::Matrix2::new(cov[0][0], cov[0][1], cov[1][0], cov[1][1]);
     let eig = m.symmetric_eigen();
     let mut out = Vec::new();
@@ -145,7 +150,7 @@ fn model_peaks(
 }
 
 /// F_m(n) along the chain (Fig. 2c): the recorded peaks with error bars, the model at `best`,
-/// and the band spanned by the models at the ±1 sd points of `cov` (if given).
+/// and the band spanned by the models at the ±1 standard-deviation points of `cov` (if given).
 pub fn peak_profile(
     exp: &Experiment,
     best: Params,
@@ -160,7 +165,7 @@ pub fn peak_profile(
     if let Some(cov) = cov {
         let mut lo: Vec<f64> = fit.iter().map(|p| p.1).collect();
         let mut hi = lo.clone();
-        for q in sd_points(best, cov) {
+        for q in std_points(best, cov) {
             for (k, (_, f)) in model_peaks(exp, &mut sim, q)?.into_iter().enumerate() {
                 lo[k] = lo[k].min(f);
                 hi[k] = hi[k].max(f);
@@ -223,6 +228,7 @@ pub fn pulse_velocities(exp: &Experiment) -> Result<VelocityPoints, FigureError>
         .filter(|p| p.0 > 0.0 && p.1 > 0.0)
         .map(|p| (p.0.ln(), p.1.ln()))
         .collect();
+    // TODO(merge): use signal::'s mean and least-squares slope helpers.
     let slope = if logs.len() >= 2 {
         let n = logs.len() as f64;
         let mx = logs.iter().map(|p| p.0).sum::<f64>() / n;
@@ -239,6 +245,7 @@ pub fn pulse_velocities(exp: &Experiment) -> Result<VelocityPoints, FigureError>
 /// Velocity against force, log–log (Fig. 2d), with the fitted power law and the 1/6 line.
 pub fn velocity_vs_force(exp: &Experiment) -> Result<Figure, FigureError> {
     let (pts, slope) = pulse_velocities(exp)?;
+    // TODO(merge): use signal::'s mean helper.
     let n = pts.len().max(1) as f64;
     let mx = pts.iter().map(|p| p.0.ln()).sum::<f64>() / n;
     let my = pts.iter().map(|p| p.1.ln()).sum::<f64>() / n;
@@ -297,12 +304,12 @@ pub fn traces_vs_models(
             message,
         }
     })?;
-    let (t0, t1) = (
+    let (from_us, to_us) = (
         pulse.peak.time_us - 8.0 * pulse.rise_time_us,
         pulse.peak.time_us + 8.0 * pulse.rise_time_us + 150.0,
     );
     let keep: Vec<usize> = (0..tr.time_us.len())
-        .filter(|&i| tr.time_us[i] >= t0 && tr.time_us[i] <= t1)
+        .filter(|&i| tr.time_us[i] >= from_us && tr.time_us[i] <= to_us)
         .collect();
     let times: Vec<f64> = keep.iter().map(|&i| tr.time_us[i]).collect();
     let mut series = vec![Series::new(
@@ -391,4 +398,61 @@ pub fn residuals(exp: &Experiment, best: Params) -> Result<Figure, FigureError> 
         series,
         ..Default::default()
     })
+}
+
+/// The sensors `granfit plot` shows force against time at by default: the second and the
+/// second-to-last recorded sensor (the paper's Fig. 3 shows beads 16 and 56 of 9 … 63).
+pub fn default_sensors(exp: &Experiment) -> Vec<usize> {
+    let b = exp.sensors();
+    if b.is_empty() {
+        return vec![];
+    }
+    let pick = |i: usize| b[i.min(b.len() - 1)];
+    let mut s = vec![pick(1), pick(b.len().saturating_sub(2))];
+    s.dedup();
+    s
+}
+
+/// The models `granfit plot` compares the recording with by default, besides `best`: α = 1 and
+/// α = 1.4 at `best`'s γ (the paper's Fig. 4c comparison).
+pub fn default_models(best: Params) -> Vec<Params> {
+    vec![Params::new(1.0, best.gamma), Params::new(1.4, best.gamma)]
+}
+
+/// The validation figures of `exp` at `best` (±1 standard-deviation band from `cov`, if given),
+/// by file stem: `peaks_along_chain`, `velocity_vs_force`, `residuals`, and `force_bead_<n>` for
+/// each of `sensors` with the recording against each of `models`.
+pub fn validation_figures(
+    exp: &Experiment,
+    best: Params,
+    cov: Option<[[f64; 2]; 2]>,
+    sensors: &[usize],
+    models: &[Params],
+) -> Result<Vec<(String, Figure)>, FigureError> {
+    let mut figures = vec![
+        (
+            "peaks_along_chain".to_string(),
+            peak_profile(exp, best, cov)?,
+        ),
+        ("velocity_vs_force".to_string(), velocity_vs_force(exp)?),
+        ("residuals".to_string(), residuals(exp, best)?),
+    ];
+    for &b in sensors {
+        figures.push((format!("force_bead_{b}"), traces_vs_models(exp, b, models)?));
+    }
+    Ok(figures)
+}
+
+/// Writes each figure as `<stem>.svg` and `<stem>.png` in `dir` (which must exist); the paths
+/// written, in order.
+pub fn save_all(dir: &Path, figures: &[(String, Figure)]) -> Result<Vec<PathBuf>, PlotError> {
+    let mut written = Vec::new();
+    for (stem, fig) in figures {
+        for ext in ["svg", "png"] {
+            let p = dir.join(format!("{stem}.{ext}"));
+            fig.save(&p)?;
+            written.push(p);
+        }
+    }
+    Ok(written)
 }

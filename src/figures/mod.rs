@@ -1,0 +1,27 @@
+//! Figures: the paper's validation figures of one experiment, and their rendering.
+//!
+//! - [`paper`]: the figures built from an experiment and (fitted) parameters — force maxima
+//!   along the chain (the paper's Fig. 2c), pulse velocity against force (Fig. 2d), force
+//!   against time beside models (Figs. 3, 4), residuals — and the set `granfit plot` writes
+//!   ([`validation_figures`], [`save_all`]);
+//! - [`chart`]: line and scatter charts ([`Figure`], [`Series`], [`Style`]);
+//! - [`heatmap`]: maps of a value on a grid ([`Heatmap`]; the paper's Fig. 2a, b);
+//! - [`render`]: the output file (`.svg` or `.png`, by extension), font, palette and axes.
+//!
+//! The drawing modules take plain data; only [`paper`] knows experiments and the simulator.
+//! The recorded peaks and the noise level they use are those of the model document,
+//! `docs/model.md` ("Noise").
+
+pub mod chart;
+pub mod heatmap;
+pub mod paper;
+pub mod render;
+
+pub use chart::{Figure, Legend, Series, Style};
+pub use heatmap::Heatmap;
+pub use paper::{
+    default_models, default_sensors, noise_sigma, peak_profile, pulse_velocities, recorded_pulses,
+    residuals, save_all, std_points, traces_vs_models, validation_figures, velocity_vs_force,
+    FigureError, VelocityPoints,
+};
+pub use render::{color, PlotError};

@@ -1,0 +1,183 @@
+//! An experiment: the chain a manifest describes and, optionally, its recordings.
+//!
+//! [`Experiment::from_manifest`] applies the manifest's defaults and loads the traces it names;
+//! [`Experiment::to_manifest_at`] and [`Experiment::save`] write it back so that loading gives
+//! it again exactly.
+
+use super::chain::ChainSpec;
+use super::error::{LoadError, LoadErrorKind};
+use super::manifest::{Manifest, MaterialSpec};
+use super::traces::{load_traces, Traces};
+use crate::material::{Material, PAPER_RADIUS_MM};
+use crate::scene::Scene;
+use std::path::{Path, PathBuf};
+
+/// One experiment: the chain, its material, the impact, and (optionally) the recordings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Experiment {
+    /// The manifest's `name`, or its file stem.
+    pub name: String,
+    /// Where the manifest is (as given to the loader).
+    pub manifest_path: PathBuf,
+    /// The chain and its impact.
+    pub chain: ChainSpec,
+    /// The traces file, resolved against the manifest's folder.
+    pub traces_path: Option<PathBuf>,
+    /// The recordings, loaded from `traces_path`.
+    pub traces: Option<Traces>,
+}
+
+// TODO(merge): transitional, so that code written against the former flat fields
+// (`exp.material`, `exp.beads`, …) still compiles; use `exp.chain.…` and remove this.
+impl std::ops::Deref for Experiment {
+    type Target = ChainSpec;
+    fn deref(&self) -> &ChainSpec {
+        &self.chain
+    }
+}
+
+impl Experiment {
+    /// An experiment with the manifest defaults (radius 2.38 mm, a wall) and no traces; its name
+    /// is `manifest_path`'s file stem.
+    pub fn new(
+        manifest_path: impl Into<PathBuf>,
+        material: Material,
+        beads: usize,
+        impact_velocity_m_s: f64,
+    ) -> Self {
+        let manifest_path = manifest_path.into();
+        Experiment {
+            name: file_stem(&manifest_path),
+            manifest_path,
+            chain: ChainSpec::new(material, beads, impact_velocity_m_s),
+            traces_path: None,
+            traces: None,
+        }
+    }
+
+    /// The scene to simulate: see [`ChainSpec::scene`].
+    pub fn scene(&self) -> Scene {
+        self.chain.scene()
+    }
+
+    /// The sensor beads of the traces, in file order (empty without traces).
+    pub fn sensors(&self) -> &[usize] {
+        self.traces.as_ref().map_or(&[], |t| t.beads.as_slice())
+    }
+
+    /// Builds an experiment from a parsed manifest found at `manifest_path`: applies the
+    /// defaults, resolves the traces path against the manifest's folder and loads the traces.
+    pub fn from_manifest(manifest: Manifest, manifest_path: &Path) -> Result<Self, LoadError> {
+        let material = manifest.material.material().map_err(|e| {
+            LoadError::new(
+                manifest_path,
+                LoadErrorKind::InvalidValue {
+                    key: "material".into(),
+                    value: e.to_string(),
+                    expected: "a known preset",
+                },
+            )
+        })?;
+        let traces_path = manifest
+            .traces
+            .as_ref()
+            .map(|t| manifest_dir(manifest_path).join(t));
+        let traces = match (&manifest.traces, &traces_path) {
+            (Some(given), Some(resolved)) => {
+                if !resolved.exists() {
+                    return Err(LoadError::new(
+                        manifest_path,
+                        LoadErrorKind::TracesNotFound {
+                            given: given.to_string_lossy().into_owned(),
+                            resolved: resolved.clone(),
+                        },
+                    ));
+                }
+                Some(load_traces(resolved, manifest.beads)?)
+            }
+            _ => None,
+        };
+        Ok(Experiment {
+            name: manifest.name.unwrap_or_else(|| file_stem(manifest_path)),
+            manifest_path: manifest_path.to_path_buf(),
+            chain: ChainSpec {
+                material,
+                beads: manifest.beads,
+                radius_mm: manifest.radius_mm.unwrap_or(PAPER_RADIUS_MM),
+                wall: manifest.wall.unwrap_or(true),
+                impact_velocity_m_s: manifest.impact_velocity_m_s,
+            },
+            traces_path,
+            traces,
+        })
+    }
+
+    /// The manifest that, written at `manifest_path`, loads back as this experiment: the
+    /// material as a preset when it is one exactly, else a `[material]` table; the traces path
+    /// relative to `manifest_path`'s folder when it is inside it.
+    pub fn to_manifest_at(&self, manifest_path: &Path) -> Manifest {
+        let chain = &self.chain;
+        let material = crate::material::PRESET_NAMES
+            .iter()
+            .find(|p| Material::preset(p).is_ok_and(|m| m == chain.material))
+            .map_or_else(
+                || MaterialSpec::Custom(chain.material.clone()),
+                |p| MaterialSpec::Preset(p.to_string()),
+            );
+        let dir = manifest_dir(manifest_path);
+        let traces = self.traces_path.as_ref().map(|t| {
+            t.strip_prefix(dir)
+                .map_or_else(|_| t.clone(), Path::to_path_buf)
+        });
+        Manifest {
+            name: Some(self.name.clone()),
+            material,
+            beads: chain.beads,
+            radius_mm: Some(chain.radius_mm),
+            wall: Some(chain.wall),
+            impact_velocity_m_s: chain.impact_velocity_m_s,
+            traces,
+        }
+    }
+
+    /// [`Experiment::to_manifest_at`] its own `manifest_path`.
+    pub fn to_manifest(&self) -> Manifest {
+        self.to_manifest_at(&self.manifest_path)
+    }
+
+    /// Writes the manifest (only) to `path`; see [`Experiment::to_manifest_at`].
+    pub fn write_manifest(&self, path: &Path) -> Result<(), LoadError> {
+        self.to_manifest_at(path).write(path)
+    }
+
+    /// Where [`Experiment::save`] puts traces that have no `traces_path`: `<manifest stem>.csv`
+    /// beside the manifest.
+    pub fn default_traces_path(manifest_path: &Path) -> PathBuf {
+        manifest_path.with_extension("csv")
+    }
+
+    /// Writes the manifest to `manifest_path` and, if there are traces, the traces CSV to
+    /// `traces_path` (set to [`Experiment::default_traces_path`] first if it is `None`).
+    /// Loading `manifest_path` afterwards gives back this experiment exactly.
+    pub fn save(&mut self) -> Result<(), LoadError> {
+        if let Some(t) = &self.traces {
+            let path = self
+                .traces_path
+                .get_or_insert_with(|| Self::default_traces_path(&self.manifest_path));
+            t.write_csv(path)?;
+        }
+        self.write_manifest(&self.manifest_path)
+    }
+}
+
+/// The folder a manifest's relative paths are resolved against.
+fn manifest_dir(manifest_path: &Path) -> &Path {
+    manifest_path.parent().unwrap_or(Path::new(""))
+}
+
+fn file_stem(path: &Path) -> String {
+    path.file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .filter(|s| !s.is_empty())
+        .unwrap_or_else(|| "experiment".to_string())
+}

@@ -1,0 +1,37 @@
+//! Input and output: experiment files and synthetic experiments.
+//!
+//! This module owns the on-disk format of an experiment — a TOML *manifest* (chain, material,
+//! impact velocity; see [`manifest`]) and, beside it, an optional *traces* CSV of force
+//! recordings at sensor beads (see [`traces`]) — and turns them into an [`Experiment`]
+//! ([`load`]). It owns their validation: every problem is a [`LoadError`] ([`error`]) whose
+//! message starts with the file (and, for CSV, the line, the column and its name) and says what
+//! was expected; unknown keys get a "did you mean" ([`suggest`]). Nothing here panics on any
+//! input. It also writes both files ([`Experiment::save`], [`Manifest::to_toml_string`],
+//! [`Traces::write_csv`]) so that a write → load round trip is exact, and makes synthetic
+//! experiments ([`synth`]: the recording model of the model document, `docs/model.md`).
+//!
+//! Units are the files' units: time in µs, force in N, speed in m/s, radius in mm.
+//!
+//! - [`chain`]: the chain a manifest describes, and the one constructor of its [`Scene`](crate::scene::Scene);
+//! - [`experiment`]: an experiment (chain + recordings) and its conversion to and from a manifest;
+//! - [`load`]: reading files and folders of manifests;
+//! - [`manifest`], [`traces`]: the two file formats;
+//! - [`error`], [`suggest`]: what the loader reports;
+//! - [`synth`]: synthetic experiments.
+
+pub mod chain;
+pub mod error;
+pub mod experiment;
+pub mod load;
+pub mod manifest;
+mod suggest;
+pub mod synth;
+pub mod traces;
+
+pub use chain::ChainSpec;
+pub use error::{LoadError, LoadErrorDetails, LoadErrorKind, TracesError};
+pub use experiment::Experiment;
+pub use load::{discover, load_manifest, load_paths, parse_manifest};
+pub use manifest::{Manifest, MaterialSpec, MAX_BEADS};
+pub use suggest::{did_you_mean, levenshtein};
+pub use traces::{load_traces, simulation_csv, Traces};

@@ -1,0 +1,421 @@
+//! Synthetic experiments: a scene and θ = (α, γ) in, a realistic recording out.
+//!
+//! [`synthesize`] simulates the clean sensor forces of a [`SynthSpec`] at [`Params`], then
+//! degrades them the way a recording chain would, and returns the [`Experiment`] (manifest +
+//! traces, loadable by [`crate::io::load_manifest`] once [`write`]n) together with the
+//! [`Truth`]: every parameter and every random draw that made it.
+//!
+//! # The recording model
+//!
+//! (The model document, `docs/model.md`, "Noise", describes it beside the simulator's.)
+//!
+//! For sensor bead `n` (gain `g_n`, baseline `b_n`) and recorded time `t` (the file's `time_us`):
+//!
+//! ```text
+//! t_true        = t + trigger_offset_us                      (µs after the striker's first contact)
+//! F_file(t; n)  = round_r( g_n · F_clean(t_true; n) + b_n + σ · ε(t; n) )
+//! g_n           ~ N(1, gain_sd)            (redrawn if ≤ 0)
+//! b_n           ~ N(baseline_n, baseline_sd_n)
+//! ε(t; n)       ~ N(0, 1), independent for every sample and sensor (white)
+//! σ             = noise_frac · max over sensors and samples of F_clean   (one σ per experiment)
+//! round_r(x)    = x rounded to the nearest multiple of resolution_n (r = 0: no rounding)
+//! ```
+//!
+//! * **Trigger offset.** `trigger_offset_us` is the true time of the recorder's zero: a positive
+//!   offset is a late trigger, so every pulse appears `trigger_offset_us` *earlier* in the file
+//!   than in a simulation read at the file's times. Samples at `t_true ≤ 0` read 0 N (the chain is
+//!   at rest before impact) plus baseline and noise.
+//! * **Noise level.** σ is a single level for the whole experiment, as an oscilloscope's noise
+//!   floor is: `noise_frac` of the largest clean peak over all sensors (the first sensor's, on the
+//!   paper's dissipative chains), so later, smaller pulses have a lower signal-to-noise ratio.
+//!   The gain does not scale σ (the noise is the recorder's, added after the sensor).
+//! * **Record length.** The recorded grid is `0, step_us, …, record_us`. By default `record_us`
+//!   is the time, on the file's axis, of the first pulse peak at the farthest sensor (the largest
+//!   bead index) plus [`TAIL_US`] = 100 µs, rounded up to the grid; the peak is found by
+//!   simulating.
+//! * **Determinism.** Every random stream is a [`StdRng`] seeded from the experiment's `seed`
+//!   with a tag and the sensor's bead (see [`stream_seed`]): the gain and baseline of a sensor
+//!   come from one stream, its noise from another, so the same seed gives the same bytes, and
+//!   e.g. switching on a gain error does not change the noise. [`seed_from_name`] derives a
+//!   per-experiment seed from a base seed and a name (the paper programme's seeds). StdRng is
+//!   reproducible for a given version of `rand` (0.8 here).
+//!
+//! # Files ([`write`])
+//!
+//! In the output folder, for an experiment named `NAME`: `NAME.toml` (the manifest),
+//! `NAME.csv` (the traces) and `NAME.truth.json` (the [`Truth`], JSON). The truth file is JSON,
+//! not TOML, so that a folder of synthetic experiments is still a folder of manifests: the
+//! loader takes every `*.toml` in a folder as a manifest.
+
+mod seed;
+mod spec;
+mod truth;
+
+pub use seed::{seed_from_name, stream_seed, STREAM_CALIBRATION, STREAM_NOISE};
+pub use spec::{SynthError, SynthSettings, SynthSpec};
+pub use truth::{SensorTruth, Truth};
+
+use crate::io::{Experiment, Traces};
+use crate::material::Material;
+use crate::model::Params;
+use crate::simulate::{Request, SimError, SimSettings, Simulation, Simulator};
+use rand::rngs::StdRng;
+use rand::SeedableRng;
+use rand_distr::{Distribution, StandardNormal};
+use spec::validate_name;
+use std::path::{Path, PathBuf};
+
+/// The paper's impact velocities (m/s), one per experiment of a material.
+pub const PAPER_VELOCITIES: [f64; 10] =
+    [1.77, 1.77, 1.55, 1.55, 1.40, 1.40, 1.04, 1.04, 0.79, 0.79];
+/// The paper's sensor beads.
+pub const PAPER_SENSORS: [usize; 8] = [9, 16, 24, 31, 40, 50, 56, 63];
+/// The paper's chain length.
+pub const PAPER_BEADS: usize = 70;
+/// The paper's Table I fits: (material preset, α, γ).
+pub const PAPER_TABLE_I: [(&str, f64, f64); 3] = [
+    ("steel", 1.81, -5.58),
+    ("ptfe", 1.68, -1.56),
+    ("brass", 1.85, -6.84),
+];
+/// Recorded time after the farthest sensor's pulse peak in the default record length (µs).
+pub const TAIL_US: f64 = 100.0;
+/// Suffix of the truth file beside `NAME.toml`: `NAME.truth.json`.
+pub const TRUTH_SUFFIX: &str = ".truth.json";
+
+// TODO(merge): use the canonical pulse locator of signal:: (one of the issue's three).
+/// Index of the first pulse's peak in `f`: the running maximum up to the first sample that falls
+/// below half of it, once the maximum exceeds `threshold`. `None` if the trace never drops so.
+pub fn first_pulse_peak(f: &[f64], threshold: f64) -> Option<usize> {
+    let (mut m, mut im) = (f64::NEG_INFINITY, 0);
+    for (i, &x) in f.iter().enumerate() {
+        if x > m {
+            m = x;
+            im = i;
+        } else if m > threshold && x < 0.5 * m {
+            return Some(im);
+        }
+    }
+    None
+}
+
+/// Longest simulated time when looking for the farthest sensor's pulse (µs).
+const MAX_SEARCH_US: f64 = 1e7;
+
+/// True time (µs) of the first pulse peak at sensor `bead`, found by simulating on a grid of
+/// `grid_us` over growing horizons. The peak counts once it exceeds 1% of the largest force at
+/// any of `sensors` so far.
+fn pulse_arrival_us(
+    sim: &mut Simulator,
+    params: Params,
+    sensors: &[usize],
+    bead: usize,
+    grid_us: f64,
+) -> Result<f64, SynthError> {
+    let j = sensors.iter().position(|&b| b == bead).unwrap_or(0);
+    let mut until = 200.0;
+    loop {
+        let req = Request::grid(sensors.to_vec(), until, grid_us, false);
+        let s = sim.run(params, &req)?;
+        let overall = s.force.max();
+        let col: Vec<f64> = s.force.column(j).iter().copied().collect();
+        if let Some(i) = first_pulse_peak(&col, 0.01 * overall) {
+            return Ok(s.times_us[i]);
+        }
+        if until >= MAX_SEARCH_US {
+            return Err(SynthError::NoPulse {
+                bead,
+                until_us: until,
+            });
+        }
+        until = (until * 2.0).min(MAX_SEARCH_US);
+    }
+}
+
+/// Rounds to a multiple of `res` (none for 0), writing k/10^d exactly for decimal resolutions
+/// so that the files print `12.3456`, never `12.345600000000001`; never returns −0.
+fn quantize(x: f64, res: f64) -> f64 {
+    if res <= 0.0 {
+        return x + 0.0;
+    }
+    let inv = 1.0 / res;
+    let q = if inv >= 1.0 && (inv - inv.round()).abs() < 1e-9 * inv {
+        let inv = inv.round();
+        (x * inv).round() / inv
+    } else {
+        (x / res).round() * res
+    };
+    q + 0.0
+}
+
+/// Simulates `spec` at `params` and degrades the signal per `settings` (module documentation).
+/// The experiment's `manifest_path` is `NAME.toml` and its `traces_path` `NAME.csv`, both
+/// relative: [`write`] places them in a folder.
+pub fn synthesize(
+    spec: &SynthSpec,
+    params: Params,
+    settings: &SynthSettings,
+) -> Result<(Experiment, Truth), SynthError> {
+    spec.validate()?;
+    settings.validate()?;
+    params.validate().map_err(SimError::from)?;
+    let s = settings;
+    let sim_settings = SimSettings {
+        rtol: s.rtol,
+        ..SimSettings::default()
+    };
+    let mut sim = Simulator::new(&spec.scene(), sim_settings)?;
+    let record_us = match s.record_us {
+        Some(r) => r,
+        None => default_record_us(&mut sim, params, spec, s)?,
+    };
+
+    let grid = Request::grid(spec.sensors.clone(), record_us, s.step_us, false);
+    let time_us = grid.times_us.clone();
+    let req = Request {
+        times_us: time_us.iter().map(|t| t + s.trigger_offset_us).collect(),
+        ..grid
+    };
+    let clean = sim.run(params, &req)?;
+    let clean_peak = clean.force.max().max(0.0);
+    let noise_std = s.noise_frac * clean_peak;
+    let (forces, sensors): (Vec<Vec<f64>>, Vec<SensorTruth>) = spec
+        .sensors
+        .iter()
+        .enumerate()
+        .map(|(j, &bead)| record_sensor(&clean, &time_us, (j, bead), noise_std, clean_peak, s))
+        .unzip();
+
+    let manifest = format!("{}.toml", spec.name);
+    let traces_file = format!("{}.csv", spec.name);
+    let experiment = Experiment {
+        name: spec.name.clone(),
+        manifest_path: PathBuf::from(&manifest),
+        chain: spec.chain.clone(),
+        traces_path: Some(PathBuf::from(&traces_file)),
+        traces: Some(Traces {
+            time_us: time_us.clone(),
+            beads: spec.sensors.clone(),
+            forces,
+        }),
+    };
+    let truth = Truth {
+        granfit_version: env!("CARGO_PKG_VERSION").to_string(),
+        name: spec.name.clone(),
+        manifest,
+        traces: traces_file,
+        alpha: params.alpha,
+        gamma: params.gamma,
+        chain: spec.chain.clone(),
+        settings: *s,
+        seed: s.seed,
+        record_us,
+        samples: time_us.len(),
+        clean_peak_n: clean_peak,
+        noise_sigma_n: noise_std,
+        time_convention: "t_true_us = time_us + trigger_offset_us".to_string(),
+        signal_model: "F = round(gain * F_clean(t_true) + baseline_n + N(0, noise_sigma_n^2), \
+                       resolution_n); noise white, independent per sample and sensor"
+            .to_string(),
+        sensors,
+    };
+    Ok((experiment, truth))
+}
+
+/// The default record length (µs, file axis): the farthest sensor's first pulse peak plus
+/// [`TAIL_US`], rounded up to the grid.
+fn default_record_us(
+    sim: &mut Simulator,
+    params: Params,
+    spec: &SynthSpec,
+    s: &SynthSettings,
+) -> Result<f64, SynthError> {
+    let farthest = spec.sensors.iter().copied().max().unwrap_or(1);
+    let grid = s.step_us.min(1.0);
+    let arrival = pulse_arrival_us(sim, params, &spec.sensors, farthest, grid)?;
+    let end = arrival - s.trigger_offset_us + TAIL_US;
+    let n = (end / s.step_us - 1e-9).ceil();
+    let r = (n * s.step_us * 1e9).round() / 1e9;
+    if r < s.step_us {
+        return Err(SynthError::EmptyRecord {
+            record_us: r,
+            offset_us: s.trigger_offset_us,
+        });
+    }
+    Ok(r)
+}
+
+/// Sensor `bead`'s recording (column `j` of the clean simulation, sampled at the file's times
+/// `time_us`) degraded per the recording model: its gain and baseline drawn from its
+/// calibration stream, its noise (standard deviation `noise_std`) from its noise stream; and
+/// what it was made of.
+fn record_sensor(
+    clean: &Simulation,
+    time_us: &[f64],
+    (j, bead): (usize, usize),
+    noise_std: f64,
+    clean_peak: f64,
+    s: &SynthSettings,
+) -> (Vec<f64>, SensorTruth) {
+    let col: Vec<f64> = clean.force.column(j).iter().copied().collect();
+    let mut cal = StdRng::seed_from_u64(stream_seed(s.seed, STREAM_CALIBRATION, bead));
+    let gain = loop {
+        let z: f64 = StandardNormal.sample(&mut cal);
+        let g = 1.0 + s.gain_sd * z;
+        if g > 0.0 {
+            break g;
+        }
+    };
+    let zb: f64 = StandardNormal.sample(&mut cal);
+    let baseline = s.baseline_n + s.baseline_sd_n * zb;
+    let mut noise = StdRng::seed_from_u64(stream_seed(s.seed, STREAM_NOISE, bead));
+    let recorded: Vec<f64> = col
+        .iter()
+        .map(|&c| {
+            let e: f64 = StandardNormal.sample(&mut noise);
+            quantize(gain * c + baseline + noise_std * e, s.resolution_n)
+        })
+        .collect();
+    let i_peak = first_pulse_peak(&col, 0.01 * clean_peak).unwrap_or_else(|| {
+        col.iter()
+            .enumerate()
+            .fold(0, |best, (i, &x)| if x > col[best] { i } else { best })
+    });
+    let truth = SensorTruth {
+        bead,
+        gain,
+        baseline_n: baseline,
+        clean_peak_n: col.get(i_peak).copied().unwrap_or(0.0),
+        clean_peak_time_us: time_us.get(i_peak).copied().unwrap_or(0.0),
+    };
+    (recorded, truth)
+}
+
+/// Where [`write`] puts experiment `name` in `dir`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct OutputPaths {
+    pub manifest: PathBuf,
+    pub traces: PathBuf,
+    pub truth: PathBuf,
+}
+
+impl OutputPaths {
+    /// `dir/NAME.toml`, `dir/NAME.csv`, `dir/NAME.truth.json`.
+    pub fn new(dir: &Path, name: &str) -> Self {
+        OutputPaths {
+            manifest: dir.join(format!("{name}.toml")),
+            traces: dir.join(format!("{name}.csv")),
+            truth: dir.join(format!("{name}{TRUTH_SUFFIX}")),
+        }
+    }
+
+    /// The three paths.
+    pub fn all(&self) -> [&Path; 3] {
+        [&self.manifest, &self.traces, &self.truth]
+    }
+
+    /// The first of the three that exists.
+    pub fn existing(&self) -> Option<&Path> {
+        self.all().into_iter().find(|p| p.exists())
+    }
+}
+
+/// Writes a synthetic experiment into `dir` (created if missing): manifest, traces and truth
+/// (see [`OutputPaths`]). Refuses, before writing anything, if any of the three exists, unless
+/// `force`.
+pub fn write(
+    dir: &Path,
+    exp: &Experiment,
+    truth: &Truth,
+    force: bool,
+) -> Result<OutputPaths, SynthError> {
+    validate_name(&exp.name)?;
+    let paths = OutputPaths::new(dir, &exp.name);
+    if !force {
+        if let Some(p) = paths.existing() {
+            return Err(SynthError::Exists(p.to_path_buf()));
+        }
+    }
+    std::fs::create_dir_all(dir).map_err(|source| SynthError::Io {
+        path: dir.to_path_buf(),
+        source,
+    })?;
+    let mut e = exp.clone();
+    e.manifest_path = paths.manifest.clone();
+    e.traces_path = Some(paths.traces.clone());
+    e.save()?;
+    let mut t = truth.clone();
+    t.manifest = format!("{}.toml", exp.name);
+    t.traces = format!("{}.csv", exp.name);
+    std::fs::write(&paths.truth, t.to_json()).map_err(|source| SynthError::Io {
+        path: paths.truth.clone(),
+        source,
+    })?;
+    Ok(paths)
+}
+
+/// One experiment of the paper's programme.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PaperExperiment {
+    pub spec: SynthSpec,
+    pub params: Params,
+    /// [`seed_from_name`] of the base seed and the name.
+    pub seed: u64,
+}
+
+/// The paper's programme: for steel, PTFE and brass (in that order) ten experiments at
+/// [`PAPER_VELOCITIES`], named `steel-01` … `brass-10`, on the paper's chain, at the Table I
+/// parameters, seeded by [`seed_from_name`]`(base_seed, name)`.
+pub fn paper_programme(base_seed: u64) -> Vec<PaperExperiment> {
+    let mut out = Vec::new();
+    for (material, alpha, gamma) in PAPER_TABLE_I {
+        let m = Material::preset(material).expect("Table I names presets");
+        for (i, &v) in PAPER_VELOCITIES.iter().enumerate() {
+            let name = format!("{material}-{:02}", i + 1);
+            out.push(PaperExperiment {
+                seed: seed_from_name(base_seed, &name),
+                spec: SynthSpec::paper(&name, m.clone(), v),
+                params: Params::new(alpha, gamma),
+            });
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quantize_prints_short() {
+        for x in [12.345_678_9, -0.000_04, 23.456_75, 1e-9, -3.3] {
+            let q = quantize(x, 1e-4);
+            let s = q.to_string();
+            let decimals = s.split('.').nth(1).map_or(0, str::len);
+            assert!(decimals <= 4, "{x} -> {s}");
+            assert!((q - x).abs() <= 0.5e-4 + 1e-12);
+            assert!(!s.starts_with("-0") || s.len() > 2, "{s}");
+        }
+        assert_eq!(quantize(-0.00001, 1e-4).to_string(), "0");
+        assert_eq!(quantize(1.23456, 0.0), 1.23456);
+        assert!((quantize(1.26, 0.25) - 1.25).abs() < 1e-15);
+    }
+
+    #[test]
+    fn first_pulse() {
+        let f = [0.0, 0.1, 1.0, 3.0, 2.0, 1.0, 0.5, 4.0, 5.0];
+        assert_eq!(first_pulse_peak(&f, 0.5), Some(3));
+        assert_eq!(first_pulse_peak(&f, 10.0), None);
+        assert_eq!(first_pulse_peak(&[0.0, 1.0, 2.0], 0.5), None);
+    }
+
+    #[test]
+    fn programme() {
+        let p = paper_programme(1);
+        assert_eq!(p.len(), 30);
+        assert_eq!(p[0].spec.name, "steel-01");
+        assert_eq!(p[29].spec.name, "brass-10");
+        assert_eq!(p[10].params, Params::new(1.68, -1.56));
+        assert_eq!(p[19].spec.chain.impact_velocity_m_s, 0.79);
+    }
+}

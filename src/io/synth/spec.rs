@@ -1,0 +1,297 @@
+//! What to synthesise ([`SynthSpec`]: the chain and its sensors), how to degrade the clean
+//! signal ([`SynthSettings`]; the recording model of the [module](super) documentation), and
+//! why it could not be done ([`SynthError`]).
+//!
+//! The settings' field names are also the truth file's JSON keys and, with `-` for `_`, the
+//! `granfit synth` flags (`noise_frac` is `--noise`).
+
+use super::{PAPER_BEADS, PAPER_SENSORS};
+use crate::io::{ChainSpec, Experiment, LoadError};
+use crate::material::Material;
+use crate::scene::Scene;
+use crate::simulate::SimError;
+use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
+
+/// What to synthesise: the chain (as a manifest describes it) and the sensor beads.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SynthSpec {
+    /// Experiment name: the files' stem. Letters, digits, `-`, `_` and `.` (not first).
+    pub name: String,
+    /// The chain and its impact.
+    #[serde(flatten)]
+    pub chain: ChainSpec,
+    /// Sensor beads (1..=N), in column order.
+    pub sensors: Vec<usize>,
+}
+
+impl SynthSpec {
+    /// The paper's set-up: 70 beads of radius 2.38 mm, a wall, sensors at [`PAPER_SENSORS`].
+    pub fn paper(name: &str, material: Material, impact_velocity_m_s: f64) -> Self {
+        SynthSpec {
+            name: name.to_string(),
+            chain: ChainSpec::new(material, PAPER_BEADS, impact_velocity_m_s),
+            sensors: PAPER_SENSORS.to_vec(),
+        }
+    }
+
+    /// The chain of an experiment (its traces are ignored), recorded at `sensors`.
+    pub fn from_experiment(exp: &Experiment, name: &str, sensors: Vec<usize>) -> Self {
+        SynthSpec {
+            name: name.to_string(),
+            chain: exp.chain.clone(),
+            sensors,
+        }
+    }
+
+    /// The scene to simulate: see [`ChainSpec::scene`].
+    pub fn scene(&self) -> Scene {
+        self.chain.scene()
+    }
+
+    /// The name `granfit synth` gives an experiment without `--name`:
+    /// `<material>-<velocity with '.' as 'p'>`, e.g. `steel-1p77` (`synth-…` for a material
+    /// without a usable name).
+    pub fn default_name(&self) -> String {
+        let material: String = self
+            .chain
+            .material
+            .name
+            .chars()
+            .map(|c| {
+                if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                    c
+                } else {
+                    '_'
+                }
+            })
+            .collect();
+        let material = if material.is_empty() {
+            "synth".to_string()
+        } else {
+            material
+        };
+        format!(
+            "{material}-{}",
+            self.chain.impact_velocity_m_s.to_string().replace('.', "p")
+        )
+    }
+
+    /// Checks the name, the scene and the sensors.
+    pub fn validate(&self) -> Result<(), SynthError> {
+        validate_name(&self.name)?;
+        self.scene().validate().map_err(SimError::from)?;
+        if self.sensors.is_empty() {
+            return Err(invalid("sensors", "[]", "at least one sensor bead"));
+        }
+        let beads = self.chain.beads;
+        let mut seen = std::collections::HashSet::new();
+        for &b in &self.sensors {
+            if b < 1 || b > beads {
+                return Err(SynthError::Invalid {
+                    field: "sensors",
+                    value: b.to_string(),
+                    expected: format!("a bead in 1..={beads}"),
+                });
+            }
+            if !seen.insert(b) {
+                return Err(invalid("sensors", &b.to_string(), "distinct sensor beads"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// How to degrade the clean signal; see the module documentation for the model.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SynthSettings {
+    /// Sampling interval (µs; default 0.2).
+    pub step_us: f64,
+    /// Last recorded time (µs, file axis; default `None`: the farthest sensor's pulse peak plus
+    /// [`TAIL_US`](super::TAIL_US), found by simulating).
+    pub record_us: Option<f64>,
+    /// White-noise σ as a fraction of the largest clean peak over all sensors (default 0.01).
+    pub noise_frac: f64,
+    /// Standard deviation of the per-sensor gain, drawn from N(1, gain_sd) (default 0).
+    pub gain_sd: f64,
+    /// Mean baseline offset added to every sensor (N; default 0).
+    pub baseline_n: f64,
+    /// Spread of the per-sensor baseline, drawn from N(baseline_n, baseline_sd_n) (N; default 0).
+    pub baseline_sd_n: f64,
+    /// True time of the recorder's zero (µs; default 0): `t_true = time_us + trigger_offset_us`.
+    pub trigger_offset_us: f64,
+    /// Forces are rounded to a multiple of this (N; default 1e-4, the files' precision; 0: none).
+    pub resolution_n: f64,
+    /// Relative tolerance of the clean simulation (default 1e-10, tighter than a fit needs).
+    pub rtol: f64,
+    /// Seed of every random draw (default 1).
+    pub seed: u64,
+}
+
+impl Default for SynthSettings {
+    fn default() -> Self {
+        SynthSettings {
+            step_us: 0.2,
+            record_us: None,
+            noise_frac: 0.01,
+            gain_sd: 0.0,
+            baseline_n: 0.0,
+            baseline_sd_n: 0.0,
+            trigger_offset_us: 0.0,
+            resolution_n: 1e-4,
+            rtol: 1e-10,
+            seed: 1,
+        }
+    }
+}
+
+impl SynthSettings {
+    /// Checks every field; the error names the field and its value.
+    pub fn validate(&self) -> Result<(), SynthError> {
+        let s = self;
+        let check = |ok: bool, field: &'static str, v: f64, expected: &str| {
+            if ok {
+                Ok(())
+            } else {
+                Err(invalid(field, &v.to_string(), expected))
+            }
+        };
+        check(
+            s.step_us.is_finite() && s.step_us > 0.0 && s.step_us <= 1e4,
+            "step_us",
+            s.step_us,
+            "a sampling interval in (0, 10000] µs",
+        )?;
+        if let Some(r) = s.record_us {
+            check(
+                r.is_finite() && r >= s.step_us && r / s.step_us <= 1e8,
+                "record_us",
+                r,
+                "a record length of at least one step and at most 1e8 steps (µs)",
+            )?;
+        }
+        check(
+            s.noise_frac.is_finite() && (0.0..1.0).contains(&s.noise_frac),
+            "noise_frac",
+            s.noise_frac,
+            "a fraction of the peak in [0, 1)",
+        )?;
+        check(
+            s.gain_sd.is_finite() && (0.0..=0.2).contains(&s.gain_sd),
+            "gain_sd",
+            s.gain_sd,
+            "a gain standard deviation in [0, 0.2]",
+        )?;
+        check(
+            s.baseline_n.is_finite(),
+            "baseline_n",
+            s.baseline_n,
+            "a finite offset in N",
+        )?;
+        check(
+            s.baseline_sd_n.is_finite() && s.baseline_sd_n >= 0.0,
+            "baseline_sd_n",
+            s.baseline_sd_n,
+            "a finite standard deviation ≥ 0 N",
+        )?;
+        check(
+            s.trigger_offset_us.is_finite() && s.trigger_offset_us.abs() <= 1e7,
+            "trigger_offset_us",
+            s.trigger_offset_us,
+            "a finite offset, |offset| ≤ 1e7 µs",
+        )?;
+        check(
+            s.resolution_n.is_finite() && s.resolution_n >= 0.0,
+            "resolution_n",
+            s.resolution_n,
+            "a finite resolution ≥ 0 N",
+        )?;
+        check(
+            s.rtol.is_finite() && s.rtol > 0.0 && s.rtol < 1e-3,
+            "rtol",
+            s.rtol,
+            "a relative tolerance in (0, 1e-3)",
+        )?;
+        Ok(())
+    }
+}
+
+/// Why a synthetic experiment could not be made or written.
+#[derive(Debug, thiserror::Error)]
+pub enum SynthError {
+    #[error("{field} = {value} is not allowed (expected {expected})")]
+    Invalid {
+        field: &'static str,
+        value: String,
+        expected: String,
+    },
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    #[error(
+        "no pulse reached sensor bead {bead} within {until_us} µs (weak or over-damped chain?)"
+    )]
+    NoPulse { bead: usize, until_us: f64 },
+    #[error(
+        "the default record would end at {record_us} µs: the trigger offset {offset_us} µs is \
+         later than the last pulse; give the record length (record_us, --record-us) explicitly"
+    )]
+    EmptyRecord { record_us: f64, offset_us: f64 },
+    #[error("{} exists; refusing to overwrite it (use force)", .0.display())]
+    Exists(PathBuf),
+    #[error("{}: {source}", path.display())]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error(transparent)]
+    Load(#[from] LoadError),
+    #[error("{}: not a truth file: {message}", path.display())]
+    BadTruth { path: PathBuf, message: String },
+}
+
+pub(super) fn invalid(field: &'static str, value: &str, expected: &str) -> SynthError {
+    SynthError::Invalid {
+        field,
+        value: value.to_string(),
+        expected: expected.to_string(),
+    }
+}
+
+pub(super) fn validate_name(name: &str) -> Result<(), SynthError> {
+    let ok_char = |c: char| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.');
+    let ok = !name.is_empty()
+        && name.len() <= 200
+        && name.chars().all(ok_char)
+        && !name.starts_with('.');
+    if ok {
+        Ok(())
+    } else {
+        Err(invalid(
+            "name",
+            &format!("{name:?}"),
+            "a file stem of letters, digits, '-', '_' and '.', not starting with '.'",
+        ))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names() {
+        for ok in ["steel-01", "a", "x_1.2"] {
+            assert!(validate_name(ok).is_ok(), "{ok}");
+        }
+        for bad in ["", ".hidden", "a/b", "a b", "..", "é"] {
+            assert!(validate_name(bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn default_names() {
+        let spec = SynthSpec::paper("", Material::steel(), 1.77);
+        assert_eq!(spec.default_name(), "steel-1p77");
+    }
+}

@@ -1,0 +1,100 @@
+//! The truth file: everything that made a synthetic experiment, written as `NAME.truth.json`
+//! beside `NAME.toml` (JSON, not TOML, so that a folder of synthetic experiments is still a
+//! folder of manifests).
+
+use super::spec::{SynthError, SynthSettings};
+use super::TRUTH_SUFFIX;
+use crate::io::ChainSpec;
+use crate::model::Params;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// What one sensor's recording was made of.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SensorTruth {
+    /// Sensor bead.
+    pub bead: usize,
+    /// Realised gain g_n.
+    pub gain: f64,
+    /// Realised baseline offset b_n (N).
+    pub baseline_n: f64,
+    /// Peak of the clean signal's first pulse at this sensor (N, gain 1).
+    pub clean_peak_n: f64,
+    /// Time of that peak on the file's axis (µs; `time_us` of the sample).
+    pub clean_peak_time_us: f64,
+}
+
+/// Everything that made a synthetic experiment: written as `NAME.truth.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Truth {
+    /// Version of granfit that wrote it.
+    pub granfit_version: String,
+    /// Experiment name (the files' stem).
+    pub name: String,
+    /// The manifest's and the traces' file names (beside the truth file).
+    pub manifest: String,
+    pub traces: String,
+    /// The parameters of the clean signal.
+    pub alpha: f64,
+    pub gamma: f64,
+    /// The chain (as in the manifest; its fields are keys of the truth file itself).
+    #[serde(flatten)]
+    pub chain: ChainSpec,
+    /// The settings as given (`record_us` may be `null`: the default length).
+    pub settings: SynthSettings,
+    /// The seed of this experiment's random streams (= `settings.seed`).
+    pub seed: u64,
+    /// The realised record length (µs, file axis) and number of samples per sensor.
+    pub record_us: f64,
+    pub samples: usize,
+    /// The largest clean force over all sensors and samples (N): σ's reference.
+    pub clean_peak_n: f64,
+    /// The white-noise standard deviation (N).
+    pub noise_sigma_n: f64,
+    /// `t_true_us = time_us + trigger_offset_us`.
+    pub time_convention: String,
+    /// `F = round(gain · F_clean(t_true) + baseline + N(0, σ²), resolution)`.
+    pub signal_model: String,
+    /// Per sensor, in column order.
+    pub sensors: Vec<SensorTruth>,
+}
+
+impl Truth {
+    /// The parameters of the clean signal.
+    pub fn params(&self) -> Params {
+        Params::new(self.alpha, self.gamma)
+    }
+
+    /// The truth as pretty JSON (a trailing newline).
+    pub fn to_json(&self) -> String {
+        let mut s = serde_json::to_string_pretty(self).expect("a Truth always serialises");
+        s.push('\n');
+        s
+    }
+
+    /// Parses a truth file's text; `path` is only used in messages.
+    pub fn from_json(text: &str, path: &Path) -> Result<Truth, SynthError> {
+        serde_json::from_str(text).map_err(|e| SynthError::BadTruth {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })
+    }
+
+    /// Reads a truth file.
+    pub fn load(path: &Path) -> Result<Truth, SynthError> {
+        let text = std::fs::read_to_string(path).map_err(|source| SynthError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_json(&text, path)
+    }
+
+    /// The truth file of a manifest: `NAME.truth.json` beside `NAME.toml`.
+    pub fn path_for_manifest(manifest: &Path) -> PathBuf {
+        let stem = manifest
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        manifest.with_file_name(format!("{stem}{TRUTH_SUFFIX}"))
+    }
+}
