@@ -5,7 +5,8 @@
 
 use super::error::{LoadError, LoadErrorKind};
 use super::experiment::Experiment;
-use super::manifest::{self, Manifest};
+use super::manifest::Manifest;
+use super::table::line_col;
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 
@@ -33,12 +34,12 @@ pub fn parse_manifest(bytes: &[u8], path: &Path) -> Result<Manifest, LoadError> 
     let text = std::str::from_utf8(bytes).map_err(|e| {
         let at = e.valid_up_to();
         let valid = std::str::from_utf8(bytes.get(..at).unwrap_or(&[])).unwrap_or("");
-        let (line, col) = manifest::line_col(valid, at);
+        let (line, col) = line_col(valid, at);
         let byte = bytes.get(at).copied().unwrap_or(0);
         LoadError::new(path, LoadErrorKind::InvalidUtf8 { byte }).at(Some(line), Some(col))
     })?;
     if let Some(at) = text.find('\0') {
-        let (line, col) = manifest::line_col(text, at);
+        let (line, col) = line_col(text, at);
         return Err(LoadError::new(path, LoadErrorKind::Binary).at(Some(line), Some(col)));
     }
     Manifest::from_toml_str(text, path)

@@ -16,10 +16,13 @@
 //! poisson = 0.30
 //! reference_radius_mm = 2.38   # optional, default 2.38
 //! ```
-//! Unknown keys are errors. Integers are accepted where a number is expected.
+//! Unknown keys are errors. Integers are accepted where a number is expected. Each table is
+//! read through a [`Table`](super::table) (key checks, typed values, positions in messages): a
+//! new table is its list of keys (like [`MATERIAL_KEYS`]) and a function like `material_table`.
 
-use super::error::{quote, LoadError, LoadErrorKind};
+use super::error::{LoadError, LoadErrorKind};
 use super::suggest::did_you_mean;
+use super::table::{line_col, Document, Table};
 use crate::material::{Material, MaterialError, PAPER_RADIUS_MM, PRESET_NAMES};
 use std::path::{Path, PathBuf};
 
@@ -84,7 +87,10 @@ pub struct Manifest {
 impl Manifest {
     /// Parses and validates manifest text; `path` is only used in messages.
     pub fn from_toml_str(text: &str, path: &Path) -> Result<Manifest, LoadError> {
-        Parser { text, path }.parse()
+        Parser {
+            doc: Document { text, path },
+        }
+        .parse()
     }
 
     /// The manifest as TOML text, keys in the documented order; floats are written so that
@@ -137,97 +143,19 @@ impl Manifest {
     }
 }
 
-/// Name of a TOML value's type, for messages.
-fn type_name(v: &toml::Value) -> &'static str {
-    match v {
-        toml::Value::String(_) => "a string",
-        toml::Value::Integer(_) => "an integer",
-        toml::Value::Float(_) => "a float",
-        toml::Value::Boolean(_) => "a boolean",
-        toml::Value::Datetime(_) => "a datetime",
-        toml::Value::Array(_) => "an array",
-        toml::Value::Table(_) => "a table",
-    }
-}
-
-/// A value shown in a message (one line, at most 40 characters).
-fn show(v: &toml::Value) -> String {
-    match v {
-        toml::Value::Table(_) => "{...}".to_string(),
-        toml::Value::String(s) => quote(s),
-        other => {
-            let text = other.to_string().replace('\n', " ");
-            if text.chars().count() > 40 {
-                format!("{}…", text.chars().take(40).collect::<String>())
-            } else {
-                text
-            }
-        }
-    }
-}
-
-/// 1-based (line, column) of byte offset `offset` in `text` (column in characters).
-pub(crate) fn line_col(text: &str, offset: usize) -> (usize, usize) {
-    let offset = offset.min(text.len());
-    let mut line = 1;
-    let mut line_start = 0;
-    for (i, b) in text.bytes().enumerate().take(offset) {
-        if b == b'\n' {
-            line += 1;
-            line_start = i + 1;
-        }
-    }
-    let col = text
-        .get(line_start..offset)
-        .map(|s| s.chars().count())
-        .unwrap_or(0);
-    (line, col + 1)
-}
-
+/// Reads a manifest: the top-level table, then the `[material]` table when one is given.
 struct Parser<'a> {
-    text: &'a str,
-    path: &'a Path,
+    doc: Document<'a>,
 }
 
 impl Parser<'_> {
-    /// Best-effort position of `key` in the text: the first line `key = ...` in the given
-    /// section (`None` = top level), or `section.key = ...` at the top level, or the section's
-    /// header for `key == section`. `None` when not found (e.g. unusual quoting).
-    fn locate(&self, section: Option<&str>, key: &str) -> Option<(usize, usize)> {
-        let mut current: Option<String> = None;
-        let dotted = section.map(|s| format!("{s}.{key}"));
-        for (i, raw) in self.text.lines().enumerate() {
-            let trimmed = raw.trim_start();
-            let indent = raw.chars().count() - trimmed.chars().count();
-            if let Some(rest) = trimmed.strip_prefix('[') {
-                let name = rest.split(']').next().unwrap_or("").trim().to_string();
-                if section.is_none() && name == key {
-                    return Some((i + 1, indent + 1));
-                }
-                current = Some(name);
-                continue;
-            }
-            let lhs = match trimmed.split_once('=') {
-                Some((lhs, _)) => lhs.trim(),
-                None => continue,
-            };
-            let lhs = lhs.trim_matches('"').trim_matches('\'');
-            let here = current.as_deref() == section && lhs == key;
-            let dotted_here = current.is_none() && dotted.as_deref() == Some(lhs);
-            if here || dotted_here {
-                return Some((i + 1, indent + 1));
-            }
-        }
-        None
-    }
-
     /// Whether the text assigns `material = ...` at the top level and also opens a
     /// `[material]` table or sets a dotted `material.<key>` (used to explain a TOML error).
     fn has_material_string_and_table(&self) -> bool {
         let mut assigned = false;
         let mut table = false;
         let mut top = true;
-        for raw in self.text.lines() {
+        for raw in self.doc.text.lines() {
             let t = raw.trim();
             if let Some(rest) = t.strip_prefix('[') {
                 let name = rest.trim_start_matches('[').split(']').next().unwrap_or("");
@@ -250,272 +178,80 @@ impl Parser<'_> {
         assigned && table
     }
 
-    fn error(&self, section: Option<&str>, key: &str, kind: LoadErrorKind) -> LoadError {
-        let (line, col) = self.locate(section, key).unzip();
-        LoadError::new(self.path, kind).at(line, col)
-    }
-
-    fn qualified(section: Option<&str>, key: &str) -> String {
-        match section {
-            Some(s) => format!("{s}.{key}"),
-            None => key.to_string(),
-        }
-    }
-
-    fn wrong_type(
-        &self,
-        section: Option<&str>,
-        key: &str,
-        v: &toml::Value,
-        expected: &'static str,
-    ) -> LoadError {
-        self.error(
-            section,
-            key,
-            LoadErrorKind::WrongType {
-                key: Self::qualified(section, key),
-                value: show(v),
-                expected,
-                found: type_name(v),
-            },
-        )
-    }
-
-    fn check_keys(
-        &self,
-        table: &toml::Table,
-        section: Option<&str>,
-        allowed: &'static [&'static str],
-    ) -> Result<(), LoadError> {
-        for key in table.keys() {
-            if allowed.contains(&key.as_str()) {
-                continue;
-            }
-            let suggestion = did_you_mean(key, allowed).map(str::to_string);
-            let material_key = section.is_none() && MATERIAL_KEYS.contains(&key.as_str());
-            return Err(self.error(
-                section,
-                key,
-                LoadErrorKind::UnknownKey {
-                    key: key.clone(),
-                    section: section.map(str::to_string),
-                    suggestion,
-                    expected: allowed,
-                    material_key,
-                },
-            ));
-        }
-        Ok(())
-    }
-
-    fn number(
-        &self,
-        table: &toml::Table,
-        section: Option<&str>,
-        key: &str,
-        expected: &'static str,
-    ) -> Result<Option<f64>, LoadError> {
-        match table.get(key) {
-            None => Ok(None),
-            Some(toml::Value::Float(x)) => Ok(Some(*x)),
-            Some(toml::Value::Integer(i)) => Ok(Some(*i as f64)),
-            Some(v) => Err(self.wrong_type(section, key, v, expected)),
-        }
-    }
-
-    fn required_number(
-        &self,
-        table: &toml::Table,
-        section: Option<&str>,
-        key: &str,
-        expected: &'static str,
-    ) -> Result<f64, LoadError> {
-        self.number(table, section, key, expected)?.ok_or_else(|| {
-            let e = LoadError::new(
-                self.path,
-                LoadErrorKind::MissingKey {
-                    key: Self::qualified(section, key),
-                    expected,
-                },
-            );
-            // Point at the [material] header for a key missing from it.
-            match section.and_then(|s| self.locate(None, s)) {
-                Some((line, col)) => e.at(Some(line), Some(col)),
-                None => e,
-            }
-        })
-    }
-
-    fn string<'t>(
-        &self,
-        table: &'t toml::Table,
-        section: Option<&str>,
-        key: &str,
-        expected: &'static str,
-    ) -> Result<Option<&'t str>, LoadError> {
-        match table.get(key) {
-            None => Ok(None),
-            Some(toml::Value::String(s)) => {
-                if s.trim().is_empty() {
-                    Err(self.error(
-                        section,
-                        key,
-                        LoadErrorKind::InvalidValue {
-                            key: Self::qualified(section, key),
-                            value: quote(s),
-                            expected,
-                        },
-                    ))
-                } else {
-                    Ok(Some(s.as_str()))
-                }
-            }
-            Some(v) => Err(self.wrong_type(section, key, v, expected)),
-        }
-    }
-
-    fn not_physical(
-        &self,
-        section: Option<&str>,
-        key: &str,
-        value: String,
-        expected: &'static str,
-    ) -> LoadError {
-        self.error(
-            section,
-            key,
-            LoadErrorKind::NotPhysical {
-                key: Self::qualified(section, key),
-                value,
-                expected,
-            },
-        )
-    }
-
-    fn parse(&self) -> Result<Manifest, LoadError> {
-        let table: toml::Table = self.text.parse().map_err(|e: toml::de::Error| {
-            let (line, column) = e.span().map(|s| line_col(self.text, s.start)).unzip();
-            // toml quotes the offending line: keep each line of its message short.
-            let message = e
-                .to_string()
-                .trim_end()
-                .lines()
-                .map(|l| match l.char_indices().nth(120) {
-                    Some((cut, _)) => format!("{}…", &l[..cut]),
-                    None => l.to_string(),
-                })
-                .collect::<Vec<_>>()
-                .join("\n");
-            let both = (e.message().contains("duplicate key") || e.message().contains("extend"))
-                && e.message().contains("`material`")
-                && self.has_material_string_and_table();
-            let kind = if both {
-                LoadErrorKind::MaterialBoth
-            } else {
+    /// The TOML error of text that does not parse, explained for the common case of both
+    /// `material = "..."` and a `[material]` table.
+    fn toml_error(&self, e: &toml::de::Error) -> LoadError {
+        let (line, column) = e.span().map(|s| line_col(self.doc.text, s.start)).unzip();
+        // toml quotes the offending line: keep each line of its message short.
+        let message = e
+            .to_string()
+            .trim_end()
+            .lines()
+            .map(|l| match l.char_indices().nth(120) {
+                Some((cut, _)) => format!("{}…", &l[..cut]),
+                None => l.to_string(),
+            })
+            .collect::<Vec<_>>()
+            .join("\n");
+        let both = (e.message().contains("duplicate key") || e.message().contains("extend"))
+            && e.message().contains("`material`")
+            && self.has_material_string_and_table();
+        if both {
+            LoadError::new(self.doc.path, LoadErrorKind::MaterialBoth).at(line, column)
+        } else {
+            LoadError::new(
+                self.doc.path,
                 LoadErrorKind::Toml {
                     line,
                     column,
                     message,
-                }
-            };
-            let e = LoadError::new(self.path, kind);
-            if both {
-                e.at(line, column)
-            } else {
-                e
-            }
-        })?;
-        self.check_keys(&table, None, TOP_KEYS)?;
+                },
+            )
+        }
+    }
 
-        let name = self
-            .string(&table, None, "name", "a non-empty name string")?
+    fn parse(&self) -> Result<Manifest, LoadError> {
+        let table: toml::Table = self.doc.text.parse().map_err(|e| self.toml_error(&e))?;
+        let top = Table::top(self.doc, &table);
+        top.check_keys(TOP_KEYS, MATERIAL_KEYS)?;
+        let name = top
+            .string("name", "a non-empty name string")?
             .map(str::to_string);
-
-        let material = match table.get("material") {
-            None => {
-                return Err(LoadError::new(self.path, LoadErrorKind::MaterialMissing));
-            }
-            Some(toml::Value::String(p)) => {
-                if Material::preset(p).is_err() {
-                    return Err(self.error(
-                        None,
-                        "material",
-                        LoadErrorKind::UnknownPreset {
-                            name: p.clone(),
-                            suggestion: did_you_mean(p, &PRESET_NAMES).map(str::to_string),
-                            valid: &PRESET_NAMES,
-                        },
-                    ));
-                }
-                MaterialSpec::Preset(p.clone())
-            }
-            Some(toml::Value::Table(t)) => MaterialSpec::Custom(self.material_table(t)?),
-            Some(v) => {
-                return Err(self.wrong_type(
-                    None,
-                    "material",
-                    v,
-                    "a preset name string (steel, ptfe, brass) or a [material] table",
-                ))
-            }
-        };
+        let material = material(&top)?;
 
         const BEADS_EXPECTED: &str = "an integer number of beads in 1..=1000000";
-        let beads = match table.get("beads") {
+        let beads = match top.get("beads") {
             None => {
-                return Err(LoadError::new(
-                    self.path,
-                    LoadErrorKind::MissingKey {
-                        key: "beads".into(),
-                        expected:
-                            "N, the number of chain beads without the striker (an integer >= 1)",
-                    },
+                return Err(top.missing(
+                    "beads",
+                    "N, the number of chain beads without the striker (an integer >= 1)",
                 ))
             }
             Some(toml::Value::Integer(n)) => match usize::try_from(*n) {
                 Ok(n) if (1..=MAX_BEADS).contains(&n) => n,
-                _ => return Err(self.not_physical(None, "beads", n.to_string(), BEADS_EXPECTED)),
+                _ => return Err(top.not_physical("beads", n.to_string(), BEADS_EXPECTED)),
             },
-            Some(v) => return Err(self.wrong_type(None, "beads", v, BEADS_EXPECTED)),
+            Some(v) => return Err(top.wrong_type("beads", v, BEADS_EXPECTED)),
         };
 
-        let radius_mm = self.number(&table, None, "radius_mm", "a number (mm)")?;
+        let radius_mm = top.number("radius_mm", "a number (mm)")?;
         if let Some(r) = radius_mm {
             if !(r.is_finite() && r > 0.0) {
-                return Err(self.not_physical(
-                    None,
-                    "radius_mm",
-                    r.to_string(),
-                    "a finite radius > 0 mm",
-                ));
+                return Err(top.not_physical("radius_mm", r.to_string(), "a finite radius > 0 mm"));
             }
         }
-
-        let wall = match table.get("wall") {
-            None => None,
-            Some(toml::Value::Boolean(b)) => Some(*b),
-            Some(v) => return Err(self.wrong_type(None, "wall", v, "true or false")),
-        };
-
-        let v = self.required_number(
-            &table,
-            None,
-            "impact_velocity_m_s",
-            "the striker's speed, a number (m/s)",
-        )?;
+        let wall = top.boolean("wall", "true or false")?;
+        let v =
+            top.required_number("impact_velocity_m_s", "the striker's speed, a number (m/s)")?;
         if !(v.is_finite() && v > 0.0) {
-            return Err(self.not_physical(
-                None,
+            return Err(top.not_physical(
                 "impact_velocity_m_s",
                 v.to_string(),
                 "a finite speed > 0 m/s",
             ));
         }
-
-        let traces = self
+        let traces = top
             .string(
-                &table,
-                None,
                 "traces",
                 "a path to the traces CSV, relative to the manifest",
             )?
@@ -531,54 +267,71 @@ impl Parser<'_> {
             traces,
         })
     }
+}
 
-    fn material_table(&self, t: &toml::Table) -> Result<Material, LoadError> {
-        let sec = Some("material");
-        self.check_keys(t, sec, MATERIAL_KEYS)?;
-        let name = self
-            .string(t, sec, "name", "a non-empty name string")?
-            .unwrap_or(DEFAULT_CUSTOM_NAME)
-            .to_string();
-        let mass_g = self.required_number(
-            t,
-            sec,
-            "mass_g",
-            "the mass (g) of one bead of radius 2.38 mm, a number",
-        )?;
-        let young_gpa =
-            self.required_number(t, sec, "young_gpa", "Young's modulus (GPa), a number")?;
-        let poisson = self.required_number(
-            t,
-            sec,
-            "poisson",
-            "the Poisson ratio, a number in (-1, 0.5)",
-        )?;
-        let reference_radius_mm = self
-            .number(t, sec, "reference_radius_mm", "a number (mm)")?
-            .unwrap_or(PAPER_RADIUS_MM);
-        let m = Material {
-            name,
-            mass_g,
-            young_gpa,
-            poisson,
-            reference_radius_mm,
-        };
-        match m.validate() {
-            Ok(()) => Ok(m),
-            Err(MaterialError::NotPhysical {
-                field,
-                value,
-                expected,
-                ..
-            }) => Err(self.not_physical(sec, field, value.to_string(), expected)),
-            Err(e @ MaterialError::UnknownPreset { .. }) => Err(LoadError::new(
-                self.path,
-                LoadErrorKind::InvalidValue {
-                    key: "material".into(),
-                    value: e.to_string(),
-                    expected: "a physical material",
-                },
-            )),
+/// The top level's `material`: a preset name, or a `[material]` table.
+fn material(top: &Table) -> Result<MaterialSpec, LoadError> {
+    match top.get("material") {
+        None => Err(top.whole(LoadErrorKind::MaterialMissing)),
+        Some(toml::Value::String(p)) => {
+            if Material::preset(p).is_err() {
+                return Err(top.error(
+                    "material",
+                    LoadErrorKind::UnknownPreset {
+                        name: p.clone(),
+                        suggestion: did_you_mean(p, &PRESET_NAMES).map(str::to_string),
+                        valid: &PRESET_NAMES,
+                    },
+                ));
+            }
+            Ok(MaterialSpec::Preset(p.clone()))
         }
+        Some(toml::Value::Table(t)) => Ok(MaterialSpec::Custom(material_table(
+            &top.nested("material", t),
+        )?)),
+        Some(v) => Err(top.wrong_type(
+            "material",
+            v,
+            "a preset name string (steel, ptfe, brass) or a [material] table",
+        )),
+    }
+}
+
+/// The `[material]` table.
+fn material_table(t: &Table) -> Result<Material, LoadError> {
+    t.check_keys(MATERIAL_KEYS, &[])?;
+    let name = t
+        .string("name", "a non-empty name string")?
+        .unwrap_or(DEFAULT_CUSTOM_NAME)
+        .to_string();
+    let mass_g = t.required_number(
+        "mass_g",
+        "the mass (g) of one bead of radius 2.38 mm, a number",
+    )?;
+    let young_gpa = t.required_number("young_gpa", "Young's modulus (GPa), a number")?;
+    let poisson = t.required_number("poisson", "the Poisson ratio, a number in (-1, 0.5)")?;
+    let reference_radius_mm = t
+        .number("reference_radius_mm", "a number (mm)")?
+        .unwrap_or(PAPER_RADIUS_MM);
+    let m = Material {
+        name,
+        mass_g,
+        young_gpa,
+        poisson,
+        reference_radius_mm,
+    };
+    match m.validate() {
+        Ok(()) => Ok(m),
+        Err(MaterialError::NotPhysical {
+            field,
+            value,
+            expected,
+            ..
+        }) => Err(t.not_physical(field, value.to_string(), expected)),
+        Err(e @ MaterialError::UnknownPreset { .. }) => Err(t.whole(LoadErrorKind::InvalidValue {
+            key: "material".into(),
+            value: e.to_string(),
+            expected: "a physical material",
+        })),
     }
 }

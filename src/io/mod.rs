@@ -16,7 +16,8 @@
 //! - [`experiment`]: an experiment (chain + recordings) and its conversion to and from a manifest;
 //! - [`load`]: reading files and folders of manifests;
 //! - [`manifest`], [`traces`]: the two file formats;
-//! - [`error`], [`suggest`]: what the loader reports;
+//! - [`error`], `suggest`: what the loader reports; `table`: reading a TOML table with those
+//!   errors (what a new manifest table is built on);
 //! - [`synth`]: synthetic experiments.
 
 pub mod chain;
@@ -26,6 +27,7 @@ pub mod load;
 pub mod manifest;
 mod suggest;
 pub mod synth;
+mod table;
 pub mod traces;
 
 pub use chain::ChainSpec;
