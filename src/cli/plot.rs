@@ -72,7 +72,7 @@ pub fn run(a: Args) -> Result<(), Failure> {
         _ => {
             let fit = fit_experiment(&exp, &a.recording.fit_settings()?)
                 .map_err(|e| failure(format!("{}: fit failed: {e}", a.manifest.display())))?;
-            // Plot the recording as the fit read it: baselines removed, time moved by t0.
+            // Plot the recording as the fit read it: baselines removed, time moved by the fitted trigger offset.
             let cov = fit.uncertainty.as_ref().map(|u| u.covariance);
             (fit.params(), cov, corrected(&exp, &fit))
         }

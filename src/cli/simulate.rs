@@ -1,7 +1,7 @@
 //! `granfit simulate`: the simulator on a manifest's scene, written as a traces-layout CSV.
 
-use super::{failure, input_error, same_file, Failure};
-use granfit::io::{load_manifest, simulation_csv};
+use super::{failure, input_error, Failure};
+use granfit::io::{load_manifest, same_file, simulation_csv};
 use granfit::simulate::{Request, SimSettings, Simulator};
 use granfit::Params;
 use std::io::Write;
@@ -55,8 +55,7 @@ pub fn run(a: Args) -> Result<(), Failure> {
     params.validate().map_err(|e| input_error(e.to_string()))?;
     let exp = load_manifest(manifest).map_err(|e| input_error(e.to_string()))?;
     if let Some(out) = out {
-        let inputs = [Some(exp.manifest_path.clone()), exp.traces_path.clone()];
-        if inputs.iter().flatten().any(|p| same_file(p, out)) {
+        if exp.files().into_iter().any(|p| same_file(p, out)) {
             return Err(input_error(format!(
                 "--out {} is one of the inputs; granfit never overwrites its inputs",
                 out.display()

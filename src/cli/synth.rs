@@ -1,10 +1,10 @@
 //! `granfit synth`: synthetic experiments (manifest + traces CSV + truth file) for one scene,
 //! or the paper's whole programme with `--paper`. The model is in [`granfit::synth`].
 
-use super::{failure, input_error, same_file, Failure};
+use super::{failure, input_error, Failure};
 use granfit::io::synth::{
-    paper_programme, synthesize, write, OutputPaths, SynthError, SynthSettings, SynthSpec,
-    PAPER_BEADS, PAPER_SENSORS,
+    check_outputs, paper_programme, synthesize, write, OutputConflict, SynthError, SynthSettings,
+    SynthSpec, PAPER_BEADS, PAPER_SENSORS,
 };
 use granfit::io::{load_manifest, ChainSpec};
 use granfit::material::{Material, PAPER_RADIUS_MM};
@@ -236,25 +236,17 @@ pub fn run(a: Args) -> Result<(), Failure> {
     };
 
     // Check every output before writing any.
-    for (spec, _, _) in &jobs {
-        let paths = OutputPaths::new(&a.out_dir, &spec.name);
-        for p in paths.all() {
-            if inputs.iter().any(|i| same_file(i, p)) {
-                return Err(input_error(format!(
-                    "{} is an input (--scene); granfit never overwrites its inputs",
-                    p.display()
-                )));
-            }
-        }
-        if !a.force {
-            if let Some(p) = paths.existing() {
-                return Err(input_error(format!(
-                    "{} exists; refusing to overwrite it (use --force)",
-                    p.display()
-                )));
-            }
-        }
-    }
+    let names = jobs.iter().map(|(spec, _, _)| spec.name.as_str());
+    check_outputs(&a.out_dir, names, &inputs, a.force).map_err(|c| match c {
+        OutputConflict::Input(p) => input_error(format!(
+            "{} is an input (--scene); granfit never overwrites its inputs",
+            p.display()
+        )),
+        OutputConflict::Exists(p) => input_error(format!(
+            "{} exists; refusing to overwrite it (use --force)",
+            p.display()
+        )),
+    })?;
 
     for (spec, params, s) in &jobs {
         let context = format!("{}: ", spec.name);

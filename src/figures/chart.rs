@@ -165,7 +165,7 @@ impl Figure {
         for s in &self.series {
             let c = color(s.color);
             let pts = s.points.clone();
-            let mut anno = match &s.style {
+            let anno = match &s.style {
                 Style::Line => chart.draw_series(LineSeries::new(pts, c.stroke_width(2))),
                 Style::Dashed => {
                     chart.draw_series(DashedLineSeries::new(pts, 8, 5, c.stroke_width(2)))
@@ -187,7 +187,7 @@ impl Figure {
                 }
             }
             .map_err(|e| e.to_string())?;
-            label(&mut anno, &s.label, c);
+            label(anno, &s.label, c);
         }
         if self.series.iter().any(|s| !s.label.is_empty()) {
             let position = match self.legend {

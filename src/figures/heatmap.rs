@@ -101,7 +101,7 @@ impl Heatmap {
         for s in &self.curves {
             let c = color(s.color);
             let pts = s.points.clone();
-            let mut anno = match s.style {
+            let anno = match s.style {
                 Style::Points => {
                     chart.draw_series(pts.into_iter().map(|p| Cross::new(p, 9, c.stroke_width(3))))
                 }
@@ -111,7 +111,7 @@ impl Heatmap {
                 _ => chart.draw_series(LineSeries::new(pts, c.stroke_width(3))),
             }
             .map_err(|e| e.to_string())?;
-            label(&mut anno, &s.label, c);
+            label(anno, &s.label, c);
         }
         if self.curves.iter().any(|s| !s.label.is_empty()) {
             draw_legend(&mut chart, SeriesLabelPosition::UpperRight)?;

@@ -20,7 +20,7 @@ pub mod render;
 pub use chart::{Figure, Legend, Series, Style};
 pub use heatmap::Heatmap;
 pub use paper::{
-    default_models, default_sensors, noise_sigma, peak_profile, pulse_velocities, recorded_pulses,
+    default_models, default_sensors, noise_std, peak_profile, pulse_velocities, recorded_pulses,
     residuals, save_all, std_points, traces_vs_models, validation_figures, velocity_vs_force,
     FigureError, VelocityPoints,
 };

@@ -71,7 +71,7 @@ pub fn recorded_pulses(
 // definition: here the pooled sample standard deviation before 3 rise times ahead of the peak).
 /// Noise σ (N) of a recording: the standard deviation of the samples before the first pulse
 /// rises (the first half of the samples up to its half-rise point), pooled over sensors.
-pub fn noise_sigma(exp: &Experiment, pulses: &[(usize, Pulse)]) -> Result<f64, FigureError> {
+pub fn noise_std(exp: &Experiment, pulses: &[(usize, Pulse)]) -> Result<f64, FigureError> {
     let tr = traces(exp)?;
     let (mut s, mut s2, mut n) = (0.0, 0.0, 0usize);
     for (bead, p) in pulses {
@@ -158,7 +158,7 @@ pub fn peak_profile(
 ) -> Result<Figure, FigureError> {
     let rule = PeakRule::default();
     let pulses = recorded_pulses(exp, &rule)?;
-    let sigma = noise_sigma(exp, &pulses)?;
+    let noise = noise_std(exp, &pulses)?;
     let mut sim = simulator(exp)?;
     let fit = model_peaks(exp, &mut sim, best)?;
     let mut series = Vec::new();
@@ -182,7 +182,7 @@ pub fn peak_profile(
     ));
     let bars = pulses
         .iter()
-        .map(|(_, p)| sigma * p.peak.weights.iter().map(|w| w * w).sum::<f64>().sqrt())
+        .map(|(_, p)| noise * p.peak.weights.iter().map(|w| w * w).sum::<f64>().sqrt())
         .collect();
     let pts = pulses
         .iter()
@@ -371,8 +371,8 @@ pub fn residuals(exp: &Experiment, best: Params) -> Result<Figure, FigureError> 
             source,
         })?;
     let pulses = recorded_pulses(exp, &PeakRule::default())?;
-    let sigma = noise_sigma(exp, &pulses)?;
-    let step = if sigma > 0.0 { 8.0 * sigma } else { 1.0 };
+    let noise = noise_std(exp, &pulses)?;
+    let step = if noise > 0.0 { 8.0 * noise } else { 1.0 };
     let series = tr
         .iter()
         .enumerate()

@@ -60,6 +60,13 @@ impl Experiment {
         self.chain.scene()
     }
 
+    /// The files it was loaded from: the manifest and, if it names one, the traces file.
+    pub fn files(&self) -> Vec<&Path> {
+        std::iter::once(self.manifest_path.as_path())
+            .chain(self.traces_path.as_deref())
+            .collect()
+    }
+
     /// The sensor beads of the traces, in file order (empty without traces).
     pub fn sensors(&self) -> &[usize] {
         self.traces.as_ref().map_or(&[], |t| t.beads.as_slice())

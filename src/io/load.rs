@@ -108,3 +108,12 @@ pub fn load_paths(paths: &[PathBuf]) -> Vec<(PathBuf, Result<Experiment, LoadErr
         })
         .collect()
 }
+
+/// Whether two paths name the same file (so that no input is ever overwritten): the same
+/// canonical path, or, when either cannot be resolved (it does not exist yet), the same path.
+pub fn same_file(a: &Path, b: &Path) -> bool {
+    match (a.canonicalize(), b.canonicalize()) {
+        (Ok(x), Ok(y)) => x == y,
+        _ => a == b,
+    }
+}

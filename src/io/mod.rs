@@ -33,7 +33,7 @@ pub mod traces;
 pub use chain::ChainSpec;
 pub use error::{LoadError, LoadErrorDetails, LoadErrorKind, TracesError};
 pub use experiment::Experiment;
-pub use load::{discover, load_manifest, load_paths, parse_manifest};
+pub use load::{discover, load_manifest, load_paths, parse_manifest, same_file};
 pub use manifest::{Manifest, MaterialSpec, MAX_BEADS};
 pub use suggest::{did_you_mean, levenshtein};
 pub use traces::{load_traces, simulation_csv, Traces};

@@ -119,8 +119,8 @@ impl Traces {
     /// The CSV text of valid traces (one `\n`-terminated line per row).
     fn render(&self) -> String {
         let mut w = csv_writer();
-        let header = std::iter::once(TIME_HEADER.to_string())
-            .chain(self.beads.iter().map(|b| bead_column(b)));
+        let header =
+            std::iter::once(TIME_HEADER.to_string()).chain(self.beads.iter().map(bead_column));
         write_row(&mut w, header);
         for (i, t) in self.time_us.iter().enumerate() {
             let forces = self

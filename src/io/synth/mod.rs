@@ -55,7 +55,7 @@ pub use seed::{seed_from_name, stream_seed, STREAM_CALIBRATION, STREAM_NOISE};
 pub use spec::{SynthError, SynthSettings, SynthSpec};
 pub use truth::{SensorTruth, Truth};
 
-use crate::io::{Experiment, Traces};
+use crate::io::{same_file, Experiment, Traces};
 use crate::material::Material;
 use crate::model::Params;
 use crate::simulate::{Request, SimError, SimSettings, Simulation, Simulator};
@@ -318,6 +318,41 @@ impl OutputPaths {
     pub fn existing(&self) -> Option<&Path> {
         self.all().into_iter().find(|p| p.exists())
     }
+}
+
+/// Why a set of synthetic experiments cannot be written into a folder (found before any is).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum OutputConflict {
+    /// An output would overwrite this input.
+    Input(PathBuf),
+    /// This output exists (and overwriting was not asked for).
+    Exists(PathBuf),
+}
+
+/// Checks that experiments `names` can all be written into `dir` (see [`OutputPaths`]): no
+/// output is one of `inputs` (even with `force`), and, unless `force`, none exists yet.
+pub fn check_outputs<'n>(
+    dir: &Path,
+    names: impl IntoIterator<Item = &'n str>,
+    inputs: &[PathBuf],
+    force: bool,
+) -> Result<(), OutputConflict> {
+    for name in names {
+        let paths = OutputPaths::new(dir, name);
+        if let Some(p) = paths
+            .all()
+            .into_iter()
+            .find(|p| inputs.iter().any(|i| same_file(i, p)))
+        {
+            return Err(OutputConflict::Input(p.to_path_buf()));
+        }
+        if !force {
+            if let Some(p) = paths.existing() {
+                return Err(OutputConflict::Exists(p.to_path_buf()));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Writes a synthetic experiment into `dir` (created if missing): manifest, traces and truth
