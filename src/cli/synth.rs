@@ -214,10 +214,7 @@ pub fn run(a: Args) -> Result<(), Failure> {
         paper_programme(a.seed)
             .into_iter()
             .map(|p| {
-                let s = SynthSettings {
-                    seed: p.seed,
-                    ..settings
-                };
+                let s = p.settings(&settings);
                 (p.spec, p.params, s)
             })
             .collect()

@@ -17,8 +17,9 @@
 //! reference_radius_mm = 2.38   # optional, default 2.38
 //! ```
 //! Unknown keys are errors. Integers are accepted where a number is expected. Each table is
-//! read through a [`Table`](super::table) (key checks, typed values, positions in messages): a
-//! new table is its list of keys (like [`MATERIAL_KEYS`]) and a function like `material_table`.
+//! read through one `Table` reader (`io/table.rs`: key checks, typed values, positions in
+//! messages): a new table is its list of keys (like [`MATERIAL_KEYS`]) and a function like
+//! `material_table`.
 
 use super::error::{LoadError, LoadErrorKind};
 use super::suggest::did_you_mean;

@@ -5,14 +5,15 @@
 //! recordings at sensor beads (see [`traces`]) — and turns them into an [`Experiment`]
 //! ([`load`]). It owns their validation: every problem is a [`LoadError`] ([`error`]) whose
 //! message starts with the file (and, for CSV, the line, the column and its name) and says what
-//! was expected; unknown keys get a "did you mean" ([`suggest`]). Nothing here panics on any
-//! input. It also writes both files ([`Experiment::save`], [`Manifest::to_toml_string`],
-//! [`Traces::write_csv`]) so that a write → load round trip is exact, and makes synthetic
-//! experiments ([`synth`]: the recording model of the model document, `docs/model.md`).
+//! was expected; unknown keys get a "did you mean". Nothing here panics on any input. It also
+//! writes both files ([`Experiment::save`], [`Manifest::to_toml_string`], [`Traces::write_csv`])
+//! so that a write → load round trip is exact, and makes synthetic experiments ([`synth`]: the
+//! recording model of the model document, `docs/model.md`).
 //!
 //! Units are the files' units: time in µs, force in N, speed in m/s, radius in mm.
 //!
-//! - [`chain`]: the chain a manifest describes, and the one constructor of its [`Scene`](crate::scene::Scene);
+//! - [`chain`]: the chain a manifest describes, and the one constructor of its
+//!   [`Scene`](crate::scene::Scene);
 //! - [`experiment`]: an experiment (chain + recordings) and its conversion to and from a manifest;
 //! - [`load`]: reading files and folders of manifests;
 //! - [`manifest`], [`traces`]: the two file formats;

@@ -2,7 +2,7 @@
 //!
 //! [`synthesize`] simulates the clean sensor forces of a [`SynthSpec`] at [`Params`], then
 //! degrades them the way a recording chain would, and returns the [`Experiment`] (manifest +
-//! traces, loadable by [`crate::io::load_manifest`] once [`write`]n) together with the
+//! traces, loadable by [`crate::io::load_manifest`] once [`write()`]n) together with the
 //! [`Truth`]: every parameter and every random draw that made it.
 //!
 //! # The recording model
@@ -40,7 +40,7 @@
 //!   per-experiment seed from a base seed and a name (the paper programme's seeds). StdRng is
 //!   reproducible for a given version of `rand` (0.8 here).
 //!
-//! # Files ([`write`])
+//! # Files ([`write()`])
 //!
 //! In the output folder, for an experiment named `NAME`: `NAME.toml` (the manifest),
 //! `NAME.csv` (the traces) and `NAME.truth.json` (the [`Truth`], JSON). The truth file is JSON,
@@ -150,7 +150,7 @@ fn quantize(x: f64, res: f64) -> f64 {
 
 /// Simulates `spec` at `params` and degrades the signal per `settings` (module documentation).
 /// The experiment's `manifest_path` is `NAME.toml` and its `traces_path` `NAME.csv`, both
-/// relative: [`write`] places them in a folder.
+/// relative: [`write()`] places them in a folder.
 pub fn synthesize(
     spec: &SynthSpec,
     params: Params,
@@ -291,7 +291,7 @@ fn record_sensor(
     (recorded, truth)
 }
 
-/// Where [`write`] puts experiment `name` in `dir`.
+/// Where [`write()`] puts experiment `name` in `dir`.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct OutputPaths {
     pub manifest: PathBuf,
@@ -396,6 +396,16 @@ pub struct PaperExperiment {
     pub params: Params,
     /// [`seed_from_name`] of the base seed and the name.
     pub seed: u64,
+}
+
+impl PaperExperiment {
+    /// `base` with this experiment's seed.
+    pub fn settings(&self, base: &SynthSettings) -> SynthSettings {
+        SynthSettings {
+            seed: self.seed,
+            ..*base
+        }
+    }
 }
 
 /// The paper's programme: for steel, PTFE and brass (in that order) ten experiments at
