@@ -1,0 +1,338 @@
+//! The manifest: the TOML file that describes one experiment.
+//!
+//! ```toml
+//! name = "steel-01"            # optional; defaults to the file stem
+//! material = "steel"           # a preset (steel | ptfe | brass), or a [material] table instead
+//! beads = 70                   # N, the chain without the striker
+//! radius_mm = 2.38             # optional, default 2.38
+//! wall = true                  # optional, default true
+//! impact_velocity_m_s = 1.77   # striker speed (the striker is bead 0, of the chain's material)
+//! traces = "steel-01.csv"      # optional; relative to the manifest's folder
+//!
+//! [material]                   # only when no preset is named
+//! name = "mysteel"             # optional, default "custom"
+//! mass_g = 0.45                # mass of one bead of radius 2.38 mm (or reference_radius_mm)
+//! young_gpa = 193
+//! poisson = 0.30
+//! reference_radius_mm = 2.38   # optional, default 2.38
+//! ```
+//! Unknown keys are errors. Integers are accepted where a number is expected. Each table is
+//! read through one `Table` reader (`io/table.rs`: key checks, typed values, positions in
+//! messages): a new table is its list of keys (like [`MATERIAL_KEYS`]) and a function like
+//! `material_table`.
+
+use super::error::{LoadError, LoadErrorKind};
+use super::suggest::did_you_mean;
+use super::table::{line_col, Document, Table};
+use crate::material::{Material, MaterialError, PAPER_RADIUS_MM, PRESET_NAMES};
+use std::path::{Path, PathBuf};
+
+/// The largest chain a manifest may describe (a guard against absurd allocations).
+pub const MAX_BEADS: usize = 1_000_000;
+
+/// Keys allowed at the top level of a manifest.
+pub const TOP_KEYS: &[&str] = &[
+    "name",
+    "material",
+    "beads",
+    "radius_mm",
+    "wall",
+    "impact_velocity_m_s",
+    "traces",
+];
+
+/// Keys allowed in the `[material]` table.
+pub const MATERIAL_KEYS: &[&str] = &[
+    "name",
+    "mass_g",
+    "young_gpa",
+    "poisson",
+    "reference_radius_mm",
+];
+
+/// Name of a `[material]` table without a `name`.
+pub const DEFAULT_CUSTOM_NAME: &str = "custom";
+
+/// How a manifest gives the material.
+#[derive(Debug, Clone, PartialEq)]
+pub enum MaterialSpec {
+    /// `material = "steel"`: a preset of [`PRESET_NAMES`] (as written, case kept).
+    Preset(String),
+    /// A `[material]` table.
+    Custom(Material),
+}
+
+impl MaterialSpec {
+    /// The material this spec stands for.
+    pub fn material(&self) -> Result<Material, MaterialError> {
+        match self {
+            MaterialSpec::Preset(name) => Material::preset(name),
+            MaterialSpec::Custom(m) => Ok(m.clone()),
+        }
+    }
+}
+
+/// A manifest's content, as written in the file (before defaults and path resolution).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Manifest {
+    pub name: Option<String>,
+    pub material: MaterialSpec,
+    pub beads: usize,
+    pub radius_mm: Option<f64>,
+    pub wall: Option<bool>,
+    pub impact_velocity_m_s: f64,
+    /// As written: relative to the manifest's folder (or absolute).
+    pub traces: Option<PathBuf>,
+}
+
+impl Manifest {
+    /// Parses and validates manifest text; `path` is only used in messages.
+    pub fn from_toml_str(text: &str, path: &Path) -> Result<Manifest, LoadError> {
+        Parser {
+            doc: Document { text, path },
+        }
+        .parse()
+    }
+
+    /// The manifest as TOML text, keys in the documented order; floats are written so that
+    /// they parse back to the same `f64`. (What the loader rejects — an empty name, a
+    /// non-physical value — is written as is, and rejected on loading.)
+    pub fn to_toml_string(&self) -> String {
+        let s = |v: &str| toml::Value::String(v.to_string()).to_string();
+        let f = |v: f64| toml::Value::Float(v).to_string();
+        let mut out = String::new();
+        if let Some(name) = &self.name {
+            out.push_str(&format!("name = {}\n", s(name)));
+        }
+        if let MaterialSpec::Preset(p) = &self.material {
+            out.push_str(&format!("material = {}\n", s(p)));
+        }
+        out.push_str(&format!("beads = {}\n", self.beads));
+        if let Some(r) = self.radius_mm {
+            out.push_str(&format!("radius_mm = {}\n", f(r)));
+        }
+        if let Some(w) = self.wall {
+            out.push_str(&format!("wall = {w}\n"));
+        }
+        out.push_str(&format!(
+            "impact_velocity_m_s = {}\n",
+            f(self.impact_velocity_m_s)
+        ));
+        if let Some(t) = &self.traces {
+            out.push_str(&format!("traces = {}\n", s(&t.to_string_lossy())));
+        }
+        if let MaterialSpec::Custom(m) = &self.material {
+            out.push_str("\n[material]\n");
+            out.push_str(&format!("name = {}\n", s(&m.name)));
+            out.push_str(&format!("mass_g = {}\n", f(m.mass_g)));
+            out.push_str(&format!("young_gpa = {}\n", f(m.young_gpa)));
+            out.push_str(&format!("poisson = {}\n", f(m.poisson)));
+            if m.reference_radius_mm != PAPER_RADIUS_MM {
+                out.push_str(&format!(
+                    "reference_radius_mm = {}\n",
+                    f(m.reference_radius_mm)
+                ));
+            }
+        }
+        out
+    }
+
+    /// Writes [`Manifest::to_toml_string`] to `path`.
+    pub fn write(&self, path: &Path) -> Result<(), LoadError> {
+        std::fs::write(path, self.to_toml_string())
+            .map_err(|e| LoadError::new(path, LoadErrorKind::Write(e)))
+    }
+}
+
+/// Reads a manifest: the top-level table, then the `[material]` table when one is given.
+struct Parser<'a> {
+    doc: Document<'a>,
+}
+
+impl Parser<'_> {
+    /// Whether the text assigns `material = ...` at the top level and also opens a
+    /// `[material]` table or sets a dotted `material.<key>` (used to explain a TOML error).
+    fn has_material_string_and_table(&self) -> bool {
+        let mut assigned = false;
+        let mut table = false;
+        let mut top = true;
+        for raw in self.doc.text.lines() {
+            let t = raw.trim();
+            if let Some(rest) = t.strip_prefix('[') {
+                let name = rest.trim_start_matches('[').split(']').next().unwrap_or("");
+                let name = name.trim();
+                table |= name == "material" || name.starts_with("material.");
+                top = false;
+                continue;
+            }
+            let Some((lhs, _)) = t.split_once('=') else {
+                continue;
+            };
+            let lhs = lhs.trim();
+            if top && lhs == "material" {
+                assigned = true;
+            }
+            if top && lhs.starts_with("material.") {
+                table = true;
+            }
+        }
+        assigned && table
+    }
+
+    /// The TOML error of text that does not parse, explained for the common case of both
+    /// `material = "..."` and a `[material]` table.
+    fn toml_error(&self, e: &toml::de::Error) -> LoadError {
+        let (line, column) = e.span().map(|s| line_col(self.doc.text, s.start)).unzip();
+        // toml quotes the offending line: keep each line of its message short.
+        let message = e
+            .to_string()
+            .trim_end()
+            .lines()
+            .map(|l| match l.char_indices().nth(120) {
+                Some((cut, _)) => format!("{}…", &l[..cut]),
+                None => l.to_string(),
+            })
+            .collect::<Vec<_>>()
+            .join("\n");
+        let both = (e.message().contains("duplicate key") || e.message().contains("extend"))
+            && e.message().contains("`material`")
+            && self.has_material_string_and_table();
+        if both {
+            LoadError::new(self.doc.path, LoadErrorKind::MaterialBoth).at(line, column)
+        } else {
+            LoadError::new(
+                self.doc.path,
+                LoadErrorKind::Toml {
+                    line,
+                    column,
+                    message,
+                },
+            )
+        }
+    }
+
+    fn parse(&self) -> Result<Manifest, LoadError> {
+        let table: toml::Table = self.doc.text.parse().map_err(|e| self.toml_error(&e))?;
+        let top = Table::top(self.doc, &table);
+        top.check_keys(TOP_KEYS, MATERIAL_KEYS)?;
+        let name = top
+            .string("name", "a non-empty name string")?
+            .map(str::to_string);
+        let material = material(&top)?;
+
+        const BEADS_EXPECTED: &str = "an integer number of beads in 1..=1000000";
+        let beads = match top.get("beads") {
+            None => {
+                return Err(top.missing(
+                    "beads",
+                    "N, the number of chain beads without the striker (an integer >= 1)",
+                ))
+            }
+            Some(toml::Value::Integer(n)) => match usize::try_from(*n) {
+                Ok(n) if (1..=MAX_BEADS).contains(&n) => n,
+                _ => return Err(top.not_physical("beads", n.to_string(), BEADS_EXPECTED)),
+            },
+            Some(v) => return Err(top.wrong_type("beads", v, BEADS_EXPECTED)),
+        };
+
+        let radius_mm = top.number("radius_mm", "a number (mm)")?;
+        if let Some(r) = radius_mm {
+            if !(r.is_finite() && r > 0.0) {
+                return Err(top.not_physical("radius_mm", r.to_string(), "a finite radius > 0 mm"));
+            }
+        }
+        let wall = top.boolean("wall", "true or false")?;
+        let v =
+            top.required_number("impact_velocity_m_s", "the striker's speed, a number (m/s)")?;
+        if !(v.is_finite() && v > 0.0) {
+            return Err(top.not_physical(
+                "impact_velocity_m_s",
+                v.to_string(),
+                "a finite speed > 0 m/s",
+            ));
+        }
+        let traces = top
+            .string(
+                "traces",
+                "a path to the traces CSV, relative to the manifest",
+            )?
+            .map(PathBuf::from);
+
+        Ok(Manifest {
+            name,
+            material,
+            beads,
+            radius_mm,
+            wall,
+            impact_velocity_m_s: v,
+            traces,
+        })
+    }
+}
+
+/// The top level's `material`: a preset name, or a `[material]` table.
+fn material(top: &Table) -> Result<MaterialSpec, LoadError> {
+    match top.get("material") {
+        None => Err(top.whole(LoadErrorKind::MaterialMissing)),
+        Some(toml::Value::String(p)) => {
+            if Material::preset(p).is_err() {
+                return Err(top.error(
+                    "material",
+                    LoadErrorKind::UnknownPreset {
+                        name: p.clone(),
+                        suggestion: did_you_mean(p, &PRESET_NAMES).map(str::to_string),
+                        valid: &PRESET_NAMES,
+                    },
+                ));
+            }
+            Ok(MaterialSpec::Preset(p.clone()))
+        }
+        Some(toml::Value::Table(t)) => Ok(MaterialSpec::Custom(material_table(
+            &top.nested("material", t),
+        )?)),
+        Some(v) => Err(top.wrong_type(
+            "material",
+            v,
+            "a preset name string (steel, ptfe, brass) or a [material] table",
+        )),
+    }
+}
+
+/// The `[material]` table.
+fn material_table(t: &Table) -> Result<Material, LoadError> {
+    t.check_keys(MATERIAL_KEYS, &[])?;
+    let name = t
+        .string("name", "a non-empty name string")?
+        .unwrap_or(DEFAULT_CUSTOM_NAME)
+        .to_string();
+    let mass_g = t.required_number(
+        "mass_g",
+        "the mass (g) of one bead of radius 2.38 mm, a number",
+    )?;
+    let young_gpa = t.required_number("young_gpa", "Young's modulus (GPa), a number")?;
+    let poisson = t.required_number("poisson", "the Poisson ratio, a number in (-1, 0.5)")?;
+    let reference_radius_mm = t
+        .number("reference_radius_mm", "a number (mm)")?
+        .unwrap_or(PAPER_RADIUS_MM);
+    let m = Material {
+        name,
+        mass_g,
+        young_gpa,
+        poisson,
+        reference_radius_mm,
+    };
+    match m.validate() {
+        Ok(()) => Ok(m),
+        Err(MaterialError::NotPhysical {
+            field,
+            value,
+            expected,
+            ..
+        }) => Err(t.not_physical(field, value.to_string(), expected)),
+        Err(e @ MaterialError::UnknownPreset { .. }) => Err(t.whole(LoadErrorKind::InvalidValue {
+            key: "material".into(),
+            value: e.to_string(),
+            expected: "a physical material",
+        })),
+    }
+}
