@@ -64,7 +64,8 @@ fn bench(c: &mut Criterion) {
         b.iter(|| {
             let r = run_batch(std::slice::from_ref(&dir), &settings, &opts, &|_| {});
             assert_eq!(r.entries.len(), 30);
-            r.rows()
+            assert_eq!(r.rows().len(), 3);
+            r
         })
     });
     g.finish();

@@ -6,19 +6,26 @@
 //! [`simulate`]; experiment files in [`experiment`]. Units: g, mm, ms internally (forces in N,
 //! speeds in m/s); files carry time in µs.
 
+pub mod estimate;
 pub mod experiment;
 pub mod figures;
-pub mod fit;
 pub mod integrator;
 pub mod material;
 pub mod model;
-pub mod objective;
 pub mod plot;
-pub mod scan;
 pub mod scene;
 pub mod sensors;
+pub mod signal;
 pub mod simulate;
 pub mod synth;
+
+// Old paths of the estimation side (issue 8), kept until the branches are merged.
+#[doc(hidden)]
+pub use estimate as fit;
+#[doc(hidden)]
+pub use estimate::objective;
+#[doc(hidden)]
+pub use estimate::scan;
 
 pub use model::Params;
 pub use scene::Scene;

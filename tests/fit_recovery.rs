@@ -33,10 +33,8 @@ fn check_recovery(what: &str, got: Params, truth: Params) {
 #[test]
 fn bundled_data_is_recovered_for_every_experiment() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/paper");
-    if !dir.is_dir() {
-        eprintln!("data/paper not present: skipped");
-        return;
-    }
+    // The bundled data are tracked in git: their absence is a failure, not a skip.
+    assert!(dir.is_dir(), "{} is missing", dir.display());
     let opts = BatchOptions {
         paper: true,
         pooled: true,
@@ -87,24 +85,24 @@ fn bundled_data_is_recovered_for_every_experiment() {
         assert_eq!(row.summary.n, 10);
         assert_close("Table I alpha", row.summary.alpha_mean, a, 0.01);
         assert_close("Table I gamma", row.summary.gamma_mean, g, 0.01 * g.abs());
-        let p = row.pooled.as_ref().unwrap();
+        let p = row.pooled.as_ref().unwrap().report;
         check_recovery(
             &format!("pooled {}", row.material),
-            Params::new(p.alpha, p.gamma),
+            p.params(),
             Params::new(a, g),
         );
         // The pooled standard errors are honest: the truth within 4 of them.
         assert!(
-            (p.alpha - a).abs() < 4.0 * p.alpha_std.unwrap(),
+            (p.alpha.value - a).abs() < 4.0 * p.alpha.std.unwrap(),
             "pooled alpha {} ± {:?}",
-            p.alpha,
-            p.alpha_std
+            p.alpha.value,
+            p.alpha.std
         );
         assert!(
-            (p.gamma - g).abs() < 4.0 * p.gamma_std.unwrap(),
+            (p.gamma.value - g).abs() < 4.0 * p.gamma.std.unwrap(),
             "pooled gamma {} ± {:?}",
-            p.gamma,
-            p.gamma_std
+            p.gamma.value,
+            p.gamma.std
         );
     }
 }
@@ -249,9 +247,7 @@ fn paper_protocol_and_pooled_fit() {
 #[test]
 fn library_reads_a_bundled_manifest() {
     let m: PathBuf = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/paper/steel-01.toml");
-    if !m.exists() {
-        return;
-    }
+    assert!(m.exists(), "{} is missing", m.display());
     let e = granfit::experiment::load_manifest(&m).unwrap();
     let r = fit_experiment(&e, &FitSettings::default()).unwrap();
     assert_eq!(r.name, "steel-01");

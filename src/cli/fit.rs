@@ -10,11 +10,13 @@
 //! reported; 1 when some fit failed (and no input was bad).
 
 use super::{input_error, Failure};
-use granfit::fit::batch::{run_batch, BatchOptions, BatchResult, EntryError};
-use granfit::fit::report::pm;
-use granfit::fit::uncertainty::CovarianceMethod;
-use granfit::fit::{Bounds, FitSettings, SolverKind};
-use granfit::objective::{BaselineRule, ObjectiveSettings, Weights, WindowRule};
+use granfit::estimate::batch::{fit_loaded, BatchOptions, BatchResult, EntryError, Protocol};
+use granfit::estimate::objective::{ObjectiveSettings, Weights, WindowRule};
+use granfit::estimate::report::{pm, table_text};
+use granfit::estimate::uncertainty::{CovarianceMethod, UncertaintySettings};
+use granfit::estimate::{BoundSide, Bounds, FitSettings, FitStatus, SolverKind};
+use granfit::experiment::{load_paths, Experiment, LoadError};
+use granfit::signal::baseline::BaselineRule;
 use granfit::Params;
 use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
@@ -29,8 +31,8 @@ pub struct FitOptions {
     #[arg(long, value_delimiter = ',')]
     pub sensors: Option<Vec<usize>>,
     /// Optimiser: gn (bounded Gauss-Newton with a line search) or lbfgs.
-    #[arg(long, default_value = "gn")]
-    pub solver: String,
+    #[arg(long, value_enum, ignore_case = true, default_value = "gn")]
+    pub solver: SolverKind,
     /// Start α (with --gamma0; default: the deterministic start scan).
     #[arg(long, allow_hyphen_values = true, requires = "gamma0")]
     pub alpha0: Option<f64>,
@@ -58,13 +60,13 @@ pub struct FitOptions {
     pub max_iterations: Option<u64>,
     /// Residual covariance for the standard errors: hac (AR(1)-prewhitened Newey-West,
     /// Andrews' bandwidth) or white (independent samples).
-    #[arg(long, default_value = "hac")]
-    pub covariance: String,
+    #[arg(long, value_enum, ignore_case = true, default_value = "hac")]
+    pub covariance: CovarianceMethod,
     /// Baseline correction per sensor: pre-pulse (subtract the mean of the samples before the
     /// window, t_peak - 3 rise times; at least 20 of them, else the baseline is taken as 0 and
     /// the report says so) or none.
-    #[arg(long, default_value = "pre-pulse")]
-    pub baseline: String,
+    #[arg(long, value_enum, ignore_case = true, default_value = "pre-pulse")]
+    pub baseline: BaselineRule,
     /// Also fit a trigger offset t0 per experiment (µs; the model is compared at t_file + t0).
     /// Real recordings should use it: their t = 0 is rarely exactly the striker's first contact,
     /// and 0.5 µs off biases α by many standard errors. Off by default (synthetic data have a
@@ -80,7 +82,6 @@ impl FitOptions {
     /// The fit settings these options describe (defaults for anything not given).
     pub fn settings(&self) -> Result<FitSettings, Failure> {
         let d = FitSettings::default();
-        let solver: SolverKind = self.solver.parse().map_err(input_error)?;
         let bounds = match &self.bounds {
             None => d.bounds,
             Some(v) if v.len() == 4 => Bounds {
@@ -107,16 +108,6 @@ impl FitOptions {
                 )))
             }
         };
-        let covariance = match self.covariance.to_ascii_lowercase().as_str() {
-            "hac" => CovarianceMethod::Hac,
-            "white" => CovarianceMethod::White,
-            other => {
-                return Err(input_error(format!(
-                    "--covariance {other} (expected hac or white)"
-                )))
-            }
-        };
-        let baseline: BaselineRule = self.baseline.parse().map_err(input_error)?;
         let trigger_bounds_us = match self.trigger_bound_us {
             None => d.trigger_bounds_us,
             Some(b) if b.is_finite() && b > 0.0 => (-b, b),
@@ -128,7 +119,7 @@ impl FitOptions {
         };
         let s = FitSettings {
             sensors: self.sensors.clone(),
-            solver,
+            solver: self.solver,
             start: match (self.alpha0, self.gamma0) {
                 (Some(a), Some(g)) => Some(Params::new(a, g)),
                 _ => None,
@@ -140,7 +131,7 @@ impl FitOptions {
                     ..d.objective.window
                 },
                 weights,
-                baseline,
+                baseline: self.baseline,
                 ..d.objective
             },
             rtol: self.rtol.unwrap_or(d.rtol),
@@ -148,8 +139,8 @@ impl FitOptions {
                 .final_rtol
                 .unwrap_or(d.final_rtol.min(self.rtol.unwrap_or(d.rtol))),
             max_iterations: self.max_iterations.unwrap_or(d.max_iterations),
-            uncertainty: granfit::fit::uncertainty::UncertaintySettings {
-                method: covariance,
+            uncertainty: UncertaintySettings {
+                method: self.covariance,
                 ..d.uncertainty
             },
             fit_trigger: self.fit_trigger,
@@ -160,12 +151,22 @@ impl FitOptions {
         Ok(s)
     }
 
-    /// Runs the batch with a progress bar on stderr when it is a terminal.
+    /// Loads the manifests and fits them (see [`FitOptions::fit_loaded`]).
     pub fn run(&self, opts: &BatchOptions) -> Result<BatchResult, Failure> {
         let settings = self.settings()?;
+        Ok(self.fit_loaded(load_paths(&self.paths), &settings, opts))
+    }
+
+    /// Fits the loaded manifests with a progress bar on stderr when it is a terminal.
+    pub fn fit_loaded(
+        &self,
+        loaded: Vec<(PathBuf, Result<Experiment, LoadError>)>,
+        settings: &FitSettings,
+        opts: &BatchOptions,
+    ) -> BatchResult {
         let show = std::io::stderr().is_terminal();
         let bar = show.then(|| {
-            let b = indicatif::ProgressBar::new(0);
+            let b = indicatif::ProgressBar::new(loaded.len() as u64);
             b.set_style(
                 indicatif::ProgressStyle::with_template(
                     "{spinner} fitting [{bar:30}] {pos}/{len} {msg}",
@@ -175,27 +176,17 @@ impl FitOptions {
             );
             b
         });
-        if let Some(b) = &bar {
-            let n: usize = self
-                .paths
-                .iter()
-                .map(|p| {
-                    granfit::experiment::discover(std::slice::from_ref(p)).map_or(1, |v| v.len())
-                })
-                .sum();
-            b.set_length(n as u64);
-        }
         let progress = |name: &str| {
             if let Some(b) = &bar {
                 b.set_message(name.to_string());
                 b.inc(1);
             }
         };
-        let result = run_batch(&self.paths, &settings, opts, &progress);
+        let result = fit_loaded(loaded, settings, opts, &progress);
         if let Some(b) = bar {
             b.finish_and_clear();
         }
-        Ok(result)
+        result
     }
 }
 
@@ -250,23 +241,15 @@ pub struct Args {
     /// joint: all sensors in one fit per experiment; paper (alias both): also the paper's
     /// protocol beside it (one fit per sensor at four sensors spread along the chain,
     /// averaged; each started from the joint fit, which is always done).
-    #[arg(long, default_value = "joint")]
-    pub protocol: String,
+    #[arg(long, value_enum, ignore_case = true, default_value = "joint")]
+    pub protocol: Protocol,
     /// Also fit one (α, γ) shared by all experiments of each material.
     #[arg(long)]
     pub pooled: bool,
 }
 
 pub fn run(a: Args) -> Result<(), Failure> {
-    let paper = match a.protocol.to_ascii_lowercase().as_str() {
-        "joint" => false,
-        "paper" | "both" => true,
-        other => {
-            return Err(input_error(format!(
-                "--protocol {other} (expected joint, paper or both)"
-            )))
-        }
-    };
+    let paper = a.protocol == Protocol::Paper;
     let opts = BatchOptions {
         paper,
         pooled: a.pooled,
@@ -302,9 +285,9 @@ pub fn text_report(result: &BatchResult, paper: bool) -> String {
         " {:>8} {:>10} {:>4} {:>5} {:>7}\n",
         "D", "status", "it", "sims", "ms"
     ));
-    let flag = |b: Option<granfit::fit::BoundSide>| match b {
-        Some(granfit::fit::BoundSide::Lower) => "↓",
-        Some(granfit::fit::BoundSide::Upper) => "↑",
+    let flag = |b: Option<BoundSide>| match b {
+        Some(BoundSide::Lower) => "↓",
+        Some(BoundSide::Upper) => "↑",
         None => "",
     };
     let mut notes = Vec::new();
@@ -334,9 +317,9 @@ pub fn text_report(result: &BatchResult, paper: bool) -> String {
             " {:>8.5} {:>10} {:>4} {:>5} {:>7.1}\n",
             r.metrics.first().map_or(f64::NAN, |m| m.d),
             match r.status {
-                granfit::fit::FitStatus::Converged => "converged",
-                granfit::fit::FitStatus::MaxIterations => "max-iter",
-                granfit::fit::FitStatus::Stalled => "stalled",
+                FitStatus::Converged => "converged",
+                FitStatus::MaxIterations => "max-iter",
+                FitStatus::Stalled => "stalled",
             },
             r.iterations,
             r.simulations,
@@ -347,8 +330,8 @@ pub fn text_report(result: &BatchResult, paper: bool) -> String {
                 "{:<14} {:<6} {:>17} {:>19}   (paper protocol: sensors {:?})\n",
                 "",
                 "",
-                pm(p.alpha, Some(p.alpha_sd), 4),
-                pm(p.gamma, Some(p.gamma_sd), 4),
+                pm(p.alpha, Some(p.alpha_std), 4),
+                pm(p.gamma, Some(p.gamma_std), 4),
                 p.sensors
             ));
         }
@@ -366,6 +349,6 @@ pub fn text_report(result: &BatchResult, paper: bool) -> String {
         s.push_str(&format!("note: {n}\n"));
     }
     s.push('\n');
-    s.push_str(&granfit::fit::report::table_text(&result.rows()));
+    s.push_str(&table_text(&result.rows()));
     s
 }

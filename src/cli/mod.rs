@@ -1,4 +1,5 @@
-//! Subcommands of the `granfit` binary, and the failure type they share.
+//! Subcommands of the `granfit` binary, and the failure type they share. The subcommands parse
+//! arguments, call the library and print; nothing else.
 
 pub mod fit;
 pub mod plot;
@@ -6,6 +7,10 @@ pub mod scan;
 pub mod simulate;
 pub mod synth;
 pub mod table;
+
+use granfit::estimate::{FitReport, FitSettings};
+use granfit::experiment::Experiment;
+use granfit::signal::baseline::BaselineRule;
 
 /// A failure with its exit code: 2 for bad input, 1 for anything else.
 pub struct Failure {
@@ -43,45 +48,21 @@ pub fn same_file(a: &std::path::Path, b: &std::path::Path) -> bool {
 pub struct RecordingOptions {
     /// Baseline correction: `pre-pulse` (default; each sensor's mean before its window) or
     /// `none`.
-    #[arg(long, default_value = "pre-pulse")]
-    pub baseline: String,
+    #[arg(long, value_enum, ignore_case = true, default_value = "pre-pulse")]
+    pub baseline: BaselineRule,
     /// Fit a trigger-time offset t0 beside (α, γ) (default off; real recordings should use it).
     #[arg(long)]
     pub fit_trigger: bool,
 }
 
 impl RecordingOptions {
-    /// Fit settings with these options.
-    pub fn fit_settings(&self) -> Result<granfit::fit::FitSettings, Failure> {
-        let mut s = granfit::fit::FitSettings::default();
-        s.objective.baseline = self.baseline.parse().map_err(input_error)?;
-        s.fit_trigger = self.fit_trigger;
-        Ok(s)
+    /// Fit settings with these options ([`FitSettings::for_recording`]).
+    pub fn fit_settings(&self) -> Result<FitSettings, Failure> {
+        Ok(FitSettings::for_recording(self.baseline, self.fit_trigger))
     }
 }
 
-/// The recording as the fit read it: each sensor's estimated baseline subtracted and the time
-/// axis moved by the fitted trigger offset (model time = file time + t0), so that plots and
-/// scans compare it with the model directly.
-pub fn corrected(
-    exp: &granfit::experiment::Experiment,
-    report: &granfit::fit::FitReport,
-) -> granfit::experiment::Experiment {
-    let mut e = exp.clone();
-    if let Some(tr) = e.traces.as_mut() {
-        let t0 = report.trigger_values_us().first().copied().unwrap_or(0.0);
-        for t in tr.time_us.iter_mut() {
-            *t += t0;
-        }
-        if let Some(bases) = report.baselines.first() {
-            for b in bases {
-                if let Some(j) = tr.beads.iter().position(|&x| x == b.bead) {
-                    for f in tr.forces[j].iter_mut() {
-                        *f -= b.value_n;
-                    }
-                }
-            }
-        }
-    }
-    e
+/// The recording as the fit read it ([`FitReport::corrected`]).
+pub fn corrected(exp: &Experiment, report: &FitReport) -> Experiment {
+    report.corrected(exp)
 }

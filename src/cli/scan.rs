@@ -1,14 +1,17 @@
 //! `granfit scan`: the paper's D/Δ maps, their valleys and intersection, beside the fit.
 
-use super::{corrected, failure, input_error, same_file, Failure, RecordingOptions};
+use super::{failure, input_error, same_file, Failure, RecordingOptions};
+use granfit::estimate::fit_experiment;
+use granfit::estimate::scan::{scan_experiment, Axis, ScanSettings};
+use granfit::estimate::scan_maps::{heatmap, write_grid_csv, write_valleys_csv};
 use granfit::experiment::load_manifest;
-use granfit::fit::fit_experiment;
-use granfit::plot::{Heatmap, Series, Style};
-use granfit::scan::{scan_experiment, Axis, ExperimentScan, ScanSettings};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use std::fmt::Write as _;
-use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::io::{BufWriter, IsTerminal};
+use std::path::{Path, PathBuf};
+
+/// A CSV writer of the scan's files.
+type CsvWriter =
+    fn(&granfit::estimate::scan::ExperimentScan, BufWriter<std::fs::File>) -> csv::Result<()>;
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -53,10 +56,11 @@ pub fn run(a: Args) -> Result<(), Failure> {
         .map_err(|e| failure(format!("{}: fit failed: {e}", a.manifest.display())))?;
     // The maps compare the model with the recording as the fit read it (baselines removed,
     // time moved by the fitted trigger offset).
-    let exp = corrected(&exp, &fit);
+    let exp = fit.corrected(&exp);
     let (fa, fg) = (fit.alpha.value, fit.gamma.value);
-    let alpha = alpha.unwrap_or(Axis::new((fa - 0.5).max(0.05), fa + 0.5, 41));
-    let gamma = gamma.unwrap_or(Axis::new(1.4 * fg, 0.6 * fg, 41));
+    let (alpha_around, gamma_around) = Axis::around(fit.params());
+    let alpha = alpha.unwrap_or(alpha_around);
+    let gamma = gamma.unwrap_or(gamma_around);
     let settings = ScanSettings {
         sensors: a.sensor.map(|b| vec![b]),
         rtol: a.rtol,
@@ -77,16 +81,17 @@ pub fn run(a: Args) -> Result<(), Failure> {
     } else {
         bar.set_draw_target(ProgressDrawTarget::hidden());
     }
-    let t0 = std::time::Instant::now();
+    let started = std::time::Instant::now();
     let scan = scan_experiment(&exp, &alpha, &gamma, &settings, &|| bar.inc(1))
         .map_err(|e| input_error(e.to_string()))?;
     bar.finish_and_clear();
-    let seconds = t0.elapsed().as_secs_f64();
+    let seconds = started.elapsed().as_secs_f64();
     let inputs: Vec<PathBuf> = [Some(exp.manifest_path.clone()), exp.traces_path.clone()]
         .into_iter()
         .flatten()
         .collect();
-    let write = |name: &str, text: String| -> Result<PathBuf, Failure> {
+    // An output file in `out`, never one of the inputs.
+    let output = |name: &str| -> Result<PathBuf, Failure> {
         let p = out.join(name);
         if inputs.iter().any(|i| same_file(i, &p)) {
             return Err(input_error(format!(
@@ -94,12 +99,19 @@ pub fn run(a: Args) -> Result<(), Failure> {
                 p.display()
             )));
         }
-        std::fs::write(&p, text)
-            .map_err(|e| failure(format!("cannot write {}: {e}", p.display())))?;
         Ok(p)
     };
-    write("grid.csv", grid_csv(&scan))?;
-    write("valleys.csv", valleys_csv(&scan))?;
+    let cannot = |p: &Path, e: &dyn std::fmt::Display| {
+        failure(format!("cannot write {}: {e}", p.display()))
+    };
+    for (name, writer) in [
+        ("grid.csv", write_grid_csv as CsvWriter),
+        ("valleys.csv", write_valleys_csv),
+    ] {
+        let p = output(name)?;
+        let file = std::fs::File::create(&p).map_err(|e| cannot(&p, &e))?;
+        writer(&scan, BufWriter::new(file)).map_err(|e| cannot(&p, &e))?;
+    }
     let summary = serde_json::json!({
         "name": scan.name,
         "paper_estimate": {"alpha": scan.alpha, "gamma": scan.gamma,
@@ -112,7 +124,8 @@ pub fn run(a: Args) -> Result<(), Failure> {
         "grid": {"alpha": alpha, "gamma": gamma, "failed_points": scan.grid.failures},
         "seconds": seconds,
     });
-    write("estimate.json", format!("{summary:#}\n"))?;
+    let p = output("estimate.json")?;
+    std::fs::write(&p, format!("{summary:#}\n")).map_err(|e| cannot(&p, &e))?;
     for (k, name) in scan.grid.names.iter().enumerate() {
         let fig = heatmap(&scan, k, (fa, fg));
         for ext in ["svg", "png"] {
@@ -145,94 +158,4 @@ pub fn run(a: Args) -> Result<(), Failure> {
         sd(fit.gamma.std)
     );
     Ok(())
-}
-
-fn grid_csv(scan: &ExperimentScan) -> String {
-    let g = &scan.grid;
-    let mut s = format!("alpha,gamma,{}\n", g.names.join(","));
-    for (i, gm) in g.gamma.iter().enumerate() {
-        for (j, a) in g.alpha.iter().enumerate() {
-            let _ = write!(s, "{a},{gm}");
-            for m in &g.maps {
-                let _ = write!(s, ",{}", m[i][j]);
-            }
-            s.push('\n');
-        }
-    }
-    s
-}
-
-fn valleys_csv(scan: &ExperimentScan) -> String {
-    let mut s = String::from("map,alpha,gamma_min,value\n");
-    let mut add = |name: &str, v: &[(f64, f64, f64)]| {
-        for (a, g, x) in v {
-            let _ = writeln!(s, "{name},{a},{g},{x}");
-        }
-    };
-    add("D", &scan.valley_d);
-    for e in &scan.sensors {
-        add(&format!("delta_bead_{}", e.bead), &e.valley);
-    }
-    s
-}
-
-/// Map k with the D valley, the sensor's Δ valley, their intersection and the fit marked.
-fn heatmap(scan: &ExperimentScan, k: usize, fit: (f64, f64)) -> Heatmap {
-    let pts = |v: &[(f64, f64, f64)]| v.iter().map(|p| (p.0, p.1)).collect::<Vec<_>>();
-    let mut curves = vec![Series::new(
-        "valley of D",
-        pts(&scan.valley_d),
-        Style::Line,
-        1,
-    )];
-    let sensor = if k > 0 { scan.sensors.get(k - 1) } else { None };
-    if let Some(s) = sensor {
-        curves.push(Series::new(
-            format!("valley of Δ_{}", s.bead),
-            pts(&s.valley),
-            Style::Dashed,
-            7,
-        ));
-        curves.push(Series::new(
-            "intersection",
-            vec![(s.alpha, s.gamma)],
-            Style::Points,
-            3,
-        ));
-    } else {
-        for (i, s) in scan.sensors.iter().enumerate() {
-            let label = if i == 0 {
-                "valleys of Δ_n (each sensor)"
-            } else {
-                ""
-            };
-            curves.push(Series::new(label, pts(&s.valley), Style::Dashed, 7));
-        }
-        curves.push(Series::new(
-            "paper's estimate",
-            vec![(scan.alpha, scan.gamma)],
-            Style::Points,
-            3,
-        ));
-    }
-    curves.push(Series::new(
-        "derivative-based fit",
-        vec![fit],
-        Style::Points,
-        2,
-    ));
-    let title = match sensor {
-        Some(s) => format!("{}: Δ_{} (Eq. 3)", scan.name, s.bead),
-        None => format!("{}: D (Eq. 2)", scan.name),
-    };
-    Heatmap {
-        title,
-        x_label: "dissipation exponent α".into(),
-        y_label: "dissipation prefactor γ (mm/ms² per (mm/ms)^α)".into(),
-        x: scan.grid.alpha.clone(),
-        y: scan.grid.gamma.clone(),
-        z: scan.grid.maps[k].clone(),
-        log_z: true,
-        curves,
-    }
 }

@@ -6,8 +6,8 @@
 
 use super::fit::{report_errors, FitOptions};
 use super::{failure, input_error, same_file, Failure};
-use granfit::fit::batch::BatchOptions;
-use granfit::fit::report::{table_csv, table_text};
+use granfit::estimate::batch::BatchOptions;
+use granfit::estimate::report::{table_text, write_table_csv};
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -27,14 +27,14 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> Result<(), Failure> {
+    let settings = a.fit.settings()?;
+    let loaded = granfit::experiment::load_paths(&a.fit.paths);
     // Refuse to overwrite an input before doing any work.
-    let inputs = granfit::experiment::discover(&a.fit.paths).unwrap_or_default();
-    for m in &inputs {
-        let traces = granfit::experiment::load_manifest(m)
-            .ok()
-            .and_then(|e| e.traces_path);
-        let clash = same_file(m, &a.csv) || traces.as_deref().is_some_and(|t| same_file(t, &a.csv));
-        if clash || a.fit.paths.iter().any(|p| same_file(p, &a.csv)) {
+    let given = a.fit.paths.iter().any(|p| same_file(p, &a.csv));
+    for (manifest, exp) in &loaded {
+        let traces = exp.as_ref().ok().and_then(|e| e.traces_path.as_deref());
+        let clash = same_file(manifest, &a.csv) || traces.is_some_and(|t| same_file(t, &a.csv));
+        if clash || given {
             return Err(input_error(format!(
                 "--csv {} is one of the inputs; granfit never overwrites its inputs",
                 a.csv.display()
@@ -45,14 +45,15 @@ pub fn run(a: Args) -> Result<(), Failure> {
         paper: a.paper,
         pooled: !a.no_pooled,
     };
-    let result = a.fit.run(&opts)?;
+    let result = a.fit.fit_loaded(loaded, &settings, &opts);
     let rows = result.rows();
     let mut out = table_text(&rows);
     out.push_str(&format!("(CSV: {})\n", a.csv.display()));
     std::io::stdout()
         .write_all(out.as_bytes())
         .map_err(|e| failure(format!("cannot write to stdout: {e}")))?;
-    std::fs::write(&a.csv, table_csv(&rows))
-        .map_err(|e| failure(format!("cannot write {}: {e}", a.csv.display())))?;
+    let cannot = |e: &dyn std::fmt::Display| failure(format!("cannot write {}: {e}", a.csv.display()));
+    let file = std::fs::File::create(&a.csv).map_err(|e| cannot(&e))?;
+    write_table_csv(&rows, std::io::BufWriter::new(file)).map_err(|e| cannot(&e))?;
     report_errors(&result)
 }

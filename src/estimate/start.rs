@@ -11,20 +11,21 @@
 //!
 //! With trigger offsets (`fit_trigger`) each scan point is simulated at t₀ = 0 and its cost is
 //! the minimum over t₀ of the linearised objective: per experiment `δ = −cᵀr / cᵀc` (c the
-//! residuals' t₀ column, [`crate::objective::Target::evaluate_with`]; clipped to the trigger
+//! residuals' t₀ column, [`crate::estimate::objective::Target::evaluate_with`]; clipped to the trigger
 //! bounds) — one Gauss–Newton step in t₀ alone, at no extra simulation. The best scan point's δ
 //! is the start of the trigger offsets; with a given start (α, γ), [`trigger_estimate`] does
 //! the same there (one forward simulation per experiment).
 //!
 //! Should the fit from there end on a bound, not converge, or leave residuals far above the
-//! recording's noise floor ([`crate::objective::Target::noise_floor`]), [`fallback_starts`]
+//! recording's noise floor ([`crate::estimate::objective::Target::noise_floor`]), [`fallback_starts`]
 //! gives two more starts along the valley (α = 1.2 and α = 2.5 at the scan's γ) and the next
 //! best scan point; the fit with the lowest objective wins.
 
 use super::problem::FitProblem;
+use super::residuals::Evaluation;
 use super::{Bounds, FitError, FitSettings};
 use crate::model::Params;
-use crate::objective::Evaluation;
+use crate::signal::stats::parabola_vertex;
 
 /// The exponent the scan holds fixed (clipped to the bounds).
 pub const SCAN_ALPHA: f64 = 1.75;
@@ -71,9 +72,9 @@ pub fn trigger_estimate(
     p: Params,
     settings: &FitSettings,
 ) -> Result<Vec<f64>, FitError> {
-    let x = problem.x_of(p, &[]);
+    let x = problem.layout().vector(p, &[]);
     let evals = problem
-        .forward(&x)
+        .forward(&x, settings.rtol)
         .map_err(|e| FitError::Start(e.to_string()))?;
     Ok(profile_trigger(&evals, settings.trigger_bounds_us).1)
 }
@@ -107,9 +108,9 @@ pub fn scan(problem: &FitProblem, settings: &FitSettings) -> Result<StartScan, F
     let evals: Vec<Option<(f64, Vec<f64>)>> = gammas
         .iter()
         .map(|&g| {
-            let x = problem.x_of(Params::new(alpha, g), &[]);
+            let x = problem.layout().vector(Params::new(alpha, g), &[]);
             problem
-                .forward(&x)
+                .forward(&x, settings.rtol)
                 .ok()
                 .map(|ev| profile_trigger(&ev, settings.trigger_bounds_us))
         })
@@ -128,14 +129,8 @@ pub fn scan(problem: &FitProblem, settings: &FitSettings) -> Result<StartScan, F
     if best > 0 && best + 1 < gammas.len() && log_scan {
         if let (Some(c0), Some(c1), Some(c2)) = (costs[best - 1], costs[best], costs[best + 1]) {
             let u = |g: f64| (-g).ln();
-            let (u0, u1, u2) = (u(gammas[best - 1]), u(gammas[best]), u(gammas[best + 1]));
-            // Vertex of the parabola through (u_i, c_i).
-            let d01 = (c1 - c0) / (u1 - u0);
-            let d12 = (c2 - c1) / (u2 - u1);
-            let curv = (d12 - d01) / (u2 - u0);
-            if curv > 0.0 {
-                let uv = 0.5 * (u0 + u1) - d01 / (2.0 * curv);
-                let uv = uv.clamp(u0.min(u2), u0.max(u2));
+            let us = [u(gammas[best - 1]), u(gammas[best]), u(gammas[best + 1])];
+            if let Some((uv, _)) = parabola_vertex(us, [c0, c1, c2]) {
                 gamma = -uv.exp();
             }
         }

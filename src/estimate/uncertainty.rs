@@ -4,7 +4,7 @@
 //! # Method
 //! Linearise the fit around θ̂: a perturbation δy of the recorded samples moves the
 //! Gauss–Newton solution by `δθ = −H⁻¹ Σ_k g_k δy_k`, with `H = JᵀJ` and `g_k = Jᵀ ∂r/∂y_k`
-//! ([`crate::objective::Target::influence`]; it includes the recorded peak's dependence on
+//! ([`super::influence`]; it includes the recorded peak's dependence on
 //! the samples near the top). So
 //!
 //! ```text
@@ -36,10 +36,11 @@
 //!
 //! * **More parameters.** With trigger offsets fitted (`fit_trigger`) θ has a t₀ per
 //!   experiment besides (α, γ) and everything above is the same with `P × P` matrices; the
-//!   reported α and γ standard errors and correlation are the marginal ones from the full
-//!   covariance (t₀'s uncertainty included), `c = M/(M−P)`.
+//!   reported pair (α and γ: the `pair` entries of [`sandwich`]) has the marginal standard
+//!   errors and correlation from the full covariance (t₀'s uncertainty included),
+//!   `c = M/(M−P)`. This module knows nothing of what the parameters are.
 //! * **Baselines.** A sensor whose baseline was estimated (the mean of its pre-pulse samples)
-//!   contributes those samples too ([`crate::objective::Target::influence_with`]).
+//!   contributes those samples too ([`super::influence`]).
 //!
 //! A parameter that ends on a bound keeps its standard error (from the same formula, as if the
 //! bound were not there), and the report flags it as one-sided.
@@ -48,7 +49,9 @@ use nalgebra::DMatrix;
 use serde::Serialize;
 
 /// How the residual covariance is estimated.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
+///
+/// On the command line: `hac` or `white`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default, clap::ValueEnum)]
 #[serde(rename_all = "snake_case")]
 pub enum CovarianceMethod {
     /// Newey–West with Andrews' bandwidth (default).
@@ -67,7 +70,7 @@ pub struct UncertaintySettings {
     pub bandwidth_samples: Option<f64>,
 }
 
-/// The uncertainty of a fit.
+/// The uncertainty of a fit. The 2 × 2 fields are those of the reported pair (α̂, γ̂).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Uncertainty {
     /// Covariance of (α̂, γ̂).
@@ -75,7 +78,7 @@ pub struct Uncertainty {
     /// Standard errors of α̂ and γ̂.
     pub std: [f64; 2],
     pub correlation: f64,
-    /// Standard errors under independent samples (the white-noise sandwich).
+    /// Standard errors of α̂ and γ̂ under independent samples (the white-noise sandwich).
     pub white_std: [f64; 2],
     /// `std / white_std`: how much the residuals' autocorrelation widens the errors.
     pub inflation: [f64; 2],
@@ -86,11 +89,11 @@ pub struct Uncertainty {
     /// Bartlett bandwidth used on the prewhitened residuals (samples).
     pub bandwidth_samples: f64,
     pub method: CovarianceMethod,
-    /// Covariance of all fitted parameters (α, γ, then the trigger offsets in µs, if fitted).
+    /// Covariance of all fitted parameters, in the order of the Jacobian's columns (the fit's
+    /// [`super::parameters::ParameterLayout`]).
     pub full_covariance: Vec<Vec<f64>>,
-    /// Standard errors of the parameters after α and γ (the trigger offsets, µs; empty when
-    /// not fitted).
-    pub extra_std: Vec<f64>,
+    /// Standard errors of all fitted parameters, in the same order.
+    pub full_std: Vec<f64>,
 }
 
 /// One sensor's data residuals `e` and influences `g` (P × n) over its series.
@@ -165,12 +168,13 @@ fn newey_west(s: &[f64], p: usize, b: f64) -> DMatrix<f64> {
     out
 }
 
-/// `H⁻¹ S H⁻¹` for `H = JᵀJ` (see the module docs). `None` when H is singular or the result
-/// is not finite.
+/// `H⁻¹ S H⁻¹` for `H = JᵀJ` (see the module docs), with the 2 × 2 fields for the columns
+/// `pair` (α and γ). `None` when H is singular or the result is not finite.
 pub fn sandwich(
     jacobian: &DMatrix<f64>,
     blocks: &[Block],
     settings: &UncertaintySettings,
+    pair: [usize; 2],
 ) -> Option<Uncertainty> {
     let np = jacobian.ncols();
     let h = jacobian.tr_mul(jacobian);
@@ -234,10 +238,11 @@ pub fn sandwich(
         CovarianceMethod::White => cov_w.clone(),
         CovarianceMethod::Hac => &hinv * s_hac * &hinv * dof,
     };
-    let all_std: Vec<f64> = (0..np).map(|i| cov[(i, i)].sqrt()).collect();
-    let std = [all_std[0], all_std[1]];
-    let white_std = [cov_w[(0, 0)].sqrt(), cov_w[(1, 1)].sqrt()];
-    if !(all_std
+    let full_std: Vec<f64> = (0..np).map(|i| cov[(i, i)].sqrt()).collect();
+    let [a, g] = pair;
+    let std = [full_std[a], full_std[g]];
+    let white_std = [cov_w[(a, a)].sqrt(), cov_w[(g, g)].sqrt()];
+    if !(full_std
         .iter()
         .chain(&white_std)
         .all(|v| v.is_finite() && *v > 0.0))
@@ -245,9 +250,9 @@ pub fn sandwich(
         return None;
     }
     Some(Uncertainty {
-        covariance: [[cov[(0, 0)], cov[(0, 1)]], [cov[(1, 0)], cov[(1, 1)]]],
+        covariance: [[cov[(a, a)], cov[(a, g)]], [cov[(g, a)], cov[(g, g)]]],
         std,
-        correlation: cov[(0, 1)] / (std[0] * std[1]),
+        correlation: cov[(a, g)] / (std[0] * std[1]),
         white_std,
         inflation: [std[0] / white_std[0], std[1] / white_std[1]],
         rho,
@@ -257,6 +262,6 @@ pub fn sandwich(
         full_covariance: (0..np)
             .map(|i| (0..np).map(|j| cov[(i, j)]).collect())
             .collect(),
-        extra_std: all_std[2..].to_vec(),
+        full_std,
     })
 }

@@ -4,12 +4,14 @@
 //! valley of minima, neither alone fixes both parameters, and the estimate for a sensor is the
 //! intersection of the two valleys; the experiment's estimate is the average over four
 //! sensors. This module owns the grid evaluation (parallel, forward-only simulations through a
-//! caller-supplied closure), the valley extraction and the intersection; it knows nothing of
-//! how D and Δ are computed.
+//! caller-supplied closure), the valley extraction and the intersection; D and Δ_n themselves
+//! are [`super::metrics`]'. The maps' figures and CSV files are built by [`super::scan_maps`].
 
 use crate::experiment::Experiment;
 use crate::model::Params;
-use crate::objective::{ObjectiveError, ObjectiveSettings, Target};
+use super::objective::{ObjectiveError, ObjectiveSettings, Target};
+use super::protocol::spread_sensors;
+use crate::signal::stats::parabola_vertex;
 use crate::simulate::{SimError, SimSettings, Simulator};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -75,6 +77,15 @@ impl Axis {
         (0..self.n)
             .map(|i| self.start + (self.end - self.start) * i as f64 / (self.n - 1) as f64)
             .collect()
+    }
+
+    /// The default grids around a fit `p`: α ± 0.5 (α ≥ 0.05) and γ × [1.4, 0.6], 41 points
+    /// each.
+    pub fn around(p: Params) -> (Axis, Axis) {
+        (
+            Axis::new((p.alpha - 0.5).max(0.05), p.alpha + 0.5, 41),
+            Axis::new(1.4 * p.gamma, 0.6 * p.gamma, 41),
+        )
     }
 
     /// Grid spacing.
@@ -149,9 +160,9 @@ where
     })
 }
 
-/// The valley of a map: for each α column, the γ of the smallest value, refined by a parabola
-/// through the minimum and its neighbours (clamped to the grid). Columns with no finite value
-/// are skipped. Returns (α, γ_min(α), value there).
+/// The valley of a map: for each α column, the γ of the smallest value, refined by the vertex
+/// of the parabola through the minimum and its neighbours ([`parabola_vertex`]). Columns with
+/// no finite value are skipped. Returns (α, γ_min(α), value there).
 pub fn valley(alpha: &[f64], gamma: &[f64], map: &[Vec<f64>]) -> Vec<(f64, f64, f64)> {
     let mut out = Vec::new();
     for (j, &a) in alpha.iter().enumerate() {
@@ -162,25 +173,12 @@ pub fn valley(alpha: &[f64], gamma: &[f64], map: &[Vec<f64>]) -> Vec<(f64, f64, 
             .filter(|(_, v)| v.is_finite())
             .min_by(|x, y| x.1.total_cmp(y.1));
         let Some((i, &v)) = best else { continue };
-        let (g, val) =
-            if i > 0 && i + 1 < col.len() && col[i - 1].is_finite() && col[i + 1].is_finite() {
-                let (l, c, r) = (col[i - 1], col[i], col[i + 1]);
-                let den = l - 2.0 * c + r;
-                if den > 0.0 {
-                    let off = (0.5 * (l - r) / den).clamp(-1.0, 1.0);
-                    // Non-uniform spacing is not expected; use the local step.
-                    let step = if off >= 0.0 {
-                        gamma[i + 1] - gamma[i]
-                    } else {
-                        gamma[i] - gamma[i - 1]
-                    };
-                    (gamma[i] + off * step, c - 0.25 * (l - r) * off)
-                } else {
-                    (gamma[i], v)
-                }
-            } else {
-                (gamma[i], v)
-            };
+        let inside = i > 0 && i + 1 < col.len();
+        let refined = inside
+            .then(|| [col[i - 1], col[i], col[i + 1]])
+            .filter(|y| y.iter().all(|v| v.is_finite()))
+            .and_then(|y| parabola_vertex([gamma[i - 1], gamma[i], gamma[i + 1]], y));
+        let (g, val) = refined.unwrap_or((gamma[i], v));
         out.push((a, g, val));
     }
     out
@@ -222,6 +220,9 @@ pub fn intersection(a: &[(f64, f64, f64)], b: &[(f64, f64, f64)]) -> Option<((f6
         .min_by(|x, y| (x.1 - x.2).abs().total_cmp(&(y.1 - y.2).abs()))?;
     Some(((closest.0, 0.5 * (closest.1 + closest.2)), false))
 }
+
+/// Sensors scanned by default, spread along the chain ([`spread_sensors`]; the paper's four).
+pub const SCAN_SENSORS: usize = 4;
 
 /// Settings of an experiment scan; see each field for its default.
 #[derive(Debug, Clone, PartialEq)]
@@ -298,19 +299,6 @@ pub struct ExperimentScan {
     pub gamma_step: f64,
 }
 
-/// The default scan sensors: four recorded sensors spread evenly along the recorded ones.
-pub fn spread_sensors(recorded: &[usize], k: usize) -> Vec<usize> {
-    let n = recorded.len();
-    if n <= k {
-        return recorded.to_vec();
-    }
-    let mut out: Vec<usize> = (0..k)
-        .map(|i| recorded[((i as f64) * (n - 1) as f64 / (k - 1) as f64).round() as usize])
-        .collect();
-    out.dedup();
-    out
-}
-
 /// Maps D and Δ_n of `exp` on the grid (forward-only simulations, in parallel), extracts the
 /// valleys and their intersections, and averages them (the paper's estimate).
 pub fn scan_experiment(
@@ -338,7 +326,7 @@ pub fn scan_experiment(
             }
             s.clone()
         }
-        None => spread_sensors(&recorded, 4),
+        None => spread_sensors(&recorded, SCAN_SENSORS),
     };
     let sim_settings = SimSettings {
         rtol: settings.rtol,

@@ -1,19 +1,31 @@
 //! Many experiments at once: what `granfit fit` and `granfit table` run.
 //!
-//! Manifests are loaded and fitted in parallel (rayon). A file that fails to load or to fit
+//! Manifests are loaded with [`crate::experiment::load_paths`] (files, or folders of `*.toml`)
+//! and fitted in parallel (rayon). A file that fails to load or to fit
 //! is reported in its entry and does not stop the others. Then, per material: mean ± sd of the
 //! joint fits (Table I), optionally the pooled fit (one (α, γ) for all its experiments, started
 //! from the mean of their joint fits) and the paper's per-sensor protocol (each per-sensor fit
 //! started from the experiment's joint fit).
 
 use super::protocol::{fit_paper_protocol, fit_pooled, summarize, PaperProtocol, Summary};
-use super::report::{ErrorJson, ExperimentJson, FitDocument, MaterialRow, PaperJson, PooledJson};
+use super::report::{ErrorJson, ExperimentEntry, FitDocument, MaterialRow, PooledEntry};
 use super::{fit_experiment, FitError, FitReport, FitSettings};
-use crate::experiment::{discover, load_manifest, Experiment, LoadError};
+use crate::experiment::{load_paths, Experiment, LoadError};
 use crate::material::{Material, PRESET_NAMES};
 use crate::model::Params;
 use rayon::prelude::*;
 use std::path::PathBuf;
+
+/// Which protocol `granfit fit` runs (`--protocol`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum Protocol {
+    /// All sensors in one fit per experiment (default).
+    #[default]
+    Joint,
+    /// Also the paper's protocol beside it (alias `both`).
+    #[value(alias = "both")]
+    Paper,
+}
 
 /// What to compute besides the joint fits; see each field for its default.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -93,7 +105,7 @@ impl BatchResult {
     }
 
     /// The Table-I rows.
-    pub fn rows(&self) -> Vec<MaterialRow> {
+    pub fn rows(&self) -> Vec<MaterialRow<'_>> {
         self.materials
             .iter()
             .map(|m| {
@@ -102,7 +114,10 @@ impl BatchResult {
                     .pooled
                     .as_ref()
                     .and_then(|p| p.as_ref().ok())
-                    .map(|p| PooledJson::new(p, m.entries.len()));
+                    .map(|report| PooledEntry {
+                        report,
+                        n: m.entries.len(),
+                    });
                 row.paper = m.paper.clone();
                 row
             })
@@ -110,19 +125,18 @@ impl BatchResult {
     }
 
     /// The `--json` document.
-    pub fn document(&self) -> FitDocument {
+    pub fn document(&self) -> FitDocument<'_> {
         let mut experiments = Vec::new();
         let mut errors = Vec::new();
         for e in &self.entries {
-            let path = e.path.display().to_string();
             match &e.result {
-                Ok(f) => {
-                    let mut j = ExperimentJson::new(&path, &f.report, None);
-                    j.paper = f.paper.as_ref().map(PaperJson::new);
-                    experiments.push(j);
-                }
+                Ok(f) => experiments.push(ExperimentEntry {
+                    path: &e.path,
+                    report: &f.report,
+                    paper: f.paper.as_ref(),
+                }),
                 Err(err) => errors.push(ErrorJson {
-                    path,
+                    path: e.path.display().to_string(),
                     error: err.to_string(),
                 }),
             }
@@ -144,27 +158,6 @@ impl BatchResult {
     }
 }
 
-/// Loads every manifest named by `paths` (files, or folders of `*.toml`), in parallel.
-pub fn load_all(paths: &[PathBuf]) -> Vec<(PathBuf, Result<Experiment, LoadError>)> {
-    let mut files: Vec<(PathBuf, Option<LoadError>)> = Vec::new();
-    for p in paths {
-        match discover(std::slice::from_ref(p)) {
-            Ok(found) => files.extend(found.into_iter().map(|f| (f, None))),
-            Err(e) => files.push((p.clone(), Some(e))),
-        }
-    }
-    files
-        .into_par_iter()
-        .map(|(f, err)| {
-            let r = match err {
-                Some(e) => Err(e),
-                None => load_manifest(&f),
-            };
-            (f, r)
-        })
-        .collect()
-}
-
 fn material_order(m: &Material) -> (usize, String) {
     let i = PRESET_NAMES
         .iter()
@@ -181,7 +174,16 @@ pub fn run_batch(
     opts: &BatchOptions,
     progress: &(dyn Fn(&str) + Sync),
 ) -> BatchResult {
-    let loaded = load_all(paths);
+    fit_loaded(load_paths(paths), settings, opts, progress)
+}
+
+/// [`run_batch`] on manifests already loaded (as [`load_paths`] returns them).
+pub fn fit_loaded(
+    loaded: Vec<(PathBuf, Result<Experiment, LoadError>)>,
+    settings: &FitSettings,
+    opts: &BatchOptions,
+    progress: &(dyn Fn(&str) + Sync),
+) -> BatchResult {
     let entries: Vec<Entry> = loaded
         .into_par_iter()
         .map(|(path, r)| {

@@ -1,28 +1,34 @@
-//! The least-squares problem the optimisers see: θ = (α, γ) in, residuals and Jacobian out,
-//! through argmin's `Operator`, `Jacobian`, `CostFunction` and `Gradient` traits.
+//! The least-squares problem the optimisers see: the parameter vector of a [`ParameterLayout`]
+//! in, residuals and Jacobian out ([`FitProblem::point`], at an integrator tolerance the caller
+//! passes).
 //!
-//! With trigger offsets ([`FitProblem::with_trigger`]) θ = (α, γ, t₀_1, …, t₀_E), one offset per
-//! member (µs): member e is simulated at its recorded times shifted by t₀_e
-//! ([`Target::request_at`]) and its residuals' t₀ column is the time derivative of the
-//! interpolated simulation ([`Target::evaluate_with`]); it is zero in the other members' rows.
+//! Each Jacobian column comes from what its parameter is ([`ParameterKind`]): α and γ from the
+//! simulator's sensitivities (every member's rows), a trigger offset t₀_e (µs) from the time
+//! derivative of member e's interpolated simulation ([`Target::evaluate_with`]; member e is
+//! simulated at its recorded times shifted by t₀_e, [`Target::request_at`]), zero in the other
+//! members' rows. Parameters with a prior add one row each after the members' residuals
+//! ([`ParameterLayout::prior_residuals`]).
 //!
 //! One problem holds one or more *members* (an experiment's [`Target`] and something that
 //! simulates its scene): one for a per-experiment fit, all experiments of a material for a
 //! pooled fit (their residuals are stacked, their simulations run in parallel). Every
 //! evaluation simulates with sensitivities (a Gauss–Newton trial that is accepted needs its
 //! Jacobian next, so one simulation serves both) and is cached, so that `apply`, `jacobian`,
-//! `cost` and `gradient` at the same θ cost one simulation per member.
+//! `cost` and `gradient` at the same θ and tolerance cost one simulation per member.
 //!
-//! Where α < 1 the sensitivities do not exist (MODEL.md: `|L|^α` has an unbounded derivative
+//! Where α < 1 the sensitivities do not exist (the model document, `docs/model.md`: `|L|^α` has
+//! an unbounded derivative
 //! at L = 0) and the Jacobian is a forward difference of three forward simulations instead.
 //!
 //! A simulation that fails is reported as a [`SimulationFailed`] error, never as NaN; the
 //! solvers reject such trial points and shorten the step.
 
+use super::objective::Target;
+use super::parameters::{ParameterKind, ParameterLayout};
+use super::residuals::Evaluation;
 use crate::model::Params;
-use crate::objective::{Evaluation, Target};
 use crate::simulate::{Request, SimError, Simulation, Simulator};
-use argmin::core::{CostFunction, Error, Gradient, Jacobian, Operator};
+use argmin::core::Error;
 use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 use std::cell::{Cell, RefCell};
@@ -70,12 +76,13 @@ pub struct Member {
 /// Everything computed at one θ.
 #[derive(Debug, Clone)]
 pub struct Point {
-    /// (α, γ[, t₀ per member]).
+    /// The parameter vector (as the problem's [`ParameterLayout`]).
     pub x: DVector<f64>,
     pub theta: Params,
     pub rtol: f64,
     /// Per member: the simulation and its evaluation.
     pub members: Vec<(Simulation, Evaluation)>,
+    /// The members' residuals stacked, then the prior residuals.
     pub residuals: DVector<f64>,
     pub jacobian: DMatrix<f64>,
     pub cost: f64,
@@ -95,70 +102,32 @@ pub struct Counts {
     pub simulations: usize,
     /// Of which failed.
     pub failed: usize,
-    /// Forward-only simulations (start search) among `simulations`.
-    pub forward: usize,
 }
 
 /// The fit problem (see the module docs).
 pub struct FitProblem {
     members: Vec<Mutex<Member>>,
-    rtol: Cell<f64>,
+    layout: ParameterLayout,
+    /// The last point evaluated (memoisation: the solvers ask for residuals, Jacobian and cost
+    /// at the same θ).
     cache: RefCell<Option<Rc<Point>>>,
     counts: Cell<Counts>,
-    trigger: bool,
-}
-
-/// (α, γ) of a parameter vector.
-pub fn theta_of(p: &DVector<f64>) -> Params {
-    Params::new(p[0], p[1])
 }
 
 impl FitProblem {
-    pub fn new(members: Vec<Member>, rtol: f64) -> Self {
+    /// The problem of `members` over the parameters `layout`.
+    pub fn new(members: Vec<Member>, layout: ParameterLayout) -> Self {
         FitProblem {
             members: members.into_iter().map(Mutex::new).collect(),
-            rtol: Cell::new(rtol),
+            layout,
             cache: RefCell::new(None),
             counts: Cell::new(Counts::default()),
-            trigger: false,
         }
     }
 
-    /// Fits a trigger offset per member too (see the module docs).
-    pub fn with_trigger(mut self, on: bool) -> Self {
-        self.trigger = on;
-        self
-    }
-
-    /// Whether trigger offsets are parameters.
-    pub fn fits_trigger(&self) -> bool {
-        self.trigger
-    }
-
-    /// Number of parameters: 2, plus one per member with trigger offsets.
-    pub fn n_params(&self) -> usize {
-        2 + if self.trigger { self.members.len() } else { 0 }
-    }
-
-    /// The parameter vector of (α, γ) and the trigger offsets `t0` (ignored without trigger
-    /// offsets; missing ones are 0).
-    pub fn x_of(&self, p: Params, t0: &[f64]) -> DVector<f64> {
-        let mut x = DVector::zeros(self.n_params());
-        x[0] = p.alpha;
-        x[1] = p.gamma;
-        for i in 2..x.len() {
-            x[i] = t0.get(i - 2).copied().unwrap_or(0.0);
-        }
-        x
-    }
-
-    /// The integrator tolerance of the next evaluations.
-    pub fn rtol(&self) -> f64 {
-        self.rtol.get()
-    }
-
-    pub fn set_rtol(&self, rtol: f64) {
-        self.rtol.set(rtol);
+    /// The parameters.
+    pub fn layout(&self) -> &ParameterLayout {
+        &self.layout
     }
 
     pub fn counts(&self) -> Counts {
@@ -182,42 +151,41 @@ impl FitProblem {
         self.members
             .iter()
             .map(|m| m.lock().unwrap().target.n_residuals())
-            .sum()
+            .sum::<usize>()
+            + self.layout.n_priors()
     }
 
-    fn count(&self, sims: usize, failed: usize, forward: bool) {
-        let mut c = self.counts.get();
-        c.simulations += sims;
-        c.failed += failed;
-        if forward {
-            c.forward += sims;
-        }
-        self.counts.set(c);
+    fn count(&self, sims: usize, failed: usize) {
+        let c = self.counts.get();
+        self.counts.set(Counts {
+            simulations: c.simulations + sims,
+            failed: c.failed + failed,
+        });
     }
 
-    /// Runs every member at x (in parallel when there are several).
+    /// Runs every member at x (in parallel when there are several) with integrator tolerance
+    /// `rtol`, with sensitivities unless `forward`.
     fn run_all(
         &self,
         x: &DVector<f64>,
         forward: bool,
+        rtol: f64,
     ) -> Result<Vec<(Simulation, Evaluation)>, SimulationFailed> {
-        let rtol = self.rtol.get();
-        let theta = theta_of(x);
-        let trigger = self.trigger;
+        let theta = self.layout.params(x);
+        let layout = &self.layout;
         let one = |(i, m): (usize, &Mutex<Member>)| {
             let mut m = m.lock().unwrap();
             let Member { target, evaluator } = &mut *m;
-            let req = if trigger {
-                target.request_at(x[2 + i], !forward)
-            } else if forward {
-                target.forward_request()
-            } else {
-                target.request.clone()
+            let trigger = layout.trigger(i);
+            let req = match trigger {
+                Some(j) => target.request_at(x[j], !forward),
+                None if forward => target.forward_request(),
+                None => target.request.clone(),
             };
             evaluator
                 .simulate(theta, &req, rtol)
                 .map(|sim| {
-                    let ev = target.evaluate_with(&sim, trigger);
+                    let ev = target.evaluate_with(&sim, trigger.is_some());
                     (sim, ev)
                 })
                 .map_err(|source| SimulationFailed {
@@ -233,7 +201,7 @@ impl FitProblem {
             self.members.iter().enumerate().map(one).collect()
         };
         let failed = results.iter().filter(|r| r.is_err()).count();
-        self.count(results.len(), failed, forward);
+        self.count(results.len(), failed);
         let mut out = Vec::with_capacity(results.len());
         for r in results {
             out.push(r?);
@@ -243,11 +211,7 @@ impl FitProblem {
             .iter()
             .position(|(_, ev)| ev.residuals.iter().any(|v| !v.is_finite()))
         {
-            let c = self.counts.get();
-            self.counts.set(Counts {
-                failed: c.failed + 1,
-                ..c
-            });
+            self.count(0, 1);
             return Err(SimulationFailed {
                 alpha: theta.alpha,
                 gamma: theta.gamma,
@@ -261,16 +225,21 @@ impl FitProblem {
     /// Forward-difference Jacobians (steps `+FD_STEP_ALPHA` in α and `−FD_STEP_GAMMA_REL·|γ|`
     /// in γ, three forward simulations per member) for where the sensitivities do not exist.
     /// The trigger columns are the interpolant's time derivative as always.
-    fn run_fd(&self, x: &DVector<f64>) -> Result<Vec<(Simulation, Evaluation)>, SimulationFailed> {
-        let mut base = self.run_all(x, true)?;
+    fn run_fd(
+        &self,
+        x: &DVector<f64>,
+        rtol: f64,
+    ) -> Result<Vec<(Simulation, Evaluation)>, SimulationFailed> {
+        let (ia, ig) = (self.layout.alpha(), self.layout.gamma());
+        let mut base = self.run_all(x, true, rtol)?;
         let ha = FD_STEP_ALPHA;
-        let hg = -FD_STEP_GAMMA_REL * x[1].abs().max(1e-2);
+        let hg = -FD_STEP_GAMMA_REL * x[ig].abs().max(1e-2);
         let mut xa = x.clone();
-        xa[0] += ha;
+        xa[ia] += ha;
         let mut xg = x.clone();
-        xg[1] += hg;
-        let pa = self.run_all(&xa, true)?;
-        let pg = self.run_all(&xg, true)?;
+        xg[ig] += hg;
+        let pa = self.run_all(&xa, true, rtol)?;
+        let pg = self.run_all(&xg, true, rtol)?;
         for (((_, ev), (_, ea)), (_, eg)) in base.iter_mut().zip(&pa).zip(&pg) {
             let n = ev.residuals.len();
             let mut j = DMatrix::zeros(n, 2);
@@ -281,71 +250,49 @@ impl FitProblem {
         Ok(base)
     }
 
-    /// The objective `Φ = ½‖r‖²` from forward-only simulations (no Jacobian, not cached).
-    pub fn forward_cost(&self, x: &DVector<f64>) -> Result<f64, SimulationFailed> {
-        let out = self.run_all(x, true)?;
-        Ok(out.iter().map(|(_, ev)| ev.cost()).sum())
-    }
-
-    /// Forward-only evaluations of every member at x (no Jacobian, not cached; with trigger
-    /// offsets each has its [`Evaluation::trigger_column`]).
-    pub fn forward(&self, x: &DVector<f64>) -> Result<Vec<Evaluation>, SimulationFailed> {
+    /// Forward-only evaluations of every member at x with integrator tolerance `rtol` (no
+    /// Jacobian, not cached; with trigger offsets each has its
+    /// [`Evaluation::trigger_column`]).
+    pub fn forward(
+        &self,
+        x: &DVector<f64>,
+        rtol: f64,
+    ) -> Result<Vec<Evaluation>, SimulationFailed> {
         Ok(self
-            .run_all(x, true)?
+            .run_all(x, true, rtol)?
             .into_iter()
             .map(|(_, ev)| ev)
             .collect())
     }
 
-    /// Everything at x, at the current tolerance (cached).
-    pub fn point(&self, x: &DVector<f64>) -> Result<Rc<Point>, SimulationFailed> {
+    /// Everything at x with integrator tolerance `rtol` (cached).
+    pub fn point(&self, x: &DVector<f64>, rtol: f64) -> Result<Rc<Point>, SimulationFailed> {
         assert_eq!(
             x.len(),
-            self.n_params(),
+            self.layout.len(),
             "parameter vector of the wrong length"
         );
-        let rtol = self.rtol.get();
         if let Some(p) = self.cache.borrow().as_ref() {
             if p.x == *x && p.rtol == rtol {
                 return Ok(p.clone());
             }
         }
-        let theta = theta_of(x);
+        let theta = self.layout.params(x);
         let members = if theta.alpha < FD_BELOW_ALPHA {
-            self.run_fd(x)?
+            self.run_fd(x, rtol)?
         } else {
-            let mut members = self.run_all(x, false)?;
+            let mut members = self.run_all(x, false, rtol)?;
             let bad = |ev: &Evaluation| {
                 ev.jacobian
                     .as_ref()
                     .is_none_or(|j| j.iter().any(|v| !v.is_finite()))
             };
             if members.iter().any(|(_, ev)| bad(ev)) {
-                members = self.run_fd(x)?;
+                members = self.run_fd(x, rtol)?;
             }
             members
         };
-        let m: usize = members.iter().map(|(_, e)| e.residuals.len()).sum();
-        let mut residuals = DVector::zeros(m);
-        let mut jacobian = DMatrix::zeros(m, self.n_params());
-        let mut i = 0;
-        for (e, (_, ev)) in members.iter().enumerate() {
-            let n = ev.residuals.len();
-            residuals.rows_mut(i, n).copy_from(&ev.residuals);
-            let j = ev
-                .jacobian
-                .as_ref()
-                .expect("evaluations with sensitivities have a Jacobian");
-            jacobian.view_mut((i, 0), (n, 2)).copy_from(j);
-            if self.trigger {
-                let jt = ev
-                    .trigger_column
-                    .as_ref()
-                    .expect("evaluations with trigger offsets have a trigger column");
-                jacobian.view_mut((i, 2 + e), (n, 1)).copy_from(jt);
-            }
-            i += n;
-        }
+        let (residuals, jacobian) = self.stack(x, &members);
         let cost = 0.5 * residuals.norm_squared();
         let p = Rc::new(Point {
             x: x.clone(),
@@ -359,38 +306,45 @@ impl FitProblem {
         *self.cache.borrow_mut() = Some(p.clone());
         Ok(p)
     }
-}
 
-impl Operator for FitProblem {
-    type Param = DVector<f64>;
-    type Output = DVector<f64>;
-    fn apply(&self, p: &Self::Param) -> Result<Self::Output, Error> {
-        Ok(self.point(p)?.residuals.clone())
-    }
-}
-
-impl Jacobian for FitProblem {
-    type Param = DVector<f64>;
-    type Jacobian = DMatrix<f64>;
-    fn jacobian(&self, p: &Self::Param) -> Result<Self::Jacobian, Error> {
-        Ok(self.point(p)?.jacobian.clone())
-    }
-}
-
-impl CostFunction for FitProblem {
-    type Param = DVector<f64>;
-    type Output = f64;
-    /// `Φ = ½‖r‖²` (argmin's own Gauss–Newton uses ‖r‖; ours and L-BFGS use Φ).
-    fn cost(&self, p: &Self::Param) -> Result<Self::Output, Error> {
-        Ok(self.point(p)?.cost)
-    }
-}
-
-impl Gradient for FitProblem {
-    type Param = DVector<f64>;
-    type Gradient = DVector<f64>;
-    fn gradient(&self, p: &Self::Param) -> Result<Self::Gradient, Error> {
-        Ok(self.point(p)?.gradient())
+    /// The members' residuals stacked (then the prior rows), and the Jacobian: one column per
+    /// parameter, filled from the evaluation that provides it (see the module docs).
+    fn stack(
+        &self,
+        x: &DVector<f64>,
+        members: &[(Simulation, Evaluation)],
+    ) -> (DVector<f64>, DMatrix<f64>) {
+        let (prior_r, prior_j) = self.layout.prior_residuals(x);
+        let sizes: Vec<usize> = members.iter().map(|(_, e)| e.residuals.len()).collect();
+        let m: usize = sizes.iter().sum();
+        let mut residuals = DVector::zeros(m + prior_r.len());
+        let mut jacobian = DMatrix::zeros(m + prior_r.len(), self.layout.len());
+        let mut first = 0;
+        for (e, ((_, ev), &n)) in members.iter().zip(&sizes).enumerate() {
+            residuals.rows_mut(first, n).copy_from(&ev.residuals);
+            let theta_j = ev
+                .jacobian
+                .as_ref()
+                .expect("evaluations with sensitivities have a Jacobian");
+            for (col, p) in self.layout.iter().enumerate() {
+                let source = match p.kind {
+                    ParameterKind::Alpha => theta_j.column(0).into_owned(),
+                    ParameterKind::Gamma => theta_j.column(1).into_owned(),
+                    ParameterKind::TriggerOffset { experiment } if experiment == e => ev
+                        .trigger_column
+                        .clone()
+                        .expect("evaluations with trigger offsets have a trigger column"),
+                    ParameterKind::TriggerOffset { .. } => continue,
+                };
+                jacobian.view_mut((first, col), (n, 1)).copy_from(&source);
+            }
+            first += n;
+        }
+        residuals.rows_mut(m, prior_r.len()).copy_from(&prior_r);
+        jacobian
+            .view_mut((m, 0), (prior_r.len(), self.layout.len()))
+            .copy_from(&prior_j);
+        (residuals, jacobian)
     }
 }
 

@@ -5,18 +5,22 @@
 //!   sensors located throughout the bead chain").
 //! * **Joint fit, per experiment** (the default; [`super::fit_experiment`]): all sensors in one
 //!   objective, with standard errors.
-//! * **Across experiments** ([`summarize`]): mean ± sd of the per-experiment estimates — the
-//!   paper's Table I.
+//! * **Across experiments** ([`summarize`]): mean ± standard deviation of the per-experiment
+//!   estimates — the paper's Table I.
 //! * **Pooled** ([`fit_pooled`]): one (α, γ) shared by all experiments of a material, fitted to
 //!   all their recordings at once, with standard errors from the stacked sandwich.
 
 use super::{fit_experiment, fit_experiments, FitError, FitReport, FitSettings};
 use crate::experiment::Experiment;
 use crate::model::Params;
+use crate::signal::stats::mean_std;
 use serde::Serialize;
 
-/// `count` sensors spread along the chain out of `available` (sorted by bead): the first, the
-/// last and evenly spaced ones in between (all of them if there are no more than `count`).
+/// `count` sensors spread along the chain out of `available`: the first, the last and evenly
+/// spaced ones in between (all of them if there are no more than `count`; the middle one for
+/// `count` = 1). The result is sorted by bead and has no repeats, whatever the order of
+/// `available`. The one sensor-spreading rule of the crate (the paper's protocol and the
+/// scans' default sensors).
 pub fn spread_sensors(available: &[usize], count: usize) -> Vec<usize> {
     let mut s = available.to_vec();
     s.sort_unstable();
@@ -43,18 +47,19 @@ pub fn spread_sensors(available: &[usize], count: usize) -> Vec<usize> {
 /// Sensors per experiment in the paper's protocol.
 pub const PAPER_SENSORS_PER_EXPERIMENT: usize = 4;
 
-/// The paper's per-sensor protocol for one experiment.
-#[derive(Debug, Clone, Serialize)]
+/// The paper's per-sensor protocol for one experiment (serialized as the `paper` entry of the
+/// JSON document, [`super::report`]).
+#[derive(Debug, Clone)]
 pub struct PaperProtocol {
     pub name: String,
     pub sensors: Vec<usize>,
     /// One fit per sensor.
     pub fits: Vec<FitReport>,
-    /// Mean and sample sd of the per-sensor α̂ and γ̂.
+    /// Mean and sample standard deviation of the per-sensor α̂ and γ̂.
     pub alpha: f64,
-    pub alpha_sd: f64,
+    pub alpha_std: f64,
     pub gamma: f64,
-    pub gamma_sd: f64,
+    pub gamma_std: f64,
     pub seconds: f64,
 }
 
@@ -65,7 +70,7 @@ pub fn fit_paper_protocol(
     settings: &FitSettings,
     start: Option<Params>,
 ) -> Result<PaperProtocol, FitError> {
-    let t0 = std::time::Instant::now();
+    let started = std::time::Instant::now();
     let available = settings
         .sensors
         .clone()
@@ -80,53 +85,43 @@ pub fn fit_paper_protocol(
         };
         fits.push(fit_experiment(exp, &s)?);
     }
-    let (alpha, alpha_sd) = mean_sd(fits.iter().map(|f| f.alpha.value));
-    let (gamma, gamma_sd) = mean_sd(fits.iter().map(|f| f.gamma.value));
+    let (alpha, alpha_std) = mean_std(fits.iter().map(|f| f.alpha.value));
+    let (gamma, gamma_std) = mean_std(fits.iter().map(|f| f.gamma.value));
     Ok(PaperProtocol {
         name: exp.name.clone(),
         sensors,
         fits,
         alpha,
-        alpha_sd,
+        alpha_std,
         gamma,
-        gamma_sd,
-        seconds: t0.elapsed().as_secs_f64(),
+        gamma_std,
+        seconds: started.elapsed().as_secs_f64(),
     })
 }
 
-/// Mean and sample standard deviation (NaN for fewer than two values).
-pub fn mean_sd(values: impl Iterator<Item = f64>) -> (f64, f64) {
-    let v: Vec<f64> = values.collect();
-    let n = v.len() as f64;
-    let mean = v.iter().sum::<f64>() / n;
-    let sd = if v.len() > 1 {
-        (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
-    } else {
-        f64::NAN
-    };
-    (mean, sd)
-}
-
-/// Mean ± sd of estimates over experiments (the paper's Table I).
+/// Mean ± standard deviation of estimates over experiments (the paper's Table I; JSON keys
+/// `alpha_mean`, `alpha_sd`, `gamma_mean`, `gamma_sd`, `n`).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Summary {
     pub alpha_mean: f64,
-    pub alpha_sd: f64,
+    #[serde(rename = "alpha_sd")]
+    pub alpha_std: f64,
     pub gamma_mean: f64,
-    pub gamma_sd: f64,
+    #[serde(rename = "gamma_sd")]
+    pub gamma_std: f64,
     /// Number of experiments.
     pub n: usize,
 }
 
 /// Summary of `(α̂, γ̂)` pairs.
 pub fn summarize(estimates: &[Params]) -> Summary {
-    let (alpha_mean, alpha_sd) = mean_sd(estimates.iter().map(|p| p.alpha));
-    let (gamma_mean, gamma_sd) = mean_sd(estimates.iter().map(|p| p.gamma));
+    let (alpha_mean, alpha_std) = mean_std(estimates.iter().map(|p| p.alpha));
+    let (gamma_mean, gamma_std) = mean_std(estimates.iter().map(|p| p.gamma));
     Summary {
         alpha_mean,
-        alpha_sd,
+        alpha_std,
         gamma_mean,
-        gamma_sd,
+        gamma_std,
         n: estimates.len(),
     }
 }
@@ -150,18 +145,21 @@ pub fn combine_with_triggers(fits: &[&FitReport]) -> Option<(Params, Vec<f64>)> 
     let mut parts = Vec::with_capacity(fits.len());
     for f in fits {
         let (he, ge) = f.normal_equations.as_ref()?;
+        let layout = &f.parameters;
+        let (a, g) = (layout.alpha(), layout.gamma());
         let th = Vector2::new(f.alpha.value, f.gamma.value);
-        let mut hr = Matrix2::new(he[(0, 0)], he[(0, 1)], he[(1, 0)], he[(1, 1)]);
-        let mut gr = Vector2::new(ge[0], ge[1]);
-        let trig = he.nrows() == 3 && f.trigger_offsets.len() == 1;
-        if trig {
-            let htt = he[(2, 2)];
+        let mut hr = Matrix2::new(he[(a, a)], he[(a, g)], he[(g, a)], he[(g, g)]);
+        let mut gr = Vector2::new(ge[a], ge[g]);
+        // A single experiment's fit has at most one trigger offset.
+        let trig = layout.trigger(0).filter(|_| layout.len() == 3);
+        if let Some(t) = trig {
+            let htt = he[(t, t)];
             if htt.is_nan() || htt <= 0.0 {
                 return None;
             }
-            let hta = Vector2::new(he[(2, 0)], he[(2, 1)]);
+            let hta = Vector2::new(he[(t, a)], he[(t, g)]);
             hr -= hta * hta.transpose() / htt;
-            gr -= hta * ge[2] / htt;
+            gr -= hta * ge[t] / htt;
         }
         h += hr;
         b += hr * th - gr;
@@ -173,12 +171,13 @@ pub fn combine_with_triggers(fits: &[&FitReport]) -> Option<(Params, Vec<f64>)> 
     }
     let mut t0 = Vec::new();
     for (f, (th, trig)) in fits.iter().zip(parts) {
-        if trig {
+        if let Some(t) = trig {
             let (he, ge) = f.normal_equations.as_ref()?;
+            let (a, g) = (f.parameters.alpha(), f.parameters.gamma());
             let d = x - th;
-            let t = f.trigger_offsets[0].value
-                - (he[(2, 0)] * d[0] + he[(2, 1)] * d[1] + ge[2]) / he[(2, 2)];
-            t0.push(t);
+            let v = f.trigger_offsets[0].value
+                - (he[(t, a)] * d[0] + he[(t, g)] * d[1] + ge[t]) / he[(t, t)];
+            t0.push(v);
         }
     }
     Some((Params::new(x[0], x[1]), t0))

@@ -26,8 +26,6 @@ use argmin::core::{
 };
 use argmin::solver::quasinewton::LBFGS;
 use nalgebra::DVector;
-use std::cell::Cell;
-use std::rc::Rc;
 
 fn logistic(u: f64) -> f64 {
     1.0 / (1.0 + (-u).exp())
@@ -41,6 +39,8 @@ pub struct Transformed<'a> {
     pub upper: Vec<f64>,
     /// Φ is divided by this.
     pub scale: f64,
+    /// Integrator tolerance of the evaluations.
+    pub rtol: f64,
 }
 
 impl Transformed<'_> {
@@ -68,7 +68,7 @@ impl CostFunction for Transformed<'_> {
     type Param = DVector<f64>;
     type Output = f64;
     fn cost(&self, u: &Self::Param) -> Result<f64, Error> {
-        match self.inner.point(&self.theta(u)) {
+        match self.inner.point(&self.theta(u), self.rtol) {
             Ok(p) => Ok(p.cost / self.scale),
             Err(_) => Ok(f64::INFINITY),
         }
@@ -79,7 +79,7 @@ impl Gradient for Transformed<'_> {
     type Param = DVector<f64>;
     type Gradient = DVector<f64>;
     fn gradient(&self, u: &Self::Param) -> Result<DVector<f64>, Error> {
-        let p = self.inner.point(&self.theta(u))?;
+        let p = self.inner.point(&self.theta(u), self.rtol)?;
         let g = p.gradient();
         Ok(DVector::from_iterator(
             u.len(),
@@ -108,8 +108,6 @@ pub struct SafeBacktracking {
     slope: f64,
     alpha: f64,
     trials: usize,
-    /// Line searches that found no decrease (shared by the clones L-BFGS makes).
-    pub failures: Rc<Cell<usize>>,
 }
 
 impl SafeBacktracking {
@@ -125,7 +123,6 @@ impl SafeBacktracking {
             slope: 0.0,
             alpha: 1.0,
             trials: 0,
-            failures: Rc::new(Cell::new(0)),
         }
     }
 }
@@ -166,7 +163,6 @@ impl SafeBacktracking {
     }
 
     fn give_up(&mut self, state: LsState) -> LsState {
-        self.failures.set(self.failures.get() + 1);
         state
             .param(self.x0.clone().expect("start set in init"))
             .cost(self.f0)
@@ -242,34 +238,36 @@ where
     }
 }
 
-/// One L-BFGS run at the problem's current tolerance; returns θ, argmin's termination and the
+/// One L-BFGS run at integrator tolerance `rtol`; returns θ, argmin's termination and the
 /// iteration count.
 fn run_once(
     problem: &FitProblem,
     start: &DVector<f64>,
-    settings: &FitSettings,
     max_iters: u64,
+    rtol: f64,
 ) -> Result<(DVector<f64>, TerminationStatus, u64), FitError> {
-    let (lower, upper) = settings.parameter_bounds(problem.n_params());
-    let clipped = settings.clip(start);
+    let layout = problem.layout();
+    let (lower, upper) = (layout.lower(), layout.upper());
+    let clipped = layout.clip(start);
     let scale = problem
-        .point(&clipped)
+        .point(&clipped, rtol)
         .map_err(|e| FitError::Start(e.to_string()))?
         .cost
         .max(f64::MIN_POSITIVE);
     let tp = Transformed {
         inner: problem,
-        lower: lower.clone(),
-        upper: upper.clone(),
+        lower,
+        upper,
         scale,
+        rtol,
     };
     let u0 = tp.to_u(&clipped);
     let solver = LBFGS::new(SafeBacktracking::new(), 7)
         .with_tolerance_grad(1e-12)
         .and_then(|s| s.with_tolerance_cost(1e-12))
         .map_err(|e| FitError::Solver(e.to_string()))?;
-    let res = Executor::new(tp, solver)
-        .configure(|s| s.param(u0).max_iters(max_iters).counting(true))
+    let mut res = Executor::new(tp, solver)
+        .configure(|s| s.param(u0).max_iters(max_iters))
         .run()
         .map_err(|e| {
             if is_simulation_failure(&e) {
@@ -278,19 +276,20 @@ fn run_once(
                 FitError::Solver(e.to_string())
             }
         })?;
+    let u = {
+        let state = res.state();
+        state
+            .get_best_param()
+            .or(state.get_param())
+            .cloned()
+            .ok_or_else(|| FitError::Solver("L-BFGS returned no parameter".into()))?
+    };
+    let theta = res
+        .problem
+        .take_problem()
+        .ok_or_else(|| FitError::Solver("problem lost".into()))?
+        .theta(&u);
     let state = res.state();
-    let u = state
-        .get_best_param()
-        .or(state.get_param())
-        .cloned()
-        .ok_or_else(|| FitError::Solver("L-BFGS returned no parameter".into()))?;
-    let theta = Transformed {
-        inner: problem,
-        lower,
-        upper,
-        scale,
-    }
-    .theta(&u);
     Ok((
         theta,
         state.get_termination_status().clone(),
@@ -306,11 +305,11 @@ pub fn run(
 ) -> Result<(FitProblem, DVector<f64>, FitStatus, u64), FitError> {
     // L-BFGS builds its curvature from the steps: with P parameters it needs about P/2 times
     // the iterations it needs for (α, γ) (measured with a trigger offset: 35 instead of 21).
-    let np = problem.n_params() as u64;
+    let np = problem.layout().len() as u64;
     let max = (settings.max_iterations * np).div_ceil(2).max(2);
-    let (theta, _, it1) = run_once(&problem, start, settings, max)?;
-    problem.set_rtol(settings.final_rtol);
-    let (theta, term, it2) = run_once(&problem, &theta, settings, max.saturating_sub(it1).max(1))?;
+    let (theta, _, it1) = run_once(&problem, start, max, settings.rtol)?;
+    let rest = max.saturating_sub(it1).max(1);
+    let (theta, term, it2) = run_once(&problem, &theta, rest, settings.final_rtol)?;
     let status = if matches!(
         term,
         TerminationStatus::Terminated(TerminationReason::MaxItersReached)
@@ -324,19 +323,19 @@ pub fn run(
     Ok((problem, theta, status, it1 + it2))
 }
 
-/// Length (in standard errors) of the bounded Gauss–Newton step from θ: how far θ is from the
-/// optimum.
+/// Length (in standard errors) of the bounded Gauss–Newton step from θ at `final_rtol`: how
+/// far θ is from the optimum (infinite when it cannot be computed).
 pub fn gn_step_in_se(problem: &FitProblem, x: &DVector<f64>, settings: &FitSettings) -> f64 {
-    let Ok(pt) = problem.point(x) else {
+    let Ok(pt) = problem.point(x, settings.final_rtol) else {
         return f64::INFINITY;
     };
     let j = &pt.jacobian;
     let h = j.tr_mul(j);
     let g = j.tr_mul(&pt.residuals);
-    let (lower, upper) = settings.parameter_bounds(x.len());
-    let lo: Vec<f64> = (0..x.len()).map(|i| lower[i] - x[i]).collect();
-    let hi: Vec<f64> = (0..x.len()).map(|i| upper[i] - x[i]).collect();
-    let (p, _) = box_qp(&h, &g, &lo, &hi);
+    let (lo, hi) = problem.layout().step_bounds(x);
+    let Some(p) = box_qp(&h, &g, &lo, &hi) else {
+        return f64::INFINITY;
+    };
     let predicted = -(g.dot(&p) + 0.5 * p.dot(&(&h * &p)));
     (predicted.max(0.0) / (pt.cost / pt.residuals.len() as f64)).sqrt()
 }

@@ -1,0 +1,195 @@
+//! What a fit returns: its status, each estimate with its standard error and bound, the
+//! report of the whole fit, and why a fit could not be done.
+
+use super::parameters::ParameterLayout;
+use super::uncertainty::Uncertainty;
+use super::SolverKind;
+use crate::estimate::metrics::PaperMetrics;
+use crate::estimate::objective::ObjectiveError;
+use crate::experiment::Experiment;
+use crate::model::Params;
+use crate::signal::baseline::Baseline;
+use crate::simulate::SimError;
+use nalgebra::{DMatrix, DVector};
+use serde::Serialize;
+
+/// Why a fit stopped (kept apart from errors: every status comes with a result).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FitStatus {
+    /// The last step was below the tolerances at the final integrator tolerance.
+    Converged,
+    /// `max_iterations` reached first.
+    MaxIterations,
+    /// No trial point along the step decreased the objective (at the final tolerance).
+    Stalled,
+}
+
+impl std::fmt::Display for FitStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            FitStatus::Converged => "converged",
+            FitStatus::MaxIterations => "max iterations",
+            FitStatus::Stalled => "stalled (no decrease along the step)",
+        })
+    }
+}
+
+/// Which bound a parameter ended on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BoundSide {
+    Lower,
+    Upper,
+}
+
+/// A fitted parameter.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Estimate {
+    pub value: f64,
+    /// Standard error (`None` when the Hessian is singular). When `bound` is set it is
+    /// one-sided: the interval extends only into the box.
+    pub std: Option<f64>,
+    /// The bound the estimate ended on, if any.
+    pub bound: Option<BoundSide>,
+}
+
+/// Why a fit could not be done (a fit that ran reports a [`FitStatus`] instead).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FitError {
+    #[error("invalid fit settings: {0}")]
+    Settings(String),
+    #[error(transparent)]
+    Objective(#[from] ObjectiveError),
+    #[error("cannot simulate the experiment's scene: {0}")]
+    Scene(SimError),
+    #[error("no starting point could be simulated: {0}")]
+    Start(String),
+    #[error("the optimiser failed: {0}")]
+    Solver(String),
+}
+
+/// The result of one fit.
+///
+/// Serialized (serde) as an experiment's entry of the `granfit fit --json` document
+/// ([`super::report`]).
+#[derive(Debug, Clone)]
+pub struct FitReport {
+    /// The experiment's name (several, joined by '+', for a pooled fit).
+    pub name: String,
+    pub material: String,
+    pub sensors: Vec<usize>,
+    pub alpha: Estimate,
+    pub gamma: Estimate,
+    /// Correlation of α̂ and γ̂ (NaN without standard errors).
+    pub correlation: f64,
+    /// Full uncertainty estimate.
+    pub uncertainty: Option<Uncertainty>,
+    /// The paper's D and Δ_n at the fit (one entry per experiment).
+    pub metrics: Vec<PaperMetrics>,
+    /// Φ = ½‖r‖² at the fit.
+    pub cost: f64,
+    pub status: FitStatus,
+    pub converged: bool,
+    pub solver: SolverKind,
+    /// Iterations of the optimiser (polish included; the start search not).
+    pub iterations: u64,
+    /// Simulations run, start search included (one per experiment and θ).
+    pub simulations: usize,
+    /// Simulations that failed (their trial points were rejected).
+    pub failed_simulations: usize,
+    /// Wall time of the fit (s), from target to report.
+    pub seconds: f64,
+    /// Where the optimiser started.
+    pub start: Params,
+    /// Samples used (all experiments).
+    pub samples: usize,
+    /// Optimiser runs (1, or more when the fallback starts were tried).
+    pub starts: usize,
+    /// Φ expected at the truth for white noise of the recording's level.
+    pub noise_floor: f64,
+    /// `cost / noise_floor`: ≈ 1 when the model fits down to the noise.
+    pub cost_ratio: f64,
+    /// The fitted trigger offsets t₀ (µs; the model is compared as `F(t_file + t₀)`), one per
+    /// experiment, when `fit_trigger` is on; empty otherwise.
+    pub trigger_offsets: Vec<Estimate>,
+    /// Where the optimiser started the trigger offsets (µs; empty without `fit_trigger`).
+    pub trigger_start_us: Vec<f64>,
+    /// Per experiment: each fitted sensor's baseline estimate (N), subtracted before the fit.
+    pub baselines: Vec<Vec<Baseline>>,
+    /// The fitted parameters (the rows and columns of `normal_equations` and of the
+    /// uncertainty's full covariance).
+    pub parameters: ParameterLayout,
+    /// `(JᵀJ, Jᵀr)` at the fit, over `parameters`: the local quadratic model of Φ, which lets a
+    /// pooled fit start from the combination of its experiments' fits
+    /// ([`super::protocol::fit_pooled`]).
+    pub normal_equations: Option<(DMatrix<f64>, DVector<f64>)>,
+}
+
+impl FitReport {
+    pub fn params(&self) -> Params {
+        Params::new(self.alpha.value, self.gamma.value)
+    }
+
+    /// The (first) experiment's fitted trigger offset, if fitted.
+    pub fn trigger_offset(&self) -> Option<&Estimate> {
+        self.trigger_offsets.first()
+    }
+
+    /// The fitted trigger offsets' values (µs), one per experiment (empty if not fitted).
+    pub fn trigger_values_us(&self) -> Vec<f64> {
+        self.trigger_offsets.iter().map(|e| e.value).collect()
+    }
+
+    /// The recording of `exp` (the experiment this report fitted) as the fit read it: each
+    /// sensor's estimated baseline subtracted and the time axis moved by the fitted trigger
+    /// offset (model time = file time + t₀), so that plots and scans compare it with the model
+    /// directly.
+    pub fn corrected(&self, exp: &Experiment) -> Experiment {
+        let mut e = exp.clone();
+        if let Some(tr) = e.traces.as_mut() {
+            let t0 = self.trigger_values_us().first().copied().unwrap_or(0.0);
+            for t in tr.time_us.iter_mut() {
+                *t += t0;
+            }
+            if let Some(bases) = self.baselines.first() {
+                for b in bases {
+                    if let Some(j) = tr.beads.iter().position(|&x| x == b.bead) {
+                        for f in tr.forces[j].iter_mut() {
+                            *f -= b.value_n;
+                        }
+                    }
+                }
+            }
+        }
+        e
+    }
+
+    /// What the report must say about the inputs: sensors whose baseline could not be
+    /// estimated (and was taken as 0).
+    pub fn notes(&self) -> Vec<String> {
+        let names: Vec<&str> = self.name.split('+').collect();
+        let mut out = Vec::new();
+        for (i, b) in self.baselines.iter().enumerate() {
+            for note in b.iter().filter_map(Baseline::note) {
+                match (self.baselines.len() > 1, names.get(i)) {
+                    (true, Some(n)) => out.push(format!("{n}: {note}")),
+                    _ => out.push(note),
+                }
+            }
+        }
+        out
+    }
+}
+
+/// Which bound `v` sits on (within 1e-7 of the box's width).
+pub fn bound_side(v: f64, (lo, hi): (f64, f64)) -> Option<BoundSide> {
+    let tol = 1e-7 * (hi - lo);
+    if v <= lo + tol {
+        Some(BoundSide::Lower)
+    } else if v >= hi - tol {
+        Some(BoundSide::Upper)
+    } else {
+        None
+    }
+}

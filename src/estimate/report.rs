@@ -1,0 +1,353 @@
+//! The JSON document of `granfit fit --json` and the Table-I rows of `granfit table`.
+//!
+//! ```json
+//! {"experiments": [{"name": "steel-01", "alpha": 1.81, "gamma": -5.58, "alpha_std": 0.006,
+//!                   "gamma_std": 0.006, "correlation": 0.8, "D": 0.002,
+//!                   "delta": {"bead_9": 0.0005, ...}, "converged": true, "iterations": 5,
+//!                   "simulations": 13, "seconds": 0.04, ...}],
+//!  "summary": {"alpha_mean": 1.81, "alpha_sd": 0.004, "gamma_mean": -5.58, "gamma_sd": 0.01, "n": 10},
+//!  "materials": [{"material": "steel", "alpha_mean": ..., "n": 10, "pooled": {...}}],
+//!  "errors": [{"path": "...", "error": "..."}]}
+//! ```
+//!
+//! With `--fit-trigger` each experiment also has `trigger_offset_us` and
+//! `trigger_offset_std_us` (and a pooled fit `trigger_offsets_us`, one per experiment); every
+//! experiment has `baseline_n` (`bead_<n>` keys: the baseline subtracted, N) and `notes`
+//! (e.g. a sensor whose baseline could not be estimated and was taken as 0).
+//!
+//! Non-finite numbers (a missing standard error) are written as `null`.
+
+use super::protocol::{PaperProtocol, Summary};
+use super::FitReport;
+use crate::material::Material;
+use serde::ser::{SerializeMap, Serializer};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// Writes the `alpha`, `gamma`, `alpha_std`, `gamma_std` keys of a fit.
+fn put_estimates<M: SerializeMap>(m: &mut M, r: &FitReport) -> Result<(), M::Error> {
+    m.serialize_entry("alpha", &r.alpha.value)?;
+    m.serialize_entry("gamma", &r.gamma.value)?;
+    m.serialize_entry("alpha_std", &r.alpha.std)?;
+    m.serialize_entry("gamma_std", &r.gamma.std)
+}
+
+/// Writes the `correlation`, `alpha_bound`, `gamma_bound` keys of a fit (a bound is
+/// "lower"/"upper" or null; the std is one-sided on a bound).
+fn put_correlation_bounds<M: SerializeMap>(m: &mut M, r: &FitReport) -> Result<(), M::Error> {
+    m.serialize_entry("correlation", &r.correlation)?;
+    m.serialize_entry("alpha_bound", &r.alpha.bound)?;
+    m.serialize_entry("gamma_bound", &r.gamma.bound)
+}
+
+/// `bead_<n>` keys.
+fn by_bead(values: impl Iterator<Item = (usize, f64)>) -> BTreeMap<String, f64> {
+    values.map(|(b, v)| (format!("bead_{b}"), v)).collect()
+}
+
+/// An experiment's entry: the fit's keys, with `path` after `name` when given and `paper` at
+/// the end when the paper's protocol was run (see the module docs).
+fn serialize_entry<S: Serializer>(
+    s: S,
+    r: &FitReport,
+    path: Option<&Path>,
+    paper: Option<&PaperProtocol>,
+) -> Result<S::Ok, S::Error> {
+    let metrics = r.metrics.first();
+    let u = r.uncertainty.as_ref();
+    let mut m = s.serialize_map(None)?;
+    m.serialize_entry("name", &r.name)?;
+    if let Some(p) = path {
+        m.serialize_entry("path", &p.display().to_string())?;
+    }
+    m.serialize_entry("material", &r.material)?;
+    put_estimates(&mut m, r)?;
+    put_correlation_bounds(&mut m, r)?;
+    // The paper's Eq. (2) with unbiased peaks and with raw sample maxima; Eq. (3) per sensor.
+    m.serialize_entry("D", &metrics.map_or(f64::NAN, |x| x.d))?;
+    m.serialize_entry("D_raw", &metrics.map_or(f64::NAN, |x| x.d_raw))?;
+    let delta = metrics.map(|x| by_bead(x.delta.iter().copied()));
+    m.serialize_entry("delta", &delta.unwrap_or_default())?;
+    m.serialize_entry("converged", &r.converged)?;
+    m.serialize_entry("status", &r.status)?;
+    m.serialize_entry("iterations", &r.iterations)?;
+    m.serialize_entry("simulations", &r.simulations)?;
+    m.serialize_entry("failed_simulations", &r.failed_simulations)?;
+    m.serialize_entry("seconds", &r.seconds)?;
+    m.serialize_entry("cost", &r.cost)?;
+    m.serialize_entry("cost_ratio", &r.cost_ratio)?;
+    m.serialize_entry("sensors", &r.sensors)?;
+    m.serialize_entry("samples", &r.samples)?;
+    m.serialize_entry("start", &[r.start.alpha, r.start.gamma])?;
+    m.serialize_entry("starts", &r.starts)?;
+    // HAC details and the white-noise standard errors the HAC ones widen.
+    m.serialize_entry("hac_bandwidth_samples", &u.map(|u| u.bandwidth_samples))?;
+    m.serialize_entry("residual_rho", &u.map(|u| u.rho))?;
+    m.serialize_entry("alpha_std_white", &u.map(|u| u.white_std[0]))?;
+    m.serialize_entry("gamma_std_white", &u.map(|u| u.white_std[1]))?;
+    if let Some(t) = r.trigger_offset() {
+        m.serialize_entry("trigger_offset_us", &t.value)?;
+        m.serialize_entry("trigger_offset_std_us", &t.std)?;
+        m.serialize_entry("trigger_offset_bound", &t.bound)?;
+    }
+    let baselines = r
+        .baselines
+        .first()
+        .map(|b| by_bead(b.iter().map(|b| (b.bead, b.value_n))));
+    m.serialize_entry("baseline_n", &baselines.unwrap_or_default())?;
+    m.serialize_entry("notes", &r.notes())?;
+    if let Some(p) = paper {
+        m.serialize_entry("paper", p)?;
+    }
+    m.end()
+}
+
+/// A fit serializes as an experiment's entry of the document, without `path` and `paper`.
+impl Serialize for FitReport {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        serialize_entry(s, self, None, None)
+    }
+}
+
+/// One experiment's entry of the document: its fit, the manifest's path and the paper's
+/// protocol when it was run.
+#[derive(Debug, Clone, Copy)]
+pub struct ExperimentEntry<'a> {
+    /// The manifest's path as given.
+    pub path: &'a Path,
+    pub report: &'a FitReport,
+    pub paper: Option<&'a PaperProtocol>,
+}
+
+impl Serialize for ExperimentEntry<'_> {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        serialize_entry(s, self.report, Some(self.path), self.paper)
+    }
+}
+
+/// The paper's protocol: `sensors`, `alpha`, `alpha_sd`, `gamma`, `gamma_sd` and
+/// `per_sensor` (`bead`, `alpha`, `gamma`, `alpha_std`, `gamma_std`, `converged` per fit).
+impl Serialize for PaperProtocol {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        /// One per-sensor fit.
+        struct SensorFit<'a>(&'a FitReport);
+        impl Serialize for SensorFit<'_> {
+            fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+                let r = self.0;
+                let mut m = s.serialize_map(None)?;
+                m.serialize_entry("bead", &r.sensors.first().copied().unwrap_or(0))?;
+                put_estimates(&mut m, r)?;
+                m.serialize_entry("converged", &r.converged)?;
+                m.end()
+            }
+        }
+        let mut m = s.serialize_map(None)?;
+        m.serialize_entry("sensors", &self.sensors)?;
+        m.serialize_entry("alpha", &self.alpha)?;
+        m.serialize_entry("alpha_sd", &self.alpha_std)?;
+        m.serialize_entry("gamma", &self.gamma)?;
+        m.serialize_entry("gamma_sd", &self.gamma_std)?;
+        let fits: Vec<SensorFit> = self.fits.iter().map(SensorFit).collect();
+        m.serialize_entry("per_sensor", &fits)?;
+        m.end()
+    }
+}
+
+/// A pooled fit's entry: its estimates, convergence and cost, the number `n` of experiments
+/// pooled and, with `--fit-trigger`, each experiment's own trigger offset (µs) and its
+/// standard error.
+#[derive(Debug, Clone, Copy)]
+pub struct PooledEntry<'a> {
+    pub report: &'a FitReport,
+    /// Experiments pooled.
+    pub n: usize,
+}
+
+impl Serialize for PooledEntry<'_> {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let r = self.report;
+        let mut m = s.serialize_map(None)?;
+        put_estimates(&mut m, r)?;
+        put_correlation_bounds(&mut m, r)?;
+        m.serialize_entry("converged", &r.converged)?;
+        m.serialize_entry("iterations", &r.iterations)?;
+        m.serialize_entry("simulations", &r.simulations)?;
+        m.serialize_entry("seconds", &r.seconds)?;
+        m.serialize_entry("n", &self.n)?;
+        if !r.trigger_offsets.is_empty() {
+            let std: Vec<Option<f64>> = r.trigger_offsets.iter().map(|t| t.std).collect();
+            m.serialize_entry("trigger_offsets_us", &r.trigger_values_us())?;
+            m.serialize_entry("trigger_offsets_std_us", &std)?;
+        }
+        m.end()
+    }
+}
+
+/// One material's row: Table I's columns, the pooled fit and (optionally) the paper's
+/// per-sensor protocol.
+#[derive(Debug, Clone, Serialize)]
+pub struct MaterialRow<'a> {
+    pub material: String,
+    pub mass_g: f64,
+    pub young_gpa: f64,
+    pub poisson: f64,
+    /// Mean ± standard deviation over the experiments' joint fits.
+    #[serde(flatten)]
+    pub summary: Summary,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub pooled: Option<PooledEntry<'a>>,
+    /// Mean ± standard deviation over experiments of the paper's per-sensor averages.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub paper: Option<Summary>,
+}
+
+impl MaterialRow<'_> {
+    pub fn new(m: &Material, summary: Summary) -> Self {
+        MaterialRow {
+            material: m.name.clone(),
+            mass_g: m.mass_g,
+            young_gpa: m.young_gpa,
+            poisson: m.poisson,
+            summary,
+            pooled: None,
+            paper: None,
+        }
+    }
+}
+
+/// A file that could not be loaded or fitted.
+#[derive(Debug, Clone, Serialize)]
+pub struct ErrorJson {
+    pub path: String,
+    pub error: String,
+}
+
+/// The whole `granfit fit --json` document.
+#[derive(Debug, Clone, Serialize)]
+pub struct FitDocument<'a> {
+    pub experiments: Vec<ExperimentEntry<'a>>,
+    /// Mean ± standard deviation over all fitted experiments (see `materials` for one per
+    /// material).
+    pub summary: Summary,
+    pub materials: Vec<MaterialRow<'a>>,
+    pub errors: Vec<ErrorJson>,
+}
+
+/// `±` formatting helper: `value ± std` with `digits` decimals, `–` for a missing standard
+/// deviation.
+pub fn pm(value: f64, std: Option<f64>, digits: usize) -> String {
+    match std.filter(|s| s.is_finite()) {
+        Some(s) => format!("{value:.digits$} ± {s:.digits$}"),
+        None => format!("{value:.digits$} ± –"),
+    }
+}
+
+/// Writes Table-I rows as CSV (header included; empty cells for missing values).
+pub fn write_table_csv<W: std::io::Write>(rows: &[MaterialRow], out: W) -> csv::Result<()> {
+    let mut w = csv::Writer::from_writer(out);
+    w.write_record([
+        "material",
+        "mass_g",
+        "young_gpa",
+        "poisson",
+        "alpha_mean",
+        "alpha_sd",
+        "gamma_mean",
+        "gamma_sd",
+        "n",
+        "pooled_alpha",
+        "pooled_alpha_std",
+        "pooled_gamma",
+        "pooled_gamma_std",
+        "paper_alpha_mean",
+        "paper_alpha_sd",
+        "paper_gamma_mean",
+        "paper_gamma_sd",
+    ])?;
+    let f = |v: Option<f64>| {
+        v.filter(|x| x.is_finite())
+            .map_or(String::new(), |x| x.to_string())
+    };
+    for r in rows {
+        let sm = &r.summary;
+        let p = r.pooled.map(|p| p.report);
+        let pp = r.paper.as_ref();
+        w.write_record([
+            r.material.clone(),
+            r.mass_g.to_string(),
+            r.young_gpa.to_string(),
+            r.poisson.to_string(),
+            f(Some(sm.alpha_mean)),
+            f(Some(sm.alpha_std)),
+            f(Some(sm.gamma_mean)),
+            f(Some(sm.gamma_std)),
+            sm.n.to_string(),
+            f(p.map(|p| p.alpha.value)),
+            f(p.and_then(|p| p.alpha.std)),
+            f(p.map(|p| p.gamma.value)),
+            f(p.and_then(|p| p.gamma.std)),
+            f(pp.map(|p| p.alpha_mean)),
+            f(pp.map(|p| p.alpha_std)),
+            f(pp.map(|p| p.gamma_mean)),
+            f(pp.map(|p| p.gamma_std)),
+        ])?;
+    }
+    w.flush()?;
+    Ok(())
+}
+
+/// Table-I rows as a readable text table.
+pub fn table_text(rows: &[MaterialRow]) -> String {
+    let paper = rows.iter().any(|r| r.paper.is_some());
+    let pooled = rows.iter().any(|r| r.pooled.is_some());
+    let mut s = format!(
+        "{:<9} {:>7} {:>7} {:>5}  {:>19} {:>19} {:>3}",
+        "material", "m (g)", "E (GPa)", "ν", "α ± sd", "γ ± sd", "n"
+    );
+    if pooled {
+        s.push_str(&format!(
+            "  {:>19} {:>19}",
+            "pooled α ± se", "pooled γ ± se"
+        ));
+    }
+    if paper {
+        s.push_str(&format!("  {:>19} {:>19}", "paper α ± sd", "paper γ ± sd"));
+    }
+    s.push('\n');
+    for r in rows {
+        let sm = &r.summary;
+        s.push_str(&format!(
+            "{:<9} {:>7} {:>7} {:>5}  {:>19} {:>19} {:>3}",
+            r.material,
+            r.mass_g,
+            r.young_gpa,
+            r.poisson,
+            pm(sm.alpha_mean, Some(sm.alpha_std), 4),
+            pm(sm.gamma_mean, Some(sm.gamma_std), 4),
+            sm.n
+        ));
+        if pooled {
+            match &r.pooled {
+                Some(p) => s.push_str(&format!(
+                    "  {:>19} {:>19}",
+                    pm(p.report.alpha.value, p.report.alpha.std, 4),
+                    pm(p.report.gamma.value, p.report.gamma.std, 4)
+                )),
+                None => s.push_str(&format!("  {:>19} {:>19}", "–", "–")),
+            }
+        }
+        if paper {
+            match &r.paper {
+                Some(p) => s.push_str(&format!(
+                    "  {:>19} {:>19}",
+                    pm(p.alpha_mean, Some(p.alpha_std), 4),
+                    pm(p.gamma_mean, Some(p.gamma_std), 4)
+                )),
+                None => s.push_str(&format!("  {:>19} {:>19}", "–", "–")),
+            }
+        }
+        s.push('\n');
+    }
+    s
+}

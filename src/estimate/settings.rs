@@ -1,0 +1,235 @@
+//! What a fit can be told: the (α, γ) box, the optimiser, the integrator tolerances, the
+//! convergence tolerances, the trigger offsets. [`super::parameters::ParameterLayout::for_fit`]
+//! turns these into the fit's parameter vector.
+
+use super::uncertainty::UncertaintySettings;
+use super::FitError;
+use crate::estimate::objective::ObjectiveSettings;
+use crate::signal::baseline::BaselineRule;
+use crate::model::Params;
+use serde::Serialize;
+
+/// Box bounds on θ, enforced on every step.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Bounds {
+    /// α ∈ [lo, hi] (default [0.5, 3]).
+    pub alpha: (f64, f64),
+    /// γ ∈ [lo, hi] (default [−50, −1e-6]: dissipative).
+    pub gamma: (f64, f64),
+}
+
+impl Default for Bounds {
+    fn default() -> Self {
+        Bounds {
+            alpha: (0.5, 3.0),
+            gamma: (-50.0, -1e-6),
+        }
+    }
+}
+
+impl Bounds {
+    pub fn lower(&self) -> [f64; 2] {
+        [self.alpha.0, self.gamma.0]
+    }
+    pub fn upper(&self) -> [f64; 2] {
+        [self.alpha.1, self.gamma.1]
+    }
+    pub fn validate(&self) -> Result<(), String> {
+        let (a, g) = (self.alpha, self.gamma);
+        if !(a.0.is_finite() && a.1.is_finite() && a.0 > 0.0 && a.0 < a.1) {
+            return Err(format!(
+                "alpha bounds [{}, {}] (expected 0 < lo < hi, finite)",
+                a.0, a.1
+            ));
+        }
+        if !(g.0.is_finite() && g.1.is_finite() && g.0 < g.1) {
+            return Err(format!(
+                "gamma bounds [{}, {}] (expected lo < hi, finite)",
+                g.0, g.1
+            ));
+        }
+        Ok(())
+    }
+    /// θ clipped into the box.
+    pub fn clip(&self, p: Params) -> Params {
+        Params::new(
+            p.alpha.clamp(self.alpha.0, self.alpha.1),
+            p.gamma.clamp(self.gamma.0, self.gamma.1),
+        )
+    }
+}
+
+/// The optimiser. On the command line: `gn` (alias `gauss-newton`, `gauss_newton`) or `lbfgs`
+/// (alias `l-bfgs`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum SolverKind {
+    /// Bounded Gauss–Newton with a line search ([`super::gauss_newton`]; default).
+    #[default]
+    #[value(name = "gn", alias = "gauss-newton", alias = "gauss_newton")]
+    GaussNewton,
+    /// L-BFGS on box-transformed parameters ([`super::lbfgs`]).
+    #[value(alias = "l-bfgs")]
+    Lbfgs,
+}
+
+impl std::str::FromStr for SolverKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        <Self as clap::ValueEnum>::from_str(s, true)
+            .map_err(|_| format!("unknown solver '{s}' (expected gn or lbfgs)"))
+    }
+}
+
+/// Everything a fit can be told; see each field for its default.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FitSettings {
+    /// Sensor beads to fit (default `None`: every recorded sensor).
+    pub sensors: Option<Vec<usize>>,
+    /// Optimiser (default Gauss–Newton).
+    pub solver: SolverKind,
+    /// Start (default `None`: the deterministic start search of [`super::start`]).
+    pub start: Option<Params>,
+    /// Bounds (default α ∈ [0.5, 3], γ ∈ [−50, −1e-6]).
+    pub bounds: Bounds,
+    /// Objective: windows, peak estimator, weights (default [`ObjectiveSettings::default`]).
+    pub objective: ObjectiveSettings,
+    /// Integrator tolerance while iterating (default 1e-6: 2.8e-4 of the peak, well below 1 %
+    /// noise, at a third of the cost of the default 3e-9).
+    pub rtol: f64,
+    /// Integrator tolerance of the polish iterations and the reported point (default 1e-7: on
+    /// noise-free synthetic data the fit is then within 2e-4 of the true α and 4e-4 of γ,
+    /// under 5 % of the standard errors at 1 % noise; at 1e-6 throughout the bias reaches
+    /// 2e-3 in α, 0.7 standard errors).
+    pub final_rtol: f64,
+    /// Most iterations, polish included (default 30; L-BFGS gets P/2 times as many for P
+    /// parameters, see [`super::lbfgs`]).
+    pub max_iterations: u64,
+    /// Convergence: the last step is shorter than this many standard errors (default 0.05;
+    /// see [`super::gauss_newton`]).
+    pub step_tol_se: f64,
+    /// Convergence, alternatively: last step |Δα| ≤ this (default 1e-4).
+    pub xtol_alpha: f64,
+    /// Convergence: last step |Δγ| ≤ this × |γ| (default 1e-4).
+    pub xtol_gamma_rel: f64,
+    /// Standard errors (default HAC with Andrews' bandwidth).
+    pub uncertainty: UncertaintySettings,
+    /// Also fit a trigger offset t₀ (µs) per experiment: the model is compared as
+    /// `F(t_file + t₀)`, for recordings whose t = 0 is not exactly the striker's first contact
+    /// (default false; real recordings should turn it on). See [`super::problem`].
+    pub fit_trigger: bool,
+    /// Bounds of every trigger offset (µs; default ±5: an oscilloscope's trigger is a fraction
+    /// of a µs to a few µs off; a steel pulse rises in ≈ 7 µs).
+    pub trigger_bounds_us: (f64, f64),
+    /// Start of the trigger offsets, one per experiment (default `None`: estimated at the
+    /// start, see [`super::start`]).
+    pub trigger_start_us: Option<Vec<f64>>,
+    /// Convergence: last step |Δt₀| ≤ this for every trigger offset (µs; default 1e-4, a few
+    /// percent of a steel experiment's standard error of t₀).
+    pub xtol_trigger_us: f64,
+}
+
+impl Default for FitSettings {
+    fn default() -> Self {
+        FitSettings {
+            sensors: None,
+            solver: SolverKind::GaussNewton,
+            start: None,
+            bounds: Bounds::default(),
+            objective: ObjectiveSettings::default(),
+            rtol: 1e-6,
+            final_rtol: 1e-7,
+            max_iterations: 30,
+            step_tol_se: 0.05,
+            xtol_alpha: 1e-4,
+            xtol_gamma_rel: 1e-4,
+            uncertainty: UncertaintySettings::default(),
+            fit_trigger: false,
+            trigger_bounds_us: DEFAULT_TRIGGER_BOUNDS_US,
+            trigger_start_us: None,
+            xtol_trigger_us: 1e-4,
+        }
+    }
+}
+
+/// Default bounds of a fitted trigger offset (µs).
+pub const DEFAULT_TRIGGER_BOUNDS_US: (f64, f64) = (-5.0, 5.0);
+
+impl FitSettings {
+    /// The default settings, reading the recording with `baseline` and fitting a trigger
+    /// offset when `fit_trigger` (what `granfit scan` and `granfit plot` fit).
+    pub fn for_recording(baseline: BaselineRule, fit_trigger: bool) -> Self {
+        let mut s = FitSettings::default();
+        s.objective.baseline = baseline;
+        s.fit_trigger = fit_trigger;
+        s
+    }
+
+    /// Checks every field.
+    pub fn validate(&self) -> Result<(), FitError> {
+        let bad = |m: String| Err(FitError::Settings(m));
+        self.bounds.validate().map_err(FitError::Settings)?;
+        let (tl, th) = self.trigger_bounds_us;
+        if !(tl.is_finite() && th.is_finite() && tl < th) {
+            return bad(format!(
+                "trigger bounds [{tl}, {th}] µs (expected lo < hi, finite)"
+            ));
+        }
+        if let Some(t) = &self.trigger_start_us {
+            if let Some(v) = t.iter().find(|v| !(**v >= tl && **v <= th)) {
+                return bad(format!(
+                    "trigger start {v} µs is outside the trigger bounds [{tl}, {th}] µs"
+                ));
+            }
+        }
+        self.objective.validate()?;
+        for (name, v) in [("rtol", self.rtol), ("final_rtol", self.final_rtol)] {
+            if !(v.is_finite() && v > 0.0 && v < 1e-2) {
+                return bad(format!("{name} = {v} (expected 0 < {name} < 0.01)"));
+            }
+        }
+        if self.final_rtol > self.rtol {
+            return bad(format!(
+                "final_rtol = {} is looser than rtol = {} (expected final_rtol <= rtol)",
+                self.final_rtol, self.rtol
+            ));
+        }
+        if self.max_iterations == 0 {
+            return bad("max_iterations = 0 (expected >= 1)".into());
+        }
+        for (name, v) in [
+            ("step_tol_se", self.step_tol_se),
+            ("xtol_alpha", self.xtol_alpha),
+            ("xtol_gamma_rel", self.xtol_gamma_rel),
+            ("xtol_trigger_us", self.xtol_trigger_us),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(format!("{name} = {v} (expected > 0)"));
+            }
+        }
+        if let Some(p) = self.start {
+            let b = &self.bounds;
+            if !(p.alpha >= b.alpha.0
+                && p.alpha <= b.alpha.1
+                && p.gamma >= b.gamma.0
+                && p.gamma <= b.gamma.1)
+            {
+                return bad(format!(
+                    "start (alpha {}, gamma {}) is outside the bounds alpha [{}, {}], gamma [{}, {}]",
+                    p.alpha, p.gamma, b.alpha.0, b.alpha.1, b.gamma.0, b.gamma.1
+                ));
+            }
+        }
+        if let Some(s) = &self.sensors {
+            if s.is_empty() {
+                return bad("sensors: empty list (expected at least one bead)".into());
+            }
+        }
+        if let Some(b) = self.uncertainty.bandwidth_samples {
+            if !(b.is_finite() && b >= 1.0) {
+                return bad(format!("bandwidth_samples = {b} (expected >= 1)"));
+            }
+        }
+        Ok(())
+    }
+}
