@@ -151,11 +151,11 @@ pub fn run(a: Args) -> Result<(), Failure> {
         "  paper's estimate (mean of sensors): α = {:.4}, γ = {:.4}  (grid steps {:.4}, {:.4})",
         scan.alpha, scan.gamma, scan.alpha_step, scan.gamma_step
     );
-    let sd = |s: Option<f64>| s.map_or("—".to_string(), |v| format!("{v:.4}"));
+    let std = |s: Option<f64>| s.map_or("—".to_string(), |v| format!("{v:.4}"));
     println!(
         "  derivative-based fit:                α = {fa:.4} ± {}, γ = {fg:.4} ± {}",
-        sd(fit.alpha.std),
-        sd(fit.gamma.std)
+        std(fit.alpha.std),
+        std(fit.gamma.std)
     );
     Ok(())
 }

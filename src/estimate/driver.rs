@@ -6,7 +6,7 @@ use super::influence::influence;
 use super::objective::Target;
 use super::outcome::{Estimate, FitError, FitReport, FitStatus};
 use super::parameters::ParameterLayout;
-use super::problem::{is_simulation_failure, FitProblem, Member};
+use super::problem::{FitProblem, Member};
 use super::settings::{FitSettings, SolverKind};
 use super::{gauss_newton, lbfgs, start, uncertainty};
 use crate::experiment::Experiment;
@@ -163,13 +163,7 @@ fn run_gauss_newton(
     let mut res = Executor::new(problem, solver)
         .configure(|s| s.param(x0).max_iters(settings.max_iterations))
         .run()
-        .map_err(|e| {
-            if is_simulation_failure(&e) {
-                FitError::Start(e.to_string())
-            } else {
-                FitError::Solver(e.to_string())
-            }
-        })?;
+        .map_err(FitError::from_optimiser)?;
     let status = match (&res.solver().status, res.state().get_termination_status()) {
         (Some(s), _) => *s,
         (None, TerminationStatus::Terminated(TerminationReason::MaxItersReached)) => {

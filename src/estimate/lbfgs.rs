@@ -17,7 +17,7 @@
 //!   is [`FitStatus::Converged`] if that step is under half a standard error, else
 //!   [`FitStatus::Stalled`] (or [`FitStatus::MaxIterations`] if argmin stopped on its limit).
 
-use super::problem::{is_simulation_failure, FitProblem};
+use super::problem::FitProblem;
 use super::qp::box_qp;
 use super::{FitError, FitSettings, FitStatus};
 use argmin::core::{
@@ -269,13 +269,7 @@ fn run_once(
     let mut res = Executor::new(tp, solver)
         .configure(|s| s.param(u0).max_iters(max_iters))
         .run()
-        .map_err(|e| {
-            if is_simulation_failure(&e) {
-                FitError::Start(e.to_string())
-            } else {
-                FitError::Solver(e.to_string())
-            }
-        })?;
+        .map_err(FitError::from_optimiser)?;
     let u = {
         let state = res.state();
         state

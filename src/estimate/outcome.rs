@@ -69,6 +69,18 @@ pub enum FitError {
     Solver(String),
 }
 
+impl FitError {
+    /// An error of an optimiser run: a simulation that failed where no step can be shortened
+    /// (the start) is [`FitError::Start`], anything else [`FitError::Solver`].
+    pub fn from_optimiser(e: argmin::core::Error) -> Self {
+        if super::problem::is_simulation_failure(&e) {
+            FitError::Start(e.to_string())
+        } else {
+            FitError::Solver(e.to_string())
+        }
+    }
+}
+
 /// The result of one fit.
 ///
 /// Serialized (serde) as an experiment's entry of the `granfit fit --json` document
