@@ -8,9 +8,9 @@
 //!   fitted in parallel, Table I and a pooled fit per material — target ≤ 1.5 s wall.
 
 use criterion::{criterion_group, criterion_main, Criterion};
+use granfit::estimate::batch::{run_batch, BatchOptions};
+use granfit::estimate::{fit_experiment, FitSettings};
 use granfit::experiment::load_manifest;
-use granfit::fit::batch::{run_batch, BatchOptions};
-use granfit::fit::{fit_experiment, FitSettings};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 

@@ -3,8 +3,8 @@
 //! `cargo bench --bench scan`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
+use granfit::estimate::scan::{scan_experiment, Axis, ScanSettings};
 use granfit::experiment::load_manifest;
-use granfit::scan::{scan_experiment, Axis, ScanSettings};
 use std::path::Path;
 use std::time::Duration;
 

@@ -11,8 +11,8 @@
 //!
 //! Without the bundled data it fits a synthetic steel experiment made on the spot.
 
+use granfit::estimate::{fit_experiment, FitSettings};
 use granfit::experiment::load_manifest;
-use granfit::fit::{fit_experiment, FitSettings};
 use granfit::material::Material;
 use granfit::synth::{synthesize, SynthSettings, SynthSpec, Truth};
 use granfit::Params;

@@ -8,8 +8,8 @@
 mod fit_support;
 
 use fit_support::{add_noise, recording, synth};
-use granfit::fit::uncertainty::{CovarianceMethod, UncertaintySettings};
-use granfit::fit::{fit_experiment, FitReport, FitSettings, FitStatus};
+use granfit::estimate::uncertainty::{CovarianceMethod, UncertaintySettings};
+use granfit::estimate::{fit_experiment, FitReport, FitSettings, FitStatus};
 use granfit::material::Material;
 use granfit::Params;
 use rayon::prelude::*;

@@ -4,8 +4,10 @@
 mod fit_support;
 
 use fit_support::{add_noise, synth};
+use granfit::estimate::objective::{
+    find_pulse, parabola_peak, ObjectiveSettings, PeakRule, Target,
+};
 use granfit::material::Material;
-use granfit::objective::{find_pulse, parabola_peak, ObjectiveSettings, PeakRule, Target};
 use granfit::{Params, SimSettings, Simulator};
 
 const STEEL: (f64, f64) = (1.81, -5.58);

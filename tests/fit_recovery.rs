@@ -5,12 +5,12 @@
 mod fit_support;
 
 use fit_support::{assert_close, synth};
-use granfit::fit::batch::{run_batch, BatchOptions};
-use granfit::fit::{
+use granfit::estimate::batch::{run_batch, BatchOptions};
+use granfit::estimate::objective::{ObjectiveSettings, Target};
+use granfit::estimate::{
     fit_experiment, fit_paper_protocol, fit_pooled, FitSettings, FitStatus, SolverKind,
 };
 use granfit::material::Material;
-use granfit::objective::{ObjectiveSettings, Target};
 use granfit::synth::Truth;
 use granfit::{Params, SimSettings, Simulator};
 use std::path::{Path, PathBuf};

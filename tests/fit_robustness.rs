@@ -4,12 +4,12 @@
 mod fit_support;
 
 use fit_support::synth;
-use granfit::fit::problem::{Evaluator, Member};
-use granfit::fit::{
+use granfit::estimate::objective::{ObjectiveSettings, Target};
+use granfit::estimate::problem::{Evaluator, Member};
+use granfit::estimate::{
     fit_experiment, fit_members, BoundSide, Bounds, FitError, FitSettings, FitStatus,
 };
 use granfit::material::Material;
-use granfit::objective::{ObjectiveSettings, Target};
 use granfit::simulate::{Request, SimError, Simulation};
 use granfit::{Params, SimSettings, Simulator};
 use std::time::Instant;
@@ -113,7 +113,7 @@ fn flaky_fit(
     nan_on: Vec<usize>,
     fail_above_alpha: f64,
     start: Params,
-) -> Result<granfit::fit::FitReport, FitError> {
+) -> Result<granfit::estimate::FitReport, FitError> {
     let target = Target::new(e, None, &ObjectiveSettings::default()).unwrap();
     let flaky = Flaky {
         inner: Simulator::new(&e.scene(), SimSettings::default()).unwrap(),
@@ -133,7 +133,7 @@ fn flaky_fit(
     fit_members("flaky".into(), "steel".into(), members, &s, Instant::now())
 }
 
-fn all_finite(r: &granfit::fit::FitReport) -> bool {
+fn all_finite(r: &granfit::estimate::FitReport) -> bool {
     [r.alpha.value, r.gamma.value, r.cost, r.correlation]
         .iter()
         .chain(r.alpha.std.iter())

@@ -13,11 +13,11 @@
 mod fit_support;
 
 use fit_support::assert_close;
+use granfit::estimate::objective::{BaselineRule, BaselineStatus, ObjectiveSettings, Target};
+use granfit::estimate::{fit_experiment, fit_pooled, FitError, FitReport, FitSettings, FitStatus};
+use granfit::estimate::{SolverKind, DEFAULT_TRIGGER_BOUNDS_US};
 use granfit::experiment::Experiment;
-use granfit::fit::{fit_experiment, fit_pooled, FitError, FitReport, FitSettings, FitStatus};
-use granfit::fit::{SolverKind, DEFAULT_TRIGGER_BOUNDS_US};
 use granfit::material::Material;
-use granfit::objective::{BaselineRule, BaselineStatus, ObjectiveSettings, Target};
 use granfit::synth::Truth;
 use granfit::{Params, SimSettings, Simulator};
 

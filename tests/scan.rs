@@ -1,9 +1,9 @@
 //! The paper's valley-intersection estimate against the derivative-based fit, on the bundled
 //! synthetic data: they must agree within the grid spacing, and both near the truth.
 
+use granfit::estimate::scan::{scan_experiment, Axis, ScanSettings};
+use granfit::estimate::{fit_experiment, FitSettings};
 use granfit::experiment::load_manifest;
-use granfit::fit::{fit_experiment, FitSettings};
-use granfit::scan::{scan_experiment, Axis, ScanSettings};
 use granfit::synth::Truth;
 use std::path::Path;
 

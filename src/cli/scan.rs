@@ -1,17 +1,17 @@
 //! `granfit scan`: the paper's D/Δ maps, their valleys and intersection, beside the fit.
 
 use super::{failure, input_error, same_file, Failure, RecordingOptions};
-use granfit::estimate::fit_experiment;
-use granfit::estimate::scan::{scan_experiment, Axis, ScanSettings};
+use granfit::estimate::scan::{scan_experiment, Axis, ExperimentScan, ScanSettings};
 use granfit::estimate::scan_maps::{heatmap, write_grid_csv, write_valleys_csv};
+use granfit::estimate::{fit_experiment, FitReport};
 use granfit::experiment::load_manifest;
+use granfit::experiment::Experiment;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::{BufWriter, IsTerminal};
 use std::path::{Path, PathBuf};
 
 /// A CSV writer of the scan's files.
-type CsvWriter =
-    fn(&granfit::estimate::scan::ExperimentScan, BufWriter<std::fs::File>) -> csv::Result<()>;
+type CsvWriter = fn(&ExperimentScan, BufWriter<std::fs::File>) -> csv::Result<()>;
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -57,7 +57,6 @@ pub fn run(a: Args) -> Result<(), Failure> {
     // The maps compare the model with the recording as the fit read it (baselines removed,
     // time moved by the fitted trigger offset).
     let exp = fit.corrected(&exp);
-    let (fa, fg) = (fit.alpha.value, fit.gamma.value);
     let (alpha_around, gamma_around) = Axis::around(fit.params());
     let alpha = alpha.unwrap_or(alpha_around);
     let gamma = gamma.unwrap_or(gamma_around);
@@ -86,53 +85,7 @@ pub fn run(a: Args) -> Result<(), Failure> {
         .map_err(|e| input_error(e.to_string()))?;
     bar.finish_and_clear();
     let seconds = started.elapsed().as_secs_f64();
-    let inputs: Vec<PathBuf> = [Some(exp.manifest_path.clone()), exp.traces_path.clone()]
-        .into_iter()
-        .flatten()
-        .collect();
-    // An output file in `out`, never one of the inputs.
-    let output = |name: &str| -> Result<PathBuf, Failure> {
-        let p = out.join(name);
-        if inputs.iter().any(|i| same_file(i, &p)) {
-            return Err(input_error(format!(
-                "{} is an input; not overwriting it",
-                p.display()
-            )));
-        }
-        Ok(p)
-    };
-    let cannot = |p: &Path, e: &dyn std::fmt::Display| {
-        failure(format!("cannot write {}: {e}", p.display()))
-    };
-    for (name, writer) in [
-        ("grid.csv", write_grid_csv as CsvWriter),
-        ("valleys.csv", write_valleys_csv),
-    ] {
-        let p = output(name)?;
-        let file = std::fs::File::create(&p).map_err(|e| cannot(&p, &e))?;
-        writer(&scan, BufWriter::new(file)).map_err(|e| cannot(&p, &e))?;
-    }
-    let summary = serde_json::json!({
-        "name": scan.name,
-        "paper_estimate": {"alpha": scan.alpha, "gamma": scan.gamma,
-                           "alpha_step": scan.alpha_step, "gamma_step": scan.gamma_step,
-                           "sensors": scan.sensors.iter().map(|s| serde_json::json!({
-                               "bead": s.bead, "alpha": s.alpha, "gamma": s.gamma, "crossed": s.crossed}))
-                               .collect::<Vec<_>>()},
-        "fit": {"alpha": fa, "gamma": fg, "alpha_std": fit.alpha.std, "gamma_std": fit.gamma.std,
-                "correlation": fit.correlation},
-        "grid": {"alpha": alpha, "gamma": gamma, "failed_points": scan.grid.failures},
-        "seconds": seconds,
-    });
-    let p = output("estimate.json")?;
-    std::fs::write(&p, format!("{summary:#}\n")).map_err(|e| cannot(&p, &e))?;
-    for (k, name) in scan.grid.names.iter().enumerate() {
-        let fig = heatmap(&scan, k, (fa, fg));
-        for ext in ["svg", "png"] {
-            let p = out.join(format!("{name}.{ext}"));
-            fig.save(&p).map_err(|e| failure(e.to_string()))?;
-        }
-    }
+    write_outputs(&exp, &out, &scan, &fit, (&alpha, &gamma), seconds)?;
     println!(
         "{}: {}×{} scan in {seconds:.2} s → {}",
         scan.name,
@@ -151,11 +104,72 @@ pub fn run(a: Args) -> Result<(), Failure> {
         "  paper's estimate (mean of sensors): α = {:.4}, γ = {:.4}  (grid steps {:.4}, {:.4})",
         scan.alpha, scan.gamma, scan.alpha_step, scan.gamma_step
     );
+    let (fa, fg) = (fit.alpha.value, fit.gamma.value);
     let std = |s: Option<f64>| s.map_or("—".to_string(), |v| format!("{v:.4}"));
     println!(
         "  derivative-based fit:                α = {fa:.4} ± {}, γ = {fg:.4} ± {}",
         std(fit.alpha.std),
         std(fit.gamma.std)
     );
+    Ok(())
+}
+
+/// Writes the scan's files into `out` (never over an input): the grid and valleys as CSV, the
+/// summary as JSON, and a heatmap per map (SVG and PNG).
+fn write_outputs(
+    exp: &Experiment,
+    out: &Path,
+    scan: &ExperimentScan,
+    fit: &FitReport,
+    (alpha, gamma): (&Axis, &Axis),
+    seconds: f64,
+) -> Result<(), Failure> {
+    let inputs: Vec<PathBuf> = [Some(exp.manifest_path.clone()), exp.traces_path.clone()]
+        .into_iter()
+        .flatten()
+        .collect();
+    // An output file in `out`, never one of the inputs.
+    let output = |name: &str| -> Result<PathBuf, Failure> {
+        let p = out.join(name);
+        if inputs.iter().any(|i| same_file(i, &p)) {
+            return Err(input_error(format!(
+                "{} is an input; not overwriting it",
+                p.display()
+            )));
+        }
+        Ok(p)
+    };
+    let cannot =
+        |p: &Path, e: &dyn std::fmt::Display| failure(format!("cannot write {}: {e}", p.display()));
+    for (name, writer) in [
+        ("grid.csv", write_grid_csv as CsvWriter),
+        ("valleys.csv", write_valleys_csv),
+    ] {
+        let p = output(name)?;
+        let file = std::fs::File::create(&p).map_err(|e| cannot(&p, &e))?;
+        writer(scan, BufWriter::new(file)).map_err(|e| cannot(&p, &e))?;
+    }
+    let (fa, fg) = (fit.alpha.value, fit.gamma.value);
+    let summary = serde_json::json!({
+        "name": scan.name,
+        "paper_estimate": {"alpha": scan.alpha, "gamma": scan.gamma,
+                           "alpha_step": scan.alpha_step, "gamma_step": scan.gamma_step,
+                           "sensors": scan.sensors.iter().map(|s| serde_json::json!({
+                               "bead": s.bead, "alpha": s.alpha, "gamma": s.gamma, "crossed": s.crossed}))
+                               .collect::<Vec<_>>()},
+        "fit": {"alpha": fa, "gamma": fg, "alpha_std": fit.alpha.std, "gamma_std": fit.gamma.std,
+                "correlation": fit.correlation},
+        "grid": {"alpha": alpha, "gamma": gamma, "failed_points": scan.grid.failures},
+        "seconds": seconds,
+    });
+    let p = output("estimate.json")?;
+    std::fs::write(&p, format!("{summary:#}\n")).map_err(|e| cannot(&p, &e))?;
+    for (k, name) in scan.grid.names.iter().enumerate() {
+        let fig = heatmap(scan, k, (fa, fg));
+        for ext in ["svg", "png"] {
+            let p = out.join(format!("{name}.{ext}"));
+            fig.save(&p).map_err(|e| failure(e.to_string()))?;
+        }
+    }
     Ok(())
 }

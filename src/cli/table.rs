@@ -52,7 +52,8 @@ pub fn run(a: Args) -> Result<(), Failure> {
     std::io::stdout()
         .write_all(out.as_bytes())
         .map_err(|e| failure(format!("cannot write to stdout: {e}")))?;
-    let cannot = |e: &dyn std::fmt::Display| failure(format!("cannot write {}: {e}", a.csv.display()));
+    let cannot =
+        |e: &dyn std::fmt::Display| failure(format!("cannot write {}: {e}", a.csv.display()));
     let file = std::fs::File::create(&a.csv).map_err(|e| cannot(&e))?;
     write_table_csv(&rows, std::io::BufWriter::new(file)).map_err(|e| cannot(&e))?;
     report_errors(&result)

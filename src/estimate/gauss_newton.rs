@@ -95,7 +95,11 @@ impl BoundedGaussNewton {
     }
 
     /// Everything at `x` at the current tolerance.
-    fn point(&self, problem: &mut Problem<FitProblem>, x: &DVector<f64>) -> Result<Rc<Point>, Error> {
+    fn point(
+        &self,
+        problem: &mut Problem<FitProblem>,
+        x: &DVector<f64>,
+    ) -> Result<Rc<Point>, Error> {
         let rtol = self.rtol;
         problem.problem("point", |p| Ok(p.point(x, rtol)?))
     }

@@ -309,14 +309,8 @@ fn sensor_window(
     let no_pulse = |problem: String| ObjectiveError::NoPulse { bead, problem };
     let w = &settings.window;
     let first = find_pulse(t, raw, &settings.peak).map_err(no_pulse)?;
-    let (baseline, y) = estimate_baseline(
-        bead,
-        t,
-        raw,
-        &first,
-        settings.baseline,
-        w.lead_rise_times,
-    );
+    let (baseline, y) =
+        estimate_baseline(bead, t, raw, &first, settings.baseline, w.lead_rise_times);
     // The pulse again, on the corrected recording (its half-peak level moved).
     let pulse = if baseline.value_n != 0.0 {
         find_pulse(t, &y, &settings.peak).map_err(no_pulse)?

@@ -172,8 +172,6 @@ mod tests {
         best
     }
 
-
-
     fn m2(a: f64, b: f64, d: f64) -> DMatrix<f64> {
         DMatrix::from_row_slice(2, 2, &[a, b, b, d])
     }

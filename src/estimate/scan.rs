@@ -7,10 +7,10 @@
 //! caller-supplied closure), the valley extraction and the intersection; D and Δ_n themselves
 //! are [`super::metrics`]'. The maps' figures and CSV files are built by [`super::scan_maps`].
 
-use crate::experiment::Experiment;
-use crate::model::Params;
 use super::objective::{ObjectiveError, ObjectiveSettings, Target};
 use super::protocol::spread_sensors;
+use crate::experiment::Experiment;
+use crate::model::Params;
 use crate::signal::stats::parabola_vertex;
 use crate::simulate::{SimError, SimSettings, Simulator};
 use rayon::prelude::*;

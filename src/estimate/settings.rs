@@ -5,8 +5,8 @@
 use super::uncertainty::UncertaintySettings;
 use super::FitError;
 use crate::estimate::objective::ObjectiveSettings;
-use crate::signal::baseline::BaselineRule;
 use crate::model::Params;
+use crate::signal::baseline::BaselineRule;
 use serde::Serialize;
 
 /// Box bounds on θ, enforced on every step.
