@@ -16,6 +16,10 @@
 //! (e.g. a sensor whose baseline could not be estimated and was taken as 0).
 //!
 //! Non-finite numbers (a missing standard error) are written as `null`.
+//!
+//! The report types serialize themselves (serde): a [`FitReport`] is an experiment's entry,
+//! [`ExperimentEntry`] adds its `path` and `paper` ([`PaperProtocol`]), [`PooledEntry`] is the
+//! pooled fit's subset. The Table-I CSV is written with `csv::Writer` ([`write_table_csv`]).
 
 use super::protocol::{PaperProtocol, Summary};
 use super::FitReport;
