@@ -22,7 +22,7 @@
 //! least [`BASELINE_MIN_SAMPLES`] (20) samples are required; with fewer the baseline is taken
 //! as 0 and the [`Baseline`] (and the fit's report) says so. The mean, not the median: it is
 //! linear in the samples, so its influence on the fit (each pre-pulse sample moves it by
-//! `1/n_b`) enters the standard errors exactly ([`Target::influence_with`]). On zero-baseline
+//! `1/n_b`) enters the standard errors exactly ([`super::influence`]). On zero-baseline
 //! data it subtracts a mean of noise (σ/√n_b: 0.07σ for the first steel sensor's ≈ 200
 //! samples), which leaves the recovery and the calibration of the bundled tests unchanged.
 //! [`BaselineRule::None`] trusts the recording's zero.
