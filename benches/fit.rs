@@ -8,9 +8,9 @@
 //!   fitted in parallel, Table I and a pooled fit per material — target ≤ 1.5 s wall.
 
 use criterion::{criterion_group, criterion_main, Criterion};
+use granfit::estimate::batch::{run_batch, BatchOptions};
+use granfit::estimate::{fit_experiment, FitSettings};
 use granfit::experiment::load_manifest;
-use granfit::fit::batch::{run_batch, BatchOptions};
-use granfit::fit::{fit_experiment, FitSettings};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -64,7 +64,8 @@ fn bench(c: &mut Criterion) {
         b.iter(|| {
             let r = run_batch(std::slice::from_ref(&dir), &settings, &opts, &|_| {});
             assert_eq!(r.entries.len(), 30);
-            r.rows()
+            assert_eq!(r.rows().len(), 3);
+            r
         })
     });
     g.finish();
