@@ -4,6 +4,7 @@
 //! [`Experiment::to_manifest_at`] and [`Experiment::save`] write it back so that loading gives
 //! it again exactly.
 
+use super::calibration::SensorCalibration;
 use super::chain::ChainSpec;
 use super::error::{LoadError, LoadErrorKind};
 use super::manifest::{Manifest, MaterialSpec};
@@ -21,6 +22,11 @@ pub struct Experiment {
     pub manifest_path: PathBuf,
     /// The chain and its impact.
     pub chain: ChainSpec,
+    /// Standard uncertainty of the stated impact velocity (`impact_velocity_sd_m_s`, m/s;
+    /// default none: the velocity is taken as exact).
+    pub impact_velocity_sd_m_s: Option<f64>,
+    /// What the manifest states about its sensors (`[sensors]`; default: ideal sensors).
+    pub calibration: SensorCalibration,
     /// The traces file, resolved against the manifest's folder.
     pub traces_path: Option<PathBuf>,
     /// The recordings, loaded from `traces_path`.
@@ -50,6 +56,8 @@ impl Experiment {
             name: file_stem(&manifest_path),
             manifest_path,
             chain: ChainSpec::new(material, beads, impact_velocity_m_s),
+            impact_velocity_sd_m_s: None,
+            calibration: SensorCalibration::default(),
             traces_path: None,
             traces: None,
         }
@@ -114,6 +122,9 @@ impl Experiment {
                 wall: manifest.wall.unwrap_or(true),
                 impact_velocity_m_s: manifest.impact_velocity_m_s,
             },
+            // TODO(issue 9): from the manifest's keys.
+            impact_velocity_sd_m_s: None,
+            calibration: SensorCalibration::default(),
             traces_path,
             traces,
         })

@@ -21,6 +21,7 @@
 //!   errors (what a new manifest table is built on);
 //! - [`synth`]: synthetic experiments.
 
+pub mod calibration;
 pub mod chain;
 pub mod error;
 pub mod experiment;
@@ -31,6 +32,7 @@ pub mod synth;
 mod table;
 pub mod traces;
 
+pub use calibration::{BeadCalibration, SensorCalibration};
 pub use chain::ChainSpec;
 pub use error::{LoadError, LoadErrorDetails, LoadErrorKind, TracesError};
 pub use experiment::Experiment;

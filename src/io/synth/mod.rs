@@ -192,6 +192,8 @@ pub fn synthesize(
         name: spec.name.clone(),
         manifest_path: PathBuf::from(&manifest),
         chain: spec.chain.clone(),
+        impact_velocity_sd_m_s: None,
+        calibration: Default::default(),
         traces_path: Some(PathBuf::from(&traces_file)),
         traces: Some(Traces {
             time_us: time_us.clone(),
