@@ -1,10 +1,11 @@
 //! The experiment's geometry: a chain of beads, the striker, an optional wall.
 //!
 //! Bead 0 is the striker, launched at `impact_velocity_m_s` (= mm/ms) into beads 1..=N, which
-//! start at rest, touching, with no precompression (paper, "Model"; MODEL.md "Chain, striker,
-//! wall"). Beads may differ in material and radius (periodic crystals, e.g. a steel–PTFE dimer).
+//! start at rest, touching, with no precompression (paper, "Model"; the model document,
+//! `docs/model.md`, "Chain, striker, wall"). Beads may differ in material and radius (periodic
+//! crystals, e.g. a steel–PTFE dimer).
 
-use crate::material::{Material, MaterialError, PAPER_RADIUS_MM};
+use crate::chain::material::{Material, MaterialError, PAPER_RADIUS_MM};
 use serde::{Deserialize, Serialize};
 
 /// One bead: its material and radius.

@@ -3,6 +3,8 @@
 //! A material is given the way the paper's Table I gives it — the mass of one bead of radius
 //! [`PAPER_RADIUS_MM`], Young's modulus and Poisson ratio. A bead of another radius keeps the
 //! material's density, so its mass scales as (R / 2.38 mm)³ ([`Material::mass_at_radius_g`]).
+//! The contact stiffness of two beads is Hertz's ([`hertz_stiffness`]; the model document,
+//! `docs/model.md`, "Equations of motion").
 
 use serde::{Deserialize, Serialize};
 
@@ -123,7 +125,8 @@ impl Material {
 
 /// Hertz stiffness `k` (N/mm^{3/2}) of the contact of two spheres: `F = k δ^{3/2}` with
 /// `k = (4/3) E* sqrt(R*)`, `1/E* = (1-ν₁²)/E₁ + (1-ν₂²)/E₂`, `1/R* = 1/R₁ + 1/R₂`.
-/// For identical beads `k / m` is MODEL.md's `A = E sqrt(2R) / (3 m (1 - ν²))`.
+/// For identical beads `k / m` is the model document's (`docs/model.md`)
+/// `A = E sqrt(2R) / (3 m (1 - ν²))`.
 pub fn hertz_stiffness(m1: &Material, r1_mm: f64, m2: &Material, r2_mm: f64) -> f64 {
     let inv_e = (1.0 - m1.poisson * m1.poisson) / m1.young_n_mm2()
         + (1.0 - m2.poisson * m2.poisson) / m2.young_n_mm2();
@@ -135,7 +138,8 @@ pub fn hertz_stiffness(m1: &Material, r1_mm: f64, m2: &Material, r2_mm: f64) -> 
 mod tests {
     use super::*;
 
-    /// MODEL.md's reference values of A (mm^-1/2 ms^-2) for the three presets.
+    /// The reference values of A (mm^-1/2 ms^-2) for the three presets (`docs/model.md`,
+    /// "Reference figures").
     #[test]
     fn a_matches_model_reference() {
         for (mat, a_ref) in [

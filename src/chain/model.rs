@@ -1,56 +1,35 @@
-//! The dissipative Hertzian chain: the paper's Eq. (1) with MODEL.md's sign fix.
+//! The dissipative Hertzian chain: the paper's Eq. (1) with the sign fix of the model document,
+//! `docs/model.md` ("Equations of motion").
 //!
 //! ```text
-//! δ_k  = max(y_{k-1} - y_k, 0)            contact k between beads k-1 and k (k = N+1: the wall, δ = max(y_N, 0))
-//! δ̇_k  = v_{k-1} - v_k while δ_k > 0, else 0
+//! δ_c  = max(y_{c-1} - y_c, 0)            contact c between beads c-1 and c (c = N+1: the wall, δ = max(y_N, 0))
+//! δ̇_c  = v_{c-1} - v_c while δ_c > 0, else 0
 //! L_n  = δ̇_n - δ̇_{n+1}
 //! a_n  = (k_n δ_n^{3/2} - k_{n+1} δ_{n+1}^{3/2}) / m_n  -  γ sgn(L_n) |L_n|^α
 //! ```
 //! Units g, mm, ms (forces in N, speeds in m/s). `k_c` is the two-sphere Hertz stiffness of
-//! contact c ([`crate::material::hertz_stiffness`]); the wall contact uses bead N's own
-//! bead–bead stiffness (MODEL.md). γ < 0 dissipates.
+//! contact c ([`crate::chain::material::hertz_stiffness`]); the wall contact uses bead N's own
+//! bead–bead stiffness (`docs/model.md`, "Contacts and the wall"). γ < 0 dissipates. Contact
+//! indexing is [`Contacts`]'s; the dissipation law is [`super::damping`]'s.
 //!
 //! The module owns the right-hand side and its derivatives, one capability at a time:
 //! [`Chain::rhs`] (state derivative), [`Chain::jac_vec`] (Jacobian–vector product) and
-//! [`Chain::param_derivative`] (∂f/∂θ), fused in [`Chain::rhs_sens`] for the forward
-//! sensitivity equations `ṡ = J s + ∂f/∂θ`. The state is stored per bead in blocks:
-//! `(y, v)` or, with sensitivities, `(y, v, ∂y/∂α, ∂v/∂α, ∂y/∂γ, ∂v/∂γ)`.
+//! [`Chain::param_derivative`] (∂f/∂θ), fused in [`Chain::eval_window`] for the forward
+//! sensitivity equations `ṡ = J s + ∂f/∂θ`. The state is stored per bead in blocks of
+//! [`block_len`]: `(y, v)` or, with sensitivities, `(y, v, ∂y/∂α, ∂v/∂α, ∂y/∂γ, ∂v/∂γ)`.
 
-use crate::material::hertz_stiffness;
-use crate::scene::{Scene, SceneError};
-use serde::{Deserialize, Serialize};
+pub use super::contacts::Contacts;
+pub use super::damping::{damping, damping_value, Damping, Params, ParamsError, N_SENS};
+use super::material::hertz_stiffness;
+use super::scene::{Scene, SceneError};
 
-/// The dissipation parameters θ = (α, γ); γ in mm/ms² per (mm/ms)^α (MODEL.md, Units).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Params {
-    /// Dissipation exponent α (> 0).
-    pub alpha: f64,
-    /// Dissipation prefactor γ (< 0 dissipates; 0 is the Hamiltonian chain).
-    pub gamma: f64,
-}
-
-/// A parameter value the model cannot use.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum ParamsError {
-    #[error("alpha = {0} is not allowed (expected a finite exponent > 0)")]
-    Alpha(f64),
-    #[error("gamma = {0} is not allowed (expected a finite prefactor; < 0 dissipates)")]
-    Gamma(f64),
-}
-
-impl Params {
-    pub fn new(alpha: f64, gamma: f64) -> Self {
-        Params { alpha, gamma }
-    }
-    /// α finite and > 0, γ finite.
-    pub fn validate(&self) -> Result<(), ParamsError> {
-        if !(self.alpha.is_finite() && self.alpha > 0.0) {
-            return Err(ParamsError::Alpha(self.alpha));
-        }
-        if !self.gamma.is_finite() {
-            return Err(ParamsError::Gamma(self.gamma));
-        }
-        Ok(())
+/// Components per bead: `(y, v)`, and with sensitivities `(∂y/∂θ_p, ∂v/∂θ_p)` for each of the
+/// [`N_SENS`] parameters.
+pub const fn block_len(sens: bool) -> usize {
+    if sens {
+        2 + 2 * N_SENS
+    } else {
+        2
     }
 }
 
@@ -71,46 +50,6 @@ pub struct Chain {
     pub v_imp: f64,
 }
 
-/// Damping term `D(L) = -γ sgn(L)|L|^α` and its derivatives, safe at L = 0 (all zero there;
-/// `|L|^α ln|L|` → 0 as L → 0).
-#[derive(Debug, Clone, Copy, Default)]
-pub struct Damping {
-    pub d: f64,
-    /// ∂D/∂L
-    pub d_l: f64,
-    /// ∂D/∂α
-    pub d_alpha: f64,
-    /// ∂D/∂γ
-    pub d_gamma: f64,
-}
-
-/// `D(L) = -γ sgn(L)|L|^α` alone (0 at L = 0).
-#[inline(always)]
-pub fn damping_value(p: &Params, l: f64) -> f64 {
-    if l == 0.0 {
-        0.0
-    } else {
-        -p.gamma * l.signum() * (p.alpha * l.abs().ln()).exp()
-    }
-}
-
-#[inline(always)]
-pub fn damping(p: &Params, l: f64) -> Damping {
-    if l == 0.0 {
-        return Damping::default();
-    }
-    let al = l.abs();
-    let ln = al.ln();
-    let pw = (p.alpha * ln).exp();
-    let s = l.signum();
-    Damping {
-        d: -p.gamma * s * pw,
-        d_l: -p.gamma * p.alpha * pw / al,
-        d_alpha: -p.gamma * s * pw * ln,
-        d_gamma: -s * pw,
-    }
-}
-
 /// One contact's force and rate, with the linearisation used by the sensitivities.
 #[derive(Debug, Clone, Copy, Default)]
 struct Contact {
@@ -120,8 +59,8 @@ struct Contact {
     rate: f64,
     /// ∂f/∂δ = 1.5 k sqrt(δ)
     f_d: f64,
-    /// ∂δ/∂α, ∂δ̇/∂α, ∂δ/∂γ, ∂δ̇/∂γ (sensitivity blocks only)
-    s: [f64; 4],
+    /// ∂δ/∂θ_p, ∂δ̇/∂θ_p for each parameter p (sensitivity blocks only)
+    s: [f64; 2 * N_SENS],
 }
 
 impl Chain {
@@ -154,6 +93,15 @@ impl Chain {
         self.n + 1
     }
 
+    /// The contact layout.
+    #[inline(always)]
+    pub fn contacts(&self) -> Contacts {
+        Contacts {
+            n: self.n,
+            wall: self.wall,
+        }
+    }
+
     /// Compression scale (mm): the peak overlap of a head-on collision of the striker with
     /// bead 1 alone, `(5 μ v² / (4 k₁))^{2/5}` with μ the reduced mass.
     pub fn delta_scale(&self) -> f64 {
@@ -167,9 +115,9 @@ impl Chain {
     }
 
     /// The state at the striker's first contact: all beads at rest at 0, the striker moving at
-    /// `v_imp`; `block` = 2 (state) or 6 (state and sensitivities, which start at 0).
-    pub fn initial_state(&self, block: usize) -> Vec<f64> {
-        let mut z = vec![0.0; block * self.n_bodies()];
+    /// `v_imp`; blocks of `bs` = [`block_len`] (the sensitivities start at 0).
+    pub fn initial_state(&self, bs: usize) -> Vec<f64> {
+        let mut z = vec![0.0; bs * self.n_bodies()];
         z[1] = self.v_imp;
         z
     }
@@ -177,14 +125,11 @@ impl Chain {
     /// Compression of contact c (1..=N+1) in a full state with blocks of `bs`.
     #[inline(always)]
     pub fn compression(&self, z: &[f64], bs: usize, c: usize) -> f64 {
-        if c == self.n + 1 {
-            if self.wall {
-                z[bs * self.n].max(0.0)
-            } else {
-                0.0
-            }
+        let contacts = self.contacts();
+        if contacts.is_wall(c) && !self.wall {
+            0.0
         } else {
-            (z[bs * (c - 1)] - z[bs * c]).max(0.0)
+            contacts.across(c, |b| z[bs * b]).max(0.0)
         }
     }
 
@@ -205,17 +150,22 @@ impl Chain {
         (0..=self.n).map(|i| self.mass[i] * z[bs * i + 1]).sum()
     }
 
-    /// Contact c (2..=N) between window beads c-1, c; or the wall (c = N+1) if `wall_side`.
+    /// Contact c (1..=N+1) in a state with blocks of [`block_len`]`(SENS)`.
     #[inline(always)]
-    fn contact<const SENS: bool>(&self, z: &[f64], c: usize, wall_side: bool) -> Contact {
-        let bs = if SENS { 6 } else { 2 };
-        let (d, rate) = if wall_side {
-            let i = bs * self.n;
-            (z[i], z[i + 1])
-        } else {
-            let (i, j) = (bs * (c - 1), bs * c);
-            (z[i] - z[j], z[i + 1] - z[j + 1])
-        };
+    fn contact<const SENS: bool>(&self, z: &[f64], c: usize) -> Contact {
+        let bs = block_len(SENS);
+        // One branch on the contact's kind, then component `o` of the left block minus the
+        // right one's (the wall's is 0).
+        match self.contacts().beads(c) {
+            (l, Some(r)) => self.contact_from::<SENS>(c, |o| z[bs * l + o] - z[bs * r + o]),
+            (l, None) => self.contact_from::<SENS>(c, |o| z[bs * l + o]),
+        }
+    }
+
+    /// Contact c from `across(o)`, the difference across it of block component `o`.
+    #[inline(always)]
+    fn contact_from<const SENS: bool>(&self, c: usize, across: impl Fn(usize) -> f64) -> Contact {
+        let d = across(0);
         if d <= 0.0 {
             return Contact::default();
         }
@@ -223,25 +173,27 @@ impl Chain {
         let sq = d.sqrt();
         let mut out = Contact {
             f: kc * d * sq,
-            rate,
+            rate: across(1),
             f_d: 1.5 * kc * sq,
-            s: [0.0; 4],
+            s: [0.0; 2 * N_SENS],
         };
         if SENS {
-            if wall_side {
-                let i = bs * self.n;
-                out.s = [z[i + 2], z[i + 3], z[i + 4], z[i + 5]];
-            } else {
-                let (i, j) = (bs * (c - 1), bs * c);
-                out.s = [
-                    z[i + 2] - z[j + 2],
-                    z[i + 3] - z[j + 3],
-                    z[i + 4] - z[j + 4],
-                    z[i + 5] - z[j + 5],
-                ];
+            for (off, s) in out.s.iter_mut().enumerate() {
+                *s = across(2 + off);
             }
         }
         out
+    }
+
+    /// The right contact of bead n in a window of beads ending at `hi`: open (default) for
+    /// the last window bead unless it is bead N facing a wall.
+    #[inline(always)]
+    fn right_contact<const SENS: bool>(&self, z: &[f64], n: usize, hi: usize) -> Contact {
+        if n < hi || (n == self.n && self.wall) {
+            self.contact::<SENS>(z, Contacts::right_of(n))
+        } else {
+            Contact::default()
+        }
     }
 
     /// The fused right-hand side over beads `lo..=hi`: bead `lo`'s left contact and bead
@@ -256,16 +208,10 @@ impl Chain {
         hi: usize,
         dz: &mut [f64],
     ) {
-        let bs = if SENS { 6 } else { 2 };
+        let bs = block_len(SENS);
         let mut left = Contact::default();
         for n in lo..=hi {
-            let right = if n < hi {
-                self.contact::<SENS>(z, n + 1, false)
-            } else if n == self.n && self.wall {
-                self.contact::<SENS>(z, n + 1, true)
-            } else {
-                Contact::default()
-            };
+            let right = self.right_contact::<SENS>(z, n, hi);
             let l = left.rate - right.rate;
             let im = self.inv_mass[n];
             let b = bs * n;
@@ -273,17 +219,14 @@ impl Chain {
             if SENS {
                 let dm = damping(p, l);
                 dz[b + 1] = (left.f - right.f) * im + dm.d;
-                // α block, then γ block.
-                let sa = (left.f_d * left.s[0] - right.f_d * right.s[0]) * im
-                    + dm.d_l * (left.s[1] - right.s[1])
-                    + dm.d_alpha;
-                let sg = (left.f_d * left.s[2] - right.f_d * right.s[2]) * im
-                    + dm.d_l * (left.s[3] - right.s[3])
-                    + dm.d_gamma;
-                dz[b + 2] = z[b + 3];
-                dz[b + 3] = sa;
-                dz[b + 4] = z[b + 5];
-                dz[b + 5] = sg;
+                // Per parameter: ∂v̇/∂θ = (∂f/∂δ ∂δ/∂θ differences) / m + ∂D/∂L ∂L/∂θ + ∂D/∂θ.
+                for q in 0..N_SENS {
+                    let (sy, sv) = (2 * q, 2 * q + 1);
+                    dz[b + 2 + sy] = z[b + 2 + sv];
+                    dz[b + 2 + sv] = (left.f_d * left.s[sy] - right.f_d * right.s[sy]) * im
+                        + dm.d_l * (left.s[sv] - right.s[sv])
+                        + dm.d_theta[q];
+                }
             } else {
                 dz[b + 1] = (left.f - right.f) * im + damping_value(p, l);
             }
@@ -301,14 +244,15 @@ impl Chain {
     pub fn jac_vec(&self, p: &Params, z: &[f64], w: &[f64], out: &mut [f64]) {
         // Reuse the fused kernel: a sensitivity block with direction w and no parameter term
         // is J w plus ∂f/∂α; subtract the latter.
+        let bs = block_len(true);
         let (zs, _) = self.pack(z, w, &vec![0.0; z.len()]);
         let mut dzs = vec![0.0; zs.len()];
         self.eval_window::<true>(p, &zs, 0, self.n, &mut dzs);
         let mut pd = vec![0.0; z.len()];
         self.param_derivative(p, z, &mut pd, &mut vec![0.0; z.len()]);
         for i in 0..=self.n {
-            out[2 * i] = dzs[6 * i + 2] - pd[2 * i];
-            out[2 * i + 1] = dzs[6 * i + 3] - pd[2 * i + 1];
+            out[2 * i] = dzs[bs * i + 2] - pd[2 * i];
+            out[2 * i + 1] = dzs[bs * i + 3] - pd[2 * i + 1];
         }
     }
 
@@ -322,47 +266,34 @@ impl Chain {
     ) {
         let mut left = Contact::default();
         for n in 0..=self.n {
-            let right = if n < self.n {
-                self.contact::<false>(z, n + 1, false)
-            } else if self.wall {
-                self.contact::<false>(z, n + 1, true)
-            } else {
-                Contact::default()
-            };
+            let right = self.right_contact::<false>(z, n, self.n);
             let dm = damping(p, left.rate - right.rate);
             d_alpha[2 * n] = 0.0;
             d_gamma[2 * n] = 0.0;
-            d_alpha[2 * n + 1] = dm.d_alpha;
-            d_gamma[2 * n + 1] = dm.d_gamma;
+            [d_alpha[2 * n + 1], d_gamma[2 * n + 1]] = dm.d_theta;
             left = right;
         }
     }
 
-    /// Interleaves a state (blocks of 2) with two sensitivity directions into blocks of 6.
+    /// Interleaves a state (blocks of 2) with two sensitivity directions into blocks of
+    /// [`block_len`]`(true)`.
     pub fn pack(&self, z: &[f64], s_alpha: &[f64], s_gamma: &[f64]) -> (Vec<f64>, usize) {
-        let nb = self.n_bodies();
-        let mut out = vec![0.0; 6 * nb];
+        let (nb, bs) = (self.n_bodies(), block_len(true));
+        let mut out = vec![0.0; bs * nb];
         for i in 0..nb {
-            out[6 * i] = z[2 * i];
-            out[6 * i + 1] = z[2 * i + 1];
-            out[6 * i + 2] = s_alpha[2 * i];
-            out[6 * i + 3] = s_alpha[2 * i + 1];
-            out[6 * i + 4] = s_gamma[2 * i];
-            out[6 * i + 5] = s_gamma[2 * i + 1];
+            for (off, x) in [z, s_alpha, s_gamma].iter().enumerate() {
+                out[bs * i + 2 * off] = x[2 * i];
+                out[bs * i + 2 * off + 1] = x[2 * i + 1];
+            }
         }
-        (out, 6)
-    }
-
-    /// `ż` and `ṡ = J s + ∂f/∂θ` over the whole chain (blocks of 6).
-    pub fn rhs_sens(&self, p: &Params, z: &[f64], dz: &mut [f64]) {
-        self.eval_window::<true>(p, z, 0, self.n, dz);
+        (out, bs)
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::material::Material;
+    use crate::chain::material::Material;
 
     fn chain(n: usize, wall: bool) -> Chain {
         Chain::new(&Scene::uniform(Material::steel(), n, 2.38, wall, 1.0)).unwrap()
@@ -434,7 +365,7 @@ mod tests {
         }
     }
 
-    /// For α = 1 the damping power is γ m Σ δ̇² (MODEL.md) and the Hertz forces do no net work
+    /// For α = 1 the damping power is γ m Σ δ̇² (`docs/model.md`) and the Hertz forces do no net work
     /// against the potential: dE/dt = γ m Σ δ̇².
     #[test]
     fn linear_dashpot_power() {
@@ -451,11 +382,7 @@ mod tests {
         let mut diss = 0.0;
         for cc in 1..=c.n + 1 {
             let d = c.compression(&z, 2, cc);
-            let rate = if cc == c.n + 1 {
-                z[2 * c.n + 1]
-            } else {
-                z[2 * (cc - 1) + 1] - z[2 * cc + 1]
-            };
+            let rate = c.contacts().across(cc, |b| z[2 * b + 1]);
             if d > 0.0 {
                 power += c.k[cc] * d.powf(1.5) * rate;
                 diss += rate * rate;
@@ -467,15 +394,5 @@ mod tests {
             "{power} vs {expect}"
         );
         assert!(power < 0.0);
-    }
-
-    #[test]
-    fn damping_is_safe_at_zero() {
-        for a in [0.5, 1.0, 1.81, 3.0] {
-            let d = damping(&Params::new(a, -5.0), 0.0);
-            assert_eq!((d.d, d.d_l, d.d_alpha, d.d_gamma), (0.0, 0.0, 0.0, 0.0));
-            let d = damping(&Params::new(a, -5.0), 1e-300);
-            assert!(d.d.is_finite() && d.d_l.is_finite() && d.d_alpha.is_finite());
-        }
     }
 }

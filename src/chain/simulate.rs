@@ -1,0 +1,354 @@
+//! Simulation: a scene and θ = (α, γ) in, sensor forces and their θ-derivatives out (the model
+//! document, `docs/model.md`).
+//!
+//! Integrates the chain of [`super::model`] with the integrator of [`crate::ode`] (DOPRI5 by
+//! default), optionally with the forward sensitivity equations, and samples the sensors of
+//! [`super::sensors`] at the requested times by dense output. It skips what a scene does not
+//! need ([`super::system`]): beads ahead of the wave, beads behind it in free flight,
+//! sensitivity work when none is asked for, and everything after the last requested time.
+
+use super::model::{block_len, Chain, Params, ParamsError};
+use super::scene::{Scene, SceneError};
+use super::system::ChainSystem;
+use crate::ode::{Integrator, IntegratorError, IntegratorSettings, IntegratorStats, Method};
+use nalgebra::DMatrix;
+
+/// Settings of a simulation; see each field for its default.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimSettings {
+    /// Relative tolerance of the integrator's local error test (default 3e-9: traces within
+    /// 1e-6 of the peak force of a 1e-13 reference on the paper's scenes; see the README's
+    /// work-precision table).
+    pub rtol: f64,
+    /// Include the sensitivities in the error test (default false: the step sequence is the
+    /// state's, and sensitivities ride along).
+    pub sensitivities_in_error_control: bool,
+    /// Skip beads at rest ahead of the wave and beads in free flight behind it (default true).
+    pub skip_inactive: bool,
+    /// A bead ahead of the wave joins the integration when the contact force it would feel
+    /// exceeds this fraction of the scene's force scale (default 1e-12).
+    pub front_force_rel: f64,
+    /// A bead behind the wave is frozen (moved at constant velocity, not integrated) when it is
+    /// not approaching either neighbour and its contact and damping forces are below this
+    /// fraction of the scene's force scale (default 1e-9); woken when a neighbour presses on it
+    /// with 100× that. 0 freezes only beads in exact free flight.
+    pub quiet_force_rel: f64,
+    /// Largest number of attempted steps (default 5 000 000).
+    pub max_steps: usize,
+    /// Runge–Kutta pair (default DOPRI5).
+    pub method: Method,
+}
+
+impl Default for SimSettings {
+    fn default() -> Self {
+        SimSettings {
+            rtol: 3e-9,
+            sensitivities_in_error_control: false,
+            skip_inactive: true,
+            front_force_rel: 1e-12,
+            quiet_force_rel: 1e-9,
+            max_steps: 5_000_000,
+            method: Method::default(),
+        }
+    }
+}
+
+/// What to record.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Request {
+    /// Sensor beads (1..=N), in output column order.
+    pub sensors: Vec<usize>,
+    /// Sample times (µs after the striker's first contact), strictly increasing. Times ≤ 0
+    /// read 0 N (the chain is at rest before impact).
+    pub times_us: Vec<f64>,
+    /// Also compute ∂F/∂α and ∂F/∂γ.
+    pub sensitivities: bool,
+    /// Contacts (1..=N, and N+1 for the wall) whose force `k δ^{3/2}` to record as well
+    /// (default: none).
+    pub contacts: Vec<usize>,
+}
+
+impl Request {
+    /// Samples every `step_us` from 0 to `until_us` (inclusive where it falls on the grid).
+    pub fn grid(sensors: Vec<usize>, until_us: f64, step_us: f64, sensitivities: bool) -> Self {
+        let n = (until_us / step_us + 1e-9).floor() as usize;
+        Request {
+            sensors,
+            // Rounded to 1e-9 µs so that 0.2-µs grids print as 0.6, not 0.6000000000000001.
+            times_us: (0..=n)
+                .map(|i| (i as f64 * step_us * 1e9).round() / 1e9)
+                .collect(),
+            sensitivities,
+            contacts: Vec::new(),
+        }
+    }
+}
+
+/// Counters of one simulation.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
+pub struct SimStats {
+    pub accepted: usize,
+    pub rejected: usize,
+    /// Steps redone because a skipped bead had to join.
+    pub vetoed: usize,
+    pub rhs_evals: usize,
+    /// Bead evaluations summed over right-hand-side calls (the work measure of skipping).
+    pub bead_evals: usize,
+    pub window_changes: usize,
+}
+
+impl From<IntegratorStats> for SimStats {
+    fn from(s: IntegratorStats) -> Self {
+        SimStats {
+            accepted: s.accepted,
+            rejected: s.rejected,
+            vetoed: s.vetoed,
+            rhs_evals: s.rhs_evals,
+            bead_evals: s.block_evals,
+            window_changes: s.window_changes,
+        }
+    }
+}
+
+/// Sensor forces (N) at the requested times, and their parameter derivatives.
+#[derive(Debug, Clone)]
+pub struct Simulation {
+    pub times_us: Vec<f64>,
+    pub sensors: Vec<usize>,
+    /// Force, times × sensors (N).
+    pub force: DMatrix<f64>,
+    /// ∂F/∂α (N), times × sensors, when asked for.
+    pub dforce_dalpha: Option<DMatrix<f64>>,
+    /// ∂F/∂γ (N per unit γ), times × sensors, when asked for.
+    pub dforce_dgamma: Option<DMatrix<f64>>,
+    /// Requested contact forces (N), times × contacts.
+    pub contact_force: DMatrix<f64>,
+    /// The state at the last requested time, `(y_i, v_i)` for beads 0..=N (mm, mm/ms).
+    pub final_state: Vec<f64>,
+    pub stats: SimStats,
+}
+
+impl Simulation {
+    /// Max |F − F_ref| over the record divided by the reference's peak force: the accuracy
+    /// measure of the work-precision table. Both must record the same times and sensors.
+    pub fn relative_error(&self, reference: &Simulation) -> f64 {
+        (&self.force - &reference.force).abs().max() / reference.force.max()
+    }
+
+    /// Column of sensor bead `bead`, if recorded.
+    pub fn column(&self, bead: usize) -> Option<Vec<f64>> {
+        let j = self.sensors.iter().position(|&b| b == bead)?;
+        Some(self.force.column(j).iter().copied().collect())
+    }
+}
+
+/// Why a simulation failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SimError {
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+    #[error(transparent)]
+    Params(#[from] ParamsError),
+    #[error("sensor bead {bead} is outside the chain (expected 1..={n})")]
+    SensorOutOfRange { bead: usize, n: usize },
+    #[error("contact {contact} is outside the chain (expected 1..={max})")]
+    ContactOutOfRange { contact: usize, max: usize },
+    #[error("sample time {value} µs at index {index} is {problem}")]
+    BadTime {
+        index: usize,
+        value: f64,
+        problem: &'static str,
+    },
+    #[error("invalid settings: {0}")]
+    Settings(String),
+    #[error("integration failed at t = {t_us:.4} µs near bead {bead}: {source}")]
+    Integration {
+        t_us: f64,
+        bead: usize,
+        #[source]
+        source: IntegratorError,
+    },
+}
+
+impl SimSettings {
+    /// The reference accuracy of the tests and benchmarks: rtol 1e-13, otherwise default.
+    pub fn reference() -> Self {
+        SimSettings {
+            rtol: 1e-13,
+            ..Default::default()
+        }
+    }
+
+    pub fn validate(&self) -> Result<(), SimError> {
+        if !(self.rtol.is_finite() && self.rtol > 0.0 && self.rtol < 1.0) {
+            return Err(SimError::Settings(format!(
+                "rtol = {} (expected 0 < rtol < 1)",
+                self.rtol
+            )));
+        }
+        if !(self.front_force_rel.is_finite()
+            && self.front_force_rel > 0.0
+            && self.front_force_rel < 1.0)
+        {
+            return Err(SimError::Settings(format!(
+                "front_force_rel = {} (expected in (0, 1))",
+                self.front_force_rel
+            )));
+        }
+        if !(self.quiet_force_rel.is_finite() && (0.0..1.0).contains(&self.quiet_force_rel)) {
+            return Err(SimError::Settings(format!(
+                "quiet_force_rel = {} (expected in [0, 1))",
+                self.quiet_force_rel
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// A scene ready to simulate repeatedly (the fit's inner loop): its coefficients and buffers
+/// are kept between runs.
+pub struct Simulator {
+    pub chain: Chain,
+    pub settings: SimSettings,
+    integrator: Integrator,
+}
+
+impl Simulator {
+    pub fn new(scene: &Scene, settings: SimSettings) -> Result<Self, SimError> {
+        settings.validate()?;
+        Ok(Simulator {
+            chain: Chain::new(scene)?,
+            settings,
+            integrator: Integrator::new(IntegratorSettings::default()),
+        })
+    }
+
+    /// Checks a request against the chain.
+    pub fn check_request(&self, req: &Request) -> Result<(), SimError> {
+        for &b in &req.sensors {
+            if b < 1 || b > self.chain.n {
+                return Err(SimError::SensorOutOfRange {
+                    bead: b,
+                    n: self.chain.n,
+                });
+            }
+        }
+        let max = self.chain.contacts().last();
+        if let Some(&c) = req.contacts.iter().find(|&&c| c < 1 || c > max) {
+            return Err(SimError::ContactOutOfRange { contact: c, max });
+        }
+        for (i, &t) in req.times_us.iter().enumerate() {
+            if !t.is_finite() {
+                return Err(SimError::BadTime {
+                    index: i,
+                    value: t,
+                    problem: "not finite",
+                });
+            }
+            if i > 0 && t <= req.times_us[i - 1] {
+                return Err(SimError::BadTime {
+                    index: i,
+                    value: t,
+                    problem: "not after the previous sample (times must increase strictly)",
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Simulates with parameters `p`, recording what `req` asks for.
+    pub fn run(&mut self, p: Params, req: &Request) -> Result<Simulation, SimError> {
+        p.validate()?;
+        self.check_request(req)?;
+        if req.sensitivities {
+            self.run_impl::<true>(p, req)
+        } else {
+            self.run_impl::<false>(p, req)
+        }
+    }
+
+    fn run_impl<const SENS: bool>(
+        &mut self,
+        p: Params,
+        req: &Request,
+    ) -> Result<Simulation, SimError> {
+        let chain = &self.chain;
+        let s = self.settings;
+        let bs = block_len(SENS);
+        let t_end_ms = req.times_us.last().copied().unwrap_or(0.0) * 1e-3;
+        let win = if s.skip_inactive {
+            0..2
+        } else {
+            0..chain.n_bodies()
+        };
+        let mut sys = ChainSystem::<SENS>::new(chain, p, &s, req, win.clone());
+        let mut z = chain.initial_state(bs);
+        self.integrator.settings = IntegratorSettings {
+            method: s.method,
+            rtol: s.rtol,
+            max_steps: s.max_steps,
+            ..Default::default()
+        };
+        let stats = if t_end_ms > 0.0 {
+            self.integrator
+                .integrate(&mut sys, 0.0, t_end_ms, &mut z, win, |_| {})
+                .map_err(|e| integration_error(e, bs))?
+        } else {
+            IntegratorStats::default()
+        };
+        // Bring frozen beads up to the final time.
+        let (lo, t_frozen) = (sys.win.start, std::mem::take(&mut sys.t_frozen));
+        let recording = sys.rec.finish();
+        let mut final_state = Vec::with_capacity(2 * chain.n_bodies());
+        for i in 0..chain.n_bodies() {
+            let (y, v) = (z[bs * i], z[bs * i + 1]);
+            let y = if i < lo && s.skip_inactive && t_end_ms > 0.0 {
+                y + v * (t_end_ms - t_frozen[i])
+            } else {
+                y
+            };
+            final_state.push(y);
+            final_state.push(v);
+        }
+        let (dforce_dalpha, dforce_dgamma) = match recording.dforce {
+            Some([da, dg]) => (Some(da), Some(dg)),
+            None => (None, None),
+        };
+        Ok(Simulation {
+            times_us: req.times_us.clone(),
+            sensors: req.sensors.clone(),
+            force: recording.force,
+            dforce_dalpha,
+            dforce_dgamma,
+            contact_force: recording.contact_force,
+            final_state,
+            stats: stats.into(),
+        })
+    }
+}
+
+/// The integrator's failure, with its time in µs and the bead of the failing component
+/// (blocks of `bs`).
+fn integration_error(e: IntegratorError, bs: usize) -> SimError {
+    let (t, component) = match &e {
+        IntegratorError::StepTooSmall { t, component, .. } => (*t, *component),
+        IntegratorError::NonFinite { t, component } => (*t, *component),
+        IntegratorError::MaxSteps { t, .. } => (*t, 0),
+        IntegratorError::Settings(_) => (0.0, 0),
+    };
+    SimError::Integration {
+        t_us: t * 1e3,
+        bead: component / bs,
+        source: e,
+    }
+}
+
+/// One-call simulation.
+pub fn simulate(
+    scene: &Scene,
+    p: Params,
+    req: &Request,
+    settings: SimSettings,
+) -> Result<Simulation, SimError> {
+    Simulator::new(scene, settings)?.run(p, req)
+}

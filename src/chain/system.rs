@@ -1,0 +1,267 @@
+//! The chain as an ODE system over a moving window of beads (the model document,
+//! `docs/model.md`, "Skipping beads at rest and in free flight").
+//!
+//! Beads ahead of the wave are at rest and join the window when the force they would feel
+//! exceeds `front_force_rel` of the force scale; beads behind it in free flight (both contacts
+//! open and separating, negligible damping) are frozen — moved at constant velocity, exactly —
+//! and woken when a neighbour comes back. A step whose stages press on a skipped bead harder
+//! than the thresholds allow is vetoed and retried with the window widened. With
+//! sensitivities, each accepted step is searched for contact switches
+//! ([`super::switches`]), whose jumps are applied before the next step.
+
+use super::model::{block_len, damping_value, Chain, Params, N_SENS};
+use super::sensors::{SensorRecorder, SensorSet};
+use super::simulate::{Request, SimSettings};
+use crate::ode::{ActiveWindow, DenseStep, ErrorScales, Rhs, StateJumps, StepObserver};
+use std::ops::Range;
+
+/// A jump of bead `bead`'s velocity sensitivities, `Δ∂v/∂θ_p`, at a switch at time `tau`.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Jump {
+    pub bead: usize,
+    pub dv: [f64; N_SENS],
+    pub tau: f64,
+}
+
+/// The chain as an [`crate::ode::OdeSystem`] over a moving window of beads.
+pub(super) struct ChainSystem<'a, const SENS: bool> {
+    pub chain: &'a Chain,
+    pub p: Params,
+    /// For frozen beads (below the window): the time their block was last valid.
+    pub t_frozen: Vec<f64>,
+    veto_left: bool,
+    veto_right: bool,
+    /// A bead ahead of the window joins when the last window bead's compression of it exceeds
+    /// this (mm); a step is vetoed above `delta_veto`.
+    delta_act: f64,
+    delta_veto: f64,
+    /// Behind the window: contacts with a frozen bead count as quiet below this compression
+    /// (mm), and a step is vetoed above `delta_quiet_veto`; a bead freezes only if its damping
+    /// force is below `accel_quiet` (N, times its inverse mass).
+    delta_quiet: f64,
+    delta_quiet_veto: f64,
+    accel_quiet: f64,
+    /// End of the integration (ms).
+    t_end: f64,
+    scales: Vec<f64>,
+    skip: bool,
+    pub win: Range<usize>,
+    pub rec: SensorRecorder,
+    /// Sensitivity jumps found in the last step.
+    pub jumps: Vec<Jump>,
+}
+
+/// Component `off` of bead `i` at time `t` during `step`: frozen beads (below the window)
+/// move at constant velocity from their last valid time, beads ahead of it are at rest at 0.
+#[inline(always)]
+pub(super) fn bead_value(step: &DenseStep, t_frozen: &[f64], i: usize, off: usize, t: f64) -> f64 {
+    let bs = step.block_len;
+    if i < step.window.start {
+        let b = bs * i;
+        let x = step.start()[b + off];
+        if off.is_multiple_of(2) {
+            x + step.start()[b + off + 1] * (t - t_frozen[i])
+        } else {
+            x
+        }
+    } else if i >= step.window.end {
+        0.0
+    } else {
+        step.eval(bs * i + off, t)
+    }
+}
+
+impl<'a, const SENS: bool> ChainSystem<'a, SENS> {
+    pub const BS: usize = block_len(SENS);
+
+    pub fn new(
+        chain: &'a Chain,
+        p: Params,
+        s: &SimSettings,
+        req: &Request,
+        win: Range<usize>,
+    ) -> Self {
+        let d_scale = chain.delta_scale();
+        let v_scale = chain.v_imp;
+        let sens_scale = if SENS && s.sensitivities_in_error_control {
+            1.0
+        } else {
+            f64::INFINITY
+        };
+        let mut scales = vec![d_scale, v_scale];
+        for _ in 0..N_SENS {
+            scales.extend([d_scale * sens_scale, v_scale * sens_scale]);
+        }
+        scales.truncate(Self::BS);
+        let set = SensorSet::new(chain, &req.sensors);
+        ChainSystem {
+            chain,
+            p,
+            t_frozen: vec![0.0; chain.n_bodies()],
+            veto_left: false,
+            veto_right: false,
+            delta_act: d_scale * s.front_force_rel.powf(2.0 / 3.0),
+            delta_veto: d_scale * (100.0 * s.front_force_rel).powf(2.0 / 3.0),
+            delta_quiet: d_scale * s.quiet_force_rel.powf(2.0 / 3.0),
+            delta_quiet_veto: d_scale * (100.0 * s.quiet_force_rel).powf(2.0 / 3.0),
+            accel_quiet: s.quiet_force_rel * chain.force_scale(),
+            t_end: req.times_us.last().copied().unwrap_or(0.0) * 1e-3,
+            scales,
+            skip: s.skip_inactive,
+            win,
+            rec: SensorRecorder::new(set, &req.contacts, &req.times_us, SENS),
+            jumps: Vec::new(),
+        }
+    }
+
+    /// Position of frozen bead `i` at time t.
+    #[inline]
+    fn frozen_y(&self, z: &[f64], i: usize, t: f64) -> f64 {
+        let b = Self::BS * i;
+        z[b] + z[b + 1] * (t - self.t_frozen[i])
+    }
+
+    fn unfreeze(&mut self, z: &mut [f64], i: usize, t: f64) {
+        let b = Self::BS * i;
+        let dt = t - self.t_frozen[i];
+        z[b] += z[b + 1] * dt;
+        if SENS {
+            for q in 0..N_SENS {
+                z[b + 2 + 2 * q] += z[b + 3 + 2 * q] * dt;
+            }
+        }
+    }
+
+    /// Whether bead `lo`, the first of the window, can freeze at `t`: both contacts quiet
+    /// (open, or compressed below `delta_quiet`) now and — if nothing acted — by the end of the
+    /// run, neither neighbour approaching, and negligible damping.
+    fn can_freeze(&self, t: f64, z: &[f64], lo: usize) -> bool {
+        let bs = Self::BS;
+        let (y, v) = (z[bs * lo], z[bs * lo + 1]);
+        let (d_left, v_left) = if lo == 0 {
+            (f64::NEG_INFINITY, f64::NEG_INFINITY)
+        } else {
+            (self.frozen_y(z, lo - 1, t) - y, z[bs * (lo - 1) + 1])
+        };
+        let (d_right, v_right) = (y - z[bs * (lo + 1)], z[bs * (lo + 1) + 1]);
+        let quiet = |d: f64| d < self.delta_quiet || (self.delta_quiet == 0.0 && d < 0.0);
+        // Compressions by the end of the run if nothing acted: the left contact becomes
+        // interior to the frozen stretch (never checked again), so it must stay quiet; the
+        // right one stays watched by the veto.
+        let rest = (self.t_end - t).max(0.0);
+        let left_end = d_left + (v_left - v).max(0.0) * rest;
+        let right_end = d_right + (v - v_right).max(0.0) * rest;
+        if !(quiet(d_left)
+            && quiet(left_end)
+            && quiet(d_right)
+            && right_end < self.delta_quiet_veto)
+        {
+            return false;
+        }
+        let rate = |d: f64, r: f64| if d > 0.0 { r } else { 0.0 };
+        let l = rate(d_left, v_left - v) - rate(d_right, v - v_right);
+        let damp = damping_value(&self.p, l).abs() * self.chain.mass[lo];
+        #[allow(clippy::neg_cmp_op_on_partial_ord)] // a NaN damping force does not block
+        let small = !(damp > self.accel_quiet);
+        small
+    }
+}
+
+impl<const SENS: bool> Rhs for ChainSystem<'_, SENS> {
+    fn block_len(&self) -> usize {
+        Self::BS
+    }
+    fn n_blocks(&self) -> usize {
+        self.chain.n_bodies()
+    }
+    #[inline]
+    fn rhs(&mut self, t: f64, z: &[f64], win: Range<usize>, dz: &mut [f64]) -> bool {
+        let (lo, hi) = (win.start, win.end - 1);
+        let bs = Self::BS;
+        let mut ok = true;
+        if self.skip {
+            // The contact with the frozen bead behind, and with the bead at rest (at 0) ahead.
+            if lo > 0 && self.frozen_y(z, lo - 1, t) - z[bs * lo] > self.delta_quiet_veto {
+                self.veto_left = true;
+                ok = false;
+            }
+            if hi < self.chain.n && z[bs * hi] > self.delta_veto {
+                self.veto_right = true;
+                ok = false;
+            }
+        }
+        self.chain.eval_window::<SENS>(&self.p, z, lo, hi, dz);
+        ok
+    }
+}
+
+impl<const SENS: bool> ErrorScales for ChainSystem<'_, SENS> {
+    fn error_scales(&self) -> &[f64] {
+        &self.scales
+    }
+}
+
+impl<const SENS: bool> StepObserver for ChainSystem<'_, SENS> {
+    fn wants_dense(&self, t_end: f64) -> bool {
+        self.rec.next_time_ms().is_some_and(|t| t <= t_end)
+    }
+    fn observe(&mut self, step: &DenseStep) {
+        if SENS {
+            self.find_switches(step);
+        }
+        let t_frozen = &self.t_frozen;
+        let value = |i: usize, off: usize, t: f64| bead_value(step, t_frozen, i, off, t);
+        self.rec.record_step(step.t_end(), &value);
+    }
+}
+
+impl<const SENS: bool> StateJumps for ChainSystem<'_, SENS> {
+    fn apply_jumps(&mut self, t: f64, z: &mut [f64]) -> bool {
+        if self.jumps.is_empty() {
+            return false;
+        }
+        for jump in &self.jumps {
+            let b = Self::BS * jump.bead;
+            for (q, dv) in jump.dv.iter().enumerate() {
+                z[b + 3 + 2 * q] += dv;
+                z[b + 2 + 2 * q] += dv * (t - jump.tau);
+            }
+        }
+        self.jumps.clear();
+        true
+    }
+}
+
+impl<const SENS: bool> ActiveWindow for ChainSystem<'_, SENS> {
+    fn adapt_window(&mut self, t: f64, z: &mut [f64], win: Range<usize>) -> Range<usize> {
+        if !self.skip {
+            return win;
+        }
+        let bs = Self::BS;
+        let (mut lo, mut hi) = (win.start, win.end - 1);
+        // The bead ahead joins when the last one compresses it (it is at rest at 0).
+        while hi < self.chain.n && z[bs * hi] > self.delta_act {
+            hi += 1;
+        }
+        while lo + 1 < hi && self.can_freeze(t, z, lo) {
+            self.t_frozen[lo] = t;
+            lo += 1;
+        }
+        self.win = lo..hi + 1;
+        self.win.clone()
+    }
+    fn widen_window(&mut self, t: f64, z: &mut [f64], win: Range<usize>) -> Range<usize> {
+        let (mut lo, mut hi) = (win.start, win.end - 1);
+        if self.veto_left && lo > 0 {
+            self.unfreeze(z, lo - 1, t);
+            lo -= 1;
+        }
+        if self.veto_right && hi < self.chain.n {
+            hi += 1;
+        }
+        self.veto_left = false;
+        self.veto_right = false;
+        self.win = lo..hi + 1;
+        self.win.clone()
+    }
+}

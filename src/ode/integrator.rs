@@ -1,0 +1,730 @@
+//! Adaptive explicit Runge–Kutta with error control, dense output, and a moving window.
+//!
+//! The integrator owns the time stepping (Hairer, Nørsett & Wanner, *Solving ODEs I*, §II.4–6):
+//! the embedded pairs of [`super::tableau`] with the [`PiController`] and their continuous
+//! extensions — Dormand–Prince 5(4) (DOPRI5, 4th-order dense output) and Dormand–Prince 8(5,3)
+//! (DOP853, 7th-order dense output from three extra stages, computed only for steps that hold
+//! samples). The state is a sequence of equal *blocks* (one bead: position, velocity and, with
+//! sensitivities, their parameter derivatives). Only the blocks of the current *window* are
+//! integrated; the system decides after every step how the window moves
+//! ([`ActiveWindow::adapt_window`]) and may veto a step whose stages left the window's domain
+//! of validity ([`Rhs::rhs`] returning `false`), in which case the window is widened and the
+//! step retried. Blocks outside the window are the system's business (beads at rest ahead of
+//! the wave, beads in free flight behind it).
+
+use super::controller::PiController;
+use super::system::{OdeSystem, Rhs};
+use super::tableau::{ErrorEstimate, Tableau, DOP853, DOPRI5};
+use super::DenseStep;
+use std::ops::Range;
+
+/// Which embedded Runge–Kutta pair.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+pub enum Method {
+    /// Dormand–Prince 5(4), 6 evaluations per step (FSAL); the default. The Hertz force
+    /// `δ^{3/2}` makes the solution only C³ where a contact opens or closes, which caps every
+    /// method's order there; DOPRI5 is the cheaper pair on the chain at 1e-6 accuracy
+    /// (measured: about 2× fewer evaluations than DOP853, which rejects many steps at the
+    /// contact switches).
+    #[default]
+    Dopri5,
+    /// Dormand–Prince 8(5,3), 12 evaluations per step (FSAL) + 3 for dense output.
+    Dop853,
+}
+
+impl Method {
+    /// The method's coefficients.
+    pub fn tableau(self) -> &'static Tableau {
+        match self {
+            Method::Dopri5 => &DOPRI5,
+            Method::Dop853 => &DOP853,
+        }
+    }
+}
+
+/// Settings of the integrator; see each field for its default.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IntegratorSettings {
+    /// The Runge–Kutta pair (default [`Method::Dopri5`]).
+    pub method: Method,
+    /// Relative tolerance of the local error (default 1e-7).
+    pub rtol: f64,
+    /// Largest step (default: infinity).
+    pub h_max: f64,
+    /// First step; `None` (default) chooses it by Hairer's `hinit` heuristic.
+    pub h_init: Option<f64>,
+    /// Smallest step as a fraction of `|t| + 1` before giving up (default 1e-13).
+    pub h_min_rel: f64,
+    /// Largest number of attempted steps (default 10 000 000).
+    pub max_steps: usize,
+    /// Safety factor of the controller (default 0.9).
+    pub safety: f64,
+    /// PI stabilisation exponent β (default `None`: Hairer's choice, 0.04 for DOPRI5 and 0
+    /// for DOP853).
+    pub beta: Option<f64>,
+}
+
+impl Default for IntegratorSettings {
+    fn default() -> Self {
+        IntegratorSettings {
+            method: Method::default(),
+            rtol: 1e-7,
+            h_max: f64::INFINITY,
+            h_init: None,
+            h_min_rel: 1e-13,
+            max_steps: 10_000_000,
+            safety: 0.9,
+            beta: None,
+        }
+    }
+}
+
+/// Counters of one integration.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
+pub struct IntegratorStats {
+    pub accepted: usize,
+    pub rejected: usize,
+    /// Steps retried because the window had to widen.
+    pub vetoed: usize,
+    /// Right-hand-side evaluations (each over the then-current window).
+    pub rhs_evals: usize,
+    /// Sum over evaluations of the number of blocks evaluated.
+    pub block_evals: usize,
+    /// Times the window moved or the state jumped after an accepted step (each costs one more
+    /// evaluation at the new point).
+    pub window_changes: usize,
+}
+
+/// How an integration failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum IntegratorError {
+    #[error("step size {h:e} too small at t = {t} (component {component} fails the error test)")]
+    StepTooSmall { t: f64, h: f64, component: usize },
+    #[error("non-finite state at t = {t} in component {component}")]
+    NonFinite { t: f64, component: usize },
+    #[error("more than {max_steps} steps before t = {t}")]
+    MaxSteps { t: f64, max_steps: usize },
+    #[error("invalid settings: {0}")]
+    Settings(String),
+}
+
+impl IntegratorSettings {
+    /// Checks the settings.
+    pub fn validate(&self) -> Result<(), IntegratorError> {
+        let bad = |s: String| Err(IntegratorError::Settings(s));
+        if !(self.rtol.is_finite() && self.rtol > 0.0 && self.rtol < 1.0) {
+            return bad(format!("rtol = {} (expected 0 < rtol < 1)", self.rtol));
+        }
+        if self.h_max.is_nan() || self.h_max <= 0.0 {
+            return bad(format!("h_max = {} (expected > 0)", self.h_max));
+        }
+        if let Some(h) = self.h_init {
+            if !(h.is_finite() && h > 0.0) {
+                return bad(format!("h_init = {h} (expected a finite step > 0)"));
+            }
+        }
+        if !(self.safety > 0.0 && self.safety < 1.0) {
+            return bad(format!("safety = {} (expected in (0, 1))", self.safety));
+        }
+        Ok(())
+    }
+}
+
+/// The nonzero weights of a row of coefficients, each times a factor, with their stages.
+struct Weights {
+    coef: [f64; 16],
+    stage: [usize; 16],
+    len: usize,
+}
+
+impl Weights {
+    #[inline(always)]
+    fn new(row: &[f64], factor: f64) -> Self {
+        let mut w = Weights {
+            coef: [0.0; 16],
+            stage: [0; 16],
+            len: 0,
+        };
+        for (j, &c) in row.iter().enumerate().filter(|&(_, &c)| c != 0.0) {
+            w.coef[w.len] = factor * c;
+            w.stage[w.len] = j;
+            w.len += 1;
+        }
+        w
+    }
+}
+
+/// `out[r] = z[r] + h Σ_j a[j] k[j][r]`, skipping zero coefficients.
+#[inline(always)]
+fn combine(out: &mut [f64], z: &[f64], h: f64, a: &[f64], k: &[Vec<f64>], r: Range<usize>) {
+    let w = Weights::new(a, h);
+    let (out, z) = (&mut out[r.clone()], &z[r.clone()]);
+    out.copy_from_slice(z);
+    for q in 0..w.len {
+        let c = w.coef[q];
+        for (o, x) in out.iter_mut().zip(&k[w.stage[q]][r.clone()]) {
+            *o += c * x;
+        }
+    }
+}
+
+/// `out[r] = Σ_j w_j k_j[r]`, summed in stage order.
+#[inline(always)]
+fn weighted_sum(out: &mut [f64], w: &Weights, k: &[Vec<f64>], r: Range<usize>) {
+    let out = &mut out[r.clone()];
+    for q in 0..w.len {
+        let (c, kj) = (w.coef[q], &k[w.stage[q]][r.clone()]);
+        if q == 0 {
+            out.iter_mut().zip(kj).for_each(|(o, x)| *o = c * x);
+        } else {
+            out.iter_mut().zip(kj).for_each(|(o, x)| *o += c * x);
+        }
+    }
+}
+
+/// The one place that evaluates the right-hand side: counts the evaluation and its blocks.
+#[inline(always)]
+fn evaluate<S: Rhs>(
+    sys: &mut S,
+    stats: &mut IntegratorStats,
+    t: f64,
+    z: &[f64],
+    win: Range<usize>,
+    dz: &mut [f64],
+) -> bool {
+    stats.rhs_evals += 1;
+    stats.block_evals += win.len();
+    sys.rhs(t, z, win, dz)
+}
+
+/// The embedded explicit Runge–Kutta integrator, with caller-reusable buffers.
+pub struct Integrator {
+    pub settings: IntegratorSettings,
+    /// Stage derivatives `k_s`.
+    k: Vec<Vec<f64>>,
+    /// Stage arguments.
+    ytmp: Vec<f64>,
+    /// Error estimates (the second only for DOP853's 3rd-order estimate).
+    err: [Vec<f64>; 2],
+    /// The step's candidate solution.
+    y1: Vec<f64>,
+    /// Dense-output coefficients.
+    rcont: Vec<Vec<f64>>,
+}
+
+impl Integrator {
+    pub fn new(settings: IntegratorSettings) -> Self {
+        Integrator {
+            settings,
+            k: Vec::new(),
+            ytmp: Vec::new(),
+            err: [Vec::new(), Vec::new()],
+            y1: Vec::new(),
+            rcont: Vec::new(),
+        }
+    }
+
+    fn tableau(&self) -> &'static Tableau {
+        self.settings.method.tableau()
+    }
+
+    fn resize(&mut self, n: usize) {
+        let tab = self.tableau();
+        self.k.resize(tab.stages(), Vec::new());
+        self.rcont.resize(tab.dense_len(), Vec::new());
+        for v in self.k.iter_mut().chain(self.rcont.iter_mut()) {
+            v.resize(n, 0.0);
+        }
+        let [err, err_low] = &mut self.err;
+        for v in [&mut self.ytmp, &mut self.y1, err, err_low] {
+            v.resize(n, 0.0);
+        }
+    }
+
+    /// Integrates `z` in place from `t_start` to `t_end` over the initial window `win`, calling
+    /// [`super::StepObserver::observe`] and `observe` after every accepted step (before the
+    /// window moves).
+    pub fn integrate<S: OdeSystem, F: FnMut(&DenseStep)>(
+        &mut self,
+        sys: &mut S,
+        t_start: f64,
+        t_end: f64,
+        z: &mut [f64],
+        win: Range<usize>,
+        mut observe: F,
+    ) -> Result<IntegratorStats, IntegratorError> {
+        self.settings.validate()?;
+        let s = self.settings;
+        let bl = sys.block_len();
+        let n = bl * sys.n_blocks();
+        assert_eq!(z.len(), n, "state length must be block_len * n_blocks");
+        self.resize(n);
+        let scales: Vec<f64> = sys.error_scales().to_vec();
+        let mut st = IntegratorStats::default();
+        let mut t = t_start;
+        if t_end <= t_start {
+            return Ok(st);
+        }
+        let mut win = self.first_derivative(sys, t, z, win, &mut st)?;
+        let mut h = match s.h_init {
+            Some(h) => h,
+            None => self.hinit(sys, t, z, win.clone(), &scales, t_end - t_start, &mut st),
+        }
+        .min(s.h_max)
+        .min(t_end - t);
+        let mut controller = PiController::new(&self.tableau().controller, s.safety, s.beta);
+        for _ in 0..s.max_steps {
+            let h_min = s.h_min_rel * (t.abs() + 1.0);
+            let last = t + h >= t_end - 1e-14 * t_end.abs();
+            if last {
+                h = t_end - t;
+            }
+            if !self.stages(sys, t, h, z, win.clone(), &mut st) {
+                st.vetoed += 1;
+                let w = sys.widen_window(t, z, win.clone());
+                if w == win {
+                    // The system cannot widen: shorten the step instead.
+                    h *= 0.25;
+                    if h < h_min {
+                        return Err(IntegratorError::StepTooSmall { t, h, component: 0 });
+                    }
+                } else {
+                    win = w;
+                    evaluate(sys, &mut st, t, z, win.clone(), &mut self.k[0]);
+                }
+                continue;
+            }
+            let (err, worst) = self.error_norm(z, h, bl * win.start..bl * win.end, &scales);
+            if !err.is_finite() || err > 1.0 {
+                st.rejected += 1;
+                h = if err.is_finite() {
+                    controller.reject(h, err)
+                } else {
+                    controller.reject_non_finite(h)
+                };
+                if h < h_min {
+                    return Err(if err.is_finite() {
+                        IntegratorError::StepTooSmall {
+                            t,
+                            h,
+                            component: worst,
+                        }
+                    } else {
+                        IntegratorError::NonFinite {
+                            t,
+                            component: worst,
+                        }
+                    });
+                }
+                continue;
+            }
+            let h_next = controller.accept(h, err);
+            st.accepted += 1;
+            self.advance(sys, t, h, z, win.clone(), &mut st, &mut observe);
+            t += h;
+            if last {
+                return Ok(st);
+            }
+            win = self.after_step(sys, t, z, win, &mut st);
+            h = h_next.min(s.h_max);
+        }
+        Err(IntegratorError::MaxSteps {
+            t,
+            max_steps: s.max_steps,
+        })
+    }
+
+    /// `k[0] = f(t, z)`, widening the window until the start state is valid.
+    fn first_derivative<S: OdeSystem>(
+        &mut self,
+        sys: &mut S,
+        t: f64,
+        z: &mut [f64],
+        mut win: Range<usize>,
+        st: &mut IntegratorStats,
+    ) -> Result<Range<usize>, IntegratorError> {
+        while !evaluate(sys, st, t, z, win.clone(), &mut self.k[0]) {
+            let w = sys.widen_window(t, z, win.clone());
+            if w == win {
+                return Err(IntegratorError::NonFinite { t, component: 0 });
+            }
+            win = w;
+        }
+        Ok(win)
+    }
+
+    /// Accepts the step from (t, z): dense output if wanted, the observers, then z ← y1 and the
+    /// FSAL stage becomes the next step's first.
+    #[allow(clippy::too_many_arguments)]
+    fn advance<S: OdeSystem, F: FnMut(&DenseStep)>(
+        &mut self,
+        sys: &mut S,
+        t: f64,
+        h: f64,
+        z: &mut [f64],
+        win: Range<usize>,
+        st: &mut IntegratorStats,
+        observe: &mut F,
+    ) {
+        let bl = sys.block_len();
+        if sys.wants_dense(t + h) {
+            self.dense_coefficients(sys, t, h, z, win.clone(), st);
+        }
+        let step = DenseStep {
+            t,
+            h,
+            window: win.clone(),
+            block_len: bl,
+            z0: z,
+            z1: &self.y1,
+            rcont: &self.rcont,
+        };
+        sys.observe(&step);
+        observe(&step);
+        let r = bl * win.start..bl * win.end;
+        z[r.clone()].copy_from_slice(&self.y1[r]);
+        let fsal = self.tableau().fsal;
+        self.k.swap(0, fsal);
+    }
+
+    /// After an accepted step ending at `t`: the system's jumps and new window; `k[0]` is
+    /// re-evaluated if either changed anything.
+    fn after_step<S: OdeSystem>(
+        &mut self,
+        sys: &mut S,
+        t: f64,
+        z: &mut [f64],
+        win: Range<usize>,
+        st: &mut IntegratorStats,
+    ) -> Range<usize> {
+        let jumped = sys.apply_jumps(t, z);
+        let mut w = sys.adapt_window(t, z, win.clone());
+        if w != win || jumped {
+            st.window_changes += 1;
+            if !evaluate(sys, st, t, z, w.clone(), &mut self.k[0]) {
+                w = sys.widen_window(t, z, w);
+                evaluate(sys, st, t, z, w.clone(), &mut self.k[0]);
+            }
+        }
+        w
+    }
+
+    /// The scaled error norm of the step's candidate and the worst component.
+    fn error_norm(&mut self, z: &[f64], h: f64, r: Range<usize>, scales: &[f64]) -> (f64, usize) {
+        let rtol = self.settings.rtol;
+        let bl = scales.len();
+        // DOPRI5 scales each component's estimate by h, DOP853 the norm (1.0 · e = e exactly).
+        let (h_component, low) = match self.tableau().error {
+            ErrorEstimate::Embedded(e) => {
+                let w = Weights::new(e, 1.0);
+                weighted_sum(&mut self.err[0], &w, &self.k, r.clone());
+                (h, false)
+            }
+            ErrorEstimate::Blended { e5, e3 } => {
+                for (out, e) in self.err.iter_mut().zip([e5, e3]) {
+                    let w = Weights::new(e, 1.0);
+                    weighted_sum(out, &w, &self.k, r.clone());
+                }
+                (1.0, true)
+            }
+        };
+        let (mut sum, mut sum_low, mut cnt) = (0.0, 0.0, 0usize);
+        let mut worst = (0.0, r.start);
+        for i in r {
+            let sc = scales[i % bl];
+            if sc.is_infinite() {
+                // Not error-controlled, but it must stay finite.
+                if !self.y1[i].is_finite() {
+                    return (f64::NAN, i);
+                }
+                continue;
+            }
+            let den = rtol * (sc + z[i].abs().max(self.y1[i].abs()));
+            if low {
+                sum_low += (self.err[1][i] / den).powi(2);
+            }
+            let q = (h_component * self.err[0][i] / den).powi(2);
+            if q.is_nan() || q > worst.0 {
+                worst = (q, i);
+            }
+            sum += q;
+            cnt += 1;
+        }
+        if cnt == 0 {
+            return (0.0, worst.1);
+        }
+        let err = if low {
+            let deno = sum + 0.01 * sum_low;
+            let deno = if deno > 0.0 { deno } else { 1.0 };
+            h.abs() * sum / (cnt as f64 * deno).sqrt()
+        } else {
+            (sum / cnt as f64).sqrt()
+        };
+        (err, worst.1)
+    }
+
+    /// All stages of one step from (t, z) with k[0] in place; the candidate goes to y1 and the
+    /// FSAL stage is evaluated at it. Returns false if any evaluation was vetoed.
+    fn stages<S: OdeSystem>(
+        &mut self,
+        sys: &mut S,
+        t: f64,
+        h: f64,
+        z: &[f64],
+        win: Range<usize>,
+        st: &mut IntegratorStats,
+    ) -> bool {
+        let bl = sys.block_len();
+        let r = bl * win.start..bl * win.end;
+        let tab = self.tableau();
+        let fsal = tab.fsal;
+        let mut ok = true;
+        for s in 1..fsal {
+            combine(&mut self.ytmp, z, h, tab.a[s], &self.k, r.clone());
+            let (_, tail) = self.k.split_at_mut(s);
+            ok &= evaluate(
+                sys,
+                st,
+                t + tab.c[s] * h,
+                &self.ytmp,
+                win.clone(),
+                &mut tail[0],
+            );
+        }
+        combine(&mut self.y1, z, h, tab.a[fsal], &self.k, r);
+        ok &= evaluate(sys, st, t + h, &self.y1, win, &mut self.k[fsal]);
+        ok
+    }
+
+    /// Continuous-extension coefficients over the window (after the dense-only stages, if the
+    /// method has any).
+    fn dense_coefficients<S: OdeSystem>(
+        &mut self,
+        sys: &mut S,
+        t: f64,
+        h: f64,
+        z: &[f64],
+        win: Range<usize>,
+        st: &mut IntegratorStats,
+    ) {
+        let bl = sys.block_len();
+        let r = bl * win.start..bl * win.end;
+        let tab = self.tableau();
+        for s in tab.fsal + 1..tab.stages() {
+            combine(&mut self.ytmp, z, h, tab.a[s], &self.k, r.clone());
+            let (_, tail) = self.k.split_at_mut(s);
+            evaluate(
+                sys,
+                st,
+                t + tab.c[s] * h,
+                &self.ytmp,
+                win.clone(),
+                &mut tail[0],
+            );
+        }
+        // The Hermite part shared by both extensions, then each method's own terms.
+        let (k, fsal) = (&self.k, tab.fsal);
+        for i in r.clone() {
+            let ydiff = self.y1[i] - z[i];
+            let bspl = h * k[0][i] - ydiff;
+            self.rcont[0][i] = ydiff;
+            self.rcont[1][i] = bspl;
+            self.rcont[2][i] = ydiff - h * k[fsal][i] - bspl;
+        }
+        for (m, d) in tab.dense.iter().enumerate() {
+            let out = &mut self.rcont[3 + m];
+            weighted_sum(out, &Weights::new(d, 1.0), k, r.clone());
+            out[r.clone()].iter_mut().for_each(|x| *x *= h);
+        }
+    }
+
+    /// Hairer's initial step heuristic (`hinit`), one extra evaluation.
+    #[allow(clippy::too_many_arguments)]
+    fn hinit<S: OdeSystem>(
+        &mut self,
+        sys: &mut S,
+        t: f64,
+        z: &[f64],
+        win: Range<usize>,
+        scales: &[f64],
+        span: f64,
+        st: &mut IntegratorStats,
+    ) -> f64 {
+        let bl = sys.block_len();
+        let r = bl * win.start..bl * win.end;
+        let rtol = self.settings.rtol;
+        let order = self.tableau().order as f64;
+        let sc = |i: usize, x: f64| rtol * (scales[i % bl] + x.abs());
+        let norm = |v: &dyn Fn(usize) -> f64| {
+            let (mut s, mut c) = (0.0, 0);
+            for i in r.clone() {
+                if scales[i % bl].is_finite() {
+                    s += v(i).powi(2);
+                    c += 1;
+                }
+            }
+            if c == 0 {
+                0.0
+            } else {
+                (s / c as f64).sqrt()
+            }
+        };
+        let k1 = &self.k[0];
+        let dnf = norm(&|i| k1[i] / sc(i, z[i]));
+        let dny = norm(&|i| z[i] / sc(i, z[i]));
+        let mut h = if dnf <= 1e-10 || dny <= 1e-10 {
+            1e-6 * span
+        } else {
+            0.01 * dny / dnf
+        };
+        h = h.min(span);
+        for i in r.clone() {
+            self.ytmp[i] = z[i] + h * k1[i];
+        }
+        evaluate(sys, st, t + h, &self.ytmp, win.clone(), &mut self.k[1]);
+        let (k1, k2) = (&self.k[0], &self.k[1]);
+        let der2 = norm(&|i| (k2[i] - k1[i]) / sc(i, z[i])) / h;
+        let der12 = dnf.max(der2);
+        let h1 = if der12 <= 1e-15 {
+            (h * 1e-3).max(1e-6 * span)
+        } else {
+            (0.01 / der12).powf(1.0 / order)
+        };
+        (100.0 * h).min(h1).min(span)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ode::{ActiveWindow, ErrorScales, StateJumps, StepObserver};
+
+    /// x'' = -ω² x as one block (x, v).
+    struct Oscillator {
+        omega: f64,
+        scales: [f64; 2],
+    }
+    impl Rhs for Oscillator {
+        fn block_len(&self) -> usize {
+            2
+        }
+        fn n_blocks(&self) -> usize {
+            1
+        }
+        fn rhs(&mut self, _t: f64, z: &[f64], _w: Range<usize>, dz: &mut [f64]) -> bool {
+            dz[0] = z[1];
+            dz[1] = -self.omega * self.omega * z[0];
+            true
+        }
+    }
+    impl ErrorScales for Oscillator {
+        fn error_scales(&self) -> &[f64] {
+            &self.scales
+        }
+    }
+    impl StepObserver for Oscillator {}
+    impl StateJumps for Oscillator {}
+    impl ActiveWindow for Oscillator {}
+
+    fn solve(method: Method, rtol: f64, h_fixed: Option<f64>) -> (f64, IntegratorStats) {
+        let mut sys = Oscillator {
+            omega: 2.0,
+            scales: [1.0, 1.0],
+        };
+        let mut settings = IntegratorSettings {
+            method,
+            rtol,
+            ..Default::default()
+        };
+        if let Some(h) = h_fixed {
+            // A huge tolerance accepts every step: fixed-step mode for the order test.
+            settings.rtol = 0.999;
+            settings.h_init = Some(h);
+            settings.h_max = h;
+        }
+        let mut z = vec![1.0, 0.0];
+        let mut dense_err: f64 = 0.0;
+        let st = Integrator::new(settings)
+            .integrate(&mut sys, 0.0, 10.0, &mut z, 0..1, |s| {
+                let tm = s.t + 0.37 * s.h;
+                dense_err = dense_err.max((s.eval(0, tm) - (2.0 * tm).cos()).abs());
+            })
+            .unwrap();
+        let err = (z[0] - 20f64.cos())
+            .abs()
+            .max((z[1] + 2.0 * 20f64.sin()).abs());
+        assert!(dense_err < 1e3 * err.max(1e-12));
+        (err, st)
+    }
+
+    /// Global error of a fixed-step method of order p falls as hᵖ (5 for DOPRI5, 8 for DOP853).
+    #[test]
+    fn fixed_step_order() {
+        for (m, p, h) in [(Method::Dopri5, 5.0, 0.1), (Method::Dop853, 8.0, 0.2)] {
+            let (e1, _) = solve(m, 0.0, Some(h));
+            let (e2, _) = solve(m, 0.0, Some(h / 2.0));
+            let order = (e1 / e2).log2();
+            assert!((order - p).abs() < 0.3, "{m:?}: observed order {order}");
+        }
+    }
+
+    /// Tolerance proportionality: the global error tracks rtol (slope ~1 in log–log).
+    #[test]
+    fn error_tracks_tolerance() {
+        for m in [Method::Dopri5, Method::Dop853] {
+            let (e1, s1) = solve(m, 1e-6, None);
+            let (e2, s2) = solve(m, 1e-9, None);
+            let slope = (e1 / e2).log10() / 3.0;
+            assert!(
+                slope > 0.7 && slope < 1.3,
+                "{m:?}: slope {slope}, errors {e1} {e2}"
+            );
+            assert!(s2.accepted > s1.accepted);
+            assert!(e2 < 1e-7, "{m:?}: {e2}");
+        }
+    }
+
+    /// The continuous extensions are of order 4 (DOPRI5) and 7 (DOP853): their local error
+    /// inside a step falls as h⁵ and h⁸.
+    #[test]
+    fn dense_output_order() {
+        let dense = |method: Method, h: f64| {
+            let mut sys = Oscillator {
+                omega: 1.0,
+                scales: [1.0, 1.0],
+            };
+            let settings = IntegratorSettings {
+                method,
+                rtol: 0.999,
+                h_init: Some(h),
+                h_max: h,
+                ..Default::default()
+            };
+            let mut z = vec![1.0, 0.0];
+            let mut worst: f64 = 0.0;
+            Integrator::new(settings)
+                .integrate(&mut sys, 0.0, 1.0, &mut z, 0..1, |s| {
+                    // Local interpolation error: compare with the exact solution through the
+                    // step's own start point.
+                    let (x0, v0) = (s.start()[0], s.start()[1]);
+                    for th in [0.25, 0.5, 0.75] {
+                        let dt = th * s.h;
+                        let exact = x0 * dt.cos() + v0 * dt.sin();
+                        worst = worst.max((s.eval(0, s.t + dt) - exact).abs());
+                    }
+                })
+                .unwrap();
+            worst
+        };
+        let order = (dense(Method::Dopri5, 0.05) / dense(Method::Dopri5, 0.025)).log2();
+        assert!(
+            (order - 5.0).abs() < 0.4,
+            "DOPRI5 dense local order {order}"
+        );
+        let order = (dense(Method::Dop853, 0.4) / dense(Method::Dop853, 0.2)).log2();
+        assert!(
+            (order - 8.0).abs() < 0.5,
+            "DOP853 dense local order {order}"
+        );
+    }
+}
