@@ -13,9 +13,9 @@ use std::time::Instant;
 fn median_ms(mut f: impl FnMut(), reps: usize) -> f64 {
     let mut t: Vec<f64> = (0..reps)
         .map(|_| {
-            let s = Instant::now();
+            let start = Instant::now();
             f();
-            s.elapsed().as_secs_f64() * 1e3
+            start.elapsed().as_secs_f64() * 1e3
         })
         .collect();
     t.sort_by(|a, b| a.partial_cmp(b).unwrap());

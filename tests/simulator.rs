@@ -1,13 +1,14 @@
-//! Physics and numerics of the simulator, against known solutions and MODEL.md's reference
-//! figures (independent scipy DOP853 solves).
+//! Physics and numerics of the simulator, against known solutions and the reference figures of
+//! the model document, `docs/model.md` (independent scipy DOP853 solves; see [`reference`]).
+
+mod reference;
 
 use granfit::material::Material;
 use granfit::model::Chain;
 use granfit::scene::Bead;
 use granfit::simulate::SimError;
 use granfit::*;
-
-const PAPER_SENSORS: [usize; 8] = [9, 16, 24, 31, 40, 50, 56, 63];
+use reference::*;
 
 fn tight() -> SimSettings {
     SimSettings {
@@ -49,24 +50,30 @@ fn reference_figures_gamma_zero() {
             .copied()
             .collect::<Vec<_>>()
     };
-    // MODEL.md: 93.45 N contact peak in the bulk, 66.11 N sensor peak, on its 0.2 µs grid
+    // docs/model.md: 93.45 N contact peak in the bulk, 66.11 N sensor peak, on its 0.2 µs grid
     // (printed to 4 figures).
     // The converged peak is 93.4656 N at every bulk contact; a 0.2 µs grid maximum falls
     // below the true peak by up to ½|F''|(0.1 µs)² ≈ 0.02 N depending on the grid's phase,
     // which is the reference's last-figure uncertainty.
     let (f40, _) = peak_refined(&c(1), t);
     assert!(
-        f40 > 93.45 - 0.006 && f40 < 93.45 + 0.02,
+        f40 > UNDAMPED_CONTACT_PEAK_N - 0.006 && f40 < UNDAMPED_CONTACT_PEAK_N + 0.02,
         "contact peak {f40}"
     );
     let (s40, _) = peak(&sim.column(40).unwrap(), t);
-    assert!((s40 - 66.11).abs() < 0.006, "sensor peak {s40}");
+    assert!(
+        (s40 - UNDAMPED_SENSOR_PEAK_N).abs() < 0.006,
+        "sensor peak {s40}"
+    );
     let (_, t20) = peak_refined(&c(0), t);
     let (_, t50) = peak_refined(&c(2), t);
     let speed = 30.0 * 2.0 * 2.38 / (t50 - t20) * 1e3; // mm/µs → m/s
                                                        // The reference times its peaks on a 0.2 µs grid: ±0.2 µs on a 194.6 µs transit is
                                                        // ±0.75 m/s.
-    assert!((speed - 733.8).abs() < 0.8, "wave speed {speed} m/s");
+    assert!(
+        (speed - UNDAMPED_WAVE_SPEED_M_S).abs() < 0.8,
+        "wave speed {speed} m/s"
+    );
 }
 
 #[test]
@@ -80,8 +87,7 @@ fn reference_figures_dissipative() {
         SimSettings::default(),
     )
     .unwrap();
-    let peaks = [51.43, 44.73, 38.53, 34.07, 29.36, 25.15, 23.03, 20.87];
-    let times = [63.0, 111.0, 166.0, 216.0, 281.0, 356.0, 402.0, 456.0];
+    let (peaks, times) = (DISSIPATIVE_PEAKS_N, DISSIPATIVE_PEAK_TIMES_US);
     for (j, &b) in PAPER_SENSORS.iter().enumerate() {
         let (m, t) = peak(&sim.column(b).unwrap(), &sim.times_us);
         // Figures are printed to 0.01 N; the grid maximum is compared with the grid maximum.
@@ -425,8 +431,11 @@ fn bad_values_are_named_errors() {
     )
     .unwrap_err();
     assert!(e.to_string().contains("2 µs"), "{e}");
-    // Anti-dissipative γ > 0 blows up: a typed error with its time and bead, not NaN.
+    // Anti-dissipative γ > 0 is a valid parameter (`Params::validate` accepts any finite γ), but
+    // the energy it feeds in blows the chain up: the integration fails with a typed error that
+    // names its time and bead, not with NaN forces.
     let req = Request::grid(vec![3], 5000.0, 1.0, false);
+    Params::new(1.0, 1e4).validate().unwrap();
     match simulate(
         &scene,
         Params::new(1.0, 1e4),
@@ -436,7 +445,10 @@ fn bad_values_are_named_errors() {
             ..Default::default()
         },
     ) {
-        Ok(sim) => assert!(sim.force.iter().all(|x| x.is_finite())),
-        Err(e) => assert!(matches!(e, SimError::Integration { .. }), "{e}"),
+        Err(SimError::Integration { t_us, bead, .. }) => {
+            assert!(t_us.is_finite() && t_us > 0.0 && t_us < 5000.0, "{t_us}");
+            assert!(bead <= scene.n_beads(), "{bead}");
+        }
+        other => panic!("expected an integration error, got {other:?}"),
     }
 }

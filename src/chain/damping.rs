@@ -76,11 +76,11 @@ pub fn damping(p: &Params, l: f64) -> Damping {
     let al = l.abs();
     let ln = al.ln();
     let pw = (p.alpha * ln).exp();
-    let s = l.signum();
+    let sign = l.signum();
     Damping {
-        d: -p.gamma * s * pw,
+        d: -p.gamma * sign * pw,
         d_l: -p.gamma * p.alpha * pw / al,
-        d_theta: [-p.gamma * s * pw * ln, -s * pw],
+        d_theta: [-p.gamma * sign * pw * ln, -sign * pw],
     }
 }
 

@@ -273,20 +273,20 @@ impl Simulator {
         req: &Request,
     ) -> Result<Simulation, SimError> {
         let chain = &self.chain;
-        let s = self.settings;
+        let settings = self.settings;
         let bs = block_len(SENS);
         let t_end_ms = req.times_us.last().copied().unwrap_or(0.0) * 1e-3;
-        let win = if s.skip_inactive {
+        let win = if settings.skip_inactive {
             0..2
         } else {
             0..chain.n_bodies()
         };
-        let mut sys = ChainSystem::<SENS>::new(chain, p, &s, req, win.clone());
+        let mut sys = ChainSystem::<SENS>::new(chain, p, &settings, req, win.clone());
         let mut z = chain.initial_state(bs);
         self.integrator.settings = IntegratorSettings {
-            method: s.method,
-            rtol: s.rtol,
-            max_steps: s.max_steps,
+            method: settings.method,
+            rtol: settings.rtol,
+            max_steps: settings.max_steps,
             ..Default::default()
         };
         let stats = if t_end_ms > 0.0 {
@@ -302,7 +302,7 @@ impl Simulator {
         let mut final_state = Vec::with_capacity(2 * chain.n_bodies());
         for i in 0..chain.n_bodies() {
             let (y, v) = (z[bs * i], z[bs * i + 1]);
-            let y = if i < lo && s.skip_inactive && t_end_ms > 0.0 {
+            let y = if i < lo && settings.skip_inactive && t_end_ms > 0.0 {
                 y + v * (t_end_ms - t_frozen[i])
             } else {
                 y

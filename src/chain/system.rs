@@ -77,13 +77,13 @@ impl<'a, const SENS: bool> ChainSystem<'a, SENS> {
     pub fn new(
         chain: &'a Chain,
         p: Params,
-        s: &SimSettings,
+        settings: &SimSettings,
         req: &Request,
         win: Range<usize>,
     ) -> Self {
         let d_scale = chain.delta_scale();
         let v_scale = chain.v_imp;
-        let sens_scale = if SENS && s.sensitivities_in_error_control {
+        let sens_scale = if SENS && settings.sensitivities_in_error_control {
             1.0
         } else {
             f64::INFINITY
@@ -100,14 +100,14 @@ impl<'a, const SENS: bool> ChainSystem<'a, SENS> {
             t_frozen: vec![0.0; chain.n_bodies()],
             veto_left: false,
             veto_right: false,
-            delta_act: d_scale * s.front_force_rel.powf(2.0 / 3.0),
-            delta_veto: d_scale * (100.0 * s.front_force_rel).powf(2.0 / 3.0),
-            delta_quiet: d_scale * s.quiet_force_rel.powf(2.0 / 3.0),
-            delta_quiet_veto: d_scale * (100.0 * s.quiet_force_rel).powf(2.0 / 3.0),
-            accel_quiet: s.quiet_force_rel * chain.force_scale(),
+            delta_act: d_scale * settings.front_force_rel.powf(2.0 / 3.0),
+            delta_veto: d_scale * (100.0 * settings.front_force_rel).powf(2.0 / 3.0),
+            delta_quiet: d_scale * settings.quiet_force_rel.powf(2.0 / 3.0),
+            delta_quiet_veto: d_scale * (100.0 * settings.quiet_force_rel).powf(2.0 / 3.0),
+            accel_quiet: settings.quiet_force_rel * chain.force_scale(),
             t_end: req.times_us.last().copied().unwrap_or(0.0) * 1e-3,
             scales,
-            skip: s.skip_inactive,
+            skip: settings.skip_inactive,
             win,
             rec: SensorRecorder::new(set, &req.contacts, &req.times_us, SENS),
             jumps: Vec::new(),

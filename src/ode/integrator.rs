@@ -13,122 +13,11 @@
 //! the wave, beads in free flight behind it).
 
 use super::controller::PiController;
+pub use super::settings::{IntegratorError, IntegratorSettings, IntegratorStats, Method};
 use super::system::{OdeSystem, Rhs};
-use super::tableau::{ErrorEstimate, Tableau, DOP853, DOPRI5};
+use super::tableau::{ErrorEstimate, Tableau};
 use super::DenseStep;
 use std::ops::Range;
-
-/// Which embedded Runge–Kutta pair.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
-pub enum Method {
-    /// Dormand–Prince 5(4), 6 evaluations per step (FSAL); the default. The Hertz force
-    /// `δ^{3/2}` makes the solution only C³ where a contact opens or closes, which caps every
-    /// method's order there; DOPRI5 is the cheaper pair on the chain at 1e-6 accuracy
-    /// (measured: about 2× fewer evaluations than DOP853, which rejects many steps at the
-    /// contact switches).
-    #[default]
-    Dopri5,
-    /// Dormand–Prince 8(5,3), 12 evaluations per step (FSAL) + 3 for dense output.
-    Dop853,
-}
-
-impl Method {
-    /// The method's coefficients.
-    pub fn tableau(self) -> &'static Tableau {
-        match self {
-            Method::Dopri5 => &DOPRI5,
-            Method::Dop853 => &DOP853,
-        }
-    }
-}
-
-/// Settings of the integrator; see each field for its default.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct IntegratorSettings {
-    /// The Runge–Kutta pair (default [`Method::Dopri5`]).
-    pub method: Method,
-    /// Relative tolerance of the local error (default 1e-7).
-    pub rtol: f64,
-    /// Largest step (default: infinity).
-    pub h_max: f64,
-    /// First step; `None` (default) chooses it by Hairer's `hinit` heuristic.
-    pub h_init: Option<f64>,
-    /// Smallest step as a fraction of `|t| + 1` before giving up (default 1e-13).
-    pub h_min_rel: f64,
-    /// Largest number of attempted steps (default 10 000 000).
-    pub max_steps: usize,
-    /// Safety factor of the controller (default 0.9).
-    pub safety: f64,
-    /// PI stabilisation exponent β (default `None`: Hairer's choice, 0.04 for DOPRI5 and 0
-    /// for DOP853).
-    pub beta: Option<f64>,
-}
-
-impl Default for IntegratorSettings {
-    fn default() -> Self {
-        IntegratorSettings {
-            method: Method::default(),
-            rtol: 1e-7,
-            h_max: f64::INFINITY,
-            h_init: None,
-            h_min_rel: 1e-13,
-            max_steps: 10_000_000,
-            safety: 0.9,
-            beta: None,
-        }
-    }
-}
-
-/// Counters of one integration.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
-pub struct IntegratorStats {
-    pub accepted: usize,
-    pub rejected: usize,
-    /// Steps retried because the window had to widen.
-    pub vetoed: usize,
-    /// Right-hand-side evaluations (each over the then-current window).
-    pub rhs_evals: usize,
-    /// Sum over evaluations of the number of blocks evaluated.
-    pub block_evals: usize,
-    /// Times the window moved or the state jumped after an accepted step (each costs one more
-    /// evaluation at the new point).
-    pub window_changes: usize,
-}
-
-/// How an integration failed.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum IntegratorError {
-    #[error("step size {h:e} too small at t = {t} (component {component} fails the error test)")]
-    StepTooSmall { t: f64, h: f64, component: usize },
-    #[error("non-finite state at t = {t} in component {component}")]
-    NonFinite { t: f64, component: usize },
-    #[error("more than {max_steps} steps before t = {t}")]
-    MaxSteps { t: f64, max_steps: usize },
-    #[error("invalid settings: {0}")]
-    Settings(String),
-}
-
-impl IntegratorSettings {
-    /// Checks the settings.
-    pub fn validate(&self) -> Result<(), IntegratorError> {
-        let bad = |s: String| Err(IntegratorError::Settings(s));
-        if !(self.rtol.is_finite() && self.rtol > 0.0 && self.rtol < 1.0) {
-            return bad(format!("rtol = {} (expected 0 < rtol < 1)", self.rtol));
-        }
-        if self.h_max.is_nan() || self.h_max <= 0.0 {
-            return bad(format!("h_max = {} (expected > 0)", self.h_max));
-        }
-        if let Some(h) = self.h_init {
-            if !(h.is_finite() && h > 0.0) {
-                return bad(format!("h_init = {h} (expected a finite step > 0)"));
-            }
-        }
-        if !(self.safety > 0.0 && self.safety < 1.0) {
-            return bad(format!("safety = {} (expected in (0, 1))", self.safety));
-        }
-        Ok(())
-    }
-}
 
 /// The nonzero weights of a row of coefficients, each times a factor, with their stages.
 struct Weights {
@@ -254,7 +143,7 @@ impl Integrator {
         mut observe: F,
     ) -> Result<IntegratorStats, IntegratorError> {
         self.settings.validate()?;
-        let s = self.settings;
+        let settings = self.settings;
         let bl = sys.block_len();
         let n = bl * sys.n_blocks();
         assert_eq!(z.len(), n, "state length must be block_len * n_blocks");
@@ -266,15 +155,16 @@ impl Integrator {
             return Ok(st);
         }
         let mut win = self.first_derivative(sys, t, z, win, &mut st)?;
-        let mut h = match s.h_init {
+        let mut h = match settings.h_init {
             Some(h) => h,
             None => self.hinit(sys, t, z, win.clone(), &scales, t_end - t_start, &mut st),
         }
-        .min(s.h_max)
+        .min(settings.h_max)
         .min(t_end - t);
-        let mut controller = PiController::new(&self.tableau().controller, s.safety, s.beta);
-        for _ in 0..s.max_steps {
-            let h_min = s.h_min_rel * (t.abs() + 1.0);
+        let mut controller =
+            PiController::new(&self.tableau().controller, settings.safety, settings.beta);
+        for _ in 0..settings.max_steps {
+            let h_min = settings.h_min_rel * (t.abs() + 1.0);
             let last = t + h >= t_end - 1e-14 * t_end.abs();
             if last {
                 h = t_end - t;
@@ -326,11 +216,11 @@ impl Integrator {
                 return Ok(st);
             }
             win = self.after_step(sys, t, z, win, &mut st);
-            h = h_next.min(s.h_max);
+            h = h_next.min(settings.h_max);
         }
         Err(IntegratorError::MaxSteps {
             t,
-            max_steps: s.max_steps,
+            max_steps: settings.max_steps,
         })
     }
 
@@ -479,21 +369,30 @@ impl Integrator {
         let tab = self.tableau();
         let fsal = tab.fsal;
         let mut ok = true;
-        for s in 1..fsal {
-            combine(&mut self.ytmp, z, h, tab.a[s], &self.k, r.clone());
-            let (_, tail) = self.k.split_at_mut(s);
-            ok &= evaluate(
-                sys,
-                st,
-                t + tab.c[s] * h,
-                &self.ytmp,
-                win.clone(),
-                &mut tail[0],
-            );
+        for stage in 1..fsal {
+            ok &= self.stage(sys, st, stage, (t, h), z, win.clone());
         }
         combine(&mut self.y1, z, h, tab.a[fsal], &self.k, r);
         ok &= evaluate(sys, st, t + h, &self.y1, win, &mut self.k[fsal]);
         ok
+    }
+
+    /// Stage `stage` of the step `(t, h)` from z: its argument into ytmp, its derivative into
+    /// `k[stage]`; false if the evaluation was vetoed.
+    fn stage<S: OdeSystem>(
+        &mut self,
+        sys: &mut S,
+        st: &mut IntegratorStats,
+        stage: usize,
+        (t, h): (f64, f64),
+        z: &[f64],
+        win: Range<usize>,
+    ) -> bool {
+        let (tab, bl) = (self.tableau(), sys.block_len());
+        let r = bl * win.start..bl * win.end;
+        combine(&mut self.ytmp, z, h, tab.a[stage], &self.k, r);
+        let (_, tail) = self.k.split_at_mut(stage);
+        evaluate(sys, st, t + tab.c[stage] * h, &self.ytmp, win, &mut tail[0])
     }
 
     /// Continuous-extension coefficients over the window (after the dense-only stages, if the
@@ -510,17 +409,8 @@ impl Integrator {
         let bl = sys.block_len();
         let r = bl * win.start..bl * win.end;
         let tab = self.tableau();
-        for s in tab.fsal + 1..tab.stages() {
-            combine(&mut self.ytmp, z, h, tab.a[s], &self.k, r.clone());
-            let (_, tail) = self.k.split_at_mut(s);
-            evaluate(
-                sys,
-                st,
-                t + tab.c[s] * h,
-                &self.ytmp,
-                win.clone(),
-                &mut tail[0],
-            );
+        for stage in tab.fsal + 1..tab.stages() {
+            self.stage(sys, st, stage, (t, h), z, win.clone());
         }
         // The Hermite part shared by both extensions, then each method's own terms.
         let (k, fsal) = (&self.k, tab.fsal);
@@ -556,17 +446,17 @@ impl Integrator {
         let order = self.tableau().order as f64;
         let sc = |i: usize, x: f64| rtol * (scales[i % bl] + x.abs());
         let norm = |v: &dyn Fn(usize) -> f64| {
-            let (mut s, mut c) = (0.0, 0);
+            let (mut sum, mut cnt) = (0.0, 0);
             for i in r.clone() {
                 if scales[i % bl].is_finite() {
-                    s += v(i).powi(2);
-                    c += 1;
+                    sum += v(i).powi(2);
+                    cnt += 1;
                 }
             }
-            if c == 0 {
+            if cnt == 0 {
                 0.0
             } else {
-                (s / c as f64).sqrt()
+                (sum / cnt as f64).sqrt()
             }
         };
         let k1 = &self.k[0];
@@ -645,9 +535,9 @@ mod tests {
         let mut z = vec![1.0, 0.0];
         let mut dense_err: f64 = 0.0;
         let st = Integrator::new(settings)
-            .integrate(&mut sys, 0.0, 10.0, &mut z, 0..1, |s| {
-                let tm = s.t + 0.37 * s.h;
-                dense_err = dense_err.max((s.eval(0, tm) - (2.0 * tm).cos()).abs());
+            .integrate(&mut sys, 0.0, 10.0, &mut z, 0..1, |step| {
+                let tm = step.t + 0.37 * step.h;
+                dense_err = dense_err.max((step.eval(0, tm) - (2.0 * tm).cos()).abs());
             })
             .unwrap();
         let err = (z[0] - 20f64.cos())
@@ -703,14 +593,14 @@ mod tests {
             let mut z = vec![1.0, 0.0];
             let mut worst: f64 = 0.0;
             Integrator::new(settings)
-                .integrate(&mut sys, 0.0, 1.0, &mut z, 0..1, |s| {
+                .integrate(&mut sys, 0.0, 1.0, &mut z, 0..1, |step| {
                     // Local interpolation error: compare with the exact solution through the
                     // step's own start point.
-                    let (x0, v0) = (s.start()[0], s.start()[1]);
+                    let (x0, v0) = (step.start()[0], step.start()[1]);
                     for th in [0.25, 0.5, 0.75] {
-                        let dt = th * s.h;
+                        let dt = th * step.h;
                         let exact = x0 * dt.cos() + v0 * dt.sin();
-                        worst = worst.max((s.eval(0, s.t + dt) - exact).abs());
+                        worst = worst.max((step.eval(0, step.t + dt) - exact).abs());
                     }
                 })
                 .unwrap();

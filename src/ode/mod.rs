@@ -2,7 +2,7 @@
 //!
 //! One idea per module: the Butcher tableaux as data ([`tableau`]), the PI step-size controller
 //! ([`controller`]), the continuous extension of an accepted step ([`dense`]), the time stepping
-//! ([`integrator`]), what the integrator asks of a system, one capability per trait
+//! ([`integrator`]) with its settings and counters ([`settings`]), what the integrator asks of a system, one capability per trait
 //! ([`system`]), and the root finder that locates events on the dense output ([`root`]).
 //! Nothing here knows about granular chains; [`crate::chain`] supplies the system.
 
@@ -10,6 +10,7 @@ pub mod controller;
 pub mod dense;
 pub mod integrator;
 pub mod root;
+pub mod settings;
 pub mod system;
 pub mod tableau;
 

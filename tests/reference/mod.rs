@@ -1,0 +1,28 @@
+//! The reference figures the tests compare with, in one place: the table "Reference figures"
+//! of the model document, `docs/model.md` (independent scipy DOP853 solves of the paper's
+//! steel chain, printed to the figures given there). Use from a test file with
+//! `mod reference;`.
+#![allow(dead_code)] // each test file uses some of them
+
+/// The paper's sensor beads.
+pub const PAPER_SENSORS: [usize; 8] = [9, 16, 24, 31, 40, 50, 56, 63];
+
+/// `A = E sqrt(2R) / (3 m (1 − ν²))` (mm^-1/2 ms^-2) of the steel, PTFE and brass presets at
+/// the paper's radius, printed to 6 significant figures.
+pub const A_STEEL: f64 = 342756.0;
+pub const A_PTFE: f64 = 10949.2;
+pub const A_BRASS: f64 = 176453.0;
+
+/// Undamped steel chain (70 beads, wall, 1.77 m/s, γ = 0), 0.2 µs grid: the bulk contact
+/// peak (N), the sensor-40 peak (N) and the wave speed (m/s, from the contact-20 and
+/// contact-50 peak times).
+pub const UNDAMPED_CONTACT_PEAK_N: f64 = 93.45;
+pub const UNDAMPED_SENSOR_PEAK_N: f64 = 66.11;
+pub const UNDAMPED_WAVE_SPEED_M_S: f64 = 733.8;
+
+/// Dissipative steel chain (70 beads, wall, 1.77 m/s, (α, γ) = (1.81, −5.58)), 0.2 µs grid:
+/// the grid maximum (N, to 0.01 N) and its time (µs, rounded to the µs) at each of
+/// [`PAPER_SENSORS`].
+pub const DISSIPATIVE_PEAKS_N: [f64; 8] = [51.43, 44.73, 38.53, 34.07, 29.36, 25.15, 23.03, 20.87];
+pub const DISSIPATIVE_PEAK_TIMES_US: [f64; 8] =
+    [63.0, 111.0, 166.0, 216.0, 281.0, 356.0, 402.0, 456.0];
