@@ -17,7 +17,8 @@
 use super::{Figure, Legend, PlotError, Series, Style};
 use crate::io::{Experiment, Traces};
 use crate::model::Params;
-use crate::objective::{find_pulse, PeakRule, Pulse};
+use crate::signal::pulse::{find_pulse, PeakRule, Pulse};
+use crate::signal::stats::{mean_std, slope};
 use crate::simulate::{Request, SimError, SimSettings, Simulator};
 use std::path::{Path, PathBuf};
 
@@ -228,27 +229,15 @@ pub fn pulse_velocities(exp: &Experiment) -> Result<VelocityPoints, FigureError>
         .filter(|p| p.0 > 0.0 && p.1 > 0.0)
         .map(|p| (p.0.ln(), p.1.ln()))
         .collect();
-    // TODO(merge): use signal::'s mean and least-squares slope helpers.
-    let slope = if logs.len() >= 2 {
-        let n = logs.len() as f64;
-        let mx = logs.iter().map(|p| p.0).sum::<f64>() / n;
-        let my = logs.iter().map(|p| p.1).sum::<f64>() / n;
-        let sxx: f64 = logs.iter().map(|p| (p.0 - mx).powi(2)).sum();
-        let sxy: f64 = logs.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
-        (sxx > 0.0).then(|| sxy / sxx)
-    } else {
-        None
-    };
+    let slope = slope(&logs);
     Ok((pts, slope))
 }
 
 /// Velocity against force, log–log (Fig. 2d), with the fitted power law and the 1/6 line.
 pub fn velocity_vs_force(exp: &Experiment) -> Result<Figure, FigureError> {
     let (pts, slope) = pulse_velocities(exp)?;
-    // TODO(merge): use signal::'s mean helper.
-    let n = pts.len().max(1) as f64;
-    let mx = pts.iter().map(|p| p.0.ln()).sum::<f64>() / n;
-    let my = pts.iter().map(|p| p.1.ln()).sum::<f64>() / n;
+    let (mx, _) = mean_std(pts.iter().map(|p| p.0.ln()));
+    let (my, _) = mean_std(pts.iter().map(|p| p.1.ln()));
     let (fmin, fmax) = pts.iter().fold((f64::INFINITY, 0.0f64), |(a, b), p| {
         (a.min(p.0), b.max(p.0))
     });
