@@ -993,3 +993,324 @@ fn error_source_and_path_accessor() {
     assert_eq!(e.path(), p.as_path());
     assert!(std::error::Error::source(&e).is_some());
 }
+
+// ---------------------------------------------------------------- [sensors] and the velocity sd
+
+/// MANIFEST (sensors at beads 9 and 16) with `extra` appended.
+fn with_sensors(extra: &str) -> String {
+    format!("{MANIFEST}{extra}")
+}
+
+#[test]
+fn manifest_without_new_keys_states_nothing() {
+    let dir = tmpdir("no-new-keys");
+    write(&dir, "steel-01.csv", CSV);
+    let x = load_manifest(&write(&dir, "m.toml", MANIFEST)).unwrap();
+    assert_eq!(x.impact_velocity_sd_m_s, None);
+    assert!(x.calibration.is_ideal());
+    assert_eq!(x.calibration, SensorCalibration::default());
+    let m = Manifest::from_toml_str(MANIFEST, Path::new("m.toml")).unwrap();
+    assert_eq!(m.traces_format, None);
+    assert!(!m.to_toml_string().contains("sensors"));
+}
+
+#[test]
+fn sensors_and_velocity_sd_are_read() {
+    let dir = tmpdir("sensors");
+    write(&dir, "steel-01.csv", CSV);
+    let text = with_sensors(
+        "impact_velocity_sd_m_s = 0.03\n\n[sensors]\ngain_sd = 0.03\nrc_us = 1000\nrc_sd_us = 200\n\n\
+         [sensors.bead_9]\ngain = 1.02\ngain_sd = 0.01\n\n[sensors.bead_16]\ngain = 0.98\n",
+    );
+    // `impact_velocity_sd_m_s` must be a top-level key: put it before the tables.
+    let text = text
+        .replacen("impact_velocity_sd_m_s = 0.03\n", "", 1)
+        .replacen(
+            "impact_velocity_m_s = 1.77\n",
+            "impact_velocity_m_s = 1.77\nimpact_velocity_sd_m_s = 0.03\n",
+            1,
+        );
+    let x = load_manifest(&write(&dir, "m.toml", &text)).unwrap();
+    assert_eq!(x.impact_velocity_sd_m_s, Some(0.03));
+    let c = &x.calibration;
+    assert_eq!(
+        (c.gain_sd, c.rc_us, c.rc_sd_us),
+        (Some(0.03), Some(1000.0), Some(200.0))
+    );
+    assert_eq!(
+        c.per_bead.get(&9),
+        Some(&BeadCalibration {
+            gain: Some(1.02),
+            gain_sd: Some(0.01)
+        })
+    );
+    assert_eq!(c.gain_prior(9), (1.02, Some(0.01)));
+    assert_eq!(c.gain_prior(16), (0.98, Some(0.03)));
+    // An empty [sensors] table states nothing.
+    let y = load_manifest(&write(&dir, "e.toml", with_sensors("[sensors]\n"))).unwrap();
+    assert!(y.calibration.is_ideal());
+}
+
+#[test]
+fn round_trip_sensors_and_velocity_sd() {
+    let dir = tmpdir("rt-sensors");
+    let mut x = Experiment::new(
+        dir.join("s.toml"),
+        Material::custom("odd", 0.1 + 0.2, 193.0, 0.3),
+        70,
+        1.0 / 3.0,
+    );
+    x.impact_velocity_sd_m_s = Some(0.01 / 3.0);
+    x.calibration = SensorCalibration {
+        gain_sd: Some(0.1 + 0.2),
+        rc_us: Some(1000.0 / 7.0),
+        rc_sd_us: Some(2.0f64.sqrt()),
+        per_bead: [
+            (
+                9,
+                BeadCalibration {
+                    gain: Some(1.0 + 1e-15),
+                    gain_sd: None,
+                },
+            ),
+            (
+                40,
+                BeadCalibration {
+                    gain: None,
+                    gain_sd: Some(0.01),
+                },
+            ),
+            (63, BeadCalibration::default()),
+        ]
+        .into_iter()
+        .collect(),
+    };
+    x.traces = Some(awkward_traces());
+    x.save().unwrap();
+    let y = load_manifest(&dir.join("s.toml")).unwrap();
+    assert_eq!(y, x);
+    // Only the gain sd given: no other key is written.
+    let mut z = Experiment::new(dir.join("g.toml"), Material::steel(), 9, 1.5);
+    z.calibration.gain_sd = Some(0.05);
+    z.write_manifest(&dir.join("g.toml")).unwrap();
+    let text = std::fs::read_to_string(dir.join("g.toml")).unwrap();
+    assert!(text.contains("[sensors]\ngain_sd = 0.05\n"), "{text}");
+    assert!(!text.contains("rc_us"), "{text}");
+    assert_eq!(load_manifest(&dir.join("g.toml")).unwrap(), z);
+    // The manifest text, too.
+    let m = z.to_manifest();
+    assert_eq!(
+        Manifest::from_toml_str(&m.to_toml_string(), Path::new("g.toml")).unwrap(),
+        m
+    );
+}
+
+/// `extra` appended to MANIFEST gives NotPhysical for `key` with `value`, at `line`.
+fn assert_sensor_not_physical(extra: &str, key: &str, value: &str, expected: &str, line: usize) {
+    let (p, e) = manifest_err(with_sensors(extra));
+    match &e.kind {
+        LoadErrorKind::NotPhysical {
+            key: k, value: v, ..
+        } => {
+            assert_eq!((k.as_str(), v.as_str()), (key, value), "{e}")
+        }
+        k => panic!("{extra}: expected NotPhysical, got {k:?} ({e})"),
+    }
+    assert_starts(
+        &e,
+        &p,
+        &format!(":{line}:1: `{key}` = {value} is not physical"),
+    );
+    assert_contains(&e, &[expected]);
+}
+
+#[test]
+fn non_physical_sensor_values() {
+    let g = "sensors.gain_sd";
+    assert_sensor_not_physical("[sensors]\ngain_sd = 0\n", g, "0", "0 < gain_sd < 0.5", 9);
+    assert_sensor_not_physical("[sensors]\ngain_sd = -0.03\n", g, "-0.03", "< 0.5", 9);
+    assert_sensor_not_physical("[sensors]\ngain_sd = 0.5\n", g, "0.5", "< 0.5", 9);
+    assert_sensor_not_physical("[sensors]\ngain_sd = nan\n", g, "NaN", "< 0.5", 9);
+    let r = "sensors.rc_us";
+    assert_sensor_not_physical("[sensors]\nrc_us = 0\n", r, "0", "> 0 µs", 9);
+    assert_sensor_not_physical("[sensors]\nrc_us = -1000\n", r, "-1000", "> 0 µs", 9);
+    let s = "sensors.rc_sd_us";
+    assert_sensor_not_physical(
+        "[sensors]\nrc_us = 1000\nrc_sd_us = 0\n",
+        s,
+        "0",
+        "> 0 µs",
+        10,
+    );
+    assert_sensor_not_physical(
+        "[sensors]\nrc_us = 1000\nrc_sd_us = -5\n",
+        s,
+        "-5",
+        "> 0 µs",
+        10,
+    );
+    assert_sensor_not_physical(
+        "[sensors]\nrc_us = 100\nrc_sd_us = 100\n",
+        s,
+        "100",
+        "smaller than rc_us",
+        10,
+    );
+    let b = "sensors.bead_9.gain";
+    assert_sensor_not_physical("[sensors.bead_9]\ngain = 0\n", b, "0", "gain > 0", 9);
+    assert_sensor_not_physical(
+        "[sensors.bead_9]\ngain = -1.02\n",
+        b,
+        "-1.02",
+        "gain > 0",
+        9,
+    );
+    let b = "sensors.bead_9.gain_sd";
+    assert_sensor_not_physical("[sensors.bead_9]\ngain_sd = 0.7\n", b, "0.7", "< 0.5", 9);
+    assert_sensor_not_physical("[sensors.bead_9]\ngain_sd = 0\n", b, "0", "< 0.5", 9);
+}
+
+#[test]
+fn non_physical_velocity_sd() {
+    let k = "impact_velocity_sd_m_s";
+    for (sd, shown, expected) in [
+        ("0", "0", "> 0 m/s"),
+        ("-0.03", "-0.03", "> 0 m/s"),
+        ("1.77", "1.77", "smaller than impact_velocity_m_s"),
+        ("2", "2", "smaller than impact_velocity_m_s"),
+        ("inf", "inf", "finite"),
+    ] {
+        assert_not_physical(k, &format!("{k} = {sd}"), k, shown, expected);
+    }
+    let (_, e) = manifest_err(manifest_with("", &format!("{k} = \"0.03\"")));
+    assert!(
+        matches!(&e.kind, LoadErrorKind::WrongType { key, .. } if key == k),
+        "{e}"
+    );
+}
+
+#[test]
+fn rc_sd_without_rc() {
+    let (p, e) = manifest_err(with_sensors("[sensors]\nrc_sd_us = 200\n"));
+    assert!(
+        matches!(&e.kind, LoadErrorKind::InvalidValue { key, .. } if key == "sensors.rc_sd_us"),
+        "{e}"
+    );
+    assert_starts(&e, &p, ":9:1: `sensors.rc_sd_us` = 200 is invalid");
+    assert_contains(&e, &["rc_us"]);
+}
+
+#[test]
+fn sensor_table_outside_the_chain() {
+    for (table, bead) in [("bead_71", 71), ("bead_0", 0), ("bead_99999999", 99999999)] {
+        let (p, e) = manifest_err(with_sensors(&format!("[sensors.{table}]\ngain = 1.01\n")));
+        assert!(
+            matches!(&e.kind, LoadErrorKind::BeadOutOfRange { bead: b, n_beads: 70, .. } if *b == bead),
+            "{e}"
+        );
+        assert_starts(
+            &e,
+            &p,
+            &format!(":8:1: `sensors.{table}` names bead {bead}"),
+        );
+        assert_contains(&e, &["1..=70"]);
+    }
+}
+
+#[test]
+fn sensor_table_for_a_bead_not_recorded() {
+    let (p, e) = manifest_err(with_sensors(
+        "[sensors]\ngain_sd = 0.02\n\n[sensors.bead_40]\ngain = 1.01\n",
+    ));
+    match &e.kind {
+        LoadErrorKind::SensorNotRecorded {
+            key,
+            bead,
+            recorded,
+        } => {
+            assert_eq!((key.as_str(), *bead), ("sensors.bead_40", 40));
+            assert_eq!(recorded, &vec![9, 16]);
+        }
+        k => panic!("expected SensorNotRecorded, got {k:?}"),
+    }
+    assert_starts(&e, &p, ":11:1: [sensors.bead_40]: bead 40 is not recorded");
+    assert_contains(&e, &["beads 9, 16"]);
+    // Without traces, any bead of the chain is accepted.
+    let dir = tmpdir("no-traces-sensors");
+    let text = manifest_with("traces", "") + "[sensors.bead_40]\ngain = 1.01\n";
+    let x = load_manifest(&write(&dir, "m.toml", text)).unwrap();
+    assert_eq!(x.calibration.gain_prior(40), (1.01, None));
+}
+
+#[test]
+fn malformed_sensor_tables() {
+    for (table, line) in [
+        ("bead_x", 8),
+        ("bead_", 8),
+        ("beads_9", 8),
+        ("bead9", 8),
+        ("sensor_9", 8),
+    ] {
+        let (p, e) = manifest_err(with_sensors(&format!("[sensors.{table}]\ngain = 1.01\n")));
+        assert!(
+            matches!(&e.kind, LoadErrorKind::BadSensorTable { key, .. } if key == &format!("sensors.{table}")),
+            "{table}: {e}"
+        );
+        assert_starts(
+            &e,
+            &p,
+            &format!(":{line}:1: [sensors.{table}] is not a sensor table"),
+        );
+        assert_contains(&e, &["[sensors.bead_<n>]"]);
+    }
+    // A bead key that is not a table.
+    let (p, e) = manifest_err(with_sensors("[sensors]\nbead_9 = 1.02\n"));
+    assert!(
+        matches!(&e.kind, LoadErrorKind::WrongType { key, .. } if key == "sensors.bead_9"),
+        "{e}"
+    );
+    assert_starts(&e, &p, ":9:1:");
+    // The same bead twice.
+    let (p, e) = manifest_err(with_sensors(
+        "[sensors.bead_9]\ngain = 1\n[sensors.bead_09]\ngain = 1\n",
+    ));
+    assert!(
+        matches!(&e.kind, LoadErrorKind::DuplicateSensorTable { bead: 9, .. }),
+        "{e}"
+    );
+    assert_starts(&e, &p, ":");
+    // [sensors] not a table.
+    let (_, e) = manifest_err(manifest_with("", "sensors = 3"));
+    assert!(
+        matches!(&e.kind, LoadErrorKind::WrongType { key, .. } if key == "sensors"),
+        "{e}"
+    );
+}
+
+#[test]
+fn unknown_keys_in_sensor_tables() {
+    let (p, e) = manifest_err(with_sensors("[sensors]\ngain_sdd = 0.03\n"));
+    assert!(
+        matches!(&e.kind, LoadErrorKind::UnknownKey { section: Some(s), suggestion: Some(g), .. }
+            if s == "sensors" && g == "gain_sd"),
+        "{e}"
+    );
+    assert_starts(
+        &e,
+        &p,
+        ":9:1: unknown key `gain_sdd` in [sensors] (did you mean `gain_sd`?)",
+    );
+    let (_, e) = manifest_err(with_sensors("[sensors]\nrc = 1000\n"));
+    assert_contains(&e, &["did you mean `rc_us`?"]);
+    let (_, e) = manifest_err(with_sensors("[sensors]\ncolour = 1\n"));
+    assert_contains(
+        &e,
+        &["expected one of: gain_sd, rc_us, rc_sd_us, [sensors.bead_<n>]"],
+    );
+    let (p, e) = manifest_err(with_sensors("[sensors.bead_9]\ngian = 1.02\n"));
+    assert_starts(
+        &e,
+        &p,
+        ":9:1: unknown key `gian` in [sensors.bead_9] (did you mean `gain`?)",
+    );
+}

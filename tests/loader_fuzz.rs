@@ -23,6 +23,44 @@ young_gpa = 193
 poisson = 0.30
 "#;
 
+/// A manifest with every table of issue 9: a scope file described by `[traces]`, `[sensors]`.
+const MANIFEST_SCOPE: &str = r#"beads = 30
+material = "steel"
+impact_velocity_m_s = 1.3
+impact_velocity_sd_m_s = 0.03
+
+[traces]
+file = "scope.csv"
+time_unit = "s"
+time_column = "TIME"
+
+[traces.columns]
+CH1 = 9
+CH2 = 24
+
+[traces.n_per_v]
+CH1 = 21.7
+
+[traces.offset]
+CH2 = 0.01
+
+[sensors]
+gain_sd = 0.03
+rc_us = 1000
+rc_sd_us = 200
+
+[sensors.bead_9]
+gain = 1.02
+gain_sd = 0.01
+"#;
+
+/// A Tektronix-style file for MANIFEST_SCOPE.
+const SCOPE_CSV: &str = "Model,MDO3024\nFirmware Version,1.26\n,\nTIME,CH1,CH2\n\
+-2.0e-7,0.0,0.01\n\
+0.0e+0,1.5e-2,0.02\n\
+2.0e-7,3.25E-1,\"0.03\"\n\
+4.0e-7,2,-0.5\n";
+
 const CSV: &str = "time_us,bead_9,bead_16,bead_63\n\
 0,0,0,0\n\
 0.2,1.5,0,0\n\
@@ -38,6 +76,7 @@ fn dir() -> &'static Path {
         let _ = std::fs::remove_dir_all(&d);
         std::fs::create_dir_all(&d).unwrap();
         std::fs::write(d.join("steel-01.csv"), CSV).unwrap();
+        std::fs::write(d.join("scope.csv"), SCOPE_CSV).unwrap();
         d
     })
 }
@@ -118,6 +157,14 @@ fn edit() -> impl Strategy<Value = Edit> {
         "#",
         "'''",
         "\\",
+        "[sensors]\n",
+        "[sensors.bead_9]\n",
+        "[traces.columns]\n",
+        "gain_sd = ",
+        "CH",
+        "e-7",
+        ";",
+        "\t",
     ]);
     // Mostly digits and printable ASCII, so that many mutants stay loadable.
     let byte = || prop_oneof![2 => b'0'..=b'9', 2 => 0x20u8..0x7f, 1 => any::<u8>()];
@@ -202,6 +249,15 @@ fn positive() -> impl Strategy<Value = f64> {
     ]
 }
 
+#[test]
+fn scope_manifest_loads() {
+    let x = load_manifest_bytes(MANIFEST_SCOPE.as_bytes()).unwrap();
+    let t = x.traces.as_ref().unwrap();
+    assert_eq!(t.beads, vec![9, 24]);
+    assert_eq!(t.time_us, vec![-0.2, 0.0, 0.2, 0.4]);
+    assert_eq!(x.calibration.gain_prior(9), (1.02, Some(0.01)));
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 300, failure_persistence: None, ..ProptestConfig::default() })]
 
@@ -237,10 +293,10 @@ proptest! {
 
     #[test]
     fn mutated_manifest_never_panics(
-        which in any::<bool>(),
+        which in 0..3usize,
         edits in prop::collection::vec(edit(), 1..4),
     ) {
-        let base = if which { MANIFEST } else { MANIFEST_TABLE };
+        let base = [MANIFEST, MANIFEST_TABLE, MANIFEST_SCOPE][which];
         let bytes = apply(base, &edits);
         let r = no_panic(&bytes, || load_manifest_bytes(&bytes))?;
         match r {
@@ -250,6 +306,27 @@ proptest! {
                 prop_assert!(x.scene().validate().is_ok());
             }
             Err(e) => check_err_message(&e)?,
+        }
+    }
+
+    /// Mutated oscilloscope files, read through MANIFEST_SCOPE's `[traces]` table.
+    #[test]
+    fn mutated_scope_csv_never_panics(edits in prop::collection::vec(edit(), 1..4)) {
+        let m = parse_manifest(MANIFEST_SCOPE.as_bytes(), Path::new("m.toml")).unwrap();
+        let format = m.traces_format.clone().unwrap();
+        let bytes = apply(SCOPE_CSV, &edits);
+        let r = no_panic(&bytes, || parse_scope(&bytes, Path::new("scope.csv"), &format, 30))?;
+        match r {
+            Ok(t) => {
+                check_traces(&t)?;
+                prop_assert!(t.beads.iter().all(|b| *b == 9 || *b == 24));
+            }
+            Err(e) => {
+                check_err_message(&e)?;
+                if let Some(line) = e.line {
+                    prop_assert!(line >= 1 && line <= bytes.len() + 1, "{}", e);
+                }
+            }
         }
     }
 

@@ -196,6 +196,87 @@ pub enum LoadErrorKind {
         expected: &'static str,
     },
 
+    /// A bead number (a `[sensors.bead_<n>]` table, a `[traces.columns]` value) outside the chain.
+    #[error("`{key}` names bead {bead}, which is not in the chain (expected a sensor bead in 1..={n_beads}; bead 0 is the striker)")]
+    BeadOutOfRange {
+        key: String,
+        bead: i64,
+        n_beads: usize,
+    },
+    /// A `[sensors.<name>]` table whose name is not `bead_<n>`.
+    #[error("[{key}] is not a sensor table (expected [sensors.bead_<n>] with n a sensor bead in 1..={n_beads})")]
+    BadSensorTable { key: String, n_beads: usize },
+    /// Two `[sensors]` tables for the same bead (`bead_9` and `bead_09`).
+    #[error("[{key}] is bead {bead} again (already [{first}]; expected one table per sensor)")]
+    DuplicateSensorTable {
+        key: String,
+        first: String,
+        bead: usize,
+    },
+    /// A `[sensors.bead_<n>]` table for a bead the traces do not record.
+    #[error("[{key}]: bead {bead} is not recorded (the traces record bead{} {}; expected a table per recorded sensor)",
+        if recorded.len() == 1 { "" } else { "s" },
+        recorded.iter().map(|b| b.to_string()).collect::<Vec<_>>().join(", "))]
+    SensorNotRecorded {
+        key: String,
+        bead: usize,
+        recorded: Vec<usize>,
+    },
+    /// A sensor bead mapped to two columns of an oscilloscope file.
+    #[error("`{key}` = {bead}: bead {bead} is already mapped by `{first}` (expected each sensor bead once)")]
+    BeadMappedTwice {
+        key: String,
+        first: String,
+        bead: usize,
+    },
+    /// A `[traces.n_per_v]` / `[traces.offset]` entry for a column `[traces.columns]` does not map.
+    #[error("`{key}`: column {} is not mapped in [traces.columns] (mapped: {}){}",
+        quote(column), mapped.join(", "),
+        suggestion.as_ref().map(|s| format!(" (did you mean {}?)", quote(s))).unwrap_or_default())]
+    UnmappedColumn {
+        key: String,
+        column: String,
+        mapped: Vec<String>,
+        suggestion: Option<String>,
+    },
+
+    // ---- oscilloscope files ([traces] table) ----
+    /// A column the manifest's `[traces]` table names is not in the file's header.
+    #[error("no column {} (named by `{key}` in the manifest); the header has {}{}",
+        quote(column), available.iter().map(|c| quote(c)).collect::<Vec<_>>().join(", "),
+        suggestion.as_ref().map(|s| format!(" (did you mean {}?)", quote(s))).unwrap_or_default())]
+    MissingColumn {
+        key: String,
+        column: String,
+        available: Vec<String>,
+        suggestion: Option<String>,
+    },
+    /// No line of the file holds every column the `[traces]` table names by header.
+    #[error("no header row names the columns {} (expected a row with them before the data; or set `traces.skip_lines`)",
+        columns.iter().map(|c| quote(c)).collect::<Vec<_>>().join(", "))]
+    HeaderNotFound { columns: Vec<String> },
+    /// Two keys of the `[traces]` table name the same column.
+    #[error(
+        "`{key}` and `{first}` both name column {} (expected one use per column)",
+        quote(column)
+    )]
+    ColumnMappedTwice {
+        key: String,
+        first: String,
+        column: String,
+    },
+    /// A data row too short to hold a mapped column.
+    #[error("the row has {found} field{} (expected at least {needed}: {} is field {needed})",
+        if *found == 1 { "" } else { "s" }, quote(column))]
+    ShortRow {
+        found: usize,
+        needed: usize,
+        column: String,
+    },
+    /// `time_start` / `time_increment` name a column that holds no number before the data.
+    #[error("column {} holds no number for `{key}` (expected it in a row between the header and the first sample, as in Rigol's units row)", quote(column))]
+    MissingTimeParameter { key: String, column: String },
+
     // ---- traces CSV ----
     /// Nothing (or only blank space) in the CSV file.
     #[error("the traces file is empty (expected a header `time_us,bead_<n>,...` and data rows)")]

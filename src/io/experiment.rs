@@ -3,11 +3,18 @@
 //! [`Experiment::from_manifest`] applies the manifest's defaults and loads the traces it names;
 //! [`Experiment::to_manifest_at`] and [`Experiment::save`] write it back so that loading gives
 //! it again exactly.
+//!
+//! An experiment keeps its recordings in granfit's units, not how a scope wrote them: one
+//! loaded through a `[traces]` table ([`super::scope`]) is written back with its traces in the
+//! native layout. [`Experiment::save`] never overwrites a file that is not a native traces file
+//! (an oscilloscope's recording): point `traces_path` at a new file first (e.g.
+//! [`Experiment::default_traces_path`]).
 
 use super::calibration::SensorCalibration;
 use super::chain::ChainSpec;
 use super::error::{LoadError, LoadErrorKind};
 use super::manifest::{Manifest, MaterialSpec};
+use super::scope::load_scope;
 use super::traces::{load_traces, Traces};
 use crate::material::{Material, PAPER_RADIUS_MM};
 use crate::scene::Scene;
@@ -108,10 +115,32 @@ impl Experiment {
                         },
                     ));
                 }
-                Some(load_traces(resolved, manifest.beads)?)
+                Some(match &manifest.traces_format {
+                    Some(format) => load_scope(resolved, format, manifest.beads)?,
+                    None => load_traces(resolved, manifest.beads)?,
+                })
             }
             _ => None,
         };
+        if let Some(t) = &traces {
+            if let Some(&bead) = manifest
+                .sensors
+                .per_bead
+                .keys()
+                .find(|b| !t.beads.contains(b))
+            {
+                let mut recorded = t.beads.clone();
+                recorded.sort_unstable();
+                return Err(LoadError::new(
+                    manifest_path,
+                    LoadErrorKind::SensorNotRecorded {
+                        key: format!("sensors.bead_{bead}"),
+                        bead,
+                        recorded,
+                    },
+                ));
+            }
+        }
         Ok(Experiment {
             name: manifest.name.unwrap_or_else(|| file_stem(manifest_path)),
             manifest_path: manifest_path.to_path_buf(),
@@ -122,9 +151,8 @@ impl Experiment {
                 wall: manifest.wall.unwrap_or(true),
                 impact_velocity_m_s: manifest.impact_velocity_m_s,
             },
-            // TODO(issue 9): from the manifest's keys.
-            impact_velocity_sd_m_s: None,
-            calibration: SensorCalibration::default(),
+            impact_velocity_sd_m_s: manifest.impact_velocity_sd_m_s,
+            calibration: manifest.sensors,
             traces_path,
             traces,
         })
@@ -154,7 +182,10 @@ impl Experiment {
             radius_mm: Some(chain.radius_mm),
             wall: Some(chain.wall),
             impact_velocity_m_s: chain.impact_velocity_m_s,
+            impact_velocity_sd_m_s: self.impact_velocity_sd_m_s,
             traces,
+            traces_format: None,
+            sensors: self.calibration.clone(),
         }
     }
 
@@ -176,15 +207,45 @@ impl Experiment {
 
     /// Writes the manifest to `manifest_path` and, if there are traces, the traces CSV to
     /// `traces_path` (set to [`Experiment::default_traces_path`] first if it is `None`).
-    /// Loading `manifest_path` afterwards gives back this experiment exactly.
+    /// Loading `manifest_path` afterwards gives back this experiment exactly. An existing file
+    /// at `traces_path` that is not a native traces file (e.g. the oscilloscope recording the
+    /// traces were loaded from) is never overwritten: that is an error.
     pub fn save(&mut self) -> Result<(), LoadError> {
         if let Some(t) = &self.traces {
             let path = self
                 .traces_path
                 .get_or_insert_with(|| Self::default_traces_path(&self.manifest_path));
+            if !overwritable(path) {
+                return Err(LoadError::new(
+                    path.as_path(),
+                    LoadErrorKind::Write(std::io::Error::other(
+                        "the file is not a granfit traces file (its header is not `time_us,bead_<n>,...`): \
+                         not overwriting it (set `traces_path` to a new file)",
+                    )),
+                ));
+            }
             t.write_csv(path)?;
         }
         self.write_manifest(&self.manifest_path)
+    }
+}
+
+/// Whether `save` may write traces to `path`: it does not exist, or its first non-blank line is
+/// a native traces header.
+fn overwritable(path: &Path) -> bool {
+    use std::io::Read;
+    let Ok(file) = std::fs::File::open(path) else {
+        return !path.exists();
+    };
+    let mut head = Vec::new();
+    if file.take(4096).read_to_end(&mut head).is_err() {
+        return false;
+    }
+    let head = head.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(&head);
+    let text = String::from_utf8_lossy(head);
+    match text.lines().map(str::trim).find(|l| !l.is_empty()) {
+        None => true,
+        Some(l) => l.trim_start_matches('"').starts_with("time_us"),
     }
 }
 

@@ -6,7 +6,7 @@
 use super::error::{LoadError, LoadErrorKind};
 use super::experiment::Experiment;
 use super::manifest::Manifest;
-use super::table::line_col;
+use super::table::{line_col, Document};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 
@@ -28,8 +28,8 @@ pub(crate) fn read_file(path: &Path) -> Result<Vec<u8>, LoadError> {
     })
 }
 
-/// Parses manifest bytes (the content of `path`, used in messages and to resolve the traces).
-pub fn parse_manifest(bytes: &[u8], path: &Path) -> Result<Manifest, LoadError> {
+/// Manifest bytes as text: UTF-8 without NUL bytes (a BOM is dropped).
+fn manifest_text<'a>(bytes: &'a [u8], path: &Path) -> Result<&'a str, LoadError> {
     let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
     let text = std::str::from_utf8(bytes).map_err(|e| {
         let at = e.valid_up_to();
@@ -42,14 +42,28 @@ pub fn parse_manifest(bytes: &[u8], path: &Path) -> Result<Manifest, LoadError> 
         let (line, col) = line_col(text, at);
         return Err(LoadError::new(path, LoadErrorKind::Binary).at(Some(line), Some(col)));
     }
-    Manifest::from_toml_str(text, path)
+    Ok(text)
+}
+
+/// Parses manifest bytes (the content of `path`, used in messages and to resolve the traces).
+pub fn parse_manifest(bytes: &[u8], path: &Path) -> Result<Manifest, LoadError> {
+    Manifest::from_toml_str(manifest_text(bytes, path)?, path)
 }
 
 /// Loads one experiment: the manifest at `path` and the traces it names.
 pub fn load_manifest(path: &Path) -> Result<Experiment, LoadError> {
     let bytes = read_file(path)?;
     let manifest = parse_manifest(&bytes, path)?;
-    Experiment::from_manifest(manifest, path)
+    Experiment::from_manifest(manifest, path).map_err(|e| {
+        // A manifest error found with the traces: point at its table in the manifest.
+        match (&e.kind, e.line, manifest_text(&bytes, path)) {
+            (LoadErrorKind::SensorNotRecorded { key, .. }, None, Ok(text)) if e.path == path => {
+                let (line, col) = Document { text, path }.locate(None, key).unzip();
+                e.at(line, col)
+            }
+            _ => e,
+        }
+    })
 }
 
 /// The manifests named by `paths`: a file is taken as is (whatever its extension); a folder

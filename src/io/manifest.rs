@@ -7,7 +7,13 @@
 //! radius_mm = 2.38             # optional, default 2.38
 //! wall = true                  # optional, default true
 //! impact_velocity_m_s = 1.77   # striker speed (the striker is bead 0, of the chain's material)
-//! traces = "steel-01.csv"      # optional; relative to the manifest's folder
+//! impact_velocity_sd_m_s = 0.03  # optional: its standard uncertainty, 0 < sd < the speed;
+//!                              #   the fit then estimates the speed with this prior
+//! traces = "steel-01.csv"      # optional; relative to the manifest's folder (or a [traces]
+//!                              #   table for an oscilloscope's file: see `io::scope`)
+//!
+//! [sensors]                    # optional: gains and RC of the sensors (see `io::calibration`)
+//! gain_sd = 0.03
 //!
 //! [material]                   # only when no preset is named
 //! name = "mysteel"             # optional, default "custom"
@@ -16,12 +22,16 @@
 //! poisson = 0.30
 //! reference_radius_mm = 2.38   # optional, default 2.38
 //! ```
-//! Unknown keys are errors. Integers are accepted where a number is expected. Each table is
+//! `[traces]` (an oscilloscope file as it comes) is documented in [`super::scope`], `[sensors]`
+//! in [`super::calibration`]. A manifest without `impact_velocity_sd_m_s`, `[sensors]` and a
+//! `[traces]` table loads exactly as before these keys existed. Unknown keys are errors. Integers are accepted where a number is expected. Each table is
 //! read through one `Table` reader (`io/table.rs`: key checks, typed values, positions in
 //! messages): a new table is its list of keys (like [`MATERIAL_KEYS`]) and a function like
 //! `material_table`.
 
+use super::calibration::{sensors_table, SensorCalibration};
 use super::error::{LoadError, LoadErrorKind};
+use super::scope::{traces_table, ScopeFormat};
 use super::suggest::did_you_mean;
 use super::table::{line_col, Document, Table};
 use crate::material::{Material, MaterialError, PAPER_RADIUS_MM, PRESET_NAMES};
@@ -38,7 +48,9 @@ pub const TOP_KEYS: &[&str] = &[
     "radius_mm",
     "wall",
     "impact_velocity_m_s",
+    "impact_velocity_sd_m_s",
     "traces",
+    "sensors",
 ];
 
 /// Keys allowed in the `[material]` table.
@@ -81,8 +93,16 @@ pub struct Manifest {
     pub radius_mm: Option<f64>,
     pub wall: Option<bool>,
     pub impact_velocity_m_s: f64,
-    /// As written: relative to the manifest's folder (or absolute).
+    /// `impact_velocity_sd_m_s`: the stated speed's standard uncertainty (m/s).
+    pub impact_velocity_sd_m_s: Option<f64>,
+    /// The traces file (`traces = "..."` or `[traces] file = "..."`), as written: relative to the
+    /// manifest's folder (or absolute).
     pub traces: Option<PathBuf>,
+    /// How to read it when `[traces]` is a table with more than `file` (an oscilloscope's
+    /// file); `None`: granfit's own layout.
+    pub traces_format: Option<ScopeFormat>,
+    /// The `[sensors]` table (default: none, ideal sensors).
+    pub sensors: SensorCalibration,
 }
 
 impl Manifest {
@@ -118,9 +138,17 @@ impl Manifest {
             "impact_velocity_m_s = {}\n",
             f(self.impact_velocity_m_s)
         ));
-        if let Some(t) = &self.traces {
-            out.push_str(&format!("traces = {}\n", s(&t.to_string_lossy())));
+        if let Some(sd) = self.impact_velocity_sd_m_s {
+            out.push_str(&format!("impact_velocity_sd_m_s = {}\n", f(sd)));
         }
+        match (&self.traces, &self.traces_format) {
+            (Some(t), None) => {
+                out.push_str(&format!("traces = {}\n", s(&t.to_string_lossy())));
+            }
+            (file, Some(format)) => out.push_str(&format.to_toml_string(file.as_deref())),
+            (None, None) => {}
+        }
+        out.push_str(&self.sensors.to_toml_string());
         if let MaterialSpec::Custom(m) = &self.material {
             out.push_str("\n[material]\n");
             out.push_str(&format!("name = {}\n", s(&m.name)));
@@ -251,12 +279,36 @@ impl Parser<'_> {
                 "a finite speed > 0 m/s",
             ));
         }
-        let traces = top
-            .string(
-                "traces",
-                "a path to the traces CSV, relative to the manifest",
-            )?
-            .map(PathBuf::from);
+        let sd = top.number(
+            "impact_velocity_sd_m_s",
+            "the striker speed's standard uncertainty, a number (m/s)",
+        )?;
+        if let Some(sd) = sd {
+            if !(sd.is_finite() && sd > 0.0 && sd < v) {
+                return Err(top.not_physical(
+                    "impact_velocity_sd_m_s",
+                    sd.to_string(),
+                    "a finite standard uncertainty > 0 m/s and smaller than impact_velocity_m_s",
+                ));
+            }
+        }
+        const TRACES_EXPECTED: &str =
+            "a path to the traces CSV, relative to the manifest, or a [traces] table";
+        let (traces, traces_format) = match top.get("traces") {
+            Some(toml::Value::Table(t)) => traces_table(&top.nested("traces", t), beads)?,
+            Some(toml::Value::String(_)) | None => (
+                top.string("traces", TRACES_EXPECTED)?.map(PathBuf::from),
+                None,
+            ),
+            Some(v) => return Err(top.wrong_type("traces", v, TRACES_EXPECTED)),
+        };
+        let sensors = match top.subtable(
+            "sensors",
+            "a [sensors] table (gain_sd, rc_us, rc_sd_us, [sensors.bead_<n>])",
+        )? {
+            Some(t) => sensors_table(&t, beads)?,
+            None => SensorCalibration::default(),
+        };
 
         Ok(Manifest {
             name,
@@ -265,7 +317,10 @@ impl Parser<'_> {
             radius_mm,
             wall,
             impact_velocity_m_s: v,
+            impact_velocity_sd_m_s: sd,
             traces,
+            traces_format,
+            sensors,
         })
     }
 }

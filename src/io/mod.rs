@@ -16,7 +16,8 @@
 //!   [`Scene`](crate::scene::Scene);
 //! - [`experiment`]: an experiment (chain + recordings) and its conversion to and from a manifest;
 //! - [`load`]: reading files and folders of manifests;
-//! - [`manifest`], [`traces`]: the two file formats;
+//! - [`manifest`], [`traces`]: the two file formats; [`scope`]: oscilloscope files as they come
+//!   (a `[traces]` table); [`calibration`]: the `[sensors]` table;
 //! - [`error`], `suggest`: what the loader reports; `table`: reading a TOML table with those
 //!   errors (what a new manifest table is built on);
 //! - [`synth`]: synthetic experiments.
@@ -27,6 +28,7 @@ pub mod error;
 pub mod experiment;
 pub mod load;
 pub mod manifest;
+pub mod scope;
 mod suggest;
 pub mod synth;
 mod table;
@@ -38,5 +40,6 @@ pub use error::{LoadError, LoadErrorDetails, LoadErrorKind, TracesError};
 pub use experiment::Experiment;
 pub use load::{discover, load_manifest, load_paths, parse_manifest, same_file};
 pub use manifest::{Manifest, MaterialSpec, MAX_BEADS};
+pub use scope::{load_scope, parse_scope, ColumnKey, ScopeFormat, TimeParam, TimeUnit};
 pub use suggest::{did_you_mean, levenshtein};
 pub use traces::{load_traces, simulation_csv, Traces};

@@ -24,6 +24,27 @@ const ALIASES: &[(&str, &str)] = &[
     ("youngs_modulus", "young_gpa"),
     ("nu", "poisson"),
     ("poisson_ratio", "poisson"),
+    ("velocity_sd", "impact_velocity_sd_m_s"),
+    ("v_sd", "impact_velocity_sd_m_s"),
+    ("sd_velocity", "impact_velocity_sd_m_s"),
+    ("rc", "rc_us"),
+    ("tau", "rc_us"),
+    ("tau_us", "rc_us"),
+    ("rc_sd", "rc_sd_us"),
+    ("tau_sd_us", "rc_sd_us"),
+    ("sensor", "sensors"),
+    ("path", "file"),
+    ("filename", "file"),
+    ("skip", "skip_lines"),
+    ("skiprows", "skip_lines"),
+    ("skip_rows", "skip_lines"),
+    ("sep", "delimiter"),
+    ("separator", "delimiter"),
+    ("unit", "time_unit"),
+    ("time", "time_column"),
+    ("channels", "columns"),
+    ("calibration", "n_per_v"),
+    ("scale", "n_per_v"),
 ];
 
 /// The candidate closest to `unknown`, if it is close enough to be a plausible typo (or a
@@ -41,7 +62,8 @@ pub fn did_you_mean<'a>(unknown: &str, candidates: &[&'a str]) -> Option<&'a str
     let mut best: Option<(usize, &'a str)> = None;
     for &c in candidates {
         let cl = c.to_lowercase();
-        let d = levenshtein(&u, &cl);
+        // Edit distance counting a swap of two neighbours as one edit ("gian" → "gain").
+        let d = strsim::osa_distance(&u, &cl);
         let len_c = cl.chars().count();
         let len_u = u.chars().count();
         let close = d <= (len_c / 3).max(1) && d < len_u.max(1);
@@ -89,5 +111,6 @@ mod tests {
         assert_eq!(did_you_mean("speed", &keys), Some("impact_velocity_m_s"));
         assert_eq!(did_you_mean("colour", &keys), None);
         assert_eq!(did_you_mean("", &keys), None);
+        assert_eq!(did_you_mean("wlal", &keys), Some("wall"));
     }
 }

@@ -67,8 +67,8 @@ pub(super) struct Document<'a> {
 
 impl Document<'_> {
     /// Best-effort position of `key` in the text: the first line `key = ...` in the given
-    /// section (`None` = top level), or `section.key = ...` at the top level, or the section's
-    /// header for `key == section`. `None` when not found (e.g. unusual quoting).
+    /// section (`None` = top level), or `section.key = ...` at the top level, or the header of
+    /// the table `[key]` (top level) or `[section.key]`. `None` when not found (e.g. unusual quoting).
     pub fn locate(&self, section: Option<&str>, key: &str) -> Option<(usize, usize)> {
         let mut current: Option<String> = None;
         let dotted = section.map(|s| format!("{s}.{key}"));
@@ -77,7 +77,7 @@ impl Document<'_> {
             let indent = raw.chars().count() - trimmed.chars().count();
             if let Some(rest) = trimmed.strip_prefix('[') {
                 let name = rest.split(']').next().unwrap_or("").trim().to_string();
-                if section.is_none() && name == key {
+                if (section.is_none() && name == key) || dotted.as_deref() == Some(name.as_str()) {
                     return Some((i + 1, indent + 1));
                 }
                 current = Some(name);
@@ -205,20 +205,70 @@ impl<'a> Table<'a> {
             if allowed.contains(&key.as_str()) {
                 continue;
             }
-            let suggestion = did_you_mean(key, allowed).map(str::to_string);
             let material_key = self.section.is_none() && material_keys.contains(&key.as_str());
-            return Err(self.error(
-                key,
-                LoadErrorKind::UnknownKey {
-                    key: key.clone(),
-                    section: self.section.clone(),
-                    suggestion,
-                    expected: allowed,
-                    material_key,
-                },
-            ));
+            return Err(self.unknown_key(key, allowed, allowed, material_key));
         }
         Ok(())
+    }
+
+    /// `key` is not allowed here: an error suggesting the closest of `candidates` and listing
+    /// `expected`.
+    pub fn unknown_key(
+        &self,
+        key: &str,
+        candidates: &[&str],
+        expected: &'static [&'static str],
+        material_key: bool,
+    ) -> LoadError {
+        let suggestion = did_you_mean(key, candidates).map(str::to_string);
+        self.error(
+            key,
+            LoadErrorKind::UnknownKey {
+                key: key.to_string(),
+                section: self.section.clone(),
+                suggestion,
+                expected,
+                material_key,
+            },
+        )
+    }
+
+    /// The keys and values of this table (in the key order of the parsed table).
+    pub fn entries(&self) -> impl Iterator<Item = (&'a String, &'a toml::Value)> {
+        self.table.iter()
+    }
+
+    /// An error about this table as a whole, at its `[section]` header when it can be found.
+    pub fn header_error(&self, kind: LoadErrorKind) -> LoadError {
+        let e = LoadError::new(self.doc.path, kind);
+        match self
+            .section
+            .as_deref()
+            .and_then(|s| self.doc.locate(None, s))
+        {
+            Some((line, col)) => e.at(Some(line), Some(col)),
+            None => e,
+        }
+    }
+
+    /// An optional integer ≥ 0.
+    pub fn count(&self, key: &str, expected: &'static str) -> Result<Option<usize>, LoadError> {
+        match self.get(key) {
+            None => Ok(None),
+            Some(toml::Value::Integer(i)) => usize::try_from(*i)
+                .map(Some)
+                .map_err(|_| self.not_physical(key, i.to_string(), expected)),
+            Some(v) => Err(self.wrong_type(key, v, expected)),
+        }
+    }
+
+    /// An optional sub-table at `key` (`[section.key]`).
+    pub fn subtable(&self, key: &str, expected: &'static str) -> Result<Option<Self>, LoadError> {
+        match self.get(key) {
+            None => Ok(None),
+            Some(toml::Value::Table(t)) => Ok(Some(self.nested(key, t))),
+            Some(v) => Err(self.wrong_type(key, v, expected)),
+        }
     }
 
     /// An optional number (an integer is taken as a float).

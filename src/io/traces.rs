@@ -238,7 +238,7 @@ fn into_text(w: csv::Writer<Vec<u8>>) -> String {
 }
 
 /// A field's text, or an error if it is binary or not UTF-8.
-fn field_text<'a>(
+pub(super) fn field_text<'a>(
     field: &'a [u8],
     path: &Path,
     line: impl Fn() -> Option<usize>,
@@ -255,7 +255,7 @@ fn field_text<'a>(
 
 /// Parses `bead_<n>`: `Some(n)` for ASCII digits after the prefix (n may be 0; range is checked
 /// by the caller), `None` otherwise.
-fn parse_bead_name(name: &str) -> Option<usize> {
+pub(super) fn parse_bead_name(name: &str) -> Option<usize> {
     let digits = name.strip_prefix("bead_")?;
     if digits.is_empty() || !digits.bytes().all(|b| b.is_ascii_digit()) {
         return None;
@@ -265,7 +265,7 @@ fn parse_bead_name(name: &str) -> Option<usize> {
 
 /// 1-based line of the record that starts at (or after blank lines from) byte `offset`.
 /// A line ends with `\n`, `\r\n` or a lone `\r`.
-fn line_at(bytes: &[u8], offset: usize) -> usize {
+pub(super) fn line_at(bytes: &[u8], offset: usize) -> usize {
     let mut start = offset.min(bytes.len());
     while let Some(b'\r' | b'\n') = bytes.get(start) {
         start += 1;
