@@ -1,13 +1,15 @@
 //! Simulator benchmarks on the scene: 70 steel beads with a wall, v_imp 1.55 m/s,
-//! α 1.74, γ −4.9, sensors 9…63, 0–560 µs every 0.2 µs. `cargo bench --bench simulate`.
+//! α 1.74, γ −4.9, sensors 9…63, 0–560 µs every 0.2 µs: forward, with ∂F/∂(α, γ), and with
+//! ∂F/∂(α, γ, v_imp). `cargo bench --bench simulate`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use granfit::material::Material;
 use granfit::*;
 
-fn scene_and_request(sens: bool) -> (Scene, Request) {
+fn scene_and_request(sens: bool, velocity: bool) -> (Scene, Request) {
     let scene = Scene::paper(Material::steel(), 70, 1.55);
-    let req = Request::grid(vec![9, 16, 24, 31, 40, 50, 56, 63], 560.0, 0.2, sens);
+    let req = Request::grid(vec![9, 16, 24, 31, 40, 50, 56, 63], 560.0, 0.2, sens)
+        .with_velocity_sensitivity(velocity);
     (scene, req)
 }
 
@@ -15,8 +17,12 @@ fn bench(c: &mut Criterion) {
     let p = Params::new(1.74, -4.9);
     let mut g = c.benchmark_group("simulate_70_steel");
     g.sample_size(60);
-    for (name, sens) in [("forward", false), ("forward+sensitivities", true)] {
-        let (scene, req) = scene_and_request(sens);
+    for (name, sens, velocity) in [
+        ("forward", false, false),
+        ("forward+sensitivities", true, false),
+        ("forward+sensitivities+velocity", true, true),
+    ] {
+        let (scene, req) = scene_and_request(sens, velocity);
         let mut sim = Simulator::new(&scene, SimSettings::default()).unwrap();
         g.bench_function(name, |b| b.iter(|| sim.run(p, &req).unwrap()));
     }

@@ -155,6 +155,7 @@ fn paper_d_and_delta_follow_their_definitions() {
         sensors: vec![s.bead],
         times_us: s.times_us.clone(),
         sensitivities: false,
+        velocity_sensitivity: false,
         contacts: vec![],
     };
     let direct = sim.run(Params::new(1.5, -6.5), &req).unwrap();

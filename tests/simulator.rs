@@ -302,6 +302,233 @@ fn sensitivities_match_finite_differences() {
     }
 }
 
+/// ∂F/∂v_imp from the sensitivity equations (initial condition `s_v(0)` = the striker's unit
+/// velocity, the same switch jumps as α and γ) against the 4-point central difference of tight
+/// forward solves at v ± h, v ± 2h, through contact openings and closings and the reflection at
+/// the wall: max |error| ≤ 1e-5 of the derivative's peak. At a sample within ~h |dτ/dv| of a
+/// switch, F is only C¹ in v (the damping switches there), and the stencil's truncation is
+/// O(h) instead of O(h⁴) (measured: max error 4e-3 of the peak at h = 1e-2 v, 3e-4 at
+/// 3e-3 v, 1e-4 at 1e-3 v, 6e-7 at 3e-4 v for (1.5, −0.2)): h = 3e-4 v, with 1e-13 solves
+/// keeping the step-sequence noise below that.
+#[test]
+fn velocity_sensitivity_matches_finite_differences() {
+    let v = 1.6;
+    let scene = Scene::paper(Material::steel(), 20, v);
+    let mut req =
+        Request::grid(vec![3, 8, 15, 20], 220.0, 0.2, true).with_velocity_sensitivity(true);
+    req.contacts = (1..=21).collect();
+    let fwd = Request {
+        sensitivities: false,
+        ..req.clone()
+    };
+    let settings = SimSettings {
+        rtol: 1e-12,
+        sensitivities_in_error_control: true,
+        quiet_force_rel: 0.0,
+        ..Default::default()
+    };
+    let exact = SimSettings {
+        quiet_force_rel: 0.0,
+        ..SimSettings::reference()
+    };
+    let mut fd_sim = Simulator::new(&scene, exact).unwrap();
+    for (a, g) in [(1.81, -5.58), (1.5, -0.2), (2.2, -40.0)] {
+        let p = Params::new(a, g);
+        let sim = simulate(&scene, p, &req, settings).unwrap();
+        let analytic = sim.dforce_dvelocity.unwrap();
+        let h = 3e-4 * v;
+        let mut at = |d: f64| {
+            fd_sim.set_impact_velocity(v + d).unwrap();
+            fd_sim.run(p, &fwd).unwrap().force
+        };
+        let fd = ((at(h) - at(-h)) * 8.0 - (at(2.0 * h) - at(-2.0 * h))) / (12.0 * h);
+        let rel = (&fd - &analytic).abs().max() / analytic.abs().max();
+        assert!(rel < 1e-5, "(α, γ) = ({a}, {g}): relative error {rel:e}");
+        // Switches were exercised: every contact closes as the wave arrives; count the
+        // openings (a contact force back to 0 after the pulse).
+        let cf = &sim.contact_force;
+        let openings: usize = (0..cf.ncols())
+            .map(|j| {
+                (1..cf.nrows())
+                    .filter(|&i| cf[(i - 1, j)] > 0.0 && cf[(i, j)] == 0.0)
+                    .count()
+            })
+            .sum();
+        assert!(openings > 0, "(α, γ) = ({a}, {g}): no contact opened");
+        eprintln!(
+            "velocity FD (α, γ) = ({a}, {g}): max error / peak = {rel:.2e}, {openings} openings"
+        );
+    }
+}
+
+/// Asking for ∂F/∂v_imp changes nothing else: the force and ∂F/∂α, ∂F/∂γ are bit-identical
+/// (the default settings keep the sensitivities out of the error test, so the step sequence
+/// is the state's).
+#[test]
+fn velocity_sensitivity_leaves_the_rest_unchanged() {
+    let scene = Scene::paper(Material::steel(), 70, 1.55);
+    let req = Request::grid(PAPER_SENSORS.to_vec(), 560.0, 0.2, true);
+    let p = Params::new(1.74, -4.9);
+    let mut sim = Simulator::new(&scene, SimSettings::default()).unwrap();
+    let two = sim.run(p, &req).unwrap();
+    let three = sim
+        .run(p, &req.clone().with_velocity_sensitivity(true))
+        .unwrap();
+    assert!(two.dforce_dvelocity.is_none());
+    assert_eq!(two.force, three.force);
+    assert_eq!(two.dforce_dalpha, three.dforce_dalpha);
+    assert_eq!(two.dforce_dgamma, three.dforce_dgamma);
+    assert_eq!(two.stats, three.stats);
+    let dv = three.dforce_dvelocity.unwrap();
+    assert_eq!(dv.shape(), three.force.shape());
+    // Without `sensitivities` the velocity flag asks for nothing.
+    let fwd =
+        Request::grid(PAPER_SENSORS.to_vec(), 560.0, 0.2, false).with_velocity_sensitivity(true);
+    let f = sim.run(p, &fwd).unwrap();
+    assert!(f.dforce_dalpha.is_none() && f.dforce_dvelocity.is_none());
+    assert_eq!(f.force, two.force);
+}
+
+/// The sensitivities do not depend on where the samples are or on what the simulator ran
+/// before: the step sequence is the state's, switches inside steps without samples are located
+/// on that step's own dense output, so a sparse request and a reused simulator read exactly
+/// the values of a dense request on a fresh one.
+#[test]
+fn sensitivities_do_not_depend_on_sampling_or_history() {
+    let scene = Scene::paper(Material::steel(), 30, 1.4);
+    let p = Params::new(1.81, -5.58);
+    let dense = Request::grid(vec![4, 17, 30], 300.0, 0.2, true).with_velocity_sensitivity(true);
+    let every = 50; // a sample every 10 µs
+    let sparse = Request {
+        times_us: dense.times_us.iter().step_by(every).copied().collect(),
+        ..dense.clone()
+    };
+    let reference = simulate(&scene, p, &dense, SimSettings::default()).unwrap();
+    let mut sim = Simulator::new(&scene, SimSettings::default()).unwrap();
+    // Runs of other block lengths first (forward, then (α, γ) only, on other grids).
+    sim.run(p, &Request::grid(vec![5], 300.0, 1.0, false))
+        .unwrap();
+    sim.run(p, &Request::grid(vec![5], 300.0, 0.7, true))
+        .unwrap();
+    for run in [sim.run(p, &sparse).unwrap(), sim.run(p, &dense).unwrap()] {
+        let step = if run.times_us.len() == sparse.times_us.len() {
+            every
+        } else {
+            1
+        };
+        let rows: Vec<usize> = (0..run.times_us.len()).map(|i| i * step).collect();
+        for (a, b) in [
+            (&run.force, &reference.force),
+            (
+                run.dforce_dalpha.as_ref().unwrap(),
+                reference.dforce_dalpha.as_ref().unwrap(),
+            ),
+            (
+                run.dforce_dgamma.as_ref().unwrap(),
+                reference.dforce_dgamma.as_ref().unwrap(),
+            ),
+            (
+                run.dforce_dvelocity.as_ref().unwrap(),
+                reference.dforce_dvelocity.as_ref().unwrap(),
+            ),
+        ] {
+            for (k, &i) in rows.iter().enumerate() {
+                for j in 0..a.ncols() {
+                    assert_eq!(
+                        a[(k, j)],
+                        b[(i, j)],
+                        "t = {} µs, sensor {j}",
+                        reference.times_us[i]
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// Hertz scaling: without dissipation and precompression `F(t; λv) = λ^{6/5} F(λ^{1/5} t; v)`,
+/// so `∂F/∂v = (1/v) [(6/5) F + (1/5) t ∂F/∂t]` for any α (`docs/model.md`, §8); ∂F/∂t by a
+/// 4-point central difference (h = 1e-4 µs) of the same solve.
+#[test]
+fn velocity_sensitivity_follows_hertz_scaling() {
+    for (wall, v, alpha) in [(true, 1.77, 1.81), (false, 0.9, 1.0)] {
+        let scene = Scene::uniform(Material::steel(), 30, 2.38, wall, v);
+        // F(t) is only C¹ where a contact opens or closes (F ∝ δ^{3/2}): the time stencil's
+        // error there is O(h^{3/2}), amplified by t/(5v) — hence the short h.
+        let h = 1e-4;
+        let base: Vec<f64> = (1..=1000).map(|i| i as f64 * 0.3).collect();
+        let times: Vec<f64> = base
+            .iter()
+            .flat_map(|&t| [t - 2.0 * h, t - h, t, t + h, t + 2.0 * h])
+            .collect();
+        let req = Request {
+            sensors: vec![1, 10, 20, 30],
+            times_us: times,
+            sensitivities: true,
+            velocity_sensitivity: true,
+            contacts: vec![],
+        };
+        let sim = simulate(&scene, Params::new(alpha, 0.0), &req, tight()).unwrap();
+        let dv = sim.dforce_dvelocity.as_ref().unwrap();
+        let (mut worst, mut peak) = (0.0f64, 0.0f64);
+        for j in 0..req.sensors.len() {
+            for (k, &t) in base.iter().enumerate() {
+                let f = |o: usize| sim.force[(5 * k + o, j)];
+                let dfdt = (8.0 * (f(3) - f(1)) - (f(4) - f(0))) / (12.0 * h);
+                let expected = (1.2 * f(2) + 0.2 * t * dfdt) / v;
+                worst = worst.max((dv[(5 * k + 2, j)] - expected).abs());
+                peak = peak.max(expected.abs());
+            }
+        }
+        assert!(
+            worst < 1e-6 * peak,
+            "wall {wall}: max error {worst:e} of peak {peak:e}"
+        );
+        eprintln!(
+            "Hertz scaling (wall {wall}): max error / peak = {:.2e}",
+            worst / peak
+        );
+    }
+}
+
+/// `set_impact_velocity` runs the same simulator at another velocity exactly as a scene with
+/// that velocity would; bad velocities are typed errors that keep the old one.
+#[test]
+fn impact_velocity_can_change_without_rebuilding() {
+    let req = Request::grid(vec![5, 12], 150.0, 0.5, true).with_velocity_sensitivity(true);
+    let p = Params::new(1.81, -5.58);
+    let mut sim = Simulator::new(
+        &Scene::paper(Material::steel(), 15, 1.2),
+        SimSettings::default(),
+    )
+    .unwrap();
+    assert_eq!(sim.impact_velocity(), 1.2);
+    sim.set_impact_velocity(1.7).unwrap();
+    assert_eq!(sim.impact_velocity(), 1.7);
+    let a = sim.run(p, &req).unwrap();
+    let b = simulate(
+        &Scene::paper(Material::steel(), 15, 1.7),
+        p,
+        &req,
+        SimSettings::default(),
+    )
+    .unwrap();
+    assert_eq!(a.force, b.force);
+    assert_eq!(a.dforce_dvelocity, b.dforce_dvelocity);
+    for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        let e = sim.set_impact_velocity(bad).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                SimError::Scene(granfit::scene::SceneError::BadVelocity(_))
+            ),
+            "{e:?}"
+        );
+        assert!(e.to_string().contains("impact velocity"), "{e}");
+        assert_eq!(sim.impact_velocity(), 1.7);
+    }
+}
+
 /// The global error of the adaptive solve tracks the tolerance (DOPRI5's tolerance
 /// proportionality: slope ≈ 1 in log–log between 1e-7 and 1e-10).
 #[test]
@@ -336,7 +563,7 @@ fn check_finite_or_typed(scene: &Scene, p: Params, until: f64) {
         .into_iter()
         .filter(|&b| b >= 1)
         .collect();
-    let req = Request::grid(sensors, until, 1.0, true);
+    let req = Request::grid(sensors, until, 1.0, true).with_velocity_sensitivity(true);
     let settings = SimSettings {
         rtol: 1e-6,
         max_steps: 200_000,
@@ -347,6 +574,7 @@ fn check_finite_or_typed(scene: &Scene, p: Params, until: f64) {
             assert!(sim.force.iter().all(|x| x.is_finite()));
             assert!(sim.dforce_dalpha.unwrap().iter().all(|x| x.is_finite()));
             assert!(sim.dforce_dgamma.unwrap().iter().all(|x| x.is_finite()));
+            assert!(sim.dforce_dvelocity.unwrap().iter().all(|x| x.is_finite()));
         }
         Err(SimError::Integration { t_us, .. }) => assert!(t_us.is_finite()),
         Err(e) => panic!("unexpected error {e}"),

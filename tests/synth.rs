@@ -71,6 +71,7 @@ fn residuals(manifest: &Path) -> Residuals {
             .map(|t| t + truth.settings.trigger_offset_us)
             .collect(),
         sensitivities: false,
+        velocity_sensitivity: false,
         contacts: vec![],
     };
     let settings = SimSettings {

@@ -16,21 +16,26 @@
 //! [`Chain::rhs`] (state derivative), [`Chain::jac_vec`] (Jacobian–vector product) and
 //! [`Chain::param_derivative`] (∂f/∂θ), fused in [`Chain::eval_window`] for the forward
 //! sensitivity equations `ṡ = J s + ∂f/∂θ`. The state is stored per bead in blocks of
-//! [`block_len`]: `(y, v)` or, with sensitivities, `(y, v, ∂y/∂α, ∂v/∂α, ∂y/∂γ, ∂v/∂γ)`.
+//! [`block_len`]: `(y, v)` or, with sensitivities, `(y, v, ∂y/∂α, ∂v/∂α, ∂y/∂γ, ∂v/∂γ)`, and
+//! with the impact-velocity sensitivity also `(∂y/∂v_imp, ∂v/∂v_imp)`. The velocity is an
+//! initial condition: `∂f/∂v_imp = 0`, and its sensitivity starts at the unit vector of the
+//! striker's velocity (`docs/model.md`, §8).
 
 pub use super::contacts::Contacts;
 pub use super::damping::{damping, damping_value, Damping, Params, ParamsError, N_SENS};
+
+/// Most sensitivity parameters a state block can carry: θ = (α, γ) and the impact velocity.
+pub const MAX_SENS: usize = N_SENS + 1;
+
+/// Index of the impact velocity among the sensitivity parameters (after α, γ).
+pub const VELOCITY: usize = N_SENS;
 use super::material::hertz_stiffness;
 use super::scene::{Scene, SceneError};
 
-/// Components per bead: `(y, v)`, and with sensitivities `(∂y/∂θ_p, ∂v/∂θ_p)` for each of the
-/// [`N_SENS`] parameters.
-pub const fn block_len(sens: bool) -> usize {
-    if sens {
-        2 + 2 * N_SENS
-    } else {
-        2
-    }
+/// Components per bead: `(y, v)`, and `(∂y/∂θ_p, ∂v/∂θ_p)` for each of `n_sens` sensitivity
+/// parameters (0; [`N_SENS`] for (α, γ); [`MAX_SENS`] with the impact velocity).
+pub const fn block_len(n_sens: usize) -> usize {
+    2 + 2 * n_sens
 }
 
 /// The chain's coefficients, derived once from a [`Scene`].
@@ -59,8 +64,9 @@ struct Contact {
     rate: f64,
     /// ∂f/∂δ = 1.5 k sqrt(δ)
     f_d: f64,
-    /// ∂δ/∂θ_p, ∂δ̇/∂θ_p for each parameter p (sensitivity blocks only)
-    s: [f64; 2 * N_SENS],
+    /// ∂δ/∂θ_p, ∂δ̇/∂θ_p for each parameter p (sensitivity blocks only; the entries past the
+    /// block's parameters stay 0)
+    s: [f64; 2 * MAX_SENS],
 }
 
 impl Chain {
@@ -115,10 +121,15 @@ impl Chain {
     }
 
     /// The state at the striker's first contact: all beads at rest at 0, the striker moving at
-    /// `v_imp`; blocks of `bs` = [`block_len`] (the sensitivities start at 0).
+    /// `v_imp`; blocks of `bs` = [`block_len`] (the sensitivities to α, γ start at 0; with
+    /// blocks of [`block_len`]`(`[`MAX_SENS`]`)` the impact-velocity sensitivity starts at the
+    /// unit vector of the striker's velocity, `∂v_0/∂v_imp = 1`).
     pub fn initial_state(&self, bs: usize) -> Vec<f64> {
         let mut z = vec![0.0; bs * self.n_bodies()];
         z[1] = self.v_imp;
+        if bs == block_len(MAX_SENS) {
+            z[3 + 2 * VELOCITY] = 1.0;
+        }
         z
     }
 
@@ -150,21 +161,21 @@ impl Chain {
         (0..=self.n).map(|i| self.mass[i] * z[bs * i + 1]).sum()
     }
 
-    /// Contact c (1..=N+1) in a state with blocks of [`block_len`]`(SENS)`.
+    /// Contact c (1..=N+1) in a state with blocks of [`block_len`]`(NS)`.
     #[inline(always)]
-    fn contact<const SENS: bool>(&self, z: &[f64], c: usize) -> Contact {
-        let bs = block_len(SENS);
+    fn contact<const NS: usize>(&self, z: &[f64], c: usize) -> Contact {
+        let bs = block_len(NS);
         // One branch on the contact's kind, then component `o` of the left block minus the
         // right one's (the wall's is 0).
         match self.contacts().beads(c) {
-            (l, Some(r)) => self.contact_from::<SENS>(c, |o| z[bs * l + o] - z[bs * r + o]),
-            (l, None) => self.contact_from::<SENS>(c, |o| z[bs * l + o]),
+            (l, Some(r)) => self.contact_from::<NS>(c, |o| z[bs * l + o] - z[bs * r + o]),
+            (l, None) => self.contact_from::<NS>(c, |o| z[bs * l + o]),
         }
     }
 
     /// Contact c from `across(o)`, the difference across it of block component `o`.
     #[inline(always)]
-    fn contact_from<const SENS: bool>(&self, c: usize, across: impl Fn(usize) -> f64) -> Contact {
+    fn contact_from<const NS: usize>(&self, c: usize, across: impl Fn(usize) -> f64) -> Contact {
         let d = across(0);
         if d <= 0.0 {
             return Contact::default();
@@ -175,12 +186,10 @@ impl Chain {
             f: kc * d * sq,
             rate: across(1),
             f_d: 1.5 * kc * sq,
-            s: [0.0; 2 * N_SENS],
+            s: [0.0; 2 * MAX_SENS],
         };
-        if SENS {
-            for (off, s) in out.s.iter_mut().enumerate() {
-                *s = across(2 + off);
-            }
+        for (off, s) in out.s.iter_mut().enumerate().take(2 * NS) {
+            *s = across(2 + off);
         }
         out
     }
@@ -188,9 +197,9 @@ impl Chain {
     /// The right contact of bead n in a window of beads ending at `hi`: open (default) for
     /// the last window bead unless it is bead N facing a wall.
     #[inline(always)]
-    fn right_contact<const SENS: bool>(&self, z: &[f64], n: usize, hi: usize) -> Contact {
+    fn right_contact<const NS: usize>(&self, z: &[f64], n: usize, hi: usize) -> Contact {
         if n < hi || (n == self.n && self.wall) {
-            self.contact::<SENS>(z, Contacts::right_of(n))
+            self.contact::<NS>(z, Contacts::right_of(n))
         } else {
             Contact::default()
         }
@@ -198,9 +207,10 @@ impl Chain {
 
     /// The fused right-hand side over beads `lo..=hi`: bead `lo`'s left contact and bead
     /// `hi`'s right contact are treated as open unless `hi == N` (then the wall, if any, acts).
-    /// With `SENS`, blocks hold sensitivities and their equations are evaluated too.
+    /// With `NS` > 0, blocks hold the sensitivities to the first `NS` of (α, γ, v_imp) and
+    /// their equations are evaluated too (`∂f/∂v_imp = 0`).
     #[inline(always)]
-    pub fn eval_window<const SENS: bool>(
+    pub fn eval_window<const NS: usize>(
         &self,
         p: &Params,
         z: &[f64],
@@ -208,24 +218,26 @@ impl Chain {
         hi: usize,
         dz: &mut [f64],
     ) {
-        let bs = block_len(SENS);
+        let bs = block_len(NS);
         let mut left = Contact::default();
         for n in lo..=hi {
-            let right = self.right_contact::<SENS>(z, n, hi);
+            let right = self.right_contact::<NS>(z, n, hi);
             let l = left.rate - right.rate;
             let im = self.inv_mass[n];
             let b = bs * n;
             dz[b] = z[b + 1];
-            if SENS {
+            if NS > 0 {
                 let dm = damping(p, l);
                 dz[b + 1] = (left.f - right.f) * im + dm.d;
-                // Per parameter: ∂v̇/∂θ = (∂f/∂δ ∂δ/∂θ differences) / m + ∂D/∂L ∂L/∂θ + ∂D/∂θ.
-                for q in 0..N_SENS {
+                // Per parameter: ∂v̇/∂θ = (∂f/∂δ ∂δ/∂θ differences) / m + ∂D/∂L ∂L/∂θ + ∂D/∂θ
+                // (the last is 0 for the impact velocity, an initial condition).
+                for q in 0..NS {
+                    let d_theta = if q < N_SENS { dm.d_theta[q] } else { 0.0 };
                     let (sy, sv) = (2 * q, 2 * q + 1);
                     dz[b + 2 + sy] = z[b + 2 + sv];
                     dz[b + 2 + sv] = (left.f_d * left.s[sy] - right.f_d * right.s[sy]) * im
                         + dm.d_l * (left.s[sv] - right.s[sv])
-                        + dm.d_theta[q];
+                        + d_theta;
                 }
             } else {
                 dz[b + 1] = (left.f - right.f) * im + damping_value(p, l);
@@ -236,7 +248,7 @@ impl Chain {
 
     /// `ż = f(z)` over the whole chain (blocks of 2).
     pub fn rhs(&self, p: &Params, z: &[f64], dz: &mut [f64]) {
-        self.eval_window::<false>(p, z, 0, self.n, dz);
+        self.eval_window::<0>(p, z, 0, self.n, dz);
     }
 
     /// Jacobian–vector product `J(z) w` over the whole chain (blocks of 2, away from contact
@@ -244,10 +256,10 @@ impl Chain {
     pub fn jac_vec(&self, p: &Params, z: &[f64], w: &[f64], out: &mut [f64]) {
         // Reuse the fused kernel: a sensitivity block with direction w and no parameter term
         // is J w plus ∂f/∂α; subtract the latter.
-        let bs = block_len(true);
+        let bs = block_len(N_SENS);
         let (zs, _) = self.pack(z, w, &vec![0.0; z.len()]);
         let mut dzs = vec![0.0; zs.len()];
-        self.eval_window::<true>(p, &zs, 0, self.n, &mut dzs);
+        self.eval_window::<N_SENS>(p, &zs, 0, self.n, &mut dzs);
         let mut pd = vec![0.0; z.len()];
         self.param_derivative(p, z, &mut pd, &mut vec![0.0; z.len()]);
         for i in 0..=self.n {
@@ -266,7 +278,7 @@ impl Chain {
     ) {
         let mut left = Contact::default();
         for n in 0..=self.n {
-            let right = self.right_contact::<false>(z, n, self.n);
+            let right = self.right_contact::<0>(z, n, self.n);
             let dm = damping(p, left.rate - right.rate);
             d_alpha[2 * n] = 0.0;
             d_gamma[2 * n] = 0.0;
@@ -276,9 +288,9 @@ impl Chain {
     }
 
     /// Interleaves a state (blocks of 2) with two sensitivity directions into blocks of
-    /// [`block_len`]`(true)`.
+    /// [`block_len`]`(N_SENS)`.
     pub fn pack(&self, z: &[f64], s_alpha: &[f64], s_gamma: &[f64]) -> (Vec<f64>, usize) {
-        let (nb, bs) = (self.n_bodies(), block_len(true));
+        let (nb, bs) = (self.n_bodies(), block_len(N_SENS));
         let mut out = vec![0.0; bs * nb];
         for i in 0..nb {
             for (off, x) in [z, s_alpha, s_gamma].iter().enumerate() {

@@ -5,7 +5,7 @@
 //! sensitivities `∂F_n/∂θ = (3/4) (k_n δ_n^{1/2} ∂δ_n/∂θ + k_{n+1} δ_{n+1}^{1/2} ∂δ_{n+1}/∂θ)`.
 //! Only the requested beads (and their neighbours) are ever interpolated.
 
-use super::model::{Chain, Contacts, N_SENS};
+use super::model::{Chain, Contacts, MAX_SENS};
 use nalgebra::DMatrix;
 
 /// The sensors of one run, with the coefficients they need.
@@ -45,14 +45,13 @@ impl SensorSet {
     }
 
     /// Reading of sensor j given the bead values `y(i, off)` (`off` 0: y, `2 + 2p`: ∂y/∂θ_p);
-    /// returns F and ∂F/∂θ — the derivatives only when `sens` (0 otherwise).
+    /// returns F and ∂F/∂θ_p for the first `NS` parameters (the rest 0).
     #[inline]
-    pub fn read(
+    pub fn read<const NS: usize>(
         &self,
         j: usize,
-        sens: bool,
         y: &dyn Fn(usize, usize) -> f64,
-    ) -> (f64, [f64; N_SENS]) {
+    ) -> (f64, [f64; MAX_SENS]) {
         let b = self.beads[j];
         let (kl, kr) = self.k[j];
         let (left, right) = (Contacts::left_of(b), Contacts::right_of(b));
@@ -62,15 +61,13 @@ impl SensorSet {
         // kr = 0 at bead N without a wall.
         let dr = self.contacts.across(right, position);
         let mut f = 0.0;
-        let mut df = [0.0; N_SENS];
+        let mut df = [0.0; MAX_SENS];
         for (c, d, k) in [(left, dl, kl), (right, dr, kr)] {
             if d > 0.0 && k > 0.0 {
                 let sq = d.sqrt();
                 f += k * d * sq;
-                if sens {
-                    for (q, df) in df.iter_mut().enumerate() {
-                        *df += k * sq * self.contacts.across(c, |i| y(i, 2 + 2 * q));
-                    }
+                for (q, df) in df.iter_mut().enumerate().take(NS) {
+                    *df += k * sq * self.contacts.across(c, |i| y(i, 2 + 2 * q));
                 }
             }
         }
@@ -82,8 +79,9 @@ impl SensorSet {
 pub struct Recording {
     /// Sensor forces (N), times × sensors.
     pub force: DMatrix<f64>,
-    /// ∂F/∂θ_p, times × sensors, for each parameter (if asked for).
-    pub dforce: Option<[DMatrix<f64>; N_SENS]>,
+    /// ∂F/∂θ_p, times × sensors, for each parameter (α, γ and, if asked for, v_imp), if
+    /// sensitivities were asked for.
+    pub dforce: Option<Vec<DMatrix<f64>>>,
     /// Contact forces (N), times × contacts.
     pub contact_force: DMatrix<f64>,
 }
@@ -95,12 +93,13 @@ pub struct SensorRecorder {
     contacts: Vec<(usize, f64)>,
     times_ms: Vec<f64>,
     next: usize,
-    sens: bool,
+    n_sens: usize,
     out: Recording,
 }
 
 impl SensorRecorder {
-    pub fn new(set: SensorSet, contacts: &[usize], times_us: &[f64], sens: bool) -> Self {
+    /// Records the forces and their derivatives to `n_sens` parameters (0: none).
+    pub fn new(set: SensorSet, contacts: &[usize], times_us: &[f64], n_sens: usize) -> Self {
         let (nt, ns) = (times_us.len(), set.beads.len());
         let times_ms: Vec<f64> = times_us.iter().map(|t| t * 1e-3).collect();
         // Samples at or before the impact read zero.
@@ -109,14 +108,14 @@ impl SensorRecorder {
         SensorRecorder {
             out: Recording {
                 force: DMatrix::zeros(nt, ns),
-                dforce: sens.then(|| std::array::from_fn(|_| DMatrix::zeros(nt, ns))),
+                dforce: (n_sens > 0).then(|| (0..n_sens).map(|_| DMatrix::zeros(nt, ns)).collect()),
                 contact_force: DMatrix::zeros(nt, contacts.len()),
             },
             contacts,
             set,
             times_ms,
             next,
-            sens,
+            n_sens,
         }
     }
 
@@ -125,19 +124,27 @@ impl SensorRecorder {
         self.times_ms.get(self.next).copied()
     }
 
-    /// Records every sample not yet recorded up to `t_end` from `value(bead, off, t)`.
-    pub fn record_step(&mut self, t_end: f64, value: &dyn Fn(usize, usize, f64) -> f64) {
+    /// Records every sample not yet recorded up to `t_end` from `value(bead, off, t)`, with
+    /// the derivatives to `NS` parameters (the recorder's own count).
+    pub fn record_step<const NS: usize>(
+        &mut self,
+        t_end: f64,
+        value: &dyn Fn(usize, usize, f64) -> f64,
+    ) {
+        debug_assert_eq!(NS, self.n_sens);
         let tol = 1e-12 * t_end.abs();
         let contacts = self.set.contacts;
         while self.next < self.times_ms.len() && self.times_ms[self.next] <= t_end + tol {
             let i = self.next;
             let t = self.times_ms[i].min(t_end);
             for j in 0..self.set.beads.len() {
-                let (f, df) = self.set.read(j, self.sens, &|b, off| value(b, off, t));
+                let (f, df) = self.set.read::<NS>(j, &|b, off| value(b, off, t));
                 self.out.force[(i, j)] = f;
-                if let Some(dforce) = &mut self.out.dforce {
-                    for (m, x) in dforce.iter_mut().zip(df) {
-                        m[(i, j)] = x;
+                if NS > 0 {
+                    if let Some(dforce) = self.out.dforce.as_deref_mut() {
+                        for (m, x) in dforce.iter_mut().zip(df).take(NS) {
+                            m[(i, j)] = x;
+                        }
                     }
                 }
             }

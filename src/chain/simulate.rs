@@ -1,5 +1,6 @@
 //! Simulation: a scene and θ = (α, γ) in, sensor forces and their θ-derivatives out (the model
-//! document, `docs/model.md`).
+//! document, `docs/model.md`), and on request the derivative with respect to the impact
+//! velocity (§8): an initial condition, carried by the same forward-sensitivity integration.
 //!
 //! Integrates the chain of [`super::model`] with the integrator of [`crate::ode`] (DOPRI5 by
 //! default), optionally with the forward sensitivity equations, and samples the sensors of
@@ -7,7 +8,7 @@
 //! need ([`super::system`]): beads ahead of the wave, beads behind it in free flight,
 //! sensitivity work when none is asked for, and everything after the last requested time.
 
-use super::model::{block_len, Chain, Params, ParamsError};
+use super::model::{block_len, Chain, Params, ParamsError, MAX_SENS, N_SENS, VELOCITY};
 use super::scene::{Scene, SceneError};
 use super::system::ChainSystem;
 use crate::ode::{Integrator, IntegratorError, IntegratorSettings, IntegratorStats, Method};
@@ -63,6 +64,10 @@ pub struct Request {
     pub times_us: Vec<f64>,
     /// Also compute ∂F/∂α and ∂F/∂γ.
     pub sensitivities: bool,
+    /// Also compute ∂F/∂v_imp, the derivative with respect to the impact velocity (N per m/s)
+    /// — only when `sensitivities` is true too (ignored otherwise). Default false (as
+    /// [`Request::grid`] builds it); see [`Request::with_velocity_sensitivity`].
+    pub velocity_sensitivity: bool,
     /// Contacts (1..=N, and N+1 for the wall) whose force `k δ^{3/2}` to record as well
     /// (default: none).
     pub contacts: Vec<usize>,
@@ -79,7 +84,26 @@ impl Request {
                 .map(|i| (i as f64 * step_us * 1e9).round() / 1e9)
                 .collect(),
             sensitivities,
+            velocity_sensitivity: false,
             contacts: Vec::new(),
+        }
+    }
+
+    /// The same request, with the impact-velocity sensitivity on or off (it is computed only
+    /// together with `sensitivities`).
+    pub fn with_velocity_sensitivity(self, on: bool) -> Self {
+        Request {
+            velocity_sensitivity: on,
+            ..self
+        }
+    }
+
+    /// Number of sensitivity parameters the request asks for: 0, 2 (α, γ) or 3 (α, γ, v_imp).
+    pub fn n_sensitivities(&self) -> usize {
+        match (self.sensitivities, self.velocity_sensitivity) {
+            (false, _) => 0,
+            (true, false) => N_SENS,
+            (true, true) => MAX_SENS,
         }
     }
 }
@@ -121,6 +145,9 @@ pub struct Simulation {
     pub dforce_dalpha: Option<DMatrix<f64>>,
     /// ∂F/∂γ (N per unit γ), times × sensors, when asked for.
     pub dforce_dgamma: Option<DMatrix<f64>>,
+    /// ∂F/∂v_imp (N per m/s), times × sensors, when asked for (`sensitivities` and
+    /// `velocity_sensitivity`).
+    pub dforce_dvelocity: Option<DMatrix<f64>>,
     /// Requested contact forces (N), times × contacts.
     pub contact_force: DMatrix<f64>,
     /// The state at the last requested time, `(y_i, v_i)` for beads 0..=N (mm, mm/ms).
@@ -256,32 +283,50 @@ impl Simulator {
         Ok(())
     }
 
+    /// The impact velocity simulated (m/s): the scene's, or the last
+    /// [`Simulator::set_impact_velocity`].
+    pub fn impact_velocity(&self) -> f64 {
+        self.chain.v_imp
+    }
+
+    /// Simulates at impact velocity `v_m_s` (m/s, = mm/ms) from now on, without rebuilding the
+    /// chain. A velocity that is not finite and > 0 is refused (and the old one kept).
+    pub fn set_impact_velocity(&mut self, v_m_s: f64) -> Result<(), SimError> {
+        if !(v_m_s.is_finite() && v_m_s > 0.0) {
+            return Err(SimError::Scene(SceneError::BadVelocity(v_m_s)));
+        }
+        self.chain.v_imp = v_m_s;
+        Ok(())
+    }
+
     /// Simulates with parameters `p`, recording what `req` asks for.
     pub fn run(&mut self, p: Params, req: &Request) -> Result<Simulation, SimError> {
         p.validate()?;
         self.check_request(req)?;
-        if req.sensitivities {
-            self.run_impl::<true>(p, req)
-        } else {
-            self.run_impl::<false>(p, req)
+        // One monomorphisation per parameter count keeps the forward and (α, γ) paths as fast
+        // as without the velocity.
+        match req.n_sensitivities() {
+            0 => self.run_impl::<0>(p, req),
+            N_SENS => self.run_impl::<N_SENS>(p, req),
+            _ => self.run_impl::<MAX_SENS>(p, req),
         }
     }
 
-    fn run_impl<const SENS: bool>(
+    fn run_impl<const NS: usize>(
         &mut self,
         p: Params,
         req: &Request,
     ) -> Result<Simulation, SimError> {
         let chain = &self.chain;
         let settings = self.settings;
-        let bs = block_len(SENS);
+        let bs = block_len(NS);
         let t_end_ms = req.times_us.last().copied().unwrap_or(0.0) * 1e-3;
         let win = if settings.skip_inactive {
             0..2
         } else {
             0..chain.n_bodies()
         };
-        let mut sys = ChainSystem::<SENS>::new(chain, p, &settings, req, win.clone());
+        let mut sys = ChainSystem::<NS>::new(chain, p, &settings, req, win.clone());
         let mut z = chain.initial_state(bs);
         self.integrator.settings = IntegratorSettings {
             method: settings.method,
@@ -310,16 +355,17 @@ impl Simulator {
             final_state.push(y);
             final_state.push(v);
         }
-        let (dforce_dalpha, dforce_dgamma) = match recording.dforce {
-            Some([da, dg]) => (Some(da), Some(dg)),
-            None => (None, None),
-        };
+        let mut dforce = recording.dforce.map(Vec::into_iter);
+        let mut next = || dforce.as_mut().and_then(Iterator::next);
+        let (dforce_dalpha, dforce_dgamma) = (next(), next());
+        let dforce_dvelocity = if NS > VELOCITY { next() } else { None };
         Ok(Simulation {
             times_us: req.times_us.clone(),
             sensors: req.sensors.clone(),
             force: recording.force,
             dforce_dalpha,
             dforce_dgamma,
+            dforce_dvelocity,
             contact_force: recording.contact_force,
             final_state,
             stats: stats.into(),

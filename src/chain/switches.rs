@@ -3,41 +3,64 @@
 //!
 //! Where a contact opens or closes at time τ(θ), the damping term of its two beads switches
 //! between two expressions, so the velocity sensitivities jump by `Δs = (f⁻ − f⁺) dτ/dθ` with
-//! `dτ/dθ = −(∂δ/∂θ) / δ̇`. Each accepted step is searched for sign changes of the compressions
+//! `dτ/dθ = −(∂δ/∂θ) / δ̇`, for every sensitivity parameter alike: α, γ and the impact
+//! velocity (whose `∂f/∂v = 0` does not enter the jump). Each accepted step is searched for sign changes of the compressions
 //! at its exact end points; τ is located on the dense output with [`crate::ode::root`].
 
-use super::model::{damping, Contacts, N_SENS};
+use super::model::{damping, Chain, Contacts, MAX_SENS};
 use super::system::{bead_value, ChainSystem, Jump};
 use crate::ode::{root, DenseStep};
+use std::ops::Range;
 
-impl<const SENS: bool> ChainSystem<'_, SENS> {
+impl<const NS: usize> ChainSystem<'_, NS> {
+    /// The contacts of a window of beads whose compression changes sign between the states
+    /// `z0` and `z1` (signs from these exact end points: the dense output at s = 1 can differ
+    /// by rounding). Contacts with a frozen bead are not watched (they are quiet).
+    pub(super) fn switches_between<'s>(
+        chain: &Chain,
+        z0: &'s [f64],
+        z1: &'s [f64],
+        window: Range<usize>,
+    ) -> impl Iterator<Item = (usize, f64, f64)> + 's {
+        let contacts = chain.contacts();
+        let bs = Self::BS;
+        let (lo, hi) = (window.start, window.end - 1);
+        (lo + 1..=contacts.last_in_window(hi)).filter_map(move |c| {
+            let ends = |z: &[f64]| contacts.across(c, |i| z[bs * i]);
+            let (d0, d1) = (ends(z0), ends(z1));
+            ((d0 > 0.0) != (d1 > 0.0)).then_some((c, d0, d1))
+        })
+    }
+
     /// Contacts that opened or closed during the step: locates each switch time τ on the dense
     /// output and records the jump of the velocity sensitivities of the two beads whose damping
     /// term switches.
     pub(super) fn find_switches(&mut self, step: &DenseStep) {
         let (lo, hi) = (step.window.start, step.window.end - 1);
         let contacts = self.chain.contacts();
-        let bs = Self::BS;
         let last_contact = contacts.last_in_window(hi);
         let tf = &self.t_frozen;
         let value = |i: usize, off: usize, t: f64| bead_value(step, tf, i, off, t);
         let delta = |c: usize, t: f64| contacts.across(c, |i| value(i, 0, t));
         let rate = |c: usize, t: f64| contacts.across(c, |i| value(i, 1, t));
-        for c in lo + 1..=last_contact {
-            // Signs from the exact end points (the dense output at s = 1 can differ by rounding).
-            let ends = |z: &[f64]| contacts.across(c, |i| z[bs * i]);
-            let (d0, d1) = (ends(step.start()), ends(step.end()));
-            if (d0 > 0.0) == (d1 > 0.0) {
-                continue;
-            }
+        let chain = self.chain;
+        for (c, d0, d1) in
+            Self::switches_between(chain, step.start(), step.end(), step.window.clone())
+        {
             let tol = f64::EPSILON * step.t_end().abs();
             let tau = root::illinois(|t| delta(c, t), (step.t, step.t_end()), (d0, d1), tol);
             let r = rate(c, tau);
             if r == 0.0 {
                 continue;
             }
-            let dtau: [f64; N_SENS] =
-                std::array::from_fn(|q| -contacts.across(c, |i| value(i, 2 + 2 * q, tau)) / r);
+            // The same condition for every parameter, the impact velocity included.
+            let dtau: [f64; MAX_SENS] = std::array::from_fn(|q| {
+                if q < NS {
+                    -contacts.across(c, |i| value(i, 2 + 2 * q, tau)) / r
+                } else {
+                    0.0
+                }
+            });
             // The rate of contact k at τ, with contact c open or closed as asked.
             let rate_k = |k: usize, closed_c: bool| -> f64 {
                 if k == 0 || k > last_contact.max(c) {

@@ -9,22 +9,24 @@
 //! sensitivities, each accepted step is searched for contact switches
 //! ([`super::switches`]), whose jumps are applied before the next step.
 
-use super::model::{block_len, damping_value, Chain, Params, N_SENS};
+use super::model::{block_len, damping_value, Chain, Params, MAX_SENS, N_SENS};
 use super::sensors::{SensorRecorder, SensorSet};
 use super::simulate::{Request, SimSettings};
 use crate::ode::{ActiveWindow, DenseStep, ErrorScales, Rhs, StateJumps, StepObserver};
 use std::ops::Range;
 
-/// A jump of bead `bead`'s velocity sensitivities, `Δ∂v/∂θ_p`, at a switch at time `tau`.
+/// A jump of bead `bead`'s velocity sensitivities, `Δ∂v/∂θ_p`, at a switch at time `tau`
+/// (entries past the system's parameters are 0).
 #[derive(Debug, Clone, Copy)]
 pub(super) struct Jump {
     pub bead: usize,
-    pub dv: [f64; N_SENS],
+    pub dv: [f64; MAX_SENS],
     pub tau: f64,
 }
 
-/// The chain as an [`crate::ode::OdeSystem`] over a moving window of beads.
-pub(super) struct ChainSystem<'a, const SENS: bool> {
+/// The chain as an [`crate::ode::OdeSystem`] over a moving window of beads, with the
+/// sensitivities to the first `NS` of (α, γ, v_imp) (`NS` = 0, [`N_SENS`] or [`MAX_SENS`]).
+pub(super) struct ChainSystem<'a, const NS: usize> {
     pub chain: &'a Chain,
     pub p: Params,
     /// For frozen beads (below the window): the time their block was last valid.
@@ -71,8 +73,8 @@ pub(super) fn bead_value(step: &DenseStep, t_frozen: &[f64], i: usize, off: usiz
     }
 }
 
-impl<'a, const SENS: bool> ChainSystem<'a, SENS> {
-    pub const BS: usize = block_len(SENS);
+impl<'a, const NS: usize> ChainSystem<'a, NS> {
+    pub const BS: usize = block_len(NS);
 
     pub fn new(
         chain: &'a Chain,
@@ -83,16 +85,21 @@ impl<'a, const SENS: bool> ChainSystem<'a, SENS> {
     ) -> Self {
         let d_scale = chain.delta_scale();
         let v_scale = chain.v_imp;
-        let sens_scale = if SENS && settings.sensitivities_in_error_control {
+        let sens_scale = if settings.sensitivities_in_error_control {
             1.0
         } else {
             f64::INFINITY
         };
         let mut scales = vec![d_scale, v_scale];
-        for _ in 0..N_SENS {
-            scales.extend([d_scale * sens_scale, v_scale * sens_scale]);
+        for q in 0..NS {
+            // (α, γ): the state's scales; v_imp: ∂y/∂v ~ δ_scale/v, ∂v/∂v ~ 1.
+            let (sy, sv) = if q < N_SENS {
+                (d_scale, v_scale)
+            } else {
+                (d_scale / v_scale, 1.0)
+            };
+            scales.extend([sy * sens_scale, sv * sens_scale]);
         }
-        scales.truncate(Self::BS);
         let set = SensorSet::new(chain, &req.sensors);
         ChainSystem {
             chain,
@@ -109,7 +116,7 @@ impl<'a, const SENS: bool> ChainSystem<'a, SENS> {
             scales,
             skip: settings.skip_inactive,
             win,
-            rec: SensorRecorder::new(set, &req.contacts, &req.times_us, SENS),
+            rec: SensorRecorder::new(set, &req.contacts, &req.times_us, NS),
             jumps: Vec::new(),
         }
     }
@@ -125,10 +132,8 @@ impl<'a, const SENS: bool> ChainSystem<'a, SENS> {
         let b = Self::BS * i;
         let dt = t - self.t_frozen[i];
         z[b] += z[b + 1] * dt;
-        if SENS {
-            for q in 0..N_SENS {
-                z[b + 2 + 2 * q] += z[b + 3 + 2 * q] * dt;
-            }
+        for q in 0..NS {
+            z[b + 2 + 2 * q] += z[b + 3 + 2 * q] * dt;
         }
     }
 
@@ -167,7 +172,7 @@ impl<'a, const SENS: bool> ChainSystem<'a, SENS> {
     }
 }
 
-impl<const SENS: bool> Rhs for ChainSystem<'_, SENS> {
+impl<const NS: usize> Rhs for ChainSystem<'_, NS> {
     fn block_len(&self) -> usize {
         Self::BS
     }
@@ -190,39 +195,45 @@ impl<const SENS: bool> Rhs for ChainSystem<'_, SENS> {
                 ok = false;
             }
         }
-        self.chain.eval_window::<SENS>(&self.p, z, lo, hi, dz);
+        self.chain.eval_window::<NS>(&self.p, z, lo, hi, dz);
         ok
     }
 }
 
-impl<const SENS: bool> ErrorScales for ChainSystem<'_, SENS> {
+impl<const NS: usize> ErrorScales for ChainSystem<'_, NS> {
     fn error_scales(&self) -> &[f64] {
         &self.scales
     }
 }
 
-impl<const SENS: bool> StepObserver for ChainSystem<'_, SENS> {
-    fn wants_dense(&self, t_end: f64) -> bool {
+impl<const NS: usize> StepObserver for ChainSystem<'_, NS> {
+    /// For samples due in the step, and (with sensitivities) for the switches found in it:
+    /// they are located on the dense output.
+    fn wants_dense(&self, t_end: f64, z0: &[f64], z1: &[f64], window: Range<usize>) -> bool {
         self.rec.next_time_ms().is_some_and(|t| t <= t_end)
+            || (NS > 0
+                && Self::switches_between(self.chain, z0, z1, window)
+                    .next()
+                    .is_some())
     }
     fn observe(&mut self, step: &DenseStep) {
-        if SENS {
+        if NS > 0 {
             self.find_switches(step);
         }
         let t_frozen = &self.t_frozen;
         let value = |i: usize, off: usize, t: f64| bead_value(step, t_frozen, i, off, t);
-        self.rec.record_step(step.t_end(), &value);
+        self.rec.record_step::<NS>(step.t_end(), &value);
     }
 }
 
-impl<const SENS: bool> StateJumps for ChainSystem<'_, SENS> {
+impl<const NS: usize> StateJumps for ChainSystem<'_, NS> {
     fn apply_jumps(&mut self, t: f64, z: &mut [f64]) -> bool {
         if self.jumps.is_empty() {
             return false;
         }
         for jump in &self.jumps {
             let b = Self::BS * jump.bead;
-            for (q, dv) in jump.dv.iter().enumerate() {
+            for (q, dv) in jump.dv.iter().enumerate().take(NS) {
                 z[b + 3 + 2 * q] += dv;
                 z[b + 2 + 2 * q] += dv * (t - jump.tau);
             }
@@ -232,7 +243,7 @@ impl<const SENS: bool> StateJumps for ChainSystem<'_, SENS> {
     }
 }
 
-impl<const SENS: bool> ActiveWindow for ChainSystem<'_, SENS> {
+impl<const NS: usize> ActiveWindow for ChainSystem<'_, NS> {
     fn adapt_window(&mut self, t: f64, z: &mut [f64], win: Range<usize>) -> Range<usize> {
         if !self.skip {
             return win;

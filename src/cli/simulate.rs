@@ -95,6 +95,7 @@ pub fn run(a: Args) -> Result<(), Failure> {
         sensors,
         times_us,
         sensitivities,
+        velocity_sensitivity: false,
         contacts: vec![],
     };
     let mut sim = Simulator::new(&exp.scene(), settings).map_err(|e| input_error(e.to_string()))?;

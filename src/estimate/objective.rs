@@ -473,6 +473,7 @@ impl Target {
                 sensors: beads,
                 times_us: times,
                 sensitivities: true,
+                velocity_sensitivity: false,
                 contacts: vec![],
             },
             residuals: ResidualLayout::new(&out, &settings.weights),
@@ -532,6 +533,7 @@ impl Target {
             sensors: self.request.sensors.clone(),
             times_us: self.request.times_us.iter().map(|t| t + t0_us).collect(),
             sensitivities,
+            velocity_sensitivity: self.request.velocity_sensitivity,
             contacts: self.request.contacts.clone(),
         }
     }

@@ -324,6 +324,7 @@ pub fn traces_vs_models(
             sensors: vec![bead],
             times_us: times.clone(),
             sensitivities: false,
+            velocity_sensitivity: false,
             contacts: vec![],
         };
         let out = sim
@@ -362,6 +363,7 @@ pub fn residuals(exp: &Experiment, best: Params) -> Result<Figure, FigureError> 
         sensors: tr.beads.clone(),
         times_us: tr.time_us.clone(),
         sensitivities: false,
+        velocity_sensitivity: false,
         contacts: vec![],
     };
     let out = sim

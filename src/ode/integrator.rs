@@ -257,7 +257,7 @@ impl Integrator {
         observe: &mut F,
     ) {
         let bl = sys.block_len();
-        if sys.wants_dense(t + h) {
+        if sys.wants_dense(t + h, z, &self.y1, win.clone()) {
             self.dense_coefficients(sys, t, h, z, win.clone(), st);
         }
         let step = DenseStep {

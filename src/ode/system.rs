@@ -30,9 +30,11 @@ pub trait ErrorScales {
 
 /// What the system does with accepted steps.
 pub trait StepObserver {
-    /// Whether the step ending at `t_end` needs dense output (DOP853 then spends three extra
-    /// stages). Default: always.
-    fn wants_dense(&self, _t_end: f64) -> bool {
+    /// Whether the accepted step ending at `t_end`, from `z0` to `z1` over the blocks in
+    /// `window`, needs dense output (DOP853 then spends three extra stages): a system that reads
+    /// the dense output in [`StepObserver::observe`] must say yes whenever it will (without
+    /// dense output the step's continuous extension is not computed). Default: always.
+    fn wants_dense(&self, _t_end: f64, _z0: &[f64], _z1: &[f64], _window: Range<usize>) -> bool {
         true
     }
     /// Called after every accepted step, before the window moves. Default: nothing.
