@@ -5,11 +5,14 @@
 use super::influence::influence;
 use super::objective::Target;
 use super::outcome::{Estimate, FitError, FitReport, FitStatus};
-use super::parameters::ParameterLayout;
+use super::diagnostics::{budget, goodness_of_fit, nuisance_estimates};
+use super::parameters::{ParameterLayout, Stated};
+use super::qp::box_qp;
 use super::problem::{FitProblem, Member};
 use super::settings::{FitSettings, SolverKind};
 use super::{gauss_newton, lbfgs, start, uncertainty};
 use crate::experiment::Experiment;
+use crate::signal::noise::{ar1_noise, white_noise_std, NoiseEstimate, NoiseSource};
 use crate::simulate::{SimSettings, Simulator};
 use argmin::core::{Executor, State, TerminationReason, TerminationStatus};
 use nalgebra::DVector;
@@ -57,25 +60,118 @@ type Run = (DVector<f64>, FitStatus, f64, DVector<f64>);
 /// Fits a prepared set of members (targets with their evaluators): the engine behind
 /// [`fit_experiment`], open for tests that substitute the simulator. `started` is when the fit
 /// began (for the report's wall time).
+///
+/// The parameters come from the members' stated nuisances and `settings`
+/// ([`ParameterLayout::for_members`]). With a prior among them the data rows are put in noise
+/// units first ([`Target::scale_to_noise`]), each sensor's noise from its pre-pulse samples
+/// (at least `settings.min_noise_samples`) or, where there are fewer, from the residuals of a
+/// preliminary fit of the same parameters without priors.
 pub fn fit_members(
     name: String,
     material: String,
-    members: Vec<Member>,
+    mut members: Vec<Member>,
     settings: &FitSettings,
     started: Instant,
 ) -> Result<FitReport, FitError> {
     settings.validate()?;
-    let layout = ParameterLayout::for_fit(settings, members.len());
-    let mut problem = FitProblem::new(members, layout);
     if let (true, Some(t)) = (settings.fit_trigger, &settings.trigger_start_us) {
-        if t.len() != problem.n_members() {
+        if t.len() != members.len() {
             return Err(FitError::Settings(format!(
                 "{} trigger starts for {} experiments (expected one per experiment)",
                 t.len(),
-                problem.n_members()
+                members.len()
             )));
         }
     }
+    let stated: Vec<Stated> = members.iter().map(|m| m.target.stated.clone()).collect();
+    let layout = ParameterLayout::for_members(settings, &stated).map_err(FitError::Settings)?;
+    let mut noise: Vec<Vec<Option<NoiseEstimate>>> = members
+        .iter()
+        .map(|m| m.target.pre_pulse_noise(settings.min_noise_samples))
+        .collect();
+    let priors = layout.has_priors();
+    if priors && noise.iter().flatten().any(Option::is_none) {
+        let prelim = optimise(FitProblem::new(members, layout.without_priors()), settings)?;
+        let point = prelim
+            .problem
+            .point(&prelim.x, settings.final_rtol)
+            .map_err(|e| FitError::Solver(format!("the preliminary fit: {e}")))?;
+        let targets = prelim.problem.targets();
+        fill_from_residuals(&mut noise, &targets, &point.members);
+        drop(point);
+        members = prelim.problem.into_members();
+    }
+    if priors {
+        for (m, nz) in members.iter_mut().zip(&noise) {
+            let sd: Vec<f64> = nz
+                .iter()
+                .map(|n| n.map_or(f64::NAN, |n| n.long_run_sd()))
+                .collect();
+            m.target.scale_to_noise(&sd);
+        }
+    }
+    let best = optimise(FitProblem::new(members, layout), settings)?;
+    let Optimised {
+        problem,
+        x,
+        status,
+        start,
+        runs,
+        iterations,
+        floor,
+    } = best;
+    let run = FinishedRun {
+        x: &x,
+        status,
+        iterations,
+        start: &start,
+    };
+    let mut report = finish(name, material, problem, run, settings, started, noise)?;
+    report.starts = runs;
+    report.noise_floor = floor;
+    report.cost_ratio = report.cost / floor;
+    report.noise_units = priors;
+    Ok(report)
+}
+
+/// Fills the missing noise estimates from the residuals of the evaluations `evals` (the
+/// members', at a fit).
+fn fill_from_residuals(
+    noise: &mut [Vec<Option<NoiseEstimate>>],
+    targets: &[Target],
+    evals: &[(crate::simulate::Simulation, super::residuals::Evaluation)],
+) {
+    for ((nz, t), (_, ev)) in noise.iter_mut().zip(targets).zip(evals) {
+        for ((slot, s), model) in nz.iter_mut().zip(&t.sensors).zip(&ev.readings) {
+            if slot.is_none() {
+                let e: Vec<f64> = s.force.iter().zip(model).map(|(y, f)| y - f).collect();
+                *slot = ar1_noise(&e, NoiseSource::Residuals).or_else(|| {
+                    Some(NoiseEstimate {
+                        sd_n: white_noise_std(&s.force),
+                        rho: 0.0,
+                        samples: s.force.len(),
+                        source: NoiseSource::SecondDifferences,
+                    })
+                });
+            }
+        }
+    }
+}
+
+/// An optimised problem: the best run's end point, status and start, the runs and iterations
+/// it took, and the noise floor of its targets.
+struct Optimised {
+    problem: FitProblem,
+    x: DVector<f64>,
+    status: FitStatus,
+    start: DVector<f64>,
+    runs: usize,
+    iterations: u64,
+    floor: f64,
+}
+
+/// The start search, the optimiser runs and the fallback starts.
+fn optimise(mut problem: FitProblem, settings: &FitSettings) -> Result<Optimised, FitError> {
     let floor: f64 = problem.targets().iter().map(Target::noise_floor).sum();
     let scan = match settings.start {
         Some(_) => None,
@@ -131,17 +227,15 @@ pub fn fit_members(
         }
     }
     let (x, status, _, start) = best.unwrap();
-    let run = FinishedRun {
-        x: &x,
+    Ok(Optimised {
+        problem,
+        x,
         status,
+        start,
+        runs,
         iterations,
-        start: &start,
-    };
-    let mut report = finish(name, material, problem, run, settings, started)?;
-    report.starts = runs;
-    report.noise_floor = floor;
-    report.cost_ratio = report.cost / floor;
-    Ok(report)
+        floor,
+    })
 }
 
 /// A first fit whose objective exceeds this multiple of the noise floor tries the fallback
@@ -193,7 +287,8 @@ struct FinishedRun<'a> {
     start: &'a DVector<f64>,
 }
 
-/// Evaluates the final point at `final_rtol` and builds the report.
+/// Evaluates the final point at `final_rtol` and builds the report (`noise`: each sensor's
+/// noise estimate where known; the others are estimated from the final residuals).
 fn finish(
     name: String,
     material: String,
@@ -201,6 +296,7 @@ fn finish(
     run: FinishedRun,
     settings: &FitSettings,
     started: Instant,
+    mut noise: Vec<Vec<Option<NoiseEstimate>>>,
 ) -> Result<FitReport, FitError> {
     let x = run.x;
     let point = problem
@@ -216,10 +312,52 @@ fn finish(
         let jac = point.jacobian.rows(row, n).into_owned();
         row += n;
         blocks.extend(influence(target, sim, ev, &jac));
-        metrics.push(target.paper_metrics(sim));
+        metrics.push(target.paper_metrics_of(&ev.readings));
+        let _ = sim;
     }
     let pair = [layout.alpha(), layout.gamma()];
-    let unc = uncertainty::sandwich(&point.jacobian, &blocks, &settings.uncertainty, pair);
+    let prior_rows = layout.n_priors();
+    let unc = uncertainty::sandwich_with_priors(
+        &point.jacobian,
+        prior_rows,
+        &blocks,
+        &settings.uncertainty,
+        pair,
+    );
+    fill_from_residuals(&mut noise, &targets, &point.members);
+    let noise: Vec<Vec<NoiseEstimate>> = noise
+        .into_iter()
+        .map(|v| v.into_iter().map(|n| n.expect("filled")).collect())
+        .collect();
+    let evals: Vec<&super::residuals::Evaluation> = point.members.iter().map(|(_, e)| e).collect();
+    let gof = goodness_of_fit(&targets, &evals, &noise, layout.len());
+    let nuisances = nuisance_estimates(
+        &layout,
+        &targets,
+        x,
+        unc.as_ref().map(|u| u.full_std.as_slice()),
+    );
+    let cost = point.cost;
+    let normal_equations = {
+        let j = &point.jacobian;
+        Some((j.tr_mul(j), j.tr_mul(&point.residuals)))
+    };
+    let numerical = if settings.numerical_budget {
+        numerical_move(&problem, x, settings.final_rtol / 10.0)
+    } else {
+        None
+    };
+    let budget = unc.as_ref().map(|u| {
+        budget(
+            &layout,
+            &point.jacobian,
+            prior_rows,
+            &blocks,
+            &settings.uncertainty,
+            numerical,
+            Some(u.std),
+        )
+    });
     let full_std = unc.as_ref().map(|u| u.full_std.clone());
     let estimate = |i: usize| Estimate {
         value: x[i],
@@ -241,7 +379,7 @@ fn finish(
         correlation: unc.as_ref().map_or(f64::NAN, |u| u.correlation),
         uncertainty: unc,
         metrics,
-        cost: point.cost,
+        cost,
         converged: run.status == FitStatus::Converged,
         status: run.status,
         solver: settings.solver,
@@ -256,10 +394,24 @@ fn finish(
         cost_ratio: f64::NAN,
         trigger_start_us: layout.trigger_values(run.start),
         baselines: targets.iter().map(Target::baselines).collect(),
-        normal_equations: {
-            let j = &point.jacobian;
-            Some((j.tr_mul(j), j.tr_mul(&point.residuals)))
-        },
+        normal_equations,
         parameters: layout,
+        nuisances,
+        budget,
+        goodness_of_fit: Some(gof),
+        noise,
+        noise_units: false,
     })
+}
+
+/// How far (α̂, γ̂) move when the optimum `x` is re-solved at integrator tolerance `rtol`: one
+/// bounded Gauss–Newton step from it (`None` if the simulation or the step fails).
+fn numerical_move(problem: &FitProblem, x: &DVector<f64>, rtol: f64) -> Option<[f64; 2]> {
+    let pt = problem.point(x, rtol).ok()?;
+    let (j, r) = (&pt.jacobian, &pt.residuals);
+    let (lo, hi) = problem.layout().step_bounds(x);
+    let p = box_qp(&j.tr_mul(j), &j.tr_mul(r), &lo, &hi)?;
+    let l = problem.layout();
+    let m = [p[l.alpha()].abs(), p[l.gamma()].abs()];
+    m.iter().all(|v| v.is_finite()).then_some(m)
 }

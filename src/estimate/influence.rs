@@ -19,12 +19,13 @@ use nalgebra::DMatrix;
 
 /// Per sensor of `target`: the data residuals `e_k = F^exp(t_k) − F(t_k; θ)` (N) over its
 /// series and the influences `g_k` (P × n for the P columns of `jac`, rows as
-/// [`Evaluation::residuals`]). The series is the window, or, when the sensor's baseline was
+/// [`Evaluation::residuals`]); the model is the reading `g_n HP_τ(F)` of
+/// [`Evaluation::readings`]. The series is the window, or, when the sensor's baseline was
 /// estimated, the recording from its first sample (`e` = the corrected samples before the
 /// window, where the model is zero), so that the HAC sum sees one contiguous series.
 pub fn influence(
     target: &Target,
-    sim: &Simulation,
+    _sim: &Simulation,
     ev: &Evaluation,
     jac: &DMatrix<f64>,
 ) -> Vec<Block> {
@@ -42,8 +43,7 @@ pub fn influence(
         }
     }
     let mut out = Vec::with_capacity(target.sensors.len());
-    for (s, rows) in target.sensors.iter().zip(layout) {
-        let f = target.window(s, &sim.force);
+    for ((s, rows), f) in target.sensors.iter().zip(layout).zip(&ev.readings) {
         let fe = s.peak.value;
         let len = s.times_us.len();
         let off = s.pre_force.len();

@@ -27,22 +27,32 @@ impl Target {
     /// The paper's D (Eq. 2) and Δ_n (Eq. 3) at the simulation `sim` (see the module docs).
     pub fn paper_metrics(&self, sim: &Simulation) -> PaperMetrics {
         self.check(sim);
+        let readings: Vec<Vec<f64>> = self
+            .sensors
+            .iter()
+            .map(|s| self.window(s, &sim.force))
+            .collect();
+        self.paper_metrics_of(&readings)
+    }
+
+    /// [`Target::paper_metrics`] of the model readings `readings` (per sensor, at the window's
+    /// recorded times: gains and RC included, [`super::residuals::Evaluation::readings`]).
+    pub fn paper_metrics_of(&self, readings: &[Vec<f64>]) -> PaperMetrics {
         let mut delta = Vec::new();
         let mut delta_raw = Vec::new();
         let mut peaks = Vec::new();
         let (mut d, mut d_raw) = (0.0, 0.0);
         let mean_raw =
             self.sensors.iter().map(|s| s.raw_max).sum::<f64>() / self.sensors.len() as f64;
-        for s in &self.sensors {
-            let f = self.window(s, &sim.force);
-            let num = self.sim_peak(s, &f, &[]).0.value;
+        for (s, f) in self.sensors.iter().zip(readings) {
+            let num = self.sim_peak(s, f, &[]).0.value;
             let num_raw = f.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
             d += (s.peak.value - num).abs() / self.mean_peak;
             d_raw += (s.raw_max - num_raw).abs() / mean_raw;
             let eq3 = |fm_exp: f64, fm_num: f64| {
                 let sc = fm_num / fm_exp;
                 let (mut num_int, mut den) = (0.0, 0.0);
-                for ((dt, fe), fn_) in s.dt_us.iter().zip(&s.force).zip(&f) {
+                for ((dt, fe), fn_) in s.dt_us.iter().zip(&s.force).zip(f) {
                     num_int += dt * (sc * fe - fn_).abs();
                     den += dt * sc * fe;
                 }

@@ -86,7 +86,9 @@
 use crate::experiment::Experiment;
 use crate::signal::baseline::estimate_baseline;
 use crate::signal::grid::{lagrange_derivative, lagrange_stencil, node_grid, trapezoid_weights};
-use crate::signal::noise::white_noise_std;
+use super::parameters::Stated;
+use crate::signal::grid::node_derivative_stencils;
+use crate::signal::noise::{ar1_noise, white_noise_std, NoiseEstimate, NoiseSource};
 use crate::simulate::{Request, Simulation};
 use serde::Serialize;
 
@@ -271,6 +273,9 @@ pub struct SensorTarget {
     /// The corrected recording before the window (samples `0..first_sample`), kept when the
     /// baseline was estimated from them: their influence enters the standard errors.
     pub pre_force: Vec<f64>,
+    /// The noise (sd, lag-1 autocorrelation) of the samples before the window
+    /// ([`crate::signal::noise::ar1_noise`]; `None` with fewer than 3).
+    pub pre_noise: Option<NoiseEstimate>,
 }
 
 /// A fit target: the chosen sensors' windows of one experiment and the simulation request that
@@ -286,6 +291,11 @@ pub struct Target {
     pub settings: ObjectiveSettings,
     /// Where each sensor's residuals are and how they are weighted (built once, here).
     pub residuals: ResidualLayout,
+    /// What the experiment states about its nuisances (velocity, gains, RC).
+    pub stated: Stated,
+    /// Per simulation node (the request's times): the time-derivative stencil of the node
+    /// series within its contiguous run ([`node_derivative_stencils`]; the velocity column).
+    pub node_rate: Vec<(usize, [f64; 4])>,
 }
 
 /// One sensor's window before the sampling grid is known.
@@ -416,6 +426,7 @@ fn sensor_target(
     } else {
         Vec::new()
     };
+    let pre_noise = ar1_noise(&y[..r.start], NoiseSource::PrePulse);
     SensorTarget {
         bead,
         window_us: (tw[0], tw[n - 1]),
@@ -433,6 +444,7 @@ fn sensor_target(
         first_sample: r.start,
         baseline,
         pre_force,
+        pre_noise,
     }
 }
 
@@ -468,6 +480,8 @@ impl Target {
             .collect();
         let mean_peak = out.iter().map(|s| s.peak.value).sum::<f64>() / out.len() as f64;
         Ok(Target {
+            stated: Stated::of(exp, &beads),
+            node_rate: node_derivative_stencils(&times),
             name: exp.name.clone(),
             request: Request {
                 sensors: beads,
@@ -511,9 +525,38 @@ impl Target {
         for (s, sigma) in self.sensors.iter().zip(self.noise_levels()) {
             let rel = sigma / s.peak.value;
             let peak_var: f64 = s.peak.weights.iter().map(|w| w * w).sum::<f64>() * sigma * sigma;
-            phi += w.shapes / ns * rel * rel + w.peaks / ns * peak_var / self.mean_peak.powi(2);
+            let k2 = self.residuals.sensors[s.col].kappa.powi(2);
+            phi += k2
+                * (w.shapes / ns * rel * rel + w.peaks / ns * peak_var / self.mean_peak.powi(2));
         }
         0.5 * phi
+    }
+
+    /// Puts the data rows in noise units: sensor n's rows (peak and shapes) are multiplied by
+    /// `κ_n = F̂_n / (c̄_n σ̂_n)`, `c̄_n = sqrt(w_Δ/(N_s n_k))` the mean shape coefficient and
+    /// σ̂_n `noise_sd[n]` (N; the long-run noise sd), so that each shape row's noise has unit
+    /// sd and the peak row keeps its weight relative to them (see [`super::residuals`]).
+    pub fn scale_to_noise(&mut self, noise_sd: &[f64]) {
+        let ns = self.sensors.len() as f64;
+        for ((s, rows), &sd) in self.sensors.iter().zip(&mut self.residuals.sensors).zip(noise_sd)
+        {
+            let cbar = (self.settings.weights.shapes / (ns * s.times_us.len() as f64)).sqrt();
+            let kappa = if cbar > 0.0 && sd > 0.0 && sd.is_finite() {
+                s.peak.value / (cbar * sd)
+            } else {
+                1.0
+            };
+            rows.scale(kappa);
+        }
+    }
+
+    /// Sensor n's noise from its pre-pulse samples if there are at least `min_samples`, else
+    /// `None` (the fit then estimates it from residuals).
+    pub fn pre_pulse_noise(&self, min_samples: usize) -> Vec<Option<NoiseEstimate>> {
+        self.sensors
+            .iter()
+            .map(|s| s.pre_noise.filter(|n| n.samples >= min_samples))
+            .collect()
     }
 
     /// The request without sensitivities (forward-only evaluations).

@@ -1,7 +1,9 @@
 //! What a fit returns: its status, each estimate with its standard error and bound, the
 //! report of the whole fit, and why a fit could not be done.
 
+use super::diagnostics::{Budget, GoodnessOfFit, NuisanceEstimates};
 use super::parameters::ParameterLayout;
+use crate::signal::noise::NoiseEstimate;
 use super::uncertainty::Uncertainty;
 use super::SolverKind;
 use crate::estimate::metrics::PaperMetrics;
@@ -136,6 +138,20 @@ pub struct FitReport {
     /// pooled fit start from the combination of its experiments' fits
     /// ([`super::protocol::fit_pooled`]).
     pub normal_equations: Option<(DMatrix<f64>, DVector<f64>)>,
+    /// Per experiment: the impact velocity, the sensor gains and the RC constant, fitted or
+    /// held (a held value has no standard error).
+    pub nuisances: Vec<NuisanceEstimates>,
+    /// The uncertainty budget of α̂ and γ̂ ([`super::diagnostics`]; `None` without standard
+    /// errors).
+    pub budget: Option<Budget>,
+    /// Whether the model explains the recording ([`super::diagnostics`]).
+    pub goodness_of_fit: Option<GoodnessOfFit>,
+    /// Per experiment and sensor: the noise estimate (sd, lag-1 autocorrelation) the noise
+    /// units and the goodness of fit use.
+    pub noise: Vec<Vec<NoiseEstimate>>,
+    /// Whether the data rows were put in noise units (the fit has priors; see
+    /// [`super::residuals`]).
+    pub noise_units: bool,
 }
 
 impl FitReport {

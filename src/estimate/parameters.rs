@@ -1,18 +1,28 @@
 //! The fit's parameter vector, written down once: which entry is which parameter, its bounds,
-//! its convergence tolerance and (wired, not yet set by any setting) its Gaussian prior.
+//! its convergence tolerance and its Gaussian prior; and, for every experiment of the fit, what
+//! its sensor reading holds fixed ([`MemberNuisances`]).
 //!
-//! Today a fit has α and γ (the dissipation law of the model document, `docs/model.md`,
-//! section "Dissipation") and, with `fit_trigger`, one trigger offset t₀ per experiment (µs; the
-//! model is compared as `F(t_file + t₀)`). The order is α, γ, then the trigger offsets by
-//! experiment, but nothing outside this module relies on it: the optimisers see
+//! A fit has α and γ (the dissipation law of the model document, `docs/model.md`) and, as the
+//! experiment requires (docs/model.md §8, "Beyond the paper"), *nuisance* parameters:
+//!
+//! | kind | unit | one per | default ([`NuisanceMode::Manifest`]) |
+//! |---|---|---|---|
+//! | [`ParameterKind::TriggerOffset`] t₀ | µs | experiment | fitted with `fit_trigger`, no prior |
+//! | [`ParameterKind::Velocity`] v | m/s | experiment | prior N(v_stated, `impact_velocity_sd_m_s`) when stated, else fixed at v_stated |
+//! | [`ParameterKind::Gain`] g_n | 1 | sensor and experiment (`shared_gains`: sensor bead) | prior N(gain, gain_sd) from `[sensors]` when a gain_sd is stated, else fixed at the stated gain (1) |
+//! | [`ParameterKind::Rc`] τ | µs | experiment (shared in a pooled fit when the manifests agree) | prior N(rc_us, rc_sd_us) when both are stated, fixed at rc_us when only it is, else no RC |
+//!
+//! [`NuisanceMode::Fixed`] holds a group at the manifest's value, [`NuisanceMode::Free`] fits
+//! it without a prior. A manifest without the issue-9 keys therefore gives α, γ (and t₀) only:
+//! the fit of before, bit for bit.
+//!
+//! The order is α, γ, the trigger offsets by experiment, then the velocities, gains and RC
+//! constants, but nothing outside this module relies on it: the optimisers see
 //! [`ParameterLayout::lower`]/[`ParameterLayout::upper`] and per-entry step tolerances, the
 //! problem fills the Jacobian column of each [`ParameterKind`] from the evaluation that
-//! provides it, and the report reads each estimate by kind.
-//!
-//! A new parameter (an impact velocity per experiment, a sensor gain per sensor bead, the piezo
-//! time constant) is a new [`ParameterKind`], its entries in [`ParameterLayout::for_fit`] and
-//! its Jacobian column in the problem. A parameter with a [`Prior`] adds one residual
-//! `(θ − μ)/σ` ([`ParameterLayout::prior_residuals`]).
+//! provides it, and the report reads each estimate by kind. A parameter with a [`Prior`] adds
+//! one residual `(θ − μ)/σ` ([`ParameterLayout::prior_residuals`]), in noise units like the
+//! data rows (see [`super::residuals`]).
 
 use super::settings::FitSettings;
 use super::BoundSide;
@@ -30,6 +40,154 @@ pub enum ParameterKind {
     Gamma,
     /// The trigger offset t₀ (µs) of one experiment (its index in the fit).
     TriggerOffset { experiment: usize },
+    /// The impact velocity (m/s) of one experiment.
+    Velocity { experiment: usize },
+    /// The gain of sensor `bead` in one experiment (`None`: shared by every experiment that
+    /// records that bead, `shared_gains`).
+    Gain {
+        bead: usize,
+        experiment: Option<usize>,
+    },
+    /// The sensors' RC time constant τ (µs) of one experiment (`None`: shared by all).
+    Rc { experiment: Option<usize> },
+}
+
+impl ParameterKind {
+    /// Whether this is a nuisance (anything but α and γ).
+    pub fn is_nuisance(&self) -> bool {
+        !matches!(self, ParameterKind::Alpha | ParameterKind::Gamma)
+    }
+
+    /// The nuisance group of the uncertainty budget (`None` for α and γ).
+    pub fn group(&self) -> Option<NuisanceGroup> {
+        match self {
+            ParameterKind::Alpha | ParameterKind::Gamma => None,
+            ParameterKind::TriggerOffset { .. } => Some(NuisanceGroup::Trigger),
+            ParameterKind::Velocity { .. } => Some(NuisanceGroup::Velocity),
+            ParameterKind::Gain { .. } => Some(NuisanceGroup::Gains),
+            ParameterKind::Rc { .. } => Some(NuisanceGroup::Rc),
+        }
+    }
+}
+
+/// The nuisance groups (the rows of the uncertainty budget and the names of `--fix`/`--free`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum NuisanceGroup {
+    /// The impact velocity of each experiment.
+    Velocity,
+    /// The sensor gains.
+    Gains,
+    /// The sensors' RC time constant.
+    Rc,
+    /// The trigger offsets (only via `fit_trigger`; not a `--fix`/`--free` name).
+    #[value(skip)]
+    Trigger,
+}
+
+/// How a nuisance group is treated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum NuisanceMode {
+    /// As the manifest says (default): a stated standard uncertainty makes it a parameter with
+    /// that Gaussian prior, none holds it fixed at the stated value.
+    #[default]
+    Manifest,
+    /// Held at the manifest's value (`--fix`).
+    Fixed,
+    /// A parameter without a prior (`--free`), started at the manifest's value.
+    Free,
+}
+
+/// What an experiment states about its nuisances (from its manifest; see
+/// [`crate::io::Experiment`]): the fit's parameters are made from it.
+#[derive(Debug, Clone, PartialEq, Serialize, Default)]
+pub struct Stated {
+    /// The stated impact velocity (m/s) and its standard uncertainty.
+    pub velocity_m_s: f64,
+    pub velocity_sd_m_s: Option<f64>,
+    /// Per fitted sensor (the target's order): its bead, stated gain and gain sd.
+    pub gains: Vec<(usize, f64, Option<f64>)>,
+    /// The stated RC time constant (µs) and its standard uncertainty.
+    pub rc_us: Option<f64>,
+    pub rc_sd_us: Option<f64>,
+}
+
+impl Stated {
+    /// What `exp` states, for the sensor beads `beads` (the target's).
+    pub fn of(exp: &crate::io::Experiment, beads: &[usize]) -> Self {
+        let c = &exp.calibration;
+        Stated {
+            velocity_m_s: exp.chain.impact_velocity_m_s,
+            velocity_sd_m_s: exp.impact_velocity_sd_m_s,
+            gains: beads
+                .iter()
+                .map(|&b| {
+                    let (m, sd) = c.gain_prior(b);
+                    (b, m, sd)
+                })
+                .collect(),
+            rc_us: c.rc_us,
+            rc_sd_us: c.rc_sd_us,
+        }
+    }
+}
+
+/// Where a member's nuisance value comes from: a constant, or an entry of the parameter vector.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Value {
+    Fixed(f64),
+    Parameter(usize),
+}
+
+impl Value {
+    /// The value at `x`.
+    pub fn at(&self, x: &DVector<f64>) -> f64 {
+        match *self {
+            Value::Fixed(v) => v,
+            Value::Parameter(i) => x[i],
+        }
+    }
+    /// The entry, if a parameter.
+    pub fn parameter(&self) -> Option<usize> {
+        match *self {
+            Value::Fixed(_) => None,
+            Value::Parameter(i) => Some(i),
+        }
+    }
+}
+
+/// One experiment's sensor reading `g_n · HP_τ(F_n)` and impact velocity in terms of the
+/// parameter vector.
+#[derive(Debug, Clone, PartialEq, Serialize, Default)]
+pub struct MemberNuisances {
+    /// The entry of the impact velocity (`None`: the scene's, exactly).
+    pub velocity: Option<usize>,
+    /// The stated velocity (m/s) the scene simulates at.
+    pub stated_velocity_m_s: f64,
+    /// Per sensor (the target's order): its gain (empty: every gain 1 exactly).
+    pub gains: Vec<Value>,
+    /// The RC time constant (µs; `None`: ideal sensors).
+    pub rc: Option<Value>,
+}
+
+/// The reading of one member at a parameter vector (see [`ParameterLayout::reading`]).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Reading {
+    /// The impact velocity to simulate at (m/s; `None`: the scene's).
+    pub velocity_m_s: Option<f64>,
+    /// Per sensor: its gain (empty: all 1).
+    pub gains: Vec<f64>,
+    /// The RC time constant (µs; `None`: no filter).
+    pub tau_us: Option<f64>,
+}
+
+impl Reading {
+    /// Gain of sensor `n` (1 without gains).
+    pub fn gain(&self, n: usize) -> f64 {
+        self.gains.get(n).copied().unwrap_or(1.0)
+    }
 }
 
 /// A Gaussian prior `θ ~ N(mean, std²)`: one extra residual `(θ − mean)/std`.
@@ -68,8 +226,12 @@ pub struct Parameter {
     pub bounds: (f64, f64),
     /// Convergence tolerance of a step.
     pub step_tolerance: StepTolerance,
-    /// Gaussian prior (none today; see the module docs).
+    /// Gaussian prior (see the module docs).
     pub prior: Option<Prior>,
+    /// Where a nuisance starts and, for the report, the value it is held at without a fit: the
+    /// prior mean or the stated value (0 for α, γ and t₀, whose starts come from the start
+    /// search).
+    pub nominal: f64,
 }
 
 impl Parameter {
@@ -85,6 +247,9 @@ pub struct ParameterLayout {
     parameters: Vec<Parameter>,
     alpha: usize,
     gamma: usize,
+    /// Per member (experiment): its reading in terms of the parameters (empty: ideal sensors,
+    /// stated velocities).
+    members: Vec<MemberNuisances>,
 }
 
 impl ParameterLayout {
@@ -102,6 +267,7 @@ impl ParameterLayout {
             parameters,
             alpha,
             gamma,
+            members: Vec::new(),
         }
     }
 
@@ -115,6 +281,7 @@ impl ParameterLayout {
                 bounds: settings.bounds.alpha,
                 step_tolerance: StepTolerance::Absolute(settings.xtol_alpha),
                 prior: None,
+                nominal: 0.0,
             },
             Parameter {
                 name: "gamma".into(),
@@ -125,6 +292,7 @@ impl ParameterLayout {
                     floor: 1e-3,
                 },
                 prior: None,
+                nominal: 0.0,
             },
         ];
         if settings.fit_trigger {
@@ -134,9 +302,198 @@ impl ParameterLayout {
                 bounds: settings.trigger_bounds_us,
                 step_tolerance: StepTolerance::Absolute(settings.xtol_trigger_us),
                 prior: None,
+                nominal: 0.0,
             }));
         }
         ParameterLayout::new(p)
+    }
+
+    /// The parameters of a fit of experiments stating `stated` (one per member, the fit's
+    /// order) with `settings`: [`ParameterLayout::for_fit`]'s, then the nuisances each
+    /// [`NuisanceMode`] and each manifest make parameters (see the module docs), with the
+    /// members' readings. Bad statements (a zero sd, `--free rc` without a stated RC, shared
+    /// gains whose priors disagree) are errors naming the experiment.
+    pub fn for_members(settings: &FitSettings, stated: &[Stated]) -> Result<Self, String> {
+        let mut layout = ParameterLayout::for_fit(settings, stated.len());
+        let mut p = std::mem::take(&mut layout.parameters);
+        let mut members: Vec<MemberNuisances> = stated
+            .iter()
+            .map(|s| MemberNuisances {
+                stated_velocity_m_s: s.velocity_m_s,
+                ..Default::default()
+            })
+            .collect();
+        let sd_ok = |v: f64| v.is_finite() && v > 0.0;
+        let prior_of = |mode: NuisanceMode, mean: f64, sd: Option<f64>| -> Option<Option<Prior>> {
+            match (mode, sd) {
+                (NuisanceMode::Fixed, _) | (NuisanceMode::Manifest, None) => None,
+                (NuisanceMode::Free, _) => Some(None),
+                (NuisanceMode::Manifest, Some(std)) => Some(Some(Prior { mean, std })),
+            }
+        };
+        // Velocities, per experiment.
+        for (e, s) in stated.iter().enumerate() {
+            let v = s.velocity_m_s;
+            if let Some(sd) = s.velocity_sd_m_s {
+                if !sd_ok(sd) {
+                    return Err(format!("experiment {e}: impact_velocity_sd_m_s = {sd} (expected > 0)"));
+                }
+            }
+            if let Some(prior) = prior_of(settings.velocity, v, s.velocity_sd_m_s) {
+                let r = settings.velocity_bounds_rel;
+                members[e].velocity = Some(p.len());
+                p.push(Parameter {
+                    name: format!("velocity[{e}]"),
+                    kind: ParameterKind::Velocity { experiment: e },
+                    bounds: (v * (1.0 - r), v * (1.0 + r)),
+                    step_tolerance: StepTolerance::Relative {
+                        factor: settings.xtol_velocity_rel,
+                        floor: 1e-3,
+                    },
+                    prior,
+                    nominal: v,
+                });
+            }
+        }
+        // Gains, per sensor and experiment or per bead.
+        let any_gain = stated.iter().any(|s| {
+            s.gains
+                .iter()
+                .any(|g| g.1 != 1.0 || prior_of(settings.gains, g.1, g.2).is_some())
+        });
+        if any_gain {
+            let mut shared: Vec<(usize, usize, f64, Option<f64>)> = Vec::new();
+            for (e, s) in stated.iter().enumerate() {
+                for &(bead, mean, sd) in &s.gains {
+                    if let Some(sd) = sd {
+                        if !sd_ok(sd) {
+                            return Err(format!(
+                                "experiment {e}: gain_sd = {sd} of bead {bead} (expected > 0)"
+                            ));
+                        }
+                    }
+                    let value = match prior_of(settings.gains, mean, sd) {
+                        None => Value::Fixed(mean),
+                        Some(prior) if settings.shared_gains => {
+                            match shared.iter().find(|x| x.0 == bead) {
+                                Some(&(_, i, m0, sd0)) => {
+                                    if m0 != mean || sd0 != sd {
+                                        return Err(format!(
+                                            "shared gains: bead {bead} has gain {mean} ± {sd:?} in \
+                                             experiment {e} but {m0} ± {sd0:?} before"
+                                        ));
+                                    }
+                                    Value::Parameter(i)
+                                }
+                                None => {
+                                    let i = p.len();
+                                    shared.push((bead, i, mean, sd));
+                                    p.push(gain_parameter(settings, bead, None, prior, mean));
+                                    Value::Parameter(i)
+                                }
+                            }
+                        }
+                        Some(prior) => {
+                            p.push(gain_parameter(settings, bead, Some(e), prior, mean));
+                            Value::Parameter(p.len() - 1)
+                        }
+                    };
+                    members[e].gains.push(value);
+                }
+            }
+        }
+        // RC: shared when every experiment states the same.
+        for (e, s) in stated.iter().enumerate() {
+            for (name, v) in [("rc_us", s.rc_us), ("rc_sd_us", s.rc_sd_us)] {
+                if let Some(v) = v {
+                    if !sd_ok(v) {
+                        return Err(format!("experiment {e}: {name} = {v} (expected > 0)"));
+                    }
+                }
+            }
+            if settings.rc == NuisanceMode::Free && s.rc_us.is_none() {
+                return Err(format!(
+                    "experiment {e}: rc is free but the manifest states no rc_us to start from"
+                ));
+            }
+        }
+        let agree = stated
+            .windows(2)
+            .all(|w| w[0].rc_us == w[1].rc_us && w[0].rc_sd_us == w[1].rc_sd_us);
+        let mut shared_rc: Option<usize> = None;
+        for (e, s) in stated.iter().enumerate() {
+            let Some(rc) = s.rc_us else { continue };
+            members[e].rc = Some(match prior_of(settings.rc, rc, s.rc_sd_us) {
+                None => Value::Fixed(rc),
+                Some(_) if agree && stated.len() > 1 && shared_rc.is_some() => {
+                    Value::Parameter(shared_rc.unwrap())
+                }
+                Some(prior) => {
+                    let experiment = (!(agree && stated.len() > 1)).then_some(e);
+                    let (lo, hi) = settings.rc_bounds_us;
+                    p.push(Parameter {
+                        name: match experiment {
+                            Some(e) => format!("rc[{e}]"),
+                            None => "rc".into(),
+                        },
+                        kind: ParameterKind::Rc { experiment },
+                        bounds: (lo.min(rc), hi.max(rc)),
+                        step_tolerance: StepTolerance::Relative {
+                            factor: settings.xtol_rc_rel,
+                            floor: 1.0,
+                        },
+                        prior,
+                        nominal: rc,
+                    });
+                    if experiment.is_none() {
+                        shared_rc = Some(p.len() - 1);
+                    }
+                    Value::Parameter(p.len() - 1)
+                }
+            });
+        }
+        let mut out = ParameterLayout::new(p);
+        out.members = members;
+        Ok(out)
+    }
+
+    /// The same parameters without priors (nuisances with a prior become free): the
+    /// preliminary fit that estimates the noise from residuals.
+    pub fn without_priors(&self) -> Self {
+        let mut out = self.clone();
+        for p in &mut out.parameters {
+            p.prior = None;
+        }
+        out
+    }
+
+    /// Member `e`'s nuisances (default: stated velocity, ideal sensors).
+    pub fn member(&self, e: usize) -> MemberNuisances {
+        self.members.get(e).cloned().unwrap_or_default()
+    }
+
+    /// Member `e`'s reading at `x`.
+    pub fn reading(&self, e: usize, x: &DVector<f64>) -> Reading {
+        let Some(m) = self.members.get(e) else {
+            return Reading::default();
+        };
+        Reading {
+            velocity_m_s: m.velocity.map(|i| x[i]),
+            gains: m.gains.iter().map(|g| g.at(x)).collect(),
+            tau_us: m.rc.map(|r| r.at(x)),
+        }
+    }
+
+    /// Whether any parameter has a prior (the data rows are then in noise units).
+    pub fn has_priors(&self) -> bool {
+        self.n_priors() > 0
+    }
+
+    /// Entries of the nuisance group `g`.
+    pub fn group(&self, g: NuisanceGroup) -> Vec<usize> {
+        (0..self.len())
+            .filter(|&i| self.parameters[i].kind.group() == Some(g))
+            .collect()
     }
 
     pub fn len(&self) -> usize {
@@ -229,6 +586,7 @@ impl ParameterLayout {
                 ParameterKind::TriggerOffset { experiment } => {
                     t0.get(experiment).copied().unwrap_or(0.0)
                 }
+                _ => q.nominal,
             }),
         )
     }
@@ -282,6 +640,27 @@ impl ParameterLayout {
 
     fn check(&self, x: &DVector<f64>) {
         assert_eq!(x.len(), self.len(), "parameter vector of the wrong length");
+    }
+}
+
+fn gain_parameter(
+    settings: &FitSettings,
+    bead: usize,
+    experiment: Option<usize>,
+    prior: Option<Prior>,
+    mean: f64,
+) -> Parameter {
+    let (lo, hi) = settings.gain_bounds;
+    Parameter {
+        name: match experiment {
+            Some(e) => format!("gain[{e}].bead_{bead}"),
+            None => format!("gain.bead_{bead}"),
+        },
+        kind: ParameterKind::Gain { bead, experiment },
+        bounds: (lo.min(mean), hi.max(mean)),
+        step_tolerance: StepTolerance::Absolute(settings.xtol_gain),
+        prior,
+        nominal: mean,
     }
 }
 

@@ -4,10 +4,33 @@
 //!
 //! Each Jacobian column comes from what its parameter is ([`ParameterKind`]): α and γ from the
 //! simulator's sensitivities (every member's rows), a trigger offset t₀_e (µs) from the time
-//! derivative of member e's interpolated simulation ([`Target::evaluate_with`]; member e is
-//! simulated at its recorded times shifted by t₀_e, [`Target::request_at`]), zero in the other
-//! members' rows. Parameters with a prior add one row each after the members' residuals
-//! ([`ParameterLayout::prior_residuals`]).
+//! derivative of member e's interpolated simulation ([`Target::evaluate_reading`]; member e is
+//! simulated at its recorded times shifted by t₀_e, [`Target::request_at`]), a sensor gain
+//! and the RC constant from the reading ([`super::residuals`]), the impact velocity from the
+//! scaling law below; zero in the other members' rows. Parameters with a prior add one row
+//! each after the members' residuals ([`ParameterLayout::prior_residuals`]).
+//!
+//! # Impact velocity: the chain's scaling law
+//! The model (Hertz contacts `k δ^{3/2}`, the damping `γ sgn(L)|L|^α` of velocity differences,
+//! a rigid wall; no static force) has an exact scaling symmetry: if `y(t)` solves it with impact
+//! velocity v₀ and prefactor γ', then `λ y(λ^{1/4} t)` solves it with `v = λ^{5/4} v₀` and
+//! `γ = γ' λ^{3/2 − 5α/4}`. Every sensor force therefore obeys
+//!
+//! ```text
+//! F(t; v, α, γ) = λ^{3/2} F(λ^{1/4} t; v₀, α, γ λ^{5α/4 − 3/2}),   λ = (v/v₀)^{4/5}
+//! ∂F/∂v = (1/v) [ (6/5) F + (t/5) ∂F/∂t + (α − 6/5) γ ∂F/∂γ ]
+//! ```
+//!
+//! so a member whose velocity is a parameter is simulated at its scene's (stated) velocity v₀
+//! with γ' and the times `λ^{1/4} t` and scaled back (forces by λ^{3/2}, `∂F/∂γ` by
+//! `λ^{5α/4}`, `∂F/∂α` by λ^{3/2} with the term `(5/4) ln λ · γ' ∂F/∂γ'`): nothing is rebuilt,
+//! and its Jacobian column needs no extra sensitivity — the force part from the reading
+//! ([`super::residuals::Evaluation::velocity_column`]) plus `(α − 6/5) γ/v` times the γ
+//! column (so it holds on the finite-difference path below too). A static force (tilt,
+//! precompression; planned) would break the symmetry; the simulator's own velocity
+//! sensitivity is then the way (`tests/nuisance_jacobian.rs` checks the law against direct
+//! simulations at another velocity). At v = v₀ nothing is scaled: a fit without a velocity
+//! parameter is the fit of before, bit for bit.
 //!
 //! One problem holds one or more *members* (an experiment's [`Target`] and something that
 //! simulates its scene): one for a per-experiment fit, all experiments of a material for a
@@ -25,7 +48,7 @@
 
 use super::objective::Target;
 use super::parameters::{ParameterKind, ParameterLayout};
-use super::residuals::Evaluation;
+use super::residuals::{Columns, Evaluation};
 use crate::model::Params;
 use crate::simulate::{Request, SimError, Simulation, Simulator};
 use argmin::core::Error;
@@ -125,6 +148,14 @@ impl FitProblem {
         }
     }
 
+    /// The members back (targets and evaluators), for a new problem over them.
+    pub fn into_members(self) -> Vec<Member> {
+        self.members
+            .into_iter()
+            .map(|m| m.into_inner().unwrap())
+            .collect()
+    }
+
     /// The parameters.
     pub fn layout(&self) -> &ParameterLayout {
         &self.layout
@@ -182,10 +213,22 @@ impl FitProblem {
                 None if forward => target.forward_request(),
                 None => target.request.clone(),
             };
-            evaluator
-                .simulate(theta, &req, rtol)
-                .map(|sim| {
-                    let ev = target.evaluate_with(&sim, trigger.is_some());
+            let nuis = layout.member(i);
+            let reading = layout.reading(i, x);
+            let cols = Columns {
+                trigger: trigger.is_some(),
+                velocity: nuis.velocity.is_some(),
+                rc: nuis.rc.and_then(|r| r.parameter()).is_some(),
+                gains: nuis.gains.iter().any(|g| g.parameter().is_some()),
+            };
+            let v0 = target.stated.velocity_m_s;
+            let scaled = reading.velocity_m_s.filter(|&v| v != v0);
+            let run = match scaled {
+                None => evaluator.simulate(theta, &req, rtol),
+                Some(v) => simulate_at_velocity(&mut **evaluator, theta, &req, rtol, v / v0),
+            };
+            run.map(|sim| {
+                    let ev = target.evaluate_reading(&sim, &reading, cols);
                     (sim, ev)
                 })
                 .map_err(|source| SimulationFailed {
@@ -326,6 +369,7 @@ impl FitProblem {
                 .jacobian
                 .as_ref()
                 .expect("evaluations with sensitivities have a Jacobian");
+            let nuis = self.layout.member(e);
             for (col, p) in self.layout.iter().enumerate() {
                 let source = match p.kind {
                     ParameterKind::Alpha => theta_j.column(0).into_owned(),
@@ -334,7 +378,41 @@ impl FitProblem {
                         .trigger_column
                         .clone()
                         .expect("evaluations with trigger offsets have a trigger column"),
-                    ParameterKind::TriggerOffset { .. } => continue,
+                    ParameterKind::Velocity { experiment } if experiment == e => {
+                        // The scaling law's column (see the module docs).
+                        let v = x[col];
+                        let part = ev
+                            .velocity_column
+                            .as_ref()
+                            .expect("evaluations with a velocity have its column");
+                        let (a, g) = (x[self.layout.alpha()], x[self.layout.gamma()]);
+                        part + theta_j.column(1) * ((a - 1.2) * g / v)
+                    }
+                    ParameterKind::Gain { .. } => {
+                        let mut c = DVector::zeros(n);
+                        let mut any = false;
+                        for (k, v) in nuis.gains.iter().enumerate() {
+                            if v.parameter() == Some(col) {
+                                c += &ev.gain_columns[k];
+                                any = true;
+                            }
+                        }
+                        if !any {
+                            continue;
+                        }
+                        c
+                    }
+                    ParameterKind::Rc { .. } => {
+                        if nuis.rc.and_then(|r| r.parameter()) != Some(col) {
+                            continue;
+                        }
+                        ev.rc_column
+                            .clone()
+                            .expect("evaluations with a fitted RC have its column")
+                    }
+                    ParameterKind::TriggerOffset { .. } | ParameterKind::Velocity { .. } => {
+                        continue
+                    }
                 };
                 jacobian.view_mut((first, col), (n, 1)).copy_from(&source);
             }
@@ -346,6 +424,39 @@ impl FitProblem {
             .copy_from(&prior_j);
         (residuals, jacobian)
     }
+}
+
+/// Simulates at the impact velocity `ratio` × the scene's by the scaling law of the module
+/// docs: the scene's velocity, γ' and scaled times, then forces and sensitivities scaled back.
+pub fn simulate_at_velocity(
+    evaluator: &mut dyn Evaluator,
+    p: Params,
+    req: &Request,
+    rtol: f64,
+    ratio: f64,
+) -> Result<Simulation, SimError> {
+    let lambda = ratio.powf(0.8);
+    let time_factor = lambda.powf(0.25);
+    let force_factor = lambda.powf(1.5);
+    let gamma_factor = lambda.powf(1.25 * p.alpha - 1.5);
+    let inner = Params::new(p.alpha, p.gamma * gamma_factor);
+    let scaled = Request {
+        times_us: req.times_us.iter().map(|t| t * time_factor).collect(),
+        ..req.clone()
+    };
+    let mut sim = evaluator.simulate(inner, &scaled, rtol)?;
+    sim.times_us = req.times_us.clone();
+    sim.force *= force_factor;
+    sim.contact_force *= force_factor;
+    if let (Some(da), Some(dg)) = (sim.dforce_dalpha.as_mut(), sim.dforce_dgamma.as_ref()) {
+        let k = 1.25 * lambda.ln() * inner.gamma;
+        *da += dg * k;
+        *da *= force_factor;
+    }
+    if let Some(dg) = sim.dforce_dgamma.as_mut() {
+        *dg *= lambda.powf(1.25 * p.alpha);
+    }
+    Ok(sim)
 }
 
 /// Whether an argmin error is a failed simulation (a rejected trial, not a bug).

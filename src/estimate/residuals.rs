@@ -1,16 +1,50 @@
 //! The residual vector of the combined objective: where each sensor's rows are and how they are
 //! weighted ([`ResidualLayout`], built once with the target), and their evaluation at one
-//! simulation with the Jacobian columns the simulation provides ([`Target::evaluate_with`]).
+//! simulation with the Jacobian columns the simulation provides ([`Target::evaluate_reading`]).
 //!
-//! Per sensor n (of `N_s`), in order: one peak row `r_D(n) = c_D (F_m(n; θ) − F̂_m(n)) / F̄_m`
+//! # The model reading
+//! Sensor n reads `g_n · HP_τ(F_n)` (docs/model.md §8): its gain times the piezo's RC high-pass
+//! of the simulated force ([`crate::signal::highpass`]; the identity without an RC). The filter
+//! runs on the simulation's node grid (the target's request times, shifted by t₀), from its
+//! first node — where every sensor's force is ≈ 0: the grid starts two steps before the
+//! earliest window, whose start is the foot of the first pulse (below 1 % of its peak) — and
+//! is exact for a force linear between nodes (across a gap in the grid, which falls where a
+//! sensor's force is ≈ 0 or after its window, the force is taken as linear too). Then the
+//! 4-point Lagrange interpolation to the recorded times, as without a filter. The filter is
+//! linear, so every sensitivity series is filtered the same way; `∂/∂τ` comes from
+//! [`crate::signal::highpass::filter_with_tau_derivative`].
+//!
+//! # Rows
+//! Per sensor n (of `N_s`), in order: one peak row `r_D(n) = κ_n c_D (g_n F_m(n; θ) − F̂_m(n)) / F̄_m`
 //! with `c_D = sqrt(w_D / N_s)`, then one shape row per window sample,
-//! `r_Δ(n, k) = c_k (F(t_k; n, θ) / F_m(n; θ) − F^exp(t_k; n) / F̂_m(n))` with
-//! `c_k = sqrt(w_Δ w_k / (N_s T_n))` (see [`super::objective`] for the symbols). A Jacobian
-//! column of any parameter follows from the derivative series of the interpolated simulation
+//! `r_Δ(n, k) = κ_n c_k (F(t_k; n, θ) / F_m(n; θ) − F^exp(t_k; n) / F̂_m(n))` with
+//! `c_k = sqrt(w_Δ w_k / (N_s T_n))` (see [`super::objective`] for the symbols; F is the
+//! filtered force). The shape rows are gain-free; only the peak row depends on g_n:
+//! `∂r_D(n)/∂g_n = κ_n c_D F_m(n; θ) / F̄_m`.
+//!
+//! **Scaling.** Without priors κ_n = 1: the objective of the paper's D + Δ_n in least-squares
+//! form, exactly as before nuisances existed. With a prior in the fit, its residual
+//! `(θ − μ)/σ` has unit variance, and the data rows must be in the same units:
+//! `κ_n = F̂_m(n) / (c̄_n σ̂_n)` with `c̄_n = sqrt(w_Δ/(N_s n_k))` (the mean shape coefficient,
+//! n_k window samples) and σ̂_n the sensor's long-run noise sd `σ_n sqrt((1 + ρ_n)/(1 − ρ_n))`
+//! ([`crate::signal::noise`]), so that each shape row's noise has unit sd (per independent
+//! sample) and the peak row keeps its relative weight `w_D : w_Δ`
+//! ([`Target::scale_to_noise`]). It is still the combined D + Δ_n objective, weighted by the
+//! sensors' noise.
+//!
+//! # Jacobian columns
+//! A column of any parameter follows from the derivative series of the interpolated reading
 //! along it ([`Target::residual_column`]): α and γ from the simulator's sensitivities, the
-//! trigger offset from the time derivative of the interpolant.
+//! trigger offset from the time derivative of the interpolant, τ from the filter's derivative,
+//! a gain analytically (above), the impact velocity from the scaling law of the chain
+//! ([`super::problem`]): `∂F/∂v = (1/v) [ (6/5) F + (t/5) ∂F/∂t + (α − 6/5) γ ∂F/∂γ ]`, whose
+//! first two terms [`Evaluation::velocity_column`] holds (the node series' time derivative
+//! within its run, [`crate::signal::grid::node_derivative_stencils`]) and whose last the problem
+//! adds from the γ column.
 
 use super::objective::{SensorTarget, Target, Weights};
+use super::parameters::Reading;
+use crate::signal::highpass::{filter_in_place, filter_with_tau_derivative};
 use crate::signal::pulse::{parabola_peak, PeakFit};
 use crate::simulate::Simulation;
 use nalgebra::{DMatrix, DVector};
@@ -27,6 +61,18 @@ pub struct SensorRows {
     pub peak_weight: f64,
     /// `c_k`, each shape row's weight.
     pub shape_weights: Vec<f64>,
+    /// κ_n, the noise-unit factor already in both weights (1 without priors; see the module
+    /// docs).
+    pub kappa: f64,
+}
+
+impl SensorRows {
+    /// Multiplies the sensor's rows by `k` (its weights and κ).
+    pub fn scale(&mut self, k: f64) {
+        self.peak_weight *= k;
+        self.shape_weights.iter_mut().for_each(|c| *c *= k);
+        self.kappa *= k;
+    }
 }
 
 /// Where every residual is (see the module docs).
@@ -56,6 +102,7 @@ impl ResidualLayout {
                     .iter()
                     .map(|dt| (w.shapes * dt / (ns * s.length_us)).sqrt())
                     .collect(),
+                kappa: 1.0,
             });
             i += 1 + n;
         }
@@ -64,6 +111,19 @@ impl ResidualLayout {
             len: i,
         }
     }
+}
+
+/// Which Jacobian columns besides (α, γ) an evaluation computes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Columns {
+    /// `∂r/∂t₀` (forward simulations too).
+    pub trigger: bool,
+    /// The velocity column's force part ([`Evaluation::velocity_column`]; forward too).
+    pub velocity: bool,
+    /// `∂r/∂τ` (with an RC in the reading).
+    pub rc: bool,
+    /// `∂r/∂g_n` per sensor.
+    pub gains: bool,
 }
 
 /// Residuals (and Jacobian) of the combined objective at one θ.
@@ -76,7 +136,17 @@ pub struct Evaluation {
     pub jacobian: Option<DMatrix<f64>>,
     /// `∂r/∂t₀` (per µs) of the trigger offset, when asked for ([`Target::evaluate_with`]).
     pub trigger_column: Option<DVector<f64>>,
-    /// Simulated peak per sensor and its θ-gradient.
+    /// `(1/v) R'(F) [(6/5) F + (t/5) ∂F/∂t]` (per m/s): the velocity column without its
+    /// `(α − 6/5) γ/v · ∂r/∂γ` part (see the module docs), when asked for.
+    pub velocity_column: Option<DVector<f64>>,
+    /// `∂r/∂τ` (per µs), when asked for with an RC.
+    pub rc_column: Option<DVector<f64>>,
+    /// `∂r/∂g_n` per sensor (the target's order), when asked for.
+    pub gain_columns: Vec<DVector<f64>>,
+    /// Per sensor: the model reading `g_n HP_τ(F)` at the window's recorded times (N).
+    pub readings: Vec<Vec<f64>>,
+    /// Simulated peak per sensor (of the reading: gain and filter included) and its
+    /// θ-gradient.
     pub sim_peaks: Vec<(PeakFit, [f64; 2])>,
 }
 
@@ -87,14 +157,13 @@ impl Evaluation {
     }
 }
 
-/// Sensor `s`'s window of a simulation column of `m`, through the 4-point `stencil` weights
+/// Sensor `s`'s window of a node series `col`, through the 4-point `stencil` weights
 /// `weights` (the interpolant itself, or its time derivative).
 fn interpolate<'a>(
     s: &SensorTarget,
-    m: &DMatrix<f64>,
+    col: &[f64],
     weights: impl Iterator<Item = &'a [f64; 4]>,
 ) -> Vec<f64> {
-    let col = m.column(s.col);
     s.stencil
         .iter()
         .zip(weights)
@@ -107,13 +176,8 @@ fn interpolate<'a>(
 impl Target {
     /// Sensor `s`'s window of a simulation column of `m`, interpolated to the recorded times.
     pub(crate) fn window(&self, s: &SensorTarget, m: &DMatrix<f64>) -> Vec<f64> {
-        interpolate(s, m, s.stencil.iter().map(|(_, w)| w))
-    }
-
-    /// Sensor `s`'s window of the time derivative of the interpolated simulation column of `m`
-    /// (N/µs): `∂F(t_k + t₀)/∂t₀`.
-    fn window_rate(&self, s: &SensorTarget, m: &DMatrix<f64>) -> Vec<f64> {
-        interpolate(s, m, s.dstencil.iter())
+        let col: Vec<f64> = m.column(s.col).iter().copied().collect();
+        interpolate(s, &col, s.stencil.iter().map(|(_, w)| w))
     }
 
     /// The simulated peak of sensor `s` (same parabola half-width as the recording's, centred
@@ -147,17 +211,17 @@ impl Target {
     }
 
     /// Writes sensor `n`'s rows of the Jacobian column of a parameter into `out`: `d` is the
-    /// derivative of the interpolated simulation along it, `grad` that of the simulated peak
-    /// `fm`, `f` the interpolated simulation.
+    /// derivative of the interpolated (filtered, gain-free) simulation along it, `grad` that of
+    /// its peak `fm`, `f` the interpolated simulation, `gain` the sensor's gain.
     pub fn residual_column(
         &self,
         n: usize,
-        (f, fm): (&[f64], f64),
+        (f, fm, gain): (&[f64], f64, f64),
         (d, grad): (&[f64], f64),
         out: &mut DVector<f64>,
     ) {
         let rows = &self.residuals.sensors[n];
-        out[rows.peak] = rows.peak_weight * grad / self.mean_peak;
+        out[rows.peak] = rows.peak_weight * (gain * grad) / self.mean_peak;
         for (k, (i, c)) in rows.shapes.clone().zip(&rows.shape_weights).enumerate() {
             out[i] = c * (d[k] - f[k] / fm * grad) / fm;
         }
@@ -173,49 +237,133 @@ impl Target {
     /// [`Target::request_at`]`(t₀)`, and the derivative of the model `F(t_k + t₀)` is the time
     /// derivative of the same 4-point Lagrange interpolant that gives the residuals.
     pub fn evaluate_with(&self, sim: &Simulation, trigger: bool) -> Evaluation {
+        let cols = Columns {
+            trigger,
+            ..Columns::default()
+        };
+        self.evaluate_reading(sim, &Reading::default(), cols)
+    }
+
+    /// The residuals of the reading `reading` (gains, RC; `reading.velocity_m_s` is the
+    /// velocity `sim` was simulated at, needed for the velocity column) of `sim`, with the
+    /// Jacobian columns `cols` (and α, γ when `sim` has sensitivities). See the module docs.
+    pub fn evaluate_reading(&self, sim: &Simulation, reading: &Reading, cols: Columns) -> Evaluation {
         self.check(sim);
         let m = self.n_residuals();
         let sens = match (&sim.dforce_dalpha, &sim.dforce_dgamma) {
             (Some(a), Some(g)) => Some([a, g]),
             _ => None,
         };
+        let tau = reading.tau_us;
+        // The velocity the simulation ran at (the stated one unless the reading says).
+        let velocity = cols
+            .velocity
+            .then(|| reading.velocity_m_s.unwrap_or(self.stated.velocity_m_s));
+        let want_rc = cols.rc && tau.is_some();
         let mut r = DVector::zeros(m);
-        // The columns: α and γ with sensitivities, then t₀ when asked for.
-        let ncols = if sens.is_some() { 2 } else { 0 } + usize::from(trigger);
-        let mut cols = vec![DVector::zeros(m); ncols];
+        // The columns: α and γ with sensitivities, then t₀, the velocity part, τ.
+        let ncols = if sens.is_some() { 2 } else { 0 }
+            + usize::from(cols.trigger)
+            + usize::from(velocity.is_some())
+            + usize::from(want_rc);
+        let mut out_cols = vec![DVector::zeros(m); ncols];
+        let mut gain_columns = Vec::new();
+        let mut readings = Vec::with_capacity(self.sensors.len());
         let mut peaks = Vec::with_capacity(self.sensors.len());
+        let t = &sim.times_us;
         for (n, (s, rows)) in self.sensors.iter().zip(&self.residuals.sensors).enumerate() {
-            let f = self.window(s, &sim.force);
-            let mut derivs: Vec<Vec<f64>> = Vec::with_capacity(ncols);
+            let gain = reading.gain(n);
+            let mut node_f: Vec<f64> = sim.force.column(s.col).iter().copied().collect();
+            // Derivative series on the nodes, before the filter.
+            let mut node_d: Vec<Vec<f64>> = Vec::with_capacity(ncols);
             if let Some(series) = sens {
-                derivs.extend(series.iter().map(|m| self.window(s, m)));
+                node_d.extend(
+                    series
+                        .iter()
+                        .map(|m| m.column(s.col).iter().copied().collect::<Vec<f64>>()),
+                );
             }
-            if trigger {
-                derivs.push(self.window_rate(s, &sim.force));
+            if let Some(v) = velocity {
+                let nf = node_f.len();
+                let vp: Vec<f64> = (0..nf)
+                    .map(|i| {
+                        let (first, w) = &self.node_rate[i];
+                        let rate: f64 = (0..4)
+                            .filter(|j| first + j < nf)
+                            .map(|j| w[j] * node_f[first + j])
+                            .sum();
+                        (1.2 * node_f[i] + t[i] / 5.0 * rate) / v
+                    })
+                    .collect();
+                node_d.push(vp);
+            }
+            let mut dtau = Vec::new();
+            if let Some(tau) = tau {
+                for d in node_d.iter_mut() {
+                    filter_in_place(t, tau, d);
+                }
+                if want_rc {
+                    dtau = vec![0.0; node_f.len()];
+                    filter_with_tau_derivative(t, tau, &mut node_f, &mut dtau);
+                } else {
+                    filter_in_place(t, tau, &mut node_f);
+                }
+            }
+            let f = interpolate(s, &node_f, s.stencil.iter().map(|(_, w)| w));
+            let mut derivs: Vec<Vec<f64>> = Vec::with_capacity(ncols);
+            let nsens = if sens.is_some() { 2 } else { 0 };
+            derivs.extend(
+                node_d[..nsens]
+                    .iter()
+                    .map(|d| interpolate(s, d, s.stencil.iter().map(|(_, w)| w))),
+            );
+            if cols.trigger {
+                derivs.push(interpolate(s, &node_f, s.dstencil.iter()));
+            }
+            derivs.extend(
+                node_d[nsens..]
+                    .iter()
+                    .map(|d| interpolate(s, d, s.stencil.iter().map(|(_, w)| w))),
+            );
+            if want_rc {
+                derivs.push(interpolate(s, &dtau, s.stencil.iter().map(|(_, w)| w)));
             }
             let views: Vec<&[f64]> = derivs.iter().map(Vec::as_slice).collect();
-            let (peak, grad) = self.sim_peak(s, &f, &views);
+            let (mut peak, grad) = self.sim_peak(s, &f, &views);
             let (fm, fe) = (peak.value, s.peak.value);
-            r[rows.peak] = rows.peak_weight * (fm - fe) / self.mean_peak;
+            r[rows.peak] = rows.peak_weight * (gain * fm - fe) / self.mean_peak;
             for (k, (i, c)) in rows.shapes.clone().zip(&rows.shape_weights).enumerate() {
                 r[i] = c * (f[k] / fm - s.force[k] / fe);
             }
-            for (col, (d, g)) in cols.iter_mut().zip(views.iter().zip(&grad)) {
-                self.residual_column(n, (&f, fm), (d, *g), col);
+            for (col, (d, g)) in out_cols.iter_mut().zip(views.iter().zip(&grad)) {
+                self.residual_column(n, (&f, fm, gain), (d, *g), col);
+            }
+            if cols.gains {
+                let mut c = DVector::zeros(m);
+                c[rows.peak] = rows.peak_weight * fm / self.mean_peak;
+                gain_columns.push(c);
             }
             let theta_grad = if sens.is_some() {
-                [grad[0], grad[1]]
+                [gain * grad[0], gain * grad[1]]
             } else {
                 [0.0; 2]
             };
+            peak.value = gain * fm;
             peaks.push((peak, theta_grad));
+            readings.push(f.iter().map(|v| gain * v).collect());
         }
-        let trigger_column = trigger.then(|| cols.pop().expect("the t₀ column"));
-        let jacobian = sens.map(|_| DMatrix::from_columns(&cols));
+        let rc_column = want_rc.then(|| out_cols.pop().expect("the τ column"));
+        let velocity_column = velocity.map(|_| out_cols.pop().expect("the velocity column"));
+        let trigger_column = cols.trigger.then(|| out_cols.pop().expect("the t₀ column"));
+        let jacobian = sens.map(|_| DMatrix::from_columns(&out_cols));
         Evaluation {
             residuals: r,
             jacobian,
             trigger_column,
+            velocity_column,
+            rc_column,
+            gain_columns,
+            readings,
             sim_peaks: peaks,
         }
     }

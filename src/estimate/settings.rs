@@ -1,7 +1,9 @@
 //! What a fit can be told: the (α, γ) box, the optimiser, the integrator tolerances, the
-//! convergence tolerances, the trigger offsets. [`super::parameters::ParameterLayout::for_fit`]
+//! convergence tolerances, the trigger offsets, and how each nuisance group (impact velocity,
+//! sensor gains, RC) is treated ([`NuisanceMode`]: as the manifest says by default). [`super::parameters::ParameterLayout::for_fit`]
 //! turns these into the fit's parameter vector.
 
+pub use super::parameters::{NuisanceGroup, NuisanceMode};
 use super::uncertainty::UncertaintySettings;
 use super::FitError;
 use crate::estimate::objective::ObjectiveSettings;
@@ -127,6 +129,38 @@ pub struct FitSettings {
     /// Convergence: last step |Δt₀| ≤ this for every trigger offset (µs; default 1e-4, a few
     /// percent of a steel experiment's standard error of t₀).
     pub xtol_trigger_us: f64,
+    /// The impact velocity (default [`NuisanceMode::Manifest`]: fitted with the prior
+    /// N(v, `impact_velocity_sd_m_s`) when the manifest states that sd, else fixed at v).
+    pub velocity: NuisanceMode,
+    /// The sensor gains (default [`NuisanceMode::Manifest`]: fitted with the prior
+    /// N(gain, gain_sd) of `[sensors]` when a gain_sd is stated, else fixed at the stated gain).
+    pub gains: NuisanceMode,
+    /// The sensors' RC time constant (default [`NuisanceMode::Manifest`]: fitted with the prior
+    /// N(rc_us, rc_sd_us) when both are stated, fixed at rc_us when only it is, else no RC).
+    pub rc: NuisanceMode,
+    /// In a pooled fit, one gain per sensor bead shared by every experiment that records it
+    /// (default false: a gain per sensor per experiment; their priors must then agree).
+    pub shared_gains: bool,
+    /// A fitted velocity stays within `v_stated · (1 ± this)` (default 0.2).
+    pub velocity_bounds_rel: f64,
+    /// Bounds of a fitted gain (default [0.5, 2]; widened to hold the stated gain).
+    pub gain_bounds: (f64, f64),
+    /// Bounds of a fitted RC constant (µs; default [10, 1e6]; widened to hold the stated one).
+    pub rc_bounds_us: (f64, f64),
+    /// Convergence: last step |Δv| ≤ this × v (default 1e-5).
+    pub xtol_velocity_rel: f64,
+    /// Convergence: last step |Δg| ≤ this (default 1e-5).
+    pub xtol_gain: f64,
+    /// Convergence: last step |Δτ| ≤ this × τ (default 1e-4).
+    pub xtol_rc_rel: f64,
+    /// Report the numerical part of the uncertainty budget: the optimum re-solved (one
+    /// Gauss–Newton step from it) at a 10× tighter integrator tolerance, and how far α̂, γ̂
+    /// move (default true; one extra simulation at `final_rtol / 10`).
+    pub numerical_budget: bool,
+    /// Fewest pre-pulse samples the per-sensor noise (sd and lag-1 autocorrelation) is
+    /// estimated from (default 50); with fewer, and priors in the fit, from the residuals of a
+    /// preliminary fit without priors ([`crate::signal::noise`]).
+    pub min_noise_samples: usize,
 }
 
 impl Default for FitSettings {
@@ -148,6 +182,18 @@ impl Default for FitSettings {
             trigger_bounds_us: DEFAULT_TRIGGER_BOUNDS_US,
             trigger_start_us: None,
             xtol_trigger_us: 1e-4,
+            velocity: NuisanceMode::Manifest,
+            gains: NuisanceMode::Manifest,
+            rc: NuisanceMode::Manifest,
+            shared_gains: false,
+            velocity_bounds_rel: 0.2,
+            gain_bounds: (0.5, 2.0),
+            rc_bounds_us: (10.0, 1e6),
+            xtol_velocity_rel: 1e-5,
+            xtol_gain: 1e-5,
+            xtol_rc_rel: 1e-4,
+            numerical_budget: true,
+            min_noise_samples: 50,
         }
     }
 }
@@ -202,6 +248,9 @@ impl FitSettings {
             ("xtol_alpha", self.xtol_alpha),
             ("xtol_gamma_rel", self.xtol_gamma_rel),
             ("xtol_trigger_us", self.xtol_trigger_us),
+            ("xtol_velocity_rel", self.xtol_velocity_rel),
+            ("xtol_gain", self.xtol_gain),
+            ("xtol_rc_rel", self.xtol_rc_rel),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return bad(format!("{name} = {v} (expected > 0)"));
@@ -224,6 +273,28 @@ impl FitSettings {
             if s.is_empty() {
                 return bad("sensors: empty list (expected at least one bead)".into());
             }
+        }
+        let r = self.velocity_bounds_rel;
+        if !(r.is_finite() && r > 0.0 && r < 1.0) {
+            return bad(format!("velocity_bounds_rel = {r} (expected 0 < r < 1)"));
+        }
+        let (gl, gh) = self.gain_bounds;
+        if !(gl.is_finite() && gh.is_finite() && gl > 0.0 && gl < gh) {
+            return bad(format!(
+                "gain bounds [{gl}, {gh}] (expected 0 < lo < hi, finite)"
+            ));
+        }
+        let (rl, rh) = self.rc_bounds_us;
+        if !(rl.is_finite() && rh.is_finite() && rl > 0.0 && rl < rh) {
+            return bad(format!(
+                "rc bounds [{rl}, {rh}] µs (expected 0 < lo < hi, finite)"
+            ));
+        }
+        if self.min_noise_samples < 10 {
+            return bad(format!(
+                "min_noise_samples = {} (expected >= 10)",
+                self.min_noise_samples
+            ));
         }
         if let Some(b) = self.uncertainty.bandwidth_samples {
             if !(b.is_finite() && b >= 1.0) {

@@ -42,6 +42,13 @@
 //! * **Baselines.** A sensor whose baseline was estimated (the mean of its pre-pulse samples)
 //!   contributes those samples too ([`super::influence`]).
 //!
+//! * **Priors.** A parameter with a Gaussian prior has one more residual row `(θ − μ)/σ`
+//!   (below the data rows of the Jacobian; [`sandwich_with_priors`]). It enters the sandwich
+//!   as an independent observation of unit variance: `H = J_dᵀJ_d + J_pᵀJ_p` and
+//!   `S = S_HAC(data) + J_pᵀJ_p` (the data rows are then in noise units,
+//!   [`super::residuals`]). A nuisance known to ±σ therefore widens (α̂, γ̂)'s errors by what
+//!   the data cannot tell it apart from them.
+//!
 //! A parameter that ends on a bound keeps its standard error (from the same formula, as if the
 //! bound were not there), and the report flags it as one-sided.
 
@@ -176,7 +183,21 @@ pub fn sandwich(
     settings: &UncertaintySettings,
     pair: [usize; 2],
 ) -> Option<Uncertainty> {
+    sandwich_with_priors(jacobian, 0, blocks, settings, pair)
+}
+
+/// [`sandwich`] of a Jacobian whose last `prior_rows` rows are prior residuals (see the module
+/// docs).
+pub fn sandwich_with_priors(
+    jacobian: &DMatrix<f64>,
+    prior_rows: usize,
+    blocks: &[Block],
+    settings: &UncertaintySettings,
+    pair: [usize; 2],
+) -> Option<Uncertainty> {
     let np = jacobian.ncols();
+    let jp = jacobian.rows(jacobian.nrows() - prior_rows, prior_rows);
+    let s_prior = jp.tr_mul(&jp);
     let h = jacobian.tr_mul(jacobian);
     let hinv = h.try_inverse()?;
     let residuals: Vec<Vec<f64>> = blocks.iter().map(|(e, _)| e.clone()).collect();
@@ -233,10 +254,17 @@ pub fn sandwich(
             s_hac += newey_west(&s, np, b);
         }
     }
-    let cov_w = &hinv * s_white * &hinv * dof;
+    let (cov_w, cov_hac) = if prior_rows == 0 {
+        (&hinv * s_white * &hinv * dof, &hinv * s_hac * &hinv * dof)
+    } else {
+        (
+            &hinv * (s_white * dof + &s_prior) * &hinv,
+            &hinv * (s_hac * dof + &s_prior) * &hinv,
+        )
+    };
     let cov = match settings.method {
         CovarianceMethod::White => cov_w.clone(),
-        CovarianceMethod::Hac => &hinv * s_hac * &hinv * dof,
+        CovarianceMethod::Hac => cov_hac,
     };
     let full_std: Vec<f64> = (0..np).map(|i| cov[(i, i)].sqrt()).collect();
     let [a, g] = pair;
@@ -264,4 +292,22 @@ pub fn sandwich(
             .collect(),
         full_std,
     })
+}
+
+/// The sandwich over the parameter columns `cols` only (the others held at their estimates):
+/// the Jacobian's columns and the influences' rows `cols`, `pair` given as positions in `cols`.
+pub fn sandwich_subset(
+    jacobian: &DMatrix<f64>,
+    prior_rows: usize,
+    blocks: &[Block],
+    settings: &UncertaintySettings,
+    cols: &[usize],
+    pair: [usize; 2],
+) -> Option<Uncertainty> {
+    let j = jacobian.select_columns(cols);
+    let b: Vec<Block> = blocks
+        .iter()
+        .map(|(e, g)| (e.clone(), g.select_rows(cols)))
+        .collect();
+    sandwich_with_priors(&j, prior_rows, &b, settings, pair)
 }

@@ -86,3 +86,70 @@ pub fn trapezoid_weights(t: &[f64]) -> Vec<f64> {
         })
         .collect()
 }
+
+/// Per node of a node grid (times `ts`, strictly increasing): the first node and the weights of
+/// the time derivative of the 4-point Lagrange interpolant at that node, using only nodes of
+/// its contiguous run (a gap is a spacing over 1.5× the median). Runs of 2 or 3 nodes get a
+/// one-step difference, a lone node a zero derivative. Weights beyond the grid's end are 0.
+pub fn node_derivative_stencils(ts: &[f64]) -> Vec<(usize, [f64; 4])> {
+    let n = ts.len();
+    if n < 2 {
+        return vec![(0, [0.0; 4]); n];
+    }
+    let mut d: Vec<f64> = ts.windows(2).map(|w| w[1] - w[0]).collect();
+    d.sort_by(f64::total_cmp);
+    let gap = 1.5 * d[d.len() / 2];
+    // Run boundaries.
+    let mut start = vec![0; n];
+    for i in 1..n {
+        start[i] = if ts[i] - ts[i - 1] > gap { i } else { start[i - 1] };
+    }
+    let mut end = vec![n; n];
+    for i in (0..n - 1).rev() {
+        end[i] = if ts[i + 1] - ts[i] > gap { i + 1 } else { end[i + 1] };
+    }
+    (0..n)
+        .map(|i| {
+            let (a, b) = (start[i], end[i]);
+            let len = b - a;
+            if len >= 4 {
+                let first = i.saturating_sub(1).clamp(a, b - 4);
+                (first, lagrange_derivative(&ts[first..first + 4], ts[i]))
+            } else if len >= 2 {
+                let first = if i + 1 < b { i } else { i - 1 };
+                let h = ts[first + 1] - ts[first];
+                (first, [-1.0 / h, 1.0 / h, 0.0, 0.0])
+            } else {
+                (i, [0.0; 4])
+            }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The node derivative is exact for cubics within a run and never reaches across a gap.
+    #[test]
+    fn node_derivatives_stay_in_their_run() {
+        let mut ts: Vec<f64> = (0..10).map(|i| i as f64 * 0.4).collect();
+        ts.extend((0..6).map(|i| 20.0 + i as f64 * 0.4));
+        let f = |t: f64| 2.0 + t - 0.5 * t * t + 0.1 * t * t * t;
+        let df = |t: f64| 1.0 - t + 0.3 * t * t;
+        let st = node_derivative_stencils(&ts);
+        for (i, (first, w)) in st.iter().enumerate() {
+            let v: f64 = (0..4)
+                .filter(|j| first + j < ts.len())
+                .map(|j| w[j] * f(ts[first + j]))
+                .sum();
+            assert!((v - df(ts[i])).abs() < 1e-9, "{i}: {v} vs {}", df(ts[i]));
+            let run_of = |k: usize| usize::from(ts[k] >= 20.0);
+            for j in 0..4 {
+                if w[j] != 0.0 {
+                    assert_eq!(run_of(first + j), run_of(i));
+                }
+            }
+        }
+    }
+}
