@@ -5,6 +5,14 @@
 //! each sensor's pre-pulse mean; the JSON then has `trigger_offset_us`, `trigger_offset_std_us`,
 //! `baseline_n` and `notes`.
 //!
+//! Nuisances (issue 9): the manifest states what is known (`impact_velocity_sd_m_s`,
+//! `[sensors] gain_sd`, `rc_us`, `rc_sd_us`); a stated uncertainty makes the nuisance a fitted
+//! parameter with that prior, none holds it at the stated value. `--fix velocity,gains,rc`
+//! holds the named groups at the manifest's values, `--free velocity,gains,rc` fits them
+//! without a prior; `--shared-gains` makes a pooled fit share one gain per sensor bead. The
+//! text report then shows each experiment's nuisances, the uncertainty budget of α and γ and
+//! the goodness-of-fit verdict; the JSON has the keys of `granfit::estimate::report`.
+//!
 //! Exit codes: 0 when every experiment was fitted; 2 when some input was bad (a manifest or
 //! traces file that does not load, a bad option) — the other experiments are still fitted and
 //! reported; 1 when some fit failed (and no input was bad).
@@ -14,7 +22,9 @@ use granfit::estimate::batch::{fit_loaded, BatchOptions, BatchResult, EntryError
 use granfit::estimate::objective::{ObjectiveSettings, Weights, WindowRule};
 use granfit::estimate::report::{pm, table_text};
 use granfit::estimate::uncertainty::{CovarianceMethod, UncertaintySettings};
-use granfit::estimate::{BoundSide, Bounds, FitSettings, FitStatus, SolverKind};
+use granfit::estimate::diagnostics::{has_nuisances, BudgetLine};
+use granfit::estimate::settings::{NuisanceGroup, NuisanceMode};
+use granfit::estimate::{BoundSide, Bounds, FitReport, FitSettings, FitStatus, SolverKind};
 use granfit::experiment::{load_paths, Experiment, LoadError};
 use granfit::signal::baseline::BaselineRule;
 use granfit::Params;
@@ -76,6 +86,24 @@ pub struct FitOptions {
     /// Bounds of the trigger offset with --fit-trigger: t0 in [-B, B] µs (default 5).
     #[arg(long, requires = "fit_trigger")]
     pub trigger_bound_us: Option<f64>,
+    /// Hold these nuisance groups at the manifest's values, comma separated: velocity, gains,
+    /// rc (default: none; a group with a stated uncertainty is fitted with that prior, one
+    /// without is held).
+    #[arg(long, value_enum, value_delimiter = ',', ignore_case = true)]
+    pub fix: Vec<NuisanceGroup>,
+    /// Fit these nuisance groups without a prior, comma separated: velocity, gains, rc
+    /// (default: none). Free gains lose the peak decay's information; free rc needs the
+    /// manifest's rc_us as a start.
+    #[arg(long, value_enum, value_delimiter = ',', ignore_case = true)]
+    pub free: Vec<NuisanceGroup>,
+    /// In a pooled fit (--pooled, granfit table), one gain per sensor bead shared by every
+    /// experiment that records it (default: a gain per sensor per experiment).
+    #[arg(long)]
+    pub shared_gains: bool,
+    /// Skip the numerical part of the uncertainty budget (default: the optimum is re-solved at
+    /// a 10x tighter integrator tolerance, one extra simulation).
+    #[arg(long)]
+    pub no_numerical_budget: bool,
 }
 
 impl FitOptions {
@@ -117,7 +145,27 @@ impl FitOptions {
                 )))
             }
         };
+        if let Some(g) = self.fix.iter().find(|g| self.free.contains(g)) {
+            return Err(input_error(format!(
+                "--fix and --free both name {} (expected each group in at most one)",
+                group_name(*g)
+            )));
+        }
+        let mode = |g: NuisanceGroup| {
+            if self.fix.contains(&g) {
+                NuisanceMode::Fixed
+            } else if self.free.contains(&g) {
+                NuisanceMode::Free
+            } else {
+                NuisanceMode::Manifest
+            }
+        };
         let s = FitSettings {
+            velocity: mode(NuisanceGroup::Velocity),
+            gains: mode(NuisanceGroup::Gains),
+            rc: mode(NuisanceGroup::Rc),
+            shared_gains: self.shared_gains,
+            numerical_budget: !self.no_numerical_budget,
             sensors: self.sensors.clone(),
             solver: self.solver,
             start: match (self.alpha0, self.gamma0) {
@@ -345,10 +393,87 @@ pub fn text_report(result: &BatchResult, paper: bool) -> String {
     }) {
         s.push_str("↓/↑: the estimate is on its lower/upper bound; its sd is one-sided\n");
     }
+    for f in fitted() {
+        s.push_str(&nuisance_text(&f.report));
+    }
     for n in notes {
         s.push_str(&format!("note: {n}\n"));
     }
     s.push('\n');
     s.push_str(&table_text(&result.rows()));
+    s
+}
+
+/// The name of a nuisance group on the command line.
+fn group_name(g: NuisanceGroup) -> &'static str {
+    match g {
+        NuisanceGroup::Velocity => "velocity",
+        NuisanceGroup::Gains => "gains",
+        NuisanceGroup::Rc => "rc",
+        NuisanceGroup::Trigger => "trigger",
+    }
+}
+
+/// One experiment's nuisances, its uncertainty budget as a small table and the verdict; only
+/// for a fit with velocity, gain or RC parameters, or one whose model does not explain the
+/// recording (empty otherwise, so that plain fits print as before).
+pub fn nuisance_text(r: &FitReport) -> String {
+    let gof = r.goodness_of_fit.as_ref();
+    let explains = gof.is_none_or(|g| g.explains);
+    if !has_nuisances(&r.parameters) && explains {
+        return String::new();
+    }
+    let mut s = format!("\n{}:\n", r.name);
+    for (e, n) in r.nuisances.iter().enumerate() {
+        let who = if r.nuisances.len() > 1 {
+            format!("  [{e}] ")
+        } else {
+            "  ".to_string()
+        };
+        s.push_str(&format!(
+            "{who}impact velocity {} m/s",
+            pm(n.velocity_m_s.value, n.velocity_m_s.std, 4)
+        ));
+        if let Some(rc) = &n.rc_us {
+            s.push_str(&format!(", RC {} µs", pm(rc.value, rc.std, 1)));
+        }
+        s.push('\n');
+        if n.gains.iter().any(|(_, g)| g.std.is_some() || g.value != 1.0) {
+            let gains: Vec<String> = n
+                .gains
+                .iter()
+                .map(|(b, g)| format!("{b}: {}", pm(g.value, g.std, 4)))
+                .collect();
+            s.push_str(&format!("{who}gains {}\n", gains.join(", ")));
+        }
+    }
+    if let Some(b) = &r.budget {
+        let cell = |v: Option<f64>| v.map_or("–".to_string(), |v| format!("{v:.5}"));
+        let row = |name: &str, l: &BudgetLine| {
+            format!(
+                "  {:<6} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10}\n",
+                name,
+                cell(l.statistical),
+                cell(l.velocity),
+                cell(l.gains),
+                cell(l.rc),
+                cell(l.trigger),
+                cell(l.numerical),
+                cell(l.total)
+            )
+        };
+        s.push_str(&format!(
+            "  {:<6} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10}\n",
+            "budget", "statistic.", "+velocity", "+gains", "+rc", "+trigger", "numerical", "total sd"
+        ));
+        s.push_str(&row("α", &b.alpha));
+        s.push_str(&row("γ", &b.gamma));
+    }
+    if let Some(g) = gof {
+        s.push_str(&format!(
+            "  {} (reduced χ² {:.2})\n",
+            g.verdict, g.reduced_chi2
+        ));
+    }
     s
 }

@@ -15,6 +15,20 @@
 //! experiment has `baseline_n` (`bead_<n>` keys: the baseline subtracted, N) and `notes`
 //! (e.g. a sensor whose baseline could not be estimated and was taken as 0).
 //!
+//! Every experiment also has (issue 9; keys are only ever added): `impact_velocity_m_s` and
+//! `impact_velocity_std_m_s` (null when the velocity is held), `gains` and `gains_std`
+//! (`bead_<n>` keys; std null when held), `rc_us` and `rc_std_us` when the sensors have an RC,
+//! `noise_units` (whether the data rows were scaled to noise units: the fit has priors),
+//! `noise` (`bead_<n>`: `{sd_n, rho, samples, source}`), `covariance`
+//! (`{names: [...], matrix: [[...]]}`, every fitted parameter, the names of
+//! [`super::parameters::Parameter::name`]), `budget`
+//! (`{alpha: {statistical, velocity, gains, rc, trigger, numerical, total}, gamma: {...}}`, null
+//! for a group the fit does not have; [`super::diagnostics`]) and `goodness_of_fit`
+//! (`{sensors: [{bead, rms_n, noise_n, ratio, threshold, autocorrelation,
+//! noise_autocorrelation, noise_source}], reduced_chi2, verdict, explains}`). A pooled fit's
+//! entry in `materials` adds `nuisances`: the list of each experiment's
+//! `{impact_velocity_m_s, impact_velocity_std_m_s, gains, gains_std, rc_us, rc_std_us}`.
+//!
 //! Non-finite numbers (a missing standard error) are written as `null`.
 //!
 //! The report types serialize themselves (serde): a [`FitReport`] is an experiment's entry,
@@ -22,6 +36,7 @@
 //! pooled fit's subset. The Table-I CSV is written with `csv::Writer` ([`write_table_csv`]).
 
 use super::protocol::{PaperProtocol, Summary};
+use super::diagnostics::NuisanceEstimates;
 use super::FitReport;
 use crate::material::Material;
 use serde::ser::{SerializeMap, Serializer};
@@ -43,6 +58,44 @@ fn put_correlation_bounds<M: SerializeMap>(m: &mut M, r: &FitReport) -> Result<(
     m.serialize_entry("correlation", &r.correlation)?;
     m.serialize_entry("alpha_bound", &r.alpha.bound)?;
     m.serialize_entry("gamma_bound", &r.gamma.bound)
+}
+
+/// Writes one experiment's nuisance keys (see the module docs).
+fn put_nuisances<M: SerializeMap>(m: &mut M, n: &NuisanceEstimates) -> Result<(), M::Error> {
+    m.serialize_entry("impact_velocity_m_s", &n.velocity_m_s.value)?;
+    m.serialize_entry("impact_velocity_std_m_s", &n.velocity_m_s.std)?;
+    let gains: BTreeMap<String, f64> =
+        by_bead(n.gains.iter().map(|(b, e)| (*b, e.value)));
+    let gains_std: BTreeMap<String, Option<f64>> = n
+        .gains
+        .iter()
+        .map(|(b, e)| (format!("bead_{b}"), e.std))
+        .collect();
+    m.serialize_entry("gains", &gains)?;
+    m.serialize_entry("gains_std", &gains_std)?;
+    if let Some(rc) = &n.rc_us {
+        m.serialize_entry("rc_us", &rc.value)?;
+        m.serialize_entry("rc_std_us", &rc.std)?;
+    }
+    Ok(())
+}
+
+/// One experiment's nuisances as a JSON object.
+struct NuisanceJson<'a>(&'a NuisanceEstimates);
+
+impl Serialize for NuisanceJson<'_> {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let mut m = s.serialize_map(None)?;
+        put_nuisances(&mut m, self.0)?;
+        m.end()
+    }
+}
+
+/// The full covariance with the parameters' names.
+#[derive(Serialize)]
+struct CovarianceJson<'a> {
+    names: Vec<&'a str>,
+    matrix: &'a [Vec<f64>],
 }
 
 /// `bead_<n>` keys.
@@ -101,6 +154,28 @@ fn serialize_entry<S: Serializer>(
         .map(|b| by_bead(b.iter().map(|b| (b.bead, b.value_n))));
     m.serialize_entry("baseline_n", &baselines.unwrap_or_default())?;
     m.serialize_entry("notes", &r.notes())?;
+    if let Some(n) = r.nuisances.first() {
+        put_nuisances(&mut m, n)?;
+    }
+    m.serialize_entry("noise_units", &r.noise_units)?;
+    if let (Some(nz), Some(t)) = (r.noise.first(), r.nuisances.first()) {
+        let by: BTreeMap<String, _> = t
+            .gains
+            .iter()
+            .zip(nz)
+            .map(|((b, _), n)| (format!("bead_{b}"), n))
+            .collect();
+        m.serialize_entry("noise", &by)?;
+    }
+    m.serialize_entry(
+        "covariance",
+        &u.map(|u| CovarianceJson {
+            names: r.parameters.iter().map(|p| p.name.as_str()).collect(),
+            matrix: &u.full_covariance,
+        }),
+    )?;
+    m.serialize_entry("budget", &r.budget)?;
+    m.serialize_entry("goodness_of_fit", &r.goodness_of_fit)?;
     if let Some(p) = paper {
         m.serialize_entry("paper", p)?;
     }
@@ -184,6 +259,8 @@ impl Serialize for PooledEntry<'_> {
             m.serialize_entry("trigger_offsets_us", &r.trigger_values_us())?;
             m.serialize_entry("trigger_offsets_std_us", &std)?;
         }
+        let nuis: Vec<NuisanceJson> = r.nuisances.iter().map(NuisanceJson).collect();
+        m.serialize_entry("nuisances", &nuis)?;
         m.end()
     }
 }

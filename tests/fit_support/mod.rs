@@ -2,6 +2,8 @@
 //! `granfit::synth`, and noise replicates of one clean recording.
 #![allow(dead_code)]
 
+pub mod lab;
+
 use granfit::experiment::Experiment;
 use granfit::material::Material;
 use granfit::synth::{synthesize, SynthSettings, SynthSpec, Truth};
