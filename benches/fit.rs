@@ -4,6 +4,9 @@
 //!   CSV) and fit it jointly with standard errors — the target is a median ≤ 60 ms;
 //! * `fit/ptfe-01_file_to_report`, `fit/brass-01_file_to_report`: the same for PTFE and brass;
 //! * `fit/steel-01_fit_trigger`: steel-01 with the trigger offset fitted too (`--fit-trigger`);
+//! * `fit/steel-01_velocity_gains_trigger`: steel-01 stating a 2 % velocity sd and
+//!   `gain_sd = 0.03`: the impact velocity, 8 gains and the trigger offset fitted with (α, γ)
+//!   (target ≤ 3× `steel-01_file_to_report` and ≤ 100 ms);
 //! * `table/paper_30`: what `granfit table data/paper` computes — the 30 experiments loaded and
 //!   fitted in parallel, Table I and a pooled fit per material — target ≤ 1.5 s wall.
 
@@ -50,6 +53,21 @@ fn bench(c: &mut Criterion) {
             let e = load_manifest(&m).unwrap();
             let r = fit_experiment(&e, &trigger).unwrap();
             assert!(r.trigger_offset().is_some_and(|t| t.std.is_some()));
+            r
+        })
+    });
+    let nuisances = FitSettings {
+        fit_trigger: true,
+        ..FitSettings::default()
+    };
+    g.bench_function("steel-01_velocity_gains_trigger", |b| {
+        b.iter(|| {
+            let mut e = load_manifest(&m).unwrap();
+            e.impact_velocity_sd_m_s = Some(0.02 * e.chain.impact_velocity_m_s);
+            e.calibration.gain_sd = Some(0.03);
+            let r = fit_experiment(&e, &nuisances).unwrap();
+            assert_eq!(r.parameters.len(), 2 + 1 + 1 + 8);
+            assert!(r.nuisances[0].velocity_m_s.std.is_some());
             r
         })
     });

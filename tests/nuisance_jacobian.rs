@@ -76,7 +76,10 @@ fn nuisance_columns_match_finite_differences() {
         let col = j.column(i);
         let scale = fd.amax();
         let err = (&fd - col).amax() / scale;
-        println!("{:>16}: |col| {scale:.3e}, relative error {err:.2e}", p.name);
+        println!(
+            "{:>16}: |col| {scale:.3e}, relative error {err:.2e}",
+            p.name
+        );
         assert!(scale > 0.0, "{}: zero column", p.name);
         // Gains and τ are exact up to rounding and the integrator (rtol 1e-11): 1e-6. The velocity
         // column carries the node rate's stencil error and the integrator's: 1e-4. For α, γ and
@@ -115,7 +118,8 @@ fn scaling_law_matches_a_direct_simulation() {
             .unwrap()
             .run(p, &req)
             .unwrap();
-        let rel = |a: &nalgebra::DMatrix<f64>, b: &nalgebra::DMatrix<f64>| (a - b).amax() / b.amax();
+        let rel =
+            |a: &nalgebra::DMatrix<f64>, b: &nalgebra::DMatrix<f64>| (a - b).amax() / b.amax();
         let ef = rel(&scaled.force, &direct.force);
         let ea = rel(
             scaled.dforce_dalpha.as_ref().unwrap(),

@@ -48,7 +48,12 @@ fn velocity_three_percent_off_with_its_sd_stated() {
     check_theta("velocity +3 %", &lab, &r);
     let v = &r.nuisances[0].velocity_m_s;
     let zv = z(v.value, v.std, lab.v_true());
-    println!("  velocity {:.5} ± {:.5} (true {:.5}, z {zv:+.2})", v.value, v.std.unwrap(), lab.v_true());
+    println!(
+        "  velocity {:.5} ± {:.5} (true {:.5}, z {zv:+.2})",
+        v.value,
+        v.std.unwrap(),
+        lab.v_true()
+    );
     assert!(zv.abs() <= Z_MAX, "velocity z = {zv}");
     // The data determine the velocity far better than the stated 3 %.
     assert!(v.std.unwrap() < 0.2 * 0.03 * lab.v_stated);
@@ -79,7 +84,11 @@ fn rc_fitted_with_a_prior() {
     check_theta("RC 1000 µs, stated 1200 ± 300", &lab, &r);
     let rc = r.nuisances[0].rc_us.unwrap();
     let zr = z(rc.value, rc.std, 1000.0);
-    println!("  rc {:.1} ± {:.1} µs (z {zr:+.2})", rc.value, rc.std.unwrap());
+    println!(
+        "  rc {:.1} ± {:.1} µs (z {zr:+.2})",
+        rc.value,
+        rc.std.unwrap()
+    );
     assert!(zr.abs() <= Z_MAX, "rc z = {zr}");
 }
 

@@ -19,11 +19,11 @@
 
 use super::{input_error, Failure};
 use granfit::estimate::batch::{fit_loaded, BatchOptions, BatchResult, EntryError, Protocol};
+use granfit::estimate::diagnostics::{has_nuisances, BudgetLine};
 use granfit::estimate::objective::{ObjectiveSettings, Weights, WindowRule};
 use granfit::estimate::report::{pm, table_text};
-use granfit::estimate::uncertainty::{CovarianceMethod, UncertaintySettings};
-use granfit::estimate::diagnostics::{has_nuisances, BudgetLine};
 use granfit::estimate::settings::{NuisanceGroup, NuisanceMode};
+use granfit::estimate::uncertainty::{CovarianceMethod, UncertaintySettings};
 use granfit::estimate::{BoundSide, Bounds, FitReport, FitSettings, FitStatus, SolverKind};
 use granfit::experiment::{load_paths, Experiment, LoadError};
 use granfit::signal::baseline::BaselineRule;
@@ -438,7 +438,10 @@ pub fn nuisance_text(r: &FitReport) -> String {
             s.push_str(&format!(", RC {} µs", pm(rc.value, rc.std, 1)));
         }
         s.push('\n');
-        if n.gains.iter().any(|(_, g)| g.std.is_some() || g.value != 1.0) {
+        if n.gains
+            .iter()
+            .any(|(_, g)| g.std.is_some() || g.value != 1.0)
+        {
             let gains: Vec<String> = n
                 .gains
                 .iter()
@@ -464,7 +467,14 @@ pub fn nuisance_text(r: &FitReport) -> String {
         };
         s.push_str(&format!(
             "  {:<6} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10}\n",
-            "budget", "statistic.", "+velocity", "+gains", "+rc", "+trigger", "numerical", "total sd"
+            "budget",
+            "statistic.",
+            "+velocity",
+            "+gains",
+            "+rc",
+            "+trigger",
+            "numerical",
+            "total sd"
         ));
         s.push_str(&row("α", &b.alpha));
         s.push_str(&row("γ", &b.gamma));

@@ -259,7 +259,7 @@ pub fn goodness_of_fit(
     let bad: Vec<&SensorFit> = judged
         .iter()
         .copied()
-        .filter(|s| !(s.ratio <= s.threshold))
+        .filter(|s| s.ratio.is_nan() || s.ratio > s.threshold)
         .collect();
     let many = targets.len() > 1;
     let name = |s: &SensorFit| {

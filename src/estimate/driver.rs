@@ -2,13 +2,13 @@
 //! (with fallback starts when the first run looks wrong) and the report with its standard
 //! errors.
 
+use super::diagnostics::{budget, goodness_of_fit, nuisance_estimates};
 use super::influence::influence;
 use super::objective::Target;
 use super::outcome::{Estimate, FitError, FitReport, FitStatus};
-use super::diagnostics::{budget, goodness_of_fit, nuisance_estimates};
 use super::parameters::{ParameterLayout, Stated};
-use super::qp::box_qp;
 use super::problem::{FitProblem, Member};
+use super::qp::box_qp;
 use super::settings::{FitSettings, SolverKind};
 use super::{gauss_newton, lbfgs, start, uncertainty};
 use crate::experiment::Experiment;

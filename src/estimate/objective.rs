@@ -83,11 +83,11 @@
 //! recording in both places; Δ_n is in µs⁻¹ as printed), both with the unbiased peaks above and,
 //! as `d_raw`/`delta_raw`, with raw sample maxima.
 
+use super::parameters::Stated;
 use crate::experiment::Experiment;
 use crate::signal::baseline::estimate_baseline;
-use crate::signal::grid::{lagrange_derivative, lagrange_stencil, node_grid, trapezoid_weights};
-use super::parameters::Stated;
 use crate::signal::grid::node_derivative_stencils;
+use crate::signal::grid::{lagrange_derivative, lagrange_stencil, node_grid, trapezoid_weights};
 use crate::signal::noise::{ar1_noise, white_noise_std, NoiseEstimate, NoiseSource};
 use crate::simulate::{Request, Simulation};
 use serde::Serialize;
@@ -526,8 +526,8 @@ impl Target {
             let rel = sigma / s.peak.value;
             let peak_var: f64 = s.peak.weights.iter().map(|w| w * w).sum::<f64>() * sigma * sigma;
             let k2 = self.residuals.sensors[s.col].kappa.powi(2);
-            phi += k2
-                * (w.shapes / ns * rel * rel + w.peaks / ns * peak_var / self.mean_peak.powi(2));
+            phi +=
+                k2 * (w.shapes / ns * rel * rel + w.peaks / ns * peak_var / self.mean_peak.powi(2));
         }
         0.5 * phi
     }
@@ -538,7 +538,11 @@ impl Target {
     /// sd and the peak row keeps its weight relative to them (see [`super::residuals`]).
     pub fn scale_to_noise(&mut self, noise_sd: &[f64]) {
         let ns = self.sensors.len() as f64;
-        for ((s, rows), &sd) in self.sensors.iter().zip(&mut self.residuals.sensors).zip(noise_sd)
+        for ((s, rows), &sd) in self
+            .sensors
+            .iter()
+            .zip(&mut self.residuals.sensors)
+            .zip(noise_sd)
         {
             let cbar = (self.settings.weights.shapes / (ns * s.times_us.len() as f64)).sqrt();
             let kappa = if cbar > 0.0 && sd > 0.0 && sd.is_finite() {

@@ -3,7 +3,6 @@
 
 use super::diagnostics::{Budget, GoodnessOfFit, NuisanceEstimates};
 use super::parameters::ParameterLayout;
-use crate::signal::noise::NoiseEstimate;
 use super::uncertainty::Uncertainty;
 use super::SolverKind;
 use crate::estimate::metrics::PaperMetrics;
@@ -11,6 +10,7 @@ use crate::estimate::objective::ObjectiveError;
 use crate::experiment::Experiment;
 use crate::model::Params;
 use crate::signal::baseline::Baseline;
+use crate::signal::noise::NoiseEstimate;
 use crate::simulate::SimError;
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;

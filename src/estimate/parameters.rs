@@ -336,7 +336,9 @@ impl ParameterLayout {
             let v = s.velocity_m_s;
             if let Some(sd) = s.velocity_sd_m_s {
                 if !sd_ok(sd) {
-                    return Err(format!("experiment {e}: impact_velocity_sd_m_s = {sd} (expected > 0)"));
+                    return Err(format!(
+                        "experiment {e}: impact_velocity_sd_m_s = {sd} (expected > 0)"
+                    ));
                 }
             }
             if let Some(prior) = prior_of(settings.velocity, v, s.velocity_sd_m_s) {

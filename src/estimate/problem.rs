@@ -228,15 +228,15 @@ impl FitProblem {
                 Some(v) => simulate_at_velocity(&mut **evaluator, theta, &req, rtol, v / v0),
             };
             run.map(|sim| {
-                    let ev = target.evaluate_reading(&sim, &reading, cols);
-                    (sim, ev)
-                })
-                .map_err(|source| SimulationFailed {
-                    alpha: theta.alpha,
-                    gamma: theta.gamma,
-                    experiment: target.name.clone(),
-                    source,
-                })
+                let ev = target.evaluate_reading(&sim, &reading, cols);
+                (sim, ev)
+            })
+            .map_err(|source| SimulationFailed {
+                alpha: theta.alpha,
+                gamma: theta.gamma,
+                experiment: target.name.clone(),
+                source,
+            })
         };
         let results: Vec<_> = if self.members.len() > 1 {
             self.members.par_iter().enumerate().map(one).collect()

@@ -35,8 +35,8 @@
 //! [`ExperimentEntry`] adds its `path` and `paper` ([`PaperProtocol`]), [`PooledEntry`] is the
 //! pooled fit's subset. The Table-I CSV is written with `csv::Writer` ([`write_table_csv`]).
 
-use super::protocol::{PaperProtocol, Summary};
 use super::diagnostics::NuisanceEstimates;
+use super::protocol::{PaperProtocol, Summary};
 use super::FitReport;
 use crate::material::Material;
 use serde::ser::{SerializeMap, Serializer};
@@ -64,8 +64,7 @@ fn put_correlation_bounds<M: SerializeMap>(m: &mut M, r: &FitReport) -> Result<(
 fn put_nuisances<M: SerializeMap>(m: &mut M, n: &NuisanceEstimates) -> Result<(), M::Error> {
     m.serialize_entry("impact_velocity_m_s", &n.velocity_m_s.value)?;
     m.serialize_entry("impact_velocity_std_m_s", &n.velocity_m_s.std)?;
-    let gains: BTreeMap<String, f64> =
-        by_bead(n.gains.iter().map(|(b, e)| (*b, e.value)));
+    let gains: BTreeMap<String, f64> = by_bead(n.gains.iter().map(|(b, e)| (*b, e.value)));
     let gains_std: BTreeMap<String, Option<f64>> = n
         .gains
         .iter()

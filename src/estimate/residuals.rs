@@ -247,7 +247,12 @@ impl Target {
     /// The residuals of the reading `reading` (gains, RC; `reading.velocity_m_s` is the
     /// velocity `sim` was simulated at, needed for the velocity column) of `sim`, with the
     /// Jacobian columns `cols` (and α, γ when `sim` has sensitivities). See the module docs.
-    pub fn evaluate_reading(&self, sim: &Simulation, reading: &Reading, cols: Columns) -> Evaluation {
+    pub fn evaluate_reading(
+        &self,
+        sim: &Simulation,
+        reading: &Reading,
+        cols: Columns,
+    ) -> Evaluation {
         self.check(sim);
         let m = self.n_residuals();
         let sens = match (&sim.dforce_dalpha, &sim.dforce_dgamma) {

@@ -102,11 +102,19 @@ pub fn node_derivative_stencils(ts: &[f64]) -> Vec<(usize, [f64; 4])> {
     // Run boundaries.
     let mut start = vec![0; n];
     for i in 1..n {
-        start[i] = if ts[i] - ts[i - 1] > gap { i } else { start[i - 1] };
+        start[i] = if ts[i] - ts[i - 1] > gap {
+            i
+        } else {
+            start[i - 1]
+        };
     }
     let mut end = vec![n; n];
     for i in (0..n - 1).rev() {
-        end[i] = if ts[i + 1] - ts[i] > gap { i + 1 } else { end[i + 1] };
+        end[i] = if ts[i + 1] - ts[i] > gap {
+            i + 1
+        } else {
+            end[i + 1]
+        };
     }
     (0..n)
         .map(|i| {
@@ -145,8 +153,8 @@ mod tests {
                 .sum();
             assert!((v - df(ts[i])).abs() < 1e-9, "{i}: {v} vs {}", df(ts[i]));
             let run_of = |k: usize| usize::from(ts[k] >= 20.0);
-            for j in 0..4 {
-                if w[j] != 0.0 {
+            for (j, wj) in w.iter().enumerate() {
+                if *wj != 0.0 {
                     assert_eq!(run_of(first + j), run_of(i));
                 }
             }

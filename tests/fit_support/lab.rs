@@ -40,6 +40,8 @@ pub struct Lab {
     pub rho: f64,
     /// Sensor beads (default the paper's eight).
     pub sensors: Option<Vec<usize>>,
+    /// Whether the simulated chain has its wall (default true; the manifest always states one).
+    pub wall: bool,
     /// Synthesis tolerance (default 1e-9).
     pub rtol: f64,
     pub seed: u64,
@@ -64,6 +66,7 @@ impl Lab {
             noise_frac: 0.01,
             rho: 0.0,
             sensors: None,
+            wall: true,
             rtol: 1e-9,
             seed: 1,
         }
@@ -80,16 +83,8 @@ impl Lab {
         if let Some(s) = &self.sensors {
             spec.sensors = s.clone();
         }
-        let probe = SynthSettings {
-            noise_frac: 0.0,
-            resolution_n: 0.0,
-            rtol: self.rtol,
-            ..Default::default()
-        };
-        let peak = synthesize(&spec, self.params, &probe)
-            .expect("synthesis")
-            .1
-            .clean_peak_n;
+        spec.chain.wall = self.wall;
+        let (peak, record_us) = self.nominal(&spec);
         let sigma = self.noise_frac.max(1e-12) * peak;
         let settings = SynthSettings {
             noise_frac: 0.0,
@@ -100,6 +95,7 @@ impl Lab {
             trigger_offset_us: self.trigger_us,
             rtol: self.rtol,
             seed: self.seed,
+            record_us: Some(record_us),
             ..Default::default()
         };
         let (mut e, truth) = synthesize(&spec, self.params, &settings).expect("synthesis");
@@ -114,9 +110,43 @@ impl Lab {
         (e, truth)
     }
 
+    /// The clean peak and record length of the recording at the *stated* velocity (cached: the
+    /// baselines' noise units and the record length of every replicate of one lab).
+    fn nominal(&self, spec: &SynthSpec) -> (f64, f64) {
+        use std::collections::HashMap;
+        use std::sync::{Mutex, OnceLock};
+        static CACHE: OnceLock<Mutex<HashMap<String, (f64, f64)>>> = OnceLock::new();
+        let key = format!(
+            "{:?} {} {:?} {} {:?} {}",
+            self.material, self.v_stated, self.params, self.trigger_us, spec.sensors, self.wall
+        );
+        let cache = CACHE.get_or_init(|| Mutex::new(HashMap::new()));
+        if let Some(v) = cache.lock().unwrap().get(&key) {
+            return *v;
+        }
+        let mut nominal = spec.clone();
+        nominal.chain.impact_velocity_m_s = self.v_stated;
+        let probe = SynthSettings {
+            noise_frac: 0.0,
+            resolution_n: 0.0,
+            trigger_offset_us: self.trigger_us,
+            rtol: self.rtol,
+            ..Default::default()
+        };
+        let t = synthesize(&nominal, self.params, &probe)
+            .expect("synthesis")
+            .1;
+        // 5 % longer: a slower true velocity delays the last pulse.
+        let record = (t.record_us * 1.05 / 0.2).ceil() * 0.2;
+        let v = (t.clean_peak_n, (record * 1e9).round() / 1e9);
+        cache.lock().unwrap().insert(key, v);
+        v
+    }
+
     /// Writes what the manifest states into `e`.
     pub fn state(&self, e: &mut Experiment) {
         e.chain.impact_velocity_m_s = self.v_stated;
+        e.chain.wall = true;
         e.impact_velocity_sd_m_s = self.velocity_sd_rel.map(|r| r * self.v_stated);
         e.calibration = SensorCalibration {
             gain_sd: self.gain_sd_stated,
