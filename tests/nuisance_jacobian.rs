@@ -1,13 +1,13 @@
 //! The nuisances' Jacobian columns against central finite differences of the residuals (gain
-//! ∂r/∂g, RC ∂r/∂τ, impact velocity ∂r/∂v, and α, γ through the velocity scaling), and the
-//! chain's scaling law against a direct simulation at another impact velocity.
+//! ∂r/∂g, RC ∂r/∂τ, impact velocity ∂r/∂v, α, γ and t₀), and the simulator's velocity
+//! sensitivity and `set_impact_velocity` against the chain's exact scaling law.
 
 mod fit_support;
 
 use fit_support::lab::Lab;
 use granfit::estimate::objective::{ObjectiveSettings, Target};
 use granfit::estimate::parameters::{ParameterKind, ParameterLayout, Stated};
-use granfit::estimate::problem::{simulate_at_velocity, FitProblem, Member};
+use granfit::estimate::problem::{FitProblem, Member};
 use granfit::estimate::FitSettings;
 use granfit::{Params, Request, SimSettings, Simulator};
 use nalgebra::DVector;
@@ -82,7 +82,8 @@ fn nuisance_columns_match_finite_differences() {
         );
         assert!(scale > 0.0, "{}: zero column", p.name);
         // Gains and τ are exact up to rounding and the integrator (rtol 1e-11): 1e-6. The velocity
-        // column carries the node rate's stencil error and the integrator's: 1e-4. For α, γ and
+        // column (the simulator's sensitivity, outside its error control) sees the integrator's
+        // error of the sensitivity and the peak parabola's re-centring: 1e-4. For α, γ and
         // t₀ the residuals' finite differences also see the peak parabola re-centred on another
         // sample (the analytic columns use the envelope theorem) and the 4-point stencil's
         // time derivative: 2e-3 (measured 4e-4, 1e-4, 2e-4).
@@ -95,44 +96,68 @@ fn nuisance_columns_match_finite_differences() {
     }
 }
 
-/// F(t; v) = λ^{3/2} F(λ^{1/4} t; v₀, γ λ^{5α/4 − 3/2}), λ = (v/v₀)^{4/5}: the scaled simulation
-/// equals a direct one at v, forces and sensitivities.
+/// The model (Hertz contacts, damping of velocity differences, a rigid wall, no static force)
+/// has an exact scaling symmetry: `F(t; v, α, γ) = λ^{3/2} F(λ^{1/4} t; v₀, α, γ λ^{5α/4 − 3/2})`
+/// with `λ = (v/v₀)^{4/5}`. A simulator moved to v by `set_impact_velocity` must reproduce the
+/// scaled solve at v₀, and its velocity sensitivity the law's derivative
+/// `∂F/∂v = (1/v) [(6/5) F + (t/5) ∂F/∂t + (α − 6/5) γ ∂F/∂γ]` (∂F/∂t by central differences
+/// on a 0.02 µs grid).
 #[test]
-fn scaling_law_matches_a_direct_simulation() {
+fn velocity_sensitivity_follows_the_scaling_law() {
     let lab = Lab::steel();
     let (e, _) = lab.clean();
     let p = Params::new(1.74, -4.9);
-    let req = Request::grid(vec![9, 31, 63], 500.0, 0.5, true);
     let rtol = 1e-11;
     let settings = SimSettings {
         rtol,
         sensitivities_in_error_control: true,
         ..SimSettings::default()
     };
-    let mut base = Simulator::new(&e.scene(), settings).unwrap();
+    let v0 = e.chain.impact_velocity_m_s;
+    let h = 0.02;
+    let req = Request::grid(vec![9, 31, 63], 500.0, h, true).with_velocity_sensitivity(true);
+    let rel = |a: &nalgebra::DMatrix<f64>, b: &nalgebra::DMatrix<f64>| (a - b).amax() / b.amax();
     for ratio in [0.93, 1.05] {
-        let scaled = simulate_at_velocity(&mut base, p, &req, rtol, ratio).unwrap();
-        let mut e2 = e.clone();
-        e2.chain.impact_velocity_m_s *= ratio;
-        let direct = Simulator::new(&e2.scene(), settings)
+        let v = ratio * v0;
+        let mut moved = Simulator::new(&e.scene(), settings).unwrap();
+        moved.set_impact_velocity(v).unwrap();
+        let sim = moved.run(p, &req).unwrap();
+        // The scaled solve at v0.
+        let lambda: f64 = ratio.powf(0.8);
+        let inner = Params::new(p.alpha, p.gamma * lambda.powf(1.25 * p.alpha - 1.5));
+        let scaled_req = Request {
+            times_us: req.times_us.iter().map(|t| t * lambda.powf(0.25)).collect(),
+            ..req.clone()
+        };
+        let scaled = Simulator::new(&e.scene(), settings)
             .unwrap()
-            .run(p, &req)
+            .run(inner, &scaled_req)
             .unwrap();
-        let rel =
-            |a: &nalgebra::DMatrix<f64>, b: &nalgebra::DMatrix<f64>| (a - b).amax() / b.amax();
-        let ef = rel(&scaled.force, &direct.force);
-        let ea = rel(
-            scaled.dforce_dalpha.as_ref().unwrap(),
-            direct.dforce_dalpha.as_ref().unwrap(),
-        );
-        let eg = rel(
-            scaled.dforce_dgamma.as_ref().unwrap(),
-            direct.dforce_dgamma.as_ref().unwrap(),
-        );
-        println!("ratio {ratio}: force {ef:.2e}, dF/dalpha {ea:.2e}, dF/dgamma {eg:.2e}");
-        // Two integrations at rtol 1e-11 on their own step sequences: forces agree to ≈ 1e-9,
-        // sensitivities to 1e-7 … 1e-4 (measured; ∂F/∂α's switch jumps late in the record
-        // accumulate the most). A wrong law would be off by O(ln λ) ≈ 4e-2.
-        assert!(ef < 1e-7 && ea < 3e-4 && eg < 3e-4, "{ef} {ea} {eg}");
+        let ef = rel(&(scaled.force.clone() * lambda.powf(1.5)), &sim.force);
+        // The law's derivative from the moved solve itself (interior samples).
+        let f = &sim.force;
+        let dg = sim.dforce_dgamma.as_ref().unwrap();
+        let dv = sim.dforce_dvelocity.as_ref().unwrap();
+        let mut worst: f64 = 0.0;
+        for c in 0..f.ncols() {
+            for i in 1..f.nrows() - 1 {
+                let rate = (f[(i + 1, c)] - f[(i - 1, c)]) / (2.0 * h);
+                let law = (1.2 * f[(i, c)]
+                    + sim.times_us[i] / 5.0 * rate
+                    + (p.alpha - 1.2) * p.gamma * dg[(i, c)])
+                    / v;
+                worst = worst.max((law - dv[(i, c)]).abs());
+            }
+        }
+        let ev = worst / dv.amax();
+        println!("ratio {ratio}: force {ef:.2e}, dF/dv against the law {ev:.2e}");
+        // Forces: two rtol 1e-11 integrations on their own step sequences, about 1e-9 (a wrong
+        // velocity would be off by 6/5 |ratio - 1|, at least 6e-2). dF/dv: the central
+        // difference's h^2/6 F''' is about (h/rise time)^2/6, 3e-6 of the pulse (rise time
+        // about 5 us), and the sensitivity's integration error about as much: bound 1e-4. A
+        // sensitivity with the wrong initial condition or without the switch jumps is off by
+        // 1e-2 or more.
+        assert!(ef < 1e-7, "force {ef}");
+        assert!(ev < 1e-4, "dF/dv {ev}");
     }
 }

@@ -86,7 +86,6 @@
 use super::parameters::Stated;
 use crate::experiment::Experiment;
 use crate::signal::baseline::estimate_baseline;
-use crate::signal::grid::node_derivative_stencils;
 use crate::signal::grid::{lagrange_derivative, lagrange_stencil, node_grid, trapezoid_weights};
 use crate::signal::noise::{ar1_noise, white_noise_std, NoiseEstimate, NoiseSource};
 use crate::simulate::{Request, Simulation};
@@ -293,9 +292,6 @@ pub struct Target {
     pub residuals: ResidualLayout,
     /// What the experiment states about its nuisances (velocity, gains, RC).
     pub stated: Stated,
-    /// Per simulation node (the request's times): the time-derivative stencil of the node
-    /// series within its contiguous run ([`node_derivative_stencils`]; the velocity column).
-    pub node_rate: Vec<(usize, [f64; 4])>,
 }
 
 /// One sensor's window before the sampling grid is known.
@@ -481,7 +477,6 @@ impl Target {
         let mean_peak = out.iter().map(|s| s.peak.value).sum::<f64>() / out.len() as f64;
         Ok(Target {
             stated: Stated::of(exp, &beads),
-            node_rate: node_derivative_stencils(&times),
             name: exp.name.clone(),
             request: Request {
                 sensors: beads,

@@ -530,6 +530,11 @@ impl ParameterLayout {
         self.index_of(ParameterKind::TriggerOffset { experiment })
     }
 
+    /// The entry of experiment `e`'s impact velocity, if fitted.
+    pub fn velocity(&self, experiment: usize) -> Option<usize> {
+        self.members.get(experiment).and_then(|m| m.velocity)
+    }
+
     /// `(experiment, entry)` of every trigger offset, by experiment.
     pub fn triggers(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
         self.parameters

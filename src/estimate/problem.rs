@@ -7,30 +7,17 @@
 //! derivative of member e's interpolated simulation ([`Target::evaluate_reading`]; member e is
 //! simulated at its recorded times shifted by t₀_e, [`Target::request_at`]), a sensor gain
 //! and the RC constant from the reading ([`super::residuals`]), the impact velocity from the
-//! scaling law below; zero in the other members' rows. Parameters with a prior add one row
+//! simulator's velocity sensitivity (below); zero in the other members' rows. Parameters with a prior add one row
 //! each after the members' residuals ([`ParameterLayout::prior_residuals`]).
 //!
-//! # Impact velocity: the chain's scaling law
-//! The model (Hertz contacts `k δ^{3/2}`, the damping `γ sgn(L)|L|^α` of velocity differences,
-//! a rigid wall; no static force) has an exact scaling symmetry: if `y(t)` solves it with impact
-//! velocity v₀ and prefactor γ', then `λ y(λ^{1/4} t)` solves it with `v = λ^{5/4} v₀` and
-//! `γ = γ' λ^{3/2 − 5α/4}`. Every sensor force therefore obeys
-//!
-//! ```text
-//! F(t; v, α, γ) = λ^{3/2} F(λ^{1/4} t; v₀, α, γ λ^{5α/4 − 3/2}),   λ = (v/v₀)^{4/5}
-//! ∂F/∂v = (1/v) [ (6/5) F + (t/5) ∂F/∂t + (α − 6/5) γ ∂F/∂γ ]
-//! ```
-//!
-//! so a member whose velocity is a parameter is simulated at its scene's (stated) velocity v₀
-//! with γ' and the times `λ^{1/4} t` and scaled back (forces by λ^{3/2}, `∂F/∂γ` by
-//! `λ^{5α/4}`, `∂F/∂α` by λ^{3/2} with the term `(5/4) ln λ · γ' ∂F/∂γ'`): nothing is rebuilt,
-//! and its Jacobian column needs no extra sensitivity — the force part from the reading
-//! ([`super::residuals::Evaluation::velocity_column`]) plus `(α − 6/5) γ/v` times the γ
-//! column (so it holds on the finite-difference path below too). A static force (tilt,
-//! precompression; planned) would break the symmetry; the simulator's own velocity
-//! sensitivity is then the way (`tests/nuisance_jacobian.rs` checks the law against direct
-//! simulations at another velocity). At v = v₀ nothing is scaled: a fit without a velocity
-//! parameter is the fit of before, bit for bit.
+//! # Impact velocity
+//! A member whose impact velocity is a parameter is simulated at that velocity
+//! ([`Evaluator::set_impact_velocity`]; nothing is rebuilt) with the simulator's own velocity
+//! sensitivity `∂F/∂v` ([`Request::velocity_sensitivity`]: the forward sensitivity that starts
+//! from the unit vector at the striker's velocity, with the same switch jumps as α and γ;
+//! docs/model.md §8), filtered and interpolated like the other series
+//! ([`super::residuals`]). On the finite-difference path (α < 1) its column is a forward
+//! difference too. A member without a velocity parameter runs at its scene's velocity.
 //!
 //! One problem holds one or more *members* (an experiment's [`Target`] and something that
 //! simulates its scene): one for a per-experiment fit, all experiments of a material for a
@@ -65,17 +52,31 @@ pub const FD_BELOW_ALPHA: f64 = 1.0;
 pub const FD_STEP_ALPHA: f64 = 1e-2;
 /// Forward-difference step in γ, relative to |γ|.
 pub const FD_STEP_GAMMA_REL: f64 = 1e-2;
+/// Forward-difference step in the impact velocity, relative to it.
+pub const FD_STEP_VELOCITY_REL: f64 = 1e-3;
 
 /// Something that simulates a scene at θ: the [`Simulator`], or a stand-in in tests.
 pub trait Evaluator: Send {
     /// Simulates at `p`, recording `req`, with integrator tolerance `rtol`.
     fn simulate(&mut self, p: Params, req: &Request, rtol: f64) -> Result<Simulation, SimError>;
+
+    /// Simulates at impact velocity `v_m_s` from now on (m/s). The default refuses: an
+    /// evaluator that cannot do it cannot fit the velocity.
+    fn set_impact_velocity(&mut self, v_m_s: f64) -> Result<(), SimError> {
+        Err(SimError::Settings(format!(
+            "this evaluator cannot simulate at another impact velocity ({v_m_s} m/s)"
+        )))
+    }
 }
 
 impl Evaluator for Simulator {
     fn simulate(&mut self, p: Params, req: &Request, rtol: f64) -> Result<Simulation, SimError> {
         self.settings.rtol = rtol;
         self.run(p, req)
+    }
+
+    fn set_impact_velocity(&mut self, v_m_s: f64) -> Result<(), SimError> {
+        Simulator::set_impact_velocity(self, v_m_s)
     }
 }
 
@@ -221,12 +222,12 @@ impl FitProblem {
                 rc: nuis.rc.and_then(|r| r.parameter()).is_some(),
                 gains: nuis.gains.iter().any(|g| g.parameter().is_some()),
             };
-            let v0 = target.stated.velocity_m_s;
-            let scaled = reading.velocity_m_s.filter(|&v| v != v0);
-            let run = match scaled {
-                None => evaluator.simulate(theta, &req, rtol),
-                Some(v) => simulate_at_velocity(&mut **evaluator, theta, &req, rtol, v / v0),
-            };
+            let req = req.with_velocity_sensitivity(cols.velocity && !forward);
+            let run = match reading.velocity_m_s {
+                Some(v) if cols.velocity => evaluator.set_impact_velocity(v),
+                _ => Ok(()),
+            }
+            .and_then(|()| evaluator.simulate(theta, &req, rtol));
             run.map(|sim| {
                 let ev = target.evaluate_reading(&sim, &reading, cols);
                 (sim, ev)
@@ -289,6 +290,22 @@ impl FitProblem {
             j.set_column(0, &((&ea.residuals - &ev.residuals) / ha));
             j.set_column(1, &((&eg.residuals - &ev.residuals) / hg));
             ev.jacobian = Some(j);
+        }
+        // Every member's velocity steps at once: each moves only its own member's rows.
+        let velocities: Vec<(usize, usize)> = (0..self.members.len())
+            .filter_map(|e| self.layout.velocity(e).map(|j| (e, j)))
+            .collect();
+        if !velocities.is_empty() {
+            let mut xv = x.clone();
+            for &(_, j) in &velocities {
+                xv[j] += FD_STEP_VELOCITY_REL * x[j];
+            }
+            let pv = self.run_all(&xv, true, rtol)?;
+            for &(e, j) in &velocities {
+                let h = xv[j] - x[j];
+                let column = (&pv[e].1.residuals - &base[e].1.residuals) / h;
+                base[e].1.velocity_column = Some(column);
+            }
         }
         Ok(base)
     }
@@ -378,16 +395,10 @@ impl FitProblem {
                         .trigger_column
                         .clone()
                         .expect("evaluations with trigger offsets have a trigger column"),
-                    ParameterKind::Velocity { experiment } if experiment == e => {
-                        // The scaling law's column (see the module docs).
-                        let v = x[col];
-                        let part = ev
-                            .velocity_column
-                            .as_ref()
-                            .expect("evaluations with a velocity have its column");
-                        let (a, g) = (x[self.layout.alpha()], x[self.layout.gamma()]);
-                        part + theta_j.column(1) * ((a - 1.2) * g / v)
-                    }
+                    ParameterKind::Velocity { experiment } if experiment == e => ev
+                        .velocity_column
+                        .clone()
+                        .expect("evaluations with a velocity have its column"),
                     ParameterKind::Gain { .. } => {
                         let mut c = DVector::zeros(n);
                         let mut any = false;
@@ -424,39 +435,6 @@ impl FitProblem {
             .copy_from(&prior_j);
         (residuals, jacobian)
     }
-}
-
-/// Simulates at the impact velocity `ratio` × the scene's by the scaling law of the module
-/// docs: the scene's velocity, γ' and scaled times, then forces and sensitivities scaled back.
-pub fn simulate_at_velocity(
-    evaluator: &mut dyn Evaluator,
-    p: Params,
-    req: &Request,
-    rtol: f64,
-    ratio: f64,
-) -> Result<Simulation, SimError> {
-    let lambda = ratio.powf(0.8);
-    let time_factor = lambda.powf(0.25);
-    let force_factor = lambda.powf(1.5);
-    let gamma_factor = lambda.powf(1.25 * p.alpha - 1.5);
-    let inner = Params::new(p.alpha, p.gamma * gamma_factor);
-    let scaled = Request {
-        times_us: req.times_us.iter().map(|t| t * time_factor).collect(),
-        ..req.clone()
-    };
-    let mut sim = evaluator.simulate(inner, &scaled, rtol)?;
-    sim.times_us = req.times_us.clone();
-    sim.force *= force_factor;
-    sim.contact_force *= force_factor;
-    if let (Some(da), Some(dg)) = (sim.dforce_dalpha.as_mut(), sim.dforce_dgamma.as_ref()) {
-        let k = 1.25 * lambda.ln() * inner.gamma;
-        *da += dg * k;
-        *da *= force_factor;
-    }
-    if let Some(dg) = sim.dforce_dgamma.as_mut() {
-        *dg *= lambda.powf(1.25 * p.alpha);
-    }
-    Ok(sim)
 }
 
 /// Whether an argmin error is a failed simulation (a rejected trial, not a bug).

@@ -36,11 +36,8 @@
 //! A column of any parameter follows from the derivative series of the interpolated reading
 //! along it ([`Target::residual_column`]): α and γ from the simulator's sensitivities, the
 //! trigger offset from the time derivative of the interpolant, τ from the filter's derivative,
-//! a gain analytically (above), the impact velocity from the scaling law of the chain
-//! ([`super::problem`]): `∂F/∂v = (1/v) [ (6/5) F + (t/5) ∂F/∂t + (α − 6/5) γ ∂F/∂γ ]`, whose
-//! first two terms [`Evaluation::velocity_column`] holds (the node series' time derivative
-//! within its run, [`crate::signal::grid::node_derivative_stencils`]) and whose last the problem
-//! adds from the γ column.
+//! a gain analytically (above), the impact velocity from the simulator's velocity sensitivity
+//! `∂F/∂v` (the forward sensitivity from the striker's initial velocity; [`super::problem`]).
 
 use super::objective::{SensorTarget, Target, Weights};
 use super::parameters::Reading;
@@ -118,7 +115,8 @@ impl ResidualLayout {
 pub struct Columns {
     /// `∂r/∂t₀` (forward simulations too).
     pub trigger: bool,
-    /// The velocity column's force part ([`Evaluation::velocity_column`]; forward too).
+    /// `∂r/∂v` of the impact velocity ([`Evaluation::velocity_column`]), when the simulation
+    /// has the velocity sensitivity.
     pub velocity: bool,
     /// `∂r/∂τ` (with an RC in the reading).
     pub rc: bool,
@@ -136,8 +134,8 @@ pub struct Evaluation {
     pub jacobian: Option<DMatrix<f64>>,
     /// `∂r/∂t₀` (per µs) of the trigger offset, when asked for ([`Target::evaluate_with`]).
     pub trigger_column: Option<DVector<f64>>,
-    /// `(1/v) R'(F) [(6/5) F + (t/5) ∂F/∂t]` (per m/s): the velocity column without its
-    /// `(α − 6/5) γ/v · ∂r/∂γ` part (see the module docs), when asked for.
+    /// `∂r/∂v` (per m/s) of the impact velocity, when asked for and the simulation has
+    /// `∂F/∂v`.
     pub velocity_column: Option<DVector<f64>>,
     /// `∂r/∂τ` (per µs), when asked for with an RC.
     pub rc_column: Option<DVector<f64>>,
@@ -260,10 +258,7 @@ impl Target {
             _ => None,
         };
         let tau = reading.tau_us;
-        // The velocity the simulation ran at (the stated one unless the reading says).
-        let velocity = cols
-            .velocity
-            .then(|| reading.velocity_m_s.unwrap_or(self.stated.velocity_m_s));
+        let velocity = sim.dforce_dvelocity.as_ref().filter(|_| cols.velocity);
         let want_rc = cols.rc && tau.is_some();
         let mut r = DVector::zeros(m);
         // The columns: α and γ with sensitivities, then t₀, the velocity part, τ.
@@ -288,19 +283,8 @@ impl Target {
                         .map(|m| m.column(s.col).iter().copied().collect::<Vec<f64>>()),
                 );
             }
-            if let Some(v) = velocity {
-                let nf = node_f.len();
-                let vp: Vec<f64> = (0..nf)
-                    .map(|i| {
-                        let (first, w) = &self.node_rate[i];
-                        let rate: f64 = (0..4)
-                            .filter(|j| first + j < nf)
-                            .map(|j| w[j] * node_f[first + j])
-                            .sum();
-                        (1.2 * node_f[i] + t[i] / 5.0 * rate) / v
-                    })
-                    .collect();
-                node_d.push(vp);
+            if let Some(dv) = velocity {
+                node_d.push(dv.column(s.col).iter().copied().collect());
             }
             let mut dtau = Vec::new();
             if let Some(tau) = tau {
