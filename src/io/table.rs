@@ -174,23 +174,24 @@ impl<'a> Table<'a> {
         )
     }
 
-    /// `key` is absent (pointing at this table's header, if it has one).
-    pub fn missing(&self, key: &str, expected: &'static str) -> LoadError {
-        let e = LoadError::new(
-            self.doc.path,
-            LoadErrorKind::MissingKey {
+    /// `key` = `value` is not one of the values `expected` describes.
+    pub fn invalid_value(&self, key: &str, value: String, expected: &'static str) -> LoadError {
+        self.error(
+            key,
+            LoadErrorKind::InvalidValue {
                 key: self.qualified(key),
+                value,
                 expected,
             },
-        );
-        match self
-            .section
-            .as_deref()
-            .and_then(|s| self.doc.locate(None, s))
-        {
-            Some((line, col)) => e.at(Some(line), Some(col)),
-            None => e,
-        }
+        )
+    }
+
+    /// `key` is absent (pointing at this table's header, if it has one).
+    pub fn missing(&self, key: &str, expected: &'static str) -> LoadError {
+        self.header_error(LoadErrorKind::MissingKey {
+            key: self.qualified(key),
+            expected,
+        })
     }
 
     /// Every key must be one of `allowed`; the first that is not is an error with the closest
@@ -291,14 +292,9 @@ impl<'a> Table<'a> {
     pub fn string(&self, key: &str, expected: &'static str) -> Result<Option<&'a str>, LoadError> {
         match self.get(key) {
             None => Ok(None),
-            Some(toml::Value::String(s)) if s.trim().is_empty() => Err(self.error(
-                key,
-                LoadErrorKind::InvalidValue {
-                    key: self.qualified(key),
-                    value: quote(s),
-                    expected,
-                },
-            )),
+            Some(toml::Value::String(s)) if s.trim().is_empty() => {
+                Err(self.invalid_value(key, quote(s), expected))
+            }
             Some(toml::Value::String(s)) => Ok(Some(s.as_str())),
             Some(v) => Err(self.wrong_type(key, v, expected)),
         }
