@@ -793,3 +793,578 @@ fn bundled_data_is_what_the_command_makes() {
         );
     }
 }
+
+// ---- Lab-recording impairments: velocity error, sensor RC, AR(1) noise, stated uncertainties.
+
+/// Every impairment at once, with its stated values.
+fn lab() -> SynthSettings {
+    SynthSettings {
+        velocity_error: 0.03,
+        velocity_sd_m_s: Some(0.04),
+        rc_us: Some(1000.0),
+        rc_stated_us: Some(900.0),
+        rc_sd_us: Some(200.0),
+        noise_rho: 0.5,
+        gain_sd_stated: Some(0.03),
+        seed: 21,
+        ..realistic()
+    }
+}
+
+/// The clean signals of `spec` at the true velocity `v` (m/s), sampled at `times_us` (true
+/// times): the simulator's forces, column by column.
+fn clean_at(spec: &SynthSpec, p: Params, v: f64, times_us: &[f64], rtol: f64) -> Vec<Vec<f64>> {
+    let mut scene = spec.scene();
+    scene.impact_velocity_m_s = v;
+    let req = Request {
+        sensors: spec.sensors.clone(),
+        times_us: times_us.to_vec(),
+        sensitivities: false,
+        velocity_sensitivity: false,
+        contacts: vec![],
+    };
+    let settings = SimSettings {
+        rtol,
+        ..Default::default()
+    };
+    let sim = Simulator::new(&scene, settings)
+        .unwrap()
+        .run(p, &req)
+        .unwrap();
+    (0..spec.sensors.len())
+        .map(|j| sim.force.column(j).iter().copied().collect())
+        .collect()
+}
+
+#[test]
+fn impairments_are_recorded_in_the_truth_and_the_manifest() {
+    let spec = SynthSpec::paper("steel-lab", Material::steel(), 1.55);
+    let s = lab();
+    let (exp, truth) = synthesize(&spec, STEEL, &s).unwrap();
+    // The manifest states v_stated and the stated uncertainties.
+    assert_eq!(exp.chain.impact_velocity_m_s, 1.55);
+    assert_eq!(exp.impact_velocity_sd_m_s, Some(0.04));
+    assert_eq!(exp.calibration.gain_sd, Some(0.03));
+    assert_eq!(exp.calibration.rc_us, Some(900.0));
+    assert_eq!(exp.calibration.rc_sd_us, Some(200.0));
+    assert!(exp.calibration.per_bead.is_empty());
+    // The truth: v_true and v_stated, the true RC, ρ, the settings, gains, baselines.
+    assert_eq!(truth.impact_velocity_stated_m_s, Some(1.55));
+    assert_eq!(truth.impact_velocity_true_m_s, Some(1.55 * 1.03));
+    assert_eq!(truth.true_velocity(), 1.55 * 1.03);
+    assert_eq!(truth.rc_us, Some(1000.0));
+    assert_eq!(truth.noise_rho, 0.5);
+    assert_eq!(truth.settings, s);
+    assert_eq!(truth.settings.trigger_offset_us, 3.4);
+    assert!(truth.sensors.iter().any(|x| (x.gain - 1.0).abs() > 0.01));
+    assert!(truth
+        .sensors
+        .iter()
+        .any(|x| (x.baseline_n - 0.25).abs() > 0.01));
+    assert!(
+        truth.signal_model.contains("AR(1)"),
+        "{}",
+        truth.signal_model
+    );
+    // Written and read back: the JSON has the keys, the truth is the same, the bytes are
+    // deterministic per seed.
+    let (da, db) = (tmp("lab-a"), tmp("lab-b"));
+    let (a, ta) = make(&da, &spec, STEEL, &s);
+    let (b, _) = make(&db, &spec, STEEL, &s);
+    for (pa, pb) in a.all().into_iter().zip(b.all()) {
+        assert_eq!(bytes(pa), bytes(pb), "{} differs", pa.display());
+    }
+    let json: serde_json::Value =
+        serde_json::from_slice(&bytes(&a.truth)).expect("the truth file is JSON");
+    for key in [
+        "impact_velocity_true_m_s",
+        "impact_velocity_stated_m_s",
+        "impact_velocity_m_s",
+        "rc_us",
+        "noise_rho",
+    ] {
+        assert!(json.get(key).is_some(), "truth lacks {key}");
+    }
+    for key in [
+        "velocity_error",
+        "velocity_sd_m_s",
+        "rc_us",
+        "rc_stated_us",
+        "rc_sd_us",
+        "noise_rho",
+        "gain_sd",
+        "gain_sd_stated",
+        "trigger_offset_us",
+        "baseline_n",
+        "baseline_sd_n",
+    ] {
+        assert!(
+            json["settings"].get(key).is_some(),
+            "truth settings lack {key}"
+        );
+    }
+    assert_eq!(Truth::load(&a.truth).unwrap(), ta);
+    // Another seed: other noise and gains, the same stated values.
+    let (_, other) = synthesize(&spec, STEEL, &SynthSettings { seed: 22, ..s }).unwrap();
+    assert_ne!(other.sensors[0].gain, truth.sensors[0].gain);
+
+    // The recording is gain × HP(F at v_true) + baseline + noise of σ.
+    let loaded = load_manifest(&a.manifest).unwrap();
+    let tr = loaded.traces.unwrap();
+    let t_true: Vec<f64> = std::iter::once(0.0)
+        .chain(tr.time_us.iter().map(|t| t + s.trigger_offset_us))
+        .collect();
+    let clean = clean_at(&spec, STEEL, truth.true_velocity(), &t_true, s.rtol);
+    let mut pooled = Vec::new();
+    for (k, col) in clean.into_iter().enumerate() {
+        let mut y = col;
+        granfit::signal::highpass::filter_in_place(&t_true, 1000.0, &mut y);
+        let st = &truth.sensors[k];
+        pooled.extend(
+            tr.forces[k]
+                .iter()
+                .zip(&y[1..])
+                .map(|(r, c)| r - st.gain * c - st.baseline_n),
+        );
+    }
+    let ratio = std_dev(&pooled) / truth.noise_sigma_n;
+    assert!((ratio - 1.0).abs() < 0.05, "residual sd / σ = {ratio}");
+}
+
+/// The manifest written by synth states the uncertainties and loads with them.
+#[test]
+#[ignore = "needs the [sensors] manifest keys (helper Q)"]
+fn stated_uncertainties_round_trip_through_the_manifest() {
+    let dir = tmp("lab-round-trip");
+    let spec = SynthSpec::paper("steel-rt", Material::steel(), 1.55);
+    let (paths, _) = make(&dir, &spec, STEEL, &lab());
+    let exp = load_manifest(&paths.manifest).unwrap();
+    assert_eq!(exp.impact_velocity_sd_m_s, Some(0.04));
+    assert_eq!(exp.calibration.gain_sd, Some(0.03));
+    assert_eq!(exp.calibration.rc_us, Some(900.0));
+    assert_eq!(exp.calibration.rc_sd_us, Some(200.0));
+    // Without the stated values the manifest has none of the keys.
+    let (plain, _) = make(
+        &dir,
+        &SynthSpec::paper("plain", Material::steel(), 1.55),
+        STEEL,
+        &SynthSettings::default(),
+    );
+    let text = std::fs::read_to_string(&plain.manifest).unwrap();
+    assert!(!text.contains("sensors") && !text.contains("_sd"), "{text}");
+}
+
+/// AR(1) noise: the marginal sd is σ and the lag-1 autocorrelation ρ, within 4 standard errors
+/// of the estimates for n samples (sd: σ sqrt((1 + ρ²) / (2n(1 − ρ²))); lag-1:
+/// sqrt((1 − ρ²)/n)); isolated exactly as the difference of two recordings with the same seed,
+/// with and without noise (resolution 0).
+#[test]
+fn ar1_noise_has_the_stated_sd_and_correlation() {
+    let spec = SynthSpec::paper("steel-ar", Material::steel(), 1.77);
+    for rho in [0.6, -0.4, 0.9] {
+        let s = SynthSettings {
+            noise_rho: rho,
+            resolution_n: 0.0,
+            gain_sd: 0.03,
+            seed: 5,
+            ..Default::default()
+        };
+        let (noisy, truth) = synthesize(&spec, STEEL, &s).unwrap();
+        let (clean, _) = synthesize(
+            &spec,
+            STEEL,
+            &SynthSettings {
+                noise_frac: 0.0,
+                ..s
+            },
+        )
+        .unwrap();
+        let (a, b) = (noisy.traces.unwrap(), clean.traces.unwrap());
+        let e: Vec<Vec<f64>> = a
+            .forces
+            .iter()
+            .zip(&b.forces)
+            .map(|(x, y)| x.iter().zip(y).map(|(p, q)| p - q).collect())
+            .collect();
+        let n = e.iter().map(Vec::len).sum::<usize>() as f64;
+        let sigma = truth.noise_sigma_n;
+        // Pooled over the sensors (independent streams): marginal sd and lag-1 correlation.
+        let var: f64 = e.iter().flatten().map(|v| v * v).sum::<f64>() / n;
+        let lag1: f64 = e
+            .iter()
+            .map(|x| x.windows(2).map(|w| w[0] * w[1]).sum::<f64>())
+            .sum::<f64>()
+            / e.iter()
+                .map(|x| x.iter().map(|v| v * v).sum::<f64>())
+                .sum::<f64>();
+        let se_sd = (1.0 + rho * rho) / (2.0 * n * (1.0 - rho * rho));
+        let se_sd = se_sd.sqrt();
+        let se_rho = ((1.0 - rho * rho) / n).sqrt();
+        let sd_ratio = var.sqrt() / sigma;
+        assert!(
+            (sd_ratio - 1.0).abs() < 4.0 * se_sd,
+            "ρ {rho}: sd / σ = {sd_ratio} (se {se_sd:.4})"
+        );
+        assert!(
+            (lag1 - rho).abs() < 4.0 * se_rho + 4.0 / n,
+            "ρ {rho}: lag-1 {lag1} (se {se_rho:.4})"
+        );
+        // Lag 2 follows the AR(1) law ρ².
+        let lag2: f64 = e
+            .iter()
+            .map(|x| x.windows(3).map(|w| w[0] * w[2]).sum::<f64>())
+            .sum::<f64>()
+            / (var * n);
+        assert!(
+            (lag2 - rho * rho).abs() < 6.0 * ((1.0 + rho * rho) / n).sqrt(),
+            "ρ {rho}: lag-2 {lag2}"
+        );
+    }
+}
+
+/// ρ = 0 is exactly today's white noise (the same draws, the same bytes).
+#[test]
+fn white_noise_is_the_ar1_default() {
+    let spec = SynthSpec::paper("steel-w0", Material::steel(), 1.04);
+    let s = realistic();
+    let (a, ta) = synthesize(&spec, STEEL, &s).unwrap();
+    let (b, tb) = synthesize(
+        &spec,
+        STEEL,
+        &SynthSettings {
+            noise_rho: 0.0,
+            ..s
+        },
+    )
+    .unwrap();
+    assert_eq!(a.traces, b.traces);
+    assert_eq!(ta, tb);
+}
+
+/// The RC high-pass: the pulse loses a little of its peak and leaves a negative tail of about
+/// −(pulse area)/τ, decaying over τ (measured at bead 9, 10 µs after its pulse: −0.68 N
+/// against −area/τ = −0.76 N, the difference being the decay e^{−(t−s)/τ} and the small force
+/// still on the bead; exactly F − z, z the convolution); on the synth's 0.2 µs nodes the filter
+/// agrees with one on a 10× finer grid within half the files' 1e-4 N resolution (measured
+/// 2e-5 N).
+#[test]
+fn rc_leaves_a_negative_tail_of_area_over_tau() {
+    let spec = SynthSpec::paper("steel-rc", Material::steel(), 1.77);
+    let tau = 1000.0;
+    let plain = SynthSettings {
+        noise_frac: 0.0,
+        resolution_n: 0.0,
+        ..Default::default()
+    };
+    let rc = SynthSettings {
+        rc_us: Some(tau),
+        ..plain
+    };
+    let (e0, _) = synthesize(&spec, STEEL, &plain).unwrap();
+    let (e1, t1) = synthesize(&spec, STEEL, &rc).unwrap();
+    assert_eq!(t1.rc_us, Some(tau));
+    assert_eq!(
+        e1.calibration.rc_us,
+        Some(tau),
+        "stated RC defaults to the true one"
+    );
+    let (f, y, t) = (
+        e0.traces.as_ref().unwrap(),
+        e1.traces.as_ref().unwrap(),
+        &e0.traces.as_ref().unwrap().time_us,
+    );
+    // Bead 9: the first pulse, then its tail before any reflection comes back.
+    let (f9, y9) = (&f.forces[0], &y.forces[0]);
+    let peak = f9.iter().copied().fold(0.0, f64::max);
+    let i_peak = f9.iter().position(|&x| x == peak).unwrap();
+    let i_end = i_peak + f9[i_peak..].iter().position(|&x| x < 1e-3 * peak).unwrap();
+    let i_tail = i_end + 50; // 10 µs later
+    let area: f64 = (1..=i_tail)
+        .map(|i| 0.5 * (f9[i] + f9[i - 1]) * (t[i] - t[i - 1]))
+        .sum();
+    // y = F − z with τ z′ + z = F: after the pulse z ≈ area/τ (decaying over τ); exactly,
+    // z(t) = (1/τ) ∫₀ᵗ e^{−(t−s)/τ} F(s) ds (trapezoid here, independent of the recursion).
+    let z: f64 = (1..=i_tail)
+        .map(|i| {
+            let w = |k: usize| (-(t[i_tail] - t[k]) / tau).exp() * f9[k];
+            0.5 * (w(i) + w(i - 1)) * (t[i] - t[i - 1])
+        })
+        .sum::<f64>()
+        / tau;
+    let exact = f9[i_tail] - z;
+    assert!(y9[i_tail] < 0.0, "tail {}", y9[i_tail]);
+    assert!(
+        (y9[i_tail] - exact).abs() < 1e-3 * z,
+        "tail {} vs F − z = {exact}",
+        y9[i_tail]
+    );
+    let about = -area / tau;
+    assert!(
+        (y9[i_tail] / about - 1.0).abs() < 0.15,
+        "tail {} vs −area/τ = {about}",
+        y9[i_tail]
+    );
+    let peak_rc = y9.iter().copied().fold(0.0, f64::max);
+    let loss = 1.0 - peak_rc / peak;
+    assert!(loss > 0.0 && loss < 0.02, "peak loss {loss}");
+    // The filter on a 10× finer grid from t = 0.
+    let fine: Vec<f64> = (0..=10 * (t.len() - 1)).map(|i| i as f64 * 0.02).collect();
+    let mut fine_f = clean_at(&spec, STEEL, 1.77, &fine, plain.rtol)[0].clone();
+    granfit::signal::highpass::filter_in_place(&fine, tau, &mut fine_f);
+    let worst = (0..t.len())
+        .map(|i| (fine_f[10 * i] - y9[i]).abs())
+        .fold(0.0, f64::max);
+    assert!(worst < 5e-5, "0.2 µs nodes vs 0.02 µs: {worst} N");
+}
+
+/// A velocity error scales the force as v^{6/5} (exactly for γ = 0 by the Hertz scaling,
+/// about so with the paper's dissipation: within 1 % over the first four sensors); the
+/// manifest keeps the stated velocity.
+#[test]
+fn a_velocity_error_scales_the_peaks() {
+    let e = 0.03;
+    let want = (1.0_f64 + e).powf(1.2);
+    // Measured: γ = 0 within 6e-5 (the grid maximum), the paper's steel 0.3–0.5 % below
+    // (dissipation grows faster than v^{6/5}).
+    for (p, tol) in [(Params::new(1.5, 0.0), 2e-4), (STEEL, 1e-2)] {
+        let spec = SynthSpec::paper("steel-v", Material::steel(), 1.55);
+        let s = SynthSettings {
+            noise_frac: 0.0,
+            resolution_n: 0.0,
+            record_us: Some(300.0),
+            ..Default::default()
+        };
+        let (_, t0) = synthesize(&spec, p, &s).unwrap();
+        let (exp, t1) = synthesize(
+            &spec,
+            p,
+            &SynthSettings {
+                velocity_error: e,
+                ..s
+            },
+        )
+        .unwrap();
+        assert_eq!(exp.chain.impact_velocity_m_s, 1.55);
+        for (a, b) in t0.sensors.iter().zip(&t1.sensors).take(4) {
+            let ratio = b.clean_peak_n / a.clean_peak_n;
+            assert!(
+                (ratio / want - 1.0).abs() < tol,
+                "γ {}: bead {}: peak ratio {ratio} vs (1 + E)^(6/5) = {want}",
+                p.gamma,
+                a.bead
+            );
+        }
+    }
+}
+
+/// With the defaults the recording model is today's: `granfit synth --paper` remakes
+/// `data/paper` byte for byte (brass-07 here; all three files). A failure means either that a
+/// default changed the recording, or that the simulator moved at rounding level — then
+/// regenerate data/paper.
+#[test]
+fn plain_settings_remake_the_bundled_files_byte_for_byte() {
+    let dir = tmp("bytes");
+    let e = paper_programme(1)
+        .into_iter()
+        .find(|e| e.spec.name == "brass-07")
+        .unwrap();
+    let s = e.settings(&SynthSettings::default());
+    assert!(s.is_plain());
+    let (paths, _) = make(&dir, &e.spec, e.params, &s);
+    let on_disk = OutputPaths::new(&bundled(), "brass-07");
+    for (a, b) in paths.all().into_iter().zip(on_disk.all()) {
+        assert!(
+            bytes(a) == bytes(b),
+            "{} differs from {}",
+            a.display(),
+            b.display()
+        );
+    }
+}
+
+#[test]
+fn impairment_values_are_validated() {
+    let ok = lab();
+    ok.validate().unwrap();
+    let bad: Vec<(&str, SynthSettings)> = vec![
+        (
+            "velocity_error",
+            SynthSettings {
+                velocity_error: -1.0,
+                ..ok
+            },
+        ),
+        (
+            "velocity_error",
+            SynthSettings {
+                velocity_error: f64::NAN,
+                ..ok
+            },
+        ),
+        (
+            "velocity_sd_m_s",
+            SynthSettings {
+                velocity_sd_m_s: Some(0.0),
+                ..ok
+            },
+        ),
+        (
+            "rc_us",
+            SynthSettings {
+                rc_us: Some(0.0),
+                ..ok
+            },
+        ),
+        (
+            "rc_us",
+            SynthSettings {
+                rc_us: Some(-5.0),
+                ..ok
+            },
+        ),
+        (
+            "rc_stated_us",
+            SynthSettings {
+                rc_stated_us: Some(f64::INFINITY),
+                ..ok
+            },
+        ),
+        (
+            "rc_sd_us",
+            SynthSettings {
+                rc_sd_us: Some(-1.0),
+                ..ok
+            },
+        ),
+        (
+            "rc_sd_us",
+            SynthSettings {
+                rc_us: None,
+                rc_stated_us: None,
+                ..ok
+            },
+        ),
+        (
+            "noise_rho",
+            SynthSettings {
+                noise_rho: 1.0,
+                ..ok
+            },
+        ),
+        (
+            "noise_rho",
+            SynthSettings {
+                noise_rho: -1.2,
+                ..ok
+            },
+        ),
+        (
+            "gain_sd_stated",
+            SynthSettings {
+                gain_sd_stated: Some(0.5),
+                ..ok
+            },
+        ),
+        (
+            "gain_sd_stated",
+            SynthSettings {
+                gain_sd_stated: Some(0.0),
+                ..ok
+            },
+        ),
+    ];
+    for (field, s) in bad {
+        match s.validate() {
+            Err(SynthError::Invalid { field: f, .. }) => assert_eq!(f, field, "{s:?}"),
+            other => panic!("{field}: expected Invalid, got {other:?}"),
+        }
+    }
+    // The stated velocity uncertainty must be below the stated velocity.
+    let spec = SynthSpec::paper("v", Material::steel(), 1.0);
+    match synthesize(
+        &spec,
+        STEEL,
+        &SynthSettings {
+            velocity_sd_m_s: Some(1.0),
+            ..ok
+        },
+    ) {
+        Err(SynthError::Invalid { field, .. }) => assert_eq!(field, "velocity_sd_m_s"),
+        other => panic!("expected Invalid, got {:?}", other.map(|_| ())),
+    }
+}
+
+#[test]
+fn cli_impairments_are_written_and_bad_values_name_their_flag() {
+    let dir = tmp("cli-lab");
+    let d = dir.to_str().unwrap();
+    let minimal = [
+        "synth",
+        d,
+        "--material",
+        "steel",
+        "--beads",
+        "30",
+        "--sensors",
+        "5,10,20",
+        "--velocity",
+        "1.2",
+        "--alpha",
+        "1.5",
+        "--gamma",
+        "-3",
+        "--force",
+    ];
+    let lab_flags = [
+        "--velocity-error",
+        "0.02",
+        "--velocity-sd-m-s",
+        "0.03",
+        "--rc-us",
+        "1000",
+        "--rc-stated-us",
+        "950",
+        "--rc-sd-us",
+        "100",
+        "--noise-rho",
+        "0.4",
+        "--gain-sd",
+        "0.03",
+        "--gain-sd-stated",
+        "0.03",
+        "--name",
+        "lab",
+    ];
+    let (code, _, err) = granfit(&[&minimal[..], &lab_flags[..]].concat());
+    assert_eq!(code, 0, "{err}");
+    let truth = Truth::load(&dir.join("lab.truth.json")).unwrap();
+    assert_eq!(truth.impact_velocity_true_m_s, Some(1.2 * 1.02));
+    assert_eq!(truth.impact_velocity_stated_m_s, Some(1.2));
+    assert_eq!(truth.rc_us, Some(1000.0));
+    assert_eq!(truth.noise_rho, 0.4);
+    assert_eq!(truth.settings.rc_stated_us, Some(950.0));
+    assert_eq!(truth.settings.rc_sd_us, Some(100.0));
+    assert_eq!(truth.settings.velocity_sd_m_s, Some(0.03));
+    assert_eq!(truth.settings.gain_sd_stated, Some(0.03));
+    let cases: &[(&[&str], &str)] = &[
+        (&["--velocity-error", "-1"], "--velocity-error -1"),
+        (&["--velocity-error", "-2"], "--velocity-error -2"),
+        (&["--velocity-sd-m-s", "0"], "--velocity-sd-m-s 0"),
+        (&["--velocity-sd-m-s", "5"], "--velocity-sd-m-s 5"),
+        (&["--rc-us", "0"], "--rc-us 0"),
+        (&["--rc-us", "-100"], "--rc-us -100"),
+        (&["--rc-stated-us", "0"], "--rc-stated-us 0"),
+        (&["--rc-sd-us", "50"], "--rc-sd-us 50"),
+        (&["--rc-us", "100", "--rc-sd-us", "-5"], "--rc-sd-us -5"),
+        (&["--noise-rho", "1"], "--noise-rho 1"),
+        (&["--noise-rho", "-1.5"], "--noise-rho -1.5"),
+        (&["--gain-sd-stated", "0.5"], "--gain-sd-stated 0.5"),
+        (&["--gain-sd-stated", "-0.1"], "--gain-sd-stated -0.1"),
+    ];
+    for (extra, needle) in cases {
+        let args = [&minimal[..], extra].concat();
+        let (code, _, err) = granfit(&args);
+        assert_eq!(code, 2, "{extra:?}: {err}");
+        assert!(err.contains(needle), "{extra:?}: {err}");
+    }
+}

@@ -135,6 +135,43 @@ pub struct Args {
         allow_hyphen_values = true
     )]
     rtol: f64,
+    /// Relative error of the stated impact velocity: the chain is simulated at v·(1 + E) while
+    /// the manifest states v (--velocity or the scene's); in (-1, 1] (default 0).
+    #[arg(
+        long,
+        default_value_t = 0.0,
+        hide_default_value = true,
+        allow_hyphen_values = true
+    )]
+    velocity_error: f64,
+    /// Stated standard uncertainty of the impact velocity, written into the manifest as
+    /// `impact_velocity_sd_m_s`, m/s; in (0, v) (default: not written).
+    #[arg(long, allow_hyphen_values = true)]
+    velocity_sd_m_s: Option<f64>,
+    /// RC time constant of the sensors' first-order high-pass, µs: the clean force is filtered
+    /// from t = 0 before gains, baselines and noise (default: ideal sensors).
+    #[arg(long, allow_hyphen_values = true)]
+    rc_us: Option<f64>,
+    /// RC stated in the manifest (`[sensors] rc_us`), µs (default: --rc-us, the true one).
+    #[arg(long, allow_hyphen_values = true)]
+    rc_stated_us: Option<f64>,
+    /// Stated standard uncertainty of the RC (`[sensors] rc_sd_us`), µs; needs --rc-us or
+    /// --rc-stated-us (default: not written).
+    #[arg(long, allow_hyphen_values = true)]
+    rc_sd_us: Option<f64>,
+    /// Lag-1 correlation ρ of AR(1) noise, e_k = ρ e_(k-1) + sqrt(1-ρ²) σ w_k (stationary,
+    /// marginal sd σ as --noise sets it); |ρ| < 1 (default 0: white noise).
+    #[arg(
+        long,
+        default_value_t = 0.0,
+        hide_default_value = true,
+        allow_hyphen_values = true
+    )]
+    noise_rho: f64,
+    /// Stated calibration uncertainty of the gains (`[sensors] gain_sd`), in (0, 0.5); the true
+    /// spread is --gain-sd (default: not written).
+    #[arg(long, allow_hyphen_values = true)]
+    gain_sd_stated: Option<f64>,
     /// Random seed; with --paper the base from which each experiment's seed is derived by name
     /// (default 1).
     #[arg(long, default_value_t = 1, hide_default_value = true)]
@@ -207,6 +244,13 @@ pub fn run(a: Args) -> Result<(), Failure> {
         resolution_n: a.resolution_n,
         rtol: a.rtol,
         seed: a.seed,
+        velocity_error: a.velocity_error,
+        velocity_sd_m_s: a.velocity_sd_m_s,
+        rc_us: a.rc_us,
+        rc_stated_us: a.rc_stated_us,
+        rc_sd_us: a.rc_sd_us,
+        noise_rho: a.noise_rho,
+        gain_sd_stated: a.gain_sd_stated,
     };
     settings.validate().map_err(|e| synth_failure(e, ""))?;
     let mut inputs: Vec<PathBuf> = Vec::new();

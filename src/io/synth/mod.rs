@@ -13,13 +13,32 @@
 //!
 //! ```text
 //! t_true        = t + trigger_offset_us                      (µs after the striker's first contact)
-//! F_file(t; n)  = round_r( g_n · F_clean(t_true; n) + b_n + σ · ε(t; n) )
+//! F_file(t; n)  = round_r( g_n · y_n(t_true) + b_n + e_k(n) )   (sample k at time t)
+//! y_n           = HP_τ(F_clean(·; n)), or F_clean(·; n) without rc_us
+//! F_clean       simulated at v_true = v_stated · (1 + velocity_error)
 //! g_n           ~ N(1, gain_sd)            (redrawn if ≤ 0)
 //! b_n           ~ N(baseline_n, baseline_sd_n)
-//! ε(t; n)       ~ N(0, 1), independent for every sample and sensor (white)
+//! e_0 = σ w_0,  e_k = ρ e_{k−1} + sqrt(1 − ρ²) σ w_k,   w ~ N(0, 1) independent, ρ = noise_rho
 //! σ             = noise_frac · max over sensors and samples of F_clean   (one σ per experiment)
 //! round_r(x)    = x rounded to the nearest multiple of resolution_n (r = 0: no rounding)
 //! ```
+//!
+//! With the defaults (no velocity error, no RC, ρ = 0) this is the plain model: white noise
+//! `e_k = σ w_k`, ideal sensors, the stated velocity — and the same bytes as before these
+//! options existed.
+//!
+//! * **Impact velocity.** The manifest states `v_stated` (the spec's `impact_velocity_m_s`);
+//!   the chain is simulated at `v_true` (no rebuild: [`Simulator::set_impact_velocity`]).
+//!   `velocity_sd_m_s` is written into the manifest as `impact_velocity_sd_m_s`.
+//! * **Sensor RC.** `HP_τ` is the piezo's first-order high-pass `τ y′ + y = τ F′`, `y(0) = 0`
+//!   ([`crate::signal::highpass`], exact for a force linear between nodes), run from t = 0 on
+//!   the simulation's nodes (the samples' true times, preceded by a `step_us` grid from 0 when
+//!   the record starts late), before gains, baselines and noise. The manifest states
+//!   `[sensors] rc_us` = `rc_stated_us` (default: the true `rc_us`) and `rc_sd_us`.
+//! * **Gains.** The true gains are drawn with `gain_sd`; the manifest states `[sensors]
+//!   gain_sd` = `gain_sd_stated` (the fit's prior), independently.
+//! * **Noise.** AR(1) with lag-1 correlation ρ, started stationary, so its marginal standard
+//!   deviation is σ whatever ρ; ρ = 0 is white noise, drawn exactly as before.
 //!
 //! * **Trigger offset.** `trigger_offset_us` is the true time of the recorder's zero: a positive
 //!   offset is a late trigger, so every pulse appears `trigger_offset_us` *earlier* in the file
@@ -33,6 +52,9 @@
 //!   is the time, on the file's axis, of the first pulse peak at the farthest sensor (the largest
 //!   bead index) plus [`TAIL_US`] = 100 µs, rounded up to the grid; the peak is found by
 //!   simulating.
+//! * **Truth.** The truth file records every setting (the new ones only when set), the
+//!   realised gains and baselines, and `impact_velocity_true_m_s`, `impact_velocity_stated_m_s`
+//!   (when they differ), the true `rc_us` and `noise_rho` (when set).
 //! * **Determinism.** Every random stream is a [`StdRng`] seeded from the experiment's `seed`
 //!   with a tag and the sensor's bead (see [`stream_seed`]): the gain and baseline of a sensor
 //!   come from one stream, its noise from another, so the same seed gives the same bytes, and
@@ -55,10 +77,12 @@ pub use seed::{seed_from_name, stream_seed, STREAM_CALIBRATION, STREAM_NOISE};
 pub use spec::{SynthError, SynthSettings, SynthSpec};
 pub use truth::{SensorTruth, Truth};
 
-use crate::io::{same_file, Experiment, Traces};
+use crate::io::{same_file, Experiment, SensorCalibration, Traces};
 use crate::material::Material;
 use crate::model::Params;
+use crate::signal::highpass;
 use crate::simulate::{Request, SimError, SimSettings, Simulation, Simulator};
+use nalgebra::DMatrix;
 use rand::rngs::StdRng;
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
@@ -157,7 +181,8 @@ pub fn synthesize(
     settings: &SynthSettings,
 ) -> Result<(Experiment, Truth), SynthError> {
     spec.validate()?;
-    settings.validate()?;
+    let v_stated = spec.chain.impact_velocity_m_s;
+    settings.validate_for(v_stated)?;
     params.validate().map_err(SimError::from)?;
     let s = settings;
     let sim_settings = SimSettings {
@@ -165,6 +190,10 @@ pub fn synthesize(
         ..SimSettings::default()
     };
     let mut sim = Simulator::new(&spec.scene(), sim_settings)?;
+    let v_true = s.true_velocity(v_stated);
+    if v_true != v_stated {
+        sim.set_impact_velocity(v_true)?;
+    }
     let record_us = match s.record_us {
         Some(r) => r,
         None => default_record_us(&mut sim, params, spec, s)?,
@@ -179,11 +208,21 @@ pub fn synthesize(
     let clean = sim.run(params, &req)?;
     let clean_peak = clean.force.max().max(0.0);
     let noise_std = s.noise_frac * clean_peak;
+    // What the sensors read before gains, baselines and noise: the clean force, or with an RC
+    // its high-pass from t = 0.
+    let reading = match s.rc_us {
+        Some(tau) => sensor_reading(&mut sim, params, &req, &clean, tau, s.step_us)?,
+        None => clean.force.clone(),
+    };
     let (forces, sensors): (Vec<Vec<f64>>, Vec<SensorTruth>) = spec
         .sensors
         .iter()
         .enumerate()
-        .map(|(j, &bead)| record_sensor(&clean, &time_us, (j, bead), noise_std, clean_peak, s))
+        .map(|(j, &bead)| {
+            let col: Vec<f64> = clean.force.column(j).iter().copied().collect();
+            let read: Vec<f64> = reading.column(j).iter().copied().collect();
+            record_sensor(&col, &read, &time_us, bead, noise_std, clean_peak, s)
+        })
         .unzip();
 
     let manifest = format!("{}.toml", spec.name);
@@ -192,8 +231,13 @@ pub fn synthesize(
         name: spec.name.clone(),
         manifest_path: PathBuf::from(&manifest),
         chain: spec.chain.clone(),
-        impact_velocity_sd_m_s: None,
-        calibration: Default::default(),
+        impact_velocity_sd_m_s: s.velocity_sd_m_s,
+        calibration: SensorCalibration {
+            gain_sd: s.gain_sd_stated,
+            rc_us: s.stated_rc_us(),
+            rc_sd_us: s.rc_sd_us,
+            per_bead: Default::default(),
+        },
         traces_path: Some(PathBuf::from(&traces_file)),
         traces: Some(Traces {
             time_us: time_us.clone(),
@@ -216,9 +260,22 @@ pub fn synthesize(
         clean_peak_n: clean_peak,
         noise_sigma_n: noise_std,
         time_convention: "t_true_us = time_us + trigger_offset_us".to_string(),
-        signal_model: "F = round(gain * F_clean(t_true) + baseline_n + N(0, noise_sigma_n^2), \
-                       resolution_n); noise white, independent per sample and sensor"
-            .to_string(),
+        signal_model: if s.is_plain() {
+            "F = round(gain * F_clean(t_true) + baseline_n + N(0, noise_sigma_n^2), \
+             resolution_n); noise white, independent per sample and sensor"
+                .to_string()
+        } else {
+            "F = round(gain * HP_rc(F_clean)(t_true) + baseline_n + e, resolution_n); F_clean \
+             simulated at impact_velocity_true_m_s; HP_rc the first-order high-pass of time \
+             constant rc_us from t_true = 0 (identity without rc_us); e AR(1) per sensor, \
+             e_k = noise_rho e_(k-1) + sqrt(1 - noise_rho^2) noise_sigma_n w_k, stationary, \
+             marginal sd noise_sigma_n"
+                .to_string()
+        },
+        impact_velocity_true_m_s: (v_true != v_stated).then_some(v_true),
+        impact_velocity_stated_m_s: (v_true != v_stated).then_some(v_stated),
+        rc_us: s.rc_us,
+        noise_rho: s.noise_rho,
         sensors,
     };
     Ok((experiment, truth))
@@ -247,19 +304,65 @@ fn default_record_us(
     Ok(r)
 }
 
-/// Sensor `bead`'s recording (column `j` of the clean simulation, sampled at the file's times
-/// `time_us`) degraded per the recording model: its gain and baseline drawn from its
-/// calibration stream, its noise (standard deviation `noise_std`) from its noise stream; and
-/// what it was made of.
-fn record_sensor(
+/// The sensors' high-pass reading of the clean force `clean` (simulated at `req`'s true times)
+/// with time constant `tau_us`, filtered from t = 0: on the nodes t = 0, then every `step_us`
+/// up to the first true sample time > 0 (when the record starts late), then the samples (the
+/// filter is exact for a force linear between nodes). Samples at `t ≤ 0` read 0.
+fn sensor_reading(
+    sim: &mut Simulator,
+    params: Params,
+    req: &Request,
     clean: &Simulation,
+    tau_us: f64,
+    step_us: f64,
+) -> Result<DMatrix<f64>, SynthError> {
+    let first = req.times_us.iter().position(|&t| t > 0.0);
+    let mut out = DMatrix::zeros(clean.force.nrows(), clean.force.ncols());
+    let Some(first) = first else {
+        return Ok(out);
+    };
+    let t_first = req.times_us[first];
+    let lead: Vec<f64> = (0..)
+        .map(|i| i as f64 * step_us)
+        .take_while(|&t| t < t_first)
+        .collect();
+    let lead_force = sim.run(
+        params,
+        &Request {
+            times_us: lead.clone(),
+            ..req.clone()
+        },
+    )?;
+    let nodes: Vec<f64> = lead.iter().chain(&req.times_us[first..]).copied().collect();
+    for j in 0..clean.force.ncols() {
+        let mut f: Vec<f64> = lead_force
+            .force
+            .column(j)
+            .iter()
+            .chain(clean.force.column(j).iter().skip(first))
+            .copied()
+            .collect();
+        highpass::filter_in_place(&nodes, tau_us, &mut f);
+        for (i, y) in f[lead.len()..].iter().enumerate() {
+            out[(first + i, j)] = *y;
+        }
+    }
+    Ok(out)
+}
+
+/// Sensor `bead`'s recording from its clean force `col` and its reading `read` (the same, or
+/// high-passed; both sampled at the file's times `time_us`) degraded per the recording model:
+/// its gain and baseline drawn from its calibration stream, its (AR(1)) noise of marginal
+/// standard deviation `noise_std` from its noise stream; and what it was made of.
+fn record_sensor(
+    col: &[f64],
+    read: &[f64],
     time_us: &[f64],
-    (j, bead): (usize, usize),
+    bead: usize,
     noise_std: f64,
     clean_peak: f64,
     s: &SynthSettings,
 ) -> (Vec<f64>, SensorTruth) {
-    let col: Vec<f64> = clean.force.column(j).iter().copied().collect();
     let mut cal = StdRng::seed_from_u64(stream_seed(s.seed, STREAM_CALIBRATION, bead));
     let gain = loop {
         let z: f64 = StandardNormal.sample(&mut cal);
@@ -271,14 +374,24 @@ fn record_sensor(
     let zb: f64 = StandardNormal.sample(&mut cal);
     let baseline = s.baseline_n + s.baseline_sd_n * zb;
     let mut noise = StdRng::seed_from_u64(stream_seed(s.seed, STREAM_NOISE, bead));
-    let recorded: Vec<f64> = col
+    // AR(1), stationary from the first sample; ρ = 0 gives exactly the white noise σ w_k.
+    let rho = s.noise_rho;
+    let innovation = (1.0 - rho * rho).sqrt();
+    let mut e_prev: Option<f64> = None;
+    let recorded: Vec<f64> = read
         .iter()
         .map(|&c| {
-            let e: f64 = StandardNormal.sample(&mut noise);
-            quantize(gain * c + baseline + noise_std * e, s.resolution_n)
+            let w: f64 = StandardNormal.sample(&mut noise);
+            let e = match e_prev {
+                None => noise_std * w,
+                Some(p) if rho != 0.0 => rho * p + innovation * (noise_std * w),
+                Some(_) => noise_std * w,
+            };
+            e_prev = Some(e);
+            quantize(gain * c + baseline + e, s.resolution_n)
         })
         .collect();
-    let i_peak = first_pulse_peak(&col, 0.01 * clean_peak).unwrap_or_else(|| {
+    let i_peak = first_pulse_peak(col, 0.01 * clean_peak).unwrap_or_else(|| {
         col.iter()
             .enumerate()
             .fold(0, |best, (i, &x)| if x > col[best] { i } else { best })

@@ -126,6 +126,40 @@ pub struct SynthSettings {
     pub rtol: f64,
     /// Seed of every random draw (default 1).
     pub seed: u64,
+    /// Relative error of the stated impact velocity (default 0): the chain is simulated at
+    /// `v_true = v_stated · (1 + velocity_error)` while the manifest states the spec's
+    /// `v_stated`. In (−1, 1].
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub velocity_error: f64,
+    /// Stated standard uncertainty of the impact velocity, written into the manifest as
+    /// `impact_velocity_sd_m_s` (m/s; default none: not written). In (0, v_stated).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub velocity_sd_m_s: Option<f64>,
+    /// True RC time constant of the sensors' first-order high-pass (µs; default none: ideal
+    /// sensors). The clean force goes through it (from t = 0) before gains, baselines and noise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rc_us: Option<f64>,
+    /// RC stated in the manifest as `[sensors] rc_us` (µs; default: `rc_us`, the true one;
+    /// none without it). May differ from the true RC, or be stated for ideal sensors.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rc_stated_us: Option<f64>,
+    /// Stated standard uncertainty of the RC, `[sensors] rc_sd_us` (µs; default none: not
+    /// written). Needs a stated RC.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rc_sd_us: Option<f64>,
+    /// Lag-1 correlation ρ of the AR(1) noise `e_k = ρ e_{k−1} + sqrt(1 − ρ²) σ w_k`, started
+    /// stationary (`e_0 = σ w_0`), so its marginal standard deviation is σ (default 0: white).
+    /// |ρ| < 1.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub noise_rho: f64,
+    /// Stated calibration uncertainty of every sensor's gain, `[sensors] gain_sd` (default
+    /// none: not written; the true gain spread is `gain_sd`). In (0, 0.5).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gain_sd_stated: Option<f64>,
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 impl Default for SynthSettings {
@@ -141,6 +175,13 @@ impl Default for SynthSettings {
             resolution_n: 1e-4,
             rtol: 1e-10,
             seed: 1,
+            velocity_error: 0.0,
+            velocity_sd_m_s: None,
+            rc_us: None,
+            rc_stated_us: None,
+            rc_sd_us: None,
+            noise_rho: 0.0,
+            gain_sd_stated: None,
         }
     }
 }
@@ -212,7 +253,98 @@ impl SynthSettings {
             s.rtol,
             "a relative tolerance in (0, 1e-3)",
         )?;
+        check(
+            s.velocity_error.is_finite() && s.velocity_error > -1.0 && s.velocity_error <= 1.0,
+            "velocity_error",
+            s.velocity_error,
+            "a relative error in (-1, 1]",
+        )?;
+        if let Some(sd) = s.velocity_sd_m_s {
+            check(
+                sd.is_finite() && sd > 0.0,
+                "velocity_sd_m_s",
+                sd,
+                "a finite standard uncertainty > 0 m/s",
+            )?;
+        }
+        let positive_time = |field: &'static str, v: Option<f64>| match v {
+            Some(t) => check(
+                t.is_finite() && t > 0.0 && t <= 1e9,
+                field,
+                t,
+                "a finite time constant in (0, 1e9] µs",
+            ),
+            None => Ok(()),
+        };
+        positive_time("rc_us", s.rc_us)?;
+        positive_time("rc_stated_us", s.rc_stated_us)?;
+        positive_time("rc_sd_us", s.rc_sd_us)?;
+        if let (Some(sd), None) = (s.rc_sd_us, s.stated_rc_us()) {
+            return Err(invalid(
+                "rc_sd_us",
+                &sd.to_string(),
+                "a stated RC as well (rc_us or rc_stated_us)",
+            ));
+        }
+        check(
+            s.noise_rho.is_finite() && s.noise_rho.abs() < 1.0,
+            "noise_rho",
+            s.noise_rho,
+            "a lag-1 correlation with |rho| < 1",
+        )?;
+        if let Some(g) = s.gain_sd_stated {
+            check(
+                g.is_finite() && g > 0.0 && g < 0.5,
+                "gain_sd_stated",
+                g,
+                "a stated gain standard deviation in (0, 0.5)",
+            )?;
+        }
         Ok(())
+    }
+
+    /// Checks the settings that depend on the chain: the stated velocity uncertainty must be
+    /// below the stated velocity `v_stated_m_s` (as the loader requires).
+    pub fn validate_for(&self, v_stated_m_s: f64) -> Result<(), SynthError> {
+        self.validate()?;
+        if let Some(sd) = self.velocity_sd_m_s {
+            if sd >= v_stated_m_s {
+                return Err(invalid(
+                    "velocity_sd_m_s",
+                    &sd.to_string(),
+                    &format!("an uncertainty below the stated velocity {v_stated_m_s} m/s"),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The RC the manifest states: `rc_stated_us`, else the true `rc_us`, else none.
+    pub fn stated_rc_us(&self) -> Option<f64> {
+        self.rc_stated_us.or(self.rc_us)
+    }
+
+    /// The impact velocity simulated for a stated one: `v_stated · (1 + velocity_error)`.
+    pub fn true_velocity(&self, v_stated_m_s: f64) -> f64 {
+        if self.velocity_error == 0.0 {
+            v_stated_m_s
+        } else {
+            v_stated_m_s * (1.0 + self.velocity_error)
+        }
+    }
+
+    /// Whether none of the lab-recording impairments (velocity error, RC, AR(1) noise) and none
+    /// of the stated uncertainties is on: the recording model and the files are then exactly
+    /// those of the plain model (white noise, ideal sensors, the stated velocity).
+    pub fn is_plain(&self) -> bool {
+        let d = SynthSettings::default();
+        self.velocity_error == 0.0
+            && self.velocity_sd_m_s.is_none()
+            && self.rc_us.is_none()
+            && self.rc_stated_us.is_none()
+            && self.rc_sd_us.is_none()
+            && self.noise_rho == d.noise_rho
+            && self.gain_sd_stated.is_none()
     }
 }
 

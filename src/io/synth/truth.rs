@@ -49,17 +49,41 @@ pub struct Truth {
     pub samples: usize,
     /// The largest clean force over all sensors and samples (N): σ's reference.
     pub clean_peak_n: f64,
-    /// The white-noise standard deviation (N).
+    /// The noise's (marginal) standard deviation σ (N).
     pub noise_sigma_n: f64,
     /// `t_true_us = time_us + trigger_offset_us`.
     pub time_convention: String,
-    /// `F = round(gain · F_clean(t_true) + baseline + N(0, σ²), resolution)`.
+    /// `F = round(gain · F_clean(t_true) + baseline + N(0, σ²), resolution)`, or with the
+    /// lab-recording impairments the model with the RC high-pass and AR(1) noise.
     pub signal_model: String,
+    /// The impact velocity simulated and the one the manifest states (m/s), when they differ
+    /// (`settings.velocity_error` ≠ 0; absent: both are `impact_velocity_m_s`, the chain's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub impact_velocity_true_m_s: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub impact_velocity_stated_m_s: Option<f64>,
+    /// The true RC time constant of the sensors (µs; absent: ideal sensors). The stated one
+    /// is in the manifest (`settings.rc_stated_us`, else this).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rc_us: Option<f64>,
+    /// The noise's lag-1 correlation ρ (AR(1); absent: 0, white noise).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub noise_rho: f64,
     /// Per sensor, in column order.
     pub sensors: Vec<SensorTruth>,
 }
 
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
+}
+
 impl Truth {
+    /// The impact velocity the chain was simulated at (m/s).
+    pub fn true_velocity(&self) -> f64 {
+        self.impact_velocity_true_m_s
+            .unwrap_or(self.chain.impact_velocity_m_s)
+    }
+
     /// The parameters of the clean signal.
     pub fn params(&self) -> Params {
         Params::new(self.alpha, self.gamma)
