@@ -680,3 +680,162 @@ fn bad_values_are_named_errors() {
         other => panic!("expected an integration error, got {other:?}"),
     }
 }
+
+/// A sensor's RC high-pass on a simulation: every column (force and sensitivities) filtered from
+/// t = 0 exactly as `signal::highpass` filters it; a request that starts late is filtered from 0
+/// through a lead-in grid, and agrees with the full grid's filter.
+#[test]
+fn run_through_rc_filters_force_and_sensitivities_from_zero() {
+    let scene = Scene::paper(Material::steel(), 20, 1.5);
+    let p = Params::new(1.81, -5.58);
+    let tau = 800.0;
+    let req = Request::grid(vec![4, 12], 200.0, 0.2, true).with_velocity_sensitivity(true);
+    let mut sim = Simulator::new(&scene, SimSettings::default()).unwrap();
+    let plain = sim.run(p, &req).unwrap();
+    let rc = sim.run_through_rc(p, &req, tau).unwrap();
+    for (raw, filtered) in [
+        (&plain.force, &rc.force),
+        (
+            plain.dforce_dalpha.as_ref().unwrap(),
+            rc.dforce_dalpha.as_ref().unwrap(),
+        ),
+        (
+            plain.dforce_dgamma.as_ref().unwrap(),
+            rc.dforce_dgamma.as_ref().unwrap(),
+        ),
+        (
+            plain.dforce_dvelocity.as_ref().unwrap(),
+            rc.dforce_dvelocity.as_ref().unwrap(),
+        ),
+    ] {
+        for j in 0..raw.ncols() {
+            let mut y: Vec<f64> = raw.column(j).iter().copied().collect();
+            granfit::signal::highpass::filter_in_place(&req.times_us, tau, &mut y);
+            let got: Vec<f64> = filtered.column(j).iter().copied().collect();
+            assert_eq!(got, y);
+        }
+    }
+    // The pulse's tail is negative after it passed bead 4.
+    let last = rc.force[(rc.times_us.len() - 1, 0)];
+    assert!(last < 0.0, "tail {last}");
+    // Starting late (and with samples before impact): filtered from 0 all the same.
+    let late_times: Vec<f64> = std::iter::once(-3.0)
+        .chain((0..=500).map(|i| 100.0 + 0.2 * i as f64))
+        .collect();
+    let late = Request {
+        times_us: late_times.clone(),
+        ..req.clone()
+    };
+    let l = sim.run_through_rc(p, &late, tau).unwrap();
+    assert_eq!(l.times_us, late_times);
+    assert_eq!(
+        l.force.row(0).iter().copied().collect::<Vec<_>>(),
+        vec![0.0, 0.0]
+    );
+    for (k, &t) in late_times.iter().enumerate().skip(1) {
+        let i = (t / 0.2).round() as usize;
+        for j in 0..2 {
+            assert!(
+                (l.force[(k, j)] - rc.force[(i, j)]).abs() < 1e-9,
+                "t {t}: {} vs {}",
+                l.force[(k, j)],
+                rc.force[(i, j)]
+            );
+        }
+    }
+    for bad in [0.0, -1.0, f64::NAN] {
+        assert!(matches!(
+            sim.run_through_rc(p, &req, bad),
+            Err(SimError::Settings(_))
+        ));
+    }
+}
+
+fn granfit_cli(args: &[&str]) -> (i32, String, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_granfit"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// `granfit simulate --sensitivities` writes ∂F/∂α, ∂F/∂γ and ∂F/∂v columns named after the
+/// beads; `--rc-us` reads them through the sensors' RC; a bad RC is exit 2 naming the flag.
+#[test]
+fn cli_simulate_writes_velocity_sensitivities_and_applies_rc() {
+    let manifest = concat!(env!("CARGO_MANIFEST_DIR"), "/data/paper/steel-01.toml");
+    let base = [
+        "simulate",
+        manifest,
+        "--alpha",
+        "1.81",
+        "--gamma",
+        "-5.58",
+        "--sensors",
+        "9,16",
+        "--until-us",
+        "120",
+        "--sensitivities",
+    ];
+    let parse = |text: &str| -> (Vec<String>, Vec<Vec<f64>>) {
+        let mut lines = text.lines();
+        let header = lines
+            .next()
+            .unwrap()
+            .split(',')
+            .map(str::to_string)
+            .collect();
+        let rows = lines
+            .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+            .collect();
+        (header, rows)
+    };
+    let scene = Scene::paper(Material::steel(), 70, 1.77);
+    let req = Request::grid(vec![9, 16], 120.0, 0.2, true).with_velocity_sensitivity(true);
+    let p = Params::new(1.81, -5.58);
+    let mut sim = Simulator::new(&scene, SimSettings::default()).unwrap();
+    for rc in [None, Some("1000")] {
+        let args: Vec<&str> = match rc {
+            Some(t) => [&base[..], &["--rc-us", t]].concat(),
+            None => base.to_vec(),
+        };
+        let (code, out, err) = granfit_cli(&args);
+        assert_eq!(code, 0, "{err}");
+        let (header, rows) = parse(&out);
+        assert_eq!(
+            header,
+            [
+                "time_us",
+                "bead_9",
+                "bead_16",
+                "dalpha_bead_9",
+                "dalpha_bead_16",
+                "dgamma_bead_9",
+                "dgamma_bead_16",
+                "dvelocity_bead_9",
+                "dvelocity_bead_16"
+            ]
+        );
+        let lib = match rc {
+            Some(_) => sim.run_through_rc(p, &req, 1000.0).unwrap(),
+            None => sim.run(p, &req).unwrap(),
+        };
+        let dv = lib.dforce_dvelocity.unwrap();
+        assert_eq!(rows.len(), lib.times_us.len());
+        for (i, row) in rows.iter().enumerate() {
+            assert_eq!(row[1], lib.force[(i, 0)]);
+            assert_eq!(row[7], dv[(i, 0)]);
+            assert_eq!(row[8], dv[(i, 1)]);
+        }
+    }
+    for bad in ["0", "-5", "nan"] {
+        let (code, _, err) = granfit_cli(&[&base[..], &["--rc-us", bad]].concat());
+        assert_eq!(code, 2, "{err}");
+        let shown = bad.parse::<f64>().unwrap(); // "nan" shows as NaN
+        assert!(err.contains(&format!("--rc-us {shown}")), "{err}");
+    }
+}

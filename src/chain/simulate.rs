@@ -12,6 +12,7 @@ use super::model::{block_len, Chain, Params, ParamsError, MAX_SENS, N_SENS, VELO
 use super::scene::{Scene, SceneError};
 use super::system::ChainSystem;
 use crate::ode::{Integrator, IntegratorError, IntegratorSettings, IntegratorStats, Method};
+use crate::signal::highpass;
 use nalgebra::DMatrix;
 
 /// Settings of a simulation; see each field for its default.
@@ -369,6 +370,77 @@ impl Simulator {
             contact_force: recording.contact_force,
             final_state,
             stats: stats.into(),
+        })
+    }
+}
+
+impl Simulator {
+    /// Simulates `req` as read through a sensor's first-order RC high-pass of time constant
+    /// `tau_us` (`τ y′ + y = τ F′`, y = 0 before impact; `docs/model.md`, §8): the force and
+    /// every sensitivity column are filtered (the filter is linear) by
+    /// [`crate::signal::highpass::filter_in_place`], exact for a force linear between nodes,
+    /// from t = 0. The nodes are the request's times ≥ 0, preceded, when the first of them is
+    /// after 0, by a grid from 0 at the request's first interval. Samples before 0 read 0;
+    /// contact forces are not filtered (they are not sensor readings).
+    pub fn run_through_rc(
+        &mut self,
+        p: Params,
+        req: &Request,
+        tau_us: f64,
+    ) -> Result<Simulation, SimError> {
+        if !(tau_us.is_finite() && tau_us > 0.0) {
+            return Err(SimError::Settings(format!(
+                "RC time constant {tau_us} µs (expected a finite time constant > 0 µs)"
+            )));
+        }
+        self.check_request(req)?;
+        let times = &req.times_us;
+        let first = times.iter().position(|&t| t >= 0.0).unwrap_or(times.len());
+        let lead: Vec<f64> = match times.get(first) {
+            Some(&t0) if t0 > 0.0 => {
+                let step = times.get(first + 1).map_or(t0, |t1| (t1 - t0).min(t0));
+                (0..)
+                    .map(|i| i as f64 * step)
+                    .take_while(|&t| t < t0)
+                    .collect()
+            }
+            _ => Vec::new(),
+        };
+        let nodes: Vec<f64> = lead.iter().chain(&times[first..]).copied().collect();
+        let run = self.run(
+            p,
+            &Request {
+                times_us: nodes.clone(),
+                ..req.clone()
+            },
+        )?;
+        // Node row k is output row k + shift (rows before `first` read 0).
+        let (skip, n_out) = (lead.len(), times.len());
+        let filtered = |m: &DMatrix<f64>| -> DMatrix<f64> {
+            let mut out = DMatrix::zeros(n_out, m.ncols());
+            for j in 0..m.ncols() {
+                let mut f: Vec<f64> = m.column(j).iter().copied().collect();
+                highpass::filter_in_place(&nodes, tau_us, &mut f);
+                for (k, y) in f.iter().enumerate().skip(skip) {
+                    out[(first + k - skip, j)] = *y;
+                }
+            }
+            out
+        };
+        let mut contact_force = DMatrix::zeros(n_out, run.contact_force.ncols());
+        for k in skip..nodes.len() {
+            contact_force.set_row(first + k - skip, &run.contact_force.row(k));
+        }
+        Ok(Simulation {
+            times_us: times.clone(),
+            sensors: run.sensors.clone(),
+            force: filtered(&run.force),
+            dforce_dalpha: run.dforce_dalpha.as_ref().map(filtered),
+            dforce_dgamma: run.dforce_dgamma.as_ref().map(filtered),
+            dforce_dvelocity: run.dforce_dvelocity.as_ref().map(filtered),
+            contact_force,
+            final_state: run.final_state,
+            stats: run.stats,
         })
     }
 }

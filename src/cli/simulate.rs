@@ -1,9 +1,15 @@
-//! `granfit simulate`: the simulator on a manifest's scene, written as a traces-layout CSV.
+//! `granfit simulate`: the simulator on a manifest's scene, written as a traces-layout CSV:
+//! `time_us,bead_<n>,...`, with `--sensitivities` followed by `dalpha_bead_<n>,...`,
+//! `dgamma_bead_<n>,...` and `dvelocity_bead_<n>,...` (∂F/∂α in N, ∂F/∂γ in N per unit γ,
+//! ∂F/∂v_imp in N per m/s). With `--rc-us T` every force and sensitivity column is what a sensor
+//! with an RC high-pass of time constant T µs reads (filtered from t = 0 on the output grid;
+//! [`granfit::chain::simulate::Simulator::run_through_rc`]).
 
 use super::{failure, input_error, Failure};
+use granfit::chain::simulate::{Request, SimSettings, Simulator};
 use granfit::io::{load_manifest, same_file, simulation_csv};
-use granfit::simulate::{Request, SimSettings, Simulator};
 use granfit::Params;
+use nalgebra::DMatrix;
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -32,9 +38,14 @@ pub struct Args {
     /// Sampling interval in µs with --until-us (default 0.2).
     #[arg(long, default_value_t = 0.2)]
     step_us: f64,
-    /// Also write ∂F/∂α and ∂F/∂γ columns (`dalpha_bead_<n>`, `dgamma_bead_<n>`).
+    /// Also write ∂F/∂α, ∂F/∂γ and ∂F/∂v_imp columns (`dalpha_bead_<n>`, `dgamma_bead_<n>`,
+    /// `dvelocity_bead_<n>`; N, N per unit γ, N per m/s).
     #[arg(long)]
     sensitivities: bool,
+    /// Read the sensors through a first-order RC high-pass of this time constant, µs (τ y′ + y =
+    /// τ F′ from t = 0; the sensitivity columns are filtered alike). Default: ideal sensors.
+    #[arg(long, allow_hyphen_values = true)]
+    rc_us: Option<f64>,
 }
 
 pub fn run(a: Args) -> Result<(), Failure> {
@@ -48,7 +59,15 @@ pub fn run(a: Args) -> Result<(), Failure> {
         until_us,
         step_us,
         sensitivities,
+        rc_us,
     } = a;
+    if let Some(rc) = rc_us {
+        if !(rc.is_finite() && rc > 0.0) {
+            return Err(input_error(format!(
+                "--rc-us {rc} is not allowed (expected a finite time constant > 0 µs)"
+            )));
+        }
+    }
     let manifest = manifest.as_path();
     let out = out.as_deref();
     let params = Params::new(alpha, gamma);
@@ -95,16 +114,23 @@ pub fn run(a: Args) -> Result<(), Failure> {
         sensors,
         times_us,
         sensitivities,
-        velocity_sensitivity: false,
+        velocity_sensitivity: sensitivities,
         contacts: vec![],
     };
     let mut sim = Simulator::new(&exp.scene(), settings).map_err(|e| input_error(e.to_string()))?;
     sim.check_request(&req)
         .map_err(|e| input_error(format!("{}: {e}", manifest.display())))?;
-    let result = sim
-        .run(params, &req)
-        .map_err(|e| failure(format!("{}: {e}", manifest.display())))?;
-    let text = simulation_csv(&result).map_err(|e| failure(e.to_string()))?;
+    let result = match rc_us {
+        Some(rc) => sim.run_through_rc(params, &req, rc),
+        None => sim.run(params, &req),
+    }
+    .map_err(|e| failure(format!("{}: {e}", manifest.display())))?;
+    let mut text = simulation_csv(&result).map_err(|e| failure(e.to_string()))?;
+    if let Some(dv) = &result.dforce_dvelocity {
+        if !text.contains("dvelocity_") {
+            text = append_columns(&text, "dvelocity_", &result.sensors, dv);
+        }
+    }
     match out {
         Some(path) => std::fs::write(path, text)
             .map_err(|e| failure(format!("cannot write {}: {e}", path.display()))),
@@ -112,4 +138,26 @@ pub fn run(a: Args) -> Result<(), Failure> {
             .write_all(text.as_bytes())
             .map_err(|e| failure(format!("cannot write to stdout: {e}"))),
     }
+}
+
+/// `text`, a CSV of one header line and one line per row of `m`, with the columns of `m`
+/// appended, named `<prefix>bead_<n>` after `beads` (numbers written as the files write them,
+/// the shortest text that parses back). Until [`simulation_csv`] writes ∂F/∂v_imp itself.
+fn append_columns(text: &str, prefix: &str, beads: &[usize], m: &DMatrix<f64>) -> String {
+    let mut out = String::with_capacity(text.len() + text.len() / 2);
+    for (i, line) in text.lines().enumerate() {
+        out.push_str(line);
+        if i == 0 {
+            for b in beads {
+                out.push_str(&format!(",{prefix}bead_{b}"));
+            }
+        } else {
+            for x in m.row(i - 1).iter() {
+                out.push(',');
+                out.push_str(&x.to_string());
+            }
+        }
+        out.push('\n');
+    }
+    out
 }

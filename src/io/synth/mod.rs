@@ -31,7 +31,7 @@
 //!   the chain is simulated at `v_true` (no rebuild: [`Simulator::set_impact_velocity`]).
 //!   `velocity_sd_m_s` is written into the manifest as `impact_velocity_sd_m_s`.
 //! * **Sensor RC.** `HP_τ` is the piezo's first-order high-pass `τ y′ + y = τ F′`, `y(0) = 0`
-//!   ([`crate::signal::highpass`], exact for a force linear between nodes), run from t = 0 on
+//!   ([`Simulator::run_through_rc`], exact for a force linear between nodes), run from t = 0 on
 //!   the simulation's nodes (the samples' true times, preceded by a `step_us` grid from 0 when
 //!   the record starts late), before gains, baselines and noise. The manifest states
 //!   `[sensors] rc_us` = `rc_stated_us` (default: the true `rc_us`) and `rc_sd_us`.
@@ -77,12 +77,10 @@ pub use seed::{seed_from_name, stream_seed, STREAM_CALIBRATION, STREAM_NOISE};
 pub use spec::{SynthError, SynthSettings, SynthSpec};
 pub use truth::{SensorTruth, Truth};
 
+use crate::chain::material::Material;
+use crate::chain::model::Params;
+use crate::chain::simulate::{Request, SimError, SimSettings, Simulator};
 use crate::io::{same_file, Experiment, SensorCalibration, Traces};
-use crate::material::Material;
-use crate::model::Params;
-use crate::signal::highpass;
-use crate::simulate::{Request, SimError, SimSettings, Simulation, Simulator};
-use nalgebra::DMatrix;
 use rand::rngs::StdRng;
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
@@ -211,7 +209,7 @@ pub fn synthesize(
     // What the sensors read before gains, baselines and noise: the clean force, or with an RC
     // its high-pass from t = 0.
     let reading = match s.rc_us {
-        Some(tau) => sensor_reading(&mut sim, params, &req, &clean, tau, s.step_us)?,
+        Some(tau) => sim.run_through_rc(params, &req, tau)?.force,
         None => clean.force.clone(),
     };
     let (forces, sensors): (Vec<Vec<f64>>, Vec<SensorTruth>) = spec
@@ -302,52 +300,6 @@ fn default_record_us(
         });
     }
     Ok(r)
-}
-
-/// The sensors' high-pass reading of the clean force `clean` (simulated at `req`'s true times)
-/// with time constant `tau_us`, filtered from t = 0: on the nodes t = 0, then every `step_us`
-/// up to the first true sample time > 0 (when the record starts late), then the samples (the
-/// filter is exact for a force linear between nodes). Samples at `t ≤ 0` read 0.
-fn sensor_reading(
-    sim: &mut Simulator,
-    params: Params,
-    req: &Request,
-    clean: &Simulation,
-    tau_us: f64,
-    step_us: f64,
-) -> Result<DMatrix<f64>, SynthError> {
-    let first = req.times_us.iter().position(|&t| t > 0.0);
-    let mut out = DMatrix::zeros(clean.force.nrows(), clean.force.ncols());
-    let Some(first) = first else {
-        return Ok(out);
-    };
-    let t_first = req.times_us[first];
-    let lead: Vec<f64> = (0..)
-        .map(|i| i as f64 * step_us)
-        .take_while(|&t| t < t_first)
-        .collect();
-    let lead_force = sim.run(
-        params,
-        &Request {
-            times_us: lead.clone(),
-            ..req.clone()
-        },
-    )?;
-    let nodes: Vec<f64> = lead.iter().chain(&req.times_us[first..]).copied().collect();
-    for j in 0..clean.force.ncols() {
-        let mut f: Vec<f64> = lead_force
-            .force
-            .column(j)
-            .iter()
-            .chain(clean.force.column(j).iter().skip(first))
-            .copied()
-            .collect();
-        highpass::filter_in_place(&nodes, tau_us, &mut f);
-        for (i, y) in f[lead.len()..].iter().enumerate() {
-            out[(first + i, j)] = *y;
-        }
-    }
-    Ok(out)
 }
 
 /// Sensor `bead`'s recording from its clean force `col` and its reading `read` (the same, or
