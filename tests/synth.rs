@@ -933,7 +933,6 @@ fn impairments_are_recorded_in_the_truth_and_the_manifest() {
 
 /// The manifest written by synth states the uncertainties and loads with them.
 #[test]
-#[ignore = "needs the [sensors] manifest keys (helper Q)"]
 fn stated_uncertainties_round_trip_through_the_manifest() {
     let dir = tmp("lab-round-trip");
     let spec = SynthSpec::paper("steel-rt", Material::steel(), 1.55);
