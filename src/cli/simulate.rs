@@ -9,7 +9,6 @@ use super::{failure, input_error, Failure};
 use granfit::chain::simulate::{Request, SimSettings, Simulator};
 use granfit::io::{load_manifest, same_file, simulation_csv};
 use granfit::Params;
-use nalgebra::DMatrix;
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -125,12 +124,7 @@ pub fn run(a: Args) -> Result<(), Failure> {
         None => sim.run(params, &req),
     }
     .map_err(|e| failure(format!("{}: {e}", manifest.display())))?;
-    let mut text = simulation_csv(&result).map_err(|e| failure(e.to_string()))?;
-    if let Some(dv) = &result.dforce_dvelocity {
-        if !text.contains("dvelocity_") {
-            text = append_columns(&text, "dvelocity_", &result.sensors, dv);
-        }
-    }
+    let text = simulation_csv(&result).map_err(|e| failure(e.to_string()))?;
     match out {
         Some(path) => std::fs::write(path, text)
             .map_err(|e| failure(format!("cannot write {}: {e}", path.display()))),
@@ -138,26 +132,4 @@ pub fn run(a: Args) -> Result<(), Failure> {
             .write_all(text.as_bytes())
             .map_err(|e| failure(format!("cannot write to stdout: {e}"))),
     }
-}
-
-/// `text`, a CSV of one header line and one line per row of `m`, with the columns of `m`
-/// appended, named `<prefix>bead_<n>` after `beads` (numbers written as the files write them,
-/// the shortest text that parses back). Until [`simulation_csv`] writes ∂F/∂v_imp itself.
-fn append_columns(text: &str, prefix: &str, beads: &[usize], m: &DMatrix<f64>) -> String {
-    let mut out = String::with_capacity(text.len() + text.len() / 2);
-    for (i, line) in text.lines().enumerate() {
-        out.push_str(line);
-        if i == 0 {
-            for b in beads {
-                out.push_str(&format!(",{prefix}bead_{b}"));
-            }
-        } else {
-            for x in m.row(i - 1).iter() {
-                out.push(',');
-                out.push_str(&x.to_string());
-            }
-        }
-        out.push('\n');
-    }
-    out
 }

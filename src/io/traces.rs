@@ -173,7 +173,8 @@ pub fn load_traces(path: &Path, n_beads: usize) -> Result<Traces, LoadError> {
 
 /// The traces layout of a simulation (`time_us,bead_<n>,...`), followed, when it has them, by
 /// the sensitivities `dalpha_bead_<n>,...,dgamma_bead_<n>,...` (∂F/∂α and ∂F/∂γ, N per unit
-/// parameter): what `granfit simulate` writes. Without sensitivities this is
+/// parameter) and, when the simulation has it, `dvelocity_bead_<n>,...` (∂F/∂v, N per m/s):
+/// what `granfit simulate` writes. Without sensitivities this is
 /// [`Traces::to_csv_string`] of the simulated forces.
 pub fn simulation_csv(sim: &Simulation) -> Result<String, TracesError> {
     let columns = |m: &DMatrix<f64>| -> Vec<Vec<f64>> {
@@ -195,14 +196,17 @@ pub fn simulation_csv(sim: &Simulation) -> Result<String, TracesError> {
             .iter()
             .map(move |b| format!("{prefix}{}", bead_column(b)))
     };
+    let dv = sim.dforce_dvelocity.as_ref();
     let header = std::iter::once(TIME_HEADER.to_string())
         .chain(named(""))
         .chain(named("dalpha_"))
-        .chain(named("dgamma_"));
+        .chain(named("dgamma_"))
+        .chain(dv.into_iter().flat_map(|_| named("dvelocity_")));
     write_row(&mut w, header);
+    let blocks: Vec<&DMatrix<f64>> = [&sim.force, da, dg].into_iter().chain(dv).collect();
     for (i, t) in sim.times_us.iter().enumerate() {
-        let values = [&sim.force, da, dg]
-            .into_iter()
+        let values = blocks
+            .iter()
             .flat_map(|m| m.row(i).iter().copied().collect::<Vec<_>>());
         write_row(&mut w, std::iter::once(*t).chain(values).map(number));
     }
