@@ -17,6 +17,7 @@
 use super::{Figure, Legend, PlotError, Series, Style};
 use crate::io::{Experiment, Traces};
 use crate::model::Params;
+use crate::signal::noise::{ar1_noise, NoiseSource};
 use crate::signal::pulse::{find_pulse, PeakRule, Pulse};
 use crate::signal::stats::{mean_std, slope};
 use crate::simulate::{Request, SimError, SimSettings, Simulator};
@@ -68,36 +69,25 @@ pub fn recorded_pulses(
         .collect()
 }
 
-// TODO(merge): use signal::'s noise estimator (one of the three, with its own
-// definition: here the pooled sample standard deviation before 3 rise times ahead of the peak).
-/// Noise σ (N) of a recording: the standard deviation of the samples before the first pulse
-/// rises (the first half of the samples up to its half-rise point), pooled over sensors.
+/// Noise σ (N) of a recording: each sensor's sample standard deviation before 3 rise times
+/// ahead of its first peak ([`ar1_noise`], the fit's pre-pulse estimate; sensors with fewer than
+/// 10 such samples are left out), pooled over sensors; 0 when none has enough.
 pub fn noise_std(exp: &Experiment, pulses: &[(usize, Pulse)]) -> Result<f64, FigureError> {
     let tr = traces(exp)?;
-    let (mut s, mut s2, mut n) = (0.0, 0.0, 0usize);
+    let (mut ss, mut dof) = (0.0, 0.0);
     for (bead, p) in pulses {
         let col = tr.column(*bead).unwrap_or(&[]);
         let t_quiet = p.peak.time_us - 3.0 * p.rise_time_us;
-        let mut local = Vec::new();
-        for (t, &y) in tr.time_us.iter().zip(col) {
-            if *t < t_quiet {
-                local.push(y);
-            }
+        let quiet = tr.time_us.partition_point(|&t| t < t_quiet).min(col.len());
+        if quiet < 10 {
+            continue;
         }
-        if local.len() >= 10 {
-            let m = local.iter().sum::<f64>() / local.len() as f64;
-            for y in local {
-                s += y - m;
-                s2 += (y - m).powi(2);
-                n += 1;
-            }
+        if let Some(e) = ar1_noise(&col[..quiet], NoiseSource::PrePulse) {
+            ss += e.sd_n.powi(2) * (e.samples - 1) as f64;
+            dof += (e.samples - 1) as f64;
         }
     }
-    Ok(if n > 1 {
-        ((s2 - s * s / n as f64) / (n - 1) as f64).max(0.0).sqrt()
-    } else {
-        0.0
-    })
+    Ok(if dof > 0.0 { (ss / dof).sqrt() } else { 0.0 })
 }
 
 /// ±1 standard-deviation points of a 2 × 2 covariance: θ̂ ± √λ_k e_k along its principal axes.

@@ -8,7 +8,8 @@
 //! as a linear function of them ([`PeakFit::weights`]), with no term from the moving vertex.
 //! The pulse is located on a moving average (first stretch above 70 % of its maximum, until it
 //! falls below 50 %) and the parabola is re-centred on its vertex ([`find_pulse`]). This is the
-//! one pulse locator of the crate.
+//! one home of pulse location: [`find_pulse`] for recordings, [`first_pulse_peak`] for clean
+//! simulated series (synthesis).
 
 use super::stats::{moving_average, nearest};
 use nalgebra::{Matrix3, Vector3};
@@ -165,4 +166,34 @@ pub fn find_pulse(t: &[f64], y: &[f64], rule: &PeakRule) -> Result<Pulse, String
         peak,
         peak_index,
     })
+}
+
+/// Index of the first pulse's peak in a *clean* (simulated, noise-free) series `f`, where the
+/// first local maximum is the peak — what synthesis uses to place record lengths and report
+/// clean peaks; recordings go through [`find_pulse`]: the running maximum up to the first sample that falls
+/// below half of it, once the maximum exceeds `threshold`. `None` if the trace never drops so.
+pub fn first_pulse_peak(f: &[f64], threshold: f64) -> Option<usize> {
+    let (mut m, mut im) = (f64::NEG_INFINITY, 0);
+    for (i, &x) in f.iter().enumerate() {
+        if x > m {
+            m = x;
+            im = i;
+        } else if m > threshold && x < 0.5 * m {
+            return Some(im);
+        }
+    }
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn first_pulse() {
+        let f = [0.0, 0.1, 1.0, 3.0, 2.0, 1.0, 0.5, 4.0, 5.0];
+        assert_eq!(first_pulse_peak(&f, 0.5), Some(3));
+        assert_eq!(first_pulse_peak(&f, 10.0), None);
+        assert_eq!(first_pulse_peak(&[0.0, 1.0, 2.0], 0.5), None);
+    }
 }

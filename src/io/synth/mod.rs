@@ -81,6 +81,7 @@ use crate::chain::material::Material;
 use crate::chain::model::Params;
 use crate::chain::simulate::{Request, SimError, SimSettings, Simulator};
 use crate::io::{same_file, Experiment, SensorCalibration, Traces};
+use crate::signal::pulse::first_pulse_peak;
 use rand::rngs::StdRng;
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
@@ -104,22 +105,6 @@ pub const PAPER_TABLE_I: [(&str, f64, f64); 3] = [
 pub const TAIL_US: f64 = 100.0;
 /// Suffix of the truth file beside `NAME.toml`: `NAME.truth.json`.
 pub const TRUTH_SUFFIX: &str = ".truth.json";
-
-// TODO(merge): use the canonical pulse locator of signal:: (one of the three).
-/// Index of the first pulse's peak in `f`: the running maximum up to the first sample that falls
-/// below half of it, once the maximum exceeds `threshold`. `None` if the trace never drops so.
-pub fn first_pulse_peak(f: &[f64], threshold: f64) -> Option<usize> {
-    let (mut m, mut im) = (f64::NEG_INFINITY, 0);
-    for (i, &x) in f.iter().enumerate() {
-        if x > m {
-            m = x;
-            im = i;
-        } else if m > threshold && x < 0.5 * m {
-            return Some(im);
-        }
-    }
-    None
-}
 
 /// Longest simulated time when looking for the farthest sensor's pulse (µs).
 const MAX_SEARCH_US: f64 = 1e7;
@@ -511,14 +496,6 @@ mod tests {
         assert_eq!(quantize(-0.00001, 1e-4).to_string(), "0");
         assert_eq!(quantize(1.23456, 0.0), 1.23456);
         assert!((quantize(1.26, 0.25) - 1.25).abs() < 1e-15);
-    }
-
-    #[test]
-    fn first_pulse() {
-        let f = [0.0, 0.1, 1.0, 3.0, 2.0, 1.0, 0.5, 4.0, 5.0];
-        assert_eq!(first_pulse_peak(&f, 0.5), Some(3));
-        assert_eq!(first_pulse_peak(&f, 10.0), None);
-        assert_eq!(first_pulse_peak(&[0.0, 1.0, 2.0], 0.5), None);
     }
 
     #[test]
