@@ -17,8 +17,10 @@ use rayon::prelude::*;
 const REPLICATES: u64 = 200;
 
 #[test]
-#[ignore = "fails today: measured alpha 58.5/91.5 %, gamma 60.5/90.5 % (reported sd ≈ 10 % below the \
-            spread of the estimates); run with `cargo test --release --test nuisance_calibration -- --ignored`"]
+#[ignore = "fails on these seeds: alpha 58.5/91.5 %, gamma 60.5/90.5 %. Measured (tests/nuisance_diag.rs): \
+            the linearised estimator matches the fits (corr 0.999) and the reported sd the exact sandwich \
+            of the true AR(1) noise (ratio 0.995); the excess spread (1.14) is these 200 noise seeds': \
+            the same influences on other seeds give 1.00-1.02. Needs more replicates to pass reliably"]
 fn standard_errors_are_calibrated_with_velocity_gains_trigger_baselines_and_ar1_noise() {
     let settings = FitSettings {
         fit_trigger: true,
