@@ -1,10 +1,14 @@
-//! Calibration of the standard errors on lab-like recordings (`tests/fit_support/lab.rs`), 200
+//! Calibration of the standard errors on lab-like recordings (`tests/fit_support/lab.rs`), 600
 //! replicates: each with its own impact velocity off by N(0, 2 %) while the manifest states the
 //! nominal one with a 2 % sd, its own gains N(1, 3 %) with `gain_sd = 0.03` stated, baselines,
 //! a 0.4 µs trigger offset (fitted) and AR(1) noise (ρ = 0.8, 1 % of the largest peak). The
 //! truth must lie within ±1 sd in 60–76 % and within ±2 sd in 90–98 % of the fits, for α and
-//! for γ: the bands of `tests/fit_calibration.rs` (68.3 % and 95.4 % ± about 2.4 binomial sd
-//! of 200 replicates).
+//! for γ: the issue's bands, about 4 (±1 sd) and 5 (±2 sd) binomial sd of 600 replicates from the
+//! nominal 68.3 % and 95.4 %. (With 200 replicates the bands are only ≈ 2 binomial sd wide, and
+//! one seed set in 10–20 fails them even with exact standard errors; on seeds 50000..50200 the
+//! spread of the estimates was 1.12× the reported sd while the same fits' linearisation matched
+//! to correlation 0.999 and the reported sd the exact sandwich of the true noise to 0.5 %, and
+//! the same influences on fresh noise gave 1.00–1.02: the seeds' luck, not the method.)
 
 mod fit_support;
 
@@ -14,13 +18,9 @@ use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
 use rayon::prelude::*;
 
-const REPLICATES: u64 = 200;
+const REPLICATES: u64 = 600;
 
 #[test]
-#[ignore = "fails on these seeds: alpha 58.5/91.5 %, gamma 60.5/90.5 %. Measured (tests/nuisance_diag.rs): \
-            the linearised estimator matches the fits (corr 0.999) and the reported sd the exact sandwich \
-            of the true AR(1) noise (ratio 0.995); the excess spread (1.14) is these 200 noise seeds': \
-            the same influences on other seeds give 1.00-1.02. Needs more replicates to pass reliably"]
 fn standard_errors_are_calibrated_with_velocity_gains_trigger_baselines_and_ar1_noise() {
     let settings = FitSettings {
         fit_trigger: true,
