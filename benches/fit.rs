@@ -13,7 +13,7 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use granfit::estimate::batch::{run_batch, BatchOptions};
 use granfit::estimate::{fit_experiment, FitSettings};
-use granfit::experiment::load_manifest;
+use granfit::io::load_manifest;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 

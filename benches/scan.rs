@@ -4,7 +4,7 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use granfit::estimate::scan::{scan_experiment, Axis, ScanSettings};
-use granfit::experiment::load_manifest;
+use granfit::io::load_manifest;
 use std::path::Path;
 use std::time::Duration;
 

@@ -3,7 +3,7 @@
 //! ∂F/∂(α, γ, v_imp). `cargo bench --bench simulate`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use granfit::material::Material;
+use granfit::chain::material::Material;
 use granfit::*;
 
 fn scene_and_request(sens: bool, velocity: bool) -> (Scene, Request) {

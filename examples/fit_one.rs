@@ -11,10 +11,10 @@
 //!
 //! Without the bundled data it fits a synthetic steel experiment made on the spot.
 
+use granfit::chain::material::Material;
 use granfit::estimate::{fit_experiment, FitSettings};
-use granfit::experiment::load_manifest;
-use granfit::material::Material;
-use granfit::synth::{synthesize, SynthSettings, SynthSpec, Truth};
+use granfit::io::load_manifest;
+use granfit::io::synth::{synthesize, SynthSettings, SynthSpec, Truth};
 use granfit::Params;
 use std::path::{Path, PathBuf};
 

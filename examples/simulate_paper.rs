@@ -2,7 +2,7 @@
 //!
 //! `cargo run --release --example simulate_paper`
 
-use granfit::material::Material;
+use granfit::chain::material::Material;
 use granfit::{simulate, Params, Request, Scene, SimSettings};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

@@ -4,8 +4,8 @@
 //! with 1% white noise and a 2% gain error, and prints each sensor's truth; pass a folder to
 //! also write the three files there (`cargo run --example synth_one -- /tmp/synth`).
 
+use granfit::chain::material::Material;
 use granfit::io::synth::{synthesize, write, SynthSettings, SynthSpec};
-use granfit::material::Material;
 use granfit::Params;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

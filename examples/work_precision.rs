@@ -6,7 +6,7 @@
 //! 9, 16, 24, 31, 40, 50, 56, 63, 0–560 µs every 0.2 µs. Error: max |F − F_ref| over the record
 //! divided by the peak force, against an rtol 1e-13 solve. Times are medians of repeated runs.
 
-use granfit::material::Material;
+use granfit::chain::material::Material;
 use granfit::*;
 use std::time::Instant;
 

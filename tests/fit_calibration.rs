@@ -8,9 +8,9 @@
 mod fit_support;
 
 use fit_support::{add_noise, recording, synth};
+use granfit::chain::material::Material;
 use granfit::estimate::uncertainty::{CovarianceMethod, UncertaintySettings};
 use granfit::estimate::{fit_experiment, FitReport, FitSettings, FitStatus};
-use granfit::material::Material;
 use granfit::Params;
 use rayon::prelude::*;
 

@@ -4,7 +4,7 @@
 mod fit_support;
 
 use fit_support::{recording, synth};
-use granfit::material::Material;
+use granfit::chain::material::Material;
 use granfit::Params;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -32,7 +32,7 @@ fn folder(name: &str) -> PathBuf {
             0.01,
             60 + i as u64,
         );
-        granfit::synth::write(&dir, &e, &truth, false).unwrap();
+        granfit::io::synth::write(&dir, &e, &truth, false).unwrap();
     }
     dir
 }
@@ -257,7 +257,7 @@ fn fit_trigger_and_baseline_options() {
             0.5,
             80 + i as u64,
         );
-        granfit::synth::write(&dir, &e, &truth, false).unwrap();
+        granfit::io::synth::write(&dir, &e, &truth, false).unwrap();
     }
     let d = dir.to_str().unwrap();
     let json = |args: &[&str]| -> Value {
@@ -287,7 +287,8 @@ fn fit_trigger_and_baseline_options() {
         .enumerate()
     {
         let truth =
-            granfit::synth::Truth::load(&dir.join(format!("rec-{:02}.truth.json", i + 1))).unwrap();
+            granfit::io::synth::Truth::load(&dir.join(format!("rec-{:02}.truth.json", i + 1)))
+                .unwrap();
         let (t, sd) = (
             e["trigger_offset_us"].as_f64().unwrap(),
             e["trigger_offset_std_us"].as_f64().unwrap(),

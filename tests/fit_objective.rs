@@ -4,10 +4,10 @@
 mod fit_support;
 
 use fit_support::{add_noise, synth};
+use granfit::chain::material::Material;
 use granfit::estimate::objective::{
     find_pulse, parabola_peak, ObjectiveSettings, PeakRule, Target,
 };
-use granfit::material::Material;
 use granfit::{Params, SimSettings, Simulator};
 
 const STEEL: (f64, f64) = (1.81, -5.58);
@@ -111,7 +111,7 @@ fn peak_estimate_bias_is_below_0_2_percent_at_1_percent_noise() {
     }
 }
 
-fn steel_target(noise: f64) -> (granfit::experiment::Experiment, Target) {
+fn steel_target(noise: f64) -> (granfit::io::Experiment, Target) {
     let (e, _) = synth(
         "steel",
         Material::steel(),

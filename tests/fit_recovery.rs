@@ -5,13 +5,13 @@
 mod fit_support;
 
 use fit_support::{assert_close, synth};
+use granfit::chain::material::Material;
 use granfit::estimate::batch::{run_batch, BatchOptions};
 use granfit::estimate::objective::{ObjectiveSettings, Target};
 use granfit::estimate::{
     fit_experiment, fit_paper_protocol, fit_pooled, FitSettings, FitStatus, SolverKind,
 };
-use granfit::material::Material;
-use granfit::synth::Truth;
+use granfit::io::synth::Truth;
 use granfit::{Params, SimSettings, Simulator};
 use std::path::{Path, PathBuf};
 
@@ -133,7 +133,7 @@ fn other_truths_are_recovered_from_the_default_start() {
 }
 
 /// D (Eq. 2) at θ, from forward simulations.
-fn paper_d(e: &granfit::experiment::Experiment, t: &Target, p: Params) -> f64 {
+fn paper_d(e: &granfit::io::Experiment, t: &Target, p: Params) -> f64 {
     let mut sim = Simulator::new(
         &e.scene(),
         SimSettings {
@@ -248,7 +248,7 @@ fn paper_protocol_and_pooled_fit() {
 fn library_reads_a_bundled_manifest() {
     let m: PathBuf = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/paper/steel-01.toml");
     assert!(m.exists(), "{} is missing", m.display());
-    let e = granfit::experiment::load_manifest(&m).unwrap();
+    let e = granfit::io::load_manifest(&m).unwrap();
     let r = fit_experiment(&e, &FitSettings::default()).unwrap();
     assert_eq!(r.name, "steel-01");
     check_recovery("steel-01", r.params(), Params::new(1.81, -5.58));

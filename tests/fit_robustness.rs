@@ -4,13 +4,13 @@
 mod fit_support;
 
 use fit_support::synth;
+use granfit::chain::material::Material;
+use granfit::chain::simulate::{Request, SimError, Simulation};
 use granfit::estimate::objective::{ObjectiveSettings, Target};
 use granfit::estimate::problem::{Evaluator, Member};
 use granfit::estimate::{
     fit_experiment, fit_members, BoundSide, Bounds, FitError, FitSettings, FitStatus,
 };
-use granfit::material::Material;
-use granfit::simulate::{Request, SimError, Simulation};
 use granfit::{Params, SimSettings, Simulator};
 use std::time::Instant;
 
@@ -108,7 +108,7 @@ impl Evaluator for Flaky {
 }
 
 fn flaky_fit(
-    e: &granfit::experiment::Experiment,
+    e: &granfit::io::Experiment,
     fail_on: Vec<usize>,
     nan_on: Vec<usize>,
     fail_above_alpha: f64,

@@ -1,5 +1,5 @@
 //! Real-recording defects: a trigger-time offset (the file's t = 0 is not the striker's first
-//! contact) and a baseline offset per sensor. Synthetic data from `granfit::synth` with
+//! contact) and a baseline offset per sensor. Synthetic data from `granfit::io::synth` with
 //! `t_true = time_us + trigger_offset_us` and `F = F_clean(t_true) + baseline + σε`.
 //!
 //! * the t₀ column of the Jacobian against finite differences;
@@ -13,12 +13,12 @@
 mod fit_support;
 
 use fit_support::assert_close;
+use granfit::chain::material::Material;
 use granfit::estimate::objective::{BaselineRule, BaselineStatus, ObjectiveSettings, Target};
 use granfit::estimate::{fit_experiment, fit_pooled, FitError, FitReport, FitSettings, FitStatus};
 use granfit::estimate::{SolverKind, DEFAULT_TRIGGER_BOUNDS_US};
-use granfit::experiment::Experiment;
-use granfit::material::Material;
-use granfit::synth::Truth;
+use granfit::io::synth::Truth;
+use granfit::io::Experiment;
 use granfit::{Params, SimSettings, Simulator};
 
 const STEEL: Params = Params {

@@ -2,8 +2,8 @@
 //! (each checks the error variant and that the message names the file, the position and the
 //! offending value).
 
+use granfit::chain::material::Material;
 use granfit::io::*;
-use granfit::material::Material;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 

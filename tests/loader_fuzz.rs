@@ -2,8 +2,8 @@
 //! `Ok` or `Err` (never panics) on mutated valid files, and writes files that load back exactly.
 //! A few hundred cases each, so the file runs in seconds.
 
+use granfit::chain::material::Material;
 use granfit::io::*;
-use granfit::material::Material;
 use proptest::prelude::*;
 use proptest::sample::Index;
 use std::panic::{catch_unwind, AssertUnwindSafe};

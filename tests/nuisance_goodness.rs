@@ -166,7 +166,7 @@ fn another_dissipation_law_is_not_explained() {
     let (mut e, truth) = l.clean();
     let (m, r) = (&e.chain.material, e.chain.radius_mm);
     let mass = m.mass_at_radius_g(r);
-    let a = granfit::material::hertz_stiffness(m, r, m, r) / mass;
+    let a = granfit::chain::material::hertz_stiffness(m, r, m, r) / mass;
     let tr = e.traces.as_mut().unwrap();
     tr.forces = contact_law_chain(
         e.chain.beads,

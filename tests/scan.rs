@@ -3,8 +3,8 @@
 
 use granfit::estimate::scan::{scan_experiment, Axis, ScanSettings};
 use granfit::estimate::{fit_experiment, FitSettings};
-use granfit::experiment::load_manifest;
-use granfit::synth::Truth;
+use granfit::io::load_manifest;
+use granfit::io::synth::Truth;
 use std::path::Path;
 
 #[test]

@@ -3,10 +3,10 @@
 
 mod reference;
 
-use granfit::material::Material;
-use granfit::model::Chain;
-use granfit::scene::Bead;
-use granfit::simulate::SimError;
+use granfit::chain::material::Material;
+use granfit::chain::model::Chain;
+use granfit::chain::scene::Bead;
+use granfit::chain::simulate::SimError;
 use granfit::*;
 use reference::*;
 
@@ -520,7 +520,7 @@ fn impact_velocity_can_change_without_rebuilding() {
         assert!(
             matches!(
                 e,
-                SimError::Scene(granfit::scene::SceneError::BadVelocity(_))
+                SimError::Scene(granfit::chain::scene::SceneError::BadVelocity(_))
             ),
             "{e:?}"
         );

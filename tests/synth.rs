@@ -1,12 +1,12 @@
-//! Synthetic experiments (`granfit::synth`, `granfit synth`): determinism, fidelity to the
+//! Synthetic experiments (`granfit::io::synth`, `granfit synth`): determinism, fidelity to the
 //! truth, white noise, no overwriting, and the bundled `data/paper/` programme.
 
+use granfit::chain::material::Material;
 use granfit::io::synth::{
     paper_programme, synthesize, write, OutputPaths, SynthError, SynthSettings, SynthSpec, Truth,
     PAPER_SENSORS, PAPER_TABLE_I, PAPER_VELOCITIES,
 };
 use granfit::io::{load_manifest, load_paths, ChainSpec};
-use granfit::material::Material;
 use granfit::{Params, Request, SimSettings, Simulator};
 use std::path::{Path, PathBuf};
 use std::process::Command;

@@ -24,8 +24,10 @@ use granfit::estimate::objective::{ObjectiveSettings, Weights, WindowRule};
 use granfit::estimate::report::{pm, table_text};
 use granfit::estimate::settings::{NuisanceGroup, NuisanceMode};
 use granfit::estimate::uncertainty::{CovarianceMethod, UncertaintySettings};
-use granfit::estimate::{BoundSide, Bounds, FitReport, FitSettings, FitStatus, SolverKind};
-use granfit::experiment::{load_paths, Experiment, LoadError};
+use granfit::estimate::{
+    BoundSide, Bounds, FitReport, FitSettings, FitStatus, NumericalBudget, SolverKind,
+};
+use granfit::io::{load_paths, Experiment, LoadError};
 use granfit::signal::baseline::BaselineRule;
 use granfit::Params;
 use std::io::{IsTerminal, Write};
@@ -100,10 +102,11 @@ pub struct FitOptions {
     /// experiment that records it (default: a gain per sensor per experiment).
     #[arg(long)]
     pub shared_gains: bool,
-    /// Skip the numerical part of the uncertainty budget (default: the optimum is re-solved at
-    /// a 10x tighter integrator tolerance, one extra simulation).
-    #[arg(long)]
-    pub no_numerical_budget: bool,
+    /// When to compute the numerical part of the uncertainty budget (the optimum re-solved at
+    /// a 10x tighter integrator tolerance; one extra simulation): auto (default: in fits with
+    /// velocity, gain or RC parameters), always or never.
+    #[arg(long, value_enum, ignore_case = true, default_value = "auto")]
+    pub numerical_budget: NumericalBudget,
 }
 
 impl FitOptions {
@@ -165,7 +168,7 @@ impl FitOptions {
             gains: mode(NuisanceGroup::Gains),
             rc: mode(NuisanceGroup::Rc),
             shared_gains: self.shared_gains,
-            numerical_budget: !self.no_numerical_budget,
+            numerical_budget: self.numerical_budget,
             sensors: self.sensors.clone(),
             solver: self.solver,
             start: match (self.alpha0, self.gamma0) {

@@ -9,7 +9,7 @@ pub mod synth;
 pub mod table;
 
 use granfit::estimate::{FitReport, FitSettings};
-use granfit::experiment::Experiment;
+use granfit::io::Experiment;
 use granfit::signal::baseline::BaselineRule;
 
 /// A failure with its exit code: 2 for bad input, 1 for anything else.

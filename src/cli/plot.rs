@@ -2,10 +2,10 @@
 //! fit's residuals), as SVG and PNG.
 
 use super::{corrected, failure, input_error, Failure, RecordingOptions};
+use granfit::estimate::fit_experiment;
 use granfit::figures::{
     default_models, default_sensors, save_all, validation_figures, FigureError,
 };
-use granfit::fit::fit_experiment;
 use granfit::io::load_manifest;
 use granfit::Params;
 use std::path::PathBuf;

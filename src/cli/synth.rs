@@ -1,13 +1,13 @@
 //! `granfit synth`: synthetic experiments (manifest + traces CSV + truth file) for one scene,
-//! or the paper's whole programme with `--paper`. The model is in [`granfit::synth`].
+//! or the paper's whole programme with `--paper`. The model is in [`granfit::io::synth`].
 
 use super::{failure, input_error, Failure};
+use granfit::chain::material::{Material, PAPER_RADIUS_MM};
 use granfit::io::synth::{
     check_outputs, paper_programme, synthesize, write, OutputConflict, SynthError, SynthSettings,
     SynthSpec, PAPER_BEADS, PAPER_SENSORS,
 };
 use granfit::io::{load_manifest, ChainSpec};
-use granfit::material::{Material, PAPER_RADIUS_MM};
 use granfit::Params;
 use std::path::PathBuf;
 
@@ -222,10 +222,10 @@ fn synth_failure(e: SynthError, context: &str) -> Failure {
         e @ (SynthError::Exists(_) | SynthError::EmptyRecord { .. }) => {
             input_error(format!("{context}{e}"))
         }
-        SynthError::Sim(e @ granfit::simulate::SimError::Scene(_)) => {
+        SynthError::Sim(e @ granfit::chain::simulate::SimError::Scene(_)) => {
             input_error(format!("{context}{e}"))
         }
-        SynthError::Sim(e @ granfit::simulate::SimError::Params(_)) => {
+        SynthError::Sim(e @ granfit::chain::simulate::SimError::Params(_)) => {
             input_error(format!("{context}{e}"))
         }
         e => failure(format!("{context}{e}")),

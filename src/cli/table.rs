@@ -28,7 +28,7 @@ pub struct Args {
 
 pub fn run(a: Args) -> Result<(), Failure> {
     let settings = a.fit.settings()?;
-    let loaded = granfit::experiment::load_paths(&a.fit.paths);
+    let loaded = granfit::io::load_paths(&a.fit.paths);
     // Refuse to overwrite an input before doing any work.
     let given = a.fit.paths.iter().any(|p| same_file(p, &a.csv));
     for (manifest, exp) in &loaded {

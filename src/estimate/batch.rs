@@ -1,6 +1,6 @@
 //! Many experiments at once: what `granfit fit` and `granfit table` run.
 //!
-//! Manifests are loaded with [`crate::experiment::load_paths`] (files, or folders of `*.toml`)
+//! Manifests are loaded with [`crate::io::load_paths`] (files, or folders of `*.toml`)
 //! and fitted in parallel (rayon). A file that fails to load or to fit
 //! is reported in its entry and does not stop the others. Then, per material: mean ± sd of the
 //! joint fits (Table I), optionally the pooled fit (one (α, γ) for all its experiments, started
@@ -10,9 +10,9 @@
 use super::protocol::{fit_paper_protocol, fit_pooled, summarize, PaperProtocol, Summary};
 use super::report::{ErrorJson, ExperimentEntry, FitDocument, MaterialRow, PooledEntry};
 use super::{fit_experiment, FitError, FitReport, FitSettings};
-use crate::experiment::{load_paths, Experiment, LoadError};
-use crate::material::{Material, PRESET_NAMES};
-use crate::model::Params;
+use crate::chain::material::{Material, PRESET_NAMES};
+use crate::chain::model::Params;
+use crate::io::{load_paths, Experiment, LoadError};
 use rayon::prelude::*;
 use std::path::PathBuf;
 
@@ -216,7 +216,7 @@ pub fn fit_loaded(
     let mut groups: Vec<(Material, Vec<usize>)> = Vec::new();
     for (i, e) in entries.iter().enumerate() {
         if let Ok(f) = &e.result {
-            let m = &f.experiment.material;
+            let m = &f.experiment.chain.material;
             match groups.iter_mut().find(|(g, _)| g == m) {
                 Some((_, v)) => v.push(i),
                 None => groups.push((m.clone(), vec![i])),

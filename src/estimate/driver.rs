@@ -2,7 +2,7 @@
 //! (with fallback starts when the first run looks wrong) and the report with its standard
 //! errors.
 
-use super::diagnostics::{budget, goodness_of_fit, nuisance_estimates};
+use super::diagnostics::{budget, goodness_of_fit, has_nuisances, nuisance_estimates};
 use super::influence::influence;
 use super::objective::Target;
 use super::outcome::{Estimate, FitError, FitReport, FitStatus};
@@ -11,9 +11,9 @@ use super::problem::{FitProblem, Member};
 use super::qp::box_qp;
 use super::settings::{FitSettings, SolverKind};
 use super::{gauss_newton, lbfgs, start, uncertainty};
-use crate::experiment::Experiment;
+use crate::chain::simulate::{SimSettings, Simulator};
+use crate::io::Experiment;
 use crate::signal::noise::{ar1_noise, white_noise_std, NoiseEstimate, NoiseSource};
-use crate::simulate::{SimSettings, Simulator};
 use argmin::core::{Executor, State, TerminationReason, TerminationStatus};
 use nalgebra::DVector;
 use std::time::Instant;
@@ -48,7 +48,7 @@ pub fn fit_experiments(
         .join("+");
     let material = exps
         .first()
-        .map(|e| e.material.name.clone())
+        .map(|e| e.chain.material.name.clone())
         .unwrap_or_default();
     fit_members(name, material, members, settings, started)
 }
@@ -139,7 +139,10 @@ pub fn fit_members(
 fn fill_from_residuals(
     noise: &mut [Vec<Option<NoiseEstimate>>],
     targets: &[Target],
-    evals: &[(crate::simulate::Simulation, super::residuals::Evaluation)],
+    evals: &[(
+        crate::chain::simulate::Simulation,
+        super::residuals::Evaluation,
+    )],
 ) {
     for ((nz, t), (_, ev)) in noise.iter_mut().zip(targets).zip(evals) {
         for ((slot, s), model) in nz.iter_mut().zip(&t.sensors).zip(&ev.readings) {
@@ -342,7 +345,7 @@ fn finish(
         let j = &point.jacobian;
         Some((j.tr_mul(j), j.tr_mul(&point.residuals)))
     };
-    let numerical = if settings.numerical_budget {
+    let numerical = if settings.numerical_budget.applies(has_nuisances(&layout)) {
         numerical_move(&problem, x, settings.final_rtol / 10.0)
     } else {
         None

@@ -14,7 +14,7 @@
 use super::objective::{BaselineStatus, Target};
 use super::residuals::Evaluation;
 use super::uncertainty::Block;
-use crate::simulate::Simulation;
+use crate::chain::simulate::Simulation;
 use nalgebra::DMatrix;
 
 /// Per sensor of `target`: the data residuals `e_k = F^exp(t_k) − F(t_k; θ)` (N) over its

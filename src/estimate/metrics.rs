@@ -5,7 +5,7 @@
 //! least-squares forms ([`super::residuals`]).
 
 use super::objective::Target;
-use crate::simulate::Simulation;
+use crate::chain::simulate::Simulation;
 use serde::Serialize;
 
 /// The paper's distances at one θ (see the module docs).

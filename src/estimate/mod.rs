@@ -2,7 +2,7 @@
 //! protocol and scans.
 //!
 //! ```no_run
-//! use granfit::experiment::load_manifest;
+//! use granfit::io::load_manifest;
 //! use granfit::estimate::{fit_experiment, FitSettings};
 //! let exp = load_manifest("data/steel/steel-01.toml".as_ref())?;
 //! let report = fit_experiment(&exp, &FitSettings::default())?;
@@ -59,4 +59,4 @@ pub use driver::{fit_experiment, fit_experiments, fit_members, FALLBACK_COST_RAT
 pub use outcome::{bound_side, BoundSide, Estimate, FitError, FitReport, FitStatus};
 pub use parameters::{Parameter, ParameterKind, ParameterLayout, Prior};
 pub use protocol::{fit_paper_protocol, fit_pooled, summarize, PaperProtocol, Summary};
-pub use settings::{Bounds, FitSettings, SolverKind, DEFAULT_TRIGGER_BOUNDS_US};
+pub use settings::{Bounds, FitSettings, NumericalBudget, SolverKind, DEFAULT_TRIGGER_BOUNDS_US};

@@ -84,11 +84,11 @@
 //! as `d_raw`/`delta_raw`, with raw sample maxima.
 
 use super::parameters::Stated;
-use crate::experiment::Experiment;
+use crate::chain::simulate::{Request, Simulation};
+use crate::io::Experiment;
 use crate::signal::baseline::estimate_baseline;
 use crate::signal::grid::{lagrange_derivative, lagrange_stencil, node_grid, trapezoid_weights};
 use crate::signal::noise::{ar1_noise, white_noise_std, NoiseEstimate, NoiseSource};
-use crate::simulate::{Request, Simulation};
 use serde::Serialize;
 
 pub use super::metrics::PaperMetrics;

@@ -5,13 +5,13 @@ use super::diagnostics::{Budget, GoodnessOfFit, NuisanceEstimates};
 use super::parameters::ParameterLayout;
 use super::uncertainty::Uncertainty;
 use super::SolverKind;
+use crate::chain::model::Params;
+use crate::chain::simulate::SimError;
 use crate::estimate::metrics::PaperMetrics;
 use crate::estimate::objective::ObjectiveError;
-use crate::experiment::Experiment;
-use crate::model::Params;
+use crate::io::Experiment;
 use crate::signal::baseline::Baseline;
 use crate::signal::noise::NoiseEstimate;
-use crate::simulate::SimError;
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 

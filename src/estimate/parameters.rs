@@ -26,7 +26,7 @@
 
 use super::settings::FitSettings;
 use super::BoundSide;
-use crate::model::Params;
+use crate::chain::model::Params;
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 

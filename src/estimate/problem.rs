@@ -36,8 +36,8 @@
 use super::objective::Target;
 use super::parameters::{ParameterKind, ParameterLayout};
 use super::residuals::{Columns, Evaluation};
-use crate::model::Params;
-use crate::simulate::{Request, SimError, Simulation, Simulator};
+use crate::chain::model::Params;
+use crate::chain::simulate::{Request, SimError, Simulation, Simulator};
 use argmin::core::Error;
 use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;

@@ -11,8 +11,8 @@
 //!   all their recordings at once, with standard errors from the stacked sandwich.
 
 use super::{fit_experiment, fit_experiments, FitError, FitReport, FitSettings};
-use crate::experiment::Experiment;
-use crate::model::Params;
+use crate::chain::model::Params;
+use crate::io::Experiment;
 use crate::signal::stats::mean_std;
 use serde::Serialize;
 

@@ -38,7 +38,7 @@
 use super::diagnostics::NuisanceEstimates;
 use super::protocol::{PaperProtocol, Summary};
 use super::FitReport;
-use crate::material::Material;
+use crate::chain::material::Material;
 use serde::ser::{SerializeMap, Serializer};
 use serde::Serialize;
 use std::collections::BTreeMap;

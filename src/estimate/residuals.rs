@@ -41,9 +41,9 @@
 
 use super::objective::{SensorTarget, Target, Weights};
 use super::parameters::Reading;
+use crate::chain::simulate::Simulation;
 use crate::signal::highpass::{filter_in_place, filter_with_tau_derivative};
 use crate::signal::pulse::{parabola_peak, PeakFit};
-use crate::simulate::Simulation;
 use nalgebra::{DMatrix, DVector};
 use std::ops::Range;
 

@@ -9,10 +9,10 @@
 
 use super::objective::{ObjectiveError, ObjectiveSettings, Target};
 use super::protocol::spread_sensors;
-use crate::experiment::Experiment;
-use crate::model::Params;
+use crate::chain::model::Params;
+use crate::chain::simulate::{SimError, SimSettings, Simulator};
+use crate::io::Experiment;
 use crate::signal::stats::parabola_vertex;
-use crate::simulate::{SimError, SimSettings, Simulator};
 use rayon::prelude::*;
 use serde::Serialize;
 

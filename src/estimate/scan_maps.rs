@@ -3,7 +3,7 @@
 //! [`write_valleys_csv`]).
 
 use super::scan::ExperimentScan;
-use crate::plot::{Heatmap, Series, Style};
+use crate::figures::{Heatmap, Series, Style};
 
 /// Writes the grid as CSV: `alpha,gamma,<map names>`, one row per grid point (γ outer, α inner).
 pub fn write_grid_csv<W: std::io::Write>(scan: &ExperimentScan, out: W) -> csv::Result<()> {

@@ -6,8 +6,8 @@
 pub use super::parameters::{NuisanceGroup, NuisanceMode};
 use super::uncertainty::UncertaintySettings;
 use super::FitError;
+use crate::chain::model::Params;
 use crate::estimate::objective::ObjectiveSettings;
-use crate::model::Params;
 use crate::signal::baseline::BaselineRule;
 use serde::Serialize;
 
@@ -153,10 +153,11 @@ pub struct FitSettings {
     pub xtol_gain: f64,
     /// Convergence: last step |Δτ| ≤ this × τ (default 1e-4).
     pub xtol_rc_rel: f64,
-    /// Report the numerical part of the uncertainty budget: the optimum re-solved (one
-    /// Gauss–Newton step from it) at a 10× tighter integrator tolerance, and how far α̂, γ̂
-    /// move (default true; one extra simulation at `final_rtol / 10`).
-    pub numerical_budget: bool,
+    /// When to report the numerical part of the uncertainty budget: the optimum re-solved (one
+    /// Gauss–Newton step from it) at a 10× tighter integrator tolerance, and how far α̂, γ̂ move
+    /// (default [`NumericalBudget::Auto`]: in fits with velocity, gain or RC parameters; it costs
+    /// one simulation at `final_rtol / 10`, as much as the rest of a plain fit for PTFE).
+    pub numerical_budget: NumericalBudget,
     /// Fewest pre-pulse samples the per-sensor noise (sd and lag-1 autocorrelation) is
     /// estimated from (default 50); with fewer, and priors in the fit, from the residuals of a
     /// preliminary fit without priors ([`crate::signal::noise`]).
@@ -192,7 +193,7 @@ impl Default for FitSettings {
             xtol_velocity_rel: 1e-5,
             xtol_gain: 1e-5,
             xtol_rc_rel: 1e-4,
-            numerical_budget: true,
+            numerical_budget: NumericalBudget::Auto,
             min_noise_samples: 50,
         }
     }
@@ -302,5 +303,31 @@ impl FitSettings {
             }
         }
         Ok(())
+    }
+}
+
+/// When the numerical part of the uncertainty budget is computed
+/// ([`FitSettings::numerical_budget`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NumericalBudget {
+    /// In fits with velocity, gain or RC parameters (the default), where the budget matters
+    /// most; plain (α, γ[, t₀]) fits keep their speed.
+    #[default]
+    Auto,
+    /// In every fit.
+    Always,
+    /// Never (the budget's `numerical` is then null).
+    Never,
+}
+
+impl NumericalBudget {
+    /// Whether a fit with (`true`) or without velocity, gain or RC parameters computes it.
+    pub fn applies(self, has_nuisances: bool) -> bool {
+        match self {
+            NumericalBudget::Auto => has_nuisances,
+            NumericalBudget::Always => true,
+            NumericalBudget::Never => false,
+        }
     }
 }

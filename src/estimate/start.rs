@@ -24,7 +24,7 @@
 use super::problem::FitProblem;
 use super::residuals::Evaluation;
 use super::{Bounds, FitError, FitSettings};
-use crate::model::Params;
+use crate::chain::model::Params;
 use crate::signal::stats::parabola_vertex;
 
 /// The exponent the scan holds fixed (clipped to the bounds).

@@ -11,16 +11,16 @@
 //! - [`validation_figures`]: all of them, as `granfit plot` writes them ([`save_all`]).
 //!
 //! Recorded peaks and their times come from the objective's unbiased estimator
-//! ([`crate::objective::find_pulse`]); the error bar of a recorded peak is the noise σ (from the
+//! ([`crate::estimate::objective::find_pulse`]); the error bar of a recorded peak is the noise σ (from the
 //! samples before the first pulse) propagated through the estimator's weights.
 
 use super::{Figure, Legend, PlotError, Series, Style};
+use crate::chain::model::Params;
+use crate::chain::simulate::{Request, SimError, SimSettings, Simulator};
 use crate::io::{Experiment, Traces};
-use crate::model::Params;
 use crate::signal::noise::{ar1_noise, NoiseSource};
 use crate::signal::pulse::{find_pulse, PeakRule, Pulse};
 use crate::signal::stats::{mean_std, slope};
-use crate::simulate::{Request, SimError, SimSettings, Simulator};
 use std::path::{Path, PathBuf};
 
 /// Why a figure could not be built.
@@ -127,15 +127,21 @@ fn model_peaks(
     p: Params,
 ) -> Result<Vec<(f64, f64)>, FigureError> {
     let tr = traces(exp)?;
-    let last = tr.beads.iter().copied().max().unwrap_or(exp.beads).max(1);
+    let last = tr
+        .beads
+        .iter()
+        .copied()
+        .max()
+        .unwrap_or(exp.chain.beads)
+        .max(1);
     let until =
-        tr.time_us.last().copied().unwrap_or(0.0) * (exp.beads as f64 / last as f64).max(1.0);
-    let req = Request::grid((1..=exp.beads).collect(), until, 0.2, false);
+        tr.time_us.last().copied().unwrap_or(0.0) * (exp.chain.beads as f64 / last as f64).max(1.0);
+    let req = Request::grid((1..=exp.chain.beads).collect(), until, 0.2, false);
     let out = sim.run(p, &req).map_err(|source| FigureError::Simulation {
         name: exp.name.clone(),
         source,
     })?;
-    Ok((0..exp.beads)
+    Ok((0..exp.chain.beads)
         .map(|j| ((j + 1) as f64, out.force.column(j).max()))
         .collect())
 }
@@ -188,7 +194,7 @@ pub fn peak_profile(
     Ok(Figure {
         title: format!(
             "{}: force maxima along the chain (v_imp = {} m/s)",
-            exp.name, exp.impact_velocity_m_s
+            exp.name, exp.chain.impact_velocity_m_s
         ),
         x_label: "bead n".into(),
         y_label: "peak force F_m (N)".into(),
@@ -204,7 +210,7 @@ pub type VelocityPoints = (Vec<(f64, f64)>, Option<f64>);
 /// and the least-squares slope of log V against log F_m.
 pub fn pulse_velocities(exp: &Experiment) -> Result<VelocityPoints, FigureError> {
     let pulses = recorded_pulses(exp, &PeakRule::default())?;
-    let two_r = 2.0 * exp.radius_mm;
+    let two_r = 2.0 * exp.chain.radius_mm;
     let mut pts = Vec::new();
     for w in pulses.windows(2) {
         let ((b0, p0), (b1, p1)) = (&w[0], &w[1]);

@@ -7,8 +7,8 @@
 //! [`Truth`](super::synth::Truth), and [`ChainSpec::scene`] is the one place where such a
 //! description becomes a [`Scene`] to simulate.
 
-use crate::material::{Material, PAPER_RADIUS_MM};
-use crate::scene::Scene;
+use crate::chain::material::{Material, PAPER_RADIUS_MM};
+use crate::chain::scene::Scene;
 use serde::{Deserialize, Serialize};
 
 /// A uniform chain and its impact, as a manifest gives them.

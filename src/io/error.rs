@@ -179,7 +179,7 @@ pub enum LoadErrorKind {
     )]
     MaterialBoth,
     /// Neither `material = "..."` nor a `[material]` table.
-    #[error("no material: expected `material = \"<preset>\"` (one of: {}) or a [material] table with mass_g, young_gpa and poisson", crate::material::PRESET_NAMES.join(", "))]
+    #[error("no material: expected `material = \"<preset>\"` (one of: {}) or a [material] table with mass_g, young_gpa and poisson", crate::chain::material::PRESET_NAMES.join(", "))]
     MaterialMissing,
     /// A number outside its physical range.
     #[error("`{key}` = {value} is not physical (expected {expected})")]

@@ -16,8 +16,8 @@ use super::error::{LoadError, LoadErrorKind};
 use super::manifest::{Manifest, MaterialSpec};
 use super::scope::load_scope;
 use super::traces::{load_traces, Traces};
-use crate::material::{Material, PAPER_RADIUS_MM};
-use crate::scene::Scene;
+use crate::chain::material::{Material, PAPER_RADIUS_MM};
+use crate::chain::scene::Scene;
 use std::path::{Path, PathBuf};
 
 /// One experiment: the chain, its material, the impact, and (optionally) the recordings.
@@ -38,15 +38,6 @@ pub struct Experiment {
     pub traces_path: Option<PathBuf>,
     /// The recordings, loaded from `traces_path`.
     pub traces: Option<Traces>,
-}
-
-// TODO(merge): transitional, so that code written against the former flat fields
-// (`exp.material`, `exp.beads`, …) still compiles; use `exp.chain.…` and remove this.
-impl std::ops::Deref for Experiment {
-    type Target = ChainSpec;
-    fn deref(&self) -> &ChainSpec {
-        &self.chain
-    }
 }
 
 impl Experiment {
@@ -163,7 +154,7 @@ impl Experiment {
     /// relative to `manifest_path`'s folder when it is inside it.
     pub fn to_manifest_at(&self, manifest_path: &Path) -> Manifest {
         let chain = &self.chain;
-        let material = crate::material::PRESET_NAMES
+        let material = crate::chain::material::PRESET_NAMES
             .iter()
             .find(|p| Material::preset(p).is_ok_and(|m| m == chain.material))
             .map_or_else(

@@ -34,7 +34,7 @@ use super::error::{LoadError, LoadErrorKind};
 use super::scope::{traces_table, ScopeFormat};
 use super::suggest::did_you_mean;
 use super::table::{line_col, Document, Table};
-use crate::material::{Material, MaterialError, PAPER_RADIUS_MM, PRESET_NAMES};
+use crate::chain::material::{Material, MaterialError, PAPER_RADIUS_MM, PRESET_NAMES};
 use std::path::{Path, PathBuf};
 
 /// The largest chain a manifest may describe (a guard against absurd allocations).

@@ -13,7 +13,7 @@
 //! Units are the files' units: time in µs, force in N, speed in m/s, radius in mm.
 //!
 //! - [`chain`]: the chain a manifest describes, and the one constructor of its
-//!   [`Scene`](crate::scene::Scene);
+//!   [`Scene`](crate::chain::scene::Scene);
 //! - [`experiment`]: an experiment (chain + recordings) and its conversion to and from a manifest;
 //! - [`load`]: reading files and folders of manifests;
 //! - [`manifest`], [`traces`]: the two file formats; [`scope`]: oscilloscope files as they come

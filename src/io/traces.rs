@@ -6,7 +6,7 @@
 //! increasing (they may be negative: pre-trigger samples).
 
 use super::error::{quote, LoadError, LoadErrorKind, TracesError};
-use crate::simulate::Simulation;
+use crate::chain::simulate::Simulation;
 use nalgebra::DMatrix;
 use std::collections::HashMap;
 use std::io::Write;

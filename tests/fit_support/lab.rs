@@ -1,15 +1,15 @@
-//! Lab-like synthetic recordings for the nuisance tests: what `granfit::synth` makes (gains,
+//! Lab-like synthetic recordings for the nuisance tests: what `granfit::io::synth` makes (gains,
 //! baselines, trigger offset) plus what it does not yet (a stated velocity different from the
 //! simulated one, the piezo's RC high-pass, AR(1) noise), built here independently: the chain
 //! is synthesised at the *true* velocity on the file's 0.2 µs grid, filtered with
 //! `signal::highpass` from the file's t = 0, and the experiment states other values.
 #![allow(dead_code)]
 
+use granfit::chain::material::Material;
 use granfit::io::calibration::SensorCalibration;
+use granfit::io::synth::{synthesize, SynthSettings, SynthSpec, Truth};
 use granfit::io::Experiment;
-use granfit::material::Material;
 use granfit::signal::highpass::filter_in_place;
-use granfit::synth::{synthesize, SynthSettings, SynthSpec, Truth};
 use granfit::Params;
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};

@@ -1,12 +1,12 @@
 //! Shared helpers of the fit tests (tests/fit_*.rs): synthetic experiments from
-//! `granfit::synth`, and noise replicates of one clean recording.
+//! `granfit::io::synth`, and noise replicates of one clean recording.
 #![allow(dead_code)]
 
 pub mod lab;
 
-use granfit::experiment::Experiment;
-use granfit::material::Material;
-use granfit::synth::{synthesize, SynthSettings, SynthSpec, Truth};
+use granfit::chain::material::Material;
+use granfit::io::synth::{synthesize, SynthSettings, SynthSpec, Truth};
+use granfit::io::Experiment;
 use granfit::Params;
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};

@@ -6,10 +6,10 @@
 //! `granfit synth` flags (`noise_frac` is `--noise`).
 
 use super::{PAPER_BEADS, PAPER_SENSORS};
+use crate::chain::material::Material;
+use crate::chain::scene::Scene;
+use crate::chain::simulate::SimError;
 use crate::io::{ChainSpec, Experiment, LoadError};
-use crate::material::Material;
-use crate::scene::Scene;
-use crate::simulate::SimError;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 

@@ -4,8 +4,8 @@
 
 use super::spec::{SynthError, SynthSettings};
 use super::TRUTH_SUFFIX;
+use crate::chain::model::Params;
 use crate::io::ChainSpec;
-use crate::model::Params;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
