@@ -1,6 +1,8 @@
 //! Synthetic experiments (`granfit::io::synth`, `granfit synth`): determinism, fidelity to the
 //! truth, white noise, no overwriting, and the bundled `data/paper/` programme.
 
+mod reference;
+
 use granfit::chain::material::Material;
 use granfit::io::synth::{
     paper_programme, synthesize, write, OutputPaths, SynthError, SynthSettings, SynthSpec, Truth,
@@ -279,9 +281,9 @@ fn noise_is_white() {
 
 #[test]
 fn clean_signal_is_the_papers_reference() {
-    // The reference figures of the model document, `docs/model.md`: steel, (1.81, -5.58), 1.77 m/s.
-    let peaks = [51.43, 44.73, 38.53, 34.07, 29.36, 25.15, 23.03, 20.87];
-    let times = [63.0, 111.0, 166.0, 216.0, 281.0, 356.0, 402.0, 456.0];
+    // The reference figures (tests/reference): steel, (1.81, -5.58), 1.77 m/s.
+    let peaks = reference::DISSIPATIVE_PEAKS_N;
+    let times = reference::DISSIPATIVE_PEAK_TIMES_US;
     let spec = SynthSpec::paper("ref", Material::steel(), 1.77);
     let (_, truth) = synthesize(&spec, STEEL, &SynthSettings::default()).unwrap();
     for (k, st) in truth.sensors.iter().enumerate() {
@@ -289,7 +291,7 @@ fn clean_signal_is_the_papers_reference() {
         assert!((st.clean_peak_n - peaks[k]).abs() < 0.01, "{st:?}");
         assert!((st.clean_peak_time_us - times[k]).abs() <= 0.6, "{st:?}");
     }
-    assert!((truth.clean_peak_n - 51.43).abs() < 0.01);
+    assert!((truth.clean_peak_n - peaks[0]).abs() < 0.01);
 }
 
 #[test]
