@@ -4,7 +4,7 @@
 //! geometry ([`scene`]), contact indexing ([`contacts`]), the dissipation law ([`damping`]),
 //! the equations of motion with their Jacobian and parameter derivatives ([`model`]), the
 //! sensors ([`sensors`]), the chain as an ODE system over a moving window of beads
-//! ([`system`]), the contact switches and the sensitivities' jumps there ([`switches`]), and
+//! (`system`), the contact switches and the sensitivities' jumps there (`switches`), and
 //! the simulation's entry points ([`simulate`]).
 
 pub mod contacts;

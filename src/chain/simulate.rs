@@ -5,7 +5,7 @@
 //! Integrates the chain of [`super::model`] with the integrator of [`crate::ode`] (DOPRI5 by
 //! default), optionally with the forward sensitivity equations, and samples the sensors of
 //! [`super::sensors`] at the requested times by dense output. It skips what a scene does not
-//! need ([`super::system`]): beads ahead of the wave, beads behind it in free flight,
+//! need (`chain::system`): beads ahead of the wave, beads behind it in free flight,
 //! sensitivity work when none is asked for, and everything after the last requested time.
 
 use super::model::{block_len, Chain, Params, ParamsError, MAX_SENS, N_SENS, VELOCITY};

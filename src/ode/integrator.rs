@@ -7,7 +7,7 @@
 //! samples). The state is a sequence of equal *blocks* (one bead: position, velocity and, with
 //! sensitivities, their parameter derivatives). Only the blocks of the current *window* are
 //! integrated; the system decides after every step how the window moves
-//! ([`ActiveWindow::adapt_window`]) and may veto a step whose stages left the window's domain
+//! ([`super::system::ActiveWindow::adapt_window`]) and may veto a step whose stages left the window's domain
 //! of validity ([`Rhs::rhs`] returning `false`), in which case the window is widened and the
 //! step retried. Blocks outside the window are the system's business (beads at rest ahead of
 //! the wave, beads in free flight behind it).
