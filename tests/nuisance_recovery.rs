@@ -175,3 +175,65 @@ fn everything_together() {
     println!("  budget gamma {:?}", b.gamma);
     assert!(r.goodness_of_fit.as_ref().unwrap().explains);
 }
+
+/// A pooled fit of two experiments recorded with the same eight sensors (the same true gains,
+/// 3 % off, `gain_sd = 0.03` stated), at two impact velocities each 2 % off with its sd stated:
+/// with `shared_gains` there is one gain per sensor bead, shared by both experiments (8 gain
+/// parameters, not 16), each velocity stays its experiment's own, and α, γ, every gain and both
+/// velocities are recovered within 3 sd.
+#[test]
+fn pooled_fit_with_gains_shared_by_the_same_sensors() {
+    use granfit::estimate::{fit_pooled, ParameterKind};
+    let lab = |v_stated: f64, velocity_error: f64| Lab {
+        v_stated,
+        velocity_error,
+        velocity_sd_rel: Some(0.02),
+        gain_sd: 0.03,
+        gain_sd_stated: Some(0.03),
+        seed: 77,
+        ..Lab::steel()
+    };
+    let labs = [lab(1.55, 0.015), lab(1.40, -0.01)];
+    let recs: Vec<_> = labs
+        .iter()
+        .zip([31, 32])
+        .map(|(l, s)| l.recording(s))
+        .collect();
+    // The same physical sensors: the synthetic gains of the two recordings agree.
+    let gains = |k: usize| -> Vec<f64> { recs[k].1.sensors.iter().map(|s| s.gain).collect() };
+    assert_eq!(gains(0), gains(1));
+    assert!(gains(0).iter().any(|g| (g - 1.0).abs() > 0.01));
+    let settings = FitSettings {
+        shared_gains: true,
+        ..Default::default()
+    };
+    let exps: Vec<_> = recs.iter().map(|(e, _)| e).collect();
+    let r = fit_pooled(&exps, &settings, &[]).expect("pooled fit");
+    assert_eq!(r.status, FitStatus::Converged);
+    let n_gains = r
+        .parameters
+        .iter()
+        .filter(|p| matches!(p.kind, ParameterKind::Gain { .. }))
+        .count();
+    assert_eq!(n_gains, 8, "one gain per sensor bead");
+    check_theta("pooled, shared gains", &labs[0], &r);
+    assert_eq!(r.nuisances.len(), 2);
+    for (k, (l, n)) in labs.iter().zip(&r.nuisances).enumerate() {
+        let v = &n.velocity_m_s;
+        let zv = z(v.value, v.std, l.v_true());
+        println!(
+            "  velocity {k}: {:.5} (true {:.5}, z {zv:+.2})",
+            v.value,
+            l.v_true()
+        );
+        assert!(zv.abs() <= Z_MAX, "velocity {k}: z = {zv}");
+        for ((bead, g), truth) in n.gains.iter().zip(gains(0)) {
+            let zg = z(g.value, g.std, truth);
+            assert!(zg.abs() <= Z_MAX, "gain of bead {bead}: z = {zg}");
+        }
+    }
+    // Shared: both experiments report the same gain for each bead.
+    let values =
+        |k: usize| -> Vec<f64> { r.nuisances[k].gains.iter().map(|g| g.1.value).collect() };
+    assert_eq!(values(0), values(1));
+}
