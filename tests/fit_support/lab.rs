@@ -11,8 +11,6 @@ use granfit::io::synth::{synthesize, SynthSettings, SynthSpec, Truth};
 use granfit::io::Experiment;
 use granfit::signal::highpass::filter_in_place;
 use granfit::Params;
-use rand::SeedableRng;
-use rand_distr::{Distribution, Normal};
 
 /// What a lab recording is made of (true values) and what its manifest states.
 #[derive(Debug, Clone)]
@@ -165,21 +163,9 @@ impl Lab {
 }
 
 /// `clean` plus AR(1) noise of marginal sd `sigma` and lag-1 correlation `rho`, independent
-/// per sensor, started in its stationary distribution.
+/// per sensor, started in its stationary distribution ([`super::add_noise`]).
 pub fn ar1_noise(clean: &Experiment, sigma: f64, rho: f64, seed: u64) -> Experiment {
-    let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
-    let nd = Normal::new(0.0, 1.0).unwrap();
-    let mut e = clean.clone();
-    let tr = e.traces.as_mut().expect("traces");
-    let innov = sigma * (1.0 - rho * rho).sqrt();
-    for col in &mut tr.forces {
-        let mut x = sigma * nd.sample(&mut rng);
-        for v in col.iter_mut() {
-            *v += x;
-            x = rho * x + innov * nd.sample(&mut rng);
-        }
-    }
-    e
+    super::add_noise(clean, sigma, rho, seed)
 }
 
 /// `(estimate − truth)/sd`.
