@@ -41,6 +41,7 @@ pub mod gauss_newton;
 pub mod influence;
 pub mod lbfgs;
 pub mod metrics;
+pub mod nuisances;
 pub mod objective;
 pub mod outcome;
 pub mod parameters;

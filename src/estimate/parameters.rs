@@ -24,6 +24,7 @@
 //! one residual `(θ − μ)/σ` ([`ParameterLayout::prior_residuals`]), in noise units like the
 //! data rows (see [`super::residuals`]).
 
+use super::nuisances::NuisanceBuilder;
 use super::settings::FitSettings;
 use super::BoundSide;
 use crate::chain::model::Params;
@@ -310,151 +311,17 @@ impl ParameterLayout {
 
     /// The parameters of a fit of experiments stating `stated` (one per member, the fit's
     /// order) with `settings`: [`ParameterLayout::for_fit`]'s, then the nuisances each
-    /// [`NuisanceMode`] and each manifest make parameters (see the module docs), with the
-    /// members' readings. Bad statements (a zero sd, `--free rc` without a stated RC, shared
-    /// gains whose priors disagree) are errors naming the experiment.
+    /// [`NuisanceMode`] and each manifest make parameters (see the module docs and
+    /// [`super::nuisances`]), with the members' readings. Bad statements (a zero sd, `--free rc`
+    /// without a stated RC, shared gains whose priors disagree) are errors naming the experiment.
     pub fn for_members(settings: &FitSettings, stated: &[Stated]) -> Result<Self, String> {
-        let mut layout = ParameterLayout::for_fit(settings, stated.len());
-        let mut p = std::mem::take(&mut layout.parameters);
-        let mut members: Vec<MemberNuisances> = stated
-            .iter()
-            .map(|s| MemberNuisances {
-                stated_velocity_m_s: s.velocity_m_s,
-                ..Default::default()
-            })
-            .collect();
-        let sd_ok = |v: f64| v.is_finite() && v > 0.0;
-        let prior_of = |mode: NuisanceMode, mean: f64, sd: Option<f64>| -> Option<Option<Prior>> {
-            match (mode, sd) {
-                (NuisanceMode::Fixed, _) | (NuisanceMode::Manifest, None) => None,
-                (NuisanceMode::Free, _) => Some(None),
-                (NuisanceMode::Manifest, Some(std)) => Some(Some(Prior { mean, std })),
-            }
-        };
-        // Velocities, per experiment.
-        for (e, s) in stated.iter().enumerate() {
-            let v = s.velocity_m_s;
-            if let Some(sd) = s.velocity_sd_m_s {
-                if !sd_ok(sd) {
-                    return Err(format!(
-                        "experiment {e}: impact_velocity_sd_m_s = {sd} (expected > 0)"
-                    ));
-                }
-            }
-            if let Some(prior) = prior_of(settings.velocity, v, s.velocity_sd_m_s) {
-                let r = settings.velocity_bounds_rel;
-                members[e].velocity = Some(p.len());
-                p.push(Parameter {
-                    name: format!("velocity[{e}]"),
-                    kind: ParameterKind::Velocity { experiment: e },
-                    bounds: (v * (1.0 - r), v * (1.0 + r)),
-                    step_tolerance: StepTolerance::Relative {
-                        factor: settings.xtol_velocity_rel,
-                        floor: 1e-3,
-                    },
-                    prior,
-                    nominal: v,
-                });
-            }
-        }
-        // Gains, per sensor and experiment or per bead.
-        let any_gain = stated.iter().any(|s| {
-            s.gains
-                .iter()
-                .any(|g| g.1 != 1.0 || prior_of(settings.gains, g.1, g.2).is_some())
-        });
-        if any_gain {
-            let mut shared: Vec<(usize, usize, f64, Option<f64>)> = Vec::new();
-            for (e, s) in stated.iter().enumerate() {
-                for &(bead, mean, sd) in &s.gains {
-                    if let Some(sd) = sd {
-                        if !sd_ok(sd) {
-                            return Err(format!(
-                                "experiment {e}: gain_sd = {sd} of bead {bead} (expected > 0)"
-                            ));
-                        }
-                    }
-                    let value = match prior_of(settings.gains, mean, sd) {
-                        None => Value::Fixed(mean),
-                        Some(prior) if settings.shared_gains => {
-                            match shared.iter().find(|x| x.0 == bead) {
-                                Some(&(_, i, m0, sd0)) => {
-                                    if m0 != mean || sd0 != sd {
-                                        return Err(format!(
-                                            "shared gains: bead {bead} has gain {mean} ± {sd:?} in \
-                                             experiment {e} but {m0} ± {sd0:?} before"
-                                        ));
-                                    }
-                                    Value::Parameter(i)
-                                }
-                                None => {
-                                    let i = p.len();
-                                    shared.push((bead, i, mean, sd));
-                                    p.push(gain_parameter(settings, bead, None, prior, mean));
-                                    Value::Parameter(i)
-                                }
-                            }
-                        }
-                        Some(prior) => {
-                            p.push(gain_parameter(settings, bead, Some(e), prior, mean));
-                            Value::Parameter(p.len() - 1)
-                        }
-                    };
-                    members[e].gains.push(value);
-                }
-            }
-        }
-        // RC: shared when every experiment states the same.
-        for (e, s) in stated.iter().enumerate() {
-            for (name, v) in [("rc_us", s.rc_us), ("rc_sd_us", s.rc_sd_us)] {
-                if let Some(v) = v {
-                    if !sd_ok(v) {
-                        return Err(format!("experiment {e}: {name} = {v} (expected > 0)"));
-                    }
-                }
-            }
-            if settings.rc == NuisanceMode::Free && s.rc_us.is_none() {
-                return Err(format!(
-                    "experiment {e}: rc is free but the manifest states no rc_us to start from"
-                ));
-            }
-        }
-        let agree = stated
-            .windows(2)
-            .all(|w| w[0].rc_us == w[1].rc_us && w[0].rc_sd_us == w[1].rc_sd_us);
-        let mut shared_rc: Option<usize> = None;
-        for (e, s) in stated.iter().enumerate() {
-            let Some(rc) = s.rc_us else { continue };
-            members[e].rc = Some(match prior_of(settings.rc, rc, s.rc_sd_us) {
-                None => Value::Fixed(rc),
-                Some(_) if agree && stated.len() > 1 && shared_rc.is_some() => {
-                    Value::Parameter(shared_rc.unwrap())
-                }
-                Some(prior) => {
-                    let experiment = (!(agree && stated.len() > 1)).then_some(e);
-                    let (lo, hi) = settings.rc_bounds_us;
-                    p.push(Parameter {
-                        name: match experiment {
-                            Some(e) => format!("rc[{e}]"),
-                            None => "rc".into(),
-                        },
-                        kind: ParameterKind::Rc { experiment },
-                        bounds: (lo.min(rc), hi.max(rc)),
-                        step_tolerance: StepTolerance::Relative {
-                            factor: settings.xtol_rc_rel,
-                            floor: 1.0,
-                        },
-                        prior,
-                        nominal: rc,
-                    });
-                    if experiment.is_none() {
-                        shared_rc = Some(p.len() - 1);
-                    }
-                    Value::Parameter(p.len() - 1)
-                }
-            });
-        }
-        let mut out = ParameterLayout::new(p);
+        let base = ParameterLayout::for_fit(settings, stated.len());
+        let (parameters, members) = NuisanceBuilder::new(settings, base.parameters, stated)
+            .velocities()?
+            .gains()?
+            .rc()?
+            .finish();
+        let mut out = ParameterLayout::new(parameters);
         out.members = members;
         Ok(out)
     }
@@ -647,27 +514,6 @@ impl ParameterLayout {
 
     fn check(&self, x: &DVector<f64>) {
         assert_eq!(x.len(), self.len(), "parameter vector of the wrong length");
-    }
-}
-
-fn gain_parameter(
-    settings: &FitSettings,
-    bead: usize,
-    experiment: Option<usize>,
-    prior: Option<Prior>,
-    mean: f64,
-) -> Parameter {
-    let (lo, hi) = settings.gain_bounds;
-    Parameter {
-        name: match experiment {
-            Some(e) => format!("gain[{e}].bead_{bead}"),
-            None => format!("gain.bead_{bead}"),
-        },
-        kind: ParameterKind::Gain { bead, experiment },
-        bounds: (lo.min(mean), hi.max(mean)),
-        step_tolerance: StepTolerance::Absolute(settings.xtol_gain),
-        prior,
-        nominal: mean,
     }
 }
 
