@@ -307,17 +307,13 @@ fn finish(
         .map_err(|e| FitError::Solver(format!("the final point cannot be simulated: {e}")))?;
     let targets = problem.targets();
     let layout = problem.layout().clone();
-    let mut blocks = Vec::new();
-    let mut metrics = Vec::new();
-    let mut row = 0;
-    for (target, (sim, ev)) in targets.iter().zip(&point.members) {
-        let n = ev.residuals.len();
-        let jac = point.jacobian.rows(row, n).into_owned();
-        row += n;
-        blocks.extend(influence(target, sim, ev, &jac));
-        metrics.push(target.paper_metrics_of(&ev.readings));
-        let _ = sim;
-    }
+    let blocks = influence_blocks(&targets, &point);
+    let metrics = point
+        .members
+        .iter()
+        .zip(&targets)
+        .map(|((_, ev), target)| target.paper_metrics_of(&ev.readings))
+        .collect();
     let pair = [layout.alpha(), layout.gamma()];
     let prior_rows = layout.n_priors();
     let unc = uncertainty::sandwich_with_priors(
@@ -405,6 +401,23 @@ fn finish(
         noise,
         noise_units: false,
     })
+}
+
+/// Every recorded sample's influence on the normal equations at `point`, member by member
+/// (each with its own rows of the Jacobian), for the sandwich covariance.
+fn influence_blocks(
+    targets: &[Target],
+    point: &super::problem::Point,
+) -> Vec<(Vec<f64>, nalgebra::DMatrix<f64>)> {
+    let mut blocks = Vec::new();
+    let mut row = 0;
+    for (target, (sim, ev)) in targets.iter().zip(&point.members) {
+        let n = ev.residuals.len();
+        let jac = point.jacobian.rows(row, n).into_owned();
+        row += n;
+        blocks.extend(influence(target, sim, ev, &jac));
+    }
+    blocks
 }
 
 /// How far (α̂, γ̂) move when the optimum `x` is re-solved at integrator tolerance `rtol`: one

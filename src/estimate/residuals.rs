@@ -270,53 +270,13 @@ impl Target {
         let mut gain_columns = Vec::new();
         let mut readings = Vec::with_capacity(self.sensors.len());
         let mut peaks = Vec::with_capacity(self.sensors.len());
-        let t = &sim.times_us;
+        // The derivative series the simulation gives: α and γ, and the velocity's.
+        let theta: Vec<&DMatrix<f64>> = sens.into_iter().flatten().collect();
+        let late: Vec<&DMatrix<f64>> = velocity.into_iter().collect();
         for (n, (s, rows)) in self.sensors.iter().zip(&self.residuals.sensors).enumerate() {
             let gain = reading.gain(n);
-            let mut node_f: Vec<f64> = sim.force.column(s.col).iter().copied().collect();
-            // Derivative series on the nodes, before the filter.
-            let mut node_d: Vec<Vec<f64>> = Vec::with_capacity(ncols);
-            if let Some(series) = sens {
-                node_d.extend(
-                    series
-                        .iter()
-                        .map(|m| m.column(s.col).iter().copied().collect::<Vec<f64>>()),
-                );
-            }
-            if let Some(dv) = velocity {
-                node_d.push(dv.column(s.col).iter().copied().collect());
-            }
-            let mut dtau = Vec::new();
-            if let Some(tau) = tau {
-                for d in node_d.iter_mut() {
-                    filter_in_place(t, tau, d);
-                }
-                if want_rc {
-                    dtau = vec![0.0; node_f.len()];
-                    filter_with_tau_derivative(t, tau, &mut node_f, &mut dtau);
-                } else {
-                    filter_in_place(t, tau, &mut node_f);
-                }
-            }
-            let f = interpolate(s, &node_f, s.stencil.iter().map(|(_, w)| w));
-            let mut derivs: Vec<Vec<f64>> = Vec::with_capacity(ncols);
-            let nsens = if sens.is_some() { 2 } else { 0 };
-            derivs.extend(
-                node_d[..nsens]
-                    .iter()
-                    .map(|d| interpolate(s, d, s.stencil.iter().map(|(_, w)| w))),
-            );
-            if cols.trigger {
-                derivs.push(interpolate(s, &node_f, s.dstencil.iter()));
-            }
-            derivs.extend(
-                node_d[nsens..]
-                    .iter()
-                    .map(|d| interpolate(s, d, s.stencil.iter().map(|(_, w)| w))),
-            );
-            if want_rc {
-                derivs.push(interpolate(s, &dtau, s.stencil.iter().map(|(_, w)| w)));
-            }
+            let series = (theta.as_slice(), late.as_slice());
+            let (f, derivs) = reading_series(s, sim, series, tau, want_rc, cols.trigger);
             let views: Vec<&[f64]> = derivs.iter().map(Vec::as_slice).collect();
             let (mut peak, grad) = self.sim_peak(s, &f, &views);
             let (fm, fe) = (peak.value, s.peak.value);
@@ -356,4 +316,47 @@ impl Target {
             sim_peaks: peaks,
         }
     }
+}
+
+/// Sensor `s`'s reading of `sim` at its window samples (the RC high-pass with `tau`, if any,
+/// on the node grid, then the 4-point interpolation), and its derivative series in the
+/// Jacobian's column order: the simulation's `series.0` (α, γ), the trigger offset's time
+/// derivative when `trigger`, `series.1` (the velocity's), and `∂/∂τ` when `want_rc`.
+fn reading_series(
+    s: &SensorTarget,
+    sim: &Simulation,
+    series: (&[&DMatrix<f64>], &[&DMatrix<f64>]),
+    tau: Option<f64>,
+    want_rc: bool,
+    trigger: bool,
+) -> (Vec<f64>, Vec<Vec<f64>>) {
+    let t = &sim.times_us;
+    let column = |m: &DMatrix<f64>| -> Vec<f64> { m.column(s.col).iter().copied().collect() };
+    let mut node_f = column(&sim.force);
+    // Derivative series on the nodes, before the filter.
+    let mut node_d: Vec<Vec<f64>> = series.0.iter().chain(series.1).map(|m| column(m)).collect();
+    let mut dtau = Vec::new();
+    if let Some(tau) = tau {
+        for d in node_d.iter_mut() {
+            filter_in_place(t, tau, d);
+        }
+        if want_rc {
+            dtau = vec![0.0; node_f.len()];
+            filter_with_tau_derivative(t, tau, &mut node_f, &mut dtau);
+        } else {
+            filter_in_place(t, tau, &mut node_f);
+        }
+    }
+    let at_samples = |d: &[f64]| interpolate(s, d, s.stencil.iter().map(|(_, w)| w));
+    let f = at_samples(&node_f);
+    let nsens = series.0.len();
+    let mut derivs: Vec<Vec<f64>> = node_d[..nsens].iter().map(|d| at_samples(d)).collect();
+    if trigger {
+        derivs.push(interpolate(s, &node_f, s.dstencil.iter()));
+    }
+    derivs.extend(node_d[nsens..].iter().map(|d| at_samples(d)));
+    if want_rc {
+        derivs.push(at_samples(&dtau));
+    }
+    (f, derivs)
 }
