@@ -186,31 +186,15 @@ pub fn sandwich(
     sandwich_with_priors(jacobian, 0, blocks, settings, pair)
 }
 
-/// [`sandwich`] of a Jacobian whose last `prior_rows` rows are prior residuals (see the module
-/// docs).
-pub fn sandwich_with_priors(
-    jacobian: &DMatrix<f64>,
-    prior_rows: usize,
+/// The white-noise meat `Σ_blocks NW_1(g_k e_k)` of `blocks`, and per block the prewhitened
+/// residuals `u_k = e_k − φ e_{k−1}` (`u_0 = e_0`) with their recoloured influences
+/// `h_k = g_k + φ h_{k+1}` (`np` per sample, flattened), so that `Σ g_k e_k = Σ h_k u_k`.
+#[allow(clippy::type_complexity)]
+fn prewhiten(
     blocks: &[Block],
-    settings: &UncertaintySettings,
-    pair: [usize; 2],
-) -> Option<Uncertainty> {
-    let np = jacobian.ncols();
-    let jp = jacobian.rows(jacobian.nrows() - prior_rows, prior_rows);
-    let s_prior = jp.tr_mul(&jp);
-    let h = jacobian.tr_mul(jacobian);
-    let hinv = h.try_inverse()?;
-    let residuals: Vec<Vec<f64>> = blocks.iter().map(|(e, _)| e.clone()).collect();
-    let rho = lag1(&residuals);
-    let m: usize = blocks.iter().map(|(e, _)| e.len()).sum();
-    let mean_n = m as f64 / blocks.len().max(1) as f64;
-    let dof = m as f64 / (m as f64 - np as f64).max(1.0);
-    // Prewhitening: e_k = φ e_{k−1} + u_k (u_0 = e_0) turns Σ g_k e_k into Σ h_m u_m with
-    // h_m = g_m + φ h_{m+1}; the whitened u are nearly independent.
-    let phi = match settings.method {
-        CovarianceMethod::White => 0.0,
-        CovarianceMethod::Hac => rho.clamp(0.0, MAX_PREWHITEN_RHO),
-    };
+    np: usize,
+    phi: f64,
+) -> (DMatrix<f64>, Vec<Vec<f64>>, Vec<Vec<f64>>) {
     let mut whitened = Vec::with_capacity(blocks.len());
     let mut recoloured = Vec::with_capacity(blocks.len());
     let mut s_white = DMatrix::zeros(np, np);
@@ -238,6 +222,35 @@ pub fn sandwich_with_priors(
         whitened.push(u);
         recoloured.push(hcol);
     }
+    (s_white, whitened, recoloured)
+}
+
+/// [`sandwich`] of a Jacobian whose last `prior_rows` rows are prior residuals (see the module
+/// docs).
+pub fn sandwich_with_priors(
+    jacobian: &DMatrix<f64>,
+    prior_rows: usize,
+    blocks: &[Block],
+    settings: &UncertaintySettings,
+    pair: [usize; 2],
+) -> Option<Uncertainty> {
+    let np = jacobian.ncols();
+    let jp = jacobian.rows(jacobian.nrows() - prior_rows, prior_rows);
+    let s_prior = jp.tr_mul(&jp);
+    let h = jacobian.tr_mul(jacobian);
+    let hinv = h.try_inverse()?;
+    let residuals: Vec<Vec<f64>> = blocks.iter().map(|(e, _)| e.clone()).collect();
+    let rho = lag1(&residuals);
+    let m: usize = blocks.iter().map(|(e, _)| e.len()).sum();
+    let mean_n = m as f64 / blocks.len().max(1) as f64;
+    let dof = m as f64 / (m as f64 - np as f64).max(1.0);
+    // Prewhitening: e_k = φ e_{k−1} + u_k (u_0 = e_0) turns Σ g_k e_k into Σ h_m u_m with
+    // h_m = g_m + φ h_{m+1}; the whitened u are nearly independent.
+    let phi = match settings.method {
+        CovarianceMethod::White => 0.0,
+        CovarianceMethod::Hac => rho.clamp(0.0, MAX_PREWHITEN_RHO),
+    };
+    let (s_white, whitened, recoloured) = prewhiten(blocks, np, phi);
     let b = match settings.method {
         CovarianceMethod::White => 1.0,
         CovarianceMethod::Hac => settings
