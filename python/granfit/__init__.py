@@ -1,0 +1,46 @@
+"""granfit: fit the dissipation parameters (alpha, gamma) of the dissipative Hertzian chain to
+force recordings of solitary waves in granular chains.
+
+A thin layer over the Rust library (numpy in and out)::
+
+    import granfit
+    exp = granfit.load("data/paper/steel-01.toml")
+    sim = granfit.simulate(exp, alpha=1.81, gamma=-5.58, sensitivities=True)
+    r = granfit.fit(exp)
+    print(r.alpha, r.alpha_std, r.to_dict()["goodness_of_fit"]["verdict"])
+
+Every library error raises ``granfit.GranfitError`` (a ``ValueError``) with the library's
+message (file, line, key); the GIL is released while simulating and fitting.
+"""
+
+from ._granfit import (
+    Experiment,
+    FitResult,
+    GranfitError,
+    Scene,
+    Simulation,
+    Table,
+    __version__,
+    fit,
+    load,
+    load_dir,
+    simulate,
+    synth,
+    table,
+)
+
+__all__ = [
+    "Experiment",
+    "FitResult",
+    "GranfitError",
+    "Scene",
+    "Simulation",
+    "Table",
+    "__version__",
+    "fit",
+    "load",
+    "load_dir",
+    "simulate",
+    "synth",
+    "table",
+]

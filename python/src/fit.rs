@@ -1,0 +1,911 @@
+//! `granfit.fit`, `granfit.table`, `granfit.FitResult` and `granfit.Table`: the options of
+//! `granfit fit` and `granfit table` as keyword arguments, mapped onto `FitSettings` exactly as
+//! the CLI maps its flags (`src/cli/fit.rs`).
+
+use crate::experiment::Experiment;
+use crate::{error, finite, finite_opt, json_loads, run_released};
+use granfit::estimate::batch::{fit_loaded, BatchOptions, EntryError, Protocol};
+use granfit::estimate::objective::{ObjectiveSettings, Weights, WindowRule};
+use granfit::estimate::report::{table_text, write_table_csv, ExperimentEntry, PooledEntry};
+use granfit::estimate::settings::{NuisanceGroup, NuisanceMode};
+use granfit::estimate::uncertainty::{CovarianceMethod, UncertaintySettings};
+use granfit::estimate::{
+    fit_experiment, fit_paper_protocol, fit_pooled, Bounds, FitReport, FitSettings,
+    NumericalBudget, PaperProtocol, SolverKind,
+};
+use granfit::io::{did_you_mean, discover, load_paths, same_file, LoadError};
+use granfit::signal::baseline::BaselineRule;
+use granfit::Params;
+use numpy::ndarray::Array2;
+use numpy::{IntoPyArray, PyArray2};
+use pyo3::exceptions::PyTypeError;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList, PyString, PyTuple};
+use rayon::prelude::*;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+/// The options `granfit fit` and `granfit table` share (the CLI's flag names, `_` for `-`).
+const FIT_OPTIONS: [&str; 18] = [
+    "sensors",
+    "solver",
+    "alpha0",
+    "gamma0",
+    "bounds",
+    "window_us",
+    "weights",
+    "rtol",
+    "final_rtol",
+    "max_iterations",
+    "covariance",
+    "baseline",
+    "fit_trigger",
+    "trigger_bound_us",
+    "fix",
+    "free",
+    "shared_gains",
+    "numerical_budget",
+];
+
+/// A TypeError for option `key` whose value is not `expected`.
+fn type_error(key: &str, expected: &str, v: &Bound<'_, PyAny>) -> PyErr {
+    let ty = v
+        .get_type()
+        .name()
+        .map(|n| n.to_string())
+        .unwrap_or_default();
+    PyTypeError::new_err(format!("{key}: expected {expected}, got {ty}"))
+}
+
+fn get_f64(key: &str, v: &Bound<'_, PyAny>) -> PyResult<f64> {
+    if v.is_instance_of::<PyString>() {
+        return Err(type_error(key, "a number", v));
+    }
+    v.extract::<f64>().map_err(|_| type_error(key, "a number", v))
+}
+
+fn get_bool(key: &str, v: &Bound<'_, PyAny>) -> PyResult<bool> {
+    v.extract::<bool>().map_err(|_| type_error(key, "True or False", v))
+}
+
+fn get_str(key: &str, v: &Bound<'_, PyAny>) -> PyResult<String> {
+    v.extract::<String>().map_err(|_| type_error(key, "a str", v))
+}
+
+fn get_floats(key: &str, v: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
+    if v.is_instance_of::<PyString>() {
+        return Err(type_error(key, "a sequence of numbers", v));
+    }
+    v.extract::<Vec<f64>>()
+        .map_err(|_| type_error(key, "a sequence of numbers", v))
+}
+
+/// A list of names: a sequence of str, or one comma-separated str (as on the command line).
+fn get_names(key: &str, v: &Bound<'_, PyAny>) -> PyResult<Vec<String>> {
+    if let Ok(s) = v.extract::<String>() {
+        return Ok(s
+            .split(',')
+            .map(|x| x.trim().to_string())
+            .filter(|x| !x.is_empty())
+            .collect());
+    }
+    v.extract::<Vec<String>>()
+        .map_err(|_| type_error(key, "a str or a sequence of str", v))
+}
+
+/// Sensor beads: a sequence of int, or a comma-separated str.
+fn get_sensors(v: &Bound<'_, PyAny>) -> PyResult<Vec<usize>> {
+    if let Ok(s) = v.extract::<String>() {
+        return s
+            .split(',')
+            .map(|x| {
+                x.trim()
+                    .parse::<usize>()
+                    .map_err(|_| error(format!("sensors: '{x}' is not a bead number")))
+            })
+            .collect();
+    }
+    v.extract::<Vec<usize>>()
+        .map_err(|_| type_error("sensors", "a sequence of bead numbers (int >= 1)", v))
+}
+
+/// A value of a CLI value enum, by its command-line name (case-insensitive).
+fn get_enum<E: clap::ValueEnum>(key: &str, v: &Bound<'_, PyAny>) -> PyResult<E> {
+    let s = get_str(key, v)?;
+    E::from_str(&s, true).map_err(|_| {
+        let names: Vec<String> = E::value_variants()
+            .iter()
+            .filter_map(|x| x.to_possible_value().map(|p| p.get_name().to_string()))
+            .collect();
+        error(format!(
+            "{key} = '{s}' is not allowed (expected one of: {})",
+            names.join(", ")
+        ))
+    })
+}
+
+/// The keyword arguments of a call, checked against `allowed`: an unknown one is a TypeError
+/// with a "did you mean".
+fn check_kwargs<'py>(
+    kwargs: Option<&Bound<'py, PyDict>>,
+    allowed: &[&str],
+    function: &str,
+) -> PyResult<Vec<(String, Bound<'py, PyAny>)>> {
+    let mut out = Vec::new();
+    if let Some(k) = kwargs {
+        for (key, value) in k.iter() {
+            let key: String = key.extract()?;
+            if !allowed.contains(&key.as_str()) {
+                let hint = did_you_mean(&key, allowed)
+                    .map(|s| format!(" (did you mean '{s}'?)"))
+                    .unwrap_or_default();
+                return Err(PyTypeError::new_err(format!(
+                    "{function}() got an unexpected keyword argument '{key}'{hint}"
+                )));
+            }
+            if !value.is_none() {
+                out.push((key, value));
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// What a call of `fit` or `table` asks for besides the fit settings.
+struct CallOptions {
+    settings: FitSettings,
+    protocol: Protocol,
+    pooled: bool,
+    raise: bool,
+    csv: Option<PathBuf>,
+    paper: bool,
+    no_pooled: bool,
+}
+
+/// The fit settings the options describe, exactly as `granfit fit` builds them from its flags
+/// (defaults for anything not given).
+fn call_options(opts: &[(String, Bound<'_, PyAny>)]) -> PyResult<CallOptions> {
+    let d = FitSettings::default();
+    let mut s = d.clone();
+    let (mut alpha0, mut gamma0) = (None, None);
+    let (mut fix, mut free) = (Vec::new(), Vec::new());
+    let (mut rtol, mut final_rtol, mut trigger_bound) = (None, None, None);
+    let mut c = CallOptions {
+        settings: d.clone(),
+        protocol: Protocol::Joint,
+        pooled: false,
+        raise: true,
+        csv: None,
+        paper: false,
+        no_pooled: false,
+    };
+    for (key, v) in opts {
+        let key = key.as_str();
+        match key {
+            "sensors" => s.sensors = Some(get_sensors(v)?),
+            "solver" => s.solver = get_enum::<SolverKind>(key, v)?,
+            "alpha0" => alpha0 = Some(get_f64(key, v)?),
+            "gamma0" => gamma0 = Some(get_f64(key, v)?),
+            "bounds" => {
+                let b = get_floats(key, v)?;
+                if b.len() != 4 {
+                    return Err(error(format!(
+                        "bounds takes 4 numbers (alpha_lo, alpha_hi, gamma_lo, gamma_hi) (got {})",
+                        b.len()
+                    )));
+                }
+                s.bounds = Bounds {
+                    alpha: (b[0], b[1]),
+                    gamma: (b[2], b[3]),
+                };
+            }
+            "window_us" => {
+                s.objective = ObjectiveSettings {
+                    window: WindowRule {
+                        min_length_us: get_f64(key, v)?,
+                        ..s.objective.window
+                    },
+                    ..s.objective
+                }
+            }
+            "weights" => {
+                let w = get_floats(key, v)?;
+                if w.len() != 2 {
+                    return Err(error(format!(
+                        "weights takes 2 numbers (wd, ws) (got {})",
+                        w.len()
+                    )));
+                }
+                s.objective.weights = Weights {
+                    peaks: w[0],
+                    shapes: w[1],
+                };
+            }
+            "rtol" => rtol = Some(get_f64(key, v)?),
+            "final_rtol" => final_rtol = Some(get_f64(key, v)?),
+            "max_iterations" => {
+                s.max_iterations = v
+                    .extract::<u64>()
+                    .map_err(|_| type_error(key, "an int >= 1", v))?
+            }
+            "covariance" => {
+                s.uncertainty = UncertaintySettings {
+                    method: get_enum::<CovarianceMethod>(key, v)?,
+                    ..s.uncertainty
+                }
+            }
+            "baseline" => s.objective.baseline = get_enum::<BaselineRule>(key, v)?,
+            "fit_trigger" => s.fit_trigger = get_bool(key, v)?,
+            "trigger_bound_us" => trigger_bound = Some(get_f64(key, v)?),
+            "fix" | "free" => {
+                let groups = get_names(key, v)?
+                    .iter()
+                    .map(|g| {
+                        <NuisanceGroup as clap::ValueEnum>::from_str(g, true).map_err(|_| {
+                            error(format!(
+                                "{key}: unknown nuisance group '{g}' (expected velocity, gains or rc)"
+                            ))
+                        })
+                    })
+                    .collect::<PyResult<Vec<_>>>()?;
+                if key == "fix" {
+                    fix = groups
+                } else {
+                    free = groups
+                }
+            }
+            "shared_gains" => s.shared_gains = get_bool(key, v)?,
+            "numerical_budget" => s.numerical_budget = get_enum::<NumericalBudget>(key, v)?,
+            "protocol" => c.protocol = get_enum::<Protocol>(key, v)?,
+            "pooled" => c.pooled = get_bool(key, v)?,
+            "errors" => {
+                c.raise = match get_str(key, v)?.as_str() {
+                    "raise" => true,
+                    "return" => false,
+                    other => {
+                        return Err(error(format!(
+                            "errors = '{other}' is not allowed (expected 'raise' or 'return')"
+                        )))
+                    }
+                }
+            }
+            "csv" => {
+                c.csv = Some(
+                    v.extract::<PathBuf>()
+                        .map_err(|_| type_error(key, "a path", v))?,
+                )
+            }
+            "paper" => c.paper = get_bool(key, v)?,
+            "no_pooled" => c.no_pooled = get_bool(key, v)?,
+            _ => unreachable!("checked by check_kwargs()"),
+        }
+    }
+    s.start = match (alpha0, gamma0) {
+        (Some(a), Some(g)) => Some(Params::new(a, g)),
+        (None, None) => None,
+        _ => return Err(error("alpha0 and gamma0 go together (give both or neither)")),
+    };
+    s.rtol = rtol.unwrap_or(d.rtol);
+    s.final_rtol = final_rtol.unwrap_or(d.final_rtol.min(s.rtol));
+    s.trigger_bounds_us = match trigger_bound {
+        None => d.trigger_bounds_us,
+        Some(_) if !s.fit_trigger => {
+            return Err(error("trigger_bound_us needs fit_trigger=True"));
+        }
+        Some(b) if b.is_finite() && b > 0.0 => (-b, b),
+        Some(b) => {
+            return Err(error(format!(
+                "trigger_bound_us = {b} (expected a bound > 0 µs)"
+            )))
+        }
+    };
+    if let Some(g) = fix.iter().find(|g| free.contains(g)) {
+        return Err(error(format!(
+            "fix and free both name {g:?} (expected each group in at most one)"
+        )));
+    }
+    let mode = |g: NuisanceGroup| {
+        if fix.contains(&g) {
+            NuisanceMode::Fixed
+        } else if free.contains(&g) {
+            NuisanceMode::Free
+        } else {
+            NuisanceMode::Manifest
+        }
+    };
+    s.velocity = mode(NuisanceGroup::Velocity);
+    s.gains = mode(NuisanceGroup::Gains);
+    s.rc = mode(NuisanceGroup::Rc);
+    s.validate().map_err(|e| error(e.to_string()))?;
+    c.settings = s;
+    Ok(c)
+}
+
+/// One fitted experiment (or a pooled fit): the estimates as attributes, everything the CLI's
+/// ``--json`` reports through ``to_dict()``.
+#[pyclass(frozen, module = "granfit")]
+pub struct FitResult {
+    report: FitReport,
+    /// The manifest's path (None for a pooled fit).
+    path: Option<PathBuf>,
+    paper: Option<PaperProtocol>,
+    /// Experiments pooled (a pooled fit).
+    pooled_n: Option<usize>,
+}
+
+impl FitResult {
+    fn json(&self) -> Result<String, String> {
+        let r = match (&self.path, self.pooled_n) {
+            (_, Some(n)) => serde_json::to_string(&PooledEntry {
+                report: &self.report,
+                n,
+            }),
+            (Some(path), None) => serde_json::to_string(&ExperimentEntry {
+                path,
+                report: &self.report,
+                paper: self.paper.as_ref(),
+            }),
+            (None, None) => serde_json::to_string(&self.report),
+        };
+        r.map_err(|e| format!("cannot write the report as JSON: {e}"))
+    }
+}
+
+#[pymethods]
+impl FitResult {
+    /// The experiment's name (``a+b+…`` for a pooled fit).
+    #[getter]
+    fn name(&self) -> &str {
+        &self.report.name
+    }
+    /// The manifest's path (None for a pooled fit).
+    #[getter]
+    fn path(&self) -> Option<PathBuf> {
+        self.path.clone()
+    }
+    /// The material's name.
+    #[getter]
+    fn material(&self) -> &str {
+        &self.report.material
+    }
+    /// The estimate of α.
+    #[getter]
+    fn alpha(&self) -> f64 {
+        self.report.alpha.value
+    }
+    /// The estimate of γ.
+    #[getter]
+    fn gamma(&self) -> f64 {
+        self.report.gamma.value
+    }
+    /// The standard deviation of α̂ (None if it could not be computed).
+    #[getter]
+    fn alpha_std(&self) -> Option<f64> {
+        finite_opt(self.report.alpha.std)
+    }
+    /// The standard deviation of γ̂ (None if it could not be computed).
+    #[getter]
+    fn gamma_std(&self) -> Option<f64> {
+        finite_opt(self.report.gamma.std)
+    }
+    /// The correlation of α̂ and γ̂ (None if it could not be computed).
+    #[getter]
+    fn correlation(&self) -> Option<f64> {
+        finite(self.report.correlation)
+    }
+    /// Whether the optimiser converged.
+    #[getter]
+    fn converged(&self) -> bool {
+        self.report.converged
+    }
+    /// Why it stopped: ``converged``, ``max_iterations`` or ``stalled``.
+    #[getter]
+    fn status(&self) -> String {
+        serde_json::to_value(self.report.status)
+            .ok()
+            .and_then(|v| v.as_str().map(str::to_string))
+            .unwrap_or_default()
+    }
+    /// Optimiser iterations (all starts).
+    #[getter]
+    fn iterations(&self) -> u64 {
+        self.report.iterations
+    }
+    /// Simulations run.
+    #[getter]
+    fn simulations(&self) -> usize {
+        self.report.simulations
+    }
+    /// The library's wall time of the fit (s), as the CLI's ``seconds``.
+    #[getter]
+    fn seconds(&self) -> f64 {
+        self.report.seconds
+    }
+    /// The sensor beads fitted.
+    #[getter]
+    fn sensors(&self) -> Vec<usize> {
+        self.report.sensors.clone()
+    }
+    /// The paper's D (Eq. 2) at the fit (None if not computed).
+    #[getter]
+    #[allow(non_snake_case)]
+    fn D(&self) -> Option<f64> {
+        self.report.metrics.first().and_then(|m| finite(m.d))
+    }
+    /// The fitted trigger offset t₀ (µs; None without ``fit_trigger``).
+    #[getter]
+    fn trigger_offset_us(&self) -> Option<f64> {
+        self.report.trigger_offset().map(|t| t.value)
+    }
+    /// The standard deviation of t₀ (µs; None without ``fit_trigger``).
+    #[getter]
+    fn trigger_offset_std_us(&self) -> Option<f64> {
+        self.report.trigger_offset().and_then(|t| finite_opt(t.std))
+    }
+    /// The impact velocity (m/s): fitted, or held at the manifest's (of the first experiment
+    /// of a pooled fit).
+    #[getter]
+    fn impact_velocity_m_s(&self) -> Option<f64> {
+        self.report.nuisances.first().map(|n| n.velocity_m_s.value)
+    }
+    /// The standard deviation of the impact velocity (m/s; None when held).
+    #[getter]
+    fn impact_velocity_std_m_s(&self) -> Option<f64> {
+        self.report
+            .nuisances
+            .first()
+            .and_then(|n| finite_opt(n.velocity_m_s.std))
+    }
+    /// Sensor gains, ``{bead: gain}`` (1 for ideal sensors).
+    #[getter]
+    fn gains(&self) -> std::collections::BTreeMap<usize, f64> {
+        self.report
+            .nuisances
+            .first()
+            .map(|n| n.gains.iter().map(|(b, e)| (*b, e.value)).collect())
+            .unwrap_or_default()
+    }
+    /// Standard deviations of the gains, ``{bead: sd or None}`` (None when held).
+    #[getter]
+    fn gains_std(&self) -> std::collections::BTreeMap<usize, Option<f64>> {
+        self.report
+            .nuisances
+            .first()
+            .map(|n| n.gains.iter().map(|(b, e)| (*b, finite_opt(e.std))).collect())
+            .unwrap_or_default()
+    }
+    /// The sensors' RC time constant (µs; None for ideal sensors).
+    #[getter]
+    fn rc_us(&self) -> Option<f64> {
+        self.report
+            .nuisances
+            .first()
+            .and_then(|n| n.rc_us.as_ref().map(|e| e.value))
+    }
+    /// The standard deviation of the RC (µs; None when held or absent).
+    #[getter]
+    fn rc_std_us(&self) -> Option<f64> {
+        self.report
+            .nuisances
+            .first()
+            .and_then(|n| n.rc_us.as_ref().and_then(|e| finite_opt(e.std)))
+    }
+    /// The names of the fitted parameters, in the order of ``covariance``.
+    #[getter]
+    fn parameter_names(&self) -> Vec<String> {
+        self.report
+            .parameters
+            .iter()
+            .map(|p| p.name.clone())
+            .collect()
+    }
+    /// The covariance of every fitted parameter (numpy, ``parameter_names`` order; None if it
+    /// could not be computed).
+    #[getter]
+    fn covariance<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray2<f64>>> {
+        let u = self.report.uncertainty.as_ref()?;
+        let n = u.full_covariance.len();
+        if u.full_covariance.iter().flatten().any(|v| !v.is_finite()) {
+            return None;
+        }
+        let a = Array2::from_shape_fn((n, n), |(i, j)| u.full_covariance[i][j]);
+        Some(a.into_pyarray(py))
+    }
+    /// The paper's per-sensor protocol (``protocol="paper"``) as a dict, else None.
+    #[getter]
+    fn paper<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
+        match &self.paper {
+            Some(p) => {
+                let s = serde_json::to_string(p).map_err(|e| error(e.to_string()))?;
+                Ok(Some(json_loads(py, &s)?))
+            }
+            None => Ok(None),
+        }
+    }
+    /// The uncertainty budget ``{alpha: {statistical, velocity, gains, rc, trigger, numerical,
+    /// total}, gamma: {...}}`` (as in ``to_dict()``), or None.
+    #[getter]
+    fn budget<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let s = serde_json::to_string(&self.report.budget).map_err(|e| error(e.to_string()))?;
+        json_loads(py, &s)
+    }
+    /// The goodness of fit ``{sensors: [...], reduced_chi2, verdict, explains}`` (as in
+    /// ``to_dict()``), or None.
+    #[getter]
+    fn goodness_of_fit<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let s = serde_json::to_string(&self.report.goodness_of_fit)
+            .map_err(|e| error(e.to_string()))?;
+        json_loads(py, &s)
+    }
+    /// The report as the CLI's ``granfit fit --json`` writes it for this experiment (an entry
+    /// of ``experiments``; a pooled fit: the ``pooled`` object of its material). Missing
+    /// numbers are None.
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let s = self.json().map_err(error)?;
+        json_loads(py, &s)
+    }
+    /// ``to_dict()`` as a JSON string.
+    fn to_json(&self) -> PyResult<String> {
+        self.json().map_err(error)
+    }
+    fn __repr__(&self) -> String {
+        let r = &self.report;
+        let sd = |x: Option<f64>| finite_opt(x).map_or("?".to_string(), |v| format!("{v:.4}"));
+        format!(
+            "<granfit.FitResult {}: alpha = {:.4} ± {}, gamma = {:.4} ± {}, {}>",
+            r.name,
+            r.alpha.value,
+            sd(r.alpha.std),
+            r.gamma.value,
+            sd(r.gamma.std),
+            self.status()
+        )
+    }
+}
+
+/// One target of `fit`/`table`: an experiment already loaded, or a manifest to load.
+enum Input {
+    Loaded(Arc<granfit::io::Experiment>),
+    Path(PathBuf),
+}
+
+/// The targets: an Experiment, a path (a folder: every manifest in it), or a list of them.
+/// `single`: whether one result (not a list) is asked for.
+fn inputs(target: &Bound<'_, PyAny>) -> PyResult<(Vec<Input>, bool)> {
+    let one = |x: &Bound<'_, PyAny>| -> PyResult<Input> {
+        if let Ok(e) = x.downcast::<Experiment>() {
+            return Ok(Input::Loaded(e.get().inner.clone()));
+        }
+        x.extract::<PathBuf>().map(Input::Path).map_err(|_| {
+            PyTypeError::new_err(format!(
+                "expected a granfit.Experiment, a path (str or os.PathLike) or a list of them, got {}",
+                x.get_type().name().map(|n| n.to_string()).unwrap_or_default()
+            ))
+        })
+    };
+    if target.is_instance_of::<PyList>() || target.is_instance_of::<PyTuple>() {
+        let items = target
+            .try_iter()?
+            .map(|x| one(&x?))
+            .collect::<PyResult<Vec<_>>>()?;
+        return Ok((items, false));
+    }
+    match one(target)? {
+        Input::Path(p) if p.is_dir() => Ok((vec![Input::Path(p)], false)),
+        i => Ok((vec![i], true)),
+    }
+}
+
+type Loaded = Vec<(PathBuf, Result<Arc<granfit::io::Experiment>, LoadError>)>;
+
+/// Loads the inputs' manifests (in parallel), keeping the order.
+fn load_inputs(inputs: Vec<Input>) -> Loaded {
+    let mut out = Vec::new();
+    for i in inputs {
+        match i {
+            Input::Loaded(e) => out.push((e.manifest_path.clone(), Ok(e))),
+            Input::Path(p) => match discover(std::slice::from_ref(&p)) {
+                Err(e) => out.push((p, Err(e))),
+                Ok(files) => out.extend(
+                    load_paths(&files)
+                        .into_iter()
+                        .map(|(f, r)| (f, r.map(Arc::new))),
+                ),
+            },
+        }
+    }
+    out
+}
+
+/// One experiment's fit, and the paper's protocol when asked for (as `granfit fit` runs them).
+fn fit_one(
+    exp: &granfit::io::Experiment,
+    settings: &FitSettings,
+    paper: bool,
+) -> Result<(FitReport, Option<PaperProtocol>), String> {
+    let label = |e: &dyn std::fmt::Display| format!("{}: {e}", exp.manifest_path.display());
+    let report = fit_experiment(exp, settings).map_err(|e| label(&e))?;
+    let protocol = if paper {
+        let s = FitSettings {
+            trigger_start_us: settings.fit_trigger.then(|| report.trigger_values_us()),
+            ..settings.clone()
+        };
+        Some(fit_paper_protocol(exp, &s, Some(report.params())).map_err(|e| label(&e))?)
+    } else {
+        None
+    };
+    Ok((report, protocol))
+}
+
+/// Fits one experiment, or many in parallel, with the options of ``granfit fit``.
+///
+/// ``target``: a ``granfit.Experiment``, a manifest path (str or os.PathLike), a folder (every
+/// ``*.toml`` in it) or a list of experiments and paths. One experiment gives one
+/// ``FitResult``; a folder or a list gives a list of them, fitted in parallel by the library's
+/// thread pool. The GIL is released while fitting, so Python threads can fit side by side.
+///
+/// Keyword arguments (the CLI's flags, ``_`` for ``-``; defaults as the CLI's):
+///     sensors: beads to fit, e.g. ``[9, 24]`` (default: every recorded sensor).
+///     solver: ``"gn"`` (bounded Gauss–Newton, default) or ``"lbfgs"``.
+///     alpha0, gamma0: the start, both or neither (default: the deterministic start scan).
+///     bounds: ``(alpha_lo, alpha_hi, gamma_lo, gamma_hi)`` (default (0.5, 3, -50, -1e-6)).
+///     window_us: shortest comparison window per sensor, µs (default 100).
+///     weights: ``(wd, ws)``, weights of the peak and shape residuals (default (1, 20)).
+///     rtol: integrator tolerance while iterating (default 1e-6).
+///     final_rtol: tolerance of the polish and the reported point (default min(1e-7, rtol)).
+///     max_iterations: most optimiser iterations (default 30).
+///     covariance: ``"hac"`` (default) or ``"white"``.
+///     baseline: ``"pre-pulse"`` (default) or ``"none"``.
+///     fit_trigger: also fit a trigger offset t₀ per experiment (default False).
+///     trigger_bound_us: t₀ within ±this µs, with fit_trigger (default 5).
+///     fix: nuisance groups held at the manifest's values: ``["velocity", "gains", "rc"]`` or
+///         ``"velocity,gains"`` (default: none).
+///     free: nuisance groups fitted without a prior (default: none).
+///     shared_gains: in a pooled fit, one gain per sensor bead (default False).
+///     numerical_budget: ``"auto"`` (default), ``"always"`` or ``"never"``.
+///     protocol: ``"joint"`` (default) or ``"paper"``: also the paper's per-sensor protocol
+///         (``result.paper``, and ``"paper"`` in ``to_dict()``).
+///     pooled: fit one (α, γ) shared by all the experiments given (one material; started
+///         from their joint fits) and return that one ``FitResult`` (its ``to_dict()`` is the
+///         CLI's ``pooled`` object) (default False).
+///     errors: ``"raise"`` (default: the first bad file or failed fit raises GranfitError)
+///         or ``"return"`` (a list holds a GranfitError in place of that result).
+///
+/// Raises GranfitError for a file that does not load (the message names the file, line and
+/// key), a bad option value or a failed fit; TypeError for an argument of the wrong type or an
+/// unknown keyword.
+#[pyfunction]
+#[pyo3(signature = (target, **options))]
+#[pyo3(
+    text_signature = "(target, *, sensors=None, solver='gn', alpha0=None, gamma0=None, bounds=None, window_us=None, weights=None, rtol=None, final_rtol=None, max_iterations=None, covariance='hac', baseline='pre-pulse', fit_trigger=False, trigger_bound_us=None, fix=None, free=None, shared_gains=False, numerical_budget='auto', protocol='joint', pooled=False, errors='raise')"
+)]
+pub fn fit(
+    py: Python<'_>,
+    target: &Bound<'_, PyAny>,
+    options: Option<&Bound<'_, PyDict>>,
+) -> PyResult<PyObject> {
+    let mut allowed = FIT_OPTIONS.to_vec();
+    allowed.extend(["protocol", "pooled", "errors"]);
+    let opts = call_options(&check_kwargs(options, &allowed, "fit")?)?;
+    let (inputs, single) = inputs(target)?;
+    let settings = opts.settings.clone();
+    let paper = opts.protocol == Protocol::Paper;
+    if opts.pooled {
+        let report = run_released(py, move || {
+            let loaded = load_inputs(inputs);
+            let exps = loaded
+                .into_iter()
+                .map(|(_, r)| r.map_err(|e| e.to_string()))
+                .collect::<Result<Vec<_>, String>>()?;
+            if let Some(e) = exps
+                .iter()
+                .find(|e| e.chain.material != exps[0].chain.material)
+            {
+                return Err(format!(
+                    "pooled: {} is {} but {} is {} (pool one material at a time; granfit.table pools per material)",
+                    e.name, e.chain.material.name, exps[0].name, exps[0].chain.material.name
+                ));
+            }
+            let joint = exps
+                .par_iter()
+                .map(|e| fit_one(e, &settings, false).map(|r| r.0))
+                .collect::<Result<Vec<_>, String>>()?;
+            let refs: Vec<&granfit::io::Experiment> = exps.iter().map(|e| &**e).collect();
+            let jrefs: Vec<&FitReport> = joint.iter().collect();
+            let n = refs.len();
+            fit_pooled(&refs, &settings, &jrefs)
+                .map(|r| (r, n))
+                .map_err(|e| format!("pooled fit: {e}"))
+        })?;
+        let r = FitResult {
+            report: report.0,
+            path: None,
+            paper: None,
+            pooled_n: Some(report.1),
+        };
+        return Ok(Py::new(py, r)?.into_any());
+    }
+    let results = run_released(py, move || {
+        let fit = |(path, r): (PathBuf, Result<Arc<granfit::io::Experiment>, LoadError>)| {
+            let exp: Arc<granfit::io::Experiment> = r.map_err(|e| e.to_string())?;
+            let (report, paper) = fit_one(&exp, &settings, paper)?;
+            Ok::<_, String>(FitResult {
+                report,
+                path: Some(path),
+                paper,
+                pooled_n: None,
+            })
+        };
+        let loaded = load_inputs(inputs);
+        Ok(if loaded.len() == 1 {
+            // One experiment: fitted on this thread (Python threads give the parallelism).
+            loaded.into_iter().map(fit).collect::<Vec<_>>()
+        } else {
+            loaded.into_par_iter().map(fit).collect::<Vec<_>>()
+        })
+    })?;
+    if single {
+        let r = results
+            .into_iter()
+            .next()
+            .ok_or_else(|| error("no experiment"))?
+            .map_err(error)?;
+        return Ok(Py::new(py, r)?.into_any());
+    }
+    let list = PyList::empty(py);
+    for r in results {
+        match r {
+            Ok(r) => list.append(Py::new(py, r)?)?,
+            Err(e) if !opts.raise => list.append(error(e).value(py))?,
+            Err(e) => return Err(error(e)),
+        }
+    }
+    Ok(list.into_any().unbind())
+}
+
+/// The result of ``granfit.table``: Table I per material, as the CLI prints and writes it.
+#[pyclass(frozen, module = "granfit")]
+pub struct Table {
+    json: String,
+    /// The table as ``granfit table`` prints it.
+    #[pyo3(get)]
+    text: String,
+    /// The fitted experiments (``FitResult``), in input order.
+    #[pyo3(get)]
+    results: Py<PyList>,
+    /// Where the CSV was written (None if not asked for).
+    #[pyo3(get)]
+    csv: Option<PathBuf>,
+}
+
+#[pymethods]
+impl Table {
+    /// One dict per material: ``material, mass_g, young_gpa, poisson, alpha_mean, alpha_sd,
+    /// gamma_mean, gamma_sd, n`` and ``pooled`` (the pooled fit) and ``paper`` when run.
+    #[getter]
+    fn rows<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        json_loads(py, &self.json)?.get_item("materials")
+    }
+    /// Files that could not be loaded or fitted: ``[{path, error}]`` (with ``errors="return"``).
+    #[getter]
+    fn errors<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        json_loads(py, &self.json)?.get_item("errors")
+    }
+    /// The whole document ``granfit fit --json`` writes for the same batch: ``experiments``,
+    /// ``summary``, ``materials`` (with the pooled fits), ``errors``.
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        json_loads(py, &self.json)
+    }
+    fn __str__(&self) -> String {
+        self.text.clone()
+    }
+    fn __repr__(&self) -> String {
+        self.text.clone()
+    }
+}
+
+/// Fits experiments and builds the paper's Table I per material, as ``granfit table``.
+///
+/// ``target``: a folder (e.g. ``"data/paper"``), a manifest, an Experiment or a list of them.
+/// Per material: m, E, ν, α ± sd and γ ± sd over the experiments' joint fits, n, and a pooled
+/// fit with (α, γ) shared by all of them (skip it with ``no_pooled=True``); ``paper=True``
+/// adds the paper's per-sensor protocol. ``csv``: also write the table's CSV there (never one
+/// of the inputs; default: no file, unlike the CLI). ``errors``: ``"raise"`` (default: a file
+/// that does not load or a failed fit raises GranfitError) or ``"return"`` (they are listed
+/// in ``Table.errors``). Every other keyword argument is a fit option of ``granfit.fit``.
+///
+/// Returns a ``granfit.Table`` (``rows``, ``text``, ``results``, ``to_dict()``).
+#[pyfunction]
+#[pyo3(signature = (target, **options))]
+#[pyo3(
+    text_signature = "(target, *, csv=None, paper=False, no_pooled=False, errors='raise', sensors=None, solver='gn', alpha0=None, gamma0=None, bounds=None, window_us=None, weights=None, rtol=None, final_rtol=None, max_iterations=None, covariance='hac', baseline='pre-pulse', fit_trigger=False, trigger_bound_us=None, fix=None, free=None, shared_gains=False, numerical_budget='auto')"
+)]
+pub fn table(
+    py: Python<'_>,
+    target: &Bound<'_, PyAny>,
+    options: Option<&Bound<'_, PyDict>>,
+) -> PyResult<Table> {
+    let mut allowed = FIT_OPTIONS.to_vec();
+    allowed.extend(["csv", "paper", "no_pooled", "errors"]);
+    let opts = call_options(&check_kwargs(options, &allowed, "table")?)?;
+    let (inputs, _) = inputs(target)?;
+    let settings = opts.settings.clone();
+    let (paper, pooled, raise, csv) = (opts.paper, !opts.no_pooled, opts.raise, opts.csv);
+    let csv_out = csv.clone();
+    let (json, text, fitted) = run_released(py, move || {
+        let loaded = load_inputs(inputs);
+        if let Some(c) = &csv {
+            for (path, r) in &loaded {
+                let traces = r.as_ref().ok().and_then(|e| e.traces_path.clone());
+                if same_file(path, c) || traces.is_some_and(|t| same_file(&t, c)) {
+                    return Err(format!(
+                        "csv = {} is one of the inputs; granfit never overwrites its inputs",
+                        c.display()
+                    ));
+                }
+            }
+        }
+        if raise {
+            if let Some((_, Err(e))) = loaded.iter().find(|(_, r)| r.is_err()) {
+                return Err(e.to_string());
+            }
+        }
+        // The batch takes experiments by value.
+        let batch_input = loaded
+            .into_iter()
+            .map(|(p, r)| (p, r.map(Arc::unwrap_or_clone)))
+            .collect();
+        let result = fit_loaded(
+            batch_input,
+            &settings,
+            &BatchOptions { paper, pooled },
+            &|_| {},
+        );
+        if raise {
+            for e in &result.entries {
+                if let Err(EntryError::Fit(err)) = &e.result {
+                    return Err(format!("{}: {err}", e.path.display()));
+                }
+            }
+            for m in &result.materials {
+                if let Some(Err(err)) = &m.pooled {
+                    return Err(format!("pooled fit of {}: {err}", m.material.name));
+                }
+            }
+        }
+        let json = serde_json::to_string(&result.document())
+            .map_err(|e| format!("cannot write JSON: {e}"))?;
+        let rows = result.rows();
+        let text = table_text(&rows);
+        if let Some(c) = &csv {
+            let cannot = |e: &dyn std::fmt::Display| format!("cannot write {}: {e}", c.display());
+            let file = std::fs::File::create(c).map_err(|e| cannot(&e))?;
+            write_table_csv(&rows, std::io::BufWriter::new(file)).map_err(|e| cannot(&e))?;
+        }
+        drop(rows);
+        let fitted: Vec<FitResult> = result
+            .entries
+            .into_iter()
+            .filter_map(|e| {
+                let path = e.path;
+                e.result.ok().map(|f| FitResult {
+                    report: f.report,
+                    path: Some(path),
+                    paper: f.paper,
+                    pooled_n: None,
+                })
+            })
+            .collect();
+        Ok((json, text, fitted))
+    })?;
+    let results = PyList::empty(py);
+    for r in fitted {
+        results.append(Py::new(py, r)?)?;
+    }
+    Ok(Table {
+        json,
+        text,
+        results: results.unbind(),
+        csv: csv_out,
+    })
+}

@@ -1,0 +1,261 @@
+//! `granfit.simulate` and `granfit.Simulation`.
+
+use crate::experiment::{Experiment, Scene};
+use crate::{error, run_released};
+use granfit::chain::simulate::{Request, SimSettings, Simulator};
+use granfit::io::ChainSpec;
+use granfit::Params;
+use nalgebra::DMatrix;
+use numpy::ndarray::{Array1, Array2};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyUntypedArrayMethods};
+use pyo3::exceptions::PyTypeError;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyString};
+use std::time::Instant;
+
+/// The result of ``granfit.simulate``: sensor forces at the requested times, and their
+/// derivatives when asked for. Arrays are times × sensors (columns in the order of
+/// ``sensors``); forces in N, ∂F/∂α in N, ∂F/∂γ in N per unit γ, ∂F/∂v in N per m/s.
+#[pyclass(frozen, module = "granfit")]
+pub struct Simulation {
+    /// Sample times (µs), 1-D.
+    #[pyo3(get)]
+    time_us: Py<PyArray1<f64>>,
+    /// The sensor bead of each column (int array).
+    #[pyo3(get)]
+    sensors: Py<PyArray1<i64>>,
+    /// Force (N), times × sensors.
+    #[pyo3(get)]
+    force: Py<PyArray2<f64>>,
+    /// ∂F/∂α (N), times × sensors; None unless ``sensitivities=True``.
+    #[pyo3(get)]
+    dforce_dalpha: Option<Py<PyArray2<f64>>>,
+    /// ∂F/∂γ (N per unit γ), times × sensors; None unless ``sensitivities=True``.
+    #[pyo3(get)]
+    dforce_dgamma: Option<Py<PyArray2<f64>>>,
+    /// ∂F/∂v_imp (N per m/s), times × sensors; None unless ``velocity_sensitivity=True``.
+    #[pyo3(get)]
+    dforce_dvelocity: Option<Py<PyArray2<f64>>>,
+    /// The parameters simulated: ``{alpha, gamma, impact_velocity_m_s, rc_us, rtol}``.
+    #[pyo3(get)]
+    params: Py<PyDict>,
+    /// Integrator counters and the library's own wall time: ``{accepted, rejected, vetoed,
+    /// rhs_evals, bead_evals, window_changes, seconds}``.
+    #[pyo3(get)]
+    stats: Py<PyDict>,
+}
+
+#[pymethods]
+impl Simulation {
+    fn __repr__(&self, py: Python<'_>) -> String {
+        let f = self.force.bind(py);
+        let (n, m) = (f.shape()[0], f.shape()[1]);
+        format!(
+            "<granfit.Simulation: {n} times × {m} sensors{}>",
+            if self.dforce_dalpha.is_some() {
+                ", with sensitivities"
+            } else {
+                ""
+            }
+        )
+    }
+}
+
+/// A column-major matrix as a C-ordered (times × sensors) array.
+fn to_array(m: &DMatrix<f64>) -> Array2<f64> {
+    Array2::from_shape_fn((m.nrows(), m.ncols()), |(i, j)| m[(i, j)])
+}
+
+/// Sample times from a 1-D array-like of numbers.
+pub fn times_from(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
+    if obj.is_instance_of::<PyString>() {
+        return Err(PyTypeError::new_err(
+            "times_us: expected a 1-D array or sequence of numbers, got a str",
+        ));
+    }
+    let np = py.import("numpy")?;
+    let arr = np
+        .call_method1("asarray", (obj, "float64"))
+        .map_err(|e| {
+            PyTypeError::new_err(format!(
+                "times_us: expected a 1-D array or sequence of numbers ({e})"
+            ))
+        })?;
+    let arr: PyReadonlyArray1<f64> = arr.extract().map_err(|_| {
+        error(format!(
+            "times_us: expected a 1-D array of times (got {} dimensions)",
+            arr.getattr("ndim")
+                .and_then(|n| n.extract::<usize>())
+                .unwrap_or(0)
+        ))
+    })?;
+    Ok(arr.as_array().to_vec())
+}
+
+/// Simulates a chain at (α, γ): an experiment at its recording's times and sensors, or a
+/// scene at the given ones.
+///
+/// Arguments:
+///     target: a ``granfit.Experiment`` (default times and sensors: its recording's) or a
+///         ``granfit.Scene`` (give ``sensors`` and ``times_us``, or ``until_us``).
+///     alpha: dissipation exponent α > 0.
+///     gamma: dissipation prefactor γ (mm/ms² per (mm/ms)^α); γ < 0 dissipates.
+///     sensitivities: also compute ∂F/∂α and ∂F/∂γ (default False).
+///     sensors: sensor beads 1..N (default: the experiment's recorded sensors).
+///     times_us: sample times in µs, strictly increasing (default: the experiment's).
+///     rtol: integrator relative tolerance (default 3e-9, as ``granfit simulate``).
+///     velocity: impact velocity in m/s (default: the experiment's or scene's).
+///     rc_us: read the sensors through a first-order RC high-pass of this time constant (µs),
+///         from t = 0; the sensitivities are filtered alike (default: ideal sensors).
+///     velocity_sensitivity: also compute ∂F/∂v_imp (implies ``sensitivities``; default
+///         False).
+///     until_us, step_us: instead of ``times_us``, sample every ``step_us`` (default 0.2) µs
+///         from 0 to ``until_us``.
+///
+/// Returns a ``granfit.Simulation`` (numpy arrays, times × sensors). Raises GranfitError for
+/// bad values (α ≤ 0, a sensor outside the chain, unsorted times…) or a failed integration
+/// (the message says at what time and near which bead); TypeError for a wrong argument type.
+/// The GIL is released while it runs.
+#[pyfunction]
+#[pyo3(signature = (target, alpha, gamma, *, sensitivities = false, sensors = None, times_us = None, rtol = None, velocity = None, rc_us = None, velocity_sensitivity = false, until_us = None, step_us = 0.2))]
+#[allow(clippy::too_many_arguments)]
+pub fn simulate(
+    py: Python<'_>,
+    target: &Bound<'_, PyAny>,
+    alpha: f64,
+    gamma: f64,
+    sensitivities: bool,
+    sensors: Option<Vec<usize>>,
+    times_us: Option<&Bound<'_, PyAny>>,
+    rtol: Option<f64>,
+    velocity: Option<f64>,
+    rc_us: Option<f64>,
+    velocity_sensitivity: bool,
+    until_us: Option<f64>,
+    step_us: f64,
+) -> PyResult<Simulation> {
+    let (chain, label, exp) = if let Ok(e) = target.downcast::<Experiment>() {
+        let e = e.get().inner.clone();
+        (
+            e.chain.clone(),
+            format!("{}: ", e.manifest_path.display()),
+            Some(e),
+        )
+    } else if let Ok(s) = target.downcast::<Scene>() {
+        (s.get().chain.clone(), String::new(), None)
+    } else {
+        return Err(PyTypeError::new_err(format!(
+            "simulate: expected a granfit.Experiment or granfit.Scene, got {}",
+            target.get_type().name()?
+        )));
+    };
+    let times: Vec<f64> = match (times_us, until_us) {
+        (Some(_), Some(_)) => return Err(error("give times_us or until_us, not both")),
+        (Some(t), None) => times_from(py, t)?,
+        (None, Some(until)) => {
+            if !(step_us.is_finite() && step_us > 0.0) {
+                return Err(error(format!(
+                    "step_us = {step_us} (expected a finite interval > 0 µs)"
+                )));
+            }
+            if !(until.is_finite() && until > 0.0) {
+                return Err(error(format!(
+                    "until_us = {until} (expected a finite time > 0 µs)"
+                )));
+            }
+            Request::grid(vec![], until, step_us, false).times_us
+        }
+        (None, None) => match exp.as_ref().and_then(|e| e.traces.as_ref()) {
+            Some(t) => t.time_us.clone(),
+            None => {
+                return Err(error(format!(
+                    "{label}no recording to take the times from; give times_us= or until_us="
+                )))
+            }
+        },
+    };
+    let sensors = match sensors {
+        Some(s) => s,
+        None => match exp.as_ref().and_then(|e| e.traces.as_ref()) {
+            Some(t) => t.beads.clone(),
+            None => {
+                return Err(error(format!(
+                    "{label}no recording to take the sensors from; give sensors="
+                )))
+            }
+        },
+    };
+    let params = Params::new(alpha, gamma);
+    let settings = SimSettings {
+        rtol: rtol.unwrap_or(SimSettings::default().rtol),
+        ..Default::default()
+    };
+    let req = Request {
+        sensors: sensors.clone(),
+        times_us: times,
+        sensitivities: sensitivities || velocity_sensitivity,
+        velocity_sensitivity,
+        contacts: vec![],
+    };
+    let chain: ChainSpec = chain;
+    let (run, seconds, v) = run_released(py, move || {
+        let started = Instant::now();
+        params.validate().map_err(|e| e.to_string())?;
+        if let Some(rc) = rc_us {
+            if !(rc.is_finite() && rc > 0.0) {
+                return Err(format!(
+                    "rc_us = {rc} (expected a finite time constant > 0 µs)"
+                ));
+            }
+        }
+        let mut sim =
+            Simulator::new(&chain.scene(), settings).map_err(|e| format!("{label}{e}"))?;
+        if let Some(v) = velocity {
+            sim.set_impact_velocity(v)
+                .map_err(|e| format!("velocity: {e}"))?;
+        }
+        sim.check_request(&req)
+            .map_err(|e| format!("{label}{e}"))?;
+        let run = match rc_us {
+            Some(rc) => sim.run_through_rc(params, &req, rc),
+            None => sim.run(params, &req),
+        }
+        .map_err(|e| format!("{label}{e}"))?;
+        let seconds = started.elapsed().as_secs_f64();
+        let out = (
+            Array1::from(run.times_us.clone()),
+            to_array(&run.force),
+            run.dforce_dalpha.as_ref().map(to_array),
+            run.dforce_dgamma.as_ref().map(to_array),
+            run.dforce_dvelocity.as_ref().map(to_array),
+            run.stats,
+        );
+        Ok((out, seconds, sim.impact_velocity()))
+    })?;
+    let (t, f, da, dg, dv, st) = run;
+    let stats = PyDict::new(py);
+    stats.set_item("accepted", st.accepted)?;
+    stats.set_item("rejected", st.rejected)?;
+    stats.set_item("vetoed", st.vetoed)?;
+    stats.set_item("rhs_evals", st.rhs_evals)?;
+    stats.set_item("bead_evals", st.bead_evals)?;
+    stats.set_item("window_changes", st.window_changes)?;
+    stats.set_item("seconds", seconds)?;
+    let p = PyDict::new(py);
+    p.set_item("alpha", alpha)?;
+    p.set_item("gamma", gamma)?;
+    p.set_item("impact_velocity_m_s", v)?;
+    p.set_item("rc_us", rc_us)?;
+    p.set_item("rtol", settings.rtol)?;
+    let sensors: Vec<i64> = sensors.iter().map(|&b| b as i64).collect();
+    Ok(Simulation {
+        time_us: t.into_pyarray(py).unbind(),
+        sensors: sensors.into_pyarray(py).unbind(),
+        force: f.into_pyarray(py).unbind(),
+        dforce_dalpha: da.map(|a| a.into_pyarray(py).unbind()),
+        dforce_dgamma: dg.map(|a| a.into_pyarray(py).unbind()),
+        dforce_dvelocity: dv.map(|a| a.into_pyarray(py).unbind()),
+        params: p.unbind(),
+        stats: stats.unbind(),
+    })
+}
