@@ -114,9 +114,9 @@ impl Experiment {
     #[getter]
     fn forces<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
         let a = match &self.inner.traces {
-            Some(t) => Array2::from_shape_fn((t.n_samples(), t.n_sensors()), |(i, j)| {
-                t.forces[j][i]
-            }),
+            Some(t) => {
+                Array2::from_shape_fn((t.n_samples(), t.n_sensors()), |(i, j)| t.forces[j][i])
+            }
             None => Array2::zeros((0, 0)),
         };
         a.into_pyarray(py)

@@ -61,15 +61,18 @@ fn get_f64(key: &str, v: &Bound<'_, PyAny>) -> PyResult<f64> {
     if v.is_instance_of::<PyString>() {
         return Err(type_error(key, "a number", v));
     }
-    v.extract::<f64>().map_err(|_| type_error(key, "a number", v))
+    v.extract::<f64>()
+        .map_err(|_| type_error(key, "a number", v))
 }
 
 fn get_bool(key: &str, v: &Bound<'_, PyAny>) -> PyResult<bool> {
-    v.extract::<bool>().map_err(|_| type_error(key, "True or False", v))
+    v.extract::<bool>()
+        .map_err(|_| type_error(key, "True or False", v))
 }
 
 fn get_str(key: &str, v: &Bound<'_, PyAny>) -> PyResult<String> {
-    v.extract::<String>().map_err(|_| type_error(key, "a str", v))
+    v.extract::<String>()
+        .map_err(|_| type_error(key, "a str", v))
 }
 
 fn get_floats(key: &str, v: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
@@ -283,7 +286,11 @@ fn call_options(opts: &[(String, Bound<'_, PyAny>)]) -> PyResult<CallOptions> {
     s.start = match (alpha0, gamma0) {
         (Some(a), Some(g)) => Some(Params::new(a, g)),
         (None, None) => None,
-        _ => return Err(error("alpha0 and gamma0 go together (give both or neither)")),
+        _ => {
+            return Err(error(
+                "alpha0 and gamma0 go together (give both or neither)",
+            ))
+        }
     };
     s.rtol = rtol.unwrap_or(d.rtol);
     s.final_rtol = final_rtol.unwrap_or(d.final_rtol.min(s.rtol));
@@ -471,7 +478,12 @@ impl FitResult {
         self.report
             .nuisances
             .first()
-            .map(|n| n.gains.iter().map(|(b, e)| (*b, finite_opt(e.std))).collect())
+            .map(|n| {
+                n.gains
+                    .iter()
+                    .map(|(b, e)| (*b, finite_opt(e.std)))
+                    .collect()
+            })
             .unwrap_or_default()
     }
     /// The sensors' RC time constant (µs; None for ideal sensors).

@@ -74,13 +74,11 @@ pub fn times_from(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> 
         ));
     }
     let np = py.import("numpy")?;
-    let arr = np
-        .call_method1("asarray", (obj, "float64"))
-        .map_err(|e| {
-            PyTypeError::new_err(format!(
-                "times_us: expected a 1-D array or sequence of numbers ({e})"
-            ))
-        })?;
+    let arr = np.call_method1("asarray", (obj, "float64")).map_err(|e| {
+        PyTypeError::new_err(format!(
+            "times_us: expected a 1-D array or sequence of numbers ({e})"
+        ))
+    })?;
     let arr: PyReadonlyArray1<f64> = arr.extract().map_err(|_| {
         error(format!(
             "times_us: expected a 1-D array of times (got {} dimensions)",
@@ -214,8 +212,7 @@ pub fn simulate(
             sim.set_impact_velocity(v)
                 .map_err(|e| format!("velocity: {e}"))?;
         }
-        sim.check_request(&req)
-            .map_err(|e| format!("{label}{e}"))?;
+        sim.check_request(&req).map_err(|e| format!("{label}{e}"))?;
         let run = match rc_us {
             Some(rc) => sim.run_through_rc(params, &req, rc),
             None => sim.run(params, &req),

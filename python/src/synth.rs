@@ -183,9 +183,8 @@ pub fn synth(
                     sensors,
                 },
                 None => {
-                    let material = material.ok_or(
-                        "material is required (or scene=, or paper=True)".to_string(),
-                    )?;
+                    let material = material
+                        .ok_or("material is required (or scene=, or paper=True)".to_string())?;
                     SynthSpec {
                         name: String::new(),
                         chain: ChainSpec {
@@ -256,7 +255,10 @@ pub fn synth(
     if paper {
         Ok(out.into_pyobject(py)?.into_any().unbind())
     } else {
-        let p = out.into_iter().next().ok_or_else(|| error("nothing written"))?;
+        let p = out
+            .into_iter()
+            .next()
+            .ok_or_else(|| error("nothing written"))?;
         Ok(p.into_pyobject(py)?.into_any().unbind())
     }
 }

@@ -1,0 +1,270 @@
+"""Type stubs of granfit (the Rust extension granfit._granfit)."""
+
+import os
+from typing import Any, Dict, List, Literal, Optional, Sequence, Tuple, Union, overload
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+
+PathLike = Union[str, "os.PathLike[str]"]
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
+
+class GranfitError(ValueError):
+    """Every error granfit reports (a file that does not load — the message names the file,
+    line, column and key —, a bad value, a failed simulation or fit)."""
+
+class Experiment:
+    """One experiment: a manifest and its recordings (read-only)."""
+    @property
+    def name(self) -> str: ...
+    @property
+    def path(self) -> str: ...
+    @property
+    def traces_path(self) -> Optional[str]: ...
+    @property
+    def material(self) -> str: ...
+    @property
+    def material_properties(self) -> Dict[str, Any]: ...
+    @property
+    def beads(self) -> int: ...
+    @property
+    def radius_mm(self) -> float: ...
+    @property
+    def wall(self) -> bool: ...
+    @property
+    def impact_velocity_m_s(self) -> float: ...
+    @property
+    def impact_velocity_sd_m_s(self) -> Optional[float]: ...
+    @property
+    def sensors(self) -> IntArray:
+        """The sensor bead of each recorded column."""
+    @property
+    def time_us(self) -> FloatArray:
+        """Sample times (µs), 1-D."""
+    @property
+    def forces(self) -> FloatArray:
+        """Recorded forces (N), samples × sensors."""
+    def scene(self) -> Scene: ...
+
+class Scene:
+    """A uniform chain: ``beads`` identical beads struck by one more of them."""
+    def __init__(
+        self,
+        material: str = "steel",
+        beads: int = 70,
+        *,
+        impact_velocity_m_s: float,
+        wall: bool = True,
+        radius_mm: float = 2.38,
+        mass_g: Optional[float] = None,
+        young_gpa: Optional[float] = None,
+        poisson: Optional[float] = None,
+    ) -> None: ...
+    @property
+    def material(self) -> str: ...
+    @property
+    def material_properties(self) -> Dict[str, Any]: ...
+    @property
+    def beads(self) -> int: ...
+    @property
+    def radius_mm(self) -> float: ...
+    @property
+    def wall(self) -> bool: ...
+    @property
+    def impact_velocity_m_s(self) -> float: ...
+
+class Simulation:
+    """Sensor forces (times × sensors) and, when asked for, their derivatives."""
+    @property
+    def time_us(self) -> FloatArray: ...
+    @property
+    def sensors(self) -> IntArray: ...
+    @property
+    def force(self) -> FloatArray: ...
+    @property
+    def dforce_dalpha(self) -> Optional[FloatArray]: ...
+    @property
+    def dforce_dgamma(self) -> Optional[FloatArray]: ...
+    @property
+    def dforce_dvelocity(self) -> Optional[FloatArray]: ...
+    @property
+    def params(self) -> Dict[str, Any]: ...
+    @property
+    def stats(self) -> Dict[str, Any]: ...
+
+class FitResult:
+    """One fitted experiment (or a pooled fit)."""
+    @property
+    def name(self) -> str: ...
+    @property
+    def path(self) -> Optional[str]: ...
+    @property
+    def material(self) -> str: ...
+    @property
+    def alpha(self) -> float: ...
+    @property
+    def gamma(self) -> float: ...
+    @property
+    def alpha_std(self) -> Optional[float]: ...
+    @property
+    def gamma_std(self) -> Optional[float]: ...
+    @property
+    def correlation(self) -> Optional[float]: ...
+    @property
+    def converged(self) -> bool: ...
+    @property
+    def status(self) -> Literal["converged", "max_iterations", "stalled"]: ...
+    @property
+    def iterations(self) -> int: ...
+    @property
+    def simulations(self) -> int: ...
+    @property
+    def seconds(self) -> float: ...
+    @property
+    def sensors(self) -> List[int]: ...
+    @property
+    def D(self) -> Optional[float]: ...
+    @property
+    def trigger_offset_us(self) -> Optional[float]: ...
+    @property
+    def trigger_offset_std_us(self) -> Optional[float]: ...
+    @property
+    def impact_velocity_m_s(self) -> Optional[float]: ...
+    @property
+    def impact_velocity_std_m_s(self) -> Optional[float]: ...
+    @property
+    def gains(self) -> Dict[int, float]: ...
+    @property
+    def gains_std(self) -> Dict[int, Optional[float]]: ...
+    @property
+    def rc_us(self) -> Optional[float]: ...
+    @property
+    def rc_std_us(self) -> Optional[float]: ...
+    @property
+    def parameter_names(self) -> List[str]: ...
+    @property
+    def covariance(self) -> Optional[FloatArray]: ...
+    @property
+    def paper(self) -> Optional[Dict[str, Any]]: ...
+    @property
+    def budget(self) -> Optional[Dict[str, Any]]: ...
+    @property
+    def goodness_of_fit(self) -> Optional[Dict[str, Any]]: ...
+    def to_dict(self) -> Dict[str, Any]:
+        """The CLI's ``granfit fit --json`` object for this experiment."""
+    def to_json(self) -> str: ...
+
+class Table:
+    """Table I per material, as ``granfit table``."""
+    @property
+    def text(self) -> str: ...
+    @property
+    def rows(self) -> List[Dict[str, Any]]: ...
+    @property
+    def errors(self) -> List[Dict[str, str]]: ...
+    @property
+    def results(self) -> List[FitResult]: ...
+    @property
+    def csv(self) -> Optional[str]: ...
+    def to_dict(self) -> Dict[str, Any]: ...
+
+def load(path: PathLike) -> Experiment: ...
+def load_dir(path: Union[PathLike, Sequence[PathLike]]) -> List[Experiment]: ...
+def simulate(
+    target: Union[Experiment, Scene],
+    alpha: float,
+    gamma: float,
+    *,
+    sensitivities: bool = False,
+    sensors: Optional[Sequence[int]] = None,
+    times_us: Optional[npt.ArrayLike] = None,
+    rtol: Optional[float] = None,
+    velocity: Optional[float] = None,
+    rc_us: Optional[float] = None,
+    velocity_sensitivity: bool = False,
+    until_us: Optional[float] = None,
+    step_us: float = 0.2,
+) -> Simulation: ...
+
+Target = Union[Experiment, PathLike]
+Nuisances = Union[str, Sequence[Literal["velocity", "gains", "rc"]]]
+
+@overload
+def fit(
+    target: Union[Experiment, str],
+    *,
+    sensors: Optional[Union[Sequence[int], str]] = None,
+    solver: Literal["gn", "lbfgs"] = "gn",
+    alpha0: Optional[float] = None,
+    gamma0: Optional[float] = None,
+    bounds: Optional[Tuple[float, float, float, float]] = None,
+    window_us: Optional[float] = None,
+    weights: Optional[Tuple[float, float]] = None,
+    rtol: Optional[float] = None,
+    final_rtol: Optional[float] = None,
+    max_iterations: Optional[int] = None,
+    covariance: Literal["hac", "white"] = "hac",
+    baseline: Literal["pre-pulse", "none"] = "pre-pulse",
+    fit_trigger: bool = False,
+    trigger_bound_us: Optional[float] = None,
+    fix: Optional[Nuisances] = None,
+    free: Optional[Nuisances] = None,
+    shared_gains: bool = False,
+    numerical_budget: Literal["auto", "always", "never"] = "auto",
+    protocol: Literal["joint", "paper"] = "joint",
+    pooled: bool = False,
+    errors: Literal["raise", "return"] = "raise",
+) -> FitResult: ...
+@overload
+def fit(
+    target: Sequence[Target],
+    **options: Any,
+) -> List[Union[FitResult, GranfitError]]: ...
+def table(
+    target: Union[Target, Sequence[Target]],
+    *,
+    csv: Optional[PathLike] = None,
+    paper: bool = False,
+    no_pooled: bool = False,
+    errors: Literal["raise", "return"] = "raise",
+    **fit_options: Any,
+) -> Table: ...
+@overload
+def synth(out_dir: PathLike, *, paper: Literal[True], seed: int = 1, force: bool = False, **settings: Any) -> List[str]: ...
+@overload
+def synth(
+    out_dir: PathLike,
+    *,
+    material: Optional[Literal["steel", "ptfe", "teflon", "brass"]] = None,
+    velocity: Optional[float] = None,
+    alpha: Optional[float] = None,
+    gamma: Optional[float] = None,
+    scene: Optional[Union[PathLike, Experiment, Scene]] = None,
+    beads: Optional[int] = None,
+    radius_mm: Optional[float] = None,
+    no_wall: bool = False,
+    sensors: Optional[Sequence[int]] = None,
+    name: Optional[str] = None,
+    paper: Literal[False] = False,
+    step_us: float = 0.2,
+    record_us: Optional[float] = None,
+    noise: float = 0.01,
+    gain_sd: float = 0.0,
+    baseline_n: float = 0.0,
+    baseline_sd_n: float = 0.0,
+    trigger_offset_us: float = 0.0,
+    resolution_n: float = 1e-4,
+    rtol: float = 1e-10,
+    seed: int = 1,
+    force: bool = False,
+    velocity_error: float = 0.0,
+    velocity_sd_m_s: Optional[float] = None,
+    rc_us: Optional[float] = None,
+    rc_stated_us: Optional[float] = None,
+    rc_sd_us: Optional[float] = None,
+    noise_rho: float = 0.0,
+    gain_sd_stated: Optional[float] = None,
+) -> str: ...
