@@ -19,9 +19,15 @@ import pathlib
 import statistics
 import subprocess
 import threading
+import sys
 import time
 
-import granfit
+# Not the source folder beside this script (it has no compiled extension): the installed
+# package.
+HERE = pathlib.Path(__file__).resolve().parent
+sys.path = [p for p in sys.path if pathlib.Path(p or ".").resolve() != HERE]
+
+import granfit  # noqa: E402
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 PAPER = REPO / "data" / "paper"
