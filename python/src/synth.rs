@@ -36,7 +36,7 @@ fn message(e: SynthError, context: &str) -> String {
 }
 
 /// Makes synthetic experiments, as ``granfit synth``: writes ``NAME.toml``, ``NAME.csv`` and
-/// ``NAME.truth.json`` into ``out_dir`` (created if missing) and returns the manifest's path
+/// ``NAME.truth.json`` into ``out_dir`` (created if missing) and returns the manifest's path (pathlib.Path)
 /// (``paper=True``: the list of the 30 manifests' paths).
 ///
 /// The keyword arguments are the CLI's flags (``_`` for ``-``), with its defaults:
