@@ -8,6 +8,8 @@ A thin layer over the Rust library (numpy in and out)::
     sim = granfit.simulate(exp, alpha=1.81, gamma=-5.58, sensitivities=True)
     r = granfit.fit(exp)
     print(r.alpha, r.alpha_std, r.to_dict()["goodness_of_fit"]["verdict"])
+    s = granfit.scan(exp, alpha="1.6:2.0:5", gamma=(-7.0, -4.5, 5))  # the paper's D/Δ maps
+    granfit.plot(exp, "plots-steel-01")  # the paper's validation figures
 
 Every library error raises ``granfit.GranfitError`` (a ``ValueError``) with the library's
 message (file, line, key); the GIL is released while simulating and fitting.
@@ -17,6 +19,7 @@ from ._granfit import (
     Experiment,
     FitResult,
     GranfitError,
+    ScanResult,
     Scene,
     Simulation,
     Table,
@@ -24,6 +27,8 @@ from ._granfit import (
     fit,
     load,
     load_dir,
+    plot,
+    scan,
     simulate,
     synth,
     table,
@@ -33,6 +38,7 @@ __all__ = [
     "Experiment",
     "FitResult",
     "GranfitError",
+    "ScanResult",
     "Scene",
     "Simulation",
     "Table",
@@ -40,6 +46,8 @@ __all__ = [
     "fit",
     "load",
     "load_dir",
+    "plot",
+    "scan",
     "simulate",
     "synth",
     "table",

@@ -269,3 +269,87 @@ def synth(
     noise_rho: float = 0.0,
     gain_sd_stated: Optional[float] = None,
 ) -> pathlib.Path: ...
+
+Axis = Union[str, Tuple[float, float, int]]
+
+class ScanResult:
+    """The result of ``scan``: the maps of D (Eq. 2) and Δ_n (Eq. 3) on the (α, γ) grid, their
+    valleys, the paper's estimate and the derivative-based fit beside it."""
+    @property
+    def name(self) -> str: ...
+    @property
+    def alpha(self) -> Optional[float]:
+        """The paper's estimate of α: the sensors' valley intersections averaged."""
+    @property
+    def gamma(self) -> Optional[float]:
+        """The paper's estimate of γ."""
+    @property
+    def alpha_step(self) -> float:
+        """Grid spacing in α (the resolution of the paper's estimate)."""
+    @property
+    def gamma_step(self) -> float: ...
+    @property
+    def alpha_axis(self) -> FloatArray:
+        """The α grid values (the maps' columns)."""
+    @property
+    def gamma_axis(self) -> FloatArray:
+        """The γ grid values (the maps' rows)."""
+    @property
+    def map_names(self) -> List[str]:
+        """``"D"``, then ``"delta_bead_<n>"`` per scanned sensor."""
+    @property
+    def D(self) -> FloatArray:
+        """The map of D, γ rows × α columns; NaN where a grid point failed to simulate."""
+    @property
+    def delta(self) -> Dict[int, FloatArray]:
+        """The maps of Δ_n by sensor bead, γ rows × α columns."""
+    @property
+    def valley_d(self) -> FloatArray:
+        """The valley of D: rows of (α, γ_min(α), D there)."""
+    @property
+    def sensors(self) -> List[Dict[str, Any]]:
+        """Per scanned sensor: bead, alpha, gamma (the valleys' intersection), crossed, and
+        valley (rows of (α, γ_min(α), Δ_n there))."""
+    @property
+    def fit(self) -> FitResult:
+        """The derivative-based fit the grid is centred on."""
+    @property
+    def failed_points(self) -> int: ...
+    @property
+    def seconds(self) -> float: ...
+    @property
+    def out(self) -> Optional[pathlib.Path]:
+        """The output folder (None: nothing was written)."""
+    @property
+    def files(self) -> List[pathlib.Path]:
+        """The files written into ``out``."""
+    def to_dict(self) -> Dict[str, Any]:
+        """The CLI's ``estimate.json``: name, paper_estimate, fit, grid, seconds."""
+    def to_json(self) -> str: ...
+
+def scan(
+    exp_or_path: Union[Experiment, PathLike],
+    *,
+    alpha: Optional[Axis] = None,
+    gamma: Optional[Axis] = None,
+    sensor: Optional[int] = None,
+    out: Optional[PathLike] = None,
+    rtol: Optional[float] = None,
+    baseline: Literal["pre-pulse", "none"] = "pre-pulse",
+    fit_trigger: bool = False,
+) -> ScanResult:
+    """Maps D and Δ_n on an (α, γ) grid, as ``granfit scan`` (writes its files only with
+    ``out``)."""
+
+def plot(
+    exp_or_path: Union[Experiment, PathLike],
+    out: PathLike,
+    *,
+    alpha: Optional[float] = None,
+    gamma: Optional[float] = None,
+    sensors: Optional[Union[Sequence[int], str]] = None,
+    compare: Optional[Union[str, Sequence[Tuple[float, float]]]] = None,
+    baseline: Literal["pre-pulse", "none"] = "pre-pulse",
+    fit_trigger: bool = False,
+) -> List[pathlib.Path]:
+    """Writes the paper's validation figures, as ``granfit plot``; the paths written."""

@@ -48,7 +48,7 @@ const FIT_OPTIONS: [&str; 18] = [
 ];
 
 /// A TypeError for option `key` whose value is not `expected`.
-fn type_error(key: &str, expected: &str, v: &Bound<'_, PyAny>) -> PyErr {
+pub(crate) fn type_error(key: &str, expected: &str, v: &Bound<'_, PyAny>) -> PyErr {
     let ty = v
         .get_type()
         .name()
@@ -57,7 +57,7 @@ fn type_error(key: &str, expected: &str, v: &Bound<'_, PyAny>) -> PyErr {
     PyTypeError::new_err(format!("{key}: expected {expected}, got {ty}"))
 }
 
-fn get_f64(key: &str, v: &Bound<'_, PyAny>) -> PyResult<f64> {
+pub(crate) fn get_f64(key: &str, v: &Bound<'_, PyAny>) -> PyResult<f64> {
     if v.is_instance_of::<PyString>() {
         return Err(type_error(key, "a number", v));
     }
@@ -70,7 +70,7 @@ fn get_bool(key: &str, v: &Bound<'_, PyAny>) -> PyResult<bool> {
         .map_err(|_| type_error(key, "True or False", v))
 }
 
-fn get_str(key: &str, v: &Bound<'_, PyAny>) -> PyResult<String> {
+pub(crate) fn get_str(key: &str, v: &Bound<'_, PyAny>) -> PyResult<String> {
     v.extract::<String>()
         .map_err(|_| type_error(key, "a str", v))
 }
@@ -97,7 +97,7 @@ fn get_names(key: &str, v: &Bound<'_, PyAny>) -> PyResult<Vec<String>> {
 }
 
 /// Sensor beads: a sequence of int, or a comma-separated str.
-fn get_sensors(v: &Bound<'_, PyAny>) -> PyResult<Vec<usize>> {
+pub(crate) fn get_sensors(v: &Bound<'_, PyAny>) -> PyResult<Vec<usize>> {
     if let Ok(s) = v.extract::<String>() {
         return s
             .split(',')
@@ -113,7 +113,7 @@ fn get_sensors(v: &Bound<'_, PyAny>) -> PyResult<Vec<usize>> {
 }
 
 /// A value of a CLI value enum, by its command-line name (case-insensitive).
-fn get_enum<E: clap::ValueEnum>(key: &str, v: &Bound<'_, PyAny>) -> PyResult<E> {
+pub(crate) fn get_enum<E: clap::ValueEnum>(key: &str, v: &Bound<'_, PyAny>) -> PyResult<E> {
     let s = get_str(key, v)?;
     E::from_str(&s, true).map_err(|_| {
         let names: Vec<String> = E::value_variants()
@@ -341,6 +341,16 @@ pub struct FitResult {
 }
 
 impl FitResult {
+    /// One experiment's fit (no paper protocol), read from the manifest at `path`.
+    pub(crate) fn single(report: FitReport, path: PathBuf) -> Self {
+        FitResult {
+            report,
+            path: Some(path),
+            paper: None,
+            pooled_n: None,
+        }
+    }
+
     fn json(&self) -> Result<String, String> {
         let r = match (&self.path, self.pooled_n) {
             (_, Some(n)) => serde_json::to_string(&PooledEntry {

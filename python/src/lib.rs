@@ -14,6 +14,7 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 
 mod experiment;
 mod fit;
+mod scan;
 mod simulate;
 mod synth;
 
@@ -85,11 +86,14 @@ fn _granfit(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<simulate::Simulation>()?;
     m.add_class::<fit::FitResult>()?;
     m.add_class::<fit::Table>()?;
+    m.add_class::<scan::ScanResult>()?;
     m.add_function(wrap_pyfunction!(experiment::load, m)?)?;
     m.add_function(wrap_pyfunction!(experiment::load_dir, m)?)?;
     m.add_function(wrap_pyfunction!(simulate::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(fit::fit, m)?)?;
     m.add_function(wrap_pyfunction!(fit::table, m)?)?;
     m.add_function(wrap_pyfunction!(synth::synth, m)?)?;
+    m.add_function(wrap_pyfunction!(scan::scan, m)?)?;
+    m.add_function(wrap_pyfunction!(scan::plot, m)?)?;
     Ok(())
 }
