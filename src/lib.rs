@@ -14,6 +14,7 @@ pub mod chain;
 pub mod estimate;
 pub mod figures;
 pub mod io;
+pub mod limits;
 pub mod ode;
 pub mod signal;
 

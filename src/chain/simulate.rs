@@ -11,6 +11,7 @@
 use super::model::{block_len, Chain, Params, ParamsError, MAX_SENS, N_SENS, VELOCITY};
 use super::scene::{Scene, SceneError};
 use super::system::ChainSystem;
+use crate::limits::{self, LimitError};
 use crate::ode::{Integrator, IntegratorError, IntegratorSettings, IntegratorStats, Method};
 use crate::signal::highpass;
 use nalgebra::DMatrix;
@@ -76,18 +77,52 @@ pub struct Request {
 
 impl Request {
     /// Samples every `step_us` from 0 to `until_us` (inclusive where it falls on the grid).
+    ///
+    /// Panics when the grid has more than [`limits::MAX_VALUES`] samples or `step_us` is not
+    /// finite and > 0; for sizes that come from input use [`Request::try_grid`].
     pub fn grid(sensors: Vec<usize>, until_us: f64, step_us: f64, sensitivities: bool) -> Self {
-        let n = (until_us / step_us + 1e-9).floor() as usize;
-        Request {
+        Self::try_grid(sensors, until_us, step_us, sensitivities)
+            .unwrap_or_else(|e| panic!("Request::grid: {e}"))
+    }
+
+    /// [`Request::grid`], refused before anything is allocated when `step_us` is not finite and
+    /// > 0, `until_us` is not finite, or the samples × sensors (× 3 with `sensitivities`: force,
+    /// ∂F/∂α, ∂F/∂γ) exceed [`limits::MAX_VALUES`].
+    pub fn try_grid(
+        sensors: Vec<usize>,
+        until_us: f64,
+        step_us: f64,
+        sensitivities: bool,
+    ) -> Result<Self, SimError> {
+        if !(step_us.is_finite() && step_us > 0.0 && until_us.is_finite()) {
+            return Err(SimError::Settings(format!(
+                "sample grid to {until_us} µs every {step_us} µs (expected a finite end and a \
+                 finite interval > 0 µs)"
+            )));
+        }
+        let samples = limits::grid_samples(until_us, step_us);
+        let columns = sensors.len().max(1) * if sensitivities { 1 + N_SENS } else { 1 };
+        limits::check_values(
+            format!(
+                "until_us = {} with step_us = {}",
+                limits::show(until_us),
+                limits::show(step_us)
+            ),
+            samples,
+            columns,
+        )?;
+        // As many as checked: 0, step, …, the last multiple of step ≤ until (at least 0).
+        let n = samples as usize;
+        Ok(Request {
             sensors,
             // Rounded to 1e-9 µs so that 0.2-µs grids print as 0.6, not 0.6000000000000001.
-            times_us: (0..=n)
+            times_us: (0..n)
                 .map(|i| (i as f64 * step_us * 1e9).round() / 1e9)
                 .collect(),
             sensitivities,
             velocity_sensitivity: false,
             contacts: Vec::new(),
-        }
+        })
     }
 
     /// The same request, with the impact-velocity sensitivity on or off (it is computed only
@@ -189,6 +224,9 @@ pub enum SimError {
     },
     #[error("invalid settings: {0}")]
     Settings(String),
+    /// A request beyond one of the [`limits`](crate::limits).
+    #[error(transparent)]
+    Limit(#[from] LimitError),
     #[error("integration failed at t = {t_us:.4} µs near bead {bead}: {source}")]
     Integration {
         t_us: f64,
@@ -214,6 +252,7 @@ impl SimSettings {
                 self.rtol
             )));
         }
+        limits::check_rtol("rtol", self.rtol, 1.0)?;
         if !(self.front_force_rel.is_finite()
             && self.front_force_rel > 0.0
             && self.front_force_rel < 1.0)
@@ -251,8 +290,20 @@ impl Simulator {
         })
     }
 
-    /// Checks a request against the chain.
+    /// Checks a request against the chain and the [`limits`](crate::limits): the values it
+    /// asks for (samples × (sensors × (1 + sensitivities) + contacts)) at most
+    /// [`limits::MAX_VALUES`].
     pub fn check_request(&self, req: &Request) -> Result<(), SimError> {
+        let columns = req.sensors.len() * (1 + req.n_sensitivities()) + req.contacts.len();
+        limits::check_values(
+            format!(
+                "a request of {} sample times at {} sensors",
+                req.times_us.len(),
+                req.sensors.len()
+            ),
+            req.times_us.len() as f64,
+            columns,
+        )?;
         for &b in &req.sensors {
             if b < 1 || b > self.chain.n {
                 return Err(SimError::SensorOutOfRange {
@@ -399,6 +450,13 @@ impl Simulator {
         let lead: Vec<f64> = match times.get(first) {
             Some(&t0) if t0 > 0.0 => {
                 let step = times.get(first + 1).map_or(t0, |t1| (t1 - t0).min(t0));
+                // The lead grid from 0 is part of the request: bounded before it is built.
+                let columns = req.sensors.len() * (1 + req.n_sensitivities()) + req.contacts.len();
+                limits::check_values(
+                    format!("an RC filter from 0 to the first sample at {t0} µs every {step} µs"),
+                    (t0 / step).ceil() + times.len() as f64,
+                    columns,
+                )?;
                 (0..)
                     .map(|i| i as f64 * step)
                     .take_while(|&t| t < t0)

@@ -198,6 +198,8 @@ impl FitOptions {
             trigger_bounds_us,
             ..d
         };
+        s.check_limits()
+            .map_err(|e| input_error(e.as_flag().to_string()))?;
         s.validate().map_err(|e| input_error(e.to_string()))?;
         Ok(s)
     }

@@ -6,6 +6,7 @@ use granfit::estimate::scan_maps::{heatmap, write_grid_csv, write_valleys_csv};
 use granfit::estimate::{fit_experiment, FitReport};
 use granfit::io::load_manifest;
 use granfit::io::Experiment;
+use granfit::limits;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::{BufWriter, IsTerminal};
 use std::path::{Path, PathBuf};
@@ -49,7 +50,23 @@ pub fn run(a: Args) -> Result<(), Failure> {
             .map(|t| Axis::parse(t).map_err(|e| input_error(format!("--{flag}: {e}"))))
             .transpose()
     };
+    limits::check_rtol("--rtol", a.rtol, 1.0).map_err(|e| input_error(e.to_string()))?;
     let (alpha, gamma) = (parse("alpha", &a.alpha)?, parse("gamma", &a.gamma)?);
+    // The grid is bounded before the fit that centres a default axis (41 points) starts.
+    let default_n = Axis::around(granfit::Params::new(1.0, -1.0)).0;
+    Axis::check_grid(
+        alpha.as_ref().unwrap_or(&default_n),
+        gamma.as_ref().unwrap_or(&default_n),
+    )
+    .map_err(|e| {
+        let flags = match (&a.alpha, &a.gamma) {
+            (Some(x), Some(y)) => format!("--alpha {x} --gamma {y}"),
+            (Some(x), None) => format!("--alpha {x} (with the default 41 γ points)"),
+            (None, Some(y)) => format!("--gamma {y} (with the default 41 α points)"),
+            (None, None) => "the default grid".to_string(),
+        };
+        input_error(e.with_what(flags).to_string())
+    })?;
     // The derivative-based fit: reported beside the paper's estimate, and the default grid's
     // centre.
     let fit = fit_experiment(&exp, &a.recording.fit_settings()?)

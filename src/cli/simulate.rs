@@ -6,8 +6,9 @@
 //! [`granfit::chain::simulate::Simulator::run_through_rc`]).
 
 use super::{failure, input_error, Failure};
-use granfit::chain::simulate::{Request, SimSettings, Simulator};
+use granfit::chain::simulate::{Request, SimError, SimSettings, Simulator};
 use granfit::io::{load_manifest, same_file, simulation_csv};
+use granfit::limits;
 use granfit::Params;
 use std::io::Write;
 use std::path::PathBuf;
@@ -67,6 +68,9 @@ pub fn run(a: Args) -> Result<(), Failure> {
             )));
         }
     }
+    if let Some(r) = rtol {
+        limits::check_rtol("--rtol", r, 1.0).map_err(|e| input_error(e.to_string()))?;
+    }
     let manifest = manifest.as_path();
     let out = out.as_deref();
     let params = Params::new(alpha, gamma);
@@ -92,7 +96,21 @@ pub fn run(a: Args) -> Result<(), Failure> {
                     "--until-us {until} (expected a finite time > 0 µs)"
                 )));
             }
-            (s, Request::grid(vec![], until, step_us, false).times_us)
+            // Bounded before the grid is built: force (and 3 sensitivities) per sensor.
+            let columns = s.len() * if sensitivities { 4 } else { 1 };
+            limits::check_values(
+                format!(
+                    "--until-us {} with --step-us {}",
+                    limits::show(until),
+                    limits::show(step_us)
+                ),
+                limits::grid_samples(until, step_us),
+                columns,
+            )
+            .map_err(|e| input_error(e.to_string()))?;
+            let grid = Request::try_grid(vec![], until, step_us, false)
+                .map_err(|e| input_error(e.to_string()))?;
+            (s, grid.times_us)
         }
         (Some(tr), s, None) => (s.unwrap_or_else(|| tr.beads.clone()), tr.time_us.clone()),
         (None, _, _) => {
@@ -116,7 +134,10 @@ pub fn run(a: Args) -> Result<(), Failure> {
         velocity_sensitivity: sensitivities,
         contacts: vec![],
     };
-    let mut sim = Simulator::new(&exp.scene(), settings).map_err(|e| input_error(e.to_string()))?;
+    let mut sim = Simulator::new(&exp.scene(), settings).map_err(|e| match e {
+        SimError::Limit(l) => input_error(l.as_flag().to_string()),
+        e => input_error(e.to_string()),
+    })?;
     sim.check_request(&req)
         .map_err(|e| input_error(format!("{}: {e}", manifest.display())))?;
     let result = match rc_us {

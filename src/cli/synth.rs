@@ -208,6 +208,20 @@ fn flag(field: &str) -> String {
     }
 }
 
+/// A limit error named by the flags: `step_us` → `--step-us`, `record_us = R with step_us = S`
+/// → `--record-us R with --step-us S`.
+fn limit_flags(l: granfit::limits::LimitError) -> granfit::limits::LimitError {
+    let what = l
+        .what()
+        .replace("record_us = ", "--record-us ")
+        .replace("step_us = ", "--step-us ");
+    if what != l.what() {
+        l.with_what(what)
+    } else {
+        l.as_flag()
+    }
+}
+
 /// A library error as a CLI failure: bad values (exit 2) name the flag.
 fn synth_failure(e: SynthError, context: &str) -> Failure {
     match e {
@@ -219,6 +233,10 @@ fn synth_failure(e: SynthError, context: &str) -> Failure {
             "{context}{} {value} is not allowed (expected {expected})",
             flag(field)
         )),
+        SynthError::Limit(l) => input_error(format!("{context}{}", limit_flags(l))),
+        SynthError::Sim(granfit::chain::simulate::SimError::Limit(l)) => {
+            input_error(format!("{context}{}", limit_flags(l)))
+        }
         e @ (SynthError::Exists(_) | SynthError::EmptyRecord { .. }) => {
             input_error(format!("{context}{e}"))
         }

@@ -12,6 +12,7 @@ use super::protocol::spread_sensors;
 use crate::chain::model::Params;
 use crate::chain::simulate::{SimError, SimSettings, Simulator};
 use crate::io::Experiment;
+use crate::limits::{self, LimitError};
 use crate::signal::stats::parabola_vertex;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -85,6 +86,19 @@ impl Axis {
         (
             Axis::new((p.alpha - 0.5).max(0.05), p.alpha + 0.5, 41),
             Axis::new(1.4 * p.gamma, 0.6 * p.gamma, 41),
+        )
+    }
+
+    /// Checks that the grid `alpha × gamma` has at most
+    /// [`MAX_SCAN_POINTS`](crate::limits::MAX_SCAN_POINTS) points (one simulation each).
+    pub fn check_grid(alpha: &Axis, gamma: &Axis) -> Result<(), LimitError> {
+        limits::check_scan_points(
+            format!(
+                "a grid of {} α × {} γ points ({}:{}:{} × {}:{}:{})",
+                alpha.n, gamma.n, alpha.start, alpha.end, alpha.n, gamma.start, gamma.end, gamma.n
+            ),
+            alpha.n,
+            gamma.n,
         )
     }
 
@@ -268,6 +282,10 @@ pub enum ExperimentScanError {
         #[source]
         source: ScanError,
     },
+    /// The grid or the tolerance beyond the [`limits`](crate::limits), refused before any
+    /// simulation.
+    #[error(transparent)]
+    Limit(#[from] LimitError),
 }
 
 /// One sensor's valley intersection.
@@ -308,6 +326,8 @@ pub fn scan_experiment(
     settings: &ScanSettings,
     progress: &(dyn Fn() + Sync),
 ) -> Result<ExperimentScan, ExperimentScanError> {
+    Axis::check_grid(alpha, gamma)?;
+    limits::check_rtol("rtol", settings.rtol, 1.0)?;
     let name = exp.name.clone();
     let objective = |source| ExperimentScanError::Objective {
         name: name.clone(),

@@ -8,6 +8,7 @@ use super::uncertainty::UncertaintySettings;
 use super::FitError;
 use crate::chain::model::Params;
 use crate::estimate::objective::ObjectiveSettings;
+use crate::limits::{self, LimitError};
 use crate::signal::baseline::BaselineRule;
 use serde::Serialize;
 
@@ -212,6 +213,16 @@ impl FitSettings {
         s
     }
 
+    /// Checks the sizes of the [`limits`](crate::limits): `rtol` and `final_rtol` in
+    /// [[`MIN_RTOL`](crate::limits::MIN_RTOL), 0.01), `max_iterations` at most
+    /// [`MAX_ITERATIONS`](crate::limits::MAX_ITERATIONS). Also part of
+    /// [`FitSettings::validate`].
+    pub fn check_limits(&self) -> Result<(), LimitError> {
+        limits::check_rtol("rtol", self.rtol, 1e-2)?;
+        limits::check_rtol("final_rtol", self.final_rtol, 1e-2)?;
+        limits::check_iterations("max_iterations", self.max_iterations)
+    }
+
     /// Checks every field.
     pub fn validate(&self) -> Result<(), FitError> {
         let bad = |m: String| Err(FitError::Settings(m));
@@ -244,6 +255,8 @@ impl FitSettings {
         if self.max_iterations == 0 {
             return bad("max_iterations = 0 (expected >= 1)".into());
         }
+        self.check_limits()
+            .map_err(|e| FitError::Settings(e.to_string()))?;
         for (name, v) in [
             ("step_tol_se", self.step_tol_se),
             ("xtol_alpha", self.xtol_alpha),

@@ -122,7 +122,13 @@ fn pulse_arrival_us(
     let j = sensors.iter().position(|&b| b == bead).unwrap_or(0);
     let mut until = 200.0;
     loop {
-        let req = Request::grid(sensors.to_vec(), until, grid_us, false);
+        let req =
+            Request::try_grid(sensors.to_vec(), until, grid_us, false).map_err(|e| match e {
+                SimError::Limit(l) => SynthError::Limit(l.with_what(format!(
+                    "the pulse search to {until} µs every {grid_us} µs (step_us = {grid_us})"
+                ))),
+                e => SynthError::Sim(e),
+            })?;
         let s = sim.run(params, &req)?;
         let overall = s.force.max();
         let col: Vec<f64> = s.force.column(j).iter().copied().collect();
@@ -182,7 +188,17 @@ pub fn synthesize(
         None => default_record_us(&mut sim, params, spec, s)?,
     };
 
-    let grid = Request::grid(spec.sensors.clone(), record_us, s.step_us, false);
+    // Bounded (samples × sensors) before the grid is built.
+    let grid = Request::try_grid(spec.sensors.clone(), record_us, s.step_us, false).map_err(
+        |e| match e {
+            SimError::Limit(l) => SynthError::Limit(l.with_what(format!(
+                "record_us = {} with step_us = {}",
+                crate::limits::show(record_us),
+                crate::limits::show(s.step_us)
+            ))),
+            e => SynthError::Sim(e),
+        },
+    )?;
     let time_us = grid.times_us.clone();
     let req = Request {
         times_us: time_us.iter().map(|t| t + s.trigger_offset_us).collect(),

@@ -10,6 +10,7 @@ use crate::chain::material::Material;
 use crate::chain::scene::Scene;
 use crate::chain::simulate::SimError;
 use crate::io::{ChainSpec, Experiment, LoadError};
+use crate::limits::{self, LimitError};
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
@@ -80,6 +81,8 @@ impl SynthSpec {
     /// Checks the name, the scene and the sensors.
     pub fn validate(&self) -> Result<(), SynthError> {
         validate_name(&self.name)?;
+        // Bounded before the scene (a bead each) is built.
+        limits::check_beads("beads", self.chain.beads)?;
         self.scene().validate().map_err(SimError::from)?;
         if self.sensors.is_empty() {
             return Err(invalid("sensors", "[]", "at least one sensor bead"));
@@ -203,6 +206,7 @@ impl SynthSettings {
             s.step_us,
             "a sampling interval in (0, 10000] µs",
         )?;
+        limits::check_step_us("step_us", s.step_us)?;
         if let Some(r) = s.record_us {
             check(
                 r.is_finite() && r >= s.step_us && r / s.step_us <= 1e8,
@@ -253,6 +257,7 @@ impl SynthSettings {
             s.rtol,
             "a relative tolerance in (0, 1e-3)",
         )?;
+        limits::check_rtol("rtol", s.rtol, 1e-3)?;
         check(
             s.velocity_error.is_finite() && s.velocity_error > -1.0 && s.velocity_error <= 1.0,
             "velocity_error",
@@ -359,6 +364,10 @@ pub enum SynthError {
     },
     #[error(transparent)]
     Sim(#[from] SimError),
+    /// A size beyond the [`limits`](crate::limits) (sampling interval, samples × sensors,
+    /// tolerance, beads), refused before any work.
+    #[error(transparent)]
+    Limit(#[from] LimitError),
     #[error(
         "no pulse reached sensor bead {bead} within {until_us} µs (weak or over-damped chain?)"
     )]
