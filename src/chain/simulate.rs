@@ -85,9 +85,9 @@ impl Request {
             .unwrap_or_else(|e| panic!("Request::grid: {e}"))
     }
 
-    /// [`Request::grid`], refused before anything is allocated when `step_us` is not finite and
-    /// > 0, `until_us` is not finite, or the samples × sensors (× 3 with `sensitivities`: force,
-    /// ∂F/∂α, ∂F/∂γ) exceed [`limits::MAX_VALUES`].
+    /// [`Request::grid`], refused before anything is allocated when `step_us` is not a finite
+    /// interval above 0, `until_us` is not finite, or the samples × sensors (× 3 with
+    /// `sensitivities`: force, ∂F/∂α, ∂F/∂γ) exceed [`limits::MAX_VALUES`].
     pub fn try_grid(
         sensors: Vec<usize>,
         until_us: f64,

@@ -118,18 +118,18 @@ impl Traces {
 
     /// The CSV text of valid traces (one `\n`-terminated line per row).
     fn render(&self) -> String {
-        let mut w = csv_writer();
-        let header =
-            std::iter::once(TIME_HEADER.to_string()).chain(self.beads.iter().map(bead_column));
-        write_row(&mut w, header);
-        for (i, t) in self.time_us.iter().enumerate() {
-            let forces = self
-                .forces
-                .iter()
-                .map(|col| col.get(i).copied().unwrap_or(f64::NAN));
-            write_row(&mut w, std::iter::once(*t).chain(forces).map(number));
+        let columns: Vec<&[f64]> = self.forces.iter().map(Vec::as_slice).collect();
+        let mut out = CsvText::with_capacity(self.time_us.len(), 1 + columns.len());
+        out.header(&[("", &self.beads)]);
+        for (i, &t) in self.time_us.iter().enumerate() {
+            out.number(t);
+            for col in &columns {
+                out.comma();
+                out.number(col.get(i).copied().unwrap_or(f64::NAN));
+            }
+            out.end_row();
         }
-        into_text(w)
+        out.into_string()
     }
 
     /// Writes the CSV layout the loader reads. Numbers are written with `{}` (the shortest
@@ -177,68 +177,189 @@ pub fn load_traces(path: &Path, n_beads: usize) -> Result<Traces, LoadError> {
 /// what `granfit simulate` writes. Without sensitivities this is
 /// [`Traces::to_csv_string`] of the simulated forces.
 pub fn simulation_csv(sim: &Simulation) -> Result<String, TracesError> {
-    let columns = |m: &DMatrix<f64>| -> Vec<Vec<f64>> {
-        (0..m.ncols())
-            .map(|j| m.column(j).iter().copied().collect())
-            .collect()
-    };
-    let traces = Traces {
-        time_us: sim.times_us.clone(),
-        beads: sim.sensors.clone(),
-        forces: columns(&sim.force),
-    };
     let (Some(da), Some(dg)) = (&sim.dforce_dalpha, &sim.dforce_dgamma) else {
+        let traces = Traces {
+            time_us: sim.times_us.clone(),
+            beads: sim.sensors.clone(),
+            forces: (0..sim.force.ncols())
+                .map(|j| sim.force.column(j).iter().copied().collect())
+                .collect(),
+        };
         return traces.to_csv_string();
     };
-    let mut w = csv_writer();
-    let named = |prefix: &'static str| {
-        sim.sensors
-            .iter()
-            .map(move |b| format!("{prefix}{}", bead_column(b)))
-    };
     let dv = sim.dforce_dvelocity.as_ref();
-    let header = std::iter::once(TIME_HEADER.to_string())
-        .chain(named(""))
-        .chain(named("dalpha_"))
-        .chain(named("dgamma_"))
-        .chain(dv.into_iter().flat_map(|_| named("dvelocity_")));
-    write_row(&mut w, header);
     let blocks: Vec<&DMatrix<f64>> = [&sim.force, da, dg].into_iter().chain(dv).collect();
-    for (i, t) in sim.times_us.iter().enumerate() {
-        let values = blocks
-            .iter()
-            .flat_map(|m| m.row(i).iter().copied().collect::<Vec<_>>());
-        write_row(&mut w, std::iter::once(*t).chain(values).map(number));
+    let prefixes = ["", "dalpha_", "dgamma_", "dvelocity_"];
+    let named: Vec<(&str, &[usize])> = prefixes
+        .iter()
+        .take(blocks.len())
+        .map(|&p| (p, sim.sensors.as_slice()))
+        .collect();
+    let n_cols = 1 + blocks.iter().map(|m| m.ncols()).sum::<usize>();
+    let mut out = CsvText::with_capacity(sim.times_us.len(), n_cols);
+    out.header(&named);
+    for (i, &t) in sim.times_us.iter().enumerate() {
+        out.number(t);
+        for m in &blocks {
+            for j in 0..m.ncols() {
+                out.comma();
+                out.number(m[(i, j)]);
+            }
+        }
+        out.end_row();
     }
-    Ok(into_text(w))
+    Ok(out.into_string())
 }
 
-/// The header of sensor `bead`'s column.
-fn bead_column(bead: &usize) -> String {
-    format!("bead_{bead}")
+/// CSV text built in one reused buffer: the writer of [`Traces`] and [`simulation_csv`]. The
+/// fields are column names (`time_us`, `[prefix]bead_<n>`) and numbers, which never need
+/// quoting; lines end with `\n`.
+struct CsvText {
+    buf: Vec<u8>,
+    ryu: ryu::Buffer,
 }
 
-/// A number as the files write it: `{}`, the shortest text that parses back to the same `f64`.
-fn number(x: f64) -> String {
-    x.to_string()
+impl CsvText {
+    /// A buffer sized for `rows` rows of `cols` numbers (about 10 bytes each).
+    fn with_capacity(rows: usize, cols: usize) -> Self {
+        CsvText {
+            buf: Vec::with_capacity(
+                rows.saturating_add(1)
+                    .saturating_mul(cols.saturating_mul(10)),
+            ),
+            ryu: ryu::Buffer::new(),
+        }
+    }
+
+    /// The header: `time_us`, then `<prefix>bead_<n>` for each block's beads.
+    fn header(&mut self, blocks: &[(&str, &[usize])]) {
+        self.buf.extend_from_slice(TIME_HEADER.as_bytes());
+        for (prefix, beads) in blocks {
+            for b in *beads {
+                self.buf.push(b',');
+                self.buf.extend_from_slice(prefix.as_bytes());
+                self.buf.extend_from_slice(b"bead_");
+                self.buf.extend_from_slice(b.to_string().as_bytes());
+            }
+        }
+        self.end_row();
+    }
+
+    fn comma(&mut self) {
+        self.buf.push(b',');
+    }
+
+    fn end_row(&mut self) {
+        self.buf.push(b'\n');
+    }
+
+    /// Appends `x` exactly as `{}` prints it ([`write_number`]).
+    fn number(&mut self, x: f64) {
+        write_number(&mut self.buf, &mut self.ryu, x);
+    }
+
+    fn into_string(self) -> String {
+        // Column names and numbers are ASCII.
+        String::from_utf8(self.buf).expect("numbers and column names are UTF-8")
+    }
 }
 
-/// A CSV writer into memory; lines end with `\n`.
-fn csv_writer() -> csv::Writer<Vec<u8>> {
-    csv::WriterBuilder::new()
-        .terminator(csv::Terminator::Any(b'\n'))
-        .from_writer(Vec::new())
+/// Appends `x` as the files write it: exactly the text of `{}` (the shortest decimal that
+/// parses back to the same `f64`, never in exponent notation: `0.6`, `12.3456`, `1`, `-0`,
+/// `0.0000001`, `100000000000000000000`), formatted fast: ryu finds the shortest digits, and
+/// they are placed here without an exponent. Non-finite values print as `{}` does (`NaN`,
+/// `inf`, `-inf`).
+pub fn write_number(out: &mut Vec<u8>, ryu: &mut ryu::Buffer, x: f64) {
+    // Where two shortest candidates are equally close to `x`, ryu and `{}` may pick different
+    // ones; those rare numbers (and non-finite ones) take `{}` itself.
+    if !(x.is_finite() && tie_free(x)) {
+        out.extend_from_slice(x.to_string().as_bytes());
+        return;
+    }
+    let text = ryu.format_finite(x).as_bytes();
+    let (sign, text) = match text.split_first() {
+        Some((b'-', rest)) => (true, rest),
+        _ => (false, text),
+    };
+    if sign {
+        out.push(b'-');
+    }
+    // ryu writes `d.ddd`, `ddd.0`, `0.000ddd`, or `d.ddde±x` / `de±x`.
+    let Some(k) = text.iter().position(|&b| b == b'e') else {
+        // Plain: `{}` drops a trailing `.0`.
+        out.extend_from_slice(text.strip_suffix(b".0").unwrap_or(text));
+        return;
+    };
+    let (mantissa, e) = text.split_at(k);
+    let exp = std::str::from_utf8(e.get(1..).unwrap_or(&[]))
+        .ok()
+        .and_then(|e| e.parse::<i64>().ok())
+        .unwrap_or(0);
+    // Digits d1 d2 … dn (at most 17) with the point after d1, times 10^exp.
+    let mut digits = [0u8; 24];
+    let mut n = 0;
+    for &b in mantissa.iter().filter(|&&b| b != b'.') {
+        if let Some(d) = digits.get_mut(n) {
+            *d = b;
+            n += 1;
+        }
+    }
+    let digits = digits.get(..n).unwrap_or(&[]);
+    // The point sits after `point` digits (≤ 0: leading zeros; ≥ n: trailing zeros).
+    let point = 1 + exp;
+    if point <= 0 {
+        out.extend_from_slice(b"0.");
+        out.extend(std::iter::repeat_n(b'0', point.unsigned_abs() as usize));
+        out.extend_from_slice(digits);
+    } else if point as usize >= digits.len() {
+        out.extend_from_slice(digits);
+        out.extend(std::iter::repeat_n(b'0', point as usize - digits.len()));
+    } else {
+        let (int, frac) = digits.split_at(point as usize);
+        out.extend_from_slice(int);
+        out.push(b'.');
+        out.extend_from_slice(frac);
+    }
 }
 
-fn write_row(w: &mut csv::Writer<Vec<u8>>, fields: impl IntoIterator<Item = String>) {
-    // Writing to memory cannot fail, and every row of a file has as many fields as its header.
-    w.write_record(fields.into_iter().collect::<Vec<_>>())
-        .expect("writing CSV to memory");
+/// Whether the shortest round-trip digits of finite `x` cannot tie: a tie needs the exact
+/// binary value to be a decimal of n + 1 ≤ 18 significant digits ending in 5 (n ≤ 17, the
+/// shortest length). `x = m·2^q` with m odd has, for q < 0, the exact decimal `m·5^(−q)·10^q`,
+/// of ≥ 19 digits when `m·5^(−q)` ≥ 1e18 (always for −q > 26); integers below 2^53 are their own
+/// shortest digits. Everything else (short dyadic fractions like 0.5 or 1.25, integers from
+/// 2^53) is reported as possibly tied.
+fn tie_free(x: f64) -> bool {
+    if x == 0.0 {
+        return true;
+    }
+    let bits = x.to_bits();
+    let biased = ((bits >> 52) & 0x7ff) as i64;
+    let fraction = bits & ((1u64 << 52) - 1);
+    let (m, q) = if biased == 0 {
+        (fraction, -1074)
+    } else {
+        (fraction | (1u64 << 52), biased - 1075)
+    };
+    let tz = m.trailing_zeros();
+    let (m, q) = (m >> tz, q + i64::from(tz));
+    if q >= 0 {
+        return x.abs() < 9_007_199_254_740_992.0; // 2^53
+    }
+    if q < -26 {
+        return true;
+    }
+    u128::from(m) * 5u128.pow(q.unsigned_abs() as u32) >= 1_000_000_000_000_000_000
 }
 
-fn into_text(w: csv::Writer<Vec<u8>>) -> String {
-    let bytes = w.into_inner().expect("flushing CSV to memory");
-    String::from_utf8(bytes).expect("numbers and column names are UTF-8")
+/// Parses a CSV field as std's `str::parse::<f64>` does, fast: the same grammar and the same
+/// (correctly rounded) value. `None` when it is not a finite number; the caller then reads the
+/// field again the slow way for the error.
+#[inline]
+pub fn parse_finite(field: &[u8]) -> Option<f64> {
+    match fast_float2::parse::<f64, _>(field) {
+        Ok(v) if v.is_finite() => Some(v),
+        _ => None,
+    }
 }
 
 /// A field's text, or an error if it is binary or not UTF-8.
@@ -287,11 +408,88 @@ pub(super) fn line_at(bytes: &[u8], offset: usize) -> usize {
     line
 }
 
+/// A field without the spaces and tabs around it.
+fn trim(f: &[u8]) -> &[u8] {
+    let start = f
+        .iter()
+        .position(|&b| b != b' ' && b != b'\t')
+        .unwrap_or(f.len());
+    let end = f
+        .iter()
+        .rposition(|&b| b != b' ' && b != b'\t')
+        .map_or(start, |e| e + 1);
+    f.get(start..end).unwrap_or(&[])
+}
+
+/// The fast path of [`parse`]: a file of plain fields (no quotes, lines ending in `\n` or
+/// `\r\n`), split here without the csv reader, that is valid traces. `None` for anything
+/// else — any doubt at all — which the csv reader then reads, with its exact errors; so a file
+/// reads the same either way.
+fn parse_plain(bytes: &[u8], n_beads: usize) -> Option<Traces> {
+    if bytes.contains(&b'"') {
+        return None;
+    }
+    let mut lines = bytes
+        .split(|&b| b == b'\n')
+        .map(|l| l.strip_suffix(b"\r").unwrap_or(l))
+        .filter(|l| !trim(l).is_empty());
+    let header = lines.next()?;
+    if header.contains(&b'\r') {
+        return None;
+    }
+    let mut fields = header.split(|&b| b == b',').map(trim);
+    if fields.next()? != TIME_HEADER.as_bytes() {
+        return None;
+    }
+    let mut beads = Vec::new();
+    for f in fields {
+        let bead = parse_bead_name(std::str::from_utf8(f).ok()?)?;
+        if bead == 0 || bead > n_beads || beads.contains(&bead) {
+            return None;
+        }
+        beads.push(bead);
+    }
+    if beads.is_empty() {
+        return None;
+    }
+    let rows = bytes.len() / (8 * (beads.len() + 1)) + 1;
+    let mut time_us: Vec<f64> = Vec::with_capacity(rows);
+    let mut forces: Vec<Vec<f64>> = vec![Vec::with_capacity(rows); beads.len()];
+    for line in lines {
+        if line.contains(&b'\r') {
+            return None;
+        }
+        let mut fields = line.split(|&b| b == b',');
+        let t = parse_finite(trim(fields.next()?))?;
+        if time_us.last().is_some_and(|&prev| t <= prev) {
+            return None;
+        }
+        time_us.push(t);
+        for column in forces.iter_mut() {
+            column.push(parse_finite(trim(fields.next()?))?);
+        }
+        if fields.next().is_some() {
+            return None;
+        }
+    }
+    if time_us.is_empty() {
+        return None;
+    }
+    Some(Traces {
+        time_us,
+        beads,
+        forces,
+    })
+}
+
 fn parse(bytes: &[u8], path: &Path, n_beads: usize) -> Result<Traces, LoadError> {
     let err = |kind| LoadError::new(path, kind);
     let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
     if bytes.iter().all(|b| b.is_ascii_whitespace()) {
         return Err(err(LoadErrorKind::EmptyCsv));
+    }
+    if let Some(traces) = parse_plain(bytes, n_beads) {
+        return Ok(traces);
     }
     let mut reader = csv::ReaderBuilder::new()
         .has_headers(false)
@@ -383,6 +581,14 @@ fn parse(bytes: &[u8], path: &Path, n_beads: usize) -> Result<Traces, LoadError>
         }
         for (i, (field, name)) in record.iter().zip(&names).enumerate() {
             let col = i + 1;
+            // Fast path: a finite number, and for a force nothing else to check.
+            let fast = parse_finite(field);
+            if let (Some(value), Some(column)) = (fast, i.checked_sub(1)) {
+                if let Some(column) = forces.get_mut(column) {
+                    column.push(value);
+                }
+                continue;
+            }
             let at = |kind| {
                 err(kind)
                     .at(line_of(&record), Some(col))
@@ -394,7 +600,7 @@ fn parse(bytes: &[u8], path: &Path, n_beads: usize) -> Result<Traces, LoadError>
             } else {
                 FORCE_EXPECTED
             };
-            let value: f64 = text.parse().map_err(|_| {
+            let value: f64 = fast.map_or_else(|| text.parse(), Ok).map_err(|_| {
                 at(LoadErrorKind::NotANumber {
                     cell: quote(text),
                     expected,
@@ -434,4 +640,104 @@ fn parse(bytes: &[u8], path: &Path, n_beads: usize) -> Result<Traces, LoadError>
         beads,
         forces,
     })
+}
+
+#[cfg(test)]
+mod fast_io_tests {
+    use super::{parse_finite, write_number};
+
+    /// A deterministic stream of f64 bit patterns (xorshift64*).
+    fn bits(n: usize) -> impl Iterator<Item = u64> {
+        let mut s: u64 = 0x9E37_79B9_7F4A_7C15;
+        (0..n).map(move |_| {
+            s ^= s >> 12;
+            s ^= s << 25;
+            s ^= s >> 27;
+            s.wrapping_mul(0x2545_F491_4F6C_DD1D)
+        })
+    }
+
+    fn formatted(x: f64) -> String {
+        let mut out = Vec::new();
+        write_number(&mut out, &mut ryu::Buffer::new(), x);
+        String::from_utf8(out).unwrap()
+    }
+
+    #[test]
+    fn numbers_print_exactly_as_display() {
+        let special = [
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            0.6,
+            12.3456,
+            0.1,
+            1e-7,
+            1e-5,
+            1e-4,
+            123456.0,
+            1e15,
+            1e16,
+            1e17,
+            1e21,
+            1e22,
+            1.5e300,
+            5e-324,
+            f64::MIN_POSITIVE,
+            f64::MAX,
+            f64::MIN,
+            f64::EPSILON,
+            0.30000000000000004,
+            1234567890123456789.0,
+            9007199254740993.0,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            2.5e-3,
+            -7.25e-12,
+            1e100,
+        ];
+        for x in special {
+            assert_eq!(formatted(x), format!("{x}"), "{x:e}");
+        }
+        for b in bits(1_000_000) {
+            let x = f64::from_bits(b);
+            assert_eq!(formatted(x), format!("{x}"), "{b:#x}");
+            // Also numbers of the files' sizes: forces and times with few digits.
+            let y = (x.abs().fract() * 1e4).round() / 1e4 * if b & 1 == 0 { 1.0 } else { -37.0 };
+            assert_eq!(formatted(y), format!("{y}"), "{y:e}");
+        }
+    }
+
+    #[test]
+    fn fields_parse_exactly_as_std() {
+        let cases = [
+            "0", "-0", "+0", "1", "+1", "-1", "1.", ".5", "-.5", "+.5", ".", "-", "+", "", "e5",
+            "1e5", "1E5", "1e+5", "1e-5", "1e", "1e+", "1.5e", "1..5", "1.5.", "0x10", "1_000",
+            "inf", "-inf", "+inf", "Infinity", "INF", "nan", "NaN", "+nan", "-nan", "infinity",
+            "1e400", "-1e400", "1e-400", "00012.5000", "1,5", " 1", "1 ", "1d", "1f", "١",
+            "12.3456", "0.6000000000000001", "2.2250738585072011e-308", "4.9e-324",
+            "179769313486231570000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000",
+        ];
+        for c in cases {
+            let std = c.parse::<f64>().ok().filter(|v| v.is_finite());
+            assert_eq!(
+                parse_finite(c.as_bytes()).map(f64::to_bits),
+                std.map(f64::to_bits),
+                "{c:?}"
+            );
+        }
+        for b in bits(200_000) {
+            let x = f64::from_bits(b);
+            for text in [format!("{x}"), format!("{x:e}"), format!("{x:.3}")] {
+                let std = text.parse::<f64>().ok().filter(|v| v.is_finite());
+                assert_eq!(
+                    parse_finite(text.as_bytes()).map(f64::to_bits),
+                    std.map(f64::to_bits),
+                    "{text:?}"
+                );
+            }
+        }
+    }
 }
