@@ -39,15 +39,17 @@ def test_two_threads_fit_side_by_side():
     results = two_threads()
     assert [key(r) for r in results] == [key(r) for r in sequential]
 
-    def best(f, n=5):
-        times = []
-        for _ in range(n):
+    # Interleaved rounds, best of each: a transient load on the machine hits both alike.
+    t1 = t2 = float("inf")
+    for _ in range(9):
+        for f, which in ((one_thread, 1), (two_threads, 2)):
             t0 = time.perf_counter()
             f()
-            times.append(time.perf_counter() - t0)
-        return min(times)
-
-    t1, t2 = best(one_thread), best(two_threads)
+            dt = time.perf_counter() - t0
+            if which == 1:
+                t1 = min(t1, dt)
+            else:
+                t2 = min(t2, dt)
     print(f"\none thread fitting both: {t1 * 1e3:.1f} ms; two threads: {t2 * 1e3:.1f} ms "
           f"(ratio {t2 / t1:.2f})")
     if (os.cpu_count() or 1) < 2:
