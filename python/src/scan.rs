@@ -6,7 +6,7 @@ use crate::experiment::Experiment;
 use crate::fit::{get_enum, get_f64, get_sensors, get_str, type_error, FitResult};
 use crate::{error, finite, json_loads, run_released};
 use granfit::estimate::scan::{scan_experiment, Axis, ExperimentScan, ScanSettings};
-use granfit::estimate::scan_maps::{heatmap, write_grid_csv, write_valleys_csv};
+use granfit::estimate::scan_maps::{estimate_summary, heatmap, write_grid_csv, write_valleys_csv};
 use granfit::estimate::{fit_experiment, FitReport, FitSettings};
 use granfit::figures::{default_models, default_sensors, save_all, validation_figures};
 use granfit::io::{load_manifest, same_file};
@@ -102,28 +102,6 @@ fn get_bead(key: &str, v: &Bound<'_, PyAny>) -> PyResult<usize> {
 fn get_dir(key: &str, v: &Bound<'_, PyAny>) -> PyResult<PathBuf> {
     v.extract::<PathBuf>()
         .map_err(|_| type_error(key, "a path (str or os.PathLike)", v))
-}
-
-/// The summary `granfit scan` writes as `estimate.json`.
-fn summary(
-    scan: &ExperimentScan,
-    fit: &FitReport,
-    (alpha, gamma): (&Axis, &Axis),
-    seconds: f64,
-) -> serde_json::Value {
-    let (fa, fg) = (fit.alpha.value, fit.gamma.value);
-    serde_json::json!({
-        "name": scan.name,
-        "paper_estimate": {"alpha": scan.alpha, "gamma": scan.gamma,
-                           "alpha_step": scan.alpha_step, "gamma_step": scan.gamma_step,
-                           "sensors": scan.sensors.iter().map(|s| serde_json::json!({
-                               "bead": s.bead, "alpha": s.alpha, "gamma": s.gamma, "crossed": s.crossed}))
-                               .collect::<Vec<_>>()},
-        "fit": {"alpha": fa, "gamma": fg, "alpha_std": fit.alpha.std, "gamma_std": fit.gamma.std,
-                "correlation": fit.correlation},
-        "grid": {"alpha": alpha, "gamma": gamma, "failed_points": scan.grid.failures},
-        "seconds": seconds,
-    })
 }
 
 /// Writes the scan's files into `out` as `granfit scan` does (never over an input): grid.csv,
@@ -413,7 +391,7 @@ pub fn scan(
         let scan = scan_experiment(&corrected, &alpha, &gamma, &scan_settings, &|| {})
             .map_err(|e| e.to_string())?;
         let seconds = started.elapsed().as_secs_f64();
-        let summary = summary(&scan, &fit, (&alpha, &gamma), seconds);
+        let summary = estimate_summary(&scan, &fit, (&alpha, &gamma), seconds);
         let written = match &out {
             Some(dir) => write_outputs(&corrected, dir, &scan, &fit, &summary)?,
             None => Vec::new(),

@@ -2,7 +2,7 @@
 
 use super::{failure, input_error, same_file, Failure, RecordingOptions};
 use granfit::estimate::scan::{scan_experiment, Axis, ExperimentScan, ScanSettings};
-use granfit::estimate::scan_maps::{heatmap, write_grid_csv, write_valleys_csv};
+use granfit::estimate::scan_maps::{estimate_summary, heatmap, write_grid_csv, write_valleys_csv};
 use granfit::estimate::{fit_experiment, FitReport};
 use granfit::io::load_manifest;
 use granfit::io::Experiment;
@@ -167,18 +167,7 @@ fn write_outputs(
         writer(scan, BufWriter::new(file)).map_err(|e| cannot(&p, &e))?;
     }
     let (fa, fg) = (fit.alpha.value, fit.gamma.value);
-    let summary = serde_json::json!({
-        "name": scan.name,
-        "paper_estimate": {"alpha": scan.alpha, "gamma": scan.gamma,
-                           "alpha_step": scan.alpha_step, "gamma_step": scan.gamma_step,
-                           "sensors": scan.sensors.iter().map(|s| serde_json::json!({
-                               "bead": s.bead, "alpha": s.alpha, "gamma": s.gamma, "crossed": s.crossed}))
-                               .collect::<Vec<_>>()},
-        "fit": {"alpha": fa, "gamma": fg, "alpha_std": fit.alpha.std, "gamma_std": fit.gamma.std,
-                "correlation": fit.correlation},
-        "grid": {"alpha": alpha, "gamma": gamma, "failed_points": scan.grid.failures},
-        "seconds": seconds,
-    });
+    let summary = estimate_summary(scan, fit, (alpha, gamma), seconds);
     let p = output("estimate.json")?;
     std::fs::write(&p, format!("{summary:#}\n")).map_err(|e| cannot(&p, &e))?;
     for (k, name) in scan.grid.names.iter().enumerate() {

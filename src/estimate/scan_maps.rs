@@ -2,7 +2,8 @@
 //! ([`heatmap`]), and the grid and the valleys as CSV ([`write_grid_csv`],
 //! [`write_valleys_csv`]).
 
-use super::scan::ExperimentScan;
+use super::outcome::FitReport;
+use super::scan::{Axis, ExperimentScan};
 use crate::figures::{Heatmap, Series, Style};
 
 /// Writes the grid as CSV: `alpha,gamma,<map names>`, one row per grid point (γ outer, α inner).
@@ -102,4 +103,28 @@ pub fn heatmap(scan: &ExperimentScan, k: usize, fit: (f64, f64)) -> Heatmap {
         log_z: true,
         curves,
     }
+}
+
+/// The summary `granfit scan` writes as `estimate.json` (and the Python package returns): the
+/// paper's estimate with each sensor's valley intersection, the derivative-based fit beside it,
+/// the grid and the time taken.
+pub fn estimate_summary(
+    scan: &ExperimentScan,
+    fit: &FitReport,
+    (alpha, gamma): (&Axis, &Axis),
+    seconds: f64,
+) -> serde_json::Value {
+    let (fa, fg) = (fit.alpha.value, fit.gamma.value);
+    serde_json::json!({
+        "name": scan.name,
+        "paper_estimate": {"alpha": scan.alpha, "gamma": scan.gamma,
+                           "alpha_step": scan.alpha_step, "gamma_step": scan.gamma_step,
+                           "sensors": scan.sensors.iter().map(|s| serde_json::json!({
+                               "bead": s.bead, "alpha": s.alpha, "gamma": s.gamma, "crossed": s.crossed}))
+                               .collect::<Vec<_>>()},
+        "fit": {"alpha": fa, "gamma": fg, "alpha_std": fit.alpha.std, "gamma_std": fit.gamma.std,
+                "correlation": fit.correlation},
+        "grid": {"alpha": alpha, "gamma": gamma, "failed_points": scan.grid.failures},
+        "seconds": seconds,
+    })
 }
