@@ -93,16 +93,7 @@ fn standard_errors_are_calibrated_for_white_noise() {
         spread(1)
     );
     for (p, name) in ["alpha", "gamma"].iter().enumerate() {
-        assert!(
-            (0.60..=0.76).contains(&c[p][0]),
-            "{name}: {:.3} within 1 sd",
-            c[p][0]
-        );
-        assert!(
-            (0.90..=0.98).contains(&c[p][1]),
-            "{name}: {:.3} within 2 sd",
-            c[p][1]
-        );
+        fit_support::assert_coverage(name, c[p][0], c[p][1]);
     }
     // The HAC estimate reduces to the white-noise one for white noise.
     let infl: f64 = fits
@@ -241,16 +232,7 @@ fn standard_errors_are_calibrated_with_a_fitted_trigger_offset_and_baselines() {
         spreads[2]
     );
     for (p, name) in ["alpha", "gamma", "t0"].iter().enumerate() {
-        assert!(
-            (0.60..=0.76).contains(&c[p][0]),
-            "{name}: {:.3} within 1 sd",
-            c[p][0]
-        );
-        assert!(
-            (0.90..=0.98).contains(&c[p][1]),
-            "{name}: {:.3} within 2 sd",
-            c[p][1]
-        );
+        fit_support::assert_coverage(name, c[p][0], c[p][1]);
         // The reported sd is the spread of the estimates (within the ±10 % a sample sd of 200
         // replicates has, at 2 sd).
         let ratio = mean_sd[p] / spreads[p];

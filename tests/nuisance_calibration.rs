@@ -99,15 +99,6 @@ fn standard_errors_are_calibrated_with_velocity_gains_trigger_baselines_and_ar1_
         100.0 * c[2][1]
     );
     for (p, name) in ["alpha", "gamma"].iter().enumerate() {
-        assert!(
-            (0.60..=0.76).contains(&c[p][0]),
-            "{name}: {:.3} within 1 sd",
-            c[p][0]
-        );
-        assert!(
-            (0.90..=0.98).contains(&c[p][1]),
-            "{name}: {:.3} within 2 sd",
-            c[p][1]
-        );
+        fit_support::assert_coverage(name, c[p][0], c[p][1]);
     }
 }

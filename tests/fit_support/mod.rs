@@ -91,6 +91,20 @@ pub fn add_noise(clean: &Experiment, sigma: f64, rho: f64, seed: u64) -> Experim
     e
 }
 
+/// The calibration bands of every coverage test: the truth within ±1 sd in 60–76 % and within
+/// ±2 sd in 90–98 % of the replicates (68.3 % and 95.4 % nominal, about ±2.4 binomial sd of 200
+/// replicates).
+pub fn assert_coverage(name: &str, within_1: f64, within_2: f64) {
+    assert!(
+        (0.60..=0.76).contains(&within_1),
+        "{name}: {within_1:.3} within 1 sd"
+    );
+    assert!(
+        (0.90..=0.98).contains(&within_2),
+        "{name}: {within_2:.3} within 2 sd"
+    );
+}
+
 /// |a − b| ≤ tol, with a message.
 pub fn assert_close(what: &str, got: f64, want: f64, tol: f64) {
     assert!(
