@@ -238,6 +238,24 @@ fn skipping_matches_full_integration() {
     );
 }
 
+/// Settings of the finite-difference checks: the sensitivities' run (rtol 1e-12, sensitivities
+/// in the error control) and the finite differences' (the reference tolerance), both the exact
+/// model — no approximate freezing of quiet beads, whose on/off decisions would put steps into
+/// the finite differences (`skipping_matches_full_integration` covers it).
+fn fd_settings() -> (SimSettings, SimSettings) {
+    let settings = SimSettings {
+        rtol: 1e-12,
+        sensitivities_in_error_control: true,
+        quiet_force_rel: 0.0,
+        ..Default::default()
+    };
+    let exact = SimSettings {
+        quiet_force_rel: 0.0,
+        ..SimSettings::reference()
+    };
+    (settings, exact)
+}
+
 /// ∂F/∂θ from the sensitivity equations (with their jumps at contact switches) against finite
 /// differences of tight solves, through contact openings and closings and the reflection at
 /// the wall. The difference quotient is the 4-point stencil (truncation O(h⁴)); h = 2e-3 (×|γ|
@@ -251,20 +269,7 @@ fn sensitivities_match_finite_differences() {
         sensitivities: false,
         ..req.clone()
     };
-    // The exact model: no approximate freezing of quiet beads (its on/off decisions would
-    // put steps into the finite differences; `skipping_matches_full_integration` covers it).
-    let settings = SimSettings {
-        rtol: 1e-12,
-        sensitivities_in_error_control: true,
-        quiet_force_rel: 0.0,
-        ..Default::default()
-    };
-    // Exact skipping only (quiet freezing's on/off decisions would add steps to the finite
-    // differences; `skipping_matches_full_integration` covers it).
-    let exact = SimSettings {
-        quiet_force_rel: 0.0,
-        ..SimSettings::reference()
-    };
+    let (settings, exact) = fd_settings();
     for (a, g) in [
         (1.0, -5.0),
         (1.02, -3.0),
@@ -321,16 +326,7 @@ fn velocity_sensitivity_matches_finite_differences() {
         sensitivities: false,
         ..req.clone()
     };
-    let settings = SimSettings {
-        rtol: 1e-12,
-        sensitivities_in_error_control: true,
-        quiet_force_rel: 0.0,
-        ..Default::default()
-    };
-    let exact = SimSettings {
-        quiet_force_rel: 0.0,
-        ..SimSettings::reference()
-    };
+    let (settings, exact) = fd_settings();
     let mut fd_sim = Simulator::new(&scene, exact).unwrap();
     for (a, g) in [(1.81, -5.58), (1.5, -0.2), (2.2, -40.0)] {
         let p = Params::new(a, g);
