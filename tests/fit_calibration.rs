@@ -15,10 +15,7 @@ use granfit::Params;
 use rayon::prelude::*;
 
 const REPLICATES: u64 = 200;
-const TRUTH: Params = Params {
-    alpha: 1.81,
-    gamma: -5.58,
-};
+const TRUTH: Params = Params::new(1.81, -5.58);
 
 /// Fits `REPLICATES` noise replicates (noise σ = 1 % of the largest clean peak, lag-1
 /// correlation `rho`).

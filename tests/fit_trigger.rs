@@ -21,10 +21,7 @@ use granfit::io::synth::Truth;
 use granfit::io::Experiment;
 use granfit::{Params, SimSettings, Simulator};
 
-const STEEL: Params = Params {
-    alpha: 1.81,
-    gamma: -5.58,
-};
+const STEEL: Params = Params::new(1.81, -5.58);
 
 /// A recording with a trigger offset (µs) and a per-sensor baseline of mean `baseline_sigmas`
 /// and spread `spread_sigmas` noise levels (σ = 1 % of the largest clean peak).

@@ -13,10 +13,7 @@ use granfit::{Params, Request, SimSettings, Simulator};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-const STEEL: Params = Params {
-    alpha: 1.81,
-    gamma: -5.58,
-};
+const STEEL: Params = Params::new(1.81, -5.58);
 
 /// A fresh, empty folder under cargo's temporary folder for tests, removed when dropped.
 struct Tmp(PathBuf);

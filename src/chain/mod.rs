@@ -1,14 +1,14 @@
 //! The granular chain: what is simulated and how (the model document, `docs/model.md`).
 //!
 //! One idea per module: bead materials and the Hertz stiffness ([`material`]), the scene's
-//! geometry ([`scene`]), contact indexing ([`contacts`]), the dissipation law ([`damping`]),
+//! geometry ([`scene`]), contact indexing ([`contacts`]), the dissipation laws ([`law`]),
 //! the equations of motion with their Jacobian and parameter derivatives ([`model`]), the
 //! sensors ([`sensors`]), the chain as an ODE system over a moving window of beads
 //! (`system`), the contact switches and the sensitivities' jumps there (`switches`), and
 //! the simulation's entry points ([`simulate`]).
 
 pub mod contacts;
-pub mod damping;
+pub mod law;
 pub mod material;
 pub mod model;
 pub mod scene;

@@ -22,7 +22,7 @@
 //! striker's velocity (`docs/model.md`, §8).
 
 pub use super::contacts::Contacts;
-pub use super::damping::{damping, damping_value, Damping, Params, ParamsError, N_SENS};
+pub use super::law::{damping, damping_value, Damping, Law, Params, ParamsError, N_SENS};
 
 /// Most sensitivity parameters a state block can carry: θ = (α, γ) and the impact velocity.
 pub const MAX_SENS: usize = N_SENS + 1;

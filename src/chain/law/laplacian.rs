@@ -1,50 +1,16 @@
-//! The dissipation law of the paper's Eq. (1): `D(L) = −γ sgn(L) |L|^α` on the relative rate
-//! `L_n = δ̇_n − δ̇_{n+1}`, its parameters θ = (α, γ) and its derivatives (the model document,
-//! `docs/model.md`, "Equations of motion" and "Units").
+//! The paper's Eq. (1): `D(L) = −γ sgn(L) |L|^α` on the relative rate `L_n = δ̇_n − δ̇_{n+1}`,
+//! with θ = (α, γ), and its derivatives (the model document, `docs/model.md`, "Equations of
+//! motion" and "Units").
 //!
 //! Everything the chain needs of a dissipation law is here: its value ([`damping_value`], the
 //! forward solve), and its value with `∂D/∂L` and `∂D/∂θ` ([`damping`], the sensitivities).
 //! Another law would supply the same three.
 
-use serde::{Deserialize, Serialize};
+use super::Params;
 
 /// Number of sensitivity parameters θ = (α, γ): a state block with sensitivities holds
 /// `(y, v)` and then `(∂y/∂θ_p, ∂v/∂θ_p)` for each p.
 pub const N_SENS: usize = 2;
-
-/// The dissipation parameters θ = (α, γ); γ in mm/ms² per (mm/ms)^α (`docs/model.md`, Units).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Params {
-    /// Dissipation exponent α (> 0).
-    pub alpha: f64,
-    /// Dissipation prefactor γ (< 0 dissipates; 0 is the Hamiltonian chain).
-    pub gamma: f64,
-}
-
-/// A parameter value the model cannot use.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum ParamsError {
-    #[error("alpha = {0} is not allowed (expected a finite exponent > 0)")]
-    Alpha(f64),
-    #[error("gamma = {0} is not allowed (expected a finite prefactor; < 0 dissipates)")]
-    Gamma(f64),
-}
-
-impl Params {
-    pub fn new(alpha: f64, gamma: f64) -> Self {
-        Params { alpha, gamma }
-    }
-    /// α finite and > 0, γ finite (of either sign: γ > 0 feeds energy in, and is allowed).
-    pub fn validate(&self) -> Result<(), ParamsError> {
-        if !(self.alpha.is_finite() && self.alpha > 0.0) {
-            return Err(ParamsError::Alpha(self.alpha));
-        }
-        if !self.gamma.is_finite() {
-            return Err(ParamsError::Gamma(self.gamma));
-        }
-        Ok(())
-    }
-}
 
 /// Damping term `D(L) = -γ sgn(L)|L|^α` and its derivatives, safe at L = 0 (all zero there;
 /// `|L|^α ln|L|` → 0 as L → 0).

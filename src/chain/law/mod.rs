@@ -1,0 +1,218 @@
+//! The dissipation laws the chain can carry (the model document, `docs/model.md`, "Other
+//! dissipation laws"), and their parameters θ.
+//!
+//! | law | acceleration of bead n | θ |
+//! |---|---|---|
+//! | [`Law::Laplacian`] (the paper's Eq. 1, sign fixed) | `−γ sgn(L_n)|L_n|^α`, `L_n = δ̇_n − δ̇_{n+1}` | (α, γ) |
+//! | [`Law::Contact`] | `−γ [s(δ̇_n) − s(δ̇_{n+1})]`, `s(x) = sgn(x)|x|^α` | (α, γ) |
+//! | [`Law::Dashpot`] | `−γ L_n` (the two above at α = 1) | (γ) |
+//! | [`Law::KuwabaraKono`] | `(f_n − f_{n+1})/m_n`, `f_c = max(0, k_c(δ^{3/2} + (3/2) τ δ^{1/2} δ̇))` | (τ, µs) |
+//!
+//! The sensors read the elastic Hertz force `k δ^{3/2}` for every law. A law's parameters
+//! are, in the order of [`Law::param_names`], the sensitivity parameters of a simulation
+//! (slot q of a sensitivity block is the law's q-th parameter; a law with one parameter
+//! leaves slot 1 at zero).
+
+pub mod laplacian;
+
+pub use laplacian::{damping, damping_value, Damping, N_SENS};
+
+use serde::{Deserialize, Serialize};
+
+/// A dissipation law (`--law NAME`; default `laplacian`, the paper's).
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize, clap::ValueEnum,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum Law {
+    /// The paper's Eq. (1): a power of the velocity Laplacian, θ = (α, γ).
+    #[default]
+    Laplacian,
+    /// A power law of each contact's compression rate, equal and opposite on its two beads,
+    /// θ = (α, γ).
+    Contact,
+    /// Linear dashpots between touching neighbours (α = 1), θ = (γ).
+    Dashpot,
+    /// Viscoelastic Hertz contacts (Kuwabara–Kono), θ = (τ in µs).
+    KuwabaraKono,
+}
+
+impl Law {
+    /// Every law, in the order of the documentation.
+    pub const ALL: [Law; 4] = [
+        Law::Laplacian,
+        Law::Contact,
+        Law::Dashpot,
+        Law::KuwabaraKono,
+    ];
+
+    /// The law's name as the CLI, manifests and JSON spell it.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Law::Laplacian => "laplacian",
+            Law::Contact => "contact",
+            Law::Dashpot => "dashpot",
+            Law::KuwabaraKono => "kuwabara-kono",
+        }
+    }
+
+    /// The law of a name (as [`Law::name`] spells it; case-insensitive).
+    pub fn from_name(name: &str) -> Option<Law> {
+        Law::ALL
+            .into_iter()
+            .find(|l| l.name().eq_ignore_ascii_case(name))
+    }
+
+    /// The names of the law's parameters θ, in slot order (JSON keys: each also has a
+    /// `<name>_std`).
+    pub fn param_names(&self) -> &'static [&'static str] {
+        match self {
+            Law::Laplacian | Law::Contact => &["alpha", "gamma"],
+            Law::Dashpot => &["gamma"],
+            Law::KuwabaraKono => &["tau_us"],
+        }
+    }
+
+    /// Number of parameters θ (1 or 2).
+    pub fn n_params(&self) -> usize {
+        self.param_names().len()
+    }
+}
+
+impl std::fmt::Display for Law {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A law and its parameters: α and γ (γ in mm/ms² per (mm/ms)^α, `docs/model.md`, Units) for
+/// the power laws, γ alone for the dashpot (α = 1), τ (µs) for Kuwabara–Kono. The fields a
+/// law does not use are ignored by it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Params {
+    /// Dissipation exponent α (> 0; 1 for the dashpot).
+    pub alpha: f64,
+    /// Dissipation prefactor γ (< 0 dissipates; 0 is the Hamiltonian chain).
+    pub gamma: f64,
+    /// Kuwabara–Kono's viscous time τ (µs, ≥ 0); 0 for the other laws.
+    #[serde(default)]
+    pub tau_us: f64,
+    /// The law (default: [`Law::Laplacian`]).
+    #[serde(default)]
+    pub law: Law,
+}
+
+/// A parameter value the model cannot use.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ParamsError {
+    #[error("alpha = {0} is not allowed (expected a finite exponent > 0)")]
+    Alpha(f64),
+    #[error("gamma = {0} is not allowed (expected a finite prefactor; < 0 dissipates)")]
+    Gamma(f64),
+    #[error("tau_us = {0} is not allowed (expected a finite viscous time >= 0 µs)")]
+    Tau(f64),
+    #[error("law {law} has {expected} parameter(s) ({names}), got {got}")]
+    Count {
+        law: Law,
+        expected: usize,
+        names: String,
+        got: usize,
+    },
+}
+
+impl Params {
+    /// The paper's law with (α, γ).
+    pub const fn new(alpha: f64, gamma: f64) -> Self {
+        Params {
+            alpha,
+            gamma,
+            tau_us: 0.0,
+            law: Law::Laplacian,
+        }
+    }
+
+    /// `law` with its parameters θ in the order of [`Law::param_names`]; the dashpot's α is 1.
+    pub fn of_law(law: Law, theta: &[f64]) -> Result<Self, ParamsError> {
+        if theta.len() != law.n_params() {
+            return Err(ParamsError::Count {
+                law,
+                expected: law.n_params(),
+                names: law.param_names().join(", "),
+                got: theta.len(),
+            });
+        }
+        let base = Params {
+            alpha: 1.0,
+            gamma: 0.0,
+            tau_us: 0.0,
+            law,
+        };
+        Ok(base.with_theta(theta))
+    }
+
+    /// θ, the law's parameters in slot order.
+    pub fn theta(&self) -> Vec<f64> {
+        match self.law {
+            Law::Laplacian | Law::Contact => vec![self.alpha, self.gamma],
+            Law::Dashpot => vec![self.gamma],
+            Law::KuwabaraKono => vec![self.tau_us],
+        }
+    }
+
+    /// The same law with θ replaced (entries past the law's parameters are ignored; missing
+    /// ones keep their value).
+    pub fn with_theta(&self, theta: &[f64]) -> Self {
+        let mut p = *self;
+        let get = |q: usize, old: f64| theta.get(q).copied().unwrap_or(old);
+        match self.law {
+            Law::Laplacian | Law::Contact => {
+                p.alpha = get(0, p.alpha);
+                p.gamma = get(1, p.gamma);
+            }
+            Law::Dashpot => {
+                p.alpha = 1.0;
+                p.gamma = get(0, p.gamma);
+            }
+            Law::KuwabaraKono => p.tau_us = get(0, p.tau_us),
+        }
+        p
+    }
+
+    /// The parameters the law uses are finite, α > 0, τ ≥ 0 (γ of either sign: γ > 0 feeds
+    /// energy in, and is allowed).
+    pub fn validate(&self) -> Result<(), ParamsError> {
+        match self.law {
+            Law::Laplacian | Law::Contact | Law::Dashpot => {
+                if !(self.alpha.is_finite() && self.alpha > 0.0) {
+                    return Err(ParamsError::Alpha(self.alpha));
+                }
+                if !self.gamma.is_finite() {
+                    return Err(ParamsError::Gamma(self.gamma));
+                }
+            }
+            Law::KuwabaraKono => {
+                if !(self.tau_us.is_finite() && self.tau_us >= 0.0) {
+                    return Err(ParamsError::Tau(self.tau_us));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn theta_round_trips_for_every_law() {
+        for law in Law::ALL {
+            let theta: Vec<f64> = (0..law.n_params()).map(|q| 0.3 + q as f64).collect();
+            let p = Params::of_law(law, &theta).unwrap();
+            assert_eq!(p.theta(), theta, "{law}");
+            assert_eq!(Law::from_name(law.name()), Some(law));
+        }
+        assert_eq!(Params::of_law(Law::Dashpot, &[-2.0]).unwrap().alpha, 1.0);
+        assert!(Params::of_law(Law::Contact, &[1.0]).is_err());
+    }
+}
