@@ -29,6 +29,7 @@ fn a_fit_that_ends_on_a_bound_is_flagged() {
         bounds: Bounds {
             alpha: (0.5, 3.0),
             gamma: (-50.0, -1.0),
+            ..Bounds::default()
         },
         ..Default::default()
     };
@@ -66,6 +67,7 @@ fn a_fit_that_ends_on_a_bound_is_flagged() {
         bounds: Bounds {
             alpha: (0.5, 1.5),
             gamma: (-50.0, -1e-6),
+            ..Bounds::default()
         },
         ..Default::default()
     };
@@ -190,6 +192,7 @@ fn settings_are_validated() {
             bounds: Bounds {
                 alpha: (3.0, 0.5),
                 gamma: (-50.0, -1e-6),
+                ..Bounds::default()
             },
             ..Default::default()
         },

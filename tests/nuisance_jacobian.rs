@@ -62,6 +62,7 @@ fn nuisance_columns_match_finite_differences() {
         let h = match p.kind {
             ParameterKind::Alpha => 1e-4,
             ParameterKind::Gamma => 1e-4 * x[i].abs(),
+            ParameterKind::Tau => 1e-4 * x[i].abs().max(1e-2),
             ParameterKind::TriggerOffset { .. } => 1e-3,
             ParameterKind::Velocity { .. } => 1e-5 * x[i],
             ParameterKind::Gain { .. } => 1e-4,

@@ -200,6 +200,7 @@ fn call_options(opts: &[(String, Bound<'_, PyAny>)]) -> PyResult<CallOptions> {
                 s.bounds = Bounds {
                     alpha: (b[0], b[1]),
                     gamma: (b[2], b[3]),
+                    ..Bounds::default()
                 };
             }
             "window_us" => {

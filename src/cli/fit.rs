@@ -118,6 +118,7 @@ impl FitOptions {
             Some(v) if v.len() == 4 => Bounds {
                 alpha: (v[0], v[1]),
                 gamma: (v[2], v[3]),
+                ..Bounds::default()
             },
             Some(v) => {
                 return Err(input_error(format!(

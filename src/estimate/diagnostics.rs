@@ -160,11 +160,14 @@ pub fn budget(
     numerical: Option<[f64; 2]>,
     total: Option<[f64; 2]>,
 ) -> Budget {
-    let (a, g) = (layout.alpha(), layout.gamma());
+    // The first two law parameters (one, twice, for a one-parameter law).
+    let [a, g] = layout.pair();
+    let law_cols: Vec<usize> = if a == g { vec![a] } else { vec![a, g] };
+    let pick = [0, law_cols.len() - 1];
     let sd_with = |extra: &[usize]| -> Option<[f64; 2]> {
-        let mut cols = vec![a, g];
+        let mut cols = law_cols.clone();
         cols.extend_from_slice(extra);
-        let u = sandwich_subset(jacobian, prior_rows, blocks, settings, &cols, [0, 1])?;
+        let u = sandwich_subset(jacobian, prior_rows, blocks, settings, &cols, pick)?;
         Some(u.std)
     };
     let stat = sd_with(&[]);

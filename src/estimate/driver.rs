@@ -219,9 +219,13 @@ fn optimise(mut problem: FitProblem, settings: &FitSettings) -> Result<Optimised
         if runs == 1 && suspicious {
             if let Some(scan) = &scan {
                 starts.extend(
-                    start::fallback_starts(scan, &settings.bounds)
-                        .into_iter()
-                        .map(|p| problem.layout().vector(p, &scan.trigger_us)),
+                    start::fallback_starts(
+                        scan,
+                        &settings.bounds,
+                        problem.layout().alpha_entry().is_some(),
+                    )
+                    .into_iter()
+                    .map(|p| problem.layout().vector(p, &scan.trigger_us)),
                 );
             }
         }
@@ -314,7 +318,7 @@ fn finish(
         .zip(&targets)
         .map(|((_, ev), target)| target.paper_metrics_of(&ev.readings))
         .collect();
-    let pair = [layout.alpha(), layout.gamma()];
+    let pair = layout.pair();
     let prior_rows = layout.n_priors();
     let unc = uncertainty::sandwich_with_priors(
         &point.jacobian,
@@ -363,6 +367,30 @@ fn finish(
         std: full_std.as_ref().map(|s| s[i]),
         bound: layout[i].bound_side(x[i]),
     };
+    let fitted_params = layout.params(x);
+    let held = |v: f64| Estimate {
+        value: v,
+        std: None,
+        bound: None,
+    };
+    let law_estimates: Vec<(&'static str, Estimate)> = layout
+        .law()
+        .param_names()
+        .iter()
+        .zip(layout.law_entries())
+        .zip(fitted_params.theta())
+        .map(|((n, e), v)| (*n, e.map_or(held(v), estimate)))
+        .collect();
+    let by_name = |n: &str, v: f64| {
+        law_estimates
+            .iter()
+            .find(|(m, _)| *m == n)
+            .map_or(held(v), |(_, e)| *e)
+    };
+    let correlation = match (layout.fitted_law().count() >= 2, unc.as_ref()) {
+        (true, Some(u)) => u.correlation,
+        _ => f64::NAN,
+    };
     let counts = problem.counts();
     let sensors = targets
         .first()
@@ -372,10 +400,12 @@ fn finish(
         name,
         material,
         sensors,
-        alpha: estimate(layout.alpha()),
-        gamma: estimate(layout.gamma()),
+        law: layout.law(),
+        alpha: by_name("alpha", fitted_params.alpha),
+        gamma: by_name("gamma", fitted_params.gamma),
+        law_estimates,
         trigger_offsets: layout.triggers().map(|(_, i)| estimate(i)).collect(),
-        correlation: unc.as_ref().map_or(f64::NAN, |u| u.correlation),
+        correlation,
         uncertainty: unc,
         metrics,
         cost,
@@ -428,6 +458,7 @@ fn numerical_move(problem: &FitProblem, x: &DVector<f64>, rtol: f64) -> Option<[
     let (lo, hi) = problem.layout().step_bounds(x);
     let p = box_qp(&j.tr_mul(j), &j.tr_mul(r), &lo, &hi)?;
     let l = problem.layout();
-    let m = [p[l.alpha()].abs(), p[l.gamma()].abs()];
+    let [a, g] = l.pair();
+    let m = [p[a].abs(), p[g].abs()];
     m.iter().all(|v| v.is_finite()).then_some(m)
 }

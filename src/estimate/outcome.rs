@@ -5,7 +5,7 @@ use super::diagnostics::{Budget, GoodnessOfFit, NuisanceEstimates};
 use super::parameters::ParameterLayout;
 use super::uncertainty::Uncertainty;
 use super::SolverKind;
-use crate::chain::model::Params;
+use crate::chain::law::{Law, Params};
 use crate::chain::simulate::SimError;
 use crate::estimate::metrics::PaperMetrics;
 use crate::estimate::objective::ObjectiveError;
@@ -93,9 +93,18 @@ pub struct FitReport {
     pub name: String,
     pub material: String,
     pub sensors: Vec<usize>,
+    /// The dissipation law fitted (default of [`super::FitSettings::law`]: the paper's).
+    pub law: Law,
+    /// The law's parameters in the order of [`Law::param_names`], with their names: fitted
+    /// ones with their standard errors, held ones (`FitSettings::hold`) without.
+    pub law_estimates: Vec<(&'static str, Estimate)>,
+    /// α̂ (for a law without α — the dashpot, Kuwabara–Kono — the value the law holds it at,
+    /// without a standard error).
     pub alpha: Estimate,
+    /// γ̂ (for Kuwabara–Kono, which has none: 0 without a standard error).
     pub gamma: Estimate,
-    /// Correlation of α̂ and γ̂ (NaN without standard errors).
+    /// Correlation of the first two fitted law parameters, α̂ and γ̂ for the paper's law (NaN
+    /// without standard errors or with one fitted parameter).
     pub correlation: f64,
     /// Full uncertainty estimate.
     pub uncertainty: Option<Uncertainty>,
@@ -155,8 +164,18 @@ pub struct FitReport {
 }
 
 impl FitReport {
+    /// The fitted law and its parameters.
     pub fn params(&self) -> Params {
-        Params::new(self.alpha.value, self.gamma.value)
+        let theta: Vec<f64> = self.law_estimates.iter().map(|(_, e)| e.value).collect();
+        Params::of_law(self.law, &theta).expect("one estimate per law parameter")
+    }
+
+    /// The estimate of the law parameter `name` (`alpha`, `gamma`, `tau_us`), if the law has it.
+    pub fn law_estimate(&self, name: &str) -> Option<&Estimate> {
+        self.law_estimates
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, e)| e)
     }
 
     /// The (first) experiment's fitted trigger offset, if fitted.

@@ -27,9 +27,20 @@
 use super::nuisances::NuisanceBuilder;
 use super::settings::FitSettings;
 use super::BoundSide;
-use crate::chain::model::Params;
+use crate::chain::law::{Law, Params};
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
+
+/// The law's parameters of `p` as `name = value` pairs (`alpha = 1.8, gamma = -5.6`).
+pub fn describe(p: &Params) -> String {
+    p.law
+        .param_names()
+        .iter()
+        .zip(p.theta())
+        .map(|(n, v)| format!("{n} = {v}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
 
 /// What a parameter is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -39,6 +50,8 @@ pub enum ParameterKind {
     Alpha,
     /// The dissipation prefactor γ (mm/ms² per (mm/ms)^α).
     Gamma,
+    /// Kuwabara–Kono's viscous time τ (µs).
+    Tau,
     /// The trigger offset t₀ (µs) of one experiment (its index in the fit).
     TriggerOffset { experiment: usize },
     /// The impact velocity (m/s) of one experiment.
@@ -54,15 +67,41 @@ pub enum ParameterKind {
 }
 
 impl ParameterKind {
-    /// Whether this is a nuisance (anything but α and γ).
+    /// Whether this is a nuisance (anything but a dissipation law's parameter).
     pub fn is_nuisance(&self) -> bool {
-        !matches!(self, ParameterKind::Alpha | ParameterKind::Gamma)
+        !self.is_law()
     }
 
-    /// The nuisance group of the uncertainty budget (`None` for α and γ).
+    /// Whether this is a dissipation law's parameter (α, γ or τ).
+    pub fn is_law(&self) -> bool {
+        matches!(
+            self,
+            ParameterKind::Alpha | ParameterKind::Gamma | ParameterKind::Tau
+        )
+    }
+
+    /// The law parameter of a name of [`Law::param_names`] (`alpha`, `gamma`, `tau_us`).
+    pub fn of_law_name(name: &str) -> Option<ParameterKind> {
+        match name {
+            "alpha" => Some(ParameterKind::Alpha),
+            "gamma" => Some(ParameterKind::Gamma),
+            "tau_us" => Some(ParameterKind::Tau),
+            _ => None,
+        }
+    }
+
+    /// The parameters of `law`, in its slot order.
+    pub fn of_law(law: Law) -> Vec<ParameterKind> {
+        law.param_names()
+            .iter()
+            .map(|n| Self::of_law_name(n).expect("every law parameter has a kind"))
+            .collect()
+    }
+
+    /// The nuisance group of the uncertainty budget (`None` for the law's parameters).
     pub fn group(&self) -> Option<NuisanceGroup> {
         match self {
-            ParameterKind::Alpha | ParameterKind::Gamma => None,
+            ParameterKind::Alpha | ParameterKind::Gamma | ParameterKind::Tau => None,
             ParameterKind::TriggerOffset { .. } => Some(NuisanceGroup::Trigger),
             ParameterKind::Velocity { .. } => Some(NuisanceGroup::Velocity),
             ParameterKind::Gain { .. } => Some(NuisanceGroup::Gains),
@@ -246,56 +285,103 @@ impl Parameter {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ParameterLayout {
     parameters: Vec<Parameter>,
-    alpha: usize,
-    gamma: usize,
+    /// The law and the values of its parameters that are not fitted (the dashpot's α = 1, the
+    /// held ones of [`FitSettings::hold`]).
+    base: Params,
+    /// Per law parameter (slot order): its entry, `None` when held at `base`'s value.
+    law_entries: Vec<Option<usize>>,
     /// Per member (experiment): its reading in terms of the parameters (empty: ideal sensors,
     /// stated velocities).
     members: Vec<MemberNuisances>,
 }
 
 impl ParameterLayout {
-    /// A layout from its entries; α and γ must each appear exactly once.
+    /// A layout of the paper's law from its entries; α and γ must each appear exactly once.
     pub fn new(parameters: Vec<Parameter>) -> Self {
-        let find = |k: ParameterKind| {
-            let at: Vec<usize> = (0..parameters.len())
-                .filter(|&i| parameters[i].kind == k)
-                .collect();
-            assert_eq!(at.len(), 1, "{k:?} must appear exactly once");
-            at[0]
-        };
-        let (alpha, gamma) = (find(ParameterKind::Alpha), find(ParameterKind::Gamma));
+        Self::of_law(Params::new(1.0, 0.0), parameters)
+    }
+
+    /// A layout of `base.law` from its entries: each of the law's parameters appears at most
+    /// once; those that do not are held at `base`'s values.
+    pub fn of_law(base: Params, parameters: Vec<Parameter>) -> Self {
+        let law_entries = ParameterKind::of_law(base.law)
+            .into_iter()
+            .map(|k| {
+                let at: Vec<usize> = (0..parameters.len())
+                    .filter(|&i| parameters[i].kind == k)
+                    .collect();
+                assert!(at.len() <= 1, "{k:?} must appear at most once");
+                at.first().copied()
+            })
+            .collect();
+        assert!(
+            parameters
+                .iter()
+                .all(|p| !p.kind.is_law() || ParameterKind::of_law(base.law).contains(&p.kind)),
+            "a parameter of another law than {}",
+            base.law
+        );
         ParameterLayout {
             parameters,
-            alpha,
-            gamma,
+            base,
+            law_entries,
             members: Vec::new(),
         }
     }
 
-    /// The parameters of a fit of `experiments` experiments with `settings`: α and γ, then a
-    /// trigger offset per experiment when `settings.fit_trigger` is on.
-    pub fn for_fit(settings: &FitSettings, experiments: usize) -> Self {
-        let mut p = vec![
-            Parameter {
-                name: "alpha".into(),
-                kind: ParameterKind::Alpha,
-                bounds: settings.bounds.alpha,
-                step_tolerance: StepTolerance::Absolute(settings.xtol_alpha),
-                prior: None,
-                nominal: 0.0,
-            },
-            Parameter {
-                name: "gamma".into(),
-                kind: ParameterKind::Gamma,
-                bounds: settings.bounds.gamma,
-                step_tolerance: StepTolerance::Relative {
+    /// The entry of one law parameter for a fit with `settings`.
+    fn law_parameter(settings: &FitSettings, kind: ParameterKind) -> Parameter {
+        let b = &settings.bounds;
+        let (name, bounds, step_tolerance) = match kind {
+            ParameterKind::Alpha => (
+                "alpha",
+                b.alpha,
+                StepTolerance::Absolute(settings.xtol_alpha),
+            ),
+            ParameterKind::Gamma => (
+                "gamma",
+                b.gamma,
+                StepTolerance::Relative {
                     factor: settings.xtol_gamma_rel,
                     floor: 1e-3,
                 },
-                prior: None,
-                nominal: 0.0,
-            },
-        ];
+            ),
+            _ => (
+                "tau_us",
+                b.tau_us,
+                StepTolerance::Relative {
+                    factor: settings.xtol_tau_rel,
+                    floor: 1e-3,
+                },
+            ),
+        };
+        Parameter {
+            name: name.into(),
+            kind,
+            bounds,
+            step_tolerance,
+            prior: None,
+            nominal: 0.0,
+        }
+    }
+
+    /// The parameters of a fit of `experiments` experiments with `settings`: the parameters of
+    /// `settings.law` (α and γ for the paper's) except those `settings.hold` holds, then a
+    /// trigger offset per experiment when `settings.fit_trigger` is on.
+    pub fn for_fit(settings: &FitSettings, experiments: usize) -> Self {
+        let mut base = Params::of_law(settings.law, &vec![0.0; settings.law.n_params()])
+            .expect("the law's own parameter count");
+        let mut p = Vec::new();
+        for (q, kind) in ParameterKind::of_law(settings.law).into_iter().enumerate() {
+            match settings.hold.iter().find(|(k, _)| *k == kind) {
+                Some(&(_, v)) => {
+                    let mut theta = base.theta();
+                    theta[q] = v;
+                    base = base.with_theta(&theta);
+                }
+                None => p.push(Self::law_parameter(settings, kind)),
+            }
+        }
         if settings.fit_trigger {
             p.extend((0..experiments).map(|e| Parameter {
                 name: format!("t0[{e}]"),
@@ -306,7 +392,7 @@ impl ParameterLayout {
                 nominal: 0.0,
             }));
         }
-        ParameterLayout::new(p)
+        ParameterLayout::of_law(base, p)
     }
 
     /// The parameters of a fit of experiments stating `stated` (one per member, the fit's
@@ -316,12 +402,13 @@ impl ParameterLayout {
     /// without a stated RC, shared gains whose priors disagree) are errors naming the experiment.
     pub fn for_members(settings: &FitSettings, stated: &[Stated]) -> Result<Self, String> {
         let base = ParameterLayout::for_fit(settings, stated.len());
+        let law_base = base.base;
         let (parameters, members) = NuisanceBuilder::new(settings, base.parameters, stated)
             .velocities()?
             .gains()?
             .rc()?
             .finish();
-        let mut out = ParameterLayout::new(parameters);
+        let mut out = ParameterLayout::of_law(law_base, parameters);
         out.members = members;
         Ok(out)
     }
@@ -382,14 +469,58 @@ impl ParameterLayout {
         self.parameters.iter().position(|p| p.kind == kind)
     }
 
-    /// The entry of α.
-    pub fn alpha(&self) -> usize {
-        self.alpha
+    /// The law of the fit.
+    pub fn law(&self) -> Law {
+        self.base.law
     }
 
-    /// The entry of γ.
+    /// Per law parameter (slot order of [`Law::param_names`]): its entry, `None` when held.
+    pub fn law_entries(&self) -> &[Option<usize>] {
+        &self.law_entries
+    }
+
+    /// The fitted law parameters: `(slot, entry)`.
+    pub fn fitted_law(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
+        self.law_entries
+            .iter()
+            .enumerate()
+            .filter_map(|(q, e)| e.map(|e| (q, e)))
+    }
+
+    /// The sensitivity slot of a law parameter's kind (its place in [`Law::param_names`]).
+    pub fn slot_of(&self, kind: ParameterKind) -> Option<usize> {
+        ParameterKind::of_law(self.law())
+            .iter()
+            .position(|k| *k == kind)
+    }
+
+    /// The entries of the first two fitted law parameters, for the (α, γ)-shaped summaries
+    /// (standard deviations, correlation, budget): with one fitted law parameter both are its
+    /// entry. Panics without any (a fit always has one).
+    pub fn pair(&self) -> [usize; 2] {
+        let mut it = self.fitted_law().map(|(_, e)| e);
+        let a = it.next().expect("a fit has at least one law parameter");
+        [a, it.next().unwrap_or(a)]
+    }
+
+    /// The entry of α (the paper's law: always), if fitted.
+    pub fn alpha_entry(&self) -> Option<usize> {
+        self.index_of(ParameterKind::Alpha)
+    }
+
+    /// The entry of γ, if fitted.
+    pub fn gamma_entry(&self) -> Option<usize> {
+        self.index_of(ParameterKind::Gamma)
+    }
+
+    /// The entry of α. Panics when α is not fitted (see [`ParameterLayout::alpha_entry`]).
+    pub fn alpha(&self) -> usize {
+        self.alpha_entry().expect("alpha is a fitted parameter")
+    }
+
+    /// The entry of γ. Panics when γ is not fitted (see [`ParameterLayout::gamma_entry`]).
     pub fn gamma(&self) -> usize {
-        self.gamma
+        self.gamma_entry().expect("gamma is a fitted parameter")
     }
 
     /// The entry of experiment `e`'s trigger offset, if fitted.
@@ -444,19 +575,30 @@ impl ParameterLayout {
         )
     }
 
-    /// (α, γ) of a parameter vector.
+    /// The law and its parameters at a parameter vector (held ones at their values).
     pub fn params(&self, x: &DVector<f64>) -> Params {
-        Params::new(x[self.alpha], x[self.gamma])
+        let mut theta = self.base.theta();
+        for (q, e) in self.fitted_law() {
+            theta[q] = x[e];
+        }
+        self.base.with_theta(&theta)
     }
 
-    /// The parameter vector of (α, γ) and the trigger offsets `t0` by experiment (missing
-    /// ones are 0; ignored without trigger offsets).
+    /// The law's parameters held fixed (the dashpot's α and [`FitSettings::hold`]'s), with
+    /// the law.
+    pub fn base(&self) -> Params {
+        self.base
+    }
+
+    /// The parameter vector of the law's parameters `p` and the trigger offsets `t0` by
+    /// experiment (missing ones are 0; ignored without trigger offsets).
     pub fn vector(&self, p: Params, t0: &[f64]) -> DVector<f64> {
         DVector::from_iterator(
             self.len(),
             self.parameters.iter().map(|q| match q.kind {
                 ParameterKind::Alpha => p.alpha,
                 ParameterKind::Gamma => p.gamma,
+                ParameterKind::Tau => p.tau_us,
                 ParameterKind::TriggerOffset { experiment } => {
                     t0.get(experiment).copied().unwrap_or(0.0)
                 }

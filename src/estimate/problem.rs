@@ -34,9 +34,9 @@
 //! solvers reject such trial points and shorten the step.
 
 use super::objective::Target;
-use super::parameters::{ParameterKind, ParameterLayout};
+use super::parameters::{describe, ParameterKind, ParameterLayout};
 use super::residuals::{Columns, Evaluation};
-use crate::chain::model::Params;
+use crate::chain::law::{Law, Params};
 use crate::chain::simulate::{Request, SimError, Simulation, Simulator};
 use argmin::core::Error;
 use nalgebra::{DMatrix, DVector};
@@ -52,6 +52,8 @@ pub const FD_BELOW_ALPHA: f64 = 1.0;
 pub const FD_STEP_ALPHA: f64 = 1e-2;
 /// Forward-difference step in γ, relative to |γ|.
 pub const FD_STEP_GAMMA_REL: f64 = 1e-2;
+/// Forward-difference step in Kuwabara–Kono's τ, relative to max(τ, 0.01 µs).
+pub const FD_STEP_TAU_REL: f64 = 1e-2;
 /// Forward-difference step in the impact velocity, relative to it.
 pub const FD_STEP_VELOCITY_REL: f64 = 1e-3;
 
@@ -82,10 +84,10 @@ impl Evaluator for Simulator {
 
 /// A trial point where a simulation failed.
 #[derive(Debug, Clone, thiserror::Error)]
-#[error("simulation failed at alpha = {alpha}, gamma = {gamma} ({experiment}): {source}")]
+#[error("simulation failed at {} ({experiment}): {source}", describe(params))]
 pub struct SimulationFailed {
-    pub alpha: f64,
-    pub gamma: f64,
+    /// The law and its parameters at the trial point (boxed: errors stay small).
+    pub params: Box<Params>,
     pub experiment: String,
     #[source]
     pub source: SimError,
@@ -233,8 +235,7 @@ impl FitProblem {
                 (sim, ev)
             })
             .map_err(|source| SimulationFailed {
-                alpha: theta.alpha,
-                gamma: theta.gamma,
+                params: Box::new(theta),
                 experiment: target.name.clone(),
                 source,
             })
@@ -257,8 +258,7 @@ impl FitProblem {
         {
             self.count(0, 1);
             return Err(SimulationFailed {
-                alpha: theta.alpha,
-                gamma: theta.gamma,
+                params: Box::new(theta),
                 experiment: self.members[i].lock().unwrap().target.name.clone(),
                 source: SimError::Settings("the simulation produced non-finite forces".into()),
             });
@@ -266,30 +266,38 @@ impl FitProblem {
         Ok(out)
     }
 
-    /// Forward-difference Jacobians (steps `+FD_STEP_ALPHA` in α and `−FD_STEP_GAMMA_REL·|γ|`
-    /// in γ, three forward simulations per member) for where the sensitivities do not exist.
-    /// The trigger columns are the interpolant's time derivative as always.
+    /// Forward-difference Jacobians (steps `+FD_STEP_ALPHA` in α, `−FD_STEP_GAMMA_REL·|γ|` in
+    /// γ, `+FD_STEP_TAU_REL·max(τ, 0.01 µs)` in τ: one forward simulation per member and fitted
+    /// law parameter more) for where the sensitivities do not exist. The Jacobian has a column
+    /// per law parameter (zero for a held one); the trigger columns are the interpolant's time
+    /// derivative as always.
     fn run_fd(
         &self,
         x: &DVector<f64>,
         rtol: f64,
     ) -> Result<Vec<(Simulation, Evaluation)>, SimulationFailed> {
-        let (ia, ig) = (self.layout.alpha(), self.layout.gamma());
         let mut base = self.run_all(x, true, rtol)?;
-        let ha = FD_STEP_ALPHA;
-        let hg = -FD_STEP_GAMMA_REL * x[ig].abs().max(1e-2);
-        let mut xa = x.clone();
-        xa[ia] += ha;
-        let mut xg = x.clone();
-        xg[ig] += hg;
-        let pa = self.run_all(&xa, true, rtol)?;
-        let pg = self.run_all(&xg, true, rtol)?;
-        for (((_, ev), (_, ea)), (_, eg)) in base.iter_mut().zip(&pa).zip(&pg) {
-            let n = ev.residuals.len();
-            let mut j = DMatrix::zeros(n, 2);
-            j.set_column(0, &((&ea.residuals - &ev.residuals) / ha));
-            j.set_column(1, &((&eg.residuals - &ev.residuals) / hg));
-            ev.jacobian = Some(j);
+        let n_slots = self.layout.law().n_params();
+        for ev in base.iter_mut().map(|(_, ev)| ev) {
+            ev.jacobian = Some(DMatrix::zeros(ev.residuals.len(), n_slots));
+        }
+        let fitted: Vec<(usize, usize)> = self.layout.fitted_law().collect();
+        for (q, e) in fitted {
+            let h = match self.layout[e].kind {
+                ParameterKind::Alpha => FD_STEP_ALPHA,
+                ParameterKind::Gamma => -FD_STEP_GAMMA_REL * x[e].abs().max(1e-2),
+                _ => FD_STEP_TAU_REL * x[e].max(1e-2),
+            };
+            let mut xq = x.clone();
+            xq[e] += h;
+            let stepped = self.run_all(&xq, true, rtol)?;
+            for ((_, ev), (_, es)) in base.iter_mut().zip(&stepped) {
+                let column = (&es.residuals - &ev.residuals) / h;
+                ev.jacobian
+                    .as_mut()
+                    .expect("set above")
+                    .set_column(q, &column);
+            }
         }
         // Every member's velocity steps at once: each moves only its own member's rows.
         let velocities: Vec<(usize, usize)> = (0..self.members.len())
@@ -338,7 +346,7 @@ impl FitProblem {
             }
         }
         let theta = self.layout.params(x);
-        let members = if theta.alpha < FD_BELOW_ALPHA {
+        let members = if !sensitivities_exist(&theta) {
             self.run_fd(x, rtol)?
         } else {
             let mut members = self.run_all(x, false, rtol)?;
@@ -389,8 +397,10 @@ impl FitProblem {
             let nuis = self.layout.member(e);
             for (col, p) in self.layout.iter().enumerate() {
                 let source = match p.kind {
-                    ParameterKind::Alpha => theta_j.column(0).into_owned(),
-                    ParameterKind::Gamma => theta_j.column(1).into_owned(),
+                    ParameterKind::Alpha | ParameterKind::Gamma | ParameterKind::Tau => {
+                        let q = self.layout.slot_of(p.kind).expect("a parameter of the law");
+                        theta_j.column(q).into_owned()
+                    }
                     ParameterKind::TriggerOffset { experiment } if experiment == e => ev
                         .trigger_column
                         .clone()
@@ -434,6 +444,15 @@ impl FitProblem {
             .view_mut((m, 0), (prior_r.len(), self.layout.len()))
             .copy_from(&prior_j);
         (residuals, jacobian)
+    }
+}
+
+/// Whether the forward sensitivities exist at `p`: not for a power law with α < 1
+/// ([`FD_BELOW_ALPHA`]).
+pub fn sensitivities_exist(p: &Params) -> bool {
+    match p.law {
+        Law::Laplacian | Law::Contact => p.alpha >= FD_BELOW_ALPHA,
+        Law::Dashpot | Law::KuwabaraKono => true,
     }
 }
 

@@ -15,6 +15,10 @@
 //! experiment has `baseline_n` (`bead_<n>` keys: the baseline subtracted, N) and `notes`
 //! (e.g. a sensor whose baseline could not be estimated and was taken as 0).
 //!
+//! Every experiment has `law` (the dissipation law fitted, `laplacian` by default); a law
+//! without α and γ (Kuwabara–Kono) writes `tau_us`, `tau_us_std` and `tau_us_bound` instead of
+//! the α and γ keys, and `start` lists the law's parameters.
+//!
 //! Every experiment also has (issue 9; keys are only ever added): `impact_velocity_m_s` and
 //! `impact_velocity_std_m_s` (null when the velocity is held), `gains` and `gains_std`
 //! (`bead_<n>` keys; std null when held), `rc_us` and `rc_std_us` when the sensors have an RC,
@@ -44,20 +48,36 @@ use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::Path;
 
-/// Writes the `alpha`, `gamma`, `alpha_std`, `gamma_std` keys of a fit.
+/// Writes the `alpha`, `gamma`, `alpha_std`, `gamma_std` keys of a fit (of a law with α and
+/// γ: the dashpot's α is 1 with a null std), then `law` and, for Kuwabara–Kono, `tau_us` and
+/// `tau_us_std`.
 fn put_estimates<M: SerializeMap>(m: &mut M, r: &FitReport) -> Result<(), M::Error> {
-    m.serialize_entry("alpha", &r.alpha.value)?;
-    m.serialize_entry("gamma", &r.gamma.value)?;
-    m.serialize_entry("alpha_std", &r.alpha.std)?;
-    m.serialize_entry("gamma_std", &r.gamma.std)
+    if r.law_estimate("gamma").is_some() {
+        m.serialize_entry("alpha", &r.alpha.value)?;
+        m.serialize_entry("gamma", &r.gamma.value)?;
+        m.serialize_entry("alpha_std", &r.alpha.std)?;
+        m.serialize_entry("gamma_std", &r.gamma.std)?;
+    }
+    m.serialize_entry("law", r.law.name())?;
+    if let Some(t) = r.law_estimate("tau_us") {
+        m.serialize_entry("tau_us", &t.value)?;
+        m.serialize_entry("tau_us_std", &t.std)?;
+    }
+    Ok(())
 }
 
-/// Writes the `correlation`, `alpha_bound`, `gamma_bound` keys of a fit (a bound is
+/// Writes the `correlation` and `<parameter>_bound` keys of a fit (a bound is
 /// "lower"/"upper" or null; the std is one-sided on a bound).
 fn put_correlation_bounds<M: SerializeMap>(m: &mut M, r: &FitReport) -> Result<(), M::Error> {
     m.serialize_entry("correlation", &r.correlation)?;
-    m.serialize_entry("alpha_bound", &r.alpha.bound)?;
-    m.serialize_entry("gamma_bound", &r.gamma.bound)
+    if r.law_estimate("gamma").is_some() {
+        m.serialize_entry("alpha_bound", &r.alpha.bound)?;
+        m.serialize_entry("gamma_bound", &r.gamma.bound)?;
+    }
+    if let Some(t) = r.law_estimate("tau_us") {
+        m.serialize_entry("tau_us_bound", &t.bound)?;
+    }
+    Ok(())
 }
 
 /// Writes one experiment's nuisance keys (see the module docs).
@@ -135,7 +155,7 @@ fn serialize_entry<S: Serializer>(
     m.serialize_entry("cost_ratio", &r.cost_ratio)?;
     m.serialize_entry("sensors", &r.sensors)?;
     m.serialize_entry("samples", &r.samples)?;
-    m.serialize_entry("start", &[r.start.alpha, r.start.gamma])?;
+    m.serialize_entry("start", &r.start.theta())?;
     m.serialize_entry("starts", &r.starts)?;
     // HAC details and the white-noise standard errors the HAC ones widen.
     m.serialize_entry("hac_bandwidth_samples", &u.map(|u| u.bandwidth_samples))?;

@@ -253,16 +253,13 @@ impl Target {
     ) -> Evaluation {
         self.check(sim);
         let m = self.n_residuals();
-        let sens = match (&sim.dforce_dalpha, &sim.dforce_dgamma) {
-            (Some(a), Some(g)) => Some([a, g]),
-            _ => None,
-        };
+        let sens = theta_sensitivities(sim);
         let tau = reading.tau_us;
         let velocity = sim.dforce_dvelocity.as_ref().filter(|_| cols.velocity);
         let want_rc = cols.rc && tau.is_some();
         let mut r = DVector::zeros(m);
         // The columns: α and γ with sensitivities, then t₀, the velocity part, τ.
-        let ncols = if sens.is_some() { 2 } else { 0 }
+        let ncols = sens.as_ref().map_or(0, Vec::len)
             + usize::from(cols.trigger)
             + usize::from(velocity.is_some())
             + usize::from(want_rc);
@@ -270,8 +267,8 @@ impl Target {
         let mut gain_columns = Vec::new();
         let mut readings = Vec::with_capacity(self.sensors.len());
         let mut peaks = Vec::with_capacity(self.sensors.len());
-        // The derivative series the simulation gives: α and γ, and the velocity's.
-        let theta: Vec<&DMatrix<f64>> = sens.into_iter().flatten().collect();
+        // The derivative series the simulation gives: the law's parameters, and the velocity's.
+        let theta: Vec<&DMatrix<f64>> = sens.iter().flatten().copied().collect();
         let late: Vec<&DMatrix<f64>> = velocity.into_iter().collect();
         for (n, (s, rows)) in self.sensors.iter().zip(&self.residuals.sensors).enumerate() {
             let gain = reading.gain(n);
@@ -292,11 +289,9 @@ impl Target {
                 c[rows.peak] = rows.peak_weight * fm / self.mean_peak;
                 gain_columns.push(c);
             }
-            let theta_grad = if sens.is_some() {
-                [gain * grad[0], gain * grad[1]]
-            } else {
-                [0.0; 2]
-            };
+            // The first two law parameters' (a one-parameter law's second is 0).
+            let slot = |q: usize| if q < theta.len() { gain * grad[q] } else { 0.0 };
+            let theta_grad = [slot(0), slot(1)];
             peak.value = gain * fm;
             peaks.push((peak, theta_grad));
             readings.push(f.iter().map(|v| gain * v).collect());
@@ -322,6 +317,15 @@ impl Target {
 /// on the node grid, then the 4-point interpolation), and its derivative series in the
 /// Jacobian's column order: the simulation's `series.0` (α, γ), the trigger offset's time
 /// derivative when `trigger`, `series.1` (the velocity's), and `∂/∂τ` when `want_rc`.
+/// The simulation's sensitivities to the law's parameters, in slot order (`None` without
+/// sensitivities).
+fn theta_sensitivities(sim: &Simulation) -> Option<Vec<&DMatrix<f64>>> {
+    match (&sim.dforce_dalpha, &sim.dforce_dgamma) {
+        (Some(a), Some(g)) => Some(vec![a, g]),
+        _ => None,
+    }
+}
+
 fn reading_series(
     s: &SensorTarget,
     sim: &Simulation,

@@ -3,22 +3,24 @@
 //! sensor gains, RC) is treated ([`NuisanceMode`]: as the manifest says by default). [`super::parameters::ParameterLayout::for_fit`]
 //! turns these into the fit's parameter vector.
 
-pub use super::parameters::{NuisanceGroup, NuisanceMode};
+pub use super::parameters::{NuisanceGroup, NuisanceMode, ParameterKind};
 use super::uncertainty::UncertaintySettings;
 use super::FitError;
-use crate::chain::model::Params;
+use crate::chain::law::{Law, Params};
 use crate::estimate::objective::ObjectiveSettings;
 use crate::limits::{self, LimitError};
 use crate::signal::baseline::BaselineRule;
 use serde::Serialize;
 
-/// Box bounds on θ, enforced on every step.
+/// Box bounds on the law's parameters θ, enforced on every step.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Bounds {
     /// α ∈ [lo, hi] (default [0.5, 3]).
     pub alpha: (f64, f64),
     /// γ ∈ [lo, hi] (default [−50, −1e-6]: dissipative).
     pub gamma: (f64, f64),
+    /// Kuwabara–Kono's τ ∈ [lo, hi] µs (default [0, 10]: steel's τ is a fraction of a µs).
+    pub tau_us: (f64, f64),
 }
 
 impl Default for Bounds {
@@ -26,6 +28,7 @@ impl Default for Bounds {
         Bounds {
             alpha: (0.5, 3.0),
             gamma: (-50.0, -1e-6),
+            tau_us: (0.0, 10.0),
         }
     }
 }
@@ -51,14 +54,43 @@ impl Bounds {
                 g.0, g.1
             ));
         }
+        let t = self.tau_us;
+        if !(t.0.is_finite() && t.1.is_finite() && t.0 >= 0.0 && t.0 < t.1) {
+            return Err(format!(
+                "tau_us bounds [{}, {}] (expected 0 <= lo < hi, finite)",
+                t.0, t.1
+            ));
+        }
         Ok(())
     }
-    /// θ clipped into the box.
+    /// The box of a law parameter (`alpha`, `gamma`, `tau_us`).
+    pub fn of(&self, name: &str) -> (f64, f64) {
+        match name {
+            "alpha" => self.alpha,
+            "gamma" => self.gamma,
+            _ => self.tau_us,
+        }
+    }
+    /// θ clipped into the box (the dashpot's α stays 1).
     pub fn clip(&self, p: Params) -> Params {
-        Params::new(
-            p.alpha.clamp(self.alpha.0, self.alpha.1),
-            p.gamma.clamp(self.gamma.0, self.gamma.1),
-        )
+        let theta: Vec<f64> = p
+            .law
+            .param_names()
+            .iter()
+            .zip(p.theta())
+            .map(|(n, v)| {
+                let (lo, hi) = self.of(n);
+                v.clamp(lo, hi)
+            })
+            .collect();
+        p.with_theta(&theta)
+    }
+    /// Whether the law's parameters of `p` are inside the box.
+    pub fn contains(&self, p: &Params) -> bool {
+        p.law.param_names().iter().zip(p.theta()).all(|(n, v)| {
+            let (lo, hi) = self.of(n);
+            v >= lo && v <= hi
+        })
     }
 }
 
@@ -87,13 +119,18 @@ impl std::str::FromStr for SolverKind {
 /// Everything a fit can be told; see each field for its default.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct FitSettings {
+    /// The dissipation law (default [`Law::Laplacian`], the paper's Eq. 1).
+    pub law: Law,
+    /// Law parameters held at a value instead of fitted (default none; `granfit profile`
+    /// holds one at a time). Each must be a parameter of `law`, at most once, inside its bounds.
+    pub hold: Vec<(ParameterKind, f64)>,
     /// Sensor beads to fit (default `None`: every recorded sensor).
     pub sensors: Option<Vec<usize>>,
     /// Optimiser (default Gauss–Newton).
     pub solver: SolverKind,
     /// Start (default `None`: the deterministic start search of [`super::start`]).
     pub start: Option<Params>,
-    /// Bounds (default α ∈ [0.5, 3], γ ∈ [−50, −1e-6]).
+    /// Bounds (default α ∈ [0.5, 3], γ ∈ [−50, −1e-6], τ ∈ [0, 10] µs).
     pub bounds: Bounds,
     /// Objective: windows, peak estimator, weights (default [`ObjectiveSettings::default`]).
     pub objective: ObjectiveSettings,
@@ -115,6 +152,8 @@ pub struct FitSettings {
     pub xtol_alpha: f64,
     /// Convergence: last step |Δγ| ≤ this × |γ| (default 1e-4).
     pub xtol_gamma_rel: f64,
+    /// Convergence: last step |Δτ| ≤ this × max(τ, 1e-3 µs) (Kuwabara–Kono; default 1e-4).
+    pub xtol_tau_rel: f64,
     /// Standard errors (default HAC with Andrews' bandwidth).
     pub uncertainty: UncertaintySettings,
     /// Also fit a trigger offset t₀ (µs) per experiment: the model is compared as
@@ -168,6 +207,8 @@ pub struct FitSettings {
 impl Default for FitSettings {
     fn default() -> Self {
         FitSettings {
+            law: Law::Laplacian,
+            hold: Vec::new(),
             sensors: None,
             solver: SolverKind::GaussNewton,
             start: None,
@@ -179,6 +220,7 @@ impl Default for FitSettings {
             step_tol_se: 0.05,
             xtol_alpha: 1e-4,
             xtol_gamma_rel: 1e-4,
+            xtol_tau_rel: 1e-4,
             uncertainty: UncertaintySettings::default(),
             fit_trigger: false,
             trigger_bounds_us: DEFAULT_TRIGGER_BOUNDS_US,
@@ -261,6 +303,7 @@ impl FitSettings {
             ("step_tol_se", self.step_tol_se),
             ("xtol_alpha", self.xtol_alpha),
             ("xtol_gamma_rel", self.xtol_gamma_rel),
+            ("xtol_tau_rel", self.xtol_tau_rel),
             ("xtol_trigger_us", self.xtol_trigger_us),
             ("xtol_velocity_rel", self.xtol_velocity_rel),
             ("xtol_gain", self.xtol_gain),
@@ -272,16 +315,60 @@ impl FitSettings {
         }
         if let Some(p) = self.start {
             let b = &self.bounds;
-            if !(p.alpha >= b.alpha.0
-                && p.alpha <= b.alpha.1
-                && p.gamma >= b.gamma.0
-                && p.gamma <= b.gamma.1)
-            {
+            if p.law != self.law {
                 return bad(format!(
-                    "start (alpha {}, gamma {}) is outside the bounds alpha [{}, {}], gamma [{}, {}]",
-                    p.alpha, p.gamma, b.alpha.0, b.alpha.1, b.gamma.0, b.gamma.1
+                    "start is of law {} but the fit's law is {}",
+                    p.law, self.law
                 ));
             }
+            if !b.contains(&p) {
+                let show = |n: &&str| {
+                    let (lo, hi) = b.of(n);
+                    format!("{n} [{lo}, {hi}]")
+                };
+                return bad(format!(
+                    "start ({}) is outside the bounds {}",
+                    p.law
+                        .param_names()
+                        .iter()
+                        .zip(p.theta())
+                        .map(|(n, v)| format!("{n} {v}"))
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                    p.law
+                        .param_names()
+                        .iter()
+                        .map(show)
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ));
+            }
+        }
+        let kinds = ParameterKind::of_law(self.law);
+        for (i, (k, v)) in self.hold.iter().enumerate() {
+            let Some(q) = kinds.iter().position(|x| x == k) else {
+                return bad(format!(
+                    "hold: {k:?} is not a parameter of law {} (expected one of {})",
+                    self.law,
+                    self.law.param_names().join(", ")
+                ));
+            };
+            if self.hold[..i].iter().any(|(x, _)| x == k) {
+                return bad(format!("hold: {k:?} is held twice"));
+            }
+            let name = self.law.param_names()[q];
+            let (lo, hi) = self.bounds.of(name);
+            if !(v.is_finite() && *v >= lo && *v <= hi) {
+                return bad(format!(
+                    "hold: {name} = {v} is outside its bounds [{lo}, {hi}]"
+                ));
+            }
+        }
+        if self.hold.len() >= kinds.len() {
+            return bad(format!(
+                "hold: every parameter of law {} is held (expected at least one fitted)",
+                self.law
+            ));
         }
         if let Some(s) = &self.sensors {
             if s.is_empty() {

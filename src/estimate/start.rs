@@ -21,6 +21,7 @@
 //! gives two more starts along the valley (α = 1.2 and α = 2.5 at the scan's γ) and the next
 //! best scan point; the fit with the lowest objective wins.
 
+use super::parameters::{describe, ParameterKind, ParameterLayout};
 use super::problem::FitProblem;
 use super::residuals::Evaluation;
 use super::{Bounds, FitError, FitSettings};
@@ -89,26 +90,76 @@ pub fn scan_gammas(bounds: &Bounds) -> Vec<f64> {
     if inside.len() >= 3 {
         return inside;
     }
-    if hi < 0.0 {
-        // Geometric over [lo, hi] (both negative).
-        let (a, b) = ((-hi).ln(), (-lo).ln());
+    if lo > 0.0 {
+        // Positive γ bounds (feeding energy in): evenly, as the scan always did.
+        return (0..8).map(|k| lo + (hi - lo) * k as f64 / 7.0).collect();
+    }
+    spread(lo, hi)
+}
+
+/// The τ values (µs) of the scan of Kuwabara–Kono: 0.02·2^k, k = 0…7 (0.02 … 2.56 µs), those
+/// inside the bounds, or 8 points spread over them.
+pub fn scan_taus(bounds: &Bounds) -> Vec<f64> {
+    let (lo, hi) = bounds.tau_us;
+    let inside: Vec<f64> = (0..8)
+        .map(|k| 0.02 * 2f64.powi(k))
+        .filter(|t| *t >= lo && *t <= hi)
+        .collect();
+    if inside.len() >= 3 {
+        return inside;
+    }
+    spread(lo, hi)
+}
+
+/// Eight points over [lo, hi]: geometric when both have one sign, else even.
+fn spread(lo: f64, hi: f64) -> Vec<f64> {
+    if hi < 0.0 || lo > 0.0 {
+        let s = hi.signum();
+        let (a, b) = ((s * hi).ln(), (s * lo).ln());
         (0..8)
-            .map(|k| -(a + (b - a) * k as f64 / 7.0).exp())
+            .map(|k| s * (a + (b - a) * k as f64 / 7.0).exp())
             .collect()
     } else {
         (0..8).map(|k| lo + (hi - lo) * k as f64 / 7.0).collect()
     }
 }
 
+/// What the start scan varies: the law's scale (γ; τ for Kuwabara–Kono), or α when γ is held.
+fn scanned(layout: &ParameterLayout) -> ParameterKind {
+    let fitted: Vec<ParameterKind> = layout.fitted_law().map(|(_, e)| layout[e].kind).collect();
+    *fitted.last().expect("a fit has at least one law parameter")
+}
+
+/// The law's parameters at scan value `v`: the scanned one at `v`, α (when fitted and not
+/// scanned) at [`SCAN_ALPHA`] clipped to its bounds, the held ones at their values.
+fn scan_point(layout: &ParameterLayout, bounds: &Bounds, kind: ParameterKind, v: f64) -> Params {
+    let mut p = layout.base();
+    if layout.alpha_entry().is_some() {
+        p.alpha = SCAN_ALPHA.clamp(bounds.alpha.0, bounds.alpha.1);
+    }
+    match kind {
+        ParameterKind::Alpha => p.alpha = v,
+        ParameterKind::Gamma => p.gamma = v,
+        _ => p.tau_us = v,
+    }
+    p
+}
+
 /// Scans the objective (see the module docs) and returns the start.
 pub fn scan(problem: &FitProblem, settings: &FitSettings) -> Result<StartScan, FitError> {
     let bounds = &settings.bounds;
-    let alpha = SCAN_ALPHA.clamp(bounds.alpha.0, bounds.alpha.1);
-    let gammas = scan_gammas(bounds);
-    let evals: Vec<Option<(f64, Vec<f64>)>> = gammas
+    let layout = problem.layout();
+    let kind = scanned(layout);
+    let values = match kind {
+        ParameterKind::Gamma => scan_gammas(bounds),
+        ParameterKind::Alpha => spread(bounds.alpha.0, bounds.alpha.1),
+        _ => scan_taus(bounds),
+    };
+    let at = |v: f64| scan_point(layout, bounds, kind, v);
+    let evals: Vec<Option<(f64, Vec<f64>)>> = values
         .iter()
-        .map(|&g| {
-            let x = problem.layout().vector(Params::new(alpha, g), &[]);
+        .map(|&v| {
+            let x = layout.vector(at(v), &[]);
             problem
                 .forward(&x, settings.rtol)
                 .ok()
@@ -116,33 +167,40 @@ pub fn scan(problem: &FitProblem, settings: &FitSettings) -> Result<StartScan, F
         })
         .collect();
     let costs: Vec<Option<f64>> = evals.iter().map(|e| e.as_ref().map(|e| e.0)).collect();
-    let best = (0..gammas.len())
+    let best = (0..values.len())
         .filter(|&i| costs[i].is_some())
         .min_by(|&i, &j| costs[i].unwrap().total_cmp(&costs[j].unwrap()))
         .ok_or_else(|| {
             FitError::Start(format!(
-                "every simulation of the start scan failed (alpha {alpha}, gamma {gammas:?})"
+                "every simulation of the start scan failed ({}, {kind:?} over {values:?})",
+                describe(&at(values[0]))
             ))
         })?;
-    let mut gamma = gammas[best];
-    let log_scan = gammas.iter().all(|g| *g < 0.0);
-    if best > 0 && best + 1 < gammas.len() && log_scan {
+    let mut value = values[best];
+    // The vertex of a parabola in log|v| when the scan is one-signed and geometric.
+    let sign = if kind == ParameterKind::Gamma {
+        -1.0
+    } else {
+        1.0
+    };
+    let log_scan = kind != ParameterKind::Alpha && values.iter().all(|v| v * sign > 0.0);
+    if best > 0 && best + 1 < values.len() && log_scan {
         if let (Some(c0), Some(c1), Some(c2)) = (costs[best - 1], costs[best], costs[best + 1]) {
-            let u = |g: f64| (-g).ln();
-            let us = [u(gammas[best - 1]), u(gammas[best]), u(gammas[best + 1])];
+            let u = |g: f64| (sign * g).ln();
+            let us = [u(values[best - 1]), u(values[best]), u(values[best + 1])];
             if let Some((uv, _)) = parabola_vertex(us, [c0, c1, c2]) {
-                gamma = -uv.exp();
+                value = sign * uv.exp();
             }
         }
     }
-    let mut ranked: Vec<(Params, f64)> = gammas
+    let mut ranked: Vec<(Params, f64)> = values
         .iter()
         .zip(&costs)
-        .filter_map(|(&g, c)| c.map(|c| (Params::new(alpha, g), c)))
+        .filter_map(|(&v, c)| c.map(|c| (at(v), c)))
         .collect();
     ranked.sort_by(|a, b| a.1.total_cmp(&b.1));
     Ok(StartScan {
-        start: bounds.clip(Params::new(alpha, gamma)),
+        start: bounds.clip(at(value)),
         ranked,
         trigger_us: evals[best]
             .as_ref()
@@ -151,13 +209,18 @@ pub fn scan(problem: &FitProblem, settings: &FitSettings) -> Result<StartScan, F
     })
 }
 
-/// Further starts for a fit that went wrong (see the module docs).
-pub fn fallback_starts(scan: &StartScan, bounds: &Bounds) -> Vec<Params> {
-    let g = scan.start.gamma;
-    let mut out = vec![
-        bounds.clip(Params::new(1.2, g)),
-        bounds.clip(Params::new(2.5, g)),
-    ];
+/// Further starts for a fit that went wrong (see the module docs): along the valley in α
+/// when α is fitted (`alpha_fitted`), and the next best scan point.
+pub fn fallback_starts(scan: &StartScan, bounds: &Bounds, alpha_fitted: bool) -> Vec<Params> {
+    let mut out = Vec::new();
+    if alpha_fitted {
+        for a in [1.2, 2.5] {
+            out.push(bounds.clip(Params {
+                alpha: a,
+                ..scan.start
+            }));
+        }
+    }
     if let Some((p, _)) = scan.ranked.get(1) {
         out.push(*p);
     }
