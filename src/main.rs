@@ -33,6 +33,8 @@ enum Cmd {
     Scan(cli::scan::Args),
     /// Write the validation figures of one experiment (SVG and PNG).
     Plot(cli::plot::Args),
+    /// Fit every dissipation law to every experiment and rank them (AIC, BIC, Akaike weights).
+    Compare(cli::compare::Args),
 }
 
 fn main() -> ExitCode {
@@ -43,6 +45,7 @@ fn main() -> ExitCode {
         Cmd::Table(a) => cli::table::run(a),
         Cmd::Scan(a) => cli::scan::run(a),
         Cmd::Plot(a) => cli::plot::run(a),
+        Cmd::Compare(a) => cli::compare::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

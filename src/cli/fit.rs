@@ -18,6 +18,7 @@
 //! reported; 1 when some fit failed (and no input was bad).
 
 use super::{input_error, Failure};
+use granfit::chain::law::Law;
 use granfit::estimate::batch::{fit_loaded, BatchOptions, BatchResult, EntryError, Protocol};
 use granfit::estimate::diagnostics::{has_nuisances, BudgetLine};
 use granfit::estimate::objective::{ObjectiveSettings, Weights, WindowRule};
@@ -42,6 +43,17 @@ pub struct FitOptions {
     /// Sensor beads to fit, comma separated (default: every recorded sensor).
     #[arg(long, value_delimiter = ',')]
     pub sensors: Option<Vec<usize>>,
+    /// Dissipation law: laplacian (the paper's Eq. 1: α, γ), contact (a power of each
+    /// contact's compression rate: α, γ), dashpot (α = 1: γ) or kuwabara-kono (viscoelastic
+    /// Hertz contacts: τ in µs).
+    #[arg(long, value_enum, ignore_case = true, default_value = "laplacian")]
+    pub law: Law,
+    /// Start τ (µs) with --law kuwabara-kono (default: the start scan).
+    #[arg(long)]
+    pub tau0_us: Option<f64>,
+    /// Bounds of τ with --law kuwabara-kono, LO,HI in µs (default 0,10).
+    #[arg(long, value_delimiter = ',', num_args = 1)]
+    pub tau_bounds_us: Option<Vec<f64>>,
     /// Optimiser: gn (bounded Gauss-Newton with a line search) or lbfgs.
     #[arg(long, value_enum, ignore_case = true, default_value = "gn")]
     pub solver: SolverKind,
@@ -127,6 +139,20 @@ impl FitOptions {
                 )))
             }
         };
+        let bounds = match &self.tau_bounds_us {
+            None => bounds,
+            Some(v) if v.len() == 2 => Bounds {
+                tau_us: (v[0], v[1]),
+                ..bounds
+            },
+            Some(v) => {
+                return Err(input_error(format!(
+                    "--tau-bounds-us takes 2 numbers LO,HI (got {})",
+                    v.len()
+                )))
+            }
+        };
+        let start = self.start()?;
         let weights = match &self.weights {
             None => Weights::default(),
             Some(v) if v.len() == 2 => Weights {
@@ -172,10 +198,8 @@ impl FitOptions {
             numerical_budget: self.numerical_budget,
             sensors: self.sensors.clone(),
             solver: self.solver,
-            start: match (self.alpha0, self.gamma0) {
-                (Some(a), Some(g)) => Some(Params::new(a, g)),
-                _ => None,
-            },
+            law: self.law,
+            start,
             bounds,
             objective: ObjectiveSettings {
                 window: WindowRule {
@@ -203,6 +227,31 @@ impl FitOptions {
             .map_err(|e| input_error(e.as_flag().to_string()))?;
         s.validate().map_err(|e| input_error(e.to_string()))?;
         Ok(s)
+    }
+
+    /// The start the options give for the law (`--alpha0`/`--gamma0`, `--tau0-us`), if any.
+    fn start(&self) -> Result<Option<Params>, Failure> {
+        let kk = self.law == Law::KuwabaraKono;
+        if self.tau0_us.is_some() && !kk {
+            return Err(input_error(format!(
+                "--tau0-us is a start of --law kuwabara-kono (the law is {})",
+                self.law
+            )));
+        }
+        if kk && self.alpha0.is_some() {
+            return Err(input_error(
+                "--alpha0/--gamma0 start laws with α and γ; kuwabara-kono starts with --tau0-us",
+            ));
+        }
+        let theta = match (self.law, self.alpha0, self.gamma0, self.tau0_us) {
+            (Law::Laplacian | Law::Contact, Some(a), Some(g), _) => vec![a, g],
+            (Law::Dashpot, _, Some(g), _) => vec![g],
+            (Law::KuwabaraKono, _, _, Some(t)) => vec![t],
+            _ => return Ok(None),
+        };
+        Params::of_law(self.law, &theta)
+            .map(Some)
+            .map_err(|e| input_error(e.to_string()))
     }
 
     /// Loads the manifests and fits them (see [`FitOptions::fit_loaded`]).
@@ -304,6 +353,7 @@ pub struct Args {
 
 pub fn run(a: Args) -> Result<(), Failure> {
     let paper = a.protocol == Protocol::Paper;
+    require_alpha_gamma(a.fit.law, paper, a.pooled)?;
     let opts = BatchOptions {
         paper,
         pooled: a.pooled,
@@ -323,14 +373,28 @@ pub fn run(a: Args) -> Result<(), Failure> {
     report_errors(&result)
 }
 
+/// The paper's protocol and the pooled fits combine (α, γ): refused for a law without both.
+pub fn require_alpha_gamma(law: Law, paper: bool, pooled: bool) -> Result<(), Failure> {
+    if (paper || pooled) && law.param_names() != ["alpha", "gamma"] {
+        return Err(input_error(format!(
+            "--protocol paper and --pooled combine (alpha, gamma) fits; law {law} has {} \
+             (expected --law laplacian or contact with them)",
+            law.param_names().join(", ")
+        )));
+    }
+    Ok(())
+}
+
 /// The readable report: one line per experiment (with the trigger offset t₀ when fitted),
 /// notes on the inputs, then per-material summaries.
 pub fn text_report(result: &BatchResult, paper: bool) -> String {
     let fitted = || result.entries.iter().filter_map(|e| e.result.as_ref().ok());
     let trigger = fitted().any(|f| !f.report.trigger_offsets.is_empty());
+    let law = fitted().next().map_or(Law::Laplacian, |f| f.report.law);
+    let (h1, h2) = law_headers(law);
     let mut s = format!(
         "{:<14} {:<6} {:>17} {:>19} {:>6}",
-        "experiment", "mat.", "α ± sd", "γ ± sd", "corr"
+        "experiment", "mat.", h1, h2, "corr"
     );
     if trigger {
         s.push_str(&format!(" {:>18}", "t0 ± sd (µs)"));
@@ -347,15 +411,14 @@ pub fn text_report(result: &BatchResult, paper: bool) -> String {
     let mut notes = Vec::new();
     for f in fitted() {
         let r = &f.report;
+        let cell = |q: usize| match r.law_estimates.get(q) {
+            Some((_, e)) => (pm(e.value, e.std, 4), flag(e.bound)),
+            None => ("–".to_string(), ""),
+        };
+        let ((c1, f1), (c2, f2)) = (cell(0), cell(1));
         s.push_str(&format!(
             "{:<14} {:<6} {:>16}{:1} {:>18}{:1} {:>6.3}",
-            r.name,
-            r.material,
-            pm(r.alpha.value, r.alpha.std, 4),
-            flag(r.alpha.bound),
-            pm(r.gamma.value, r.gamma.std, 4),
-            flag(r.gamma.bound),
-            r.correlation,
+            r.name, r.material, c1, f1, c2, f2, r.correlation,
         ));
         if trigger {
             match r.trigger_offset() {
@@ -405,9 +468,21 @@ pub fn text_report(result: &BatchResult, paper: bool) -> String {
     for n in notes {
         s.push_str(&format!("note: {n}\n"));
     }
-    s.push('\n');
-    s.push_str(&table_text(&result.rows()));
+    // The per-material summary is of (α, γ).
+    if law.param_names() == ["alpha", "gamma"] {
+        s.push('\n');
+        s.push_str(&table_text(&result.rows()));
+    }
     s
+}
+
+/// The column headers of the law's first two parameters.
+fn law_headers(law: Law) -> (&'static str, &'static str) {
+    match law {
+        Law::Laplacian | Law::Contact => ("α ± sd", "γ ± sd"),
+        Law::Dashpot => ("γ ± sd", ""),
+        Law::KuwabaraKono => ("τ ± sd (µs)", ""),
+    }
 }
 
 /// The name of a nuisance group on the command line.

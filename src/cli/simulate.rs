@@ -9,7 +9,6 @@ use super::{failure, input_error, Failure};
 use granfit::chain::simulate::{Request, SimError, SimSettings, Simulator};
 use granfit::io::{load_manifest, same_file, simulation_csv};
 use granfit::limits;
-use granfit::Params;
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -17,12 +16,8 @@ use std::path::PathBuf;
 pub struct Args {
     /// Experiment manifest (TOML).
     manifest: PathBuf,
-    /// Dissipation exponent α (> 0).
-    #[arg(long, allow_hyphen_values = true)]
-    alpha: f64,
-    /// Dissipation prefactor γ (< 0 dissipates), mm/ms² per (mm/ms)^α.
-    #[arg(long, allow_hyphen_values = true)]
-    gamma: f64,
+    #[command(flatten)]
+    law: super::LawArgs,
     /// Output CSV (default: stdout). Never one of the inputs.
     #[arg(long)]
     out: Option<PathBuf>,
@@ -51,8 +46,7 @@ pub struct Args {
 pub fn run(a: Args) -> Result<(), Failure> {
     let Args {
         manifest,
-        alpha,
-        gamma,
+        law,
         out,
         rtol,
         sensors,
@@ -73,8 +67,7 @@ pub fn run(a: Args) -> Result<(), Failure> {
     }
     let manifest = manifest.as_path();
     let out = out.as_deref();
-    let params = Params::new(alpha, gamma);
-    params.validate().map_err(|e| input_error(e.to_string()))?;
+    let params = law.params()?;
     let exp = load_manifest(manifest).map_err(|e| input_error(e.to_string()))?;
     if let Some(out) = out {
         if exp.files().into_iter().any(|p| same_file(p, out)) {

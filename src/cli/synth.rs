@@ -11,15 +11,17 @@ use granfit::io::{load_manifest, ChainSpec};
 use granfit::Params;
 use std::path::PathBuf;
 
-const SINGLE: [&str; 10] = [
+const SINGLE: [&str; 12] = [
     "scene",
     "material",
     "beads",
     "radius_mm",
     "no_wall",
     "velocity",
+    "law",
     "alpha",
     "gamma",
+    "tau_us",
     "sensors",
     "name",
 ];
@@ -53,12 +55,10 @@ pub struct Args {
     /// Impact velocity in m/s (required without --paper; default with --scene: the manifest's).
     #[arg(long, allow_hyphen_values = true, required_unless_present_any = ["paper", "scene"])]
     velocity: Option<f64>,
-    /// Dissipation exponent α > 0 (required without --paper).
-    #[arg(long, allow_hyphen_values = true, required_unless_present = "paper")]
-    alpha: Option<f64>,
-    /// Dissipation prefactor γ, mm/ms² per (mm/ms)^α; < 0 dissipates (required without --paper).
-    #[arg(long, allow_hyphen_values = true, required_unless_present = "paper")]
-    gamma: Option<f64>,
+    /// The dissipation law and its parameters (required without --paper: --alpha and --gamma
+    /// for the default law).
+    #[command(flatten)]
+    law: super::LawArgs,
     /// Sensor beads, comma separated (default 9,16,24,31,40,50,56,63).
     #[arg(long, value_delimiter = ',')]
     sensors: Option<Vec<usize>>,
@@ -283,13 +283,7 @@ pub fn run(a: Args) -> Result<(), Failure> {
     } else {
         let (spec, input) = single_spec(&a)?;
         inputs.extend(input);
-        let params = Params::new(a.alpha.unwrap_or(f64::NAN), a.gamma.unwrap_or(f64::NAN));
-        params.validate().map_err(|e| {
-            input_error(format!(
-                "--alpha {} --gamma {}: {e}",
-                params.alpha, params.gamma
-            ))
-        })?;
+        let params = a.law.params()?;
         spec.validate().map_err(|e| synth_failure(e, ""))?;
         vec![(spec, params, settings)]
     };

@@ -27,6 +27,7 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> Result<(), Failure> {
+    super::fit::require_alpha_gamma(a.fit.law, true, true)?;
     let settings = a.fit.settings()?;
     let loaded = granfit::io::load_paths(&a.fit.paths);
     // Refuse to overwrite an input before doing any work.

@@ -35,6 +35,7 @@
 //! standard error is ≈ 0.013 µs (`tests/fit_trigger.rs`, `tests/fit_calibration.rs`).
 
 pub mod batch;
+pub mod compare;
 pub mod diagnostics;
 pub mod driver;
 pub mod gauss_newton;

@@ -4,6 +4,7 @@
 //!   along the chain (the paper's Fig. 2c), pulse velocity against force (Fig. 2d), force
 //!   against time beside models (Figs. 3, 4), residuals — and the set `granfit plot` writes
 //!   ([`validation_figures`], [`save_all`]);
+//! - [`compare`]: a recording against every dissipation law's best fit (`granfit compare`);
 //! - [`chart`]: line and scatter charts ([`Figure`], [`Series`], [`Style`]);
 //! - [`heatmap`]: maps of a value on a grid ([`Heatmap`]; the paper's Fig. 2a, b);
 //! - [`render`]: the output file (`.svg` or `.png`, by extension), font, palette and axes.
@@ -13,15 +14,17 @@
 //! `docs/model.md` ("Noise").
 
 pub mod chart;
+pub mod compare;
 pub mod heatmap;
 pub mod paper;
 pub mod render;
 
 pub use chart::{Figure, Legend, Series, Style};
+pub use compare::compare_figures;
 pub use heatmap::Heatmap;
 pub use paper::{
-    default_models, default_sensors, noise_std, peak_profile, pulse_velocities, recorded_pulses,
-    residuals, save_all, std_points, traces_vs_models, validation_figures, velocity_vs_force,
-    FigureError, VelocityPoints,
+    default_models, default_sensors, model_label, noise_std, peak_profile, pulse_velocities,
+    recorded_pulses, residuals, save_all, std_points, traces_vs_models, validation_figures,
+    velocity_vs_force, FigureError, VelocityPoints,
 };
 pub use render::{color, PlotError};

@@ -15,7 +15,7 @@
 //! samples before the first pulse) propagated through the estimator's weights.
 
 use super::{Figure, Legend, PlotError, Series, Style};
-use crate::chain::model::Params;
+use crate::chain::law::{Law, Params};
 use crate::chain::simulate::{Request, SimError, SimSettings, Simulator};
 use crate::io::{Experiment, Traces};
 use crate::signal::noise::{ar1_noise, NoiseSource};
@@ -44,7 +44,7 @@ pub enum FigureError {
     },
 }
 
-fn traces(exp: &Experiment) -> Result<&Traces, FigureError> {
+pub(super) fn traces(exp: &Experiment) -> Result<&Traces, FigureError> {
     exp.traces.as_ref().ok_or_else(|| FigureError::NoTraces {
         name: exp.name.clone(),
     })
@@ -108,7 +108,7 @@ pub fn std_points(best: Params, cov: [[f64; 2]; 2]) -> Vec<Params> {
     out
 }
 
-fn simulator(exp: &Experiment) -> Result<Simulator, FigureError> {
+pub(super) fn simulator(exp: &Experiment) -> Result<Simulator, FigureError> {
     let settings = SimSettings {
         rtol: 1e-7,
         ..Default::default()
@@ -323,12 +323,7 @@ pub fn traces_vs_models(
             .copied()
             .zip(out.force.column(0).iter().copied())
             .collect();
-        series.push(Series::new(
-            format!("model (α, γ) = ({:.2}, {:.2})", p.alpha, p.gamma),
-            pts,
-            Style::Line,
-            k,
-        ));
+        series.push(Series::new(model_label(p), pts, Style::Line, k));
     }
     Ok(Figure {
         title: format!("{}: force at bead {bead}", exp.name),
@@ -337,6 +332,17 @@ pub fn traces_vs_models(
         series,
         ..Default::default()
     })
+}
+
+/// A model's legend: `model (α, γ) = (1.81, -5.58)` for the paper's law, else the law and its
+/// parameters (`kuwabara-kono τ = 0.18 µs`).
+pub fn model_label(p: &Params) -> String {
+    match p.law {
+        Law::Laplacian => format!("model (α, γ) = ({:.2}, {:.2})", p.alpha, p.gamma),
+        Law::Contact => format!("contact (α, γ) = ({:.2}, {:.2})", p.alpha, p.gamma),
+        Law::Dashpot => format!("dashpot γ = {:.3}", p.gamma),
+        Law::KuwabaraKono => format!("kuwabara-kono τ = {:.3} µs", p.tau_us),
+    }
 }
 
 /// Recording minus model at `best`, every sensor, over the whole record; sensor k is shifted

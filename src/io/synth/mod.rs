@@ -251,6 +251,8 @@ pub fn synthesize(
         traces: traces_file,
         alpha: params.alpha,
         gamma: params.gamma,
+        law: params.law,
+        tau_us: params.tau_us,
         chain: spec.chain.clone(),
         settings: *s,
         seed: s.seed,

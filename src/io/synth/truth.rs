@@ -4,7 +4,7 @@
 
 use super::spec::{SynthError, SynthSettings};
 use super::TRUTH_SUFFIX;
-use crate::chain::model::Params;
+use crate::chain::law::{Law, Params};
 use crate::io::ChainSpec;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -34,9 +34,16 @@ pub struct Truth {
     /// The manifest's and the traces' file names (beside the truth file).
     pub manifest: String,
     pub traces: String,
-    /// The parameters of the clean signal.
+    /// The parameters of the clean signal (for a law without α and γ, the values its
+    /// [`Params`] holds them at).
     pub alpha: f64,
     pub gamma: f64,
+    /// The dissipation law of the clean signal (absent: the paper's, `laplacian`).
+    #[serde(default, skip_serializing_if = "is_laplacian")]
+    pub law: Law,
+    /// Kuwabara–Kono's τ (µs; absent: 0).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub tau_us: f64,
     /// The chain (as in the manifest; its fields are keys of the truth file itself).
     #[serde(flatten)]
     pub chain: ChainSpec,
@@ -77,6 +84,10 @@ fn is_zero(x: &f64) -> bool {
     *x == 0.0
 }
 
+fn is_laplacian(l: &Law) -> bool {
+    *l == Law::Laplacian
+}
+
 impl Truth {
     /// The impact velocity the chain was simulated at (m/s).
     pub fn true_velocity(&self) -> f64 {
@@ -86,7 +97,12 @@ impl Truth {
 
     /// The parameters of the clean signal.
     pub fn params(&self) -> Params {
-        Params::new(self.alpha, self.gamma)
+        Params {
+            alpha: self.alpha,
+            gamma: self.gamma,
+            tau_us: self.tau_us,
+            law: self.law,
+        }
     }
 
     /// The truth as pretty JSON (a trailing newline).

@@ -1,0 +1,210 @@
+//! `granfit compare`: every dissipation law fitted to every experiment, ranked by BIC with
+//! Akaike weights, per experiment and over the batch (`granfit::estimate::compare`). Text or
+//! one JSON document on stdout; `--out DIR` also writes each experiment's figures (the
+//! recording against each law's best fit at two sensors, and the residuals).
+//!
+//! Exit codes as `granfit fit`: 2 when some input was bad (the others are still compared), 1
+//! when some fit failed.
+
+use super::fit::FitOptions;
+use super::{failure, input_error, Failure};
+use granfit::chain::law::Law;
+use granfit::estimate::compare::{compare_experiment, summarize, CompareSettings, Comparison};
+use granfit::estimate::report::pm;
+use granfit::figures::{compare_figures, default_sensors, save_all};
+use granfit::io::load_paths;
+use std::io::Write;
+use std::path::PathBuf;
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    #[command(flatten)]
+    pub fit: FitOptions,
+    /// The laws to compare, comma separated (default: laplacian,contact,dashpot,kuwabara-kono).
+    #[arg(long, value_enum, value_delimiter = ',', ignore_case = true)]
+    pub laws: Vec<Law>,
+    /// One JSON document on stdout instead of the tables.
+    #[arg(long)]
+    pub json: bool,
+    /// Also write each experiment's comparison figures (SVG and PNG) into this folder
+    /// (created if missing; default: no figures).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+pub fn run(a: Args) -> Result<(), Failure> {
+    if a.fit.law != Law::Laplacian {
+        return Err(input_error(
+            "compare fits every law of --laws; --law is for granfit fit",
+        ));
+    }
+    let laws = if a.laws.is_empty() {
+        Law::ALL.to_vec()
+    } else {
+        a.laws.clone()
+    };
+    let settings = CompareSettings {
+        laws,
+        fit: a.fit.settings()?,
+    };
+    settings
+        .validate()
+        .map_err(|e| input_error(e.to_string()))?;
+    if let Some(dir) = &a.out {
+        let clash = a.fit.paths.iter().any(|p| super::same_file(p, dir));
+        if clash || dir.is_file() {
+            return Err(input_error(format!(
+                "--out {} is a file or one of the inputs (expected a folder for the figures)",
+                dir.display()
+            )));
+        }
+    }
+    let loaded = load_paths(&a.fit.paths);
+    let mut bad = 0;
+    let mut experiments = Vec::new();
+    let mut compared = Vec::new();
+    for (path, exp) in loaded {
+        match exp {
+            Ok(e) if e.traces.is_some() => {
+                compared.push(compare_experiment(&e, &settings));
+                experiments.push(e);
+            }
+            Ok(_) => {
+                eprintln!(
+                    "granfit: {}: no recordings to compare (expected `traces`)",
+                    path.display()
+                );
+                bad += 1;
+            }
+            Err(e) => {
+                eprintln!("granfit: {e}");
+                bad += 1;
+            }
+        }
+    }
+    let comparison = summarize(compared, &settings.laws);
+    if let Some(dir) = &a.out {
+        write_figures(dir, &experiments, &comparison)?;
+    }
+    let text = if a.json {
+        let mut s = serde_json::to_string_pretty(&comparison)
+            .map_err(|e| failure(format!("cannot write JSON: {e}")))?;
+        s.push('\n');
+        s
+    } else {
+        text_report(&comparison)
+    };
+    std::io::stdout()
+        .write_all(text.as_bytes())
+        .map_err(|e| failure(format!("cannot write to stdout: {e}")))?;
+    let failed: usize = comparison
+        .experiments
+        .iter()
+        .flat_map(|e| &e.laws)
+        .filter(|l| l.fit.is_err())
+        .count();
+    for e in &comparison.experiments {
+        for l in e.laws.iter() {
+            if let Err(err) = &l.fit {
+                eprintln!("granfit: {}: law {}: {err}", e.name, l.law);
+            }
+        }
+    }
+    if bad > 0 {
+        Err(input_error(format!("{bad} inputs could not be compared")))
+    } else if failed > 0 {
+        Err(failure(format!("{failed} fits failed")))
+    } else {
+        Ok(())
+    }
+}
+
+/// Each experiment's figures: the recording as the best law's fit read it (baselines and
+/// trigger offset), every law's best fit.
+fn write_figures(
+    dir: &std::path::Path,
+    experiments: &[granfit::io::Experiment],
+    comparison: &Comparison,
+) -> Result<(), Failure> {
+    std::fs::create_dir_all(dir)
+        .map_err(|e| input_error(format!("cannot create {}: {e}", dir.display())))?;
+    for (exp, c) in experiments.iter().zip(&comparison.experiments) {
+        let fits: Vec<_> = c.laws.iter().filter_map(|l| l.fit.as_ref().ok()).collect();
+        let Some(reference) = c
+            .laws
+            .iter()
+            .find(|l| Some(l.law) == c.best)
+            .and_then(|l| l.fit.as_ref().ok())
+        else {
+            continue;
+        };
+        let read = reference.corrected(exp);
+        let models: Vec<_> = fits.iter().map(|r| r.params()).collect();
+        let figures = compare_figures(&read, &models, &default_sensors(&read))
+            .map_err(|e| failure(e.to_string()))?;
+        let written = save_all(dir, &figures).map_err(|e| failure(e.to_string()))?;
+        for p in written {
+            eprintln!("wrote {}", p.display());
+        }
+    }
+    Ok(())
+}
+
+/// Per experiment, one line per law; then the batch's totals.
+fn text_report(c: &Comparison) -> String {
+    let mut s = String::new();
+    for e in &c.experiments {
+        s.push_str(&format!(
+            "{} (n = {}, n_eff = {:.0}, ρ = {:.3})\n",
+            e.name, e.samples, e.n_eff, e.rho
+        ));
+        s.push_str(&format!(
+            "  {:<14} {:<42} {:>10} {:>11} {:>11} {:>9} {:>7}\n",
+            "law", "parameters ± sd", "cost", "AIC", "BIC", "ΔBIC", "w_AIC"
+        ));
+        for l in &e.laws {
+            let params = match &l.fit {
+                Ok(r) => r
+                    .law_estimates
+                    .iter()
+                    .map(|(n, est)| format!("{n} {}", pm(est.value, est.std, 4)))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                Err(_) => "(fit failed)".into(),
+            };
+            let cost = l.fit.as_ref().map_or(f64::NAN, |r| r.cost);
+            let mark = if Some(l.law) == e.best { " best" } else { "" };
+            s.push_str(&format!(
+                "  {:<14} {:<42} {:>10.4e} {:>11.1} {:>11.1} {:>9.1} {:>7.3}{mark}\n",
+                l.law.name(),
+                params,
+                cost,
+                l.aic,
+                l.bic,
+                l.delta_bic,
+                l.akaike_weight
+            ));
+        }
+        s.push('\n');
+    }
+    s.push_str(&format!(
+        "summary over {} experiments: best law by BIC {}\n",
+        c.experiments.len(),
+        c.best.map_or("–", |l| l.name())
+    ));
+    s.push_str(&format!(
+        "  {:<14} {:>12} {:>12} {:>7} {:>5}\n",
+        "law", "ΣAIC", "ΣBIC", "w_AIC", "wins"
+    ));
+    for t in &c.totals {
+        s.push_str(&format!(
+            "  {:<14} {:>12.1} {:>12.1} {:>7.3} {:>5}\n",
+            t.law.name(),
+            t.aic,
+            t.bic,
+            t.akaike_weight,
+            t.wins
+        ));
+    }
+    s
+}
