@@ -3,7 +3,8 @@
 use super::{failure, input_error, same_file, Failure, RecordingOptions};
 use granfit::estimate::scan::{scan_experiment, Axis, ExperimentScan, ScanSettings};
 use granfit::estimate::scan_maps::{estimate_summary, heatmap, write_grid_csv, write_valleys_csv};
-use granfit::estimate::{fit_experiment, FitReport};
+use granfit::chain::law::Law;
+use granfit::estimate::{fit_experiment, FitReport, FitSettings};
 use granfit::io::load_manifest;
 use granfit::io::Experiment;
 use granfit::limits;
@@ -30,6 +31,11 @@ pub struct Args {
     /// Output folder for CSVs and figures (default: scan-<name> in the current folder).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Dissipation law whose (α, γ) plane is mapped: laplacian (default) or contact. The
+    /// one-parameter laws (dashpot, kuwabara-kono) have no plane: profile them with
+    /// `granfit profile`.
+    #[arg(long, value_enum, ignore_case = true, default_value = "laplacian")]
+    law: Law,
     /// Simulator tolerance per grid point (default 1e-7).
     #[arg(long, default_value_t = 1e-7)]
     rtol: f64,
@@ -38,6 +44,14 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> Result<(), Failure> {
+    if a.law.param_names() != ["alpha", "gamma"] {
+        return Err(input_error(format!(
+            "--law {}: scan maps the (alpha, gamma) plane, and this law has only {} \
+             (expected laplacian or contact; for one parameter use granfit profile)",
+            a.law,
+            a.law.param_names().join(", ")
+        )));
+    }
     let exp = load_manifest(&a.manifest).map_err(|e| input_error(e.to_string()))?;
     if !(a.rtol.is_finite() && a.rtol > 0.0 && a.rtol < 1.0) {
         return Err(input_error(format!(
@@ -69,7 +83,11 @@ pub fn run(a: Args) -> Result<(), Failure> {
     })?;
     // The derivative-based fit: reported beside the paper's estimate, and the default grid's
     // centre.
-    let fit = fit_experiment(&exp, &a.recording.fit_settings()?)
+    let fit_settings = FitSettings {
+        law: a.law,
+        ..a.recording.fit_settings()?
+    };
+    let fit = fit_experiment(&exp, &fit_settings)
         .map_err(|e| failure(format!("{}: fit failed: {e}", a.manifest.display())))?;
     // The maps compare the model with the recording as the fit read it (baselines removed,
     // time moved by the fitted trigger offset).
@@ -80,6 +98,7 @@ pub fn run(a: Args) -> Result<(), Failure> {
     let settings = ScanSettings {
         sensors: a.sensor.map(|b| vec![b]),
         rtol: a.rtol,
+        law: a.law,
         ..Default::default()
     };
     let out = a

@@ -9,7 +9,7 @@
 
 use super::objective::{ObjectiveError, ObjectiveSettings, Target};
 use super::protocol::spread_sensors;
-use crate::chain::model::Params;
+use crate::chain::law::{Law, Params};
 use crate::chain::simulate::{SimError, SimSettings, Simulator};
 use crate::io::Experiment;
 use crate::limits::{self, LimitError};
@@ -249,6 +249,9 @@ pub struct ScanSettings {
     /// Simulator tolerance of each grid point (default 1e-7: forces within ~5e-5 of the peak,
     /// well below the 1 % noise the maps resolve).
     pub rtol: f64,
+    /// The dissipation law whose (α, γ) plane is mapped (default [`Law::Laplacian`]; a law
+    /// with α and γ: the paper's or `contact`).
+    pub law: Law,
 }
 
 impl Default for ScanSettings {
@@ -257,6 +260,7 @@ impl Default for ScanSettings {
             sensors: None,
             objective: ObjectiveSettings::default(),
             rtol: 1e-7,
+            law: Law::Laplacian,
         }
     }
 }
@@ -367,7 +371,11 @@ pub fn scan_experiment(
         names,
         |a, g| -> Result<Vec<f64>, SimError> {
             let mut sim = Simulator::new(&scene, sim_settings)?;
-            let out = sim.run(Params::new(a, g), &req)?;
+            let p = Params {
+                law: settings.law,
+                ..Params::new(a, g)
+            };
+            let out = sim.run(p, &req)?;
             let m = target.paper_metrics(&out);
             let mut v = vec![m.d];
             for b in &scanned {
