@@ -104,3 +104,72 @@ fn traces_and_residuals_render() {
     res.save(&out("ptfe-res.svg")).unwrap();
     assert!(traces_vs_models(&exp, 41, &models).is_err());
 }
+
+/// The work-precision figure of a small synthetic table (two methods, forward and with
+/// sensitivities, three tolerances): both files are written and hold the whole figure — every
+/// curve's legend entry, every marker and its rtol label — and lower errors are drawn lower.
+#[test]
+fn work_precision_figure_renders_every_marker() {
+    use granfit::ode::Method;
+    let mut rows = Vec::new();
+    for (method, order, cost) in [(Method::Dopri5, 5.0, 1.0), (Method::Dop853, 8.0, 1.6)] {
+        for (sensitivities, factor) in [(false, 1.0), (true, 1.8)] {
+            for rtol in [1e-6, 1e-8, 1e-10] {
+                rows.push(WorkPrecisionRow {
+                    method,
+                    sensitivities,
+                    rtol,
+                    median_ms: cost * factor * rtol.powf(-1.0 / order) / 10.0,
+                    error: 50.0 * rtol,
+                });
+            }
+        }
+    }
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("work_precision");
+    let _ = std::fs::remove_dir_all(&dir);
+    let [svg, png] = save_work_precision(&rows, "synthetic work-precision", &dir).unwrap();
+    let text = std::fs::read_to_string(&svg).unwrap();
+    for label in [
+        "DOPRI5, forward",
+        "DOPRI5, forward + sensitivities",
+        "DOP853, forward",
+        "DOP853, forward + sensitivities",
+        "median run time (ms)",
+        "1e-6",
+        "1e-8",
+        "1e-10",
+    ] {
+        assert!(text.contains(label), "missing '{label}'");
+    }
+    // The rtol labels are the left-anchored texts (tick labels are anchored at their end).
+    let notes: Vec<&str> = text
+        .split("<text")
+        .filter(|t| t.contains("text-anchor=\"start\""))
+        .filter_map(|t| Some(t.split_once('>')?.1.split_once("</text>")?.0.trim()))
+        .collect();
+    for rtol in ["1e-6", "1e-8", "1e-10"] {
+        let n = notes.iter().filter(|t| **t == rtol).count();
+        assert_eq!(n, 4, "rtol {rtol}: one label per curve");
+    }
+    // The markers (radius 4) in drawing order: per curve, rtol 1e-6, 1e-8, 1e-10.
+    let cy: Vec<f64> = text
+        .split("<circle")
+        .skip(1)
+        .filter(|c| c.contains("r=\"4\""))
+        .map(|c| {
+            let v = c.split("cy=\"").nth(1).unwrap();
+            v[..v.find('"').unwrap()].parse().unwrap()
+        })
+        .collect();
+    assert_eq!(cy.len(), rows.len());
+    for curve in cy.chunks(3) {
+        assert!(curve[0] < curve[1] && curve[1] < curve[2], "{curve:?}");
+    }
+    let bytes = std::fs::read(&png).unwrap();
+    assert!(bytes.starts_with(b"\x89PNG\r\n\x1a\n"));
+    // IHDR: width and height as big-endian u32 at bytes 16..24.
+    let dim = |i: usize| u32::from_be_bytes(bytes[i..i + 4].try_into().unwrap());
+    assert_eq!((dim(16), dim(20)), (960, 640));
+    // A blank 960 × 640 PNG compresses to a few kB; text, curves and markers take far more.
+    assert!(bytes.len() > 20_000, "PNG of {} bytes", bytes.len());
+}

@@ -1,5 +1,6 @@
 //! Line and scatter charts: a [`Figure`] is a list of [`Series`] (lines, points, points with
-//! error bars, shaded bands) on linear or logarithmic axes.
+//! error bars, shaded bands) on linear or logarithmic axes, optionally with text [`Note`]s at
+//! data points ([`Figure::save_with_notes`]).
 
 use super::render::{color, draw_legend, label, range, tick, with_backend, PlotError};
 use plotters::coord::Shift;
@@ -46,6 +47,16 @@ impl Series {
     }
 }
 
+/// A text label at a data point (e.g. a marker's tolerance), drawn `offset` pixels right
+/// and down of the point, in the palette colour `color`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Note {
+    pub at: (f64, f64),
+    pub text: String,
+    pub offset: (i32, i32),
+    pub color: usize,
+}
+
 /// A chart of series.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Figure {
@@ -72,7 +83,14 @@ pub enum Legend {
 impl Figure {
     /// Writes the figure to `path` (.svg or .png).
     pub fn save(&self, path: &Path) -> Result<(), PlotError> {
+        self.save_with_notes(path, &[])
+    }
+
+    /// Writes the figure to `path` (.svg or .png) with text `notes` at data points (notes at
+    /// non-positive coordinates on a log axis are dropped; they do not widen the axes).
+    pub fn save_with_notes(&self, path: &Path, notes: &[Note]) -> Result<(), PlotError> {
         let fig = self.to_linear();
+        let notes: Vec<Note> = notes.iter().filter_map(|n| self.linear_note(n)).collect();
         let xs = fig.series.iter().flat_map(|s| s.points.iter().map(|p| p.0));
         let ys = fig.series.iter().flat_map(|s| {
             let extra: Vec<f64> = match &s.style {
@@ -93,7 +111,24 @@ impl Figure {
         };
         let xr = range(xs, false).ok_or_else(empty)?;
         let yr = range(ys, false).ok_or_else(empty)?;
-        with_backend(path, |r| fig.draw(r, xr, yr), |r| fig.draw(r, xr, yr))
+        with_backend(
+            path,
+            |r| fig.draw(r, xr, yr, &notes),
+            |r| fig.draw(r, xr, yr, &notes),
+        )
+    }
+
+    /// A note placed as [`to_linear`](Self::to_linear) places the data.
+    fn linear_note(&self, n: &Note) -> Option<Note> {
+        let (x, y) = n.at;
+        if (self.log_x && x <= 0.0) || (self.log_y && y <= 0.0) {
+            return None;
+        }
+        let at = (
+            if self.log_x { x.log10() } else { x },
+            if self.log_y { y.log10() } else { y },
+        );
+        Some(Note { at, ..n.clone() })
     }
 
     /// The figure with logarithmic axes mapped to log10 (drawn on linear axes whose tick
@@ -144,6 +179,7 @@ impl Figure {
         root: &DrawingArea<DB, Shift>,
         xr: (f64, f64),
         yr: (f64, f64),
+        notes: &[Note],
     ) -> Result<(), String> {
         let mut chart = ChartBuilder::on(root)
             .caption(&self.title, ("sans-serif", 24))
@@ -189,6 +225,12 @@ impl Figure {
             .map_err(|e| e.to_string())?;
             label(anno, &s.label, c);
         }
+        chart
+            .draw_series(notes.iter().map(|n| {
+                let style = ("sans-serif", 14).into_font().color(&color(n.color));
+                EmptyElement::at(n.at) + Text::new(n.text.clone(), n.offset, style)
+            }))
+            .map_err(|e| e.to_string())?;
         if self.series.iter().any(|s| !s.label.is_empty()) {
             let position = match self.legend {
                 Legend::UpperRight => SeriesLabelPosition::UpperRight,

@@ -6,6 +6,7 @@
 //!   ([`validation_figures`], [`save_all`]);
 //! - [`chart`]: line and scatter charts ([`Figure`], [`Series`], [`Style`]);
 //! - [`heatmap`]: maps of a value on a grid ([`Heatmap`]; the paper's Fig. 2a, b);
+//! - [`work_precision`]: the simulator's work-precision figure (error against run time);
 //! - [`render`]: the output file (`.svg` or `.png`, by extension), font, palette and axes.
 //!
 //! The drawing modules take plain data; only [`paper`] knows experiments and the simulator.
@@ -16,8 +17,9 @@ pub mod chart;
 pub mod heatmap;
 pub mod paper;
 pub mod render;
+pub mod work_precision;
 
-pub use chart::{Figure, Legend, Series, Style};
+pub use chart::{Figure, Legend, Note, Series, Style};
 pub use heatmap::Heatmap;
 pub use paper::{
     default_models, default_sensors, noise_std, peak_profile, pulse_velocities, recorded_pulses,
@@ -25,3 +27,6 @@ pub use paper::{
     FigureError, VelocityPoints,
 };
 pub use render::{color, PlotError};
+pub use work_precision::{
+    save_work_precision, work_precision, WorkPrecisionFigure, WorkPrecisionRow,
+};
