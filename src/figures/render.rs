@@ -115,14 +115,15 @@ pub(super) fn range(values: impl Iterator<Item = f64>, log: bool) -> Option<(f64
 
 /// A tick label: the value, or 10^v on a log axis, to 3 significant figures (at most 6
 /// decimals, trailing zeros dropped, so that a tick at rounding-level 1e-9 reads 0; on a log
-/// axis values under 1e-3 are written in exponent form, `3.16e-5`).
+/// axis values under 1e-3 are written in exponent form to 2 significant figures, `3.2e-5`,
+/// narrow enough for the label area).
 pub(super) fn tick(v: f64, log: bool) -> String {
     let x = if log { 10f64.powf(v) } else { v };
     if x == 0.0 || !x.is_finite() {
         return "0".into();
     }
     if log && x.abs() < 1e-3 {
-        let s = format!("{x:.2e}");
+        let s = format!("{x:.1e}");
         let (mantissa, exponent) = s.split_once('e').unwrap_or((&s, "0"));
         let mantissa = mantissa.trim_end_matches('0').trim_end_matches('.');
         return format!("{mantissa}e{exponent}");
@@ -175,7 +176,7 @@ pub(super) mod tests {
 
     #[test]
     fn log_ticks_under_a_thousandth_keep_their_digits() {
-        assert_eq!(tick(-3.5, true), "3.16e-4");
+        assert_eq!(tick(-3.5, true), "3.2e-4");
         assert_eq!(tick(-6.0, true), "1e-6");
         assert_eq!(tick(-2.0, true), "0.01");
         assert_eq!(tick(1e-9, false), "0");
