@@ -104,6 +104,9 @@ fn work_precision_table(
         let error = out.relative_error(reference);
         // The sensitivities ride outside the error test, so F should be the forward run's.
         let error_s = sim.run(p, &req_s).unwrap().relative_error(reference);
+        if error_s != error {
+            println!("(rtol {rtol:.0e}: with sensitivities the error is {error_s:.2e})");
+        }
         let (t_fwd, t_sens) = (median(fwd), median(sens));
         println!(
             "| {rtol:.0e} | {t_fwd:.2} | {t_sens:.2} | {} | {} | {error:.2e} |",
