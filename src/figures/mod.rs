@@ -7,6 +7,7 @@
 //! - [`compare`]: a recording against every dissipation law's best fit (`granfit compare`);
 //! - [`chart`]: line and scatter charts ([`Figure`], [`Series`], [`Style`]);
 //! - [`heatmap`]: maps of a value on a grid ([`Heatmap`]; the paper's Fig. 2a, b);
+//! - [`work_precision`]: the simulator's work-precision figure (error against run time);
 //! - [`render`]: the output file (`.svg` or `.png`, by extension), font, palette and axes.
 //!
 //! The drawing modules take plain data; only [`paper`] knows experiments and the simulator.
@@ -18,8 +19,9 @@ pub mod compare;
 pub mod heatmap;
 pub mod paper;
 pub mod render;
+pub mod work_precision;
 
-pub use chart::{Figure, Legend, Series, Style};
+pub use chart::{Figure, Legend, Note, Series, Style};
 pub use compare::compare_figures;
 pub use heatmap::Heatmap;
 pub use paper::{
@@ -28,3 +30,6 @@ pub use paper::{
     velocity_vs_force, FigureError, VelocityPoints,
 };
 pub use render::{color, PlotError};
+pub use work_precision::{
+    save_work_precision, work_precision, WorkPrecisionFigure, WorkPrecisionRow,
+};
