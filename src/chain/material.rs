@@ -134,6 +134,20 @@ pub fn hertz_stiffness(m1: &Material, r1_mm: f64, m2: &Material, r2_mm: f64) -> 
     4.0 / 3.0 / inv_e * r_eff.sqrt()
 }
 
+/// Hertz stiffness `k` (N/mm^{3/2}) of a sphere (material `bead`, radius `r_mm`) pressed on a
+/// flat: `k = (4/3) E* sqrt(R)` (R* = R, the flat's radius being infinite) with
+/// `1/E* = (1-ν_b²)/E_b + (1-ν_w²)/E_w` for a flat of Young's modulus `E_w` (GPa) and Poisson ratio
+/// `ν_w` given as `wall = Some((young_gpa, poisson))`, or `1/E* = (1-ν_b²)/E_b` for a rigid flat
+/// (`None`). A flat of the bead's own material is √2 × the two-sphere [`hertz_stiffness`] of two
+/// such beads; a rigid one 2√2 × (the model document, `docs/model.md`, "Crystals").
+pub fn flat_stiffness(bead: &Material, r_mm: f64, wall: Option<(f64, f64)>) -> f64 {
+    let mut inv_e = (1.0 - bead.poisson * bead.poisson) / bead.young_n_mm2();
+    if let Some((young_gpa, poisson)) = wall {
+        inv_e += (1.0 - poisson * poisson) / (young_gpa * 1000.0);
+    }
+    4.0 / 3.0 / inv_e * r_mm.sqrt()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -3,7 +3,7 @@
 //! One idea per module: bead materials and the Hertz stiffness ([`material`]), the scene's
 //! geometry ([`scene`]), contact indexing ([`contacts`]), the dissipation laws ([`law`]),
 //! the equations of motion with their Jacobian and parameter derivatives ([`model`]), the
-//! sensors ([`sensors`]), the chain as an ODE system over a moving window of beads
+//! sensors ([`sensors`]), the static load and equilibrium ([`statics`]), the chain as an ODE system over a moving window of beads
 //! (`system`), the contact switches and the sensitivities' jumps there (`switches`), and
 //! the simulation's entry points ([`simulate`]).
 
@@ -14,5 +14,6 @@ pub mod model;
 pub mod scene;
 pub mod sensors;
 pub mod simulate;
+pub mod statics;
 mod switches;
 mod system;

@@ -31,6 +31,7 @@ pub const MAX_SENS: usize = N_SENS + 1;
 pub const VELOCITY: usize = N_SENS;
 use super::material::hertz_stiffness;
 use super::scene::{Scene, SceneError};
+use super::statics::Statics;
 
 /// Components per bead: `(y, v)`, and `(∂y/∂θ_p, ∂v/∂θ_p)` for each of `n_sens` sensitivity
 /// parameters (0; [`N_SENS`] for (α, γ); [`MAX_SENS`] with the impact velocity).
@@ -53,6 +54,9 @@ pub struct Chain {
     pub wall: bool,
     /// Striker speed (mm/ms).
     pub v_imp: f64,
+    /// The static load and the equilibrium the chain starts from (`None`: no load, the paper's
+    /// chain at rest at 0; [`super::statics`]).
+    pub statics: Option<Statics>,
 }
 
 /// One contact's force and rate, with the linearisation used by the sensitivities.
@@ -81,9 +85,11 @@ impl Chain {
             k[c + 1] = hertz_stiffness(&a.material, a.radius_mm, &b.material, b.radius_mm);
         }
         if scene.wall {
-            let b = &scene.beads[n];
-            k[n + 1] = hertz_stiffness(&b.material, b.radius_mm, &b.material, b.radius_mm);
+            k[n + 1] = scene.wall_contact.stiffness(&scene.beads[n]);
         }
+        let statics = scene
+            .has_static_load()
+            .then(|| Statics::new(&mass, &k, scene.precompression_n, scene.tilt_deg));
         Ok(Chain {
             n,
             mass,
@@ -91,6 +97,7 @@ impl Chain {
             k,
             wall: scene.wall,
             v_imp: scene.impact_velocity_m_s,
+            statics,
         })
     }
 
@@ -120,12 +127,17 @@ impl Chain {
         self.k[1] * self.delta_scale().powf(1.5)
     }
 
-    /// The state at the striker's first contact: all beads at rest at 0, the striker moving at
-    /// `v_imp`; blocks of `bs` = [`block_len`] (the sensitivities to α, γ start at 0; with
+    /// The state at the striker's first contact: all beads at rest at 0 (with a static load, at
+    /// their static equilibrium, [`Statics::position`]), the striker moving at `v_imp`; blocks of `bs` = [`block_len`] (the sensitivities to α, γ start at 0; with
     /// blocks of [`block_len`]`(`[`MAX_SENS`]`)` the impact-velocity sensitivity starts at the
     /// unit vector of the striker's velocity, `∂v_0/∂v_imp = 1`).
     pub fn initial_state(&self, bs: usize) -> Vec<f64> {
         let mut z = vec![0.0; bs * self.n_bodies()];
+        if let Some(s) = &self.statics {
+            for (i, y) in s.position.iter().enumerate() {
+                z[bs * i] = *y;
+            }
+        }
         z[1] = self.v_imp;
         if bs == block_len(MAX_SENS) {
             z[3 + 2 * VELOCITY] = 1.0;
@@ -145,7 +157,8 @@ impl Chain {
     }
 
     /// Total energy: kinetic + Hertz potential `(2/5) k δ^{5/2}` over all contacts (g mm²/ms²
-    /// = µJ). Conserved when γ = 0.
+    /// = µJ), plus the static forces' potential under a static load ([`Statics::potential`]).
+    /// Conserved when γ = 0.
     pub fn energy(&self, z: &[f64], bs: usize) -> f64 {
         let kin: f64 = (0..=self.n)
             .map(|i| 0.5 * self.mass[i] * z[bs * i + 1].powi(2))
@@ -153,7 +166,10 @@ impl Chain {
         let pot: f64 = (1..=self.n + 1)
             .map(|c| 0.4 * self.k[c] * self.compression(z, bs, c).powf(2.5))
             .sum();
-        kin + pot
+        match &self.statics {
+            Some(s) => kin + pot + s.potential(&self.mass, |i| z[bs * i]),
+            None => kin + pot,
+        }
     }
 
     /// Total momentum (g mm/ms); conserved for α = 1 without a wall.
@@ -241,6 +257,10 @@ impl Chain {
                 }
             } else {
                 dz[b + 1] = (left.f - right.f) * im + damping_value(p, l);
+            }
+            // The static load (precompression, tilt): a constant acceleration (`statics`).
+            if let Some(s) = &self.statics {
+                dz[b + 1] += s.accel[n];
             }
             left = right;
         }

@@ -3,9 +3,15 @@
 //! Bead 0 is the striker, launched at `impact_velocity_m_s` (= mm/ms) into beads 1..=N, which
 //! start at rest, touching, with no precompression (paper, "Model"; the model document,
 //! `docs/model.md`, "Chain, striker, wall"). Beads may differ in material and radius (periodic
-//! crystals, e.g. a steel–PTFE dimer).
+//! crystals, e.g. a steel–PTFE dimer). Beyond the paper (`docs/model.md`, "Crystals: patterns,
+//! strikers, walls, static load"): the wall's contact law ([`WallContact`]) and a static load —
+//! a force `precompression_n` pushing bead 1 toward the wall and gravity's share along a guide
+//! tilted by `tilt_deg` — from which the chain starts in static equilibrium
+//! ([`crate::chain::statics`]).
 
-use crate::chain::material::{Material, MaterialError, PAPER_RADIUS_MM};
+use crate::chain::material::{
+    flat_stiffness, hertz_stiffness, Material, MaterialError, PAPER_RADIUS_MM,
+};
 use serde::{Deserialize, Serialize};
 
 /// One bead: its material and radius.
@@ -32,6 +38,72 @@ pub struct Scene {
     pub wall: bool,
     /// Striker speed at first contact, m/s (= mm/ms).
     pub impact_velocity_m_s: f64,
+    /// The wall's contact law, when there is a wall (default: the paper's, bead N's bead–bead
+    /// stiffness).
+    #[serde(default, skip_serializing_if = "WallContact::is_bead_like")]
+    pub wall_contact: WallContact,
+    /// Static force F0 ≥ 0 (N) pushing bead 1 toward the wall at all times (default 0).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub precompression_n: f64,
+    /// Tilt of the guide toward the wall, in [0, 90) degrees: every bead feels g·sin θ along
+    /// the chain (default 0).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub tilt_deg: f64,
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
+}
+
+/// The elastic constants of a flat wall.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WallMaterial {
+    /// Name used in reports and manifests (a preset's, or the user's).
+    pub name: String,
+    /// Young's modulus (GPa).
+    pub young_gpa: f64,
+    /// Poisson ratio, in (−1, 0.5).
+    pub poisson: f64,
+}
+
+impl From<&Material> for WallMaterial {
+    fn from(m: &Material) -> Self {
+        WallMaterial {
+            name: m.name.clone(),
+            young_gpa: m.young_gpa,
+            poisson: m.poisson,
+        }
+    }
+}
+
+/// How bead N touches the wall (the model document, `docs/model.md`, "Crystals").
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case", tag = "kind")]
+pub enum WallContact {
+    /// The paper's convention (`wall = true`): bead N's own bead–bead stiffness.
+    #[default]
+    BeadLike,
+    /// A flat wall of a material: sphere-on-flat Hertz, R* = R_N, E* from both materials.
+    Flat(WallMaterial),
+    /// The rigid limit of a flat wall: E* from bead N alone.
+    Rigid,
+}
+
+impl WallContact {
+    /// Whether this is the paper's convention (the default).
+    pub fn is_bead_like(&self) -> bool {
+        *self == WallContact::BeadLike
+    }
+
+    /// Stiffness (N/mm^{3/2}) of the contact of `bead` with this wall.
+    pub fn stiffness(&self, bead: &Bead) -> f64 {
+        let (m, r) = (&bead.material, bead.radius_mm);
+        match self {
+            WallContact::BeadLike => hertz_stiffness(m, r, m, r),
+            WallContact::Flat(w) => flat_stiffness(m, r, Some((w.young_gpa, w.poisson))),
+            WallContact::Rigid => flat_stiffness(m, r, None),
+        }
+    }
 }
 
 /// Why a scene cannot be simulated.
@@ -48,6 +120,19 @@ pub enum SceneError {
         index: usize,
         #[source]
         source: MaterialError,
+    },
+    #[error("precompression {0} N is not physical (expected a finite force >= 0 N)")]
+    BadPrecompression(f64),
+    #[error("tilt {0} degrees is not allowed (expected an angle in [0, 90) degrees)")]
+    BadTilt(f64),
+    #[error("a static load (precompression or tilt) needs a wall to hold the chain (the scene has none)")]
+    StaticLoadWithoutWall,
+    #[error("wall '{name}': {field} = {value} is not physical (expected {expected})")]
+    BadWall {
+        name: String,
+        field: &'static str,
+        value: f64,
+        expected: &'static str,
     },
 }
 
@@ -68,6 +153,9 @@ impl Scene {
             beads: vec![bead; n_beads + 1],
             wall,
             impact_velocity_m_s,
+            wall_contact: WallContact::BeadLike,
+            precompression_n: 0.0,
+            tilt_deg: 0.0,
         }
     }
 
@@ -97,7 +185,35 @@ impl Scene {
             beads,
             wall,
             impact_velocity_m_s,
+            wall_contact: WallContact::BeadLike,
+            precompression_n: 0.0,
+            tilt_deg: 0.0,
         }
+    }
+
+    /// The same scene with a wall of contact law `contact`.
+    pub fn with_wall(self, contact: WallContact) -> Self {
+        Scene {
+            wall: true,
+            wall_contact: contact,
+            ..self
+        }
+    }
+
+    /// The same scene under a static load: `precompression_n` (N) on bead 1 toward the wall and
+    /// a guide tilted by `tilt_deg` (degrees) toward it.
+    pub fn with_static_load(self, precompression_n: f64, tilt_deg: f64) -> Self {
+        Scene {
+            precompression_n,
+            tilt_deg,
+            ..self
+        }
+    }
+
+    /// Whether the scene has a static load (precompression or tilt): the chain then starts
+    /// from its static equilibrium.
+    pub fn has_static_load(&self) -> bool {
+        self.precompression_n != 0.0 || self.tilt_deg != 0.0
     }
 
     /// N, the number of chain beads (the striker not counted).
@@ -124,6 +240,36 @@ impl Scene {
         let v = self.impact_velocity_m_s;
         if !(v.is_finite() && v > 0.0) {
             return Err(SceneError::BadVelocity(v));
+        }
+        self.validate_crystal()
+    }
+
+    /// The wall's material and the static load.
+    fn validate_crystal(&self) -> Result<(), SceneError> {
+        let f0 = self.precompression_n;
+        if !(f0.is_finite() && f0 >= 0.0) {
+            return Err(SceneError::BadPrecompression(f0));
+        }
+        let tilt = self.tilt_deg;
+        if !(tilt.is_finite() && (0.0..90.0).contains(&tilt)) {
+            return Err(SceneError::BadTilt(tilt));
+        }
+        if self.has_static_load() && !self.wall {
+            return Err(SceneError::StaticLoadWithoutWall);
+        }
+        if let WallContact::Flat(w) = &self.wall_contact {
+            let bad = |field, value, expected| SceneError::BadWall {
+                name: w.name.clone(),
+                field,
+                value,
+                expected,
+            };
+            if !(w.young_gpa.is_finite() && w.young_gpa > 0.0) {
+                return Err(bad("young_gpa", w.young_gpa, "a finite modulus > 0 GPa"));
+            }
+            if !(w.poisson.is_finite() && w.poisson > -1.0 && w.poisson < 0.5) {
+                return Err(bad("poisson", w.poisson, "a ratio in (-1, 0.5)"));
+            }
         }
         Ok(())
     }

@@ -156,6 +156,16 @@ impl SensorRecorder {
         }
     }
 
+    /// Records the samples at or before the impact (t ≤ 0) from the state at rest
+    /// `value(bead, off)` (a chain under a static load reads its static forces there; without
+    /// this they read 0).
+    pub fn record_at_rest<const NS: usize>(&mut self, value: &dyn Fn(usize, usize) -> f64) {
+        let next = self.next;
+        self.next = 0;
+        self.record_step::<NS>(0.0, &|b, off, _| value(b, off));
+        self.next = next.max(self.next);
+    }
+
     /// The forces, (if recorded) their parameter derivatives, and the contact forces.
     pub fn finish(self) -> Recording {
         self.out

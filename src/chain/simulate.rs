@@ -373,7 +373,7 @@ impl Simulator {
         let settings = self.settings;
         let bs = block_len(NS);
         let t_end_ms = req.times_us.last().copied().unwrap_or(0.0) * 1e-3;
-        let win = if settings.skip_inactive {
+        let win = if settings.skip_inactive && ChainSystem::<NS>::can_skip(chain) {
             0..2
         } else {
             0..chain.n_bodies()

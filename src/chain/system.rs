@@ -7,7 +7,8 @@
 //! and woken when a neighbour comes back. A step whose stages press on a skipped bead harder
 //! than the thresholds allow is vetoed and retried with the window widened. With
 //! sensitivities, each accepted step is searched for contact switches
-//! ([`super::switches`]), whose jumps are applied before the next step.
+//! ([`super::switches`]), whose jumps are applied before the next step. Under a static load
+//! (precompression, tilt) nothing is skipped: every bead is integrated from the start.
 
 use super::model::{block_len, damping_value, Chain, Params, MAX_SENS, N_SENS};
 use super::sensors::{SensorRecorder, SensorSet};
@@ -83,8 +84,19 @@ impl<'a, const NS: usize> ChainSystem<'a, NS> {
         req: &Request,
         win: Range<usize>,
     ) -> Self {
-        let d_scale = chain.delta_scale();
-        let v_scale = chain.v_imp;
+        // A static load sets scales of its own: its compressions and the speed of a bead
+        // carrying its force over them.
+        let (d_scale, v_scale) = match &chain.statics {
+            None => (chain.delta_scale(), chain.v_imp),
+            Some(s) => {
+                let (d, m) = (
+                    s.max_compression(),
+                    chain.mass.iter().copied().fold(f64::INFINITY, f64::min),
+                );
+                let v = (s.max_force() * d / m).sqrt();
+                (chain.delta_scale().max(d), chain.v_imp.max(v))
+            }
+        };
         let sens_scale = if settings.sensitivities_in_error_control {
             1.0
         } else {
@@ -101,6 +113,12 @@ impl<'a, const NS: usize> ChainSystem<'a, NS> {
             scales.extend([sy * sens_scale, sv * sens_scale]);
         }
         let set = SensorSet::new(chain, &req.sensors);
+        let mut rec = SensorRecorder::new(set, &req.contacts, &req.times_us, NS);
+        if chain.statics.is_some() {
+            // Before the impact the sensors read the static equilibrium.
+            let (bs, z0) = (Self::BS, chain.initial_state(Self::BS));
+            rec.record_at_rest::<NS>(&|i, off| z0[bs * i + off]);
+        }
         ChainSystem {
             chain,
             p,
@@ -114,11 +132,18 @@ impl<'a, const NS: usize> ChainSystem<'a, NS> {
             accel_quiet: settings.quiet_force_rel * chain.force_scale(),
             t_end: req.times_us.last().copied().unwrap_or(0.0) * 1e-3,
             scales,
-            skip: settings.skip_inactive,
+            skip: settings.skip_inactive && Self::can_skip(chain),
             win,
-            rec: SensorRecorder::new(set, &req.contacts, &req.times_us, NS),
+            rec,
             jumps: Vec::new(),
         }
+    }
+
+    /// Whether beads may be skipped at all: not under a static load, where no bead is at rest
+    /// at 0 ahead of the wave nor in free flight behind it (every bead is then integrated from
+    /// the start; `docs/model.md`, "Crystals").
+    pub fn can_skip(chain: &Chain) -> bool {
+        chain.statics.is_none()
     }
 
     /// Position of frozen bead `i` at time t.
