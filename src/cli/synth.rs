@@ -4,10 +4,10 @@
 use super::{failure, input_error, Failure};
 use granfit::chain::material::{Material, PAPER_RADIUS_MM};
 use granfit::io::synth::{
-    check_outputs, paper_programme, synthesize, write, OutputConflict, SynthError, SynthSettings,
-    SynthSpec, PAPER_BEADS, PAPER_SENSORS,
+    check_outputs, paper_programme, synthesize_crystal, write, OutputConflict, SynthError,
+    SynthSettings, SynthSpec, PAPER_BEADS, PAPER_SENSORS,
 };
-use granfit::io::{load_manifest, ChainSpec};
+use granfit::io::{load_manifest, ChainSpec, Crystal};
 use granfit::Params;
 use std::path::PathBuf;
 
@@ -34,8 +34,9 @@ pub struct Args {
     /// --seed and its name.
     #[arg(long, conflicts_with_all = SINGLE)]
     paper: bool,
-    /// Take the chain (material, beads, radius, wall, impact velocity) from this manifest
-    /// (default: none; give --material instead). Its traces are ignored.
+    /// Take the chain (material or pattern, beads, radius, wall, striker, static load, impact
+    /// velocity) from this manifest (default: none; give --material instead); the experiment's
+    /// manifest keeps every one of those keys. Its traces are ignored.
     #[arg(long, conflicts_with_all = ["material", "beads", "radius_mm", "no_wall"])]
     scene: Option<PathBuf>,
     /// Material preset (required without --paper or --scene).
@@ -272,16 +273,16 @@ pub fn run(a: Args) -> Result<(), Failure> {
     };
     settings.validate().map_err(|e| synth_failure(e, ""))?;
     let mut inputs: Vec<PathBuf> = Vec::new();
-    let jobs: Vec<(SynthSpec, Params, SynthSettings)> = if a.paper {
+    let jobs: Vec<(SynthSpec, Params, SynthSettings, Crystal)> = if a.paper {
         paper_programme(a.seed)
             .into_iter()
             .map(|p| {
                 let s = p.settings(&settings);
-                (p.spec, p.params, s)
+                (p.spec, p.params, s, Crystal::default())
             })
             .collect()
     } else {
-        let (spec, input) = single_spec(&a)?;
+        let (spec, crystal, input) = single_spec(&a)?;
         inputs.extend(input);
         let params = Params::new(a.alpha.unwrap_or(f64::NAN), a.gamma.unwrap_or(f64::NAN));
         params.validate().map_err(|e| {
@@ -291,11 +292,11 @@ pub fn run(a: Args) -> Result<(), Failure> {
             ))
         })?;
         spec.validate().map_err(|e| synth_failure(e, ""))?;
-        vec![(spec, params, settings)]
+        vec![(spec, params, settings, crystal)]
     };
 
     // Check every output before writing any.
-    let names = jobs.iter().map(|(spec, _, _)| spec.name.as_str());
+    let names = jobs.iter().map(|(spec, _, _, _)| spec.name.as_str());
     check_outputs(&a.out_dir, names, &inputs, a.force).map_err(|c| match c {
         OutputConflict::Input(p) => input_error(format!(
             "{} is an input (--scene); granfit never overwrites its inputs",
@@ -307,9 +308,10 @@ pub fn run(a: Args) -> Result<(), Failure> {
         )),
     })?;
 
-    for (spec, params, s) in &jobs {
+    for (spec, params, s, crystal) in &jobs {
         let context = format!("{}: ", spec.name);
-        let (exp, truth) = synthesize(spec, *params, s).map_err(|e| synth_failure(e, &context))?;
+        let (exp, truth) = synthesize_crystal(spec, crystal, *params, s)
+            .map_err(|e| synth_failure(e, &context))?;
         let paths =
             write(&a.out_dir, &exp, &truth, a.force).map_err(|e| synth_failure(e, &context))?;
         println!(
@@ -327,13 +329,16 @@ pub fn run(a: Args) -> Result<(), Failure> {
     Ok(())
 }
 
-/// The spec of a single experiment from the flags; also the input file, if any.
-fn single_spec(a: &Args) -> Result<(SynthSpec, Option<PathBuf>), Failure> {
+/// The spec of a single experiment from the flags, its crystal (the scene's; the uniform
+/// chain without `--scene`); also the input file, if any.
+fn single_spec(a: &Args) -> Result<(SynthSpec, Crystal, Option<PathBuf>), Failure> {
     let sensors = a.sensors.clone().unwrap_or_else(|| PAPER_SENSORS.to_vec());
+    let mut crystal = Crystal::default();
     let (mut spec, input) = match &a.scene {
         Some(path) => {
             let exp = load_manifest(path).map_err(|e| input_error(e.to_string()))?;
             let spec = SynthSpec::from_experiment(&exp, "", sensors);
+            crystal = exp.crystal;
             (spec, Some(path.clone()))
         }
         None => {
@@ -378,5 +383,5 @@ fn single_spec(a: &Args) -> Result<(SynthSpec, Option<PathBuf>), Failure> {
         Some(n) => n.clone(),
         None => spec.default_name(),
     };
-    Ok((spec, input))
+    Ok((spec, crystal, input))
 }

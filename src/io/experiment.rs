@@ -11,9 +11,9 @@
 //! [`Experiment::default_traces_path`]).
 
 use super::calibration::SensorCalibration;
-use super::chain::ChainSpec;
+use super::chain::{ChainSpec, Crystal, Striker};
 use super::error::{LoadError, LoadErrorKind};
-use super::manifest::{Manifest, MaterialSpec};
+use super::manifest::{preset_name, Manifest, MaterialSpec, StrikerSpec};
 use super::scope::load_scope;
 use super::traces::{load_traces, Traces};
 use crate::chain::material::{Material, PAPER_RADIUS_MM};
@@ -29,6 +29,9 @@ pub struct Experiment {
     pub manifest_path: PathBuf,
     /// The chain and its impact.
     pub chain: ChainSpec,
+    /// What the manifest adds for any crystal: pattern, striker, wall contact, static load
+    /// (default: the uniform chain).
+    pub crystal: Crystal,
     /// Standard uncertainty of the stated impact velocity (`impact_velocity_sd_m_s`, m/s;
     /// default none: the velocity is taken as exact).
     pub impact_velocity_sd_m_s: Option<f64>,
@@ -54,6 +57,7 @@ impl Experiment {
             name: file_stem(&manifest_path),
             manifest_path,
             chain: ChainSpec::new(material, beads, impact_velocity_m_s),
+            crystal: Crystal::default(),
             impact_velocity_sd_m_s: None,
             calibration: SensorCalibration::default(),
             traces_path: None,
@@ -61,9 +65,10 @@ impl Experiment {
         }
     }
 
-    /// The scene to simulate: see [`ChainSpec::scene`].
+    /// The scene to simulate: see [`Crystal::scene`] (for the uniform chain,
+    /// [`ChainSpec::scene`]).
     pub fn scene(&self) -> Scene {
-        self.chain.scene()
+        self.crystal.scene(&self.chain)
     }
 
     /// The files it was loaded from: the manifest and, if it names one, the traces file.
@@ -81,7 +86,7 @@ impl Experiment {
     /// Builds an experiment from a parsed manifest found at `manifest_path`: applies the
     /// defaults, resolves the traces path against the manifest's folder and loads the traces.
     pub fn from_manifest(manifest: Manifest, manifest_path: &Path) -> Result<Self, LoadError> {
-        let material = manifest.material.material().map_err(|e| {
+        let cell = manifest.cell().map_err(|e| {
             LoadError::new(
                 manifest_path,
                 LoadErrorKind::InvalidValue {
@@ -91,6 +96,7 @@ impl Experiment {
                 },
             )
         })?;
+        let material = cell[0].clone();
         let traces_path = manifest
             .traces
             .as_ref()
@@ -132,16 +138,31 @@ impl Experiment {
                 ));
             }
         }
+        let radius_mm = manifest.radius_mm.unwrap_or(PAPER_RADIUS_MM);
+        let crystal = Crystal {
+            pattern: match manifest.material {
+                MaterialSpec::Pattern(_) => cell,
+                _ => Vec::new(),
+            },
+            striker: manifest.striker.map(|s| Striker {
+                material: s.material.unwrap_or_else(|| material.clone()),
+                radius_mm: s.radius_mm.unwrap_or(radius_mm),
+            }),
+            wall_contact: manifest.wall_contact.unwrap_or_default(),
+            precompression_n: manifest.precompression_n.unwrap_or(0.0),
+            tilt_deg: manifest.tilt_deg.unwrap_or(0.0),
+        };
         Ok(Experiment {
             name: manifest.name.unwrap_or_else(|| file_stem(manifest_path)),
             manifest_path: manifest_path.to_path_buf(),
             chain: ChainSpec {
                 material,
                 beads: manifest.beads,
-                radius_mm: manifest.radius_mm.unwrap_or(PAPER_RADIUS_MM),
+                radius_mm,
                 wall: manifest.wall.unwrap_or(true),
                 impact_velocity_m_s: manifest.impact_velocity_m_s,
             },
+            crystal,
             impact_velocity_sd_m_s: manifest.impact_velocity_sd_m_s,
             calibration: manifest.sensors,
             traces_path,
@@ -154,13 +175,17 @@ impl Experiment {
     /// relative to `manifest_path`'s folder when it is inside it.
     pub fn to_manifest_at(&self, manifest_path: &Path) -> Manifest {
         let chain = &self.chain;
-        let material = crate::chain::material::PRESET_NAMES
-            .iter()
-            .find(|p| Material::preset(p).is_ok_and(|m| m == chain.material))
-            .map_or_else(
+        let (material, materials) = if self.crystal.pattern.is_empty() {
+            let spec = preset_name(&chain.material).map_or_else(
                 || MaterialSpec::Custom(chain.material.clone()),
                 |p| MaterialSpec::Preset(p.to_string()),
             );
+            (spec, Vec::new())
+        } else {
+            pattern_names(&self.crystal.pattern)
+        };
+        let crystal = &self.crystal;
+        let flat_wall = chain.wall && !crystal.wall_contact.is_bead_like();
         let dir = manifest_dir(manifest_path);
         let traces = self.traces_path.as_ref().map(|t| {
             t.strip_prefix(dir)
@@ -171,12 +196,20 @@ impl Experiment {
             material,
             beads: chain.beads,
             radius_mm: Some(chain.radius_mm),
-            wall: Some(chain.wall),
+            wall: (!flat_wall).then_some(chain.wall),
             impact_velocity_m_s: chain.impact_velocity_m_s,
             impact_velocity_sd_m_s: self.impact_velocity_sd_m_s,
             traces,
             traces_format: None,
             sensors: self.calibration.clone(),
+            materials,
+            striker: crystal.striker.as_ref().map(|s| StrikerSpec {
+                material: Some(s.material.clone()),
+                radius_mm: Some(s.radius_mm),
+            }),
+            wall_contact: flat_wall.then(|| crystal.wall_contact.clone()),
+            precompression_n: (crystal.precompression_n != 0.0).then_some(crystal.precompression_n),
+            tilt_deg: (crystal.tilt_deg != 0.0).then_some(crystal.tilt_deg),
         }
     }
 
@@ -238,6 +271,38 @@ fn overwritable(path: &Path) -> bool {
         None => true,
         Some(l) => l.trim_start_matches('"').starts_with("time_us"),
     }
+}
+
+/// A pattern as manifest names: presets by name, every other material as a `[materials.NAME]`
+/// table (NAME its name, made unique and non-empty; equal materials share one table).
+fn pattern_names(pattern: &[Material]) -> (MaterialSpec, Vec<(String, Material)>) {
+    let mut materials: Vec<(String, Material)> = Vec::new();
+    let names = pattern
+        .iter()
+        .map(|m| {
+            if let Some(p) = preset_name(m) {
+                return p.to_string();
+            }
+            if let Some((n, _)) = materials.iter().find(|(_, x)| x == m) {
+                return n.clone();
+            }
+            let base = if m.name.trim().is_empty() || Material::preset(&m.name).is_ok() {
+                format!("custom-{}", m.name.trim())
+            } else {
+                m.name.clone()
+            };
+            let mut name = base.clone();
+            for i in 2.. {
+                if !materials.iter().any(|(n, _)| *n == name) {
+                    break;
+                }
+                name = format!("{base}-{i}");
+            }
+            materials.push((name.clone(), m.clone()));
+            name
+        })
+        .collect();
+    (MaterialSpec::Pattern(names), materials)
 }
 
 /// The folder a manifest's relative paths are resolved against.

@@ -22,6 +22,28 @@
 //! poisson = 0.30
 //! reference_radius_mm = 2.38   # optional, default 2.38
 //! ```
+//!
+//! Any crystal (the model document, `docs/model.md`, "Crystals: patterns, strikers, walls,
+//! static load"; tables read in [`super::chain`]):
+//!
+//! ```toml
+//! pattern = ["steel", "brass"]  # instead of `material`: repeated along the chain, bead 1 first
+//! precompression_n = 2.0       # optional, default 0: static force on bead 1 toward the wall (N)
+//! tilt_deg = 4.0               # optional, default 0: the guide's tilt toward the wall, [0, 90)
+//!
+//! [materials.mybrass]          # a custom material a pattern (or [striker], [wall]) names
+//! mass_g = 0.48                # the keys of [material]; `name` defaults to the table's NAME
+//! young_gpa = 103
+//! poisson = 0.34
+//!
+//! [striker]                    # optional; default: a bead like bead 1
+//! material = "brass"           # a preset or a [materials.NAME]; or mass_g, young_gpa, poisson
+//! radius_mm = 3.0              # optional, default the chain's radius; mass follows the density
+//!
+//! [wall]                       # instead of `wall = true`: a flat wall (sphere-on-flat Hertz)
+//! material = "steel"           # a preset or a [materials.NAME]; or young_gpa, poisson (and
+//!                              #   name); or `rigid = true` for the rigid limit
+//! ```
 //! `[traces]` (an oscilloscope file as it comes) is documented in [`super::scope`], `[sensors]`
 //! in [`super::calibration`]. A manifest without `impact_velocity_sd_m_s`, `[sensors]` and a
 //! `[traces]` table loads exactly as before these keys existed. Unknown keys are errors. Integers are accepted where a number is expected. Each table is
@@ -30,11 +52,17 @@
 //! `material_table`.
 
 use super::calibration::{sensors_table, SensorCalibration};
+use super::chain::{
+    material_values, materials_tables, named_material, pattern, static_load, striker_table,
+    wall_table,
+};
+pub use super::chain::{StrikerSpec, MATERIAL_KEYS};
 use super::error::{LoadError, LoadErrorKind};
 use super::scope::{traces_table, ScopeFormat};
 use super::suggest::did_you_mean;
 use super::table::{line_col, Document, Table};
 use crate::chain::material::{Material, MaterialError, PAPER_RADIUS_MM, PRESET_NAMES};
+use crate::chain::scene::WallContact;
 use std::path::{Path, PathBuf};
 
 /// The largest chain a manifest may describe (a guard against absurd allocations).
@@ -51,15 +79,11 @@ pub const TOP_KEYS: &[&str] = &[
     "impact_velocity_sd_m_s",
     "traces",
     "sensors",
-];
-
-/// Keys allowed in the `[material]` table.
-pub const MATERIAL_KEYS: &[&str] = &[
-    "name",
-    "mass_g",
-    "young_gpa",
-    "poisson",
-    "reference_radius_mm",
+    "pattern",
+    "materials",
+    "striker",
+    "precompression_n",
+    "tilt_deg",
 ];
 
 /// Name of a `[material]` table without a `name`.
@@ -72,14 +96,19 @@ pub enum MaterialSpec {
     Preset(String),
     /// A `[material]` table.
     Custom(Material),
+    /// `pattern = [...]`: material names (presets or `[materials.NAME]` tables), bead 1 first,
+    /// as written; resolved by [`Manifest::cell`].
+    Pattern(Vec<String>),
 }
 
 impl MaterialSpec {
-    /// The material this spec stands for.
+    /// The material this spec stands for (for a pattern, its first name as a preset: see
+    /// [`Manifest::cell`] for names of `[materials.NAME]` tables).
     pub fn material(&self) -> Result<Material, MaterialError> {
         match self {
             MaterialSpec::Preset(name) => Material::preset(name),
             MaterialSpec::Custom(m) => Ok(m.clone()),
+            MaterialSpec::Pattern(names) => Material::preset(names.first().map_or("", |n| n)),
         }
     }
 }
@@ -103,6 +132,16 @@ pub struct Manifest {
     pub traces_format: Option<ScopeFormat>,
     /// The `[sensors]` table (default: none, ideal sensors).
     pub sensors: SensorCalibration,
+    /// The `[materials.NAME]` tables, in file order: (NAME, material).
+    pub materials: Vec<(String, Material)>,
+    /// The `[striker]` table (default: none, a bead like bead 1).
+    pub striker: Option<StrikerSpec>,
+    /// A `[wall]` table given instead of `wall = true` (then `wall` is `None`).
+    pub wall_contact: Option<WallContact>,
+    /// `precompression_n` (N).
+    pub precompression_n: Option<f64>,
+    /// `tilt_deg` (degrees).
+    pub tilt_deg: Option<f64>,
 }
 
 impl Manifest {
@@ -124,8 +163,13 @@ impl Manifest {
         if let Some(name) = &self.name {
             out.push_str(&format!("name = {}\n", s(name)));
         }
-        if let MaterialSpec::Preset(p) = &self.material {
-            out.push_str(&format!("material = {}\n", s(p)));
+        match &self.material {
+            MaterialSpec::Preset(p) => out.push_str(&format!("material = {}\n", s(p))),
+            MaterialSpec::Pattern(names) => {
+                let names: Vec<String> = names.iter().map(|n| s(n)).collect();
+                out.push_str(&format!("pattern = [{}]\n", names.join(", ")));
+            }
+            MaterialSpec::Custom(_) => {}
         }
         out.push_str(&format!("beads = {}\n", self.beads));
         if let Some(r) = self.radius_mm {
@@ -133,6 +177,12 @@ impl Manifest {
         }
         if let Some(w) = self.wall {
             out.push_str(&format!("wall = {w}\n"));
+        }
+        if let Some(x) = self.precompression_n {
+            out.push_str(&format!("precompression_n = {}\n", f(x)));
+        }
+        if let Some(x) = self.tilt_deg {
+            out.push_str(&format!("tilt_deg = {}\n", f(x)));
         }
         out.push_str(&format!(
             "impact_velocity_m_s = {}\n",
@@ -151,18 +201,68 @@ impl Manifest {
         out.push_str(&self.sensors.to_toml_string());
         if let MaterialSpec::Custom(m) = &self.material {
             out.push_str("\n[material]\n");
-            out.push_str(&format!("name = {}\n", s(&m.name)));
-            out.push_str(&format!("mass_g = {}\n", f(m.mass_g)));
-            out.push_str(&format!("young_gpa = {}\n", f(m.young_gpa)));
-            out.push_str(&format!("poisson = {}\n", f(m.poisson)));
-            if m.reference_radius_mm != PAPER_RADIUS_MM {
-                out.push_str(&format!(
-                    "reference_radius_mm = {}\n",
-                    f(m.reference_radius_mm)
-                ));
+            out.push_str(&material_keys_toml(m));
+        }
+        out.push_str(&self.crystal_tables_toml());
+        out
+    }
+
+    /// The `[materials.NAME]`, `[striker]` and `[wall]` tables (empty when absent).
+    fn crystal_tables_toml(&self) -> String {
+        let s = |v: &str| toml::Value::String(v.to_string()).to_string();
+        let mut out = String::new();
+        for (name, m) in &self.materials {
+            out.push_str(&format!("\n[materials.{}]\n", toml_key(name)));
+            out.push_str(&material_keys_toml(m));
+        }
+        if let Some(st) = &self.striker {
+            out.push_str("\n[striker]\n");
+            match &st.material {
+                Some(m) => match preset_name(m) {
+                    Some(p) => out.push_str(&format!("material = {}\n", s(p))),
+                    None => out.push_str(&material_keys_toml(m)),
+                },
+                None => {}
+            }
+            if let Some(r) = st.radius_mm {
+                out.push_str(&format!("radius_mm = {}\n", toml::Value::Float(r)));
+            }
+        }
+        match &self.wall_contact {
+            None | Some(WallContact::BeadLike) => {}
+            Some(WallContact::Rigid) => out.push_str("\n[wall]\nrigid = true\n"),
+            Some(WallContact::Flat(w)) => {
+                out.push_str("\n[wall]\n");
+                let preset = PRESET_NAMES.iter().find(|p| {
+                    Material::preset(p)
+                        .is_ok_and(|m| crate::chain::scene::WallMaterial::from(&m) == *w)
+                });
+                match preset {
+                    Some(p) => out.push_str(&format!("material = {}\n", s(p))),
+                    None => out.push_str(&format!(
+                        "name = {}\nyoung_gpa = {}\npoisson = {}\n",
+                        s(&w.name),
+                        toml::Value::Float(w.young_gpa),
+                        toml::Value::Float(w.poisson)
+                    )),
+                }
             }
         }
         out
+    }
+
+    /// The chain's cell, bead 1 first: the pattern's materials, or the one material.
+    pub fn cell(&self) -> Result<Vec<Material>, MaterialError> {
+        match &self.material {
+            MaterialSpec::Pattern(names) => names
+                .iter()
+                .map(|n| {
+                    named_material(n, &self.materials)
+                        .ok_or_else(|| MaterialError::UnknownPreset { name: n.clone() })
+                })
+                .collect(),
+            spec => Ok(vec![spec.material()?]),
+        }
     }
 
     /// Writes [`Manifest::to_toml_string`] to `path`.
@@ -246,7 +346,20 @@ impl Parser<'_> {
         let name = top
             .string("name", "a non-empty name string")?
             .map(str::to_string);
-        let material = material(&top)?;
+        let materials = materials_tables(&top)?;
+        let material = match pattern(&top, &materials)? {
+            Some(names) => {
+                if top.get("material").is_some() {
+                    return Err(top.invalid_value(
+                        "pattern",
+                        "given with `material`".into(),
+                        "either `pattern = [...]` or `material` / a [material] table, not both",
+                    ));
+                }
+                MaterialSpec::Pattern(names)
+            }
+            None => material(&top)?,
+        };
 
         const BEADS_EXPECTED: &str = "an integer number of beads in 1..=1000000";
         let beads = match top.get("beads") {
@@ -269,7 +382,23 @@ impl Parser<'_> {
                 return Err(top.not_physical("radius_mm", r.to_string(), "a finite radius > 0 mm"));
             }
         }
-        let wall = top.boolean("wall", "true or false")?;
+        let (wall, wall_contact) = match top.get("wall") {
+            Some(toml::Value::Table(t)) => {
+                (None, Some(wall_table(&top.nested("wall", t), &materials)?))
+            }
+            _ => (
+                top.boolean("wall", "true or false, or a [wall] table")?,
+                None,
+            ),
+        };
+        let (precompression_n, tilt_deg) = static_load(&top, wall.unwrap_or(true))?;
+        let striker = match top.subtable(
+            "striker",
+            "a [striker] table (material or mass_g, young_gpa, poisson; radius_mm)",
+        )? {
+            Some(t) => Some(striker_table(&t, &materials)?),
+            None => None,
+        };
         let v =
             top.required_number("impact_velocity_m_s", "the striker's speed, a number (m/s)")?;
         if !(v.is_finite() && v > 0.0) {
@@ -321,6 +450,11 @@ impl Parser<'_> {
             traces,
             traces_format,
             sensors,
+            materials,
+            striker,
+            wall_contact,
+            precompression_n,
+            tilt_deg,
         })
     }
 }
@@ -356,38 +490,46 @@ fn material(top: &Table) -> Result<MaterialSpec, LoadError> {
 /// The `[material]` table.
 fn material_table(t: &Table) -> Result<Material, LoadError> {
     t.check_keys(MATERIAL_KEYS, &[])?;
-    let name = t
-        .string("name", "a non-empty name string")?
-        .unwrap_or(DEFAULT_CUSTOM_NAME)
-        .to_string();
-    let mass_g = t.required_number(
-        "mass_g",
-        "the mass (g) of one bead of radius 2.38 mm, a number",
-    )?;
-    let young_gpa = t.required_number("young_gpa", "Young's modulus (GPa), a number")?;
-    let poisson = t.required_number("poisson", "the Poisson ratio, a number in (-1, 0.5)")?;
-    let reference_radius_mm = t
-        .number("reference_radius_mm", "a number (mm)")?
-        .unwrap_or(PAPER_RADIUS_MM);
-    let m = Material {
-        name,
-        mass_g,
-        young_gpa,
-        poisson,
-        reference_radius_mm,
-    };
-    match m.validate() {
-        Ok(()) => Ok(m),
-        Err(MaterialError::NotPhysical {
-            field,
-            value,
-            expected,
-            ..
-        }) => Err(t.not_physical(field, value.to_string(), expected)),
-        Err(e @ MaterialError::UnknownPreset { .. }) => Err(t.whole(LoadErrorKind::InvalidValue {
-            key: "material".into(),
-            value: e.to_string(),
-            expected: "a physical material",
-        })),
+    material_values(t, DEFAULT_CUSTOM_NAME)
+}
+
+/// The keys of a custom material, one a line (`reference_radius_mm` only when not 2.38).
+fn material_keys_toml(m: &Material) -> String {
+    let s = |v: &str| toml::Value::String(v.to_string()).to_string();
+    let f = |v: f64| toml::Value::Float(v).to_string();
+    let mut out = format!(
+        "name = {}\nmass_g = {}\nyoung_gpa = {}\npoisson = {}\n",
+        s(&m.name),
+        f(m.mass_g),
+        f(m.young_gpa),
+        f(m.poisson)
+    );
+    if m.reference_radius_mm != PAPER_RADIUS_MM {
+        out.push_str(&format!(
+            "reference_radius_mm = {}\n",
+            f(m.reference_radius_mm)
+        ));
+    }
+    out
+}
+
+/// The preset `m` is exactly, if any.
+pub(super) fn preset_name(m: &Material) -> Option<&'static str> {
+    PRESET_NAMES
+        .iter()
+        .copied()
+        .find(|p| Material::preset(p).is_ok_and(|x| x == *m))
+}
+
+/// `name` as a TOML key: bare when it can be, else quoted.
+fn toml_key(name: &str) -> String {
+    let bare = !name.is_empty()
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
+    if bare {
+        name.to_string()
+    } else {
+        toml::Value::String(name.to_string()).to_string()
     }
 }

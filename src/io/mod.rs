@@ -35,7 +35,7 @@ mod table;
 pub mod traces;
 
 pub use calibration::{BeadCalibration, SensorCalibration};
-pub use chain::ChainSpec;
+pub use chain::{ChainSpec, Crystal, Striker};
 pub use error::{LoadError, LoadErrorDetails, LoadErrorKind, TracesError};
 pub use experiment::Experiment;
 pub use load::{discover, load_manifest, load_paths, parse_manifest, same_file};

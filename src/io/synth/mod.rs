@@ -43,7 +43,7 @@
 //! * **Trigger offset.** `trigger_offset_us` is the true time of the recorder's zero: a positive
 //!   offset is a late trigger, so every pulse appears `trigger_offset_us` *earlier* in the file
 //!   than in a simulation read at the file's times. Samples at `t_true ≤ 0` read 0 N (the chain is
-//!   at rest before impact) plus baseline and noise.
+//!   at rest before impact; under a static load, its static force) plus baseline and noise.
 //! * **Noise level.** σ is a single level for the whole experiment, as an oscilloscope's noise
 //!   floor is: `noise_frac` of the largest clean peak over all sensors (the first sensor's, on the
 //!   paper's dissipative chains), so later, smaller pulses have a lower signal-to-noise ratio.
@@ -80,8 +80,9 @@ pub use truth::{SensorTruth, Truth};
 use crate::chain::material::Material;
 use crate::chain::model::Params;
 use crate::chain::simulate::{Request, SimError, SimSettings, Simulator};
-use crate::io::{same_file, Experiment, SensorCalibration, Traces};
+use crate::io::{same_file, Crystal, Experiment, SensorCalibration, Traces};
 use crate::signal::pulse::first_pulse_peak;
+use nalgebra::DMatrix;
 use rand::rngs::StdRng;
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
@@ -130,8 +131,11 @@ fn pulse_arrival_us(
                 e => SynthError::Sim(e),
             })?;
         let s = sim.run(params, &req)?;
-        let overall = s.force.max();
-        let col: Vec<f64> = s.force.column(j).iter().copied().collect();
+        // The wave only: a static load's reading (at t = 0) taken off.
+        let wave =
+            &s.force - DMatrix::from_fn(s.force.nrows(), s.force.ncols(), |_, c| s.force[(0, c)]);
+        let overall = wave.max();
+        let col: Vec<f64> = wave.column(j).iter().copied().collect();
         if let Some(i) = first_pulse_peak(&col, 0.01 * overall) {
             return Ok(s.times_us[i]);
         }
@@ -163,13 +167,28 @@ fn quantize(x: f64, res: f64) -> f64 {
 
 /// Simulates `spec` at `params` and degrades the signal per `settings` (module documentation).
 /// The experiment's `manifest_path` is `NAME.toml` and its `traces_path` `NAME.csv`, both
-/// relative: [`write()`] places them in a folder.
+/// relative: [`write()`] places them in a folder. The uniform chain:
+/// [`synthesize_crystal`] with [`Crystal::default`].
 pub fn synthesize(
     spec: &SynthSpec,
     params: Params,
     settings: &SynthSettings,
 ) -> Result<(Experiment, Truth), SynthError> {
+    synthesize_crystal(spec, &Crystal::default(), params, settings)
+}
+
+/// [`synthesize`] for any crystal: the scene is `crystal`'s ([`Crystal::scene`] of the spec's
+/// chain), and the experiment and the truth keep it (pattern, striker, wall contact, static
+/// load), so its manifest states every key.
+pub fn synthesize_crystal(
+    spec: &SynthSpec,
+    crystal: &Crystal,
+    params: Params,
+    settings: &SynthSettings,
+) -> Result<(Experiment, Truth), SynthError> {
     spec.validate()?;
+    let scene = crystal.scene(&spec.chain);
+    scene.validate().map_err(SimError::from)?;
     let v_stated = spec.chain.impact_velocity_m_s;
     settings.validate_for(v_stated)?;
     params.validate().map_err(SimError::from)?;
@@ -178,7 +197,7 @@ pub fn synthesize(
         rtol: s.rtol,
         ..SimSettings::default()
     };
-    let mut sim = Simulator::new(&spec.scene(), sim_settings)?;
+    let mut sim = Simulator::new(&scene, sim_settings)?;
     let v_true = s.true_velocity(v_stated);
     if v_true != v_stated {
         sim.set_impact_velocity(v_true)?;
@@ -230,6 +249,7 @@ pub fn synthesize(
         name: spec.name.clone(),
         manifest_path: PathBuf::from(&manifest),
         chain: spec.chain.clone(),
+        crystal: crystal.clone(),
         impact_velocity_sd_m_s: s.velocity_sd_m_s,
         calibration: SensorCalibration {
             gain_sd: s.gain_sd_stated,
@@ -252,6 +272,7 @@ pub fn synthesize(
         alpha: params.alpha,
         gamma: params.gamma,
         chain: spec.chain.clone(),
+        crystal: crystal.clone(),
         settings: *s,
         seed: s.seed,
         record_us,

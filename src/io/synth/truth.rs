@@ -5,7 +5,7 @@
 use super::spec::{SynthError, SynthSettings};
 use super::TRUTH_SUFFIX;
 use crate::chain::model::Params;
-use crate::io::ChainSpec;
+use crate::io::{ChainSpec, Crystal};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -40,6 +40,9 @@ pub struct Truth {
     /// The chain (as in the manifest; its fields are keys of the truth file itself).
     #[serde(flatten)]
     pub chain: ChainSpec,
+    /// What the manifest adds for any crystal (absent: the uniform chain).
+    #[serde(default, skip_serializing_if = "Crystal::is_uniform")]
+    pub crystal: Crystal,
     /// The settings as given (`record_us` may be `null`: the default length).
     pub settings: SynthSettings,
     /// The seed of this experiment's random streams (= `settings.seed`).
