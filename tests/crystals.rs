@@ -522,3 +522,76 @@ fn bad_crystal_input() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Tilted, precompressed dimer against a flat wall, struck, without dissipation: kinetic +
+/// Hertz + the static forces' potential (`Chain::energy`) is conserved.
+#[test]
+fn energy_is_conserved_under_a_static_load() {
+    let exp = experiment(
+        "pattern = [\"steel\", \"brass\"]\nbeads = 16\nimpact_velocity_m_s = 0.8\n\
+         precompression_n = 1.0\ntilt_deg = 10\n[wall]\nmaterial = \"brass\"\n",
+    );
+    let scene = exp.scene();
+    let chain = Chain::new(&scene).unwrap();
+    let e0 = chain.energy(&chain.initial_state(2), 2);
+    let req = Request::grid(vec![1], 300.0, 1.0, false);
+    let mut sim = Simulator::new(&scene, SimSettings::reference()).unwrap();
+    let run = sim.run(Params::new(1.0, 0.0), &req).unwrap();
+    let e1 = chain.energy(&run.final_state, 2);
+    let kinetic0 = 0.5 * chain.mass[0] * 0.8 * 0.8;
+    println!(
+        "energy under a static load: {e0:.9} -> {e1:.9} (drift {:.1e} of the impact's)",
+        (e1 - e0) / kinetic0
+    );
+    assert!(((e1 - e0) / kinetic0).abs() < 1e-8);
+}
+
+/// ∂F/∂α, ∂F/∂γ of a precompressed, tilted dimer (the paper's sensors and horizon on 20 beads,
+/// contacts opening behind the wave and at the wall), against the 4-point central difference of
+/// tight forward solves (as `tests/simulator.rs` does for the paper's chain): relative error
+/// ≤ 1e-5. The step h = 2.5e-4 (× |γ| for γ) is where the stencil's truncation at samples next
+/// to a contact switch (F is only C¹ in θ there) and the solver noise (∝ 1/h) are both below
+/// it: measured 5.2e-6 (α) and 2.9e-6 (γ); 2e-3 gives ~1e-4 (truncation), 6e-5 ~4e-5 (noise).
+#[test]
+fn sensitivities_under_a_static_load_match_finite_differences() {
+    let exp = experiment(
+        "pattern = [\"steel\", \"brass\"]\nbeads = 20\nimpact_velocity_m_s = 1.6\n\
+         precompression_n = 0.3\ntilt_deg = 4\n",
+    );
+    let scene = exp.scene();
+    let req = Request::grid(vec![3, 8, 15, 20], 220.0, 0.2, true);
+    let fwd = Request {
+        sensitivities: false,
+        ..req.clone()
+    };
+    let settings = SimSettings {
+        rtol: 1e-12,
+        sensitivities_in_error_control: true,
+        quiet_force_rel: 0.0,
+        ..Default::default()
+    };
+    let exact = SimSettings {
+        quiet_force_rel: 0.0,
+        ..SimSettings::reference()
+    };
+    let (a, g) = (1.81, -5.58);
+    let sim = granfit::simulate(&scene, Params::new(a, g), &req, settings).unwrap();
+    for (which, analytic) in [
+        (0, sim.dforce_dalpha.unwrap()),
+        (1, sim.dforce_dgamma.unwrap()),
+    ] {
+        let h = 2.5e-4 * if which == 0 { 1.0 } else { g.abs() };
+        let at = |d: f64| {
+            let p = if which == 0 {
+                Params::new(a + d, g)
+            } else {
+                Params::new(a, g + d)
+            };
+            granfit::simulate(&scene, p, &fwd, exact).unwrap().force
+        };
+        let fd = ((at(h) - at(-h)) * 8.0 - (at(2.0 * h) - at(-2.0 * h))) / (12.0 * h);
+        let rel = (&fd - &analytic).norm() / analytic.norm();
+        println!("static load, param {which}: relative error {rel:.2e}");
+        assert!(rel < 1e-5, "param {which}: {rel:e}");
+    }
+}
