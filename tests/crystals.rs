@@ -287,43 +287,47 @@ fn static_equilibrium_holds_still() {
 /// Nesterenko's solitary wave in a precompressed chain (`docs/model.md`, "Crystals"): speed
 /// `V_s = c0 sqrt((4/15)(3 + 2 f^{5/3} − 5 f^{2/3})) / (f^{2/3} − 1)`, f = F_m / F0, measured
 /// between two contacts far apart. The formula is the long-wave (continuum) limit: a wave a few
-/// beads wide travels faster than it says by about 1% (MODEL: 1.2% at F0 = 0), so the check is 2%.
+/// beads wide travels faster than it says by about 1% (1.2% at F0 = 0 in the model document's
+/// reference figures), so the check is 2%. Measured: +0.20% at f = 5.3, −0.13% at f = 2.3.
 #[test]
 fn precompressed_wave_speed() {
     let f0: f64 = 5.0;
-    let exp = experiment(&format!(
-        "material = \"steel\"\nbeads = 130\nimpact_velocity_m_s = 0.6\nprecompression_n = {f0}\n"
+    for v_imp in [0.6, 0.25] {
+        let exp = experiment(&format!(
+        "material = \"steel\"\nbeads = 130\nimpact_velocity_m_s = {v_imp}\nprecompression_n = {f0}\n"
     ));
-    let scene = exp.scene();
-    let chain = Chain::new(&scene).unwrap();
-    let (c1, c2) = (40, 100);
-    let step_us = 0.05;
-    let mut req = Request::grid(vec![1], 800.0, step_us, false);
-    req.contacts = vec![c1, c2];
-    let mut sim = Simulator::new(&scene, SimSettings::reference()).unwrap();
-    let run = sim.run(Params::new(1.0, 0.0), &req).unwrap();
-    let (f1, i1) = peak(&column(&run.contact_force, 0));
-    let (f2, i2) = peak(&column(&run.contact_force, 1));
-    let two_r = 2.0 * 2.38;
-    let v_measured = (c2 - c1) as f64 * two_r / ((i2 - i1) * step_us * 1e-3);
-    let f_m = 0.5 * (f1 + f2);
-    let k = chain.k[c1];
-    let m = chain.mass[c1];
-    let big_k = 1.5 * k.powf(2.0 / 3.0) * f0.powf(1.0 / 3.0);
-    let c0 = two_r * (big_k / m).sqrt();
-    let f = f_m / f0;
-    let x = f.powf(2.0 / 3.0);
-    let v_theory =
-        c0 * ((4.0 / 15.0) * (3.0 + 2.0 * f.powf(5.0 / 3.0) - 5.0 * x)).sqrt() / (x - 1.0);
-    let rel = v_measured / v_theory - 1.0;
-    println!(
+        let scene = exp.scene();
+        let chain = Chain::new(&scene).unwrap();
+        let (c1, c2) = (40, 100);
+        let step_us = 0.05;
+        let mut req = Request::grid(vec![1], 800.0, step_us, false);
+        req.contacts = vec![c1, c2];
+        let mut sim = Simulator::new(&scene, SimSettings::reference()).unwrap();
+        let run = sim.run(Params::new(1.0, 0.0), &req).unwrap();
+        let (f1, i1) = peak(&column(&run.contact_force, 0));
+        let (f2, i2) = peak(&column(&run.contact_force, 1));
+        let two_r = 2.0 * 2.38;
+        let v_measured = (c2 - c1) as f64 * two_r / ((i2 - i1) * step_us * 1e-3);
+        let f_m = 0.5 * (f1 + f2);
+        let k = chain.k[c1];
+        let m = chain.mass[c1];
+        let big_k = 1.5 * k.powf(2.0 / 3.0) * f0.powf(1.0 / 3.0);
+        let c0 = two_r * (big_k / m).sqrt();
+        let f = f_m / f0;
+        let x = f.powf(2.0 / 3.0);
+        let v_theory =
+            c0 * ((4.0 / 15.0) * (3.0 + 2.0 * f.powf(5.0 / 3.0) - 5.0 * x)).sqrt() / (x - 1.0);
+        let rel = v_measured / v_theory - 1.0;
+        println!(
         "precompressed wave: F0 {f0} N, F_m {f_m:.3} N (f = {f:.3}; {f1:.3}, {f2:.3}), c0 {c0:.1} m/s, \
          V measured {v_measured:.2} m/s, Nesterenko {v_theory:.2} m/s ({:+.2}%)",
         100.0 * rel
     );
-    assert!(f > 1.5, "a solitary wave, not a linear one: f = {f}");
-    assert!((f1 / f2 - 1.0).abs() < 0.01, "a steady wave: {f1} vs {f2}");
-    assert!(rel.abs() < 0.02, "{rel}");
+        assert!(f > 1.5, "a solitary wave, not a linear one: f = {f}");
+        // Nearly steady: a weaker wave still sheds a tail (3% over 60 beads at f = 2.3).
+        assert!((f1 / f2 - 1.0).abs() < 0.05, "a steady wave: {f1} vs {f2}");
+        assert!(rel.abs() < 0.02, "{rel}");
+    }
 }
 
 /// A unique empty folder for this test.
