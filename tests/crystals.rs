@@ -183,8 +183,8 @@ fn dimer_chain_matches_independent_rk4() {
     let peak_force = run.contact_force.max();
     let mut worst: f64 = 0.0;
     for (i, row) in reference.iter().enumerate() {
-        for c in 1..=5 {
-            worst = worst.max((run.contact_force[(i, c - 1)] - row[c]).abs());
+        for (c, f) in row.iter().enumerate().skip(1) {
+            worst = worst.max((run.contact_force[(i, c - 1)] - f).abs());
         }
     }
     // The wall really was hit.

@@ -90,14 +90,13 @@ mod tests {
         let mass = [0.5, 0.45, 0.48, 0.45, 0.48];
         let k = [0.0, 1.0e4, 1.2e4, 1.2e4, 1.2e4, 1.7e4];
         let s = Statics::new(&mass, &k, 2.0, 4.0);
-        for n in 1..mass.len() {
-            let left = s.force[n];
-            let right = s.force[n + 1];
-            let net = left - right + mass[n] * s.accel[n];
+        for (n, m) in mass.iter().enumerate().skip(1) {
+            let (left, right) = (s.force[n], s.force[n + 1]);
+            let net = left - right + m * s.accel[n];
             assert!(net.abs() < 1e-14 * right, "bead {n}: {net}");
         }
-        for c in 2..k.len() {
-            let f = k[c] * s.compression[c].powf(1.5);
+        for (c, kc) in k.iter().enumerate().skip(2) {
+            let f = kc * s.compression[c].powf(1.5);
             assert!((f / s.force[c] - 1.0).abs() < 1e-14);
         }
         // Positions from the wall back: each contact's compression is the difference.

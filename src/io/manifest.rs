@@ -217,12 +217,11 @@ impl Manifest {
         }
         if let Some(st) = &self.striker {
             out.push_str("\n[striker]\n");
-            match &st.material {
-                Some(m) => match preset_name(m) {
+            if let Some(m) = &st.material {
+                match preset_name(m) {
                     Some(p) => out.push_str(&format!("material = {}\n", s(p))),
                     None => out.push_str(&material_keys_toml(m)),
-                },
-                None => {}
+                }
             }
             if let Some(r) = st.radius_mm {
                 out.push_str(&format!("radius_mm = {}\n", toml::Value::Float(r)));
