@@ -382,8 +382,9 @@ fn manifests_round_trip_through_synth_scene() {
         (striker.material.name.as_str(), striker.radius_mm),
         ("heavy", 3.1)
     );
-    assert!(matches!(&c.wall_contact, WallContact::Flat(w) if w.name == "anvil"));
-    assert_eq!((c.precompression_n, c.tilt_deg), (1.5, 4.0));
+    let support = &c.support;
+    assert!(matches!(&support.wall_contact, WallContact::Flat(w) if w.name == "anvil"));
+    assert_eq!((support.precompression_n, support.tilt_deg), (1.5, 4.0));
 
     // The library's write → load.
     let text = original.to_manifest().to_toml_string();

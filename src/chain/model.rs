@@ -85,11 +85,12 @@ impl Chain {
             k[c + 1] = hertz_stiffness(&a.material, a.radius_mm, &b.material, b.radius_mm);
         }
         if scene.wall {
-            k[n + 1] = scene.wall_contact.stiffness(&scene.beads[n]);
+            k[n + 1] = scene.support.wall_contact.stiffness(&scene.beads[n]);
         }
-        let statics = scene
+        let s = &scene.support;
+        let statics = s
             .has_static_load()
-            .then(|| Statics::new(&mass, &k, scene.precompression_n, scene.tilt_deg));
+            .then(|| Statics::new(&mass, &k, s.precompression_n, s.tilt_deg));
         Ok(Chain {
             n,
             mass,

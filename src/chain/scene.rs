@@ -38,6 +38,15 @@ pub struct Scene {
     pub wall: bool,
     /// Striker speed at first contact, m/s (= mm/ms).
     pub impact_velocity_m_s: f64,
+    /// The wall's contact law and the static load (default: the paper's wall, no load).
+    #[serde(flatten)]
+    pub support: Support,
+}
+
+/// What holds and loads the chain beyond the paper: the wall's contact law and the static load.
+/// The default is the paper's: bead N's bead–bead stiffness at the wall, no load.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct Support {
     /// The wall's contact law, when there is a wall (default: the paper's, bead N's bead–bead
     /// stiffness).
     #[serde(default, skip_serializing_if = "WallContact::is_bead_like")]
@@ -49,6 +58,13 @@ pub struct Scene {
     /// the chain (default 0).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub tilt_deg: f64,
+}
+
+impl Support {
+    /// Whether there is a static load (precompression or tilt).
+    pub fn has_static_load(&self) -> bool {
+        self.precompression_n != 0.0 || self.tilt_deg != 0.0
+    }
 }
 
 fn is_zero(x: &f64) -> bool {
@@ -153,9 +169,7 @@ impl Scene {
             beads: vec![bead; n_beads + 1],
             wall,
             impact_velocity_m_s,
-            wall_contact: WallContact::BeadLike,
-            precompression_n: 0.0,
-            tilt_deg: 0.0,
+            support: Support::default(),
         }
     }
 
@@ -185,9 +199,7 @@ impl Scene {
             beads,
             wall,
             impact_velocity_m_s,
-            wall_contact: WallContact::BeadLike,
-            precompression_n: 0.0,
-            tilt_deg: 0.0,
+            support: Support::default(),
         }
     }
 
@@ -195,7 +207,10 @@ impl Scene {
     pub fn with_wall(self, contact: WallContact) -> Self {
         Scene {
             wall: true,
-            wall_contact: contact,
+            support: Support {
+                wall_contact: contact,
+                ..self.support
+            },
             ..self
         }
     }
@@ -204,8 +219,11 @@ impl Scene {
     /// a guide tilted by `tilt_deg` (degrees) toward it.
     pub fn with_static_load(self, precompression_n: f64, tilt_deg: f64) -> Self {
         Scene {
-            precompression_n,
-            tilt_deg,
+            support: Support {
+                precompression_n,
+                tilt_deg,
+                ..self.support
+            },
             ..self
         }
     }
@@ -213,7 +231,7 @@ impl Scene {
     /// Whether the scene has a static load (precompression or tilt): the chain then starts
     /// from its static equilibrium.
     pub fn has_static_load(&self) -> bool {
-        self.precompression_n != 0.0 || self.tilt_deg != 0.0
+        self.support.has_static_load()
     }
 
     /// N, the number of chain beads (the striker not counted).
@@ -246,18 +264,18 @@ impl Scene {
 
     /// The wall's material and the static load.
     fn validate_crystal(&self) -> Result<(), SceneError> {
-        let f0 = self.precompression_n;
+        let f0 = self.support.precompression_n;
         if !(f0.is_finite() && f0 >= 0.0) {
             return Err(SceneError::BadPrecompression(f0));
         }
-        let tilt = self.tilt_deg;
+        let tilt = self.support.tilt_deg;
         if !(tilt.is_finite() && (0.0..90.0).contains(&tilt)) {
             return Err(SceneError::BadTilt(tilt));
         }
         if self.has_static_load() && !self.wall {
             return Err(SceneError::StaticLoadWithoutWall);
         }
-        if let WallContact::Flat(w) = &self.wall_contact {
+        if let WallContact::Flat(w) = &self.support.wall_contact {
             let bad = |field, value, expected| SceneError::BadWall {
                 name: w.name.clone(),
                 field,

@@ -18,7 +18,7 @@ use super::error::{LoadError, LoadErrorKind};
 use super::suggest::did_you_mean;
 use super::table::Table;
 use crate::chain::material::{Material, MaterialError, PAPER_RADIUS_MM, PRESET_NAMES};
-use crate::chain::scene::{Bead, Scene, WallContact, WallMaterial};
+use crate::chain::scene::{Bead, Scene, Support, WallContact, WallMaterial};
 use serde::{Deserialize, Serialize};
 
 /// A uniform chain and its impact, as a manifest gives them.
@@ -80,19 +80,10 @@ pub struct Crystal {
     /// The striker (`[striker]`; `None`: a bead like bead 1).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub striker: Option<Striker>,
-    /// The wall's contact law (`[wall]`; default the paper's, bead N's bead–bead stiffness).
-    #[serde(default, skip_serializing_if = "WallContact::is_bead_like")]
-    pub wall_contact: WallContact,
-    /// Static force on bead 1 toward the wall (N; `precompression_n`, default 0).
-    #[serde(default, skip_serializing_if = "is_zero")]
-    pub precompression_n: f64,
-    /// Tilt of the guide toward the wall (degrees; `tilt_deg`, default 0).
-    #[serde(default, skip_serializing_if = "is_zero")]
-    pub tilt_deg: f64,
-}
-
-fn is_zero(x: &f64) -> bool {
-    *x == 0.0
+    /// The wall's contact law (`[wall]`; default the paper's, bead N's bead–bead stiffness)
+    /// and the static load (`precompression_n`, `tilt_deg`; default none).
+    #[serde(flatten)]
+    pub support: Support,
 }
 
 impl Crystal {
@@ -132,10 +123,9 @@ impl Crystal {
             chain.impact_velocity_m_s,
         );
         Scene {
-            wall_contact: self.wall_contact.clone(),
+            support: self.support.clone(),
             ..scene
         }
-        .with_static_load(self.precompression_n, self.tilt_deg)
     }
 }
 

@@ -17,7 +17,7 @@ use super::manifest::{preset_name, Manifest, MaterialSpec, StrikerSpec};
 use super::scope::load_scope;
 use super::traces::{load_traces, Traces};
 use crate::chain::material::{Material, PAPER_RADIUS_MM};
-use crate::chain::scene::Scene;
+use crate::chain::scene::{Scene, Support};
 use std::path::{Path, PathBuf};
 
 /// One experiment: the chain, its material, the impact, and (optionally) the recordings.
@@ -148,9 +148,11 @@ impl Experiment {
                 material: s.material.unwrap_or_else(|| material.clone()),
                 radius_mm: s.radius_mm.unwrap_or(radius_mm),
             }),
-            wall_contact: manifest.wall_contact.unwrap_or_default(),
-            precompression_n: manifest.precompression_n.unwrap_or(0.0),
-            tilt_deg: manifest.tilt_deg.unwrap_or(0.0),
+            support: Support {
+                wall_contact: manifest.wall_contact.unwrap_or_default(),
+                precompression_n: manifest.precompression_n.unwrap_or(0.0),
+                tilt_deg: manifest.tilt_deg.unwrap_or(0.0),
+            },
         };
         Ok(Experiment {
             name: manifest.name.unwrap_or_else(|| file_stem(manifest_path)),
@@ -184,8 +186,8 @@ impl Experiment {
         } else {
             pattern_names(&self.crystal.pattern)
         };
-        let crystal = &self.crystal;
-        let flat_wall = chain.wall && !crystal.wall_contact.is_bead_like();
+        let (crystal, support) = (&self.crystal, &self.crystal.support);
+        let flat_wall = chain.wall && !support.wall_contact.is_bead_like();
         let dir = manifest_dir(manifest_path);
         let traces = self.traces_path.as_ref().map(|t| {
             t.strip_prefix(dir)
@@ -207,9 +209,9 @@ impl Experiment {
                 material: Some(s.material.clone()),
                 radius_mm: Some(s.radius_mm),
             }),
-            wall_contact: flat_wall.then(|| crystal.wall_contact.clone()),
-            precompression_n: (crystal.precompression_n != 0.0).then_some(crystal.precompression_n),
-            tilt_deg: (crystal.tilt_deg != 0.0).then_some(crystal.tilt_deg),
+            wall_contact: flat_wall.then(|| support.wall_contact.clone()),
+            precompression_n: (support.precompression_n != 0.0).then_some(support.precompression_n),
+            tilt_deg: (support.tilt_deg != 0.0).then_some(support.tilt_deg),
         }
     }
 
