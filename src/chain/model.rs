@@ -9,8 +9,11 @@
 //! ```
 //! Units g, mm, ms (forces in N, speeds in m/s). `k_c` is the two-sphere Hertz stiffness of
 //! contact c ([`crate::chain::material::hertz_stiffness`]); the wall contact uses bead N's own
-//! bead–bead stiffness (`docs/model.md`, "Contacts and the wall"). γ < 0 dissipates. Contact
-//! indexing is [`Contacts`]'s; the dissipation law is [`super::damping`]'s.
+//! bead–bead stiffness (`docs/model.md`, "Contacts and the wall"), or the scene's flat wall
+//! ([`crate::chain::scene::WallContact`]). γ < 0 dissipates. Contact indexing is
+//! [`Contacts`]'s; the dissipation law is [`super::damping`]'s. A static load (precompression,
+//! tilt; `docs/model.md`, "Crystals") adds a constant acceleration per bead, and the chain then
+//! starts from its static equilibrium ([`super::statics`]).
 //!
 //! The module owns the right-hand side and its derivatives, one capability at a time:
 //! [`Chain::rhs`] (state derivative), [`Chain::jac_vec`] (Jacobian–vector product) and
