@@ -386,6 +386,11 @@ fn manifests_round_trip_through_synth_scene() {
     assert!(matches!(&support.wall_contact, WallContact::Flat(w) if w.name == "anvil"));
     assert_eq!((support.precompression_n, support.tilt_deg), (1.5, 4.0));
 
+    // The manifest as parsed writes itself back to the same manifest.
+    let parsed = parse_manifest(FULL.as_bytes(), &input).unwrap();
+    let rewritten = parse_manifest(parsed.to_toml_string().as_bytes(), &input).unwrap();
+    assert_eq!(rewritten, parsed);
+
     // The library's write → load.
     let text = original.to_manifest().to_toml_string();
     let again = experiment(&text);
