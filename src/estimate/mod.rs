@@ -22,6 +22,7 @@
 //!   covariance.
 //! * [`protocol`]: the paper's per-sensor protocol, summaries over experiments, pooled fits;
 //!   [`batch`]: many manifests at once; [`report`]: the JSON document and Table I.
+//! * [`profile`]: profile likelihoods of the law's parameters with calibrated 95 % intervals.
 //! * [`scan`] and [`scan_maps`]: the paper's D/Δ maps and their valley intersection.
 //!
 //! The model fitted is the one of the model document, `docs/model.md`.
@@ -46,6 +47,7 @@ pub mod objective;
 pub mod outcome;
 pub mod parameters;
 pub mod problem;
+pub mod profile;
 pub mod protocol;
 pub mod qp;
 pub mod report;
@@ -59,5 +61,6 @@ pub mod uncertainty;
 pub use driver::{fit_experiment, fit_experiments, fit_members, FALLBACK_COST_RATIO};
 pub use outcome::{bound_side, BoundSide, Estimate, FitError, FitReport, FitStatus};
 pub use parameters::{Parameter, ParameterKind, ParameterLayout, Prior};
+pub use profile::{profile, ParameterProfile, ProfilePoint, ProfileReport, ProfileSettings};
 pub use protocol::{fit_paper_protocol, fit_pooled, summarize, PaperProtocol, Summary};
 pub use settings::{Bounds, FitSettings, NumericalBudget, SolverKind, DEFAULT_TRIGGER_BOUNDS_US};
