@@ -33,6 +33,12 @@ enum Cmd {
     Scan(cli::scan::Args),
     /// Write the validation figures of one experiment (SVG and PNG).
     Plot(cli::plot::Args),
+    /// Profile likelihoods of the law's parameters with calibrated 95 % intervals.
+    ///
+    /// Each parameter is held on a grid around the fit while every other one (nuisances
+    /// included) is re-fitted; the interval is where the profile crosses the threshold that
+    /// makes it agree with the sandwich sd for a parabola. The Wald interval is printed beside.
+    Profile(cli::profile::Args),
 }
 
 fn main() -> ExitCode {
@@ -43,6 +49,7 @@ fn main() -> ExitCode {
         Cmd::Table(a) => cli::table::run(a),
         Cmd::Scan(a) => cli::scan::run(a),
         Cmd::Plot(a) => cli::plot::run(a),
+        Cmd::Profile(a) => cli::profile::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

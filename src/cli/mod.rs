@@ -3,6 +3,7 @@
 
 pub mod fit;
 pub mod plot;
+pub mod profile;
 pub mod scan;
 pub mod simulate;
 pub mod synth;

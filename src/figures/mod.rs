@@ -6,6 +6,8 @@
 //!   ([`validation_figures`], [`save_all`]);
 //! - [`chart`]: line and scatter charts ([`Figure`], [`Series`], [`Style`]);
 //! - [`heatmap`]: maps of a value on a grid ([`Heatmap`]; the paper's Fig. 2a, b);
+//! - [`profile`]: a profile likelihood with its threshold and both 95 % intervals
+//!   ([`profile_figure`]);
 //! - [`render`]: the output file (`.svg` or `.png`, by extension), font, palette and axes.
 //!
 //! The drawing modules take plain data; only [`paper`] knows experiments and the simulator.
@@ -15,6 +17,7 @@
 pub mod chart;
 pub mod heatmap;
 pub mod paper;
+pub mod profile;
 pub mod render;
 
 pub use chart::{Figure, Legend, Series, Style};
@@ -24,4 +27,5 @@ pub use paper::{
     residuals, save_all, std_points, traces_vs_models, validation_figures, velocity_vs_force,
     FigureError, VelocityPoints,
 };
+pub use profile::profile_figure;
 pub use render::{color, PlotError};

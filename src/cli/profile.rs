@@ -1,0 +1,154 @@
+//! `granfit profile`: profile likelihoods of the law's parameters of one experiment, with the
+//! profile 95 % interval beside the Wald interval (`granfit::estimate::profile`).
+//!
+//! Exit codes: 2 for bad input (a manifest that does not load, an unknown or foreign parameter
+//! name, a bad option, an output that would overwrite an input), 1 when the fit fails.
+
+use super::{failure, input_error, same_file, Failure, RecordingOptions};
+use granfit::chain::law::Law;
+use granfit::estimate::profile::{profile, ParameterProfile, ProfileReport, ProfileSettings};
+use granfit::estimate::FitError;
+use granfit::figures::profile::decimals;
+use granfit::figures::profile_figure;
+use granfit::io::{load_manifest, Experiment};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Experiment manifest (TOML) with recordings.
+    manifest: PathBuf,
+    /// Parameters to profile, comma separated: alpha, gamma, tau_us (default: every parameter
+    /// of the law).
+    #[arg(long, value_delimiter = ',')]
+    params: Option<Vec<String>>,
+    /// Dissipation law: laplacian (default, the paper's), contact, dashpot, kuwabara-kono.
+    #[arg(long, value_enum, ignore_case = true, default_value = "laplacian")]
+    law: Law,
+    /// Grid points on each side of the estimate (default 10: 21 in all, more where the profile
+    /// has not crossed its threshold at the grid's end).
+    #[arg(long, default_value_t = 10)]
+    points: usize,
+    /// Half-width of the grid in standard deviations of the estimate (default 4).
+    #[arg(long, default_value_t = 4.0)]
+    width_sd: f64,
+    /// One JSON document on stdout instead of the text report.
+    #[arg(long)]
+    json: bool,
+    /// Also write, into this folder, a figure per parameter (profile-<name>.svg and .png)
+    /// and profile.json (default: no files).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    #[command(flatten)]
+    recording: RecordingOptions,
+}
+
+/// A library error as a CLI failure: bad settings are bad input (exit 2).
+fn fit_failure(what: &Path, e: FitError) -> Failure {
+    match e {
+        FitError::Settings(m) => input_error(m),
+        e => failure(format!("{}: {e}", what.display())),
+    }
+}
+
+pub fn run(a: Args) -> Result<(), Failure> {
+    let mut settings = a.recording.fit_settings()?;
+    settings.law = a.law;
+    let grid = ProfileSettings {
+        params: a.params.clone(),
+        width_sd: a.width_sd,
+        points_per_side: a.points,
+        ..ProfileSettings::default()
+    };
+    let bad = |e: FitError| input_error(format!("--params/--points/--width-sd: {e}"));
+    grid.validate().map_err(bad)?;
+    grid.resolve(a.law, &[]).map_err(bad)?;
+    let exp = load_manifest(&a.manifest).map_err(|e| input_error(e.to_string()))?;
+    let report = profile(&exp, &settings, &grid).map_err(|e| fit_failure(&a.manifest, e))?;
+    let mut doc = format!("{:#}\n", report.document());
+    if let Some(out) = &a.out {
+        write_outputs(&exp, out, &report, &doc)?;
+    }
+    if !a.json {
+        doc = text_report(&report);
+    }
+    std::io::stdout()
+        .write_all(doc.as_bytes())
+        .map_err(|e| failure(format!("cannot write to stdout: {e}")))
+}
+
+/// One line per parameter: estimate ± sd, the profile interval, the Wald interval, ΔΦ*.
+pub fn text_report(r: &ProfileReport) -> String {
+    let f = &r.fit;
+    let mut s = format!(
+        "{} ({} law): Φ = {:.6e} at the fit, {}\n",
+        f.name, f.law, f.cost, f.status
+    );
+    s.push_str(&format!(
+        "{:<8} {:>22} {:>28} {:>28} {:>10} {:>6}\n",
+        "param", "estimate ± sd", "profile 95 %", "Wald 95 %", "ΔΦ*", "points"
+    ));
+    for p in &r.parameters {
+        s.push_str(&line(p));
+    }
+    for p in &r.parameters {
+        for n in &p.notes {
+            s.push_str(&format!("note: {}: {n}\n", p.name));
+        }
+    }
+    if r.parameters.iter().any(|p| p.interval.contains(&None)) {
+        s.push_str("open: the profile reached a bound (or a failed re-fit) before its threshold\n");
+    }
+    s
+}
+
+fn line(p: &ParameterProfile) -> String {
+    let d = decimals(p.std);
+    let side = |v: Option<f64>| v.map_or("open".to_string(), |v| format!("{v:.d$}"));
+    let interval = format!("[{}, {}]", side(p.interval[0]), side(p.interval[1]));
+    let wald = format!("[{:.d$}, {:.d$}]", p.wald[0], p.wald[1]);
+    format!(
+        "{:<8} {:>22} {:>28} {:>28} {:>10.3e} {:>6}\n",
+        p.name,
+        format!("{:.d$} ± {:.d$}", p.estimate, p.std),
+        interval,
+        wald,
+        p.threshold,
+        p.points.len()
+    )
+}
+
+/// Writes the figures and the JSON into `out` (never over an input).
+fn write_outputs(
+    exp: &Experiment,
+    out: &Path,
+    report: &ProfileReport,
+    json: &str,
+) -> Result<(), Failure> {
+    let inputs: Vec<PathBuf> = [Some(exp.manifest_path.clone()), exp.traces_path.clone()]
+        .into_iter()
+        .flatten()
+        .collect();
+    std::fs::create_dir_all(out)
+        .map_err(|e| failure(format!("cannot create {}: {e}", out.display())))?;
+    let output = |name: &str| -> Result<PathBuf, Failure> {
+        let p = out.join(name);
+        if inputs.iter().any(|i| same_file(i, &p)) {
+            return Err(input_error(format!(
+                "{} is an input; not overwriting it",
+                p.display()
+            )));
+        }
+        Ok(p)
+    };
+    let p = output("profile.json")?;
+    std::fs::write(&p, json).map_err(|e| failure(format!("cannot write {}: {e}", p.display())))?;
+    for param in &report.parameters {
+        let fig = profile_figure(param, &report.fit.name);
+        for ext in ["svg", "png"] {
+            let p = output(&format!("profile-{}.{ext}", param.name))?;
+            fig.save(&p).map_err(|e| failure(e.to_string()))?;
+        }
+    }
+    Ok(())
+}
