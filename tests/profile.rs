@@ -94,7 +94,10 @@ fn profile_interval_covers_the_truth() {
             let p = profile(&e, &FitSettings::default(), &grid).unwrap();
             let a = &p.parameters[0];
             let (lo, hi) = (a.interval[0].unwrap(), a.interval[1].unwrap());
-            (lo <= TRUTH.alpha && TRUTH.alpha <= hi, (hi - lo) / wald_width(a))
+            (
+                lo <= TRUTH.alpha && TRUTH.alpha <= hi,
+                (hi - lo) / wald_width(a),
+            )
         })
         .collect();
     let covered = runs.iter().filter(|r| r.0).count() as f64 / REPLICATES as f64;
@@ -180,7 +183,11 @@ fn cli_writes_the_document_and_figures() {
     assert_eq!(saved, doc);
     for ext in ["svg", "png"] {
         let f = out.join(format!("profile-gamma.{ext}"));
-        assert!(std::fs::metadata(&f).unwrap().len() > 1000, "{}", f.display());
+        assert!(
+            std::fs::metadata(&f).unwrap().len() > 1000,
+            "{}",
+            f.display()
+        );
     }
 }
 
@@ -189,8 +196,14 @@ fn cli_rejects_bad_input_with_exit_code_2() {
     let m = steel_01();
     let m = m.to_str().unwrap();
     for (args, says) in [
-        (vec!["profile", m, "--params", "alpah"], "did you mean alpha?"),
-        (vec!["profile", m, "--params", "tau_us"], "has no parameter tau_us"),
+        (
+            vec!["profile", m, "--params", "alpah"],
+            "did you mean alpha?",
+        ),
+        (
+            vec!["profile", m, "--params", "tau_us"],
+            "has no parameter tau_us",
+        ),
         (vec!["profile", m, "--width-sd", "0"], "width_sd"),
         (vec!["profile", "no-such.toml"], "no-such.toml"),
     ] {

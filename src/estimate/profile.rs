@@ -109,10 +109,17 @@ impl ProfileSettings {
 
     /// The parameters to profile for a fit of `law` holding `held` (names checked: an unknown
     /// name gets a "did you mean", a parameter of another law or a held one is an error).
-    pub fn resolve(&self, law: Law, held: &[ParameterKind]) -> Result<Vec<ParameterKind>, FitError> {
+    pub fn resolve(
+        &self,
+        law: Law,
+        held: &[ParameterKind],
+    ) -> Result<Vec<ParameterKind>, FitError> {
         let free = |k: &ParameterKind| !held.contains(k);
         let Some(names) = &self.params else {
-            return Ok(ParameterKind::of_law(law).into_iter().filter(free).collect());
+            return Ok(ParameterKind::of_law(law)
+                .into_iter()
+                .filter(free)
+                .collect());
         };
         if names.is_empty() {
             return Err(FitError::Settings(
@@ -324,9 +331,9 @@ impl Centre {
             .slot_of(kind)
             .expect("resolved parameters belong to the law");
         let name = law.param_names()[slot];
-        let i = layout
-            .index_of(kind)
-            .ok_or_else(|| FitError::Settings(format!("{name} is not fitted: nothing to profile")))?;
+        let i = layout.index_of(kind).ok_or_else(|| {
+            FitError::Settings(format!("{name} is not fitted: nothing to profile"))
+        })?;
         let est = fit.law_estimate(name).expect("the law's parameter");
         let no_sd = || {
             FitError::Solver(format!(
@@ -334,7 +341,10 @@ impl Centre {
                  and no threshold for its profile"
             ))
         };
-        let std = est.std.filter(|s| s.is_finite() && *s > 0.0).ok_or_else(no_sd)?;
+        let std = est
+            .std
+            .filter(|s| s.is_finite() && *s > 0.0)
+            .ok_or_else(no_sd)?;
         let (jtj, _) = fit.normal_equations.as_ref().ok_or_else(no_sd)?;
         let inv = jtj.clone().try_inverse().ok_or_else(no_sd)?;
         let var_h = inv[(i, i)];
@@ -389,7 +399,12 @@ fn extrapolate(
     settings: &FitSettings,
 ) -> State {
     let dv = value - last.value;
-    let mut theta: Vec<f64> = last.theta.iter().zip(slope.0).map(|(t, s)| t + s * dv).collect();
+    let mut theta: Vec<f64> = last
+        .theta
+        .iter()
+        .zip(slope.0)
+        .map(|(t, s)| t + s * dv)
+        .collect();
     theta[slot] = value;
     let (tl, th) = settings.trigger_bounds_us;
     let trigger = last
@@ -438,7 +453,13 @@ fn walk(
         }
         let last = states.last().expect("a state");
         let start = match states.len() {
-            1 => extrapolate(last, (&c.slope_law, &c.slope_trigger), value, slot, settings),
+            1 => extrapolate(
+                last,
+                (&c.slope_law, &c.slope_trigger),
+                value,
+                slot,
+                settings,
+            ),
             n => {
                 let prev = &states[n - 2];
                 let dv = last.value - prev.value;
@@ -483,7 +504,12 @@ fn walk(
 
 /// The fit settings of one grid point: `settings` with θ held at `start.value` (after the
 /// settings' own holds), started at `start`, without the numerical budget (it does not move Φ).
-fn point_settings(settings: &FitSettings, kind: ParameterKind, law: Law, start: &State) -> FitSettings {
+fn point_settings(
+    settings: &FitSettings,
+    kind: ParameterKind,
+    law: Law,
+    start: &State,
+) -> FitSettings {
     let mut s = settings.clone();
     s.hold.push((kind, start.value));
     let p = Params::of_law(law, &start.theta).expect("the law's own parameters");
@@ -501,7 +527,11 @@ fn crossing(c: &Centre, side: &[ProfilePoint], threshold: f64) -> Option<f64> {
     for p in side {
         let r = root(p.delta);
         if r >= target {
-            let t = if r > r0 { (target - r0) / (r - r0) } else { 1.0 };
+            let t = if r > r0 {
+                (target - r0) / (r - r0)
+            } else {
+                1.0
+            };
             return Some(v0 + t * (p.value - v0));
         }
         (v0, r0) = (p.value, r);
@@ -522,7 +552,11 @@ fn assemble(c: &Centre, fit: &FitReport, down: &Side, up: &Side) -> ParameterPro
     let mut points: Vec<ProfilePoint> = down.points.iter().rev().cloned().collect();
     points.push(centre);
     points.extend(up.points.iter().cloned());
-    let mut notes: Vec<String> = [&down.note, &up.note].into_iter().flatten().cloned().collect();
+    let mut notes: Vec<String> = [&down.note, &up.note]
+        .into_iter()
+        .flatten()
+        .cloned()
+        .collect();
     let unconverged = points.iter().filter(|p| !p.converged).count();
     if unconverged > 0 {
         notes.push(format!(
@@ -570,7 +604,9 @@ mod tests {
             vec![ParameterKind::Tau]
         );
         assert_eq!(
-            s(&["gamma", "alpha", "gamma"]).resolve(Law::Laplacian, &[]).unwrap(),
+            s(&["gamma", "alpha", "gamma"])
+                .resolve(Law::Laplacian, &[])
+                .unwrap(),
             vec![ParameterKind::Gamma, ParameterKind::Alpha]
         );
         let e = s(&["alpah"]).resolve(Law::Laplacian, &[]).unwrap_err();

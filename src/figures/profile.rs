@@ -27,9 +27,11 @@ pub fn profile_figure(p: &ParameterProfile, name: &str) -> Figure {
         .iter()
         .map(|q| (q.value - e, q.delta / thr))
         .collect();
-    let (x0, x1) = pts.iter().fold((p.wald[0] - e, p.wald[1] - e), |(a, b), &(x, _)| {
-        (a.min(x), b.max(x))
-    });
+    let (x0, x1) = pts
+        .iter()
+        .fold((p.wald[0] - e, p.wald[1] - e), |(a, b), &(x, _)| {
+            (a.min(x), b.max(x))
+        });
     let top = pts.iter().map(|q| q.1).fold(1.0, f64::max);
     let n = 80;
     // ½ (θ − θ̂)² / s_H² over ΔΦ* = ((θ − θ̂) / (z s))².
@@ -68,11 +70,19 @@ pub fn profile_figure(p: &ParameterProfile, name: &str) -> Figure {
     for v in p.interval.iter().flatten() {
         let l = if labelled { "" } else { label.as_str() };
         labelled = true;
-        series.push(Series::new(l, vec![(v - e, 0.0), (v - e, top)], Style::Line, 1));
+        series.push(Series::new(
+            l,
+            vec![(v - e, 0.0), (v - e, top)],
+            Style::Line,
+            1,
+        ));
     }
     let (sym, unit) = parameter_symbol(p.name);
     Figure {
-        title: format!("{name}: profile of {sym} (fit {sym} = {e:.d$} ± {:.d$})", p.std),
+        title: format!(
+            "{name}: profile of {sym} (fit {sym} = {e:.d$} ± {:.d$})",
+            p.std
+        ),
         x_label: format!("{sym} − fitted {sym}{unit}"),
         y_label: "ΔΦ / ΔΦ*  (objective above the fit)".into(),
         series,
