@@ -43,6 +43,26 @@ pub fn same_file(a: &std::path::Path, b: &std::path::Path) -> bool {
     }
 }
 
+/// The file `name` in the output folder `out`, unless it names one of `exp`'s inputs (the
+/// manifest or its traces): then a bad-input failure, so that no input is ever overwritten.
+pub fn output_file(
+    exp: &Experiment,
+    out: &std::path::Path,
+    name: &str,
+) -> Result<std::path::PathBuf, Failure> {
+    let p = out.join(name);
+    let inputs = std::iter::once(&exp.manifest_path).chain(exp.traces_path.as_ref());
+    for i in inputs {
+        if same_file(i, &p) {
+            return Err(input_error(format!(
+                "{} is an input; not overwriting it",
+                p.display()
+            )));
+        }
+    }
+    Ok(p)
+}
+
 /// The options of `scan` and `plot` that decide how the recording is read: the baseline rule and
 /// whether a trigger offset is fitted (as in `granfit fit`).
 #[derive(clap::Args, Debug, Clone)]

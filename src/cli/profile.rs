@@ -4,7 +4,7 @@
 //! Exit codes: 2 for bad input (a manifest that does not load, an unknown or foreign parameter
 //! name, a bad option, an output that would overwrite an input), 1 when the fit fails.
 
-use super::{failure, input_error, same_file, Failure, RecordingOptions};
+use super::{failure, input_error, output_file, Failure, RecordingOptions};
 use granfit::chain::law::Law;
 use granfit::estimate::profile::{profile, ParameterProfile, ProfileReport, ProfileSettings};
 use granfit::estimate::FitError;
@@ -125,22 +125,9 @@ fn write_outputs(
     report: &ProfileReport,
     json: &str,
 ) -> Result<(), Failure> {
-    let inputs: Vec<PathBuf> = [Some(exp.manifest_path.clone()), exp.traces_path.clone()]
-        .into_iter()
-        .flatten()
-        .collect();
     std::fs::create_dir_all(out)
         .map_err(|e| failure(format!("cannot create {}: {e}", out.display())))?;
-    let output = |name: &str| -> Result<PathBuf, Failure> {
-        let p = out.join(name);
-        if inputs.iter().any(|i| same_file(i, &p)) {
-            return Err(input_error(format!(
-                "{} is an input; not overwriting it",
-                p.display()
-            )));
-        }
-        Ok(p)
-    };
+    let output = |name: &str| output_file(exp, out, name);
     let p = output("profile.json")?;
     std::fs::write(&p, json).map_err(|e| failure(format!("cannot write {}: {e}", p.display())))?;
     for param in &report.parameters {
