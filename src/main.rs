@@ -35,6 +35,12 @@ enum Cmd {
     Plot(cli::plot::Args),
     /// Fit every dissipation law to every experiment and rank them (AIC, BIC, Akaike weights).
     Compare(cli::compare::Args),
+    /// Profile likelihoods of the law's parameters with calibrated 95 % intervals.
+    ///
+    /// Each parameter is held on a grid around the fit while every other one (nuisances
+    /// included) is re-fitted; the interval is where the profile crosses the threshold that
+    /// makes it agree with the sandwich sd for a parabola. The Wald interval is printed beside.
+    Profile(cli::profile::Args),
 }
 
 fn main() -> ExitCode {
@@ -46,6 +52,7 @@ fn main() -> ExitCode {
         Cmd::Scan(a) => cli::scan::run(a),
         Cmd::Plot(a) => cli::plot::run(a),
         Cmd::Compare(a) => cli::compare::run(a),
+        Cmd::Profile(a) => cli::profile::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

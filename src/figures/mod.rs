@@ -8,6 +8,8 @@
 //! - [`chart`]: line and scatter charts ([`Figure`], [`Series`], [`Style`]);
 //! - [`heatmap`]: maps of a value on a grid ([`Heatmap`]; the paper's Fig. 2a, b);
 //! - [`work_precision`]: the simulator's work-precision figure (error against run time);
+//! - [`profile`]: a profile likelihood with its threshold and both 95 % intervals
+//!   ([`profile_figure`]);
 //! - [`render`]: the output file (`.svg` or `.png`, by extension), font, palette and axes.
 //!
 //! The drawing modules take plain data; only [`paper`] knows experiments and the simulator.
@@ -18,6 +20,7 @@ pub mod chart;
 pub mod compare;
 pub mod heatmap;
 pub mod paper;
+pub mod profile;
 pub mod render;
 pub mod work_precision;
 
@@ -29,6 +32,7 @@ pub use paper::{
     recorded_pulses, residuals, save_all, std_points, traces_vs_models, validation_figures,
     velocity_vs_force, FigureError, VelocityPoints,
 };
+pub use profile::profile_figure;
 pub use render::{color, PlotError};
 pub use work_precision::{
     save_work_precision, work_precision, WorkPrecisionFigure, WorkPrecisionRow,
