@@ -59,7 +59,17 @@ fn each_law_is_attributed_to_itself() {
 fn batch_totals_sum_the_experiments() {
     let exps: Vec<_> = [21, 22]
         .iter()
-        .map(|&s| synth(&format!("k{s}"), Material::steel(), 1.55, truth(Law::Laplacian), 0.01, s).0)
+        .map(|&s| {
+            synth(
+                &format!("k{s}"),
+                Material::steel(),
+                1.55,
+                truth(Law::Laplacian),
+                0.01,
+                s,
+            )
+            .0
+        })
         .collect();
     let settings = CompareSettings {
         laws: vec![Law::Laplacian, Law::Dashpot],

@@ -605,3 +605,53 @@ fn sensitivities_under_a_static_load_match_finite_differences() {
         assert!(rel < 1e-5, "param {which}: {rel:e}");
     }
 }
+
+/// A precompressed, tilted chain's recording is fitted with the default pre-pulse baseline: the
+/// sensors' static reading is part of the model, so the baseline removes only the offset beyond
+/// it, and (α, γ) are recovered within 4 of their sd.
+#[test]
+fn precompressed_recording_is_fitted_with_the_default_baseline() {
+    use granfit::chain::material::Material;
+    use granfit::chain::scene::Support;
+    use granfit::estimate::{fit_experiment, FitSettings};
+    use granfit::io::synth::{synthesize_crystal, SynthSettings, SynthSpec};
+    use granfit::io::Crystal;
+    let crystal = Crystal {
+        support: Support {
+            precompression_n: 2.0,
+            tilt_deg: 4.0,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let truth = Params::new(1.5, -3.0);
+    let spec = SynthSpec::paper("loaded", Material::steel(), 1.2);
+    let settings = SynthSettings {
+        noise_frac: 0.01,
+        seed: 5,
+        resolution_n: 0.0,
+        ..Default::default()
+    };
+    let (exp, _) = synthesize_crystal(&spec, &crystal, truth, &settings).unwrap();
+    let r = fit_experiment(&exp, &FitSettings::default()).unwrap();
+    for (name, e, t) in [
+        ("alpha", r.alpha, truth.alpha),
+        ("gamma", r.gamma, truth.gamma),
+    ] {
+        let sd = e.std.expect("an sd");
+        assert!(
+            (e.value - t).abs() <= 4.0 * sd,
+            "{name}: {} ± {sd} vs {t}",
+            e.value
+        );
+    }
+    // The baselines found are the offsets beyond the static reading: none was added.
+    for b in &r.baselines[0] {
+        assert!(
+            b.value_n.abs() < 0.05,
+            "bead {}: baseline {} N",
+            b.bead,
+            b.value_n
+        );
+    }
+}

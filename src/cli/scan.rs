@@ -1,9 +1,9 @@
 //! `granfit scan`: the paper's D/Δ maps, their valleys and intersection, beside the fit.
 
 use super::{failure, input_error, same_file, Failure, RecordingOptions};
+use granfit::chain::law::Law;
 use granfit::estimate::scan::{scan_experiment, Axis, ExperimentScan, ScanSettings};
 use granfit::estimate::scan_maps::{estimate_summary, heatmap, write_grid_csv, write_valleys_csv};
-use granfit::chain::law::Law;
 use granfit::estimate::{fit_experiment, FitReport, FitSettings};
 use granfit::io::load_manifest;
 use granfit::io::Experiment;

@@ -84,6 +84,7 @@
 //! as `d_raw`/`delta_raw`, with raw sample maxima.
 
 use super::parameters::Stated;
+use crate::chain::model::Chain;
 use crate::chain::simulate::{Request, Simulation};
 use crate::io::Experiment;
 use crate::signal::baseline::estimate_baseline;
@@ -310,6 +311,7 @@ fn sensor_window(
     bead: usize,
     t: &[f64],
     raw: &[f64],
+    static_n: f64,
     settings: &ObjectiveSettings,
 ) -> Result<Window, ObjectiveError> {
     let no_pulse = |problem: String| ObjectiveError::NoPulse { bead, problem };
@@ -337,6 +339,14 @@ fn sensor_window(
             hi - lo,
             start + len
         )));
+    }
+    // A precompressed chain's sensor reads its static force before the pulse, and so does the
+    // model: the baseline is the pre-pulse level beyond it (docs/model.md §12).
+    let (mut baseline, mut y, mut pulse) = (baseline, y, pulse);
+    if baseline.status == BaselineStatus::Estimated && static_n != 0.0 {
+        baseline.value_n -= static_n;
+        y.iter_mut().for_each(|v| *v += static_n);
+        pulse.peak.value += static_n;
     }
     Ok(Window {
         bead,
@@ -458,6 +468,14 @@ impl Target {
             return Err(ObjectiveError::NoSensors);
         }
         let t = &traces.time_us;
+        let statics = Chain::new(&exp.scene()).ok().and_then(|c| c.statics);
+        // The static sensor reading: the mean of the bead's two static contact forces.
+        let static_n = |b: usize| {
+            statics.as_ref().map_or(0.0, |s| {
+                0.5 * (s.force.get(b).copied().unwrap_or(0.0)
+                    + s.force.get(b + 1).copied().unwrap_or(0.0))
+            })
+        };
         let mut windows = Vec::with_capacity(beads.len());
         for &bead in &beads {
             let raw = traces
@@ -466,7 +484,7 @@ impl Target {
                     bead,
                     available: traces.beads.clone(),
                 })?;
-            windows.push(sensor_window(bead, t, raw, settings)?);
+            windows.push(sensor_window(bead, t, raw, static_n(bead), settings)?);
         }
         let (nodes, times) = sampling_grid(t, &windows, settings)?;
         let out: Vec<SensorTarget> = windows
