@@ -22,7 +22,10 @@
 //! striker's velocity (`docs/model.md`, §8).
 
 pub use super::contacts::Contacts;
-pub use super::law::{damping, damping_value, Damping, Law, Params, ParamsError, N_SENS};
+use super::law::with_law;
+pub use super::law::{
+    damping, damping_value, Damping, Dissipation, Law, Params, ParamsError, N_SENS,
+};
 
 /// Most sensitivity parameters a state block can carry: θ = (α, γ) and the impact velocity.
 pub const MAX_SENS: usize = N_SENS + 1;
@@ -58,15 +61,19 @@ pub struct Chain {
 /// One contact's force and rate, with the linearisation used by the sensitivities.
 #[derive(Debug, Clone, Copy, Default)]
 struct Contact {
-    /// k δ^{3/2} (N)
+    /// The law's contact force f(δ, δ̇) (N; elastic `k δ^{3/2}` but for Kuwabara–Kono)
     f: f64,
     /// δ̇ (0 while open)
     rate: f64,
-    /// ∂f/∂δ = 1.5 k sqrt(δ)
-    f_d: f64,
+    /// The law's per-contact acceleration g(δ̇) (the `contact` law; 0 otherwise)
+    g: f64,
     /// ∂δ/∂θ_p, ∂δ̇/∂θ_p for each parameter p (sensitivity blocks only; the entries past the
     /// block's parameters stay 0)
     s: [f64; 2 * MAX_SENS],
+    /// ∂f/∂θ_p along the sensitivities: `∂f/∂δ ∂δ/∂θ_p (+ ∂f/∂δ̇ ∂δ̇/∂θ_p + ∂f/∂θ_p)`
+    fs: [f64; MAX_SENS],
+    /// ∂g/∂θ_p along the sensitivities: `∂g/∂δ̇ ∂δ̇/∂θ_p + ∂g/∂θ_p`
+    gs: [f64; MAX_SENS],
 }
 
 impl Chain {
@@ -163,33 +170,62 @@ impl Chain {
 
     /// Contact c (1..=N+1) in a state with blocks of [`block_len`]`(NS)`.
     #[inline(always)]
-    fn contact<const NS: usize>(&self, z: &[f64], c: usize) -> Contact {
+    fn contact<const NS: usize, D: Dissipation>(&self, law: &D, z: &[f64], c: usize) -> Contact {
         let bs = block_len(NS);
         // One branch on the contact's kind, then component `o` of the left block minus the
         // right one's (the wall's is 0).
         match self.contacts().beads(c) {
-            (l, Some(r)) => self.contact_from::<NS>(c, |o| z[bs * l + o] - z[bs * r + o]),
-            (l, None) => self.contact_from::<NS>(c, |o| z[bs * l + o]),
+            (l, Some(r)) => self.contact_from::<NS, D>(law, c, |o| z[bs * l + o] - z[bs * r + o]),
+            (l, None) => self.contact_from::<NS, D>(law, c, |o| z[bs * l + o]),
         }
     }
 
     /// Contact c from `across(o)`, the difference across it of block component `o`.
     #[inline(always)]
-    fn contact_from<const NS: usize>(&self, c: usize, across: impl Fn(usize) -> f64) -> Contact {
+    fn contact_from<const NS: usize, D: Dissipation>(
+        &self,
+        law: &D,
+        c: usize,
+        across: impl Fn(usize) -> f64,
+    ) -> Contact {
         let d = across(0);
         if d <= 0.0 {
             return Contact::default();
         }
         let kc = self.k[c];
         let sq = d.sqrt();
+        let rate = across(1);
         let mut out = Contact {
-            f: kc * d * sq,
-            rate: across(1),
-            f_d: 1.5 * kc * sq,
-            s: [0.0; 2 * MAX_SENS],
+            rate,
+            ..Default::default()
         };
+        if NS == 0 {
+            out.f = law.contact_force(kc, d, sq, rate);
+            if D::CONTACT_TERM {
+                out.g = law.contact_term(rate);
+            }
+            return out;
+        }
         for (off, s) in out.s.iter_mut().enumerate().take(2 * NS) {
             *s = across(2 + off);
+        }
+        let lin = law.contact_force_lin(kc, d, sq, rate);
+        out.f = lin.f;
+        for q in 0..NS {
+            let (sy, sv) = (out.s[2 * q], out.s[2 * q + 1]);
+            out.fs[q] = lin.f_d * sy;
+            if D::VISCOUS_CONTACT {
+                let f_theta = if q < N_SENS { lin.f_theta[q] } else { 0.0 };
+                out.fs[q] += lin.f_r * sv + f_theta;
+            }
+        }
+        if D::CONTACT_TERM {
+            let g = law.contact_term_lin(rate);
+            out.g = g.d;
+            for q in 0..NS {
+                let g_theta = if q < N_SENS { g.d_theta[q] } else { 0.0 };
+                out.gs[q] = g.d_l * out.s[2 * q + 1] + g_theta;
+            }
         }
         out
     }
@@ -197,22 +233,29 @@ impl Chain {
     /// The right contact of bead n in a window of beads ending at `hi`: open (default) for
     /// the last window bead unless it is bead N facing a wall.
     #[inline(always)]
-    fn right_contact<const NS: usize>(&self, z: &[f64], n: usize, hi: usize) -> Contact {
+    fn right_contact<const NS: usize, D: Dissipation>(
+        &self,
+        law: &D,
+        z: &[f64],
+        n: usize,
+        hi: usize,
+    ) -> Contact {
         if n < hi || (n == self.n && self.wall) {
-            self.contact::<NS>(z, Contacts::right_of(n))
+            self.contact::<NS, D>(law, z, Contacts::right_of(n))
         } else {
             Contact::default()
         }
     }
 
-    /// The fused right-hand side over beads `lo..=hi`: bead `lo`'s left contact and bead
-    /// `hi`'s right contact are treated as open unless `hi == N` (then the wall, if any, acts).
-    /// With `NS` > 0, blocks hold the sensitivities to the first `NS` of (α, γ, v_imp) and
-    /// their equations are evaluated too (`∂f/∂v_imp = 0`).
+    /// The fused right-hand side over beads `lo..=hi` for the dissipation law `law`: bead
+    /// `lo`'s left contact and bead `hi`'s right contact are treated as open unless `hi == N`
+    /// (then the wall, if any, acts). With `NS` > 0, blocks hold the sensitivities to the
+    /// first `NS` of (θ_0, θ_1, v_imp) — θ the law's parameters in slot order — and their
+    /// equations are evaluated too (`∂f/∂v_imp = 0`).
     #[inline(always)]
-    pub fn eval_window<const NS: usize>(
+    pub fn eval_window<const NS: usize, D: Dissipation>(
         &self,
-        p: &Params,
+        law: &D,
         z: &[f64],
         lo: usize,
         hi: usize,
@@ -221,45 +264,67 @@ impl Chain {
         let bs = block_len(NS);
         let mut left = Contact::default();
         for n in lo..=hi {
-            let right = self.right_contact::<NS>(z, n, hi);
+            let right = self.right_contact::<NS, D>(law, z, n, hi);
             let l = left.rate - right.rate;
             let im = self.inv_mass[n];
             let b = bs * n;
             dz[b] = z[b + 1];
-            if NS > 0 {
-                let dm = damping(p, l);
-                dz[b + 1] = (left.f - right.f) * im + dm.d;
-                // Per parameter: ∂v̇/∂θ = (∂f/∂δ ∂δ/∂θ differences) / m + ∂D/∂L ∂L/∂θ + ∂D/∂θ
-                // (the last is 0 for the impact velocity, an initial condition).
-                for q in 0..NS {
-                    let d_theta = if q < N_SENS { dm.d_theta[q] } else { 0.0 };
-                    let (sy, sv) = (2 * q, 2 * q + 1);
-                    dz[b + 2 + sy] = z[b + 2 + sv];
-                    dz[b + 2 + sv] = (left.f_d * left.s[sy] - right.f_d * right.s[sy]) * im
-                        + dm.d_l * (left.s[sv] - right.s[sv])
-                        + d_theta;
-                }
+            // The per-bead term of L_n, with its derivatives when sensitivities are asked for.
+            let bead = if !D::BEAD_TERM {
+                Damping::default()
+            } else if NS > 0 {
+                law.bead_term_lin(l)
             } else {
-                dz[b + 1] = (left.f - right.f) * im + damping_value(p, l);
+                Damping {
+                    d: law.bead_term(l),
+                    ..Default::default()
+                }
+            };
+            // Bead n's acceleration: its contact forces over its mass, then the law's terms.
+            let mut acc = (left.f - right.f) * im;
+            if D::BEAD_TERM {
+                acc += bead.d;
+            }
+            if D::CONTACT_TERM {
+                acc += left.g - right.g;
+            }
+            dz[b + 1] = acc;
+            // Per parameter: ∂v̇/∂θ = (∂f differences) / m + ∂B/∂L ∂L/∂θ + ∂B/∂θ + ∂g
+            // differences (the θ-terms are 0 for the impact velocity, an initial condition).
+            for q in 0..NS {
+                let (sy, sv) = (2 * q, 2 * q + 1);
+                dz[b + 2 + sy] = z[b + 2 + sv];
+                let mut ds = (left.fs[q] - right.fs[q]) * im;
+                if D::BEAD_TERM {
+                    let d_theta = if q < N_SENS { bead.d_theta[q] } else { 0.0 };
+                    // Two additions, in the paper law's order since the first release.
+                    ds += bead.d_l * (left.s[sv] - right.s[sv]);
+                    ds += d_theta;
+                }
+                if D::CONTACT_TERM {
+                    ds += left.gs[q] - right.gs[q];
+                }
+                dz[b + 2 + sv] = ds;
             }
             left = right;
         }
     }
 
-    /// `ż = f(z)` over the whole chain (blocks of 2).
+    /// `ż = f(z)` over the whole chain (blocks of 2), for `p`'s law.
     pub fn rhs(&self, p: &Params, z: &[f64], dz: &mut [f64]) {
-        self.eval_window::<0>(p, z, 0, self.n, dz);
+        with_law!(p, |law| self.eval_window::<0, _>(&law, z, 0, self.n, dz));
     }
 
     /// Jacobian–vector product `J(z) w` over the whole chain (blocks of 2, away from contact
-    /// switches), computed from the exact linearisation.
+    /// switches), computed from the exact linearisation of `p`'s law.
     pub fn jac_vec(&self, p: &Params, z: &[f64], w: &[f64], out: &mut [f64]) {
         // Reuse the fused kernel: a sensitivity block with direction w and no parameter term
-        // is J w plus ∂f/∂α; subtract the latter.
+        // is J w plus ∂f/∂θ_0; subtract the latter.
         let bs = block_len(N_SENS);
         let (zs, _) = self.pack(z, w, &vec![0.0; z.len()]);
         let mut dzs = vec![0.0; zs.len()];
-        self.eval_window::<N_SENS>(p, &zs, 0, self.n, &mut dzs);
+        with_law!(p, |law| self
+            .eval_window::<N_SENS, _>(&law, &zs, 0, self.n, &mut dzs));
         let mut pd = vec![0.0; z.len()];
         self.param_derivative(p, z, &mut pd, &mut vec![0.0; z.len()]);
         for i in 0..=self.n {
@@ -268,22 +333,28 @@ impl Chain {
         }
     }
 
-    /// `∂f/∂α` and `∂f/∂γ` over the whole chain (blocks of 2).
+    /// `∂f/∂θ_0` and `∂f/∂θ_1` over the whole chain (blocks of 2): the derivatives with
+    /// respect to `p`'s law's parameters in slot order (∂f/∂α and ∂f/∂γ for the laplacian and
+    /// contact laws; a one-parameter law's `d_theta1` is 0). The sensitivity equations at zero
+    /// sensitivities.
     pub fn param_derivative(
         &self,
         p: &Params,
         z: &[f64],
-        d_alpha: &mut [f64],
-        d_gamma: &mut [f64],
+        d_theta0: &mut [f64],
+        d_theta1: &mut [f64],
     ) {
-        let mut left = Contact::default();
+        let bs = block_len(N_SENS);
+        let zero = vec![0.0; z.len()];
+        let (zs, _) = self.pack(z, &zero, &zero);
+        let mut dzs = vec![0.0; zs.len()];
+        with_law!(p, |law| self
+            .eval_window::<N_SENS, _>(&law, &zs, 0, self.n, &mut dzs));
         for n in 0..=self.n {
-            let right = self.right_contact::<0>(z, n, self.n);
-            let dm = damping(p, left.rate - right.rate);
-            d_alpha[2 * n] = 0.0;
-            d_gamma[2 * n] = 0.0;
-            [d_alpha[2 * n + 1], d_gamma[2 * n + 1]] = dm.d_theta;
-            left = right;
+            d_theta0[2 * n] = 0.0;
+            d_theta1[2 * n] = 0.0;
+            d_theta0[2 * n + 1] = dzs[bs * n + 3];
+            d_theta1[2 * n + 1] = dzs[bs * n + 5];
         }
     }
 

@@ -8,7 +8,10 @@
 //! need (`chain::system`): beads ahead of the wave, beads behind it in free flight,
 //! sensitivity work when none is asked for, and everything after the last requested time.
 
-use super::model::{block_len, Chain, Params, ParamsError, MAX_SENS, N_SENS, VELOCITY};
+use super::law::with_law;
+use super::model::{
+    block_len, Chain, Dissipation, Law, Params, ParamsError, MAX_SENS, N_SENS, VELOCITY,
+};
 use super::scene::{Scene, SceneError};
 use super::system::ChainSystem;
 use crate::limits::{self, LimitError};
@@ -175,11 +178,19 @@ impl From<IntegratorStats> for SimStats {
 pub struct Simulation {
     pub times_us: Vec<f64>,
     pub sensors: Vec<usize>,
-    /// Force, times × sensors (N).
+    /// The dissipation law simulated.
+    pub law: Law,
+    /// Force, times × sensors (N): the elastic Hertz force for every law.
     pub force: DMatrix<f64>,
-    /// ∂F/∂α (N), times × sensors, when asked for.
+    /// ∂F/∂θ_q, times × sensors, for each of the law's parameters in the order of
+    /// [`Law::param_names`] (∂F/∂τ per µs for Kuwabara–Kono), when sensitivities are asked for
+    /// (empty otherwise).
+    pub dforce_dtheta: Vec<DMatrix<f64>>,
+    /// ∂F/∂α (N), times × sensors, when asked for and the law has α (laplacian, contact; the
+    /// dashpot's α = 1 is fixed: `None`).
     pub dforce_dalpha: Option<DMatrix<f64>>,
-    /// ∂F/∂γ (N per unit γ), times × sensors, when asked for.
+    /// ∂F/∂γ (N per unit γ), times × sensors, when asked for and the law has γ (laplacian,
+    /// contact, dashpot).
     pub dforce_dgamma: Option<DMatrix<f64>>,
     /// ∂F/∂v_imp (N per m/s), times × sensors, when asked for (`sensitivities` and
     /// `velocity_sensitivity`).
@@ -196,6 +207,12 @@ impl Simulation {
     /// measure of the work-precision table. Both must record the same times and sensors.
     pub fn relative_error(&self, reference: &Simulation) -> f64 {
         (&self.force - &reference.force).abs().max() / reference.force.max()
+    }
+
+    /// ∂F/∂θ for the law's parameter `name` (as [`Law::param_names`] spells it), if recorded.
+    pub fn dforce_dparam(&self, name: &str) -> Option<&DMatrix<f64>> {
+        let q = self.law.param_names().iter().position(|&n| n == name)?;
+        self.dforce_dtheta.get(q)
     }
 
     /// Column of sensor bead `bead`, if recorded.
@@ -355,18 +372,23 @@ impl Simulator {
     pub fn run(&mut self, p: Params, req: &Request) -> Result<Simulation, SimError> {
         p.validate()?;
         self.check_request(req)?;
-        // One monomorphisation per parameter count keeps the forward and (α, γ) paths as fast
-        // as without the velocity.
+        // The one dispatch on the law: everything below is monomorphised for it.
+        with_law!(p, |law| self.run_law(law, req))
+    }
+
+    fn run_law<D: Dissipation>(&mut self, law: D, req: &Request) -> Result<Simulation, SimError> {
+        // One monomorphisation per parameter count keeps the forward and θ paths as fast as
+        // without the velocity.
         match req.n_sensitivities() {
-            0 => self.run_impl::<0>(p, req),
-            N_SENS => self.run_impl::<N_SENS>(p, req),
-            _ => self.run_impl::<MAX_SENS>(p, req),
+            0 => self.run_impl::<0, D>(law, req),
+            N_SENS => self.run_impl::<N_SENS, D>(law, req),
+            _ => self.run_impl::<MAX_SENS, D>(law, req),
         }
     }
 
-    fn run_impl<const NS: usize>(
+    fn run_impl<const NS: usize, D: Dissipation>(
         &mut self,
-        p: Params,
+        law: D,
         req: &Request,
     ) -> Result<Simulation, SimError> {
         let chain = &self.chain;
@@ -378,7 +400,7 @@ impl Simulator {
         } else {
             0..chain.n_bodies()
         };
-        let mut sys = ChainSystem::<NS>::new(chain, p, &settings, req, win.clone());
+        let mut sys = ChainSystem::<NS, D>::new(chain, law, &settings, req, win.clone());
         let mut z = chain.initial_state(bs);
         self.integrator.settings = IntegratorSettings {
             method: settings.method,
@@ -407,14 +429,21 @@ impl Simulator {
             final_state.push(y);
             final_state.push(v);
         }
-        let mut dforce = recording.dforce.map(Vec::into_iter);
-        let mut next = || dforce.as_mut().and_then(Iterator::next);
-        let (dforce_dalpha, dforce_dgamma) = (next(), next());
-        let dforce_dvelocity = if NS > VELOCITY { next() } else { None };
+        // Slots 0..n_params are the law's θ, slot VELOCITY the impact velocity.
+        let mut dforce_dtheta = recording.dforce.unwrap_or_default();
+        let dforce_dvelocity = if NS > VELOCITY {
+            Some(dforce_dtheta.remove(VELOCITY))
+        } else {
+            None
+        };
+        dforce_dtheta.truncate(D::LAW.n_params());
+        let (dforce_dalpha, dforce_dgamma) = alpha_gamma(D::LAW, &dforce_dtheta);
         Ok(Simulation {
             times_us: req.times_us.clone(),
             sensors: req.sensors.clone(),
+            law: D::LAW,
             force: recording.force,
+            dforce_dtheta,
             dforce_dalpha,
             dforce_dgamma,
             dforce_dvelocity,
@@ -485,6 +514,8 @@ impl Simulator {
             }
             out
         };
+        let dforce_dtheta: Vec<_> = run.dforce_dtheta.iter().map(filtered).collect();
+        let (dforce_dalpha, dforce_dgamma) = alpha_gamma(run.law, &dforce_dtheta);
         let mut contact_force = DMatrix::zeros(n_out, run.contact_force.ncols());
         for k in skip..nodes.len() {
             contact_force.set_row(first + k - skip, &run.contact_force.row(k));
@@ -492,15 +523,26 @@ impl Simulator {
         Ok(Simulation {
             times_us: times.clone(),
             sensors: run.sensors.clone(),
+            law: run.law,
             force: filtered(&run.force),
-            dforce_dalpha: run.dforce_dalpha.as_ref().map(filtered),
-            dforce_dgamma: run.dforce_dgamma.as_ref().map(filtered),
+            dforce_dalpha,
+            dforce_dgamma,
+            dforce_dtheta,
             dforce_dvelocity: run.dforce_dvelocity.as_ref().map(filtered),
             contact_force,
             final_state: run.final_state,
             stats: run.stats,
         })
     }
+}
+
+/// Copies of ∂F/∂α and ∂F/∂γ among a law's ∂F/∂θ (slot order), for the laws that have them.
+fn alpha_gamma(law: Law, dtheta: &[DMatrix<f64>]) -> (Option<DMatrix<f64>>, Option<DMatrix<f64>>) {
+    let named = |name: &str| {
+        let q = law.param_names().iter().position(|&n| n == name)?;
+        dtheta.get(q).cloned()
+    };
+    (named("alpha"), named("gamma"))
 }
 
 /// The integrator's failure, with its time in µs and the bead of the failing component

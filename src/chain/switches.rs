@@ -7,12 +7,12 @@
 //! velocity (whose `∂f/∂v = 0` does not enter the jump). Each accepted step is searched for sign changes of the compressions
 //! at its exact end points; τ is located on the dense output with [`crate::ode::root`].
 
-use super::model::{damping, Chain, Contacts, MAX_SENS};
+use super::model::{Chain, Contacts, Dissipation, MAX_SENS};
 use super::system::{bead_value, ChainSystem, Jump};
 use crate::ode::{root, DenseStep};
 use std::ops::Range;
 
-impl<const NS: usize> ChainSystem<'_, NS> {
+impl<const NS: usize, D: Dissipation> ChainSystem<'_, NS, D> {
     /// The contacts of a window of beads whose compression changes sign between the states
     /// `z0` and `z1` (signs from these exact end points: the dense output at s = 1 can differ
     /// by rounding). Contacts with a frozen bead are not watched (they are quiet).
@@ -36,6 +36,10 @@ impl<const NS: usize> ChainSystem<'_, NS> {
     /// output and records the jump of the velocity sensitivities of the two beads whose damping
     /// term switches.
     pub(super) fn find_switches(&mut self, step: &DenseStep) {
+        if !Self::RATE_DAMPING {
+            // Only a rate-dependent damping term jumps (Kuwabara–Kono's force is continuous).
+            return;
+        }
         let (lo, hi) = (step.window.start, step.window.end - 1);
         let contacts = self.chain.contacts();
         let last_contact = contacts.last_in_window(hi);
@@ -83,11 +87,13 @@ impl<const NS: usize> ChainSystem<'_, NS> {
                 if bead < lo {
                     continue;
                 }
-                let l = |closed_c: bool| {
-                    rate_k(Contacts::left_of(bead), closed_c)
-                        - rate_k(Contacts::right_of(bead), closed_c)
+                let damp = |closed_c: bool| {
+                    self.law.damping_of_rates(
+                        rate_k(Contacts::left_of(bead), closed_c),
+                        rate_k(Contacts::right_of(bead), closed_c),
+                    )
                 };
-                let df = damping(&self.p, l(!closing)).d - damping(&self.p, l(closing)).d;
+                let df = damp(!closing) - damp(closing);
                 self.jumps.push(Jump {
                     bead,
                     dv: dtau.map(|d| df * d),

@@ -9,7 +9,7 @@
 //! sensitivities, each accepted step is searched for contact switches
 //! ([`super::switches`]), whose jumps are applied before the next step.
 
-use super::model::{block_len, damping_value, Chain, Params, MAX_SENS, N_SENS};
+use super::model::{block_len, Chain, Contacts, Dissipation, MAX_SENS, N_SENS};
 use super::sensors::{SensorRecorder, SensorSet};
 use super::simulate::{Request, SimSettings};
 use crate::ode::{ActiveWindow, DenseStep, ErrorScales, Rhs, StateJumps, StepObserver};
@@ -24,11 +24,12 @@ pub(super) struct Jump {
     pub tau: f64,
 }
 
-/// The chain as an [`crate::ode::OdeSystem`] over a moving window of beads, with the
-/// sensitivities to the first `NS` of (α, γ, v_imp) (`NS` = 0, [`N_SENS`] or [`MAX_SENS`]).
-pub(super) struct ChainSystem<'a, const NS: usize> {
+/// The chain as an [`crate::ode::OdeSystem`] over a moving window of beads, for the
+/// dissipation law `D`, with the sensitivities to the first `NS` of (θ_0, θ_1, v_imp) (`NS` =
+/// 0, [`N_SENS`] or [`MAX_SENS`]; θ the law's parameters in slot order).
+pub(super) struct ChainSystem<'a, const NS: usize, D: Dissipation> {
     pub chain: &'a Chain,
-    pub p: Params,
+    pub law: D,
     /// For frozen beads (below the window): the time their block was last valid.
     pub t_frozen: Vec<f64>,
     veto_left: bool,
@@ -73,12 +74,14 @@ pub(super) fn bead_value(step: &DenseStep, t_frozen: &[f64], i: usize, off: usiz
     }
 }
 
-impl<'a, const NS: usize> ChainSystem<'a, NS> {
+impl<'a, const NS: usize, D: Dissipation> ChainSystem<'a, NS, D> {
     pub const BS: usize = block_len(NS);
+    /// The law has a rate-dependent damping term, which jumps at contact switches.
+    pub const RATE_DAMPING: bool = D::BEAD_TERM || D::CONTACT_TERM;
 
     pub fn new(
         chain: &'a Chain,
-        p: Params,
+        law: D,
         settings: &SimSettings,
         req: &Request,
         win: Range<usize>,
@@ -103,7 +106,7 @@ impl<'a, const NS: usize> ChainSystem<'a, NS> {
         let set = SensorSet::new(chain, &req.sensors);
         ChainSystem {
             chain,
-            p,
+            law,
             t_frozen: vec![0.0; chain.n_bodies()],
             veto_left: false,
             veto_right: false,
@@ -164,15 +167,28 @@ impl<'a, const NS: usize> ChainSystem<'a, NS> {
             return false;
         }
         let rate = |d: f64, r: f64| if d > 0.0 { r } else { 0.0 };
-        let l = rate(d_left, v_left - v) - rate(d_right, v - v_right);
-        let damp = damping_value(&self.p, l).abs() * self.chain.mass[lo];
+        let (r_left, r_right) = (rate(d_left, v_left - v), rate(d_right, v - v_right));
+        let mut damp = self.law.damping_of_rates(r_left, r_right).abs() * self.chain.mass[lo];
+        if D::VISCOUS_CONTACT {
+            // The viscous part of the two contact forces (Kuwabara–Kono).
+            let k = &self.chain.k;
+            let visc = |c: usize, d: f64, r: f64| {
+                if d > 0.0 {
+                    self.law.viscous_force(k[c], d, r)
+                } else {
+                    0.0
+                }
+            };
+            let (cl, cr) = (Contacts::left_of(lo), Contacts::right_of(lo));
+            damp += (visc(cl, d_left, r_left) - visc(cr, d_right, r_right)).abs();
+        }
         #[allow(clippy::neg_cmp_op_on_partial_ord)] // a NaN damping force does not block
         let small = !(damp > self.accel_quiet);
         small
     }
 }
 
-impl<const NS: usize> Rhs for ChainSystem<'_, NS> {
+impl<const NS: usize, D: Dissipation> Rhs for ChainSystem<'_, NS, D> {
     fn block_len(&self) -> usize {
         Self::BS
     }
@@ -195,23 +211,24 @@ impl<const NS: usize> Rhs for ChainSystem<'_, NS> {
                 ok = false;
             }
         }
-        self.chain.eval_window::<NS>(&self.p, z, lo, hi, dz);
+        self.chain.eval_window::<NS, D>(&self.law, z, lo, hi, dz);
         ok
     }
 }
 
-impl<const NS: usize> ErrorScales for ChainSystem<'_, NS> {
+impl<const NS: usize, D: Dissipation> ErrorScales for ChainSystem<'_, NS, D> {
     fn error_scales(&self) -> &[f64] {
         &self.scales
     }
 }
 
-impl<const NS: usize> StepObserver for ChainSystem<'_, NS> {
+impl<const NS: usize, D: Dissipation> StepObserver for ChainSystem<'_, NS, D> {
     /// For samples due in the step, and (with sensitivities) for the switches found in it:
     /// they are located on the dense output.
     fn wants_dense(&self, t_end: f64, z0: &[f64], z1: &[f64], window: Range<usize>) -> bool {
         self.rec.next_time_ms().is_some_and(|t| t <= t_end)
             || (NS > 0
+                && Self::RATE_DAMPING
                 && Self::switches_between(self.chain, z0, z1, window)
                     .next()
                     .is_some())
@@ -226,7 +243,7 @@ impl<const NS: usize> StepObserver for ChainSystem<'_, NS> {
     }
 }
 
-impl<const NS: usize> StateJumps for ChainSystem<'_, NS> {
+impl<const NS: usize, D: Dissipation> StateJumps for ChainSystem<'_, NS, D> {
     fn apply_jumps(&mut self, t: f64, z: &mut [f64]) -> bool {
         if self.jumps.is_empty() {
             return false;
@@ -243,7 +260,7 @@ impl<const NS: usize> StateJumps for ChainSystem<'_, NS> {
     }
 }
 
-impl<const NS: usize> ActiveWindow for ChainSystem<'_, NS> {
+impl<const NS: usize, D: Dissipation> ActiveWindow for ChainSystem<'_, NS, D> {
     fn adapt_window(&mut self, t: f64, z: &mut [f64], win: Range<usize>) -> Range<usize> {
         if !self.skip {
             return win;

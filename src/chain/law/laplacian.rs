@@ -2,11 +2,13 @@
 //! with θ = (α, γ), and its derivatives (the model document, `docs/model.md`, "Equations of
 //! motion" and "Units").
 //!
-//! Everything the chain needs of a dissipation law is here: its value ([`damping_value`], the
-//! forward solve), and its value with `∂D/∂L` and `∂D/∂θ` ([`damping`], the sensitivities).
-//! Another law would supply the same three.
+//! The law's value ([`damping_value`], the forward solve) and its value with `∂D/∂L` and
+//! `∂D/∂θ` ([`damping`], the sensitivities) are the per-bead term of [`Laplacian`], its
+//! [`Dissipation`]; the `contact` law applies the same function to each contact's rate
+//! ([`super::ContactDamping`]). The arithmetic is the paper law's since the first release:
+//! its numbers (the README's Table I) do not move.
 
-use super::Params;
+use super::{Dissipation, Law, Params};
 
 /// Number of sensitivity parameters θ = (α, γ): a state block with sensitivities holds
 /// `(y, v)` and then `(∂y/∂θ_p, ∂v/∂θ_p)` for each p.
@@ -47,6 +49,28 @@ pub fn damping(p: &Params, l: f64) -> Damping {
         d: -p.gamma * sign * pw,
         d_l: -p.gamma * p.alpha * pw / al,
         d_theta: [-p.gamma * sign * pw * ln, -sign * pw],
+    }
+}
+
+/// The paper's law, θ = (α, γ): the per-bead term `B(L) = D(L)`, elastic contacts.
+#[derive(Debug, Clone, Copy)]
+pub struct Laplacian(Params);
+
+impl Dissipation for Laplacian {
+    const LAW: Law = Law::Laplacian;
+    const BEAD_TERM: bool = true;
+
+    #[inline(always)]
+    fn of(p: &Params) -> Self {
+        Laplacian(*p)
+    }
+    #[inline(always)]
+    fn bead_term(&self, l: f64) -> f64 {
+        damping_value(&self.0, l)
+    }
+    #[inline(always)]
+    fn bead_term_lin(&self, l: f64) -> Damping {
+        damping(&self.0, l)
     }
 }
 

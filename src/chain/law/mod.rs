@@ -13,9 +13,15 @@
 //! (slot q of a sensitivity block is the law's q-th parameter; a law with one parameter
 //! leaves slot 1 at zero).
 
+pub mod contact;
+pub mod dashpot;
+pub mod kuwabara_kono;
 pub mod laplacian;
 
-pub use laplacian::{damping, damping_value, Damping, N_SENS};
+pub use contact::ContactDamping;
+pub use dashpot::Dashpot;
+pub use kuwabara_kono::KuwabaraKono;
+pub use laplacian::{damping, damping_value, Damping, Laplacian, N_SENS};
 
 use serde::{Deserialize, Serialize};
 
@@ -84,6 +90,152 @@ impl std::fmt::Display for Law {
         f.write_str(self.name())
     }
 }
+
+/// A closed contact's force and its linearisation (δ > 0), for the sensitivities.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ContactForce {
+    /// The force f(δ, δ̇) (N).
+    pub f: f64,
+    /// ∂f/∂δ (N/mm).
+    pub f_d: f64,
+    /// ∂f/∂δ̇ (N per mm/ms; 0 for an elastic contact).
+    pub f_r: f64,
+    /// ∂f/∂θ_q in slot order (0 for an elastic contact).
+    pub f_theta: [f64; N_SENS],
+}
+
+/// One dissipation law as the chain uses it (the model document, `docs/model.md`,
+/// "Dissipation laws"): the three places a law can act, each with its derivatives, and what
+/// switches when a contact opens or closes. Bead n's acceleration is
+///
+/// ```text
+/// a_n = (f(δ_n, δ̇_n) − f(δ_{n+1}, δ̇_{n+1})) / m_n  +  B(δ̇_n − δ̇_{n+1})  +  g(δ̇_n) − g(δ̇_{n+1})
+/// ```
+///
+/// with the contact force `f` ([`Dissipation::contact_force`]; elastic `k δ^{3/2}` unless
+/// [`Dissipation::VISCOUS_CONTACT`]), the per-bead term `B` of `L_n` ([`Dissipation::bead_term`],
+/// if [`Dissipation::BEAD_TERM`]) and the per-contact term `g` ([`Dissipation::contact_term`], if
+/// [`Dissipation::CONTACT_TERM`]; applied +g to a contact's right bead and −g to its left one).
+/// An open contact has f = 0 and δ̇ = 0. Derivatives with respect to θ come in slot order
+/// ([`Law::param_names`]; a one-parameter law leaves slot 1 at 0). The chain is generic over
+/// the law (one monomorphisation per law, chosen once per simulation): the flags are constants,
+/// so the terms a law does not have cost nothing.
+pub trait Dissipation: Copy + Send + Sync + std::fmt::Debug {
+    /// The law this type implements.
+    const LAW: Law;
+    /// The contact force depends on δ̇ and θ (Kuwabara–Kono).
+    const VISCOUS_CONTACT: bool = false;
+    /// The law has a per-bead term B(L_n) (laplacian, dashpot).
+    const BEAD_TERM: bool = false;
+    /// The law has a per-contact term g(δ̇_c) (contact).
+    const CONTACT_TERM: bool = false;
+
+    /// The law with the parameters of `p` (validated by the caller).
+    fn of(p: &Params) -> Self;
+
+    /// Force of a closed contact of stiffness `k` at compression `d` > 0 (`sq` = √d) and rate
+    /// `rate`: elastic `k δ^{3/2}` by default.
+    #[inline(always)]
+    fn contact_force(&self, k: f64, d: f64, sq: f64, rate: f64) -> f64 {
+        let _ = rate;
+        k * d * sq
+    }
+
+    /// [`Dissipation::contact_force`] with its derivatives.
+    #[inline(always)]
+    fn contact_force_lin(&self, k: f64, d: f64, sq: f64, rate: f64) -> ContactForce {
+        let _ = rate;
+        ContactForce {
+            f: k * d * sq,
+            f_d: 1.5 * k * sq,
+            ..Default::default()
+        }
+    }
+
+    /// The viscous part of a closed contact's force, `f − k δ^{3/2}` (0 for an elastic law).
+    #[inline(always)]
+    fn viscous_force(&self, k: f64, d: f64, rate: f64) -> f64 {
+        let _ = (k, d, rate);
+        0.0
+    }
+
+    /// The per-bead term `B(L)` (acceleration; 0 unless [`Dissipation::BEAD_TERM`]).
+    #[inline(always)]
+    fn bead_term(&self, l: f64) -> f64 {
+        let _ = l;
+        0.0
+    }
+
+    /// `B(L)` with `∂B/∂L` and `∂B/∂θ`.
+    #[inline(always)]
+    fn bead_term_lin(&self, l: f64) -> Damping {
+        let _ = l;
+        Damping::default()
+    }
+
+    /// The per-contact term `g(δ̇)` (acceleration; 0 unless [`Dissipation::CONTACT_TERM`]).
+    #[inline(always)]
+    fn contact_term(&self, rate: f64) -> f64 {
+        let _ = rate;
+        0.0
+    }
+
+    /// `g(δ̇)` with `∂g/∂δ̇` (in the `d_l` field) and `∂g/∂θ`.
+    #[inline(always)]
+    fn contact_term_lin(&self, rate: f64) -> Damping {
+        let _ = rate;
+        Damping::default()
+    }
+
+    /// The rate-dependent damping acceleration of a bead whose left and right contacts have
+    /// rates `left` and `right` (0 while open): `B(left − right) + g(left) − g(right)`. What
+    /// jumps when a contact opens or closes with a non-zero rate (the velocity sensitivities'
+    /// jump is the difference of this with the contact closed and open); the viscous contact
+    /// force of Kuwabara–Kono is continuous through δ = 0 and is not part of it.
+    #[inline(always)]
+    fn damping_of_rates(&self, left: f64, right: f64) -> f64 {
+        let bead = if Self::BEAD_TERM {
+            self.bead_term(left - right)
+        } else {
+            0.0
+        };
+        if Self::CONTACT_TERM {
+            bead + (self.contact_term(left) - self.contact_term(right))
+        } else {
+            bead
+        }
+    }
+}
+
+/// Calls `$run` with the [`Dissipation`] type of `$p.law` built from `$p`: the one dispatch
+/// of a simulation, e.g. `with_law!(p, |law| self.run_law(law, req))`.
+macro_rules! with_law {
+    ($p:expr, |$law:ident| $run:expr) => {{
+        use $crate::chain::law::{
+            ContactDamping, Dashpot, Dissipation, KuwabaraKono, Laplacian, Law,
+        };
+        let p = &$p;
+        match p.law {
+            Law::Laplacian => {
+                let $law = Laplacian::of(p);
+                $run
+            }
+            Law::Contact => {
+                let $law = ContactDamping::of(p);
+                $run
+            }
+            Law::Dashpot => {
+                let $law = Dashpot::of(p);
+                $run
+            }
+            Law::KuwabaraKono => {
+                let $law = KuwabaraKono::of(p);
+                $run
+            }
+        }
+    }};
+}
+pub(crate) use with_law;
 
 /// A law and its parameters: α and γ (γ in mm/ms² per (mm/ms)^α, `docs/model.md`, Units) for
 /// the power laws, γ alone for the dashpot (α = 1), τ (µs) for Kuwabara–Kono. The fields a
