@@ -26,3 +26,15 @@ pub const UNDAMPED_WAVE_SPEED_M_S: f64 = 733.8;
 pub const DISSIPATIVE_PEAKS_N: [f64; 8] = [51.43, 44.73, 38.53, 34.07, 29.36, 25.15, 23.03, 20.87];
 pub const DISSIPATIVE_PEAK_TIMES_US: [f64; 8] =
     [63.0, 111.0, 166.0, 216.0, 281.0, 356.0, 402.0, 456.0];
+
+/// The decay shapes of the dissipation laws (model document, "Dissipation laws"; scipy DOP853,
+/// rtol 1e-8): 70 steel beads with a wall, v_imp 1.55 m/s, sensors [`LAW_SENSORS`], 0.2 µs
+/// grid from the impact: the grid maximum (N, printed to 0.01 N) of each sensor.
+pub const LAW_SENSORS: [usize; 4] = [9, 24, 40, 63];
+pub const LAW_IMPACT_VELOCITY_M_S: f64 = 1.55;
+/// `laplacian` (α, γ) = (1.74, −4.9).
+pub const LAPLACIAN_PEAKS_N: [f64; 4] = [45.80, 35.71, 28.09, 20.61];
+/// `contact` (α, γ) = (1.5, −9).
+pub const CONTACT_PEAKS_N: [f64; 4] = [43.39, 32.34, 24.09, 16.21];
+/// `kuwabara-kono` τ = 0.18 µs.
+pub const KUWABARA_KONO_PEAKS_N: [f64; 4] = [46.57, 36.23, 28.01, 19.66];
