@@ -1,8 +1,11 @@
 //! Simulator benchmarks on the scene: 70 steel beads with a wall, v_imp 1.55 m/s,
 //! α 1.74, γ −4.9, sensors 9…63, 0–560 µs every 0.2 µs: forward, with ∂F/∂(α, γ), and with
-//! ∂F/∂(α, γ, v_imp). `cargo bench --bench simulate`.
+//! ∂F/∂(α, γ, v_imp); and forward + sensitivities (θ, 2 slots) for each dissipation law at its
+//! reference parameters (laplacian (1.74, −4.9), contact (1.5, −9), dashpot −5, kuwabara-kono
+//! τ = 0.18 µs). `cargo bench --bench simulate`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
+use granfit::chain::law::Law;
 use granfit::chain::material::Material;
 use granfit::*;
 
@@ -25,6 +28,20 @@ fn bench(c: &mut Criterion) {
         let (scene, req) = scene_and_request(sens, velocity);
         let mut sim = Simulator::new(&scene, SimSettings::default()).unwrap();
         g.bench_function(name, |b| b.iter(|| sim.run(p, &req).unwrap()));
+    }
+    g.finish();
+    let mut g = c.benchmark_group("simulate_70_steel_laws");
+    g.sample_size(30);
+    let (scene, req) = scene_and_request(true, false);
+    let mut sim = Simulator::new(&scene, SimSettings::default()).unwrap();
+    for (law, theta) in [
+        (Law::Laplacian, &[1.74, -4.9][..]),
+        (Law::Contact, &[1.5, -9.0]),
+        (Law::Dashpot, &[-5.0]),
+        (Law::KuwabaraKono, &[0.18]),
+    ] {
+        let p = Params::of_law(law, theta).unwrap();
+        g.bench_function(law.name(), |b| b.iter(|| sim.run(p, &req).unwrap()));
     }
     g.finish();
 }

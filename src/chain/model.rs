@@ -1,25 +1,29 @@
 //! The dissipative Hertzian chain: the paper's Eq. (1) with the sign fix of the model document,
-//! `docs/model.md` ("Equations of motion").
+//! `docs/model.md` ("Equations of motion"), and the other dissipation laws ("Dissipation laws").
 //!
 //! ```text
 //! δ_c  = max(y_{c-1} - y_c, 0)            contact c between beads c-1 and c (c = N+1: the wall, δ = max(y_N, 0))
 //! δ̇_c  = v_{c-1} - v_c while δ_c > 0, else 0
 //! L_n  = δ̇_n - δ̇_{n+1}
-//! a_n  = (k_n δ_n^{3/2} - k_{n+1} δ_{n+1}^{3/2}) / m_n  -  γ sgn(L_n) |L_n|^α
+//! a_n  = (f_n - f_{n+1}) / m_n  +  B(L_n)  +  g(δ̇_n) - g(δ̇_{n+1})
 //! ```
-//! Units g, mm, ms (forces in N, speeds in m/s). `k_c` is the two-sphere Hertz stiffness of
-//! contact c ([`crate::chain::material::hertz_stiffness`]); the wall contact uses bead N's own
-//! bead–bead stiffness (`docs/model.md`, "Contacts and the wall"). γ < 0 dissipates. Contact
-//! indexing is [`Contacts`]'s; the dissipation law is [`super::damping`]'s.
+//! with the law's contact force `f_c` (elastic `k_c δ_c^{3/2}` but for Kuwabara–Kono), per-bead
+//! term B (the paper's `−γ sgn(L)|L|^α`, the dashpot's `−γ L`) and per-contact term g (the
+//! `contact` law), supplied by a [`Dissipation`] type. Units g, mm, ms (forces in N, speeds in
+//! m/s). `k_c` is the two-sphere Hertz stiffness of contact c
+//! ([`crate::chain::material::hertz_stiffness`]); the wall contact uses bead N's own bead–bead
+//! stiffness (`docs/model.md`, "Contacts and the wall"). γ < 0 dissipates. Contact indexing is
+//! [`Contacts`]'s.
 //!
 //! The module owns the right-hand side and its derivatives, one capability at a time:
 //! [`Chain::rhs`] (state derivative), [`Chain::jac_vec`] (Jacobian–vector product) and
-//! [`Chain::param_derivative`] (∂f/∂θ), fused in [`Chain::eval_window`] for the forward
-//! sensitivity equations `ṡ = J s + ∂f/∂θ`. The state is stored per bead in blocks of
-//! [`block_len`]: `(y, v)` or, with sensitivities, `(y, v, ∂y/∂α, ∂v/∂α, ∂y/∂γ, ∂v/∂γ)`, and
-//! with the impact-velocity sensitivity also `(∂y/∂v_imp, ∂v/∂v_imp)`. The velocity is an
-//! initial condition: `∂f/∂v_imp = 0`, and its sensitivity starts at the unit vector of the
-//! striker's velocity (`docs/model.md`, §8).
+//! [`Chain::param_derivative`] (∂f/∂θ), fused in [`Chain::eval_window`] — generic over the law
+//! — for the forward sensitivity equations `ṡ = J s + ∂f/∂θ`. The state is stored per bead in
+//! blocks of [`block_len`]: `(y, v)` or, with sensitivities, `(y, v, ∂y/∂θ_0, ∂v/∂θ_0, ∂y/∂θ_1,
+//! ∂v/∂θ_1)` (θ the law's parameters in slot order, [`Law::param_names`]: (α, γ) for the paper's
+//! law; slot 1 stays 0 for a one-parameter law), and with the impact-velocity sensitivity also
+//! `(∂y/∂v_imp, ∂v/∂v_imp)`. The velocity is an initial condition: `∂f/∂v_imp = 0`, and its
+//! sensitivity starts at the unit vector of the striker's velocity (`docs/model.md`, §8).
 
 pub use super::contacts::Contacts;
 use super::law::with_law;
@@ -27,16 +31,16 @@ pub use super::law::{
     damping, damping_value, Damping, Dissipation, Law, Params, ParamsError, N_SENS,
 };
 
-/// Most sensitivity parameters a state block can carry: θ = (α, γ) and the impact velocity.
+/// Most sensitivity parameters a state block can carry: θ (two slots) and the impact velocity.
 pub const MAX_SENS: usize = N_SENS + 1;
 
-/// Index of the impact velocity among the sensitivity parameters (after α, γ).
+/// Index of the impact velocity among the sensitivity parameters (after θ's two slots).
 pub const VELOCITY: usize = N_SENS;
 use super::material::hertz_stiffness;
 use super::scene::{Scene, SceneError};
 
 /// Components per bead: `(y, v)`, and `(∂y/∂θ_p, ∂v/∂θ_p)` for each of `n_sens` sensitivity
-/// parameters (0; [`N_SENS`] for (α, γ); [`MAX_SENS`] with the impact velocity).
+/// parameters (0; [`N_SENS`] for θ; [`MAX_SENS`] with the impact velocity).
 pub const fn block_len(n_sens: usize) -> usize {
     2 + 2 * n_sens
 }
@@ -128,7 +132,7 @@ impl Chain {
     }
 
     /// The state at the striker's first contact: all beads at rest at 0, the striker moving at
-    /// `v_imp`; blocks of `bs` = [`block_len`] (the sensitivities to α, γ start at 0; with
+    /// `v_imp`; blocks of `bs` = [`block_len`] (the sensitivities to θ start at 0; with
     /// blocks of [`block_len`]`(`[`MAX_SENS`]`)` the impact-velocity sensitivity starts at the
     /// unit vector of the striker's velocity, `∂v_0/∂v_imp = 1`).
     pub fn initial_state(&self, bs: usize) -> Vec<f64> {
@@ -393,6 +397,30 @@ mod tests {
         z
     }
 
+    /// `J(z) w` against the central difference of `rhs` along a fixed direction w.
+    fn assert_jacobian_product_matches(c: &Chain, p: &Params, z: &[f64]) {
+        let w: Vec<f64> = (0..z.len())
+            .map(|i| ((i * 7 % 5) as f64 - 2.0) * 1e-3)
+            .collect();
+        let mut jw = vec![0.0; z.len()];
+        c.jac_vec(p, z, &w, &mut jw);
+        let h = 1e-6;
+        let (mut fp, mut fm) = (vec![0.0; z.len()], vec![0.0; z.len()]);
+        let zp: Vec<f64> = z.iter().zip(&w).map(|(a, b)| a + h * b).collect();
+        let zm: Vec<f64> = z.iter().zip(&w).map(|(a, b)| a - h * b).collect();
+        c.rhs(p, &zp, &mut fp);
+        c.rhs(p, &zm, &mut fm);
+        for i in 0..z.len() {
+            let fd = (fp[i] - fm[i]) / (2.0 * h);
+            let scale = jw[i].abs().max(1.0);
+            assert!(
+                (fd - jw[i]).abs() < 1e-6 * scale,
+                "{p:?} comp {i}: {fd} vs {}",
+                jw[i]
+            );
+        }
+    }
+
     #[test]
     fn jacobian_product_matches_finite_differences() {
         let c = chain(6, true);
@@ -402,26 +430,7 @@ mod tests {
             Params::new(0.7, -2.0),
         ] {
             let z = busy_state(&c);
-            let w: Vec<f64> = (0..z.len())
-                .map(|i| ((i * 7 % 5) as f64 - 2.0) * 1e-3)
-                .collect();
-            let mut jw = vec![0.0; z.len()];
-            c.jac_vec(&p, &z, &w, &mut jw);
-            let h = 1e-6;
-            let (mut fp, mut fm) = (vec![0.0; z.len()], vec![0.0; z.len()]);
-            let zp: Vec<f64> = z.iter().zip(&w).map(|(a, b)| a + h * b).collect();
-            let zm: Vec<f64> = z.iter().zip(&w).map(|(a, b)| a - h * b).collect();
-            c.rhs(&p, &zp, &mut fp);
-            c.rhs(&p, &zm, &mut fm);
-            for i in 0..z.len() {
-                let fd = (fp[i] - fm[i]) / (2.0 * h);
-                let scale = jw[i].abs().max(1.0);
-                assert!(
-                    (fd - jw[i]).abs() < 1e-6 * scale,
-                    "{p:?} comp {i}: {fd} vs {}",
-                    jw[i]
-                );
-            }
+            assert_jacobian_product_matches(&c, &p, &z);
         }
     }
 
@@ -445,6 +454,52 @@ mod tests {
             let fg = (gp[i] - gm[i]) / (2.0 * h);
             assert!((fa - da[i]).abs() < 1e-6 * fa.abs().max(1.0), "alpha {i}");
             assert!((fg - dg[i]).abs() < 1e-6 * fg.abs().max(1.0), "gamma {i}");
+        }
+    }
+
+    /// The Jacobian product and ∂f/∂θ of every law against central differences of `rhs`, on
+    /// a state with every contact closed (Kuwabara–Kono: some contacts clamped, some not).
+    #[test]
+    fn every_law_linearisation_matches_finite_differences() {
+        let c = chain(6, true);
+        let z = busy_state(&c);
+        for (law, theta) in [
+            (Law::Laplacian, vec![1.4, -6.0]),
+            (Law::Contact, vec![1.4, -6.0]),
+            (Law::Contact, vec![0.7, -2.0]),
+            (Law::Dashpot, vec![-4.0]),
+            (Law::KuwabaraKono, vec![0.3]),
+            (Law::KuwabaraKono, vec![5.0]),
+        ] {
+            let p = Params::of_law(law, &theta).unwrap();
+            let f = |q: &Params, z: &[f64]| {
+                let mut out = vec![0.0; z.len()];
+                c.rhs(q, z, &mut out);
+                out
+            };
+            assert_jacobian_product_matches(&c, &p, &z);
+            let mut pd = [vec![0.0; z.len()], vec![0.0; z.len()]];
+            let [d0, d1] = &mut pd;
+            c.param_derivative(&p, &z, d0, d1);
+            for (q, d) in pd.iter().enumerate() {
+                let at = |s: f64| {
+                    let mut t = theta.clone();
+                    if let Some(x) = t.get_mut(q) {
+                        *x += s;
+                    }
+                    f(&Params::of_law(law, &t).unwrap(), &z)
+                };
+                let (hq, (ap, am)) = (1e-6, (at(1e-6), at(-1e-6)));
+                for i in 0..z.len() {
+                    let fd = (ap[i] - am[i]) / (2.0 * hq);
+                    let tol = 1e-6 * fd.abs().max(1.0);
+                    assert!(
+                        (fd - d[i]).abs() < tol,
+                        "{law} ∂f/∂θ_{q} {i}: {fd} vs {}",
+                        d[i]
+                    );
+                }
+            }
         }
     }
 

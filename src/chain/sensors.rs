@@ -3,6 +3,9 @@
 //! A sensor bead n reads the mean of its two contact forces (the model document,
 //! `docs/model.md`, "Sensors"): `F_n = (k_n δ_n^{3/2} + k_{n+1} δ_{n+1}^{3/2}) / 2`, and with
 //! sensitivities `∂F_n/∂θ = (3/4) (k_n δ_n^{1/2} ∂δ_n/∂θ + k_{n+1} δ_{n+1}^{1/2} ∂δ_{n+1}/∂θ)`.
+//! This is the *elastic* Hertz force for every dissipation law — Kuwabara–Kono's viscous part
+//! of the contact force is not read (`docs/model.md`, "Dissipation laws"), so the reading and
+//! its derivative need only the compressions and their sensitivities, whatever the law.
 //! Only the requested beads (and their neighbours) are ever interpolated.
 
 use super::model::{Chain, Contacts, MAX_SENS};
@@ -79,7 +82,7 @@ impl SensorSet {
 pub struct Recording {
     /// Sensor forces (N), times × sensors.
     pub force: DMatrix<f64>,
-    /// ∂F/∂θ_p, times × sensors, for each parameter (α, γ and, if asked for, v_imp), if
+    /// ∂F/∂θ_p, times × sensors, for each slot (θ_0, θ_1 and, if asked for, v_imp), if
     /// sensitivities were asked for.
     pub dforce: Option<Vec<DMatrix<f64>>>,
     /// Contact forces (N), times × contacts.

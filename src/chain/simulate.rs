@@ -1,6 +1,8 @@
-//! Simulation: a scene and θ = (α, γ) in, sensor forces and their θ-derivatives out (the model
-//! document, `docs/model.md`), and on request the derivative with respect to the impact
-//! velocity (§8): an initial condition, carried by the same forward-sensitivity integration.
+//! Simulation: a scene and a dissipation law with its θ in, sensor forces and their
+//! θ-derivatives out (the model document, `docs/model.md`; the laws in "Dissipation laws"), and
+//! on request the derivative with respect to the impact velocity (§8): an initial condition,
+//! carried by the same forward-sensitivity integration. [`Simulator::run`] dispatches on the
+//! law once: the chain, its sensitivities and switches are monomorphised per law.
 //!
 //! Integrates the chain of [`super::model`] with the integrator of [`crate::ode`] (DOPRI5 by
 //! default), optionally with the forward sensitivity equations, and samples the sensors of
@@ -67,14 +69,14 @@ pub struct Request {
     /// Sample times (µs after the striker's first contact), strictly increasing. Times ≤ 0
     /// read 0 N (the chain is at rest before impact).
     pub times_us: Vec<f64>,
-    /// Also compute ∂F/∂α and ∂F/∂γ.
+    /// Also compute ∂F/∂θ for the law's parameters (∂F/∂α and ∂F/∂γ for the paper's law).
     pub sensitivities: bool,
     /// Also compute ∂F/∂v_imp, the derivative with respect to the impact velocity (N per m/s)
     /// — only when `sensitivities` is true too (ignored otherwise). Default false (as
     /// [`Request::grid`] builds it); see [`Request::with_velocity_sensitivity`].
     pub velocity_sensitivity: bool,
-    /// Contacts (1..=N, and N+1 for the wall) whose force `k δ^{3/2}` to record as well
-    /// (default: none).
+    /// Contacts (1..=N, and N+1 for the wall) whose elastic force `k δ^{3/2}` to record as well
+    /// (default: none; the elastic force for every law, as the sensors).
     pub contacts: Vec<usize>,
 }
 
@@ -137,7 +139,7 @@ impl Request {
         }
     }
 
-    /// Number of sensitivity parameters the request asks for: 0, 2 (α, γ) or 3 (α, γ, v_imp).
+    /// Number of sensitivity slots the request asks for: 0, 2 (θ) or 3 (θ, v_imp).
     pub fn n_sensitivities(&self) -> usize {
         match (self.sensitivities, self.velocity_sensitivity) {
             (false, _) => 0,

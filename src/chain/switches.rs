@@ -1,11 +1,14 @@
 //! Contact switches and the jumps of the sensitivities there (the model document,
-//! `docs/model.md`, "Switch jumps of the sensitivities").
+//! `docs/model.md`, "Switch jumps of the sensitivities" and "Dissipation laws").
 //!
-//! Where a contact opens or closes at time τ(θ), the damping term of its two beads switches
-//! between two expressions, so the velocity sensitivities jump by `Δs = (f⁻ − f⁺) dτ/dθ` with
-//! `dτ/dθ = −(∂δ/∂θ) / δ̇`, for every sensitivity parameter alike: α, γ and the impact
-//! velocity (whose `∂f/∂v = 0` does not enter the jump). Each accepted step is searched for sign changes of the compressions
-//! at its exact end points; τ is located on the dense output with [`crate::ode::root`].
+//! Where a contact opens or closes at time τ(θ), the rate-dependent damping of its two beads
+//! (the law's [`Dissipation::damping_of_rates`]: the per-bead term of `laplacian` and
+//! `dashpot`, the contact's own term of `contact`) switches between two expressions, so the
+//! velocity sensitivities jump by `Δs = (f⁻ − f⁺) dτ/dθ` with `dτ/dθ = −(∂δ/∂θ) / δ̇`, for every
+//! sensitivity parameter alike: θ and the impact velocity (whose `∂f/∂v = 0` does not enter the
+//! jump). Kuwabara–Kono's force is continuous at δ = 0: nothing jumps, and no switch is sought.
+//! Each accepted step is searched for sign changes of the compressions at its exact end points;
+//! τ is located on the dense output with [`crate::ode::root`].
 
 use super::model::{Chain, Contacts, Dissipation, MAX_SENS};
 use super::system::{bead_value, ChainSystem, Jump};

@@ -5,7 +5,9 @@
 //! exceeds `front_force_rel` of the force scale; beads behind it in free flight (both contacts
 //! open and separating, negligible damping) are frozen — moved at constant velocity, exactly —
 //! and woken when a neighbour comes back. A step whose stages press on a skipped bead harder
-//! than the thresholds allow is vetoed and retried with the window widened. With
+//! than the thresholds allow is vetoed and retried with the window widened. The damping of the
+//! freeze test is the law's: its rate-dependent terms and (Kuwabara–Kono) the viscous part of
+//! the two contact forces. With
 //! sensitivities, each accepted step is searched for contact switches
 //! ([`super::switches`]), whose jumps are applied before the next step.
 
@@ -95,7 +97,7 @@ impl<'a, const NS: usize, D: Dissipation> ChainSystem<'a, NS, D> {
         };
         let mut scales = vec![d_scale, v_scale];
         for q in 0..NS {
-            // (α, γ): the state's scales; v_imp: ∂y/∂v ~ δ_scale/v, ∂v/∂v ~ 1.
+            // θ: the state's scales; v_imp: ∂y/∂v ~ δ_scale/v, ∂v/∂v ~ 1.
             let (sy, sv) = if q < N_SENS {
                 (d_scale, v_scale)
             } else {

@@ -10,7 +10,8 @@
 
 use super::{Dissipation, Law, Params};
 
-/// Number of sensitivity parameters θ = (α, γ): a state block with sensitivities holds
+/// Number of sensitivity slots for θ (the paper's (α, γ); a one-parameter law leaves slot 1 at
+/// 0): a state block with sensitivities holds
 /// `(y, v)` and then `(∂y/∂θ_p, ∂v/∂θ_p)` for each p.
 pub const N_SENS: usize = 2;
 

@@ -1,5 +1,6 @@
-//! The dissipation laws the chain can carry (the model document, `docs/model.md`, "Other
-//! dissipation laws"), and their parameters θ.
+//! The dissipation laws the chain can carry (the model document, `docs/model.md`,
+//! "Dissipation laws"), their parameters θ, and the [`Dissipation`] trait through which the
+//! chain uses them (one type per law, one file each).
 //!
 //! | law | acceleration of bead n | θ |
 //! |---|---|---|
