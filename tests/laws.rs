@@ -378,3 +378,78 @@ fn bad_parameters_are_refused() {
     };
     assert!(simulate(&scene, p, &req, SimSettings::default()).is_ok());
 }
+
+/// Extreme parameters of every law: the run either succeeds with finite forces and
+/// sensitivities or fails with a typed integration error, never a panic or NaN output (below
+/// α = 1 the sensitivities of the power laws need not exist: `α|x|^{α−1}` is unbounded where a
+/// rate crosses 0).
+#[test]
+fn extreme_parameters_are_finite_or_typed_errors() {
+    let scene = Scene::paper(Material::steel(), 40, 1.55);
+    let req = Request::grid(vec![5, 20, 40], 400.0, 0.5, true).with_velocity_sensitivity(true);
+    for (l, theta) in [
+        (Law::KuwabaraKono, vec![0.0]),
+        (Law::KuwabaraKono, vec![100.0]),
+        (Law::Contact, vec![0.3, -2.0]),
+        (Law::Contact, vec![3.0, -100.0]),
+        (Law::Contact, vec![1.5, 2.0]),
+        (Law::Dashpot, vec![-50.0]),
+        (Law::Dashpot, vec![0.0]),
+    ] {
+        match simulate(&scene, law(l, &theta), &req, SimSettings::default()) {
+            Ok(sim) => {
+                let all = std::iter::once(&sim.force)
+                    .chain(&sim.dforce_dtheta)
+                    .chain(sim.dforce_dvelocity.as_ref());
+                for m in all {
+                    assert!(m.iter().all(|x| x.is_finite()), "{l} {theta:?}: not finite");
+                }
+            }
+            Err(e) => assert!(
+                matches!(e, SimError::Integration { .. }),
+                "{l} {theta:?}: {e:?}"
+            ),
+        }
+    }
+}
+
+/// Skipping beads at rest and freezing beads in free flight (for these laws, exact free flight
+/// only: both contacts open) changes every law's forces and sensitivities by no more than the
+/// front threshold and the integration (measured: forces ≤ 4.3e-9, sensitivities ≤ 7e-8; with
+/// the paper law's quiet-contact freezing the sensitivities erred by up to 1.9e-4), and saves
+/// work: 55–59 % of the bead evaluations of the full integration (measured).
+#[test]
+fn skipping_matches_full_integration_for_every_law() {
+    let scene = Scene::paper(Material::steel(), 70, 1.55);
+    let req = Request::grid(LAW_SENSORS.to_vec(), 560.0, 0.2, true);
+    let skip = SimSettings {
+        rtol: 1e-12,
+        sensitivities_in_error_control: true,
+        ..Default::default()
+    };
+    let full = SimSettings {
+        skip_inactive: false,
+        ..skip
+    };
+    for p in [
+        law(Law::Contact, &[1.5, -9.0]),
+        law(Law::Dashpot, &[-5.0]),
+        law(Law::KuwabaraKono, &[0.18]),
+    ] {
+        let a = simulate(&scene, p, &req, skip).unwrap();
+        let b = simulate(&scene, p, &req, full).unwrap();
+        let rel = a.relative_error(&b);
+        assert!(rel < 1e-8, "{}: forces {rel:e}", p.law);
+        for (x, y) in a.dforce_dtheta.iter().zip(&b.dforce_dtheta) {
+            let rel = (x - y).norm() / y.norm();
+            assert!(rel < 1e-6, "{}: sensitivities {rel:e}", p.law);
+        }
+        assert!(
+            (a.stats.bead_evals as f64) < 0.65 * b.stats.bead_evals as f64,
+            "{}: {:?} vs {:?}",
+            p.law,
+            a.stats,
+            b.stats
+        );
+    }
+}

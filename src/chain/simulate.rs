@@ -39,7 +39,8 @@ pub struct SimSettings {
     /// A bead behind the wave is frozen (moved at constant velocity, not integrated) when it is
     /// not approaching either neighbour and its contact and damping forces are below this
     /// fraction of the scene's force scale (default 1e-9); woken when a neighbour presses on it
-    /// with 100× that. 0 freezes only beads in exact free flight.
+    /// with 100× that. 0 freezes only beads in exact free flight — what every law but the
+    /// paper's `laplacian` does whatever this value (`docs/model.md`, "Dissipation laws").
     pub quiet_force_rel: f64,
     /// Largest number of attempted steps (default 5 000 000).
     pub max_steps: usize,

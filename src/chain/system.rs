@@ -6,12 +6,12 @@
 //! open and separating, negligible damping) are frozen — moved at constant velocity, exactly —
 //! and woken when a neighbour comes back. A step whose stages press on a skipped bead harder
 //! than the thresholds allow is vetoed and retried with the window widened. The damping of the
-//! freeze test is the law's: its rate-dependent terms and (Kuwabara–Kono) the viscous part of
-//! the two contact forces. With
+//! freeze test is the law's; every law but the paper's freezes beads only in exact free flight
+//! ([`Dissipation::QUIET_CLOSED_CONTACTS`]). With
 //! sensitivities, each accepted step is searched for contact switches
 //! ([`super::switches`]), whose jumps are applied before the next step.
 
-use super::model::{block_len, Chain, Contacts, Dissipation, MAX_SENS, N_SENS};
+use super::model::{block_len, Chain, Dissipation, MAX_SENS, N_SENS};
 use super::sensors::{SensorRecorder, SensorSet};
 use super::simulate::{Request, SimSettings};
 use crate::ode::{ActiveWindow, DenseStep, ErrorScales, Rhs, StateJumps, StepObserver};
@@ -105,6 +105,13 @@ impl<'a, const NS: usize, D: Dissipation> ChainSystem<'a, NS, D> {
             };
             scales.extend([sy * sens_scale, sv * sens_scale]);
         }
+        // The paper's law freezes beads with barely closed contacts; the others only in exact
+        // free flight (their damping's linearisation on a barely closed contact is not small).
+        let quiet_rel = if D::QUIET_CLOSED_CONTACTS {
+            settings.quiet_force_rel
+        } else {
+            0.0
+        };
         let set = SensorSet::new(chain, &req.sensors);
         ChainSystem {
             chain,
@@ -114,9 +121,9 @@ impl<'a, const NS: usize, D: Dissipation> ChainSystem<'a, NS, D> {
             veto_right: false,
             delta_act: d_scale * settings.front_force_rel.powf(2.0 / 3.0),
             delta_veto: d_scale * (100.0 * settings.front_force_rel).powf(2.0 / 3.0),
-            delta_quiet: d_scale * settings.quiet_force_rel.powf(2.0 / 3.0),
-            delta_quiet_veto: d_scale * (100.0 * settings.quiet_force_rel).powf(2.0 / 3.0),
-            accel_quiet: settings.quiet_force_rel * chain.force_scale(),
+            delta_quiet: d_scale * quiet_rel.powf(2.0 / 3.0),
+            delta_quiet_veto: d_scale * (100.0 * quiet_rel).powf(2.0 / 3.0),
+            accel_quiet: quiet_rel * chain.force_scale(),
             t_end: req.times_us.last().copied().unwrap_or(0.0) * 1e-3,
             scales,
             skip: settings.skip_inactive,
@@ -170,20 +177,8 @@ impl<'a, const NS: usize, D: Dissipation> ChainSystem<'a, NS, D> {
         }
         let rate = |d: f64, r: f64| if d > 0.0 { r } else { 0.0 };
         let (r_left, r_right) = (rate(d_left, v_left - v), rate(d_right, v - v_right));
-        let mut damp = self.law.damping_of_rates(r_left, r_right).abs() * self.chain.mass[lo];
-        if D::VISCOUS_CONTACT {
-            // The viscous part of the two contact forces (Kuwabara–Kono).
-            let k = &self.chain.k;
-            let visc = |c: usize, d: f64, r: f64| {
-                if d > 0.0 {
-                    self.law.viscous_force(k[c], d, r)
-                } else {
-                    0.0
-                }
-            };
-            let (cl, cr) = (Contacts::left_of(lo), Contacts::right_of(lo));
-            damp += (visc(cl, d_left, r_left) - visc(cr, d_right, r_right)).abs();
-        }
+        // (Laws other than the paper's reach this only with both contacts open: 0.)
+        let damp = self.law.damping_of_rates(r_left, r_right).abs() * self.chain.mass[lo];
         #[allow(clippy::neg_cmp_op_on_partial_ord)] // a NaN damping force does not block
         let small = !(damp > self.accel_quiet);
         small

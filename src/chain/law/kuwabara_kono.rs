@@ -63,12 +63,6 @@ impl Dissipation for KuwabaraKono {
             f_theta,
         }
     }
-
-    #[inline(always)]
-    fn viscous_force(&self, k: f64, d: f64, rate: f64) -> f64 {
-        let sq = d.sqrt();
-        self.contact_force(k, d, sq, rate) - k * d * sq
-    }
 }
 
 #[cfg(test)]
@@ -106,6 +100,6 @@ mod tests {
         // Separating fast enough: clamped to 0, with every derivative.
         let lin = law.contact_force_lin(k, 1e-5, 1e-5f64.sqrt(), -1.0);
         assert_eq!(lin, ContactForce::default());
-        assert!(law.viscous_force(k, 1e-5, -1.0) < 0.0);
+        assert_eq!(law.contact_force(k, 1e-5, 1e-5f64.sqrt(), -1.0), 0.0);
     }
 }

@@ -60,6 +60,7 @@ pub struct Laplacian(Params);
 impl Dissipation for Laplacian {
     const LAW: Law = Law::Laplacian;
     const BEAD_TERM: bool = true;
+    const QUIET_CLOSED_CONTACTS: bool = true;
 
     #[inline(always)]
     fn of(p: &Params) -> Self {

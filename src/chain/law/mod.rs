@@ -130,6 +130,15 @@ pub trait Dissipation: Copy + Send + Sync + std::fmt::Debug {
     const BEAD_TERM: bool = false;
     /// The law has a per-contact term g(δ̇_c) (contact).
     const CONTACT_TERM: bool = false;
+    /// Beads behind the wave may freeze with contacts compressed below the quiet threshold
+    /// (`SimSettings::quiet_force_rel`): the paper law's behaviour since the first release
+    /// (its numbers do not move). The other laws freeze beads only in exact free flight (both
+    /// contacts open), as with `quiet_force_rel = 0`: on a barely closed contact their
+    /// linearisation is not small (the dashpot's `∂B/∂L = −γ`, Kuwabara–Kono's `∂f/∂δ ∝
+    /// δ^{−1/2}`) and the sensitivities would err by up to 2e-4 of their peak; exact free flight
+    /// costs them ≤ 4 % more bead evaluations (`docs/model.md`, "Skipping beads at rest and in
+    /// free flight").
+    const QUIET_CLOSED_CONTACTS: bool = false;
 
     /// The law with the parameters of `p` (validated by the caller).
     fn of(p: &Params) -> Self;
@@ -151,13 +160,6 @@ pub trait Dissipation: Copy + Send + Sync + std::fmt::Debug {
             f_d: 1.5 * k * sq,
             ..Default::default()
         }
-    }
-
-    /// The viscous part of a closed contact's force, `f − k δ^{3/2}` (0 for an elastic law).
-    #[inline(always)]
-    fn viscous_force(&self, k: f64, d: f64, rate: f64) -> f64 {
-        let _ = (k, d, rate);
-        0.0
     }
 
     /// The per-bead term `B(L)` (acceleration; 0 unless [`Dissipation::BEAD_TERM`]).
