@@ -215,7 +215,7 @@ impl Chain {
         }
         let lin = law.contact_force_lin(kc, d, sq, rate);
         out.f = lin.f;
-        for q in 0..NS {
+        for q in (0..NS).filter(|q| !(D::N_PARAMS..N_SENS).contains(q)) {
             let (sy, sv) = (out.s[2 * q], out.s[2 * q + 1]);
             out.fs[q] = lin.f_d * sy;
             if D::VISCOUS_CONTACT {
@@ -298,6 +298,11 @@ impl Chain {
             for q in 0..NS {
                 let (sy, sv) = (2 * q, 2 * q + 1);
                 dz[b + 2 + sy] = z[b + 2 + sv];
+                if (D::N_PARAMS..N_SENS).contains(&q) {
+                    // An unused θ slot: no source, starts at 0, stays 0 (its jumps are 0 too).
+                    dz[b + 2 + sv] = 0.0;
+                    continue;
+                }
                 let mut ds = (left.fs[q] - right.fs[q]) * im;
                 if D::BEAD_TERM {
                     let d_theta = if q < N_SENS { bead.d_theta[q] } else { 0.0 };

@@ -19,6 +19,7 @@ pub struct ContactDamping(Params);
 
 impl Dissipation for ContactDamping {
     const LAW: Law = Law::Contact;
+    const N_PARAMS: usize = 2;
     const CONTACT_TERM: bool = true;
 
     #[inline(always)]

@@ -13,6 +13,7 @@ pub struct Dashpot {
 
 impl Dissipation for Dashpot {
     const LAW: Law = Law::Dashpot;
+    const N_PARAMS: usize = 1;
     const BEAD_TERM: bool = true;
 
     #[inline(always)]

@@ -29,6 +29,7 @@ const MS_PER_US: f64 = 1e-3;
 
 impl Dissipation for KuwabaraKono {
     const LAW: Law = Law::KuwabaraKono;
+    const N_PARAMS: usize = 1;
     const VISCOUS_CONTACT: bool = true;
 
     #[inline(always)]

@@ -59,6 +59,7 @@ pub struct Laplacian(Params);
 
 impl Dissipation for Laplacian {
     const LAW: Law = Law::Laplacian;
+    const N_PARAMS: usize = 2;
     const BEAD_TERM: bool = true;
     const QUIET_CLOSED_CONTACTS: bool = true;
 

@@ -124,6 +124,8 @@ pub struct ContactForce {
 pub trait Dissipation: Copy + Send + Sync + std::fmt::Debug {
     /// The law this type implements.
     const LAW: Law;
+    /// Its number of parameters, `LAW.n_params()` (the sensitivity slots past it are 0).
+    const N_PARAMS: usize;
     /// The contact force depends on δ̇ and θ (Kuwabara–Kono).
     const VISCOUS_CONTACT: bool = false;
     /// The law has a per-bead term B(L_n) (laplacian, dashpot).
@@ -358,6 +360,14 @@ impl Params {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn parameter_counts_agree() {
+        assert_eq!(Laplacian::N_PARAMS, Laplacian::LAW.n_params());
+        assert_eq!(ContactDamping::N_PARAMS, ContactDamping::LAW.n_params());
+        assert_eq!(Dashpot::N_PARAMS, Dashpot::LAW.n_params());
+        assert_eq!(KuwabaraKono::N_PARAMS, KuwabaraKono::LAW.n_params());
+    }
 
     #[test]
     fn theta_round_trips_for_every_law() {
