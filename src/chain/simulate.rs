@@ -1,6 +1,8 @@
-//! Simulation: a scene and θ = (α, γ) in, sensor forces and their θ-derivatives out (the model
-//! document, `docs/model.md`), and on request the derivative with respect to the impact
-//! velocity (§8): an initial condition, carried by the same forward-sensitivity integration.
+//! Simulation: a scene and a dissipation law with its θ in, sensor forces and their
+//! θ-derivatives out (the model document, `docs/model.md`; the laws in "Dissipation laws"), and
+//! on request the derivative with respect to the impact velocity (§8): an initial condition,
+//! carried by the same forward-sensitivity integration. [`Simulator::run`] dispatches on the
+//! law once: the chain, its sensitivities and switches are monomorphised per law.
 //!
 //! Integrates the chain of [`super::model`] with the integrator of [`crate::ode`] (DOPRI5 by
 //! default), optionally with the forward sensitivity equations, and samples the sensors of
@@ -8,7 +10,10 @@
 //! need (`chain::system`): beads ahead of the wave, beads behind it in free flight,
 //! sensitivity work when none is asked for, and everything after the last requested time.
 
-use super::model::{block_len, Chain, Params, ParamsError, MAX_SENS, N_SENS, VELOCITY};
+use super::law::with_law;
+use super::model::{
+    block_len, Chain, Dissipation, Law, Params, ParamsError, MAX_SENS, N_SENS, VELOCITY,
+};
 use super::scene::{Scene, SceneError};
 use super::system::ChainSystem;
 use crate::limits::{self, LimitError};
@@ -34,7 +39,8 @@ pub struct SimSettings {
     /// A bead behind the wave is frozen (moved at constant velocity, not integrated) when it is
     /// not approaching either neighbour and its contact and damping forces are below this
     /// fraction of the scene's force scale (default 1e-9); woken when a neighbour presses on it
-    /// with 100× that. 0 freezes only beads in exact free flight.
+    /// with 100× that. 0 freezes only beads in exact free flight — what every law but the
+    /// paper's `laplacian` does whatever this value (`docs/model.md`, "Dissipation laws").
     pub quiet_force_rel: f64,
     /// Largest number of attempted steps (default 5 000 000).
     pub max_steps: usize,
@@ -64,14 +70,14 @@ pub struct Request {
     /// Sample times (µs after the striker's first contact), strictly increasing. Times ≤ 0
     /// read 0 N (the chain is at rest before impact).
     pub times_us: Vec<f64>,
-    /// Also compute ∂F/∂α and ∂F/∂γ.
+    /// Also compute ∂F/∂θ for the law's parameters (∂F/∂α and ∂F/∂γ for the paper's law).
     pub sensitivities: bool,
     /// Also compute ∂F/∂v_imp, the derivative with respect to the impact velocity (N per m/s)
     /// — only when `sensitivities` is true too (ignored otherwise). Default false (as
     /// [`Request::grid`] builds it); see [`Request::with_velocity_sensitivity`].
     pub velocity_sensitivity: bool,
-    /// Contacts (1..=N, and N+1 for the wall) whose force `k δ^{3/2}` to record as well
-    /// (default: none).
+    /// Contacts (1..=N, and N+1 for the wall) whose elastic force `k δ^{3/2}` to record as well
+    /// (default: none; the elastic force for every law, as the sensors).
     pub contacts: Vec<usize>,
 }
 
@@ -134,7 +140,7 @@ impl Request {
         }
     }
 
-    /// Number of sensitivity parameters the request asks for: 0, 2 (α, γ) or 3 (α, γ, v_imp).
+    /// Number of sensitivity slots the request asks for: 0, 2 (θ) or 3 (θ, v_imp).
     pub fn n_sensitivities(&self) -> usize {
         match (self.sensitivities, self.velocity_sensitivity) {
             (false, _) => 0,
@@ -175,11 +181,19 @@ impl From<IntegratorStats> for SimStats {
 pub struct Simulation {
     pub times_us: Vec<f64>,
     pub sensors: Vec<usize>,
-    /// Force, times × sensors (N).
+    /// The dissipation law simulated.
+    pub law: Law,
+    /// Force, times × sensors (N): the elastic Hertz force for every law.
     pub force: DMatrix<f64>,
-    /// ∂F/∂α (N), times × sensors, when asked for.
+    /// ∂F/∂θ_q, times × sensors, for each of the law's parameters in the order of
+    /// [`Law::param_names`] (∂F/∂τ per µs for Kuwabara–Kono), when sensitivities are asked for
+    /// (empty otherwise).
+    pub dforce_dtheta: Vec<DMatrix<f64>>,
+    /// ∂F/∂α (N), times × sensors, when asked for and the law has α (laplacian, contact; the
+    /// dashpot's α = 1 is fixed: `None`).
     pub dforce_dalpha: Option<DMatrix<f64>>,
-    /// ∂F/∂γ (N per unit γ), times × sensors, when asked for.
+    /// ∂F/∂γ (N per unit γ), times × sensors, when asked for and the law has γ (laplacian,
+    /// contact, dashpot).
     pub dforce_dgamma: Option<DMatrix<f64>>,
     /// ∂F/∂v_imp (N per m/s), times × sensors, when asked for (`sensitivities` and
     /// `velocity_sensitivity`).
@@ -196,6 +210,12 @@ impl Simulation {
     /// measure of the work-precision table. Both must record the same times and sensors.
     pub fn relative_error(&self, reference: &Simulation) -> f64 {
         (&self.force - &reference.force).abs().max() / reference.force.max()
+    }
+
+    /// ∂F/∂θ for the law's parameter `name` (as [`Law::param_names`] spells it), if recorded.
+    pub fn dforce_dparam(&self, name: &str) -> Option<&DMatrix<f64>> {
+        let q = self.law.param_names().iter().position(|&n| n == name)?;
+        self.dforce_dtheta.get(q)
     }
 
     /// Column of sensor bead `bead`, if recorded.
@@ -355,30 +375,35 @@ impl Simulator {
     pub fn run(&mut self, p: Params, req: &Request) -> Result<Simulation, SimError> {
         p.validate()?;
         self.check_request(req)?;
-        // One monomorphisation per parameter count keeps the forward and (α, γ) paths as fast
-        // as without the velocity.
+        // The one dispatch on the law: everything below is monomorphised for it.
+        with_law!(p, |law| self.run_law(law, req))
+    }
+
+    fn run_law<D: Dissipation>(&mut self, law: D, req: &Request) -> Result<Simulation, SimError> {
+        // One monomorphisation per parameter count keeps the forward and θ paths as fast as
+        // without the velocity.
         match req.n_sensitivities() {
-            0 => self.run_impl::<0>(p, req),
-            N_SENS => self.run_impl::<N_SENS>(p, req),
-            _ => self.run_impl::<MAX_SENS>(p, req),
+            0 => self.run_impl::<0, D>(law, req),
+            N_SENS => self.run_impl::<N_SENS, D>(law, req),
+            _ => self.run_impl::<MAX_SENS, D>(law, req),
         }
     }
 
-    fn run_impl<const NS: usize>(
+    fn run_impl<const NS: usize, D: Dissipation>(
         &mut self,
-        p: Params,
+        law: D,
         req: &Request,
     ) -> Result<Simulation, SimError> {
         let chain = &self.chain;
         let settings = self.settings;
         let bs = block_len(NS);
         let t_end_ms = req.times_us.last().copied().unwrap_or(0.0) * 1e-3;
-        let win = if settings.skip_inactive && ChainSystem::<NS>::can_skip(chain) {
+        let win = if settings.skip_inactive && ChainSystem::<NS, D>::can_skip(chain) {
             0..2
         } else {
             0..chain.n_bodies()
         };
-        let mut sys = ChainSystem::<NS>::new(chain, p, &settings, req, win.clone());
+        let mut sys = ChainSystem::<NS, D>::new(chain, law, &settings, req, win.clone());
         let mut z = chain.initial_state(bs);
         self.integrator.settings = IntegratorSettings {
             method: settings.method,
@@ -407,14 +432,21 @@ impl Simulator {
             final_state.push(y);
             final_state.push(v);
         }
-        let mut dforce = recording.dforce.map(Vec::into_iter);
-        let mut next = || dforce.as_mut().and_then(Iterator::next);
-        let (dforce_dalpha, dforce_dgamma) = (next(), next());
-        let dforce_dvelocity = if NS > VELOCITY { next() } else { None };
+        // Slots 0..n_params are the law's θ, slot VELOCITY the impact velocity.
+        let mut dforce_dtheta = recording.dforce.unwrap_or_default();
+        let dforce_dvelocity = if NS > VELOCITY {
+            Some(dforce_dtheta.remove(VELOCITY))
+        } else {
+            None
+        };
+        dforce_dtheta.truncate(D::LAW.n_params());
+        let (dforce_dalpha, dforce_dgamma) = alpha_gamma(D::LAW, &dforce_dtheta);
         Ok(Simulation {
             times_us: req.times_us.clone(),
             sensors: req.sensors.clone(),
+            law: D::LAW,
             force: recording.force,
+            dforce_dtheta,
             dforce_dalpha,
             dforce_dgamma,
             dforce_dvelocity,
@@ -485,6 +517,8 @@ impl Simulator {
             }
             out
         };
+        let dforce_dtheta: Vec<_> = run.dforce_dtheta.iter().map(filtered).collect();
+        let (dforce_dalpha, dforce_dgamma) = alpha_gamma(run.law, &dforce_dtheta);
         let mut contact_force = DMatrix::zeros(n_out, run.contact_force.ncols());
         for k in skip..nodes.len() {
             contact_force.set_row(first + k - skip, &run.contact_force.row(k));
@@ -492,15 +526,26 @@ impl Simulator {
         Ok(Simulation {
             times_us: times.clone(),
             sensors: run.sensors.clone(),
+            law: run.law,
             force: filtered(&run.force),
-            dforce_dalpha: run.dforce_dalpha.as_ref().map(filtered),
-            dforce_dgamma: run.dforce_dgamma.as_ref().map(filtered),
+            dforce_dalpha,
+            dforce_dgamma,
+            dforce_dtheta,
             dforce_dvelocity: run.dforce_dvelocity.as_ref().map(filtered),
             contact_force,
             final_state: run.final_state,
             stats: run.stats,
         })
     }
+}
+
+/// Copies of ∂F/∂α and ∂F/∂γ among a law's ∂F/∂θ (slot order), for the laws that have them.
+fn alpha_gamma(law: Law, dtheta: &[DMatrix<f64>]) -> (Option<DMatrix<f64>>, Option<DMatrix<f64>>) {
+    let named = |name: &str| {
+        let q = law.param_names().iter().position(|&n| n == name)?;
+        dtheta.get(q).cloned()
+    };
+    (named("alpha"), named("gamma"))
 }
 
 /// The integrator's failure, with its time in µs and the bead of the failing component

@@ -5,12 +5,14 @@
 //! exceeds `front_force_rel` of the force scale; beads behind it in free flight (both contacts
 //! open and separating, negligible damping) are frozen — moved at constant velocity, exactly —
 //! and woken when a neighbour comes back. A step whose stages press on a skipped bead harder
-//! than the thresholds allow is vetoed and retried with the window widened. With
+//! than the thresholds allow is vetoed and retried with the window widened. The damping of the
+//! freeze test is the law's; every law but the paper's freezes beads only in exact free flight
+//! ([`Dissipation::QUIET_CLOSED_CONTACTS`]). With
 //! sensitivities, each accepted step is searched for contact switches
 //! ([`super::switches`]), whose jumps are applied before the next step. Under a static load
 //! (precompression, tilt) nothing is skipped: every bead is integrated from the start.
 
-use super::model::{block_len, damping_value, Chain, Params, MAX_SENS, N_SENS};
+use super::model::{block_len, Chain, Dissipation, MAX_SENS, N_SENS};
 use super::sensors::{SensorRecorder, SensorSet};
 use super::simulate::{Request, SimSettings};
 use crate::ode::{ActiveWindow, DenseStep, ErrorScales, Rhs, StateJumps, StepObserver};
@@ -25,11 +27,12 @@ pub(super) struct Jump {
     pub tau: f64,
 }
 
-/// The chain as an [`crate::ode::OdeSystem`] over a moving window of beads, with the
-/// sensitivities to the first `NS` of (α, γ, v_imp) (`NS` = 0, [`N_SENS`] or [`MAX_SENS`]).
-pub(super) struct ChainSystem<'a, const NS: usize> {
+/// The chain as an [`crate::ode::OdeSystem`] over a moving window of beads, for the
+/// dissipation law `D`, with the sensitivities to the first `NS` of (θ_0, θ_1, v_imp) (`NS` =
+/// 0, [`N_SENS`] or [`MAX_SENS`]; θ the law's parameters in slot order).
+pub(super) struct ChainSystem<'a, const NS: usize, D: Dissipation> {
     pub chain: &'a Chain,
-    pub p: Params,
+    pub law: D,
     /// For frozen beads (below the window): the time their block was last valid.
     pub t_frozen: Vec<f64>,
     veto_left: bool,
@@ -74,12 +77,14 @@ pub(super) fn bead_value(step: &DenseStep, t_frozen: &[f64], i: usize, off: usiz
     }
 }
 
-impl<'a, const NS: usize> ChainSystem<'a, NS> {
+impl<'a, const NS: usize, D: Dissipation> ChainSystem<'a, NS, D> {
     pub const BS: usize = block_len(NS);
+    /// The law has a rate-dependent damping term, which jumps at contact switches.
+    pub const RATE_DAMPING: bool = D::BEAD_TERM || D::CONTACT_TERM;
 
     pub fn new(
         chain: &'a Chain,
-        p: Params,
+        law: D,
         settings: &SimSettings,
         req: &Request,
         win: Range<usize>,
@@ -104,7 +109,7 @@ impl<'a, const NS: usize> ChainSystem<'a, NS> {
         };
         let mut scales = vec![d_scale, v_scale];
         for q in 0..NS {
-            // (α, γ): the state's scales; v_imp: ∂y/∂v ~ δ_scale/v, ∂v/∂v ~ 1.
+            // θ: the state's scales; v_imp: ∂y/∂v ~ δ_scale/v, ∂v/∂v ~ 1.
             let (sy, sv) = if q < N_SENS {
                 (d_scale, v_scale)
             } else {
@@ -112,6 +117,13 @@ impl<'a, const NS: usize> ChainSystem<'a, NS> {
             };
             scales.extend([sy * sens_scale, sv * sens_scale]);
         }
+        // The paper's law freezes beads with barely closed contacts; the others only in exact
+        // free flight (their damping's linearisation on a barely closed contact is not small).
+        let quiet_rel = if D::QUIET_CLOSED_CONTACTS {
+            settings.quiet_force_rel
+        } else {
+            0.0
+        };
         let set = SensorSet::new(chain, &req.sensors);
         let mut rec = SensorRecorder::new(set, &req.contacts, &req.times_us, NS);
         if chain.statics.is_some() {
@@ -121,15 +133,15 @@ impl<'a, const NS: usize> ChainSystem<'a, NS> {
         }
         ChainSystem {
             chain,
-            p,
+            law,
             t_frozen: vec![0.0; chain.n_bodies()],
             veto_left: false,
             veto_right: false,
             delta_act: d_scale * settings.front_force_rel.powf(2.0 / 3.0),
             delta_veto: d_scale * (100.0 * settings.front_force_rel).powf(2.0 / 3.0),
-            delta_quiet: d_scale * settings.quiet_force_rel.powf(2.0 / 3.0),
-            delta_quiet_veto: d_scale * (100.0 * settings.quiet_force_rel).powf(2.0 / 3.0),
-            accel_quiet: settings.quiet_force_rel * chain.force_scale(),
+            delta_quiet: d_scale * quiet_rel.powf(2.0 / 3.0),
+            delta_quiet_veto: d_scale * (100.0 * quiet_rel).powf(2.0 / 3.0),
+            accel_quiet: quiet_rel * chain.force_scale(),
             t_end: req.times_us.last().copied().unwrap_or(0.0) * 1e-3,
             scales,
             skip: settings.skip_inactive && Self::can_skip(chain),
@@ -189,15 +201,16 @@ impl<'a, const NS: usize> ChainSystem<'a, NS> {
             return false;
         }
         let rate = |d: f64, r: f64| if d > 0.0 { r } else { 0.0 };
-        let l = rate(d_left, v_left - v) - rate(d_right, v - v_right);
-        let damp = damping_value(&self.p, l).abs() * self.chain.mass[lo];
+        let (r_left, r_right) = (rate(d_left, v_left - v), rate(d_right, v - v_right));
+        // (Laws other than the paper's reach this only with both contacts open: 0.)
+        let damp = self.law.damping_of_rates(r_left, r_right).abs() * self.chain.mass[lo];
         #[allow(clippy::neg_cmp_op_on_partial_ord)] // a NaN damping force does not block
         let small = !(damp > self.accel_quiet);
         small
     }
 }
 
-impl<const NS: usize> Rhs for ChainSystem<'_, NS> {
+impl<const NS: usize, D: Dissipation> Rhs for ChainSystem<'_, NS, D> {
     fn block_len(&self) -> usize {
         Self::BS
     }
@@ -220,23 +233,24 @@ impl<const NS: usize> Rhs for ChainSystem<'_, NS> {
                 ok = false;
             }
         }
-        self.chain.eval_window::<NS>(&self.p, z, lo, hi, dz);
+        self.chain.eval_window::<NS, D>(&self.law, z, lo, hi, dz);
         ok
     }
 }
 
-impl<const NS: usize> ErrorScales for ChainSystem<'_, NS> {
+impl<const NS: usize, D: Dissipation> ErrorScales for ChainSystem<'_, NS, D> {
     fn error_scales(&self) -> &[f64] {
         &self.scales
     }
 }
 
-impl<const NS: usize> StepObserver for ChainSystem<'_, NS> {
+impl<const NS: usize, D: Dissipation> StepObserver for ChainSystem<'_, NS, D> {
     /// For samples due in the step, and (with sensitivities) for the switches found in it:
     /// they are located on the dense output.
     fn wants_dense(&self, t_end: f64, z0: &[f64], z1: &[f64], window: Range<usize>) -> bool {
         self.rec.next_time_ms().is_some_and(|t| t <= t_end)
             || (NS > 0
+                && Self::RATE_DAMPING
                 && Self::switches_between(self.chain, z0, z1, window)
                     .next()
                     .is_some())
@@ -251,7 +265,7 @@ impl<const NS: usize> StepObserver for ChainSystem<'_, NS> {
     }
 }
 
-impl<const NS: usize> StateJumps for ChainSystem<'_, NS> {
+impl<const NS: usize, D: Dissipation> StateJumps for ChainSystem<'_, NS, D> {
     fn apply_jumps(&mut self, t: f64, z: &mut [f64]) -> bool {
         if self.jumps.is_empty() {
             return false;
@@ -268,7 +282,7 @@ impl<const NS: usize> StateJumps for ChainSystem<'_, NS> {
     }
 }
 
-impl<const NS: usize> ActiveWindow for ChainSystem<'_, NS> {
+impl<const NS: usize, D: Dissipation> ActiveWindow for ChainSystem<'_, NS, D> {
     fn adapt_window(&mut self, t: f64, z: &mut [f64], win: Range<usize>) -> Range<usize> {
         if !self.skip {
             return win;

@@ -1,7 +1,8 @@
 //! `granfit simulate`: the simulator on a manifest's scene, written as a traces-layout CSV:
-//! `time_us,bead_<n>,...`, with `--sensitivities` followed by `dalpha_bead_<n>,...`,
-//! `dgamma_bead_<n>,...` and `dvelocity_bead_<n>,...` (∂F/∂α in N, ∂F/∂γ in N per unit γ,
-//! ∂F/∂v_imp in N per m/s). With `--rc-us T` every force and sensitivity column is what a sensor
+//! `time_us,bead_<n>,...`, with `--sensitivities` followed by one block per parameter of the
+//! law, `dalpha_bead_<n>,...` and `dgamma_bead_<n>,...` for the paper's law (`dgamma_` for
+//! `--law dashpot`, `dtau_us_` for `--law kuwabara-kono`), and `dvelocity_bead_<n>,...` (∂F/∂α
+//! in N, ∂F/∂γ in N per unit γ, ∂F/∂τ in N per µs, ∂F/∂v_imp in N per m/s). With `--rc-us T` every force and sensitivity column is what a sensor
 //! with an RC high-pass of time constant T µs reads (filtered from t = 0 on the output grid;
 //! [`granfit::chain::simulate::Simulator::run_through_rc`]).
 

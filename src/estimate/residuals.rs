@@ -320,10 +320,7 @@ impl Target {
 /// The simulation's sensitivities to the law's parameters, in slot order (`None` without
 /// sensitivities).
 fn theta_sensitivities(sim: &Simulation) -> Option<Vec<&DMatrix<f64>>> {
-    match (&sim.dforce_dalpha, &sim.dforce_dgamma) {
-        (Some(a), Some(g)) => Some(vec![a, g]),
-        _ => None,
-    }
+    (!sim.dforce_dtheta.is_empty()).then(|| sim.dforce_dtheta.iter().collect())
 }
 
 fn reading_series(

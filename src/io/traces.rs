@@ -172,12 +172,13 @@ pub fn load_traces(path: &Path, n_beads: usize) -> Result<Traces, LoadError> {
 }
 
 /// The traces layout of a simulation (`time_us,bead_<n>,...`), followed, when it has them, by
-/// the sensitivities `dalpha_bead_<n>,...,dgamma_bead_<n>,...` (∂F/∂α and ∂F/∂γ, N per unit
-/// parameter) and, when the simulation has it, `dvelocity_bead_<n>,...` (∂F/∂v, N per m/s):
-/// what `granfit simulate` writes. Without sensitivities this is
-/// [`Traces::to_csv_string`] of the simulated forces.
+/// the sensitivities to the law's parameters, `d<name>_bead_<n>,...` per parameter in the law's
+/// order (`dalpha_`, `dgamma_` for the paper's law; `dgamma_` for the dashpot; `dtau_us_` for
+/// Kuwabara–Kono; N per unit parameter) and, when the simulation has it,
+/// `dvelocity_bead_<n>,...` (∂F/∂v, N per m/s): what `granfit simulate` writes. Without
+/// sensitivities this is [`Traces::to_csv_string`] of the simulated forces.
 pub fn simulation_csv(sim: &Simulation) -> Result<String, TracesError> {
-    let (Some(da), Some(dg)) = (&sim.dforce_dalpha, &sim.dforce_dgamma) else {
+    if sim.dforce_dtheta.is_empty() {
         let traces = Traces {
             time_us: sim.times_us.clone(),
             beads: sim.sensors.clone(),
@@ -186,14 +187,19 @@ pub fn simulation_csv(sim: &Simulation) -> Result<String, TracesError> {
                 .collect(),
         };
         return traces.to_csv_string();
-    };
+    }
     let dv = sim.dforce_dvelocity.as_ref();
-    let blocks: Vec<&DMatrix<f64>> = [&sim.force, da, dg].into_iter().chain(dv).collect();
-    let prefixes = ["", "dalpha_", "dgamma_", "dvelocity_"];
+    let blocks: Vec<&DMatrix<f64>> = std::iter::once(&sim.force)
+        .chain(&sim.dforce_dtheta)
+        .chain(dv)
+        .collect();
+    let mut prefixes = vec![String::new()];
+    prefixes.extend(sim.law.param_names().iter().map(|n| format!("d{n}_")));
+    prefixes.push("dvelocity_".into());
     let named: Vec<(&str, &[usize])> = prefixes
         .iter()
         .take(blocks.len())
-        .map(|&p| (p, sim.sensors.as_slice()))
+        .map(|p| (p.as_str(), sim.sensors.as_slice()))
         .collect();
     let n_cols = 1 + blocks.iter().map(|m| m.ncols()).sum::<usize>();
     let mut out = CsvText::with_capacity(sim.times_us.len(), n_cols);
