@@ -7,11 +7,14 @@
 //! * `fit/steel-01_velocity_gains_trigger`: steel-01 stating a 2 % velocity sd and
 //!   `gain_sd = 0.03`: the impact velocity, 8 gains and the trigger offset fitted with (α, γ)
 //!   (target ≤ 3× `steel-01_file_to_report` and ≤ 100 ms);
+//! * `compare/steel-01_four_laws`: `granfit compare` of steel-01 — the four dissipation laws
+//!   fitted (in parallel) and ranked — target ≤ 0.5 s;
 //! * `table/paper_30`: what `granfit table data/paper` computes — the 30 experiments loaded and
 //!   fitted in parallel, Table I and a pooled fit per material — target ≤ 1.5 s wall.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use granfit::estimate::batch::{run_batch, BatchOptions};
+use granfit::estimate::compare::{compare_experiment, CompareSettings};
 use granfit::estimate::{fit_experiment, FitSettings};
 use granfit::io::load_manifest;
 use std::path::{Path, PathBuf};
@@ -69,6 +72,19 @@ fn bench(c: &mut Criterion) {
             assert_eq!(r.parameters.len(), 2 + 1 + 1 + 8);
             assert!(r.nuisances[0].velocity_m_s.std.is_some());
             r
+        })
+    });
+    g.finish();
+    let mut g = c.benchmark_group("compare");
+    g.sample_size(20).measurement_time(Duration::from_secs(10));
+    let laws = CompareSettings::default();
+    g.bench_function("steel-01_four_laws", |b| {
+        b.iter(|| {
+            let e = load_manifest(&m).unwrap();
+            let c = compare_experiment(&e, &laws);
+            assert_eq!(c.laws.len(), 4);
+            assert!(c.laws.iter().all(|l| l.fit.is_ok()));
+            c
         })
     });
     g.finish();
