@@ -2,7 +2,9 @@
 //! fit's residuals), as SVG and PNG.
 
 use super::{corrected, failure, input_error, Failure, RecordingOptions};
-use granfit::estimate::fit_experiment;
+use granfit::chain::law::Law;
+use granfit::estimate::parameters::describe;
+use granfit::estimate::{fit_experiment, FitSettings};
 use granfit::figures::{
     default_models, default_sensors, save_all, validation_figures, FigureError,
 };
@@ -31,6 +33,10 @@ pub struct Args {
     /// α = 1.4 at the fitted γ, beside the fit — the paper's Fig. 4c comparison).
     #[arg(long, allow_hyphen_values = true)]
     compare: Option<String>,
+    /// Dissipation law of the fit (default laplacian; see `granfit fit --law`). --alpha/--gamma
+    /// and --compare are the paper's law's (α, γ).
+    #[arg(long, value_enum, ignore_case = true, default_value = "laplacian")]
+    law: Law,
     #[command(flatten)]
     recording: RecordingOptions,
 }
@@ -69,8 +75,18 @@ pub fn run(a: Args) -> Result<(), Failure> {
             p.validate().map_err(|e| input_error(e.to_string()))?;
             (p, None, exp)
         }
+        (Some(_), _) | (_, Some(_)) if a.law != Law::Laplacian => {
+            return Err(input_error(format!(
+                "--alpha/--gamma plot the paper's law; with --law {} the fit gives the parameters",
+                a.law
+            )))
+        }
         _ => {
-            let fit = fit_experiment(&exp, &a.recording.fit_settings()?)
+            let settings = FitSettings {
+                law: a.law,
+                ..a.recording.fit_settings()?
+            };
+            let fit = fit_experiment(&exp, &settings)
                 .map_err(|e| failure(format!("{}: fit failed: {e}", a.manifest.display())))?;
             // Plot the recording as the fit read it: baselines removed, time moved by the fitted trigger offset.
             let cov = fit.uncertainty.as_ref().map(|u| u.covariance);
@@ -93,12 +109,16 @@ pub fn run(a: Args) -> Result<(), Failure> {
         e => failure(e.to_string()),
     })?;
     save_all(&out, &figures).map_err(|e| failure(e.to_string()))?;
+    let at = match best.law {
+        Law::Laplacian | Law::Contact => {
+            format!("(α, γ) = ({:.4}, {:.4})", best.alpha, best.gamma)
+        }
+        _ => describe(&best),
+    };
     println!(
-        "{}: {} figures at (α, γ) = ({:.4}, {:.4}) → {}",
+        "{}: {} figures at {at} → {}",
         exp.name,
         figures.len(),
-        best.alpha,
-        best.gamma,
         out.display()
     );
     Ok(())

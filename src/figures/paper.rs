@@ -90,8 +90,18 @@ pub fn noise_std(exp: &Experiment, pulses: &[(usize, Pulse)]) -> Result<f64, Fig
     Ok(if dof > 0.0 { (ss / dof).sqrt() } else { 0.0 })
 }
 
-/// ±1 standard-deviation points of a 2 × 2 covariance: θ̂ ± √λ_k e_k along its principal axes.
+/// ±1 standard-deviation points of a 2 × 2 covariance of the law's two parameters θ = (θ₀, θ₁)
+/// (α, γ for the paper's law): θ̂ ± √λ_k e_k along its principal axes; for a one-parameter
+/// law only `cov[0][0]` is used.
 pub fn std_points(best: Params, cov: [[f64; 2]; 2]) -> Vec<Params> {
+    let theta = best.theta();
+    if theta.len() == 1 {
+        let s = cov[0][0].max(0.0).sqrt();
+        return [-1.0, 1.0]
+            .iter()
+            .map(|sign| best.with_theta(&[theta[0] + sign * s]))
+            .collect();
+    }
     let m = nalgebra::Matrix2::new(cov[0][0], cov[0][1], cov[1][0], cov[1][1]);
     let eig = m.symmetric_eigen();
     let mut out = Vec::new();
@@ -99,10 +109,7 @@ pub fn std_points(best: Params, cov: [[f64; 2]; 2]) -> Vec<Params> {
         let l = eig.eigenvalues[k].max(0.0).sqrt();
         let e = eig.eigenvectors.column(k);
         for sign in [-1.0, 1.0] {
-            out.push(Params::new(
-                best.alpha + sign * l * e[0],
-                best.gamma + sign * l * e[1],
-            ));
+            out.push(best.with_theta(&[theta[0] + sign * l * e[0], theta[1] + sign * l * e[1]]));
         }
     }
     out
@@ -171,12 +178,11 @@ pub fn peak_profile(
         let pts = fit.iter().zip(&lo).map(|(p, l)| (p.0, *l)).collect();
         series.push(Series::new("model ± 1 sd", pts, Style::Band(hi), 0));
     }
-    series.push(Series::new(
-        format!("model (α, γ) = ({:.3}, {:.3})", best.alpha, best.gamma),
-        fit,
-        Style::Line,
-        0,
-    ));
+    let label = match best.law {
+        Law::Laplacian => format!("model (α, γ) = ({:.3}, {:.3})", best.alpha, best.gamma),
+        _ => model_label(&best),
+    };
+    series.push(Series::new(label, fit, Style::Line, 0));
     let bars = pulses
         .iter()
         .map(|(_, p)| noise * p.peak.weights.iter().map(|w| w * w).sum::<f64>().sqrt())
@@ -382,10 +388,13 @@ pub fn residuals(exp: &Experiment, best: Params) -> Result<Figure, FigureError> 
         })
         .collect();
     Ok(Figure {
-        title: format!(
-            "{}: residuals at (α, γ) = ({:.3}, {:.3})",
-            exp.name, best.alpha, best.gamma
-        ),
+        title: match best.law {
+            Law::Laplacian => format!(
+                "{}: residuals at (α, γ) = ({:.3}, {:.3})",
+                exp.name, best.alpha, best.gamma
+            ),
+            _ => format!("{}: residuals at {}", exp.name, model_label(&best)),
+        },
         x_label: "time after impact (µs)".into(),
         y_label: "recording − model, shifted per sensor (N)".into(),
         series,
@@ -406,10 +415,14 @@ pub fn default_sensors(exp: &Experiment) -> Vec<usize> {
     s
 }
 
-/// The models `granfit plot` compares the recording with by default, besides `best`: α = 1 and
-/// α = 1.4 at `best`'s γ (the paper's Fig. 4c comparison).
+/// The models `granfit plot` compares the recording with by default, besides `best`: for the
+/// paper's law α = 1 and α = 1.4 at `best`'s γ (the paper's Fig. 4c comparison); none for the
+/// other laws (`granfit compare` draws every law's best fit).
 pub fn default_models(best: Params) -> Vec<Params> {
-    vec![Params::new(1.0, best.gamma), Params::new(1.4, best.gamma)]
+    match best.law {
+        Law::Laplacian => vec![Params::new(1.0, best.gamma), Params::new(1.4, best.gamma)],
+        _ => Vec::new(),
+    }
 }
 
 /// The validation figures of `exp` at `best` (±1 standard-deviation band from `cov`, if given),
