@@ -356,3 +356,85 @@ fn fit_trigger_and_baseline_options() {
         );
     }
 }
+
+/// `granfit compare --json`: the documented shape, the best law named, Akaike weights summing to
+/// 1; `--out` writes the figures.
+#[test]
+fn compare_json_has_the_documented_shape() {
+    let dir = folder("compare-json");
+    let figs = dir.join("figs");
+    let out = granfit(
+        &[
+            "compare",
+            dir.join("steel-01.toml").to_str().unwrap(),
+            "--laws",
+            "laplacian,dashpot,kuwabara-kono",
+            "--json",
+            "--out",
+            figs.to_str().unwrap(),
+        ],
+        &dir,
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let doc: Value = serde_json::from_slice(&out.stdout).expect("one JSON document");
+    let e = &doc["experiments"][0];
+    assert_eq!(e["name"], "steel-01");
+    assert_eq!(e["best"], "laplacian");
+    let laws = e["laws"].as_array().unwrap();
+    assert_eq!(laws.len(), 3);
+    let mut w = 0.0;
+    for l in laws {
+        for key in [
+            "law",
+            "params",
+            "cost",
+            "aic",
+            "bic",
+            "converged",
+            "akaike_weight",
+        ] {
+            assert!(!l[key].is_null(), "{key} in {l}");
+        }
+        w += l["akaike_weight"].as_f64().unwrap();
+    }
+    assert!((w - 1.0).abs() < 1e-9);
+    assert!(laws[0]["params"]["alpha_std"].as_f64().unwrap() > 0.0);
+    assert!(laws[2]["params"]["tau_us"].as_f64().unwrap() > 0.0);
+    assert_eq!(doc["summary"]["best"], "laplacian");
+    assert!(figs.join("steel-01-compare-residuals.png").is_file());
+    assert!(figs.join("steel-01-compare-residuals.svg").is_file());
+}
+
+/// `--law` on `fit` and `simulate`: a Kuwabara–Kono fit's JSON has `law` and `tau_us`; a
+/// parameter the law does not have, or a missing one, is exit 2 with its flag named; an unknown
+/// law is exit 2 with a suggestion.
+#[test]
+fn law_flags_and_their_errors() {
+    let dir = folder("law-flags");
+    let m = dir.join("steel-01.toml");
+    let m = m.to_str().unwrap();
+    let out = granfit(&["fit", m, "--law", "kuwabara-kono", "--json"], &dir);
+    assert!(out.status.success());
+    let doc: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let e = &doc["experiments"][0];
+    assert_eq!(e["law"], "kuwabara-kono");
+    assert!(e["tau_us"].as_f64().unwrap() > 0.0 && e["alpha"].is_null());
+    let bad = granfit(
+        &["simulate", m, "--law", "kuwabara-kono", "--alpha", "1.5"],
+        &dir,
+    );
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--alpha is not a parameter"));
+    let missing = granfit(&["simulate", m, "--law", "dashpot"], &dir);
+    assert_eq!(missing.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&missing.stderr).contains("needs --gamma"));
+    let unknown = granfit(&["fit", m, "--law", "kuwabara"], &dir);
+    assert_eq!(unknown.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&unknown.stderr).contains("kuwabara-kono"));
+    let table = granfit(&["table", m, "--law", "dashpot"], &dir);
+    assert_eq!(table.status.code(), Some(2));
+}
