@@ -72,6 +72,31 @@ fn profile_is_minimal_at_the_fit_and_agrees_with_wald_when_quadratic() {
     }
 }
 
+/// A one-parameter law without nuisances (Kuwabara–Kono's τ): nothing else to re-fit, the
+/// profile is the objective at the held value — 0 at τ̂, and its interval is Wald's within 10 %
+/// of the width (the same argument as above) and lies near the truth.
+#[test]
+fn one_parameter_law_profile_without_nuisances() {
+    let truth = Params::of_law(Law::KuwabaraKono, &[0.18]).unwrap();
+    let (exp, _) = synth("prof-kk", Material::steel(), 1.40, truth, 0.01, 8);
+    let settings = FitSettings {
+        law: Law::KuwabaraKono,
+        ..Default::default()
+    };
+    let r = profile(&exp, &settings, &ProfileSettings::default()).unwrap();
+    let p = &r.parameters[0];
+    assert_eq!((r.parameters.len(), &*p.name), (1, "tau_us"));
+    assert!(p.notes.is_empty(), "{:?}", p.notes);
+    let at = p.points.iter().find(|q| q.value == p.estimate).unwrap();
+    assert_eq!(at.delta, 0.0);
+    assert!(p.points.iter().all(|q| q.delta >= -1e-3 * p.threshold));
+    let (lo, hi) = (p.interval[0].unwrap(), p.interval[1].unwrap());
+    let w = wald_width(p);
+    assert!((lo - p.wald[0]).abs() <= 0.1 * w && (hi - p.wald[1]).abs() <= 0.1 * w);
+    // The truth within twice the interval's half-width (≈ 3.9 sd).
+    assert!((p.estimate - 0.18).abs() <= hi - lo, "{lo} … {hi}");
+}
+
 /// Over 60 noise replicates the profile 95 % interval of α holds the truth in a fraction
 /// consistent with 95 % (binomial sd 2.8 %: ≥ 85 % is 3.5 sd below), and its mean width is the
 /// Wald interval's within 10 % (so that it does not cover by being wide).

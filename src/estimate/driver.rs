@@ -85,6 +85,13 @@ pub fn fit_members(
     }
     let stated: Vec<Stated> = members.iter().map(|m| m.target.stated.clone()).collect();
     let layout = ParameterLayout::for_members(settings, &stated).map_err(FitError::Settings)?;
+    if layout.is_empty() {
+        return Err(FitError::Settings(
+            "nothing to fit: every parameter is held (hold fewer law parameters, or state a \
+             nuisance's uncertainty)"
+                .into(),
+        ));
+    }
     let mut noise: Vec<Vec<Option<NoiseEstimate>>> = members
         .iter()
         .map(|m| m.target.pre_pulse_noise(settings.min_noise_samples))

@@ -496,10 +496,12 @@ impl ParameterLayout {
 
     /// The entries of the first two fitted law parameters, for the (α, γ)-shaped summaries
     /// (standard deviations, correlation, budget): with one fitted law parameter both are its
-    /// entry. Panics without any (a fit always has one).
+    /// entry; with none (every law parameter held: a profile point) the first entry, twice.
+    /// Panics on an empty layout (the driver refuses to fit one).
     pub fn pair(&self) -> [usize; 2] {
+        assert!(!self.is_empty(), "a fit has at least one parameter");
         let mut it = self.fitted_law().map(|(_, e)| e);
-        let a = it.next().expect("a fit has at least one law parameter");
+        let a = it.next().unwrap_or(0);
         [a, it.next().unwrap_or(a)]
     }
 

@@ -37,9 +37,11 @@
 //! counts. A side whose profile reaches the bound (or a failed fit) before crossing is open
 //! (`None`, `null` in JSON).
 
+use super::objective::Target;
 use super::{fit_experiment, FitError, FitReport, FitSettings, FitStatus, NumericalBudget};
 use crate::chain::law::{Law, Params};
-use crate::estimate::parameters::ParameterKind;
+use crate::chain::simulate::{SimSettings, Simulator};
+use crate::estimate::parameters::{describe, ParameterKind};
 use crate::io::{did_you_mean, Experiment};
 use crate::signal::noise::NoiseSource;
 use rayon::prelude::*;
@@ -472,7 +474,18 @@ fn walk(
             }
         };
         let s = point_settings(settings, c.kind, law, &start);
-        let r = match fit_experiment(exp, &s) {
+        // With nothing else to re-fit (a one-parameter law, no nuisances) the profile is the
+        // objective itself at the held value.
+        let refit = if fit.parameters.len() == 1 {
+            let p = fit.params().with_theta(&[value]);
+            cost_at(exp, &s, p).map(|cost| (cost, true, p, Vec::new()))
+        } else {
+            fit_experiment(exp, &s).map(|r| {
+                let converged = r.status == FitStatus::Converged;
+                (r.cost, converged, r.params(), r.trigger_values_us())
+            })
+        };
+        let (cost, converged, params, trigger) = match refit {
             Ok(r) => r,
             Err(e) => {
                 return Side {
@@ -481,25 +494,40 @@ fn walk(
                 }
             }
         };
-        let delta = r.cost - fit.cost;
+        let delta = cost - fit.cost;
         crossed |= delta >= threshold;
         points.push(ProfilePoint {
             value,
-            cost: r.cost,
+            cost,
             delta,
-            converged: r.status == FitStatus::Converged,
-            params: r.params(),
+            converged,
+            params,
         });
         states.push(State {
             value,
-            theta: r.params().theta(),
-            trigger: r.trigger_values_us(),
+            theta: params.theta(),
+            trigger,
         });
         if value == edge {
             break;
         }
     }
     Side { points, note: None }
+}
+
+/// The objective Φ of `exp` at `p` as the fit computes it at its final tolerance (for a fit
+/// without any other parameter: nothing to re-fit).
+fn cost_at(exp: &Experiment, settings: &FitSettings, p: Params) -> Result<f64, FitError> {
+    let target = Target::new(exp, settings.sensors.as_deref(), &settings.objective)?;
+    let sim_settings = SimSettings {
+        rtol: settings.final_rtol,
+        ..Default::default()
+    };
+    let mut sim = Simulator::new(&exp.scene(), sim_settings).map_err(FitError::Scene)?;
+    let out = sim
+        .run(p, &target.forward_request())
+        .map_err(|e| FitError::Solver(format!("simulation at {}: {e}", describe(&p))))?;
+    Ok(target.evaluate(&out).cost())
 }
 
 /// The fit settings of one grid point: `settings` with θ held at `start.value` (after the

@@ -364,12 +364,8 @@ impl FitSettings {
                 ));
             }
         }
-        if self.hold.len() >= kinds.len() {
-            return bad(format!(
-                "hold: every parameter of law {} is held (expected at least one fitted)",
-                self.law
-            ));
-        }
+        // Every law parameter may be held (a profile of a one-parameter law): the fit then
+        // moves the nuisances only, and a fit with nothing left to move is refused by the driver.
         if let Some(s) = &self.sensors {
             if s.is_empty() {
                 return bad("sensors: empty list (expected at least one bead)".into());

@@ -124,10 +124,11 @@ fn spread(lo: f64, hi: f64) -> Vec<f64> {
     }
 }
 
-/// What the start scan varies: the law's scale (γ; τ for Kuwabara–Kono), or α when γ is held.
-fn scanned(layout: &ParameterLayout) -> ParameterKind {
+/// What the start scan varies: the law's scale (γ; τ for Kuwabara–Kono), or α when γ is held;
+/// `None` when every law parameter is held.
+fn scanned(layout: &ParameterLayout) -> Option<ParameterKind> {
     let fitted: Vec<ParameterKind> = layout.fitted_law().map(|(_, e)| layout[e].kind).collect();
-    *fitted.last().expect("a fit has at least one law parameter")
+    fitted.last().copied()
 }
 
 /// The law's parameters at scan value `v`: the scanned one at `v`, α (when fitted and not
@@ -149,7 +150,19 @@ fn scan_point(layout: &ParameterLayout, bounds: &Bounds, kind: ParameterKind, v:
 pub fn scan(problem: &FitProblem, settings: &FitSettings) -> Result<StartScan, FitError> {
     let bounds = &settings.bounds;
     let layout = problem.layout();
-    let kind = scanned(layout);
+    let Some(kind) = scanned(layout) else {
+        // Every law parameter held: nothing to scan, the start is the held values.
+        let trigger_us = if settings.fit_trigger {
+            trigger_estimate(problem, layout.base(), settings)?
+        } else {
+            Vec::new()
+        };
+        return Ok(StartScan {
+            start: layout.base(),
+            ranked: Vec::new(),
+            trigger_us,
+        });
+    };
     let values = match kind {
         ParameterKind::Gamma => scan_gammas(bounds),
         ParameterKind::Alpha => spread(bounds.alpha.0, bounds.alpha.1),
