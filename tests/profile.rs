@@ -85,7 +85,7 @@ fn one_parameter_law_profile_without_nuisances() {
     };
     let r = profile(&exp, &settings, &ProfileSettings::default()).unwrap();
     let p = &r.parameters[0];
-    assert_eq!((r.parameters.len(), &*p.name), (1, "tau_us"));
+    assert_eq!((r.parameters.len(), p.name), (1, "tau_us"));
     assert!(p.notes.is_empty(), "{:?}", p.notes);
     let at = p.points.iter().find(|q| q.value == p.estimate).unwrap();
     assert_eq!(at.delta, 0.0);
