@@ -1,9 +1,9 @@
 //! `granfit.Experiment`, `granfit.Scene`, `granfit.load` and `granfit.load_dir`.
 
-use crate::{error, finite_opt, run_released};
+use crate::{error, finite_opt, json_loads, run_released};
 use granfit::chain::material::{Material, PAPER_RADIUS_MM};
 use granfit::io::synth::PAPER_BEADS;
-use granfit::io::{load_manifest, load_paths, ChainSpec};
+use granfit::io::{load_manifest, load_paths, ChainSpec, Crystal};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::prelude::*;
@@ -28,6 +28,12 @@ impl Experiment {
             inner: Arc::new(exp),
         }
     }
+}
+
+/// A crystal's keys as a dict (its serde form).
+fn crystal_dict<'py>(py: Python<'py>, c: &Crystal) -> PyResult<Bound<'py, PyAny>> {
+    let text = serde_json::to_string(c).map_err(|e| error(e.to_string()))?;
+    json_loads(py, &text)
 }
 
 /// A material's properties as a dict.
@@ -121,10 +127,18 @@ impl Experiment {
         };
         a.into_pyarray(py)
     }
-    /// The chain of this experiment as a ``granfit.Scene`` (to simulate elsewhere).
+    /// What the manifest adds for any crystal: ``{pattern, striker, wall_contact,
+    /// precompression_n, tilt_deg}`` as far as it states them (``{}``: the uniform chain).
+    #[getter]
+    fn crystal<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        crystal_dict(py, &self.inner.crystal)
+    }
+    /// The chain of this experiment as a ``granfit.Scene`` (to simulate elsewhere; a crystal's
+    /// pattern, striker, wall and static load are kept).
     fn scene(&self) -> Scene {
         Scene {
             chain: self.inner.chain.clone(),
+            crystal: self.inner.crystal.clone(),
         }
     }
     fn __repr__(&self) -> String {
@@ -152,6 +166,16 @@ impl Experiment {
 #[pyclass(frozen, module = "granfit")]
 pub struct Scene {
     pub chain: ChainSpec,
+    /// The crystal's keys (default: the uniform chain; an experiment's own with
+    /// ``Experiment.scene()``).
+    pub crystal: Crystal,
+}
+
+impl Scene {
+    /// The scene to simulate ([`Crystal::scene`]).
+    pub fn simulated(&self) -> granfit::chain::scene::Scene {
+        self.crystal.scene(&self.chain)
+    }
 }
 
 #[pymethods]
@@ -195,7 +219,10 @@ impl Scene {
             impact_velocity_m_s,
         };
         chain.scene().validate().map_err(|e| error(e.to_string()))?;
-        Ok(Scene { chain })
+        Ok(Scene {
+            chain,
+            crystal: Crystal::default(),
+        })
     }
     /// The material's name.
     #[getter]
@@ -226,6 +253,11 @@ impl Scene {
     #[getter]
     fn impact_velocity_m_s(&self) -> f64 {
         self.chain.impact_velocity_m_s
+    }
+    /// The crystal's keys, as ``Experiment.crystal`` (``{}`` for a uniform chain).
+    #[getter]
+    fn crystal<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        crystal_dict(py, &self.crystal)
     }
     fn __repr__(&self) -> String {
         let c = &self.chain;

@@ -1,333 +1,25 @@
 //! `granfit.fit`, `granfit.table`, `granfit.FitResult` and `granfit.Table`: the options of
-//! `granfit fit` and `granfit table` as keyword arguments, mapped onto `FitSettings` exactly as
-//! the CLI maps its flags (`src/cli/fit.rs`).
+//! `granfit fit` and `granfit table` as keyword arguments (`crate::options`), for every
+//! dissipation law (`law=`, `tau0_us=`, `tau_bounds_us=`).
 
 use crate::experiment::Experiment;
+use crate::law::require_alpha_gamma;
+use crate::options::{call_options, check_kwargs, FIT_OPTIONS};
 use crate::{error, finite, finite_opt, json_loads, run_released};
 use granfit::estimate::batch::{fit_loaded, BatchOptions, EntryError, Protocol};
-use granfit::estimate::objective::{ObjectiveSettings, Weights, WindowRule};
 use granfit::estimate::report::{table_text, write_table_csv, ExperimentEntry, PooledEntry};
-use granfit::estimate::settings::{NuisanceGroup, NuisanceMode};
-use granfit::estimate::uncertainty::{CovarianceMethod, UncertaintySettings};
 use granfit::estimate::{
-    fit_experiment, fit_paper_protocol, fit_pooled, Bounds, FitReport, FitSettings,
-    NumericalBudget, PaperProtocol, SolverKind,
+    fit_experiment, fit_paper_protocol, fit_pooled, FitReport, FitSettings, PaperProtocol,
 };
-use granfit::io::{did_you_mean, discover, load_paths, same_file, LoadError};
-use granfit::signal::baseline::BaselineRule;
-use granfit::Params;
+use granfit::io::{discover, load_paths, same_file, LoadError};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2};
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList, PyString, PyTuple};
+use pyo3::types::{PyDict, PyList, PyTuple};
 use rayon::prelude::*;
 use std::path::PathBuf;
 use std::sync::Arc;
-
-/// The options `granfit fit` and `granfit table` share (the CLI's flag names, `_` for `-`).
-const FIT_OPTIONS: [&str; 18] = [
-    "sensors",
-    "solver",
-    "alpha0",
-    "gamma0",
-    "bounds",
-    "window_us",
-    "weights",
-    "rtol",
-    "final_rtol",
-    "max_iterations",
-    "covariance",
-    "baseline",
-    "fit_trigger",
-    "trigger_bound_us",
-    "fix",
-    "free",
-    "shared_gains",
-    "numerical_budget",
-];
-
-/// A TypeError for option `key` whose value is not `expected`.
-pub(crate) fn type_error(key: &str, expected: &str, v: &Bound<'_, PyAny>) -> PyErr {
-    let ty = v
-        .get_type()
-        .name()
-        .map(|n| n.to_string())
-        .unwrap_or_default();
-    PyTypeError::new_err(format!("{key}: expected {expected}, got {ty}"))
-}
-
-pub(crate) fn get_f64(key: &str, v: &Bound<'_, PyAny>) -> PyResult<f64> {
-    if v.is_instance_of::<PyString>() {
-        return Err(type_error(key, "a number", v));
-    }
-    v.extract::<f64>()
-        .map_err(|_| type_error(key, "a number", v))
-}
-
-fn get_bool(key: &str, v: &Bound<'_, PyAny>) -> PyResult<bool> {
-    v.extract::<bool>()
-        .map_err(|_| type_error(key, "True or False", v))
-}
-
-pub(crate) fn get_str(key: &str, v: &Bound<'_, PyAny>) -> PyResult<String> {
-    v.extract::<String>()
-        .map_err(|_| type_error(key, "a str", v))
-}
-
-fn get_floats(key: &str, v: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
-    if v.is_instance_of::<PyString>() {
-        return Err(type_error(key, "a sequence of numbers", v));
-    }
-    v.extract::<Vec<f64>>()
-        .map_err(|_| type_error(key, "a sequence of numbers", v))
-}
-
-/// A list of names: a sequence of str, or one comma-separated str (as on the command line).
-fn get_names(key: &str, v: &Bound<'_, PyAny>) -> PyResult<Vec<String>> {
-    if let Ok(s) = v.extract::<String>() {
-        return Ok(s
-            .split(',')
-            .map(|x| x.trim().to_string())
-            .filter(|x| !x.is_empty())
-            .collect());
-    }
-    v.extract::<Vec<String>>()
-        .map_err(|_| type_error(key, "a str or a sequence of str", v))
-}
-
-/// Sensor beads: a sequence of int, or a comma-separated str.
-pub(crate) fn get_sensors(v: &Bound<'_, PyAny>) -> PyResult<Vec<usize>> {
-    if let Ok(s) = v.extract::<String>() {
-        return s
-            .split(',')
-            .map(|x| {
-                x.trim()
-                    .parse::<usize>()
-                    .map_err(|_| error(format!("sensors: '{x}' is not a bead number")))
-            })
-            .collect();
-    }
-    v.extract::<Vec<usize>>()
-        .map_err(|_| type_error("sensors", "a sequence of bead numbers (int >= 1)", v))
-}
-
-/// A value of a CLI value enum, by its command-line name (case-insensitive).
-pub(crate) fn get_enum<E: clap::ValueEnum>(key: &str, v: &Bound<'_, PyAny>) -> PyResult<E> {
-    let s = get_str(key, v)?;
-    E::from_str(&s, true).map_err(|_| {
-        let names: Vec<String> = E::value_variants()
-            .iter()
-            .filter_map(|x| x.to_possible_value().map(|p| p.get_name().to_string()))
-            .collect();
-        error(format!(
-            "{key} = '{s}' is not allowed (expected one of: {})",
-            names.join(", ")
-        ))
-    })
-}
-
-/// The keyword arguments of a call, checked against `allowed`: an unknown one is a TypeError
-/// with a "did you mean".
-fn check_kwargs<'py>(
-    kwargs: Option<&Bound<'py, PyDict>>,
-    allowed: &[&str],
-    function: &str,
-) -> PyResult<Vec<(String, Bound<'py, PyAny>)>> {
-    let mut out = Vec::new();
-    if let Some(k) = kwargs {
-        for (key, value) in k.iter() {
-            let key: String = key.extract()?;
-            if !allowed.contains(&key.as_str()) {
-                let hint = did_you_mean(&key, allowed)
-                    .map(|s| format!(" (did you mean '{s}'?)"))
-                    .unwrap_or_default();
-                return Err(PyTypeError::new_err(format!(
-                    "{function}() got an unexpected keyword argument '{key}'{hint}"
-                )));
-            }
-            if !value.is_none() {
-                out.push((key, value));
-            }
-        }
-    }
-    Ok(out)
-}
-
-/// What a call of `fit` or `table` asks for besides the fit settings.
-struct CallOptions {
-    settings: FitSettings,
-    protocol: Protocol,
-    pooled: bool,
-    raise: bool,
-    csv: Option<PathBuf>,
-    paper: bool,
-    no_pooled: bool,
-}
-
-/// The fit settings the options describe, exactly as `granfit fit` builds them from its flags
-/// (defaults for anything not given).
-fn call_options(opts: &[(String, Bound<'_, PyAny>)]) -> PyResult<CallOptions> {
-    let d = FitSettings::default();
-    let mut s = d.clone();
-    let (mut alpha0, mut gamma0) = (None, None);
-    let (mut fix, mut free) = (Vec::new(), Vec::new());
-    let (mut rtol, mut final_rtol, mut trigger_bound) = (None, None, None);
-    let mut c = CallOptions {
-        settings: d.clone(),
-        protocol: Protocol::Joint,
-        pooled: false,
-        raise: true,
-        csv: None,
-        paper: false,
-        no_pooled: false,
-    };
-    for (key, v) in opts {
-        let key = key.as_str();
-        match key {
-            "sensors" => s.sensors = Some(get_sensors(v)?),
-            "solver" => s.solver = get_enum::<SolverKind>(key, v)?,
-            "alpha0" => alpha0 = Some(get_f64(key, v)?),
-            "gamma0" => gamma0 = Some(get_f64(key, v)?),
-            "bounds" => {
-                let b = get_floats(key, v)?;
-                if b.len() != 4 {
-                    return Err(error(format!(
-                        "bounds takes 4 numbers (alpha_lo, alpha_hi, gamma_lo, gamma_hi) (got {})",
-                        b.len()
-                    )));
-                }
-                s.bounds = Bounds {
-                    alpha: (b[0], b[1]),
-                    gamma: (b[2], b[3]),
-                    ..Bounds::default()
-                };
-            }
-            "window_us" => {
-                s.objective = ObjectiveSettings {
-                    window: WindowRule {
-                        min_length_us: get_f64(key, v)?,
-                        ..s.objective.window
-                    },
-                    ..s.objective
-                }
-            }
-            "weights" => {
-                let w = get_floats(key, v)?;
-                if w.len() != 2 {
-                    return Err(error(format!(
-                        "weights takes 2 numbers (wd, ws) (got {})",
-                        w.len()
-                    )));
-                }
-                s.objective.weights = Weights {
-                    peaks: w[0],
-                    shapes: w[1],
-                };
-            }
-            "rtol" => rtol = Some(get_f64(key, v)?),
-            "final_rtol" => final_rtol = Some(get_f64(key, v)?),
-            "max_iterations" => {
-                s.max_iterations = v
-                    .extract::<u64>()
-                    .map_err(|_| type_error(key, "an int >= 1", v))?
-            }
-            "covariance" => {
-                s.uncertainty = UncertaintySettings {
-                    method: get_enum::<CovarianceMethod>(key, v)?,
-                    ..s.uncertainty
-                }
-            }
-            "baseline" => s.objective.baseline = get_enum::<BaselineRule>(key, v)?,
-            "fit_trigger" => s.fit_trigger = get_bool(key, v)?,
-            "trigger_bound_us" => trigger_bound = Some(get_f64(key, v)?),
-            "fix" | "free" => {
-                let groups = get_names(key, v)?
-                    .iter()
-                    .map(|g| {
-                        <NuisanceGroup as clap::ValueEnum>::from_str(g, true).map_err(|_| {
-                            error(format!(
-                                "{key}: unknown nuisance group '{g}' (expected velocity, gains or rc)"
-                            ))
-                        })
-                    })
-                    .collect::<PyResult<Vec<_>>>()?;
-                if key == "fix" {
-                    fix = groups
-                } else {
-                    free = groups
-                }
-            }
-            "shared_gains" => s.shared_gains = get_bool(key, v)?,
-            "numerical_budget" => s.numerical_budget = get_enum::<NumericalBudget>(key, v)?,
-            "protocol" => c.protocol = get_enum::<Protocol>(key, v)?,
-            "pooled" => c.pooled = get_bool(key, v)?,
-            "errors" => {
-                c.raise = match get_str(key, v)?.as_str() {
-                    "raise" => true,
-                    "return" => false,
-                    other => {
-                        return Err(error(format!(
-                            "errors = '{other}' is not allowed (expected 'raise' or 'return')"
-                        )))
-                    }
-                }
-            }
-            "csv" => {
-                c.csv = Some(
-                    v.extract::<PathBuf>()
-                        .map_err(|_| type_error(key, "a path", v))?,
-                )
-            }
-            "paper" => c.paper = get_bool(key, v)?,
-            "no_pooled" => c.no_pooled = get_bool(key, v)?,
-            _ => unreachable!("checked by check_kwargs()"),
-        }
-    }
-    s.start = match (alpha0, gamma0) {
-        (Some(a), Some(g)) => Some(Params::new(a, g)),
-        (None, None) => None,
-        _ => {
-            return Err(error(
-                "alpha0 and gamma0 go together (give both or neither)",
-            ))
-        }
-    };
-    s.rtol = rtol.unwrap_or(d.rtol);
-    s.final_rtol = final_rtol.unwrap_or(d.final_rtol.min(s.rtol));
-    s.trigger_bounds_us = match trigger_bound {
-        None => d.trigger_bounds_us,
-        Some(_) if !s.fit_trigger => {
-            return Err(error("trigger_bound_us needs fit_trigger=True"));
-        }
-        Some(b) if b.is_finite() && b > 0.0 => (-b, b),
-        Some(b) => {
-            return Err(error(format!(
-                "trigger_bound_us = {b} (expected a bound > 0 µs)"
-            )))
-        }
-    };
-    if let Some(g) = fix.iter().find(|g| free.contains(g)) {
-        return Err(error(format!(
-            "fix and free both name {g:?} (expected each group in at most one)"
-        )));
-    }
-    let mode = |g: NuisanceGroup| {
-        if fix.contains(&g) {
-            NuisanceMode::Fixed
-        } else if free.contains(&g) {
-            NuisanceMode::Free
-        } else {
-            NuisanceMode::Manifest
-        }
-    };
-    s.velocity = mode(NuisanceGroup::Velocity);
-    s.gains = mode(NuisanceGroup::Gains);
-    s.rc = mode(NuisanceGroup::Rc);
-    s.validate().map_err(|e| error(e.to_string()))?;
-    c.settings = s;
-    Ok(c)
-}
 
 /// One fitted experiment (or a pooled fit): the estimates as attributes, everything the CLI's
 /// ``--json`` reports through ``to_dict()``.
@@ -350,6 +42,11 @@ impl FitResult {
             paper: None,
             pooled_n: None,
         }
+    }
+
+    /// Whether the law has γ (and so α: the dashpot's is 1), as the fit JSON writes them.
+    fn has_gamma(&self) -> bool {
+        self.report.law_estimate("gamma").is_some()
     }
 
     fn json(&self) -> Result<String, String> {
@@ -386,25 +83,56 @@ impl FitResult {
     fn material(&self) -> &str {
         &self.report.material
     }
-    /// The estimate of α.
+    /// The dissipation law fitted (``"laplacian"`` by default).
     #[getter]
-    fn alpha(&self) -> f64 {
-        self.report.alpha.value
+    fn law(&self) -> &'static str {
+        self.report.law.name()
     }
-    /// The estimate of γ.
+    /// The law's parameters and their standard deviations, as ``granfit compare --json``
+    /// writes them: ``{name: value, name_std: sd or None}`` for each of the law's parameters
+    /// (``alpha``, ``gamma`` for the paper's law; ``gamma`` for the dashpot; ``tau_us`` for
+    /// Kuwabara–Kono).
     #[getter]
-    fn gamma(&self) -> f64 {
-        self.report.gamma.value
+    fn params<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        for (name, e) in &self.report.law_estimates {
+            d.set_item(*name, finite(e.value))?;
+            d.set_item(format!("{name}_std"), finite_opt(e.std))?;
+        }
+        Ok(d)
     }
-    /// The standard deviation of α̂ (None if it could not be computed).
+    /// The estimate of α (the dashpot's fixed α = 1; None for Kuwabara–Kono, which has none).
+    #[getter]
+    fn alpha(&self) -> Option<f64> {
+        self.has_gamma().then_some(self.report.alpha.value)
+    }
+    /// The estimate of γ (None for Kuwabara–Kono, which has none).
+    #[getter]
+    fn gamma(&self) -> Option<f64> {
+        self.has_gamma().then_some(self.report.gamma.value)
+    }
+    /// The standard deviation of α̂ (None if it could not be computed, or α is not fitted).
     #[getter]
     fn alpha_std(&self) -> Option<f64> {
-        finite_opt(self.report.alpha.std)
+        finite_opt(self.report.alpha.std).filter(|_| self.has_gamma())
     }
-    /// The standard deviation of γ̂ (None if it could not be computed).
+    /// The standard deviation of γ̂ (None if it could not be computed, or the law has no γ).
     #[getter]
     fn gamma_std(&self) -> Option<f64> {
-        finite_opt(self.report.gamma.std)
+        finite_opt(self.report.gamma.std).filter(|_| self.has_gamma())
+    }
+    /// Kuwabara–Kono's viscous time τ̂ (µs; None for the other laws).
+    #[getter]
+    fn tau_us(&self) -> Option<f64> {
+        self.report.law_estimate("tau_us").map(|e| e.value)
+    }
+    /// The standard deviation of τ̂ (µs; None for the other laws or if it could not be
+    /// computed).
+    #[getter]
+    fn tau_us_std(&self) -> Option<f64> {
+        self.report
+            .law_estimate("tau_us")
+            .and_then(|e| finite_opt(e.std))
     }
     /// The correlation of α̂ and γ̂ (None if it could not be computed).
     #[getter]
@@ -574,27 +302,30 @@ impl FitResult {
     fn __repr__(&self) -> String {
         let r = &self.report;
         let sd = |x: Option<f64>| finite_opt(x).map_or("?".to_string(), |v| format!("{v:.4}"));
+        let params: Vec<String> = r
+            .law_estimates
+            .iter()
+            .map(|(n, e)| format!("{n} = {:.4} ± {}", e.value, sd(e.std)))
+            .collect();
         format!(
-            "<granfit.FitResult {}: alpha = {:.4} ± {}, gamma = {:.4} ± {}, {}>",
+            "<granfit.FitResult {} ({}): {}, {}>",
             r.name,
-            r.alpha.value,
-            sd(r.alpha.std),
-            r.gamma.value,
-            sd(r.gamma.std),
+            r.law.name(),
+            params.join(", "),
             self.status()
         )
     }
 }
 
 /// One target of `fit`/`table`: an experiment already loaded, or a manifest to load.
-enum Input {
+pub(crate) enum Input {
     Loaded(Arc<granfit::io::Experiment>),
     Path(PathBuf),
 }
 
 /// The targets: an Experiment, a path (a folder: every manifest in it), or a list of them.
 /// `single`: whether one result (not a list) is asked for.
-fn inputs(target: &Bound<'_, PyAny>) -> PyResult<(Vec<Input>, bool)> {
+pub(crate) fn inputs(target: &Bound<'_, PyAny>) -> PyResult<(Vec<Input>, bool)> {
     let one = |x: &Bound<'_, PyAny>| -> PyResult<Input> {
         if let Ok(e) = x.downcast::<Experiment>() {
             return Ok(Input::Loaded(e.get().inner.clone()));
@@ -619,10 +350,10 @@ fn inputs(target: &Bound<'_, PyAny>) -> PyResult<(Vec<Input>, bool)> {
     }
 }
 
-type Loaded = Vec<(PathBuf, Result<Arc<granfit::io::Experiment>, LoadError>)>;
+pub(crate) type Loaded = Vec<(PathBuf, Result<Arc<granfit::io::Experiment>, LoadError>)>;
 
 /// Loads the inputs' manifests (in parallel), keeping the order.
-fn load_inputs(inputs: Vec<Input>) -> Loaded {
+pub(crate) fn load_inputs(inputs: Vec<Input>) -> Loaded {
     let mut out = Vec::new();
     for i in inputs {
         match i {
@@ -669,8 +400,14 @@ fn fit_one(
 ///
 /// Keyword arguments (the CLI's flags, ``_`` for ``-``; defaults as the CLI's):
 ///     sensors: beads to fit, e.g. ``[9, 24]`` (default: every recorded sensor).
+///     law: the dissipation law fitted, ``"laplacian"`` (default, the paper's: α, γ),
+///         ``"contact"`` (α, γ), ``"dashpot"`` (α = 1: γ) or ``"kuwabara-kono"`` (τ, µs).
+///     tau0_us: start τ (µs) with ``law="kuwabara-kono"`` (default: the start scan).
+///     tau_bounds_us: ``(lo, hi)``, bounds of τ in µs with ``law="kuwabara-kono"`` (default
+///         (0, 10)).
 ///     solver: ``"gn"`` (bounded Gauss–Newton, default) or ``"lbfgs"``.
-///     alpha0, gamma0: the start, both or neither (default: the deterministic start scan).
+///     alpha0, gamma0: the start, both or neither (default: the deterministic start scan);
+///         ``gamma0`` alone for the dashpot.
 ///     bounds: ``(alpha_lo, alpha_hi, gamma_lo, gamma_hi)`` (default (0.5, 3, -50, -1e-6)).
 ///     window_us: shortest comparison window per sensor, µs (default 100).
 ///     weights: ``(wd, ws)``, weights of the peak and shape residuals (default (1, 20)).
@@ -694,13 +431,17 @@ fn fit_one(
 ///     errors: ``"raise"`` (default: the first bad file or failed fit raises GranfitError)
 ///         or ``"return"`` (a list holds a GranfitError in place of that result).
 ///
+/// The result's ``law``, ``params`` (the law's parameters and their sd), ``tau_us`` and
+/// ``tau_us_std`` (Kuwabara–Kono) say what was fitted; ``protocol="paper"`` and ``pooled``
+/// need a law with α and γ.
+///
 /// Raises GranfitError for a file that does not load (the message names the file, line and
-/// key), a bad option value or a failed fit; TypeError for an argument of the wrong type or an
-/// unknown keyword.
+/// key), a bad option value (an unknown law, a start of another law's parameter) or a failed
+/// fit; TypeError for an argument of the wrong type or an unknown keyword.
 #[pyfunction]
 #[pyo3(signature = (target, **options))]
 #[pyo3(
-    text_signature = "(target, *, sensors=None, solver='gn', alpha0=None, gamma0=None, bounds=None, window_us=None, weights=None, rtol=None, final_rtol=None, max_iterations=None, covariance='hac', baseline='pre-pulse', fit_trigger=False, trigger_bound_us=None, fix=None, free=None, shared_gains=False, numerical_budget='auto', protocol='joint', pooled=False, errors='raise')"
+    text_signature = "(target, *, sensors=None, law='laplacian', tau0_us=None, tau_bounds_us=None, solver='gn', alpha0=None, gamma0=None, bounds=None, window_us=None, weights=None, rtol=None, final_rtol=None, max_iterations=None, covariance='hac', baseline='pre-pulse', fit_trigger=False, trigger_bound_us=None, fix=None, free=None, shared_gains=False, numerical_budget='auto', protocol='joint', pooled=False, errors='raise')"
 )]
 pub fn fit(
     py: Python<'_>,
@@ -713,6 +454,13 @@ pub fn fit(
     let (inputs, single) = inputs(target)?;
     let settings = opts.settings.clone();
     let paper = opts.protocol == Protocol::Paper;
+    if paper || opts.pooled {
+        require_alpha_gamma(
+            settings.law,
+            "protocol='paper' and pooled=True combine (alpha, gamma) fits",
+        )
+        .map_err(error)?;
+    }
     if opts.pooled {
         let report = run_released(py, move || {
             let loaded = load_inputs(inputs);
@@ -835,13 +583,14 @@ impl Table {
 /// adds the paper's per-sensor protocol. ``csv``: also write the table's CSV there (never one
 /// of the inputs; default: no file, unlike the CLI). ``errors``: ``"raise"`` (default: a file
 /// that does not load or a failed fit raises GranfitError) or ``"return"`` (they are listed
-/// in ``Table.errors``). Every other keyword argument is a fit option of ``granfit.fit``.
+/// in ``Table.errors``). Every other keyword argument is a fit option of ``granfit.fit``; the
+/// table pools (α, γ) fits, so ``law`` must be ``"laplacian"`` (default) or ``"contact"``.
 ///
 /// Returns a ``granfit.Table`` (``rows``, ``text``, ``results``, ``to_dict()``).
 #[pyfunction]
 #[pyo3(signature = (target, **options))]
 #[pyo3(
-    text_signature = "(target, *, csv=None, paper=False, no_pooled=False, errors='raise', sensors=None, solver='gn', alpha0=None, gamma0=None, bounds=None, window_us=None, weights=None, rtol=None, final_rtol=None, max_iterations=None, covariance='hac', baseline='pre-pulse', fit_trigger=False, trigger_bound_us=None, fix=None, free=None, shared_gains=False, numerical_budget='auto')"
+    text_signature = "(target, *, csv=None, paper=False, no_pooled=False, errors='raise', sensors=None, law='laplacian', tau0_us=None, tau_bounds_us=None, solver='gn', alpha0=None, gamma0=None, bounds=None, window_us=None, weights=None, rtol=None, final_rtol=None, max_iterations=None, covariance='hac', baseline='pre-pulse', fit_trigger=False, trigger_bound_us=None, fix=None, free=None, shared_gains=False, numerical_budget='auto')"
 )]
 pub fn table(
     py: Python<'_>,
@@ -851,6 +600,11 @@ pub fn table(
     let mut allowed = FIT_OPTIONS.to_vec();
     allowed.extend(["csv", "paper", "no_pooled", "errors"]);
     let opts = call_options(&check_kwargs(options, &allowed, "table")?)?;
+    require_alpha_gamma(
+        opts.settings.law,
+        "table pools (alpha, gamma) fits per material",
+    )
+    .map_err(error)?;
     let (inputs, _) = inputs(target)?;
     let settings = opts.settings.clone();
     let (paper, pooled, raise, csv) = (opts.paper, !opts.no_pooled, opts.raise, opts.csv);

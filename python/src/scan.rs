@@ -3,7 +3,9 @@
 //! (`src/cli/scan.rs`, `src/cli/plot.rs`) compute and write them.
 
 use crate::experiment::Experiment;
-use crate::fit::{get_enum, get_f64, get_sensors, get_str, type_error, FitResult};
+use crate::fit::FitResult;
+use crate::law::{get_law, require_alpha_gamma};
+use crate::options::{get_enum, get_f64, get_sensors, get_str, type_error};
 use crate::{error, finite, json_loads, run_released};
 use granfit::estimate::scan::{scan_experiment, Axis, ExperimentScan, ScanSettings};
 use granfit::estimate::scan_maps::{estimate_summary, heatmap, write_grid_csv, write_valleys_csv};
@@ -338,14 +340,17 @@ impl ScanResult {
 ///     rtol: simulator tolerance per grid point (default 1e-7).
 ///     baseline: ``"pre-pulse"`` (default) or ``"none"``.
 ///     fit_trigger: also fit a trigger offset t₀ (default False).
+///     law: the dissipation law whose (α, γ) plane is mapped and fitted: ``"laplacian"``
+///         (default) or ``"contact"`` (the one-parameter laws have no plane: use
+///         ``granfit.profile``).
 ///
 /// Returns a ``granfit.ScanResult``. Raises GranfitError for a file that does not load, a bad
 /// value (an axis, a sensor not recorded, rtol), a failed fit or scan; TypeError for an
 /// argument of the wrong type.
 #[pyfunction]
-#[pyo3(signature = (exp_or_path, *, alpha = None, gamma = None, sensor = None, out = None, rtol = None, baseline = None, fit_trigger = false))]
+#[pyo3(signature = (exp_or_path, *, alpha = None, gamma = None, sensor = None, out = None, rtol = None, baseline = None, fit_trigger = false, law = None))]
 #[pyo3(
-    text_signature = "(exp_or_path, *, alpha=None, gamma=None, sensor=None, out=None, rtol=1e-7, baseline='pre-pulse', fit_trigger=False)"
+    text_signature = "(exp_or_path, *, alpha=None, gamma=None, sensor=None, out=None, rtol=1e-7, baseline='pre-pulse', fit_trigger=False, law='laplacian')"
 )]
 #[allow(clippy::too_many_arguments)]
 pub fn scan(
@@ -358,8 +363,18 @@ pub fn scan(
     rtol: Option<&Bound<'_, PyAny>>,
     baseline: Option<&Bound<'_, PyAny>>,
     fit_trigger: bool,
+    law: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<ScanResult> {
     let input = input("scan", exp_or_path)?;
+    let law = law
+        .map(|l| get_law("law", l))
+        .transpose()?
+        .unwrap_or_default();
+    require_alpha_gamma(
+        law,
+        "scan maps the (alpha, gamma) plane (for one parameter use granfit.profile)",
+    )
+    .map_err(error)?;
     let alpha = alpha.map(|v| get_axis("alpha", v)).transpose()?;
     let gamma = gamma.map(|v| get_axis("gamma", v)).transpose()?;
     let sensor = sensor.map(|v| get_bead("sensor", v)).transpose()?;
@@ -371,7 +386,10 @@ pub fn scan(
     if !(rtol.is_finite() && rtol > 0.0 && rtol < 1.0) {
         return Err(error(format!("rtol = {rtol} (expected 0 < rtol < 1)")));
     }
-    let settings = recording(baseline, fit_trigger)?;
+    let settings = FitSettings {
+        law,
+        ..recording(baseline, fit_trigger)?
+    };
     let out_dir = out.clone();
     let (scan, fit, path, summary, written) = run_released(py, move || {
         let exp = input.experiment()?;
@@ -385,6 +403,7 @@ pub fn scan(
         let scan_settings = ScanSettings {
             sensors: sensor.map(|b| vec![b]),
             rtol,
+            law,
             ..Default::default()
         };
         let started = std::time::Instant::now();

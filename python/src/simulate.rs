@@ -1,10 +1,10 @@
 //! `granfit.simulate` and `granfit.Simulation`.
 
 use crate::experiment::{Experiment, Scene};
+use crate::law::{get_law, law_params};
 use crate::{error, run_released};
+use granfit::chain::law::Law;
 use granfit::chain::simulate::{Request, SimSettings, Simulator};
-use granfit::io::ChainSpec;
-use granfit::Params;
 use nalgebra::DMatrix;
 use numpy::ndarray::{Array1, Array2};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyUntypedArrayMethods};
@@ -27,16 +27,26 @@ pub struct Simulation {
     /// Force (N), times × sensors.
     #[pyo3(get)]
     force: Py<PyArray2<f64>>,
-    /// ∂F/∂α (N), times × sensors; None unless ``sensitivities=True``.
+    law: Law,
+    /// ∂F/∂θ for each of the law's parameters: ``{name: array}`` in the order of the law's
+    /// parameters (``alpha``, ``gamma``, ``tau_us``; ∂F/∂τ in N per µs), times × sensors; None
+    /// unless ``sensitivities=True``.
+    #[pyo3(get)]
+    dforce_dtheta: Option<Py<PyDict>>,
+    /// ∂F/∂α (N), times × sensors; None unless ``sensitivities=True`` and the law has α
+    /// (laplacian, contact).
     #[pyo3(get)]
     dforce_dalpha: Option<Py<PyArray2<f64>>>,
-    /// ∂F/∂γ (N per unit γ), times × sensors; None unless ``sensitivities=True``.
+    /// ∂F/∂γ (N per unit γ), times × sensors; None unless ``sensitivities=True`` and the law
+    /// has γ (laplacian, contact, dashpot).
     #[pyo3(get)]
     dforce_dgamma: Option<Py<PyArray2<f64>>>,
     /// ∂F/∂v_imp (N per m/s), times × sensors; None unless ``velocity_sensitivity=True``.
     #[pyo3(get)]
     dforce_dvelocity: Option<Py<PyArray2<f64>>>,
-    /// The parameters simulated: ``{alpha, gamma, impact_velocity_m_s, rc_us, rtol}``.
+    /// The parameters simulated: ``{law, <the law's parameters>, impact_velocity_m_s, rc_us,
+    /// rtol}`` (e.g. ``alpha`` and ``gamma`` for the paper's law, ``tau_us`` for
+    /// Kuwabara–Kono).
     #[pyo3(get)]
     params: Py<PyDict>,
     /// Integrator counters and the library's own wall time: ``{accepted, rejected, vetoed,
@@ -47,12 +57,19 @@ pub struct Simulation {
 
 #[pymethods]
 impl Simulation {
+    /// The dissipation law simulated (``"laplacian"``, ``"contact"``, ``"dashpot"`` or
+    /// ``"kuwabara-kono"``).
+    #[getter]
+    fn law(&self) -> &'static str {
+        self.law.name()
+    }
     fn __repr__(&self, py: Python<'_>) -> String {
         let f = self.force.bind(py);
         let (n, m) = (f.shape()[0], f.shape()[1]);
         format!(
-            "<granfit.Simulation: {n} times × {m} sensors{}>",
-            if self.dforce_dalpha.is_some() {
+            "<granfit.Simulation ({}): {n} times × {m} sensors{}>",
+            self.law.name(),
+            if self.dforce_dtheta.is_some() {
                 ", with sensitivities"
             } else {
                 ""
@@ -90,15 +107,24 @@ pub fn times_from(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> 
     Ok(arr.as_array().to_vec())
 }
 
-/// Simulates a chain at (α, γ): an experiment at its recording's times and sensors, or a
-/// scene at the given ones.
+/// Simulates a chain with a dissipation law: an experiment at its recording's times and
+/// sensors, or a scene at the given ones.
 ///
 /// Arguments:
 ///     target: a ``granfit.Experiment`` (default times and sensors: its recording's) or a
-///         ``granfit.Scene`` (give ``sensors`` and ``times_us``, or ``until_us``).
-///     alpha: dissipation exponent α > 0.
-///     gamma: dissipation prefactor γ (mm/ms² per (mm/ms)^α); γ < 0 dissipates.
-///     sensitivities: also compute ∂F/∂α and ∂F/∂γ (default False).
+///         ``granfit.Scene`` (give ``sensors`` and ``times_us``, or ``until_us``). A crystal's
+///         pattern, striker, wall and static load are simulated as its manifest states them.
+///     alpha: dissipation exponent α > 0 (laws laplacian and contact; default None).
+///     gamma: dissipation prefactor γ (mm/ms² per (mm/ms)^α); γ < 0 dissipates (laws
+///         laplacian, contact and dashpot; default None).
+///     law: the dissipation law, ``"laplacian"`` (default, the paper's Eq. 1: alpha, gamma),
+///         ``"contact"`` (alpha, gamma), ``"dashpot"`` (α = 1: gamma) or ``"kuwabara-kono"``
+///         (tau_us). Each of the law's parameters must be given, and no other (as the CLI's
+///         ``--law``).
+///     tau_us: Kuwabara–Kono's viscous time τ ≥ 0 in µs (law kuwabara-kono; default None).
+///     sensitivities: also compute ∂F/∂θ for each of the law's parameters
+///         (``dforce_dtheta``; ``dforce_dalpha``/``dforce_dgamma`` for the laws with them)
+///         (default False).
 ///     sensors: sensor beads 1..N (default: the experiment's recorded sensors).
 ///     times_us: sample times in µs, strictly increasing (default: the experiment's).
 ///     rtol: integrator relative tolerance (default 3e-9, as ``granfit simulate``).
@@ -110,18 +136,24 @@ pub fn times_from(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> 
 ///     until_us, step_us: instead of ``times_us``, sample every ``step_us`` (default 0.2) µs
 ///         from 0 to ``until_us``.
 ///
-/// Returns a ``granfit.Simulation`` (numpy arrays, times × sensors). Raises GranfitError for
-/// bad values (α ≤ 0, a sensor outside the chain, unsorted times…) or a failed integration
-/// (the message says at what time and near which bead); TypeError for a wrong argument type.
-/// The GIL is released while it runs.
+/// Returns a ``granfit.Simulation`` (numpy arrays, times × sensors). The sensors read the
+/// elastic Hertz force of every law. Raises GranfitError for an unknown law, a missing or
+/// foreign law parameter, bad values (α ≤ 0, a sensor outside the chain, unsorted times…) or a
+/// failed integration (the message says at what time and near which bead); TypeError for a
+/// wrong argument type. The GIL is released while it runs.
 #[pyfunction]
-#[pyo3(signature = (target, alpha, gamma, *, sensitivities = false, sensors = None, times_us = None, rtol = None, velocity = None, rc_us = None, velocity_sensitivity = false, until_us = None, step_us = 0.2))]
+#[pyo3(signature = (target, alpha = None, gamma = None, *, law = None, tau_us = None, sensitivities = false, sensors = None, times_us = None, rtol = None, velocity = None, rc_us = None, velocity_sensitivity = false, until_us = None, step_us = 0.2))]
+#[pyo3(
+    text_signature = "(target, alpha=None, gamma=None, *, law='laplacian', tau_us=None, sensitivities=False, sensors=None, times_us=None, rtol=None, velocity=None, rc_us=None, velocity_sensitivity=False, until_us=None, step_us=0.2)"
+)]
 #[allow(clippy::too_many_arguments)]
 pub fn simulate(
     py: Python<'_>,
     target: &Bound<'_, PyAny>,
-    alpha: f64,
-    gamma: f64,
+    alpha: Option<f64>,
+    gamma: Option<f64>,
+    law: Option<&Bound<'_, PyAny>>,
+    tau_us: Option<f64>,
     sensitivities: bool,
     sensors: Option<Vec<usize>>,
     times_us: Option<&Bound<'_, PyAny>>,
@@ -132,15 +164,20 @@ pub fn simulate(
     until_us: Option<f64>,
     step_us: f64,
 ) -> PyResult<Simulation> {
-    let (chain, label, exp) = if let Ok(e) = target.downcast::<Experiment>() {
+    let law = match law {
+        Some(l) => get_law("law", l)?,
+        None => Law::Laplacian,
+    };
+    let params = law_params(law, alpha, gamma, tau_us).map_err(error)?;
+    let (scene, label, exp) = if let Ok(e) = target.downcast::<Experiment>() {
         let e = e.get().inner.clone();
         (
-            e.chain.clone(),
+            e.scene(),
             format!("{}: ", e.manifest_path.display()),
             Some(e),
         )
     } else if let Ok(s) = target.downcast::<Scene>() {
-        (s.get().chain.clone(), String::new(), None)
+        (s.get().simulated(), String::new(), None)
     } else {
         return Err(PyTypeError::new_err(format!(
             "simulate: expected a granfit.Experiment or granfit.Scene, got {}",
@@ -183,7 +220,6 @@ pub fn simulate(
             }
         },
     };
-    let params = Params::new(alpha, gamma);
     let settings = SimSettings {
         rtol: rtol.unwrap_or(SimSettings::default().rtol),
         ..Default::default()
@@ -195,10 +231,8 @@ pub fn simulate(
         velocity_sensitivity,
         contacts: vec![],
     };
-    let chain: ChainSpec = chain;
     let (run, seconds, v) = run_released(py, move || {
         let started = Instant::now();
-        params.validate().map_err(|e| e.to_string())?;
         if let Some(rc) = rc_us {
             if !(rc.is_finite() && rc > 0.0) {
                 return Err(format!(
@@ -206,8 +240,7 @@ pub fn simulate(
                 ));
             }
         }
-        let mut sim =
-            Simulator::new(&chain.scene(), settings).map_err(|e| format!("{label}{e}"))?;
+        let mut sim = Simulator::new(&scene, settings).map_err(|e| format!("{label}{e}"))?;
         if let Some(v) = velocity {
             sim.set_impact_velocity(v)
                 .map_err(|e| format!("velocity: {e}"))?;
@@ -225,11 +258,12 @@ pub fn simulate(
             run.dforce_dalpha.as_ref().map(to_array),
             run.dforce_dgamma.as_ref().map(to_array),
             run.dforce_dvelocity.as_ref().map(to_array),
+            run.dforce_dtheta.iter().map(to_array).collect::<Vec<_>>(),
             run.stats,
         );
         Ok((out, seconds, sim.impact_velocity()))
     })?;
-    let (t, f, da, dg, dv, st) = run;
+    let (t, f, da, dg, dv, dtheta, st) = run;
     let stats = PyDict::new(py);
     stats.set_item("accepted", st.accepted)?;
     stats.set_item("rejected", st.rejected)?;
@@ -239,13 +273,26 @@ pub fn simulate(
     stats.set_item("window_changes", st.window_changes)?;
     stats.set_item("seconds", seconds)?;
     let p = PyDict::new(py);
-    p.set_item("alpha", alpha)?;
-    p.set_item("gamma", gamma)?;
+    p.set_item("law", law.name())?;
+    for (name, value) in law.param_names().iter().zip(params.theta()) {
+        p.set_item(*name, value)?;
+    }
     p.set_item("impact_velocity_m_s", v)?;
     p.set_item("rc_us", rc_us)?;
     p.set_item("rtol", settings.rtol)?;
     let sensors: Vec<i64> = sensors.iter().map(|&b| b as i64).collect();
+    let dforce_dtheta = if dtheta.is_empty() {
+        None
+    } else {
+        let d = PyDict::new(py);
+        for (name, a) in law.param_names().iter().zip(dtheta) {
+            d.set_item(*name, a.into_pyarray(py))?;
+        }
+        Some(d.unbind())
+    };
     Ok(Simulation {
+        law,
+        dforce_dtheta,
         time_us: t.into_pyarray(py).unbind(),
         sensors: sensors.into_pyarray(py).unbind(),
         force: f.into_pyarray(py).unbind(),

@@ -1,13 +1,15 @@
 //! `granfit.synth`: synthetic experiments, as `granfit synth` (`src/cli/synth.rs`).
 
 use crate::experiment::{Experiment, Scene};
+use crate::law::{get_law, law_params};
 use crate::{error, run_released};
+use granfit::chain::law::Law;
 use granfit::chain::material::{Material, PAPER_RADIUS_MM};
 use granfit::io::synth::{
-    check_outputs, paper_programme, synthesize, write, OutputConflict, SynthError, SynthSettings,
-    SynthSpec, PAPER_BEADS, PAPER_SENSORS,
+    check_outputs, paper_programme, synthesize_crystal, write, OutputConflict, SynthError,
+    SynthSettings, SynthSpec, PAPER_BEADS, PAPER_SENSORS,
 };
-use granfit::io::{load_manifest, ChainSpec};
+use granfit::io::{load_manifest, ChainSpec, Crystal};
 use granfit::Params;
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
@@ -43,9 +45,17 @@ fn message(e: SynthError, context: &str) -> String {
 ///     material: ``"steel"``, ``"ptfe"`` or ``"brass"`` (required without ``paper`` or
 ///         ``scene``).
 ///     scene: take the chain from a manifest path, a ``granfit.Experiment`` or a
-///         ``granfit.Scene`` instead (``velocity`` defaults to its impact velocity).
+///         ``granfit.Scene`` instead (``velocity`` defaults to its impact velocity); a
+///         crystal's keys (pattern, materials, striker, wall, precompression_n, tilt_deg) are
+///         simulated and kept in the manifest written.
 ///     velocity: impact velocity, m/s (required without ``paper`` or ``scene``).
-///     alpha, gamma: the truth (required without ``paper``).
+///     alpha, gamma: the truth (required without ``paper`` for the default law; ``gamma``
+///         alone for the dashpot).
+///     law: the dissipation law of the truth, ``"laplacian"`` (default), ``"contact"``,
+///         ``"dashpot"`` or ``"kuwabara-kono"``; each of its parameters must be given, and
+///         no other (as the CLI's ``--law``).
+///     tau_us: Kuwabara–Kono's viscous time τ ≥ 0 in µs (the truth of
+///         ``law="kuwabara-kono"``; default None).
 ///     beads (70), radius_mm (2.38), no_wall (False), sensors ([9,16,24,31,40,50,56,63]),
 ///     name (default: material and velocity, e.g. ``steel-1p77``), step_us (0.2),
 ///     record_us (default: the farthest sensor's peak + 100 µs), noise (0.01, σ as a fraction
@@ -59,7 +69,7 @@ fn message(e: SynthError, context: &str) -> String {
 /// Raises GranfitError for a bad value (naming the keyword) or an existing output (without
 /// ``force``); nothing is written then.
 #[pyfunction]
-#[pyo3(signature = (out_dir, *, material = None, velocity = None, alpha = None, gamma = None, scene = None, beads = None, radius_mm = None, no_wall = false, sensors = None, name = None, paper = false, step_us = 0.2, record_us = None, noise = 0.01, gain_sd = 0.0, baseline_n = 0.0, baseline_sd_n = 0.0, trigger_offset_us = 0.0, resolution_n = 1e-4, rtol = 1e-10, seed = 1, force = false, velocity_error = 0.0, velocity_sd_m_s = None, rc_us = None, rc_stated_us = None, rc_sd_us = None, noise_rho = 0.0, gain_sd_stated = None))]
+#[pyo3(signature = (out_dir, *, material = None, velocity = None, alpha = None, gamma = None, law = None, tau_us = None, scene = None, beads = None, radius_mm = None, no_wall = false, sensors = None, name = None, paper = false, step_us = 0.2, record_us = None, noise = 0.01, gain_sd = 0.0, baseline_n = 0.0, baseline_sd_n = 0.0, trigger_offset_us = 0.0, resolution_n = 1e-4, rtol = 1e-10, seed = 1, force = false, velocity_error = 0.0, velocity_sd_m_s = None, rc_us = None, rc_stated_us = None, rc_sd_us = None, noise_rho = 0.0, gain_sd_stated = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn synth(
     py: Python<'_>,
@@ -68,6 +78,8 @@ pub fn synth(
     velocity: Option<f64>,
     alpha: Option<f64>,
     gamma: Option<f64>,
+    law: Option<&Bound<'_, PyAny>>,
+    tau_us: Option<f64>,
     scene: Option<&Bound<'_, PyAny>>,
     beads: Option<usize>,
     radius_mm: Option<f64>,
@@ -114,17 +126,21 @@ pub fn synth(
         gain_sd_stated,
     };
     settings.validate().map_err(|e| error(message(e, "")))?;
+    let law_given = law.is_some();
+    let law = law.map(|l| get_law("law", l)).transpose()?;
     // The chain given by `scene=`: a manifest to load, an experiment or a scene.
     enum Given {
         Path(PathBuf),
-        Chain(ChainSpec),
+        Chain(ChainSpec, Crystal),
     }
     let given = match scene {
         None => None,
         Some(s) => Some(if let Ok(e) = s.downcast::<Experiment>() {
-            Given::Chain(e.get().inner.chain.clone())
+            let e = &e.get().inner;
+            Given::Chain(e.chain.clone(), e.crystal.clone())
         } else if let Ok(sc) = s.downcast::<Scene>() {
-            Given::Chain(sc.get().chain.clone())
+            let sc = sc.get();
+            Given::Chain(sc.chain.clone(), sc.crystal.clone())
         } else {
             Given::Path(s.extract::<PathBuf>().map_err(|_| {
                 PyTypeError::new_err(
@@ -139,6 +155,8 @@ pub fn synth(
             ("velocity", velocity.is_some()),
             ("alpha", alpha.is_some()),
             ("gamma", gamma.is_some()),
+            ("law", law_given),
+            ("tau_us", tau_us.is_some()),
             ("scene", given.is_some()),
             ("beads", beads.is_some()),
             ("radius_mm", radius_mm.is_some()),
@@ -159,29 +177,35 @@ pub fn synth(
             "material: {e}; for another chain, give scene= (a manifest or granfit.Scene)"
         ))
     })?;
+    let law = law.unwrap_or(Law::Laplacian);
     let out = run_released(py, move || {
         let mut inputs: Vec<PathBuf> = Vec::new();
-        let jobs: Vec<(SynthSpec, Params, SynthSettings)> = if paper {
+        let jobs: Vec<(SynthSpec, Params, SynthSettings, Crystal)> = if paper {
             paper_programme(seed)
                 .into_iter()
                 .map(|p| {
                     let s = p.settings(&settings);
-                    (p.spec, p.params, s)
+                    (p.spec, p.params, s, Crystal::default())
                 })
                 .collect()
         } else {
             let sensors = sensors.unwrap_or_else(|| PAPER_SENSORS.to_vec());
+            let mut crystal = Crystal::default();
             let mut spec = match given {
                 Some(Given::Path(path)) => {
                     let exp = load_manifest(&path).map_err(|e| e.to_string())?;
                     inputs.push(path);
+                    crystal = exp.crystal.clone();
                     SynthSpec::from_experiment(&exp, "", sensors)
                 }
-                Some(Given::Chain(chain)) => SynthSpec {
-                    name: String::new(),
-                    chain,
-                    sensors,
-                },
+                Some(Given::Chain(chain, c)) => {
+                    crystal = c;
+                    SynthSpec {
+                        name: String::new(),
+                        chain,
+                        sensors,
+                    }
+                }
                 None => {
                     let material = material
                         .ok_or("material is required (or scene=, or paper=True)".to_string())?;
@@ -221,18 +245,15 @@ pub fn synth(
             if spec.chain.beads == 0 {
                 return Err("beads = 0 is not allowed (expected at least 1 bead)".to_string());
             }
-            let (Some(a), Some(g)) = (alpha, gamma) else {
+            if law == Law::Laplacian && alpha.is_none() && gamma.is_none() {
                 return Err("alpha and gamma are required (or paper=True)".to_string());
-            };
-            let params = Params::new(a, g);
-            params
-                .validate()
-                .map_err(|e| format!("alpha = {a}, gamma = {g}: {e}"))?;
+            }
+            let params = law_params(law, alpha, gamma, tau_us)?;
             spec.name = name.unwrap_or_else(|| spec.default_name());
             spec.validate().map_err(|e| message(e, ""))?;
-            vec![(spec, params, settings)]
+            vec![(spec, params, settings, crystal)]
         };
-        let names = jobs.iter().map(|(spec, _, _)| spec.name.as_str());
+        let names = jobs.iter().map(|(spec, _, _, _)| spec.name.as_str());
         check_outputs(&out_dir, names, &inputs, force).map_err(|c| match c {
             OutputConflict::Input(p) => format!(
                 "{} is an input (scene); granfit never overwrites its inputs",
@@ -244,9 +265,10 @@ pub fn synth(
             ),
         })?;
         let mut written = Vec::new();
-        for (spec, params, s) in &jobs {
+        for (spec, params, s, crystal) in &jobs {
             let context = format!("{}: ", spec.name);
-            let (exp, truth) = synthesize(spec, *params, s).map_err(|e| message(e, &context))?;
+            let (exp, truth) =
+                synthesize_crystal(spec, crystal, *params, s).map_err(|e| message(e, &context))?;
             let paths = write(&out_dir, &exp, &truth, force).map_err(|e| message(e, &context))?;
             written.push(paths.manifest);
         }
