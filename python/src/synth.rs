@@ -131,16 +131,16 @@ pub fn synth(
     // The chain given by `scene=`: a manifest to load, an experiment or a scene.
     enum Given {
         Path(PathBuf),
-        Chain(ChainSpec, Crystal),
+        Chain(Box<(ChainSpec, Crystal)>),
     }
     let given = match scene {
         None => None,
         Some(s) => Some(if let Ok(e) = s.downcast::<Experiment>() {
             let e = &e.get().inner;
-            Given::Chain(e.chain.clone(), e.crystal.clone())
+            Given::Chain(Box::new((e.chain.clone(), e.crystal.clone())))
         } else if let Ok(sc) = s.downcast::<Scene>() {
             let sc = sc.get();
-            Given::Chain(sc.chain.clone(), sc.crystal.clone())
+            Given::Chain(Box::new((sc.chain.clone(), sc.crystal.clone())))
         } else {
             Given::Path(s.extract::<PathBuf>().map_err(|_| {
                 PyTypeError::new_err(
@@ -198,7 +198,8 @@ pub fn synth(
                     crystal = exp.crystal.clone();
                     SynthSpec::from_experiment(&exp, "", sensors)
                 }
-                Some(Given::Chain(chain, c)) => {
+                Some(Given::Chain(given)) => {
+                    let (chain, c) = *given;
                     crystal = c;
                     SynthSpec {
                         name: String::new(),
