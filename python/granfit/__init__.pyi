@@ -10,6 +10,7 @@ import numpy.typing as npt
 __version__: str
 
 PathLike = Union[str, "os.PathLike[str]"]
+LawName = Literal["laplacian", "contact", "dashpot", "kuwabara-kono"]
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
 
@@ -48,7 +49,12 @@ class Experiment:
     @property
     def forces(self) -> FloatArray:
         """Recorded forces (N), samples × sensors."""
-    def scene(self) -> Scene: ...
+    @property
+    def crystal(self) -> Dict[str, Any]:
+        """What the manifest adds for any crystal: pattern, striker, wall_contact,
+        precompression_n, tilt_deg, as far as it states them ({} for a uniform chain)."""
+    def scene(self) -> Scene:
+        """The chain as a Scene (a crystal's pattern, striker, wall and static load kept)."""
 
 class Scene:
     """A uniform chain: ``beads`` identical beads struck by one more of them."""
@@ -76,9 +82,19 @@ class Scene:
     def wall(self) -> bool: ...
     @property
     def impact_velocity_m_s(self) -> float: ...
+    @property
+    def crystal(self) -> Dict[str, Any]:
+        """The crystal's keys, as ``Experiment.crystal`` ({} for a uniform chain)."""
 
 class Simulation:
     """Sensor forces (times × sensors) and, when asked for, their derivatives."""
+    @property
+    def law(self) -> LawName:
+        """The dissipation law simulated."""
+    @property
+    def dforce_dtheta(self) -> Optional[Dict[str, FloatArray]]:
+        """∂F/∂θ per law parameter (``alpha``, ``gamma``, ``tau_us``), times × sensors; None
+        without ``sensitivities``."""
     @property
     def time_us(self) -> FloatArray: ...
     @property
@@ -86,9 +102,11 @@ class Simulation:
     @property
     def force(self) -> FloatArray: ...
     @property
-    def dforce_dalpha(self) -> Optional[FloatArray]: ...
+    def dforce_dalpha(self) -> Optional[FloatArray]:
+        """∂F/∂α (laws laplacian, contact; else None)."""
     @property
-    def dforce_dgamma(self) -> Optional[FloatArray]: ...
+    def dforce_dgamma(self) -> Optional[FloatArray]:
+        """∂F/∂γ (laws laplacian, contact, dashpot; else None)."""
     @property
     def dforce_dvelocity(self) -> Optional[FloatArray]: ...
     @property
@@ -105,13 +123,26 @@ class FitResult:
     @property
     def material(self) -> str: ...
     @property
-    def alpha(self) -> float: ...
+    def law(self) -> LawName:
+        """The dissipation law fitted."""
     @property
-    def gamma(self) -> float: ...
+    def params(self) -> Dict[str, Optional[float]]:
+        """The law's parameters and ``<name>_std``, as ``granfit compare --json`` writes them."""
+    @property
+    def alpha(self) -> Optional[float]:
+        """α̂ (the dashpot's fixed 1; None for kuwabara-kono)."""
+    @property
+    def gamma(self) -> Optional[float]:
+        """γ̂ (None for kuwabara-kono)."""
     @property
     def alpha_std(self) -> Optional[float]: ...
     @property
     def gamma_std(self) -> Optional[float]: ...
+    @property
+    def tau_us(self) -> Optional[float]:
+        """Kuwabara–Kono's τ̂ (µs; None for the other laws)."""
+    @property
+    def tau_us_std(self) -> Optional[float]: ...
     @property
     def correlation(self) -> Optional[float]: ...
     @property
@@ -176,9 +207,11 @@ def load(path: PathLike) -> Experiment: ...
 def load_dir(path: Union[PathLike, Sequence[PathLike]]) -> List[Experiment]: ...
 def simulate(
     target: Union[Experiment, Scene],
-    alpha: float,
-    gamma: float,
+    alpha: Optional[float] = None,
+    gamma: Optional[float] = None,
     *,
+    law: LawName = "laplacian",
+    tau_us: Optional[float] = None,
     sensitivities: bool = False,
     sensors: Optional[Sequence[int]] = None,
     times_us: Optional[npt.ArrayLike] = None,
@@ -198,6 +231,9 @@ def fit(
     target: Union[Experiment, str],
     *,
     sensors: Optional[Union[Sequence[int], str]] = None,
+    law: LawName = "laplacian",
+    tau0_us: Optional[float] = None,
+    tau_bounds_us: Optional[Tuple[float, float]] = None,
     solver: Literal["gn", "lbfgs"] = "gn",
     alpha0: Optional[float] = None,
     gamma0: Optional[float] = None,
@@ -232,7 +268,27 @@ def table(
     no_pooled: bool = False,
     errors: Literal["raise", "return"] = "raise",
     **fit_options: Any,
-) -> Table: ...
+) -> Table:
+    """Table I per material, as ``granfit table`` (law "laplacian" or "contact" only)."""
+def compare(
+    target: Union[Target, Sequence[Target]],
+    *,
+    laws: Optional[Union[str, Sequence[LawName]]] = None,
+    **fit_options: Any,
+) -> Dict[str, Any]:
+    """Every law of ``laws`` (default all four) fitted to every experiment and ranked by BIC
+    with Akaike weights: the ``granfit compare --json`` document."""
+def profile(
+    target: Union[Experiment, PathLike],
+    *,
+    params: Optional[Union[str, Sequence[Literal["alpha", "gamma", "tau_us"]]]] = None,
+    points: int = 10,
+    width_sd: float = 4.0,
+    law: LawName = "laplacian",
+    **fit_options: Any,
+) -> Dict[str, Any]:
+    """Profile likelihoods of the law's parameters with their 95 % intervals beside the Wald
+    intervals: the ``granfit profile --json`` document."""
 @overload
 def synth(out_dir: PathLike, *, paper: Literal[True], seed: int = 1, force: bool = False, **settings: Any) -> List[pathlib.Path]: ...
 @overload
@@ -243,6 +299,8 @@ def synth(
     velocity: Optional[float] = None,
     alpha: Optional[float] = None,
     gamma: Optional[float] = None,
+    law: LawName = "laplacian",
+    tau_us: Optional[float] = None,
     scene: Optional[Union[PathLike, Experiment, Scene]] = None,
     beads: Optional[int] = None,
     radius_mm: Optional[float] = None,
@@ -337,6 +395,7 @@ def scan(
     rtol: Optional[float] = None,
     baseline: Literal["pre-pulse", "none"] = "pre-pulse",
     fit_trigger: bool = False,
+    law: Literal["laplacian", "contact"] = "laplacian",
 ) -> ScanResult:
     """Maps D and Δ_n on an (α, γ) grid, as ``granfit scan`` (writes its files only with
     ``out``)."""

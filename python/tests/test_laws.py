@@ -152,8 +152,14 @@ def test_compare_attributes_a_dashpot_recording_to_the_dashpot(tmp_path, cli):
     assert [lf["law"] for lf in two["experiments"][0]["laws"]] == ["dashpot", "laplacian"]
 
 
-def test_profile_intervals_bracket_the_estimate(steel01):
+def test_profile_intervals_bracket_the_estimate(steel01, cli):
     doc = granfit.profile(steel01, points=4)
+    ref = json.loads(subprocess.run([cli, "profile", steel01.path, "--points", "4", "--json"],
+                                    check=True, capture_output=True, text=True).stdout)
+    assert list(doc) == list(ref)
+    for mine, theirs in zip(doc["parameters"], ref["parameters"]):
+        assert list(mine) == list(theirs)
+        assert mine["interval_95"] == pytest.approx(theirs["interval_95"], rel=1e-12)
     assert doc["law"] == "laplacian" and doc["name"] == "steel-01"
     assert [p["name"] for p in doc["parameters"]] == ["alpha", "gamma"]
     for p in doc["parameters"]:
