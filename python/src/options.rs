@@ -80,6 +80,20 @@ fn get_floats(key: &str, v: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
         .map_err(|_| type_error(key, "a sequence of numbers", v))
 }
 
+/// Exactly as many numbers as `names` lists (comma separated, in parentheses), else the error
+/// "`key` takes N numbers `names` (got M)".
+fn get_floats_n(key: &str, v: &Bound<'_, PyAny>, names: &str) -> PyResult<Vec<f64>> {
+    let b = get_floats(key, v)?;
+    let n = names.split(',').count();
+    if b.len() != n {
+        return Err(error(format!(
+            "{key} takes {n} numbers {names} (got {})",
+            b.len()
+        )));
+    }
+    Ok(b)
+}
+
 /// A list of names: a sequence of str, or one comma-separated str (as on the command line).
 pub(crate) fn get_names(key: &str, v: &Bound<'_, PyAny>) -> PyResult<Vec<String>> {
     if let Ok(s) = v.extract::<String>() {
@@ -222,26 +236,14 @@ pub(crate) fn call_options(opts: &[(String, Bound<'_, PyAny>)]) -> PyResult<Call
             "law" => s.law = get_law(key, v)?,
             "tau0_us" => tau0 = Some(get_f64(key, v)?),
             "tau_bounds_us" => {
-                let b = get_floats(key, v)?;
-                if b.len() != 2 {
-                    return Err(error(format!(
-                        "tau_bounds_us takes 2 numbers (lo, hi) in µs (got {})",
-                        b.len()
-                    )));
-                }
+                let b = get_floats_n(key, v, "(lo, hi) in µs")?;
                 tau_bounds = Some((b[0], b[1]));
             }
             "solver" => s.solver = get_enum::<SolverKind>(key, v)?,
             "alpha0" => alpha0 = Some(get_f64(key, v)?),
             "gamma0" => gamma0 = Some(get_f64(key, v)?),
             "bounds" => {
-                let b = get_floats(key, v)?;
-                if b.len() != 4 {
-                    return Err(error(format!(
-                        "bounds takes 4 numbers (alpha_lo, alpha_hi, gamma_lo, gamma_hi) (got {})",
-                        b.len()
-                    )));
-                }
+                let b = get_floats_n(key, v, "(alpha_lo, alpha_hi, gamma_lo, gamma_hi)")?;
                 s.bounds = Bounds {
                     alpha: (b[0], b[1]),
                     gamma: (b[2], b[3]),
@@ -258,13 +260,7 @@ pub(crate) fn call_options(opts: &[(String, Bound<'_, PyAny>)]) -> PyResult<Call
                 }
             }
             "weights" => {
-                let w = get_floats(key, v)?;
-                if w.len() != 2 {
-                    return Err(error(format!(
-                        "weights takes 2 numbers (wd, ws) (got {})",
-                        w.len()
-                    )));
-                }
+                let w = get_floats_n(key, v, "(wd, ws)")?;
                 s.objective.weights = Weights {
                     peaks: w[0],
                     shapes: w[1],
