@@ -157,6 +157,11 @@ fn law_start(
             "alpha0/gamma0 start laws with alpha and gamma; kuwabara-kono starts with tau0_us",
         ));
     }
+    if matches!(law, Law::Laplacian | Law::Contact) && alpha0.is_some() != gamma0.is_some() {
+        return Err(error(
+            "alpha0 and gamma0 go together (give both or neither)",
+        ));
+    }
     if law == Law::Dashpot && alpha0.is_some() {
         return Err(error(
             "alpha0 is not a parameter of law dashpot (α = 1; it starts with gamma0)",
@@ -327,11 +332,6 @@ pub(crate) fn call_options(opts: &[(String, Bound<'_, PyAny>)]) -> PyResult<Call
     }
     if let Some(t) = tau_bounds {
         s.bounds.tau_us = t;
-    }
-    if alpha0.is_some() != gamma0.is_some() && s.law != Law::Dashpot {
-        return Err(error(
-            "alpha0 and gamma0 go together (give both or neither)",
-        ));
     }
     s.start = law_start(s.law, alpha0, gamma0, tau0)?;
     s.rtol = rtol.unwrap_or(d.rtol);

@@ -122,6 +122,16 @@ def test_dashpot_fit_params_and_table_refusal(tmp_path):
     assert set(r.params) == {"gamma", "gamma_std"} and r.params["gamma"] == r.gamma
     assert abs(r.gamma + 4.9) < 3 * r.gamma_std
     assert r.tau_us is None
+    # The dashpot starts from gamma0 alone; α is no start of it, nor of Kuwabara–Kono.
+    started = granfit.fit(path, law="dashpot", gamma0=-3.0)
+    assert started.to_dict()["start"] == [-3.0]
+    assert started.gamma == pytest.approx(r.gamma, abs=0.05 * r.gamma_std)
+    with pytest.raises(granfit.GranfitError, match="alpha0 is not a parameter of law dashpot"):
+        granfit.fit(path, law="dashpot", alpha0=1.0, gamma0=-3.0)
+    with pytest.raises(granfit.GranfitError, match="kuwabara-kono starts with tau0_us"):
+        granfit.fit(path, law="kuwabara-kono", alpha0=1.0)
+    with pytest.raises(granfit.GranfitError, match="alpha0 and gamma0 go together"):
+        granfit.fit(path, law="contact", gamma0=-3.0)
     with pytest.raises(granfit.GranfitError, match="law dashpot has gamma"):
         granfit.table([path], law="dashpot")
     with pytest.raises(granfit.GranfitError, match="combine"):
