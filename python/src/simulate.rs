@@ -4,7 +4,8 @@ use crate::experiment::{Experiment, Scene};
 use crate::law::{get_law, law_params};
 use crate::{error, run_released};
 use granfit::chain::law::Law;
-use granfit::chain::simulate::{Request, SimSettings, Simulator};
+use granfit::chain::simulate::{Request, SimSettings, SimStats, Simulator};
+use granfit::io::Traces;
 use nalgebra::DMatrix;
 use numpy::ndarray::{Array1, Array2};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyUntypedArrayMethods};
@@ -107,6 +108,67 @@ pub fn times_from(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> 
     Ok(arr.as_array().to_vec())
 }
 
+/// The integrator's counters and the library's wall time, as ``Simulation.stats``.
+fn stats_dict<'py>(py: Python<'py>, st: &SimStats, seconds: f64) -> PyResult<Bound<'py, PyDict>> {
+    let stats = PyDict::new(py);
+    stats.set_item("accepted", st.accepted)?;
+    stats.set_item("rejected", st.rejected)?;
+    stats.set_item("vetoed", st.vetoed)?;
+    stats.set_item("rhs_evals", st.rhs_evals)?;
+    stats.set_item("bead_evals", st.bead_evals)?;
+    stats.set_item("window_changes", st.window_changes)?;
+    stats.set_item("seconds", seconds)?;
+    Ok(stats)
+}
+
+/// ∂F/∂θ by the law's parameter names (None when not computed).
+fn theta_dict(py: Python<'_>, law: Law, dtheta: Vec<Array2<f64>>) -> PyResult<Option<Py<PyDict>>> {
+    if dtheta.is_empty() {
+        return Ok(None);
+    }
+    let d = PyDict::new(py);
+    for (name, a) in law.param_names().iter().zip(dtheta) {
+        d.set_item(*name, a.into_pyarray(py))?;
+    }
+    Ok(Some(d.unbind()))
+}
+
+/// The sample times: ``times_us``, a grid to ``until_us``, or the recording's.
+fn sample_times(
+    py: Python<'_>,
+    times_us: Option<&Bound<'_, PyAny>>,
+    until_us: Option<f64>,
+    step_us: f64,
+    traces: Option<&Traces>,
+    label: &str,
+) -> PyResult<Vec<f64>> {
+    Ok(match (times_us, until_us) {
+        (Some(_), Some(_)) => return Err(error("give times_us or until_us, not both")),
+        (Some(t), None) => times_from(py, t)?,
+        (None, Some(until)) => {
+            if !(step_us.is_finite() && step_us > 0.0) {
+                return Err(error(format!(
+                    "step_us = {step_us} (expected a finite interval > 0 µs)"
+                )));
+            }
+            if !(until.is_finite() && until > 0.0) {
+                return Err(error(format!(
+                    "until_us = {until} (expected a finite time > 0 µs)"
+                )));
+            }
+            Request::grid(vec![], until, step_us, false).times_us
+        }
+        (None, None) => match traces {
+            Some(t) => t.time_us.clone(),
+            None => {
+                return Err(error(format!(
+                    "{label}no recording to take the times from; give times_us= or until_us="
+                )))
+            }
+        },
+    })
+}
+
 /// Simulates a chain with a dissipation law: an experiment at its recording's times and
 /// sensors, or a scene at the given ones.
 ///
@@ -184,34 +246,11 @@ pub fn simulate(
             target.get_type().name()?
         )));
     };
-    let times: Vec<f64> = match (times_us, until_us) {
-        (Some(_), Some(_)) => return Err(error("give times_us or until_us, not both")),
-        (Some(t), None) => times_from(py, t)?,
-        (None, Some(until)) => {
-            if !(step_us.is_finite() && step_us > 0.0) {
-                return Err(error(format!(
-                    "step_us = {step_us} (expected a finite interval > 0 µs)"
-                )));
-            }
-            if !(until.is_finite() && until > 0.0) {
-                return Err(error(format!(
-                    "until_us = {until} (expected a finite time > 0 µs)"
-                )));
-            }
-            Request::grid(vec![], until, step_us, false).times_us
-        }
-        (None, None) => match exp.as_ref().and_then(|e| e.traces.as_ref()) {
-            Some(t) => t.time_us.clone(),
-            None => {
-                return Err(error(format!(
-                    "{label}no recording to take the times from; give times_us= or until_us="
-                )))
-            }
-        },
-    };
+    let traces = exp.as_ref().and_then(|e| e.traces.as_ref());
+    let times = sample_times(py, times_us, until_us, step_us, traces, &label)?;
     let sensors = match sensors {
         Some(s) => s,
-        None => match exp.as_ref().and_then(|e| e.traces.as_ref()) {
+        None => match traces {
             Some(t) => t.beads.clone(),
             None => {
                 return Err(error(format!(
@@ -264,14 +303,7 @@ pub fn simulate(
         Ok((out, seconds, sim.impact_velocity()))
     })?;
     let (t, f, da, dg, dv, dtheta, st) = run;
-    let stats = PyDict::new(py);
-    stats.set_item("accepted", st.accepted)?;
-    stats.set_item("rejected", st.rejected)?;
-    stats.set_item("vetoed", st.vetoed)?;
-    stats.set_item("rhs_evals", st.rhs_evals)?;
-    stats.set_item("bead_evals", st.bead_evals)?;
-    stats.set_item("window_changes", st.window_changes)?;
-    stats.set_item("seconds", seconds)?;
+    let stats = stats_dict(py, &st, seconds)?;
     let p = PyDict::new(py);
     p.set_item("law", law.name())?;
     for (name, value) in law.param_names().iter().zip(params.theta()) {
@@ -281,15 +313,7 @@ pub fn simulate(
     p.set_item("rc_us", rc_us)?;
     p.set_item("rtol", settings.rtol)?;
     let sensors: Vec<i64> = sensors.iter().map(|&b| b as i64).collect();
-    let dforce_dtheta = if dtheta.is_empty() {
-        None
-    } else {
-        let d = PyDict::new(py);
-        for (name, a) in law.param_names().iter().zip(dtheta) {
-            d.set_item(*name, a.into_pyarray(py))?;
-        }
-        Some(d.unbind())
-    };
+    let dforce_dtheta = theta_dict(py, law, dtheta)?;
     Ok(Simulation {
         law,
         dforce_dtheta,

@@ -37,6 +37,119 @@ fn message(e: SynthError, context: &str) -> String {
     }
 }
 
+/// The chain given by `scene=`: a manifest to load, or an experiment's or a scene's chain and
+/// crystal.
+enum Given {
+    Path(PathBuf),
+    Chain(Box<(ChainSpec, Crystal)>),
+}
+
+/// One synthetic experiment's chain and truth as the keywords give them (without
+/// ``paper``).
+struct Single {
+    given: Option<Given>,
+    material: Option<Material>,
+    beads: Option<usize>,
+    radius_mm: Option<f64>,
+    no_wall: bool,
+    sensors: Option<Vec<usize>>,
+    velocity: Option<f64>,
+    name: Option<String>,
+    law: Law,
+    alpha: Option<f64>,
+    gamma: Option<f64>,
+    tau_us: Option<f64>,
+}
+
+/// What to synthesise: the spec, the truth, the settings and the crystal.
+type Job = (SynthSpec, Params, SynthSettings, Crystal);
+
+impl Single {
+    /// The job, checked as ``granfit synth`` checks its flags, and the manifest read for it
+    /// (an input never to overwrite), if any.
+    fn job(self, settings: SynthSettings) -> Result<(Job, Option<PathBuf>), String> {
+        let Single {
+            given,
+            material,
+            beads,
+            radius_mm,
+            no_wall,
+            sensors,
+            velocity,
+            name,
+            law,
+            alpha,
+            gamma,
+            tau_us,
+        } = self;
+        let sensors = sensors.unwrap_or_else(|| PAPER_SENSORS.to_vec());
+        let mut input = None;
+        let mut crystal = Crystal::default();
+        let mut spec = match given {
+            Some(Given::Path(path)) => {
+                let exp = load_manifest(&path).map_err(|e| e.to_string())?;
+                input = Some(path);
+                crystal = exp.crystal.clone();
+                SynthSpec::from_experiment(&exp, "", sensors)
+            }
+            Some(Given::Chain(given)) => {
+                let (chain, c) = *given;
+                crystal = c;
+                SynthSpec {
+                    name: String::new(),
+                    chain,
+                    sensors,
+                }
+            }
+            None => {
+                let material = material
+                    .ok_or("material is required (or scene=, or paper=True)".to_string())?;
+                SynthSpec {
+                    name: String::new(),
+                    chain: ChainSpec {
+                        material,
+                        beads: beads.unwrap_or(PAPER_BEADS),
+                        radius_mm: radius_mm.unwrap_or(PAPER_RADIUS_MM),
+                        wall: !no_wall,
+                        impact_velocity_m_s: f64::NAN,
+                    },
+                    sensors,
+                }
+            }
+        };
+        if let Some(r) = radius_mm {
+            if !(r.is_finite() && r > 0.0) {
+                return Err(format!(
+                    "radius_mm = {r} is not physical (expected a finite radius > 0 mm)"
+                ));
+            }
+            spec.chain.radius_mm = r;
+        }
+        if let Some(v) = velocity {
+            spec.chain.impact_velocity_m_s = v;
+        }
+        let v = spec.chain.impact_velocity_m_s;
+        if v.is_nan() && velocity.is_none() {
+            return Err("velocity is required (or scene=, or paper=True)".to_string());
+        }
+        if !(v.is_finite() && v > 0.0) {
+            return Err(format!(
+                "velocity = {v} is not physical (expected a finite speed > 0 m/s)"
+            ));
+        }
+        if spec.chain.beads == 0 {
+            return Err("beads = 0 is not allowed (expected at least 1 bead)".to_string());
+        }
+        if law == Law::Laplacian && alpha.is_none() && gamma.is_none() {
+            return Err("alpha and gamma are required (or paper=True)".to_string());
+        }
+        let params = law_params(law, alpha, gamma, tau_us)?;
+        spec.name = name.unwrap_or_else(|| spec.default_name());
+        spec.validate().map_err(|e| message(e, ""))?;
+        Ok(((spec, params, settings, crystal), input))
+    }
+}
+
 /// Makes synthetic experiments, as ``granfit synth``: writes ``NAME.toml``, ``NAME.csv`` and
 /// ``NAME.truth.json`` into ``out_dir`` (created if missing) and returns the manifest's path (pathlib.Path)
 /// (``paper=True``: the list of the 30 manifests' paths).
@@ -128,11 +241,6 @@ pub fn synth(
     settings.validate().map_err(|e| error(message(e, "")))?;
     let law_given = law.is_some();
     let law = law.map(|l| get_law("law", l)).transpose()?;
-    // The chain given by `scene=`: a manifest to load, an experiment or a scene.
-    enum Given {
-        Path(PathBuf),
-        Chain(Box<(ChainSpec, Crystal)>),
-    }
     let given = match scene {
         None => None,
         Some(s) => Some(if let Ok(e) = s.downcast::<Experiment>() {
@@ -177,10 +285,23 @@ pub fn synth(
             "material: {e}; for another chain, give scene= (a manifest or granfit.Scene)"
         ))
     })?;
-    let law = law.unwrap_or(Law::Laplacian);
+    let single = Single {
+        given,
+        material,
+        beads,
+        radius_mm,
+        no_wall,
+        sensors,
+        velocity,
+        name,
+        law: law.unwrap_or(Law::Laplacian),
+        alpha,
+        gamma,
+        tau_us,
+    };
     let out = run_released(py, move || {
         let mut inputs: Vec<PathBuf> = Vec::new();
-        let jobs: Vec<(SynthSpec, Params, SynthSettings, Crystal)> = if paper {
+        let jobs: Vec<Job> = if paper {
             paper_programme(seed)
                 .into_iter()
                 .map(|p| {
@@ -189,70 +310,9 @@ pub fn synth(
                 })
                 .collect()
         } else {
-            let sensors = sensors.unwrap_or_else(|| PAPER_SENSORS.to_vec());
-            let mut crystal = Crystal::default();
-            let mut spec = match given {
-                Some(Given::Path(path)) => {
-                    let exp = load_manifest(&path).map_err(|e| e.to_string())?;
-                    inputs.push(path);
-                    crystal = exp.crystal.clone();
-                    SynthSpec::from_experiment(&exp, "", sensors)
-                }
-                Some(Given::Chain(given)) => {
-                    let (chain, c) = *given;
-                    crystal = c;
-                    SynthSpec {
-                        name: String::new(),
-                        chain,
-                        sensors,
-                    }
-                }
-                None => {
-                    let material = material
-                        .ok_or("material is required (or scene=, or paper=True)".to_string())?;
-                    SynthSpec {
-                        name: String::new(),
-                        chain: ChainSpec {
-                            material,
-                            beads: beads.unwrap_or(PAPER_BEADS),
-                            radius_mm: radius_mm.unwrap_or(PAPER_RADIUS_MM),
-                            wall: !no_wall,
-                            impact_velocity_m_s: f64::NAN,
-                        },
-                        sensors,
-                    }
-                }
-            };
-            if let Some(r) = radius_mm {
-                if !(r.is_finite() && r > 0.0) {
-                    return Err(format!(
-                        "radius_mm = {r} is not physical (expected a finite radius > 0 mm)"
-                    ));
-                }
-                spec.chain.radius_mm = r;
-            }
-            if let Some(v) = velocity {
-                spec.chain.impact_velocity_m_s = v;
-            }
-            let v = spec.chain.impact_velocity_m_s;
-            if v.is_nan() && velocity.is_none() {
-                return Err("velocity is required (or scene=, or paper=True)".to_string());
-            }
-            if !(v.is_finite() && v > 0.0) {
-                return Err(format!(
-                    "velocity = {v} is not physical (expected a finite speed > 0 m/s)"
-                ));
-            }
-            if spec.chain.beads == 0 {
-                return Err("beads = 0 is not allowed (expected at least 1 bead)".to_string());
-            }
-            if law == Law::Laplacian && alpha.is_none() && gamma.is_none() {
-                return Err("alpha and gamma are required (or paper=True)".to_string());
-            }
-            let params = law_params(law, alpha, gamma, tau_us)?;
-            spec.name = name.unwrap_or_else(|| spec.default_name());
-            spec.validate().map_err(|e| message(e, ""))?;
-            vec![(spec, params, settings, crystal)]
+            let (job, input) = single.job(settings)?;
+            inputs.extend(input);
+            vec![job]
         };
         let names = jobs.iter().map(|(spec, _, _, _)| spec.name.as_str());
         check_outputs(&out_dir, names, &inputs, force).map_err(|c| match c {
