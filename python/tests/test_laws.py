@@ -185,11 +185,6 @@ def test_profile_intervals_bracket_the_estimate(steel01, cli):
     assert [p["name"] for p in only["parameters"]] == ["gamma"]
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "library: a profile of a one-parameter law holds its only parameter, and FitSettings::"
-    "validate refuses 'every parameter of law kuwabara-kono is held' even when nuisances (here "
-    "the trigger offset) remain to re-fit; `granfit profile --law kuwabara-kono` gives the same "
-    "open interval"))
 def test_profile_of_kuwabara_kono(kk_recording):
     doc = granfit.profile(kk_recording, law="kuwabara-kono", points=3, fit_trigger=True)
     (p,) = doc["parameters"]

@@ -39,19 +39,30 @@ def test_two_threads_fit_side_by_side():
     results = two_threads()
     assert [key(r) for r in results] == [key(r) for r in sequential]
 
-    # Interleaved rounds, best of each: a transient load on the machine hits both alike.
-    t1 = t2 = float("inf")
-    for _ in range(9):
-        for f, which in ((one_thread, 1), (two_threads, 2)):
-            t0 = time.perf_counter()
-            f()
-            dt = time.perf_counter() - t0
-            if which == 1:
-                t1 = min(t1, dt)
-            else:
-                t2 = min(t2, dt)
-    print(f"\none thread fitting both: {t1 * 1e3:.1f} ms; two threads: {t2 * 1e3:.1f} ms "
-          f"(ratio {t2 / t1:.2f})")
-    if (os.cpu_count() or 1) < 2:
-        pytest.skip("fewer than 2 cores: the threads cannot run side by side")
-    assert t2 < 0.85 * t1
+    # The GIL is released during a fit: a Python counter keeps running in this thread while
+    # another thread fits. Its rate during the fits against its rate alone is ~1 with the GIL
+    # released (or 0.5 on a machine with one free core) and ~0 with it held (only the fit's few
+    # Python statements would let it run): no timing of the fit itself, so a loaded machine
+    # slows both rates alike.
+    def count_for(seconds, stop=None):
+        n, t0 = 0, time.perf_counter()
+        while time.perf_counter() - t0 < seconds and not (stop and stop.is_set()):
+            n += 1
+        return n, time.perf_counter() - t0
+
+    alone, dt_alone = count_for(0.2)
+    done = threading.Event()
+
+    def fits():
+        for _ in range(5):
+            for e in exps:
+                granfit.fit(e)
+        done.set()
+
+    t = threading.Thread(target=fits)
+    t.start()
+    during, dt_during = count_for(60.0, done)
+    t.join()
+    ratio = (during / dt_during) / (alone / dt_alone)
+    print(f"\ncounter rate during the fits / alone: {ratio:.2f}")
+    assert ratio > 0.1
