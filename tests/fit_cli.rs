@@ -162,6 +162,26 @@ fn a_bad_file_fails_clearly_without_stopping_the_batch() {
         vec!["fit", "steel-01.toml", "--solver", "simplex"],
         vec!["fit", "steel-01.toml", "--bounds", "1,2,3"],
         vec!["fit", "steel-01.toml", "--alpha0", "9", "--gamma0", "-5"],
+        vec!["fit", "steel-01.toml", "--alpha0", "1.5"],
+        vec![
+            "fit",
+            "steel-01.toml",
+            "--law",
+            "dashpot",
+            "--alpha0",
+            "1",
+            "--gamma0",
+            "-5",
+        ],
+        vec![
+            "fit",
+            "steel-01.toml",
+            "--law",
+            "kuwabara-kono",
+            "--gamma0",
+            "-5",
+        ],
+        vec!["fit", "steel-01.toml", "--tau0-us", "0.2"],
     ] {
         let out = granfit(&args, &dir);
         assert_eq!(

@@ -57,11 +57,11 @@ pub struct FitOptions {
     /// Optimiser: gn (bounded Gauss-Newton with a line search) or lbfgs.
     #[arg(long, value_enum, ignore_case = true, default_value = "gn")]
     pub solver: SolverKind,
-    /// Start α (with --gamma0; default: the deterministic start scan).
-    #[arg(long, allow_hyphen_values = true, requires = "gamma0")]
+    /// Start α (with --gamma0, for the laws with α; default: the deterministic start scan).
+    #[arg(long, allow_hyphen_values = true)]
     pub alpha0: Option<f64>,
-    /// Start γ (with --alpha0).
-    #[arg(long, allow_hyphen_values = true, requires = "alpha0")]
+    /// Start γ (with --alpha0; alone for --law dashpot).
+    #[arg(long, allow_hyphen_values = true)]
     pub gamma0: Option<f64>,
     /// Bounds ALPHA_LO,ALPHA_HI,GAMMA_LO,GAMMA_HI (default 0.5,3,-50,-1e-6).
     #[arg(long, allow_hyphen_values = true, value_delimiter = ',', num_args = 1)]
@@ -238,14 +238,25 @@ impl FitOptions {
                 self.law
             )));
         }
-        if kk && self.alpha0.is_some() {
+        if kk && (self.alpha0.is_some() || self.gamma0.is_some()) {
             return Err(input_error(
                 "--alpha0/--gamma0 start laws with α and γ; kuwabara-kono starts with --tau0-us",
             ));
         }
         let theta = match (self.law, self.alpha0, self.gamma0, self.tau0_us) {
             (Law::Laplacian | Law::Contact, Some(a), Some(g), _) => vec![a, g],
-            (Law::Dashpot, _, Some(g), _) => vec![g],
+            (Law::Laplacian | Law::Contact, None, None, _) => return Ok(None),
+            (Law::Laplacian | Law::Contact, ..) => {
+                return Err(input_error(
+                    "--alpha0 and --gamma0 go together (give both or neither)",
+                ))
+            }
+            (Law::Dashpot, Some(_), ..) => {
+                return Err(input_error(
+                    "--alpha0: the dashpot's α is 1 (start it with --gamma0 alone)",
+                ))
+            }
+            (Law::Dashpot, None, Some(g), _) => vec![g],
             (Law::KuwabaraKono, _, _, Some(t)) => vec![t],
             _ => return Ok(None),
         };
@@ -476,6 +487,15 @@ pub fn text_report(result: &BatchResult, paper: bool) -> String {
     s
 }
 
+/// A law parameter's symbol in the text report.
+fn symbol(name: &str) -> &'static str {
+    match name {
+        "alpha" => "α",
+        "gamma" => "γ",
+        _ => "τ (µs)",
+    }
+}
+
 /// The column headers of the law's first two parameters.
 fn law_headers(law: Law) -> (&'static str, &'static str) {
     match law {
@@ -557,8 +577,21 @@ pub fn nuisance_text(r: &FitReport) -> String {
             "numerical",
             "total sd"
         ));
-        s.push_str(&row("α", &b.alpha));
-        s.push_str(&row("γ", &b.gamma));
+        // The budget's two rows are the first two fitted law parameters (one for a
+        // one-parameter law).
+        let fitted: Vec<&str> = r
+            .parameters
+            .fitted_law()
+            .map(|(q, _)| symbol(r.law.param_names()[q]))
+            .collect();
+        match fitted.as_slice() {
+            [one] => s.push_str(&row(one, &b.alpha)),
+            [a, g, ..] => {
+                s.push_str(&row(a, &b.alpha));
+                s.push_str(&row(g, &b.gamma));
+            }
+            [] => {}
+        }
     }
     if let Some(g) = gof {
         s.push_str(&format!(
