@@ -2,7 +2,9 @@
 //! α 1.74, γ −4.9, sensors 9…63, 0–560 µs every 0.2 µs: forward, with ∂F/∂(α, γ), and with
 //! ∂F/∂(α, γ, v_imp); and forward + sensitivities (θ, 2 slots) for each dissipation law at its
 //! reference parameters (laplacian (1.74, −4.9), contact (1.5, −9), dashpot −5, kuwabara-kono
-//! τ = 0.18 µs). `cargo bench --bench simulate`.
+//! τ = 0.18 µs); and a long dissipative chain: 1000 steel beads at (1.74, −4.9), sensor at the
+//! last bead, 0–8000 µs every 0.2 µs (the horizon of the README's scaling table, by which the
+//! decaying wave has not reached the last bead). `cargo bench --bench simulate`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use granfit::chain::law::Law;
@@ -43,6 +45,13 @@ fn bench(c: &mut Criterion) {
         let p = Params::of_law(law, theta).unwrap();
         g.bench_function(law.name(), |b| b.iter(|| sim.run(p, &req).unwrap()));
     }
+    g.finish();
+    let mut g = c.benchmark_group("simulate_long_chain");
+    g.sample_size(10);
+    let scene = Scene::paper(Material::steel(), 1000, 1.55);
+    let req = Request::grid(vec![1000], 8000.0, 0.2, false);
+    let mut sim = Simulator::new(&scene, SimSettings::default()).unwrap();
+    g.bench_function("dissipative_1000", |b| b.iter(|| sim.run(p, &req).unwrap()));
     g.finish();
 }
 

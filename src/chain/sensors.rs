@@ -50,10 +50,10 @@ impl SensorSet {
     /// Reading of sensor j given the bead values `y(i, off)` (`off` 0: y, `2 + 2p`: ∂y/∂θ_p);
     /// returns F and ∂F/∂θ_p for the first `NS` parameters (the rest 0).
     #[inline]
-    pub fn read<const NS: usize>(
+    pub fn read<const NS: usize, Y: Fn(usize, usize) -> f64 + ?Sized>(
         &self,
         j: usize,
-        y: &dyn Fn(usize, usize) -> f64,
+        y: &Y,
     ) -> (f64, [f64; MAX_SENS]) {
         let b = self.beads[j];
         let (kl, kr) = self.k[j];
@@ -129,10 +129,10 @@ impl SensorRecorder {
 
     /// Records every sample not yet recorded up to `t_end` from `value(bead, off, t)`, with
     /// the derivatives to `NS` parameters (the recorder's own count).
-    pub fn record_step<const NS: usize>(
+    pub fn record_step<const NS: usize, V: Fn(usize, usize, f64) -> f64 + ?Sized>(
         &mut self,
         t_end: f64,
-        value: &dyn Fn(usize, usize, f64) -> f64,
+        value: &V,
     ) {
         debug_assert_eq!(NS, self.n_sens);
         let tol = 1e-12 * t_end.abs();
@@ -141,7 +141,7 @@ impl SensorRecorder {
             let i = self.next;
             let t = self.times_ms[i].min(t_end);
             for j in 0..self.set.beads.len() {
-                let (f, df) = self.set.read::<NS>(j, &|b, off| value(b, off, t));
+                let (f, df) = self.set.read::<NS, _>(j, &|b, off| value(b, off, t));
                 self.out.force[(i, j)] = f;
                 if NS > 0 {
                     if let Some(dforce) = self.out.dforce.as_deref_mut() {
@@ -165,7 +165,7 @@ impl SensorRecorder {
     pub fn record_at_rest<const NS: usize>(&mut self, value: &dyn Fn(usize, usize) -> f64) {
         let next = self.next;
         self.next = 0;
-        self.record_step::<NS>(0.0, &|b, off, _| value(b, off));
+        self.record_step::<NS, _>(0.0, &|b, off, _| value(b, off));
         self.next = next.max(self.next);
     }
 

@@ -42,6 +42,13 @@ pub struct SimSettings {
     /// with 100× that. 0 freezes only beads in exact free flight — what every law but the
     /// paper's `laplacian` does whatever this value (`docs/model.md`, "Dissipation laws").
     pub quiet_force_rel: f64,
+    /// With `skip_inactive`: also freeze for good the beads behind the wave that no
+    /// disturbance can carry to a requested output before the last requested time (a
+    /// domain-of-dependence cut: farther from every sensor bead, its neighbours and every
+    /// requested contact than 1.2 × the chain's largest sound speed × the time left + 30 beads;
+    /// `docs/model.md`, "Skipping beads at rest and in free flight"). Default true; the
+    /// `final_state` of beads so cut is their constant-velocity extrapolation from the cut.
+    pub dependence_cut: bool,
     /// Largest number of attempted steps (default 5 000 000).
     pub max_steps: usize,
     /// Runge–Kutta pair (default DOPRI5).
@@ -56,6 +63,7 @@ impl Default for SimSettings {
             skip_inactive: true,
             front_force_rel: 1e-12,
             quiet_force_rel: 1e-9,
+            dependence_cut: true,
             max_steps: 5_000_000,
             method: Method::default(),
         }

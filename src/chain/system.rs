@@ -55,6 +55,68 @@ pub(super) struct ChainSystem<'a, const NS: usize, D: Dissipation> {
     pub rec: SensorRecorder,
     /// Sensitivity jumps found in the last step.
     pub jumps: Vec<Jump>,
+    /// The domain-of-dependence cut: beads below `cut` are frozen for good (never woken,
+    /// their contacts with the window count as open) because nothing they do can reach a
+    /// watched bead before the last requested time.
+    pub cut: usize,
+    reach: Reach,
+}
+
+/// What the domain-of-dependence cut needs (`docs/model.md`, "Skipping beads at rest and in
+/// free flight"): a disturbance travels along the chain at most at the linear sound speed
+/// `c = √(K/m)` beads per unit time of the stiffest contact `K = (3/2) k δ^{1/2}` at the largest
+/// compression, on the lightest bead; beyond `c Δt` its amplitude falls off faster than
+/// exponentially with the distance (the lattice's Bessel-function front), so a bead farther
+/// than `REACH_FACTOR c Δt + REACH_MARGIN` beads from every watched bead, with Δt the time left
+/// to the last requested sample, cannot affect any requested output.
+#[derive(Debug, Clone)]
+struct Reach {
+    /// `SimSettings::dependence_cut`.
+    on: bool,
+    /// Beads whose state a requested output reads (sensors with their neighbours, the beads
+    /// of requested contacts), sorted.
+    watched: Vec<usize>,
+    /// `(3/2) max k / min m` (1/ms² per mm^{1/2}).
+    k_over_m: f64,
+    /// Largest compression seen at the end of an accepted step (mm).
+    delta_seen: f64,
+}
+
+/// The compression bound of the cut is this multiple of the largest one seen (the pulse can
+/// still steepen, e.g. on reflection at a wall).
+const REACH_DELTA_FACTOR: f64 = 2.0;
+/// Safety factor on the distance a disturbance can travel.
+const REACH_FACTOR: f64 = 1.2;
+/// Beads added to that distance (the front's tail).
+const REACH_MARGIN: f64 = 30.0;
+
+impl Reach {
+    fn new(chain: &Chain, req: &Request, on: bool) -> Self {
+        let n = chain.n;
+        let mut watched: Vec<usize> = req
+            .sensors
+            .iter()
+            .flat_map(|&b| [b.saturating_sub(1), b, (b + 1).min(n)])
+            .chain(req.contacts.iter().flat_map(|&c| [c - 1, c.min(n)]))
+            .collect();
+        watched.sort_unstable();
+        watched.dedup();
+        let k_max = chain.k.iter().copied().fold(0.0, f64::max);
+        let m_min = chain.mass.iter().copied().fold(f64::INFINITY, f64::min);
+        Reach {
+            on,
+            watched,
+            k_over_m: 1.5 * k_max / m_min,
+            delta_seen: chain.delta_scale(),
+        }
+    }
+
+    /// Whether bead `i` is out of reach of every watched bead for `dt` (ms).
+    fn out_of_reach(&self, i: usize, dt: f64) -> bool {
+        let c = (self.k_over_m * (REACH_DELTA_FACTOR * self.delta_seen).sqrt()).sqrt();
+        let reach = REACH_FACTOR * c * dt + REACH_MARGIN;
+        self.watched.iter().all(|&w| (w.abs_diff(i) as f64) > reach)
+    }
 }
 
 /// Component `off` of bead `i` at time `t` during `step`: frozen beads (below the window)
@@ -148,7 +210,29 @@ impl<'a, const NS: usize, D: Dissipation> ChainSystem<'a, NS, D> {
             win,
             rec,
             jumps: Vec::new(),
+            cut: 0,
+            reach: Reach::new(chain, req, settings.dependence_cut),
         }
+    }
+
+    /// The domain-of-dependence cut after an accepted step ending at `t`: updates the largest
+    /// compression seen over the window `lo..=hi`, then freezes for good the window's first
+    /// beads while they are out of reach of every watched bead (they stay frozen: their
+    /// time stays `t_frozen`). Returns the new first bead.
+    fn cut_unreachable(&mut self, t: f64, z: &[f64], mut lo: usize, hi: usize) -> usize {
+        let contacts = self.chain.contacts();
+        let bs = Self::BS;
+        for c in lo + 1..=contacts.last_in_window(hi) {
+            let d = contacts.across(c, |i| z[bs * i]);
+            self.reach.delta_seen = self.reach.delta_seen.max(d);
+        }
+        let dt = (self.t_end - t).max(0.0);
+        while lo + 1 < hi && self.reach.on && self.reach.out_of_reach(lo, dt) {
+            self.t_frozen[lo] = t;
+            lo += 1;
+            self.cut = lo;
+        }
+        lo
     }
 
     /// Whether beads may be skipped at all: not under a static load, where no bead is at rest
@@ -180,7 +264,8 @@ impl<'a, const NS: usize, D: Dissipation> ChainSystem<'a, NS, D> {
     fn can_freeze(&self, t: f64, z: &[f64], lo: usize) -> bool {
         let bs = Self::BS;
         let (y, v) = (z[bs * lo], z[bs * lo + 1]);
-        let (d_left, v_left) = if lo == 0 {
+        // A bead below the cut is not a neighbour any more (its contact counts as open).
+        let (d_left, v_left) = if lo <= self.cut {
             (f64::NEG_INFINITY, f64::NEG_INFINITY)
         } else {
             (self.frozen_y(z, lo - 1, t) - y, z[bs * (lo - 1) + 1])
@@ -224,7 +309,8 @@ impl<const NS: usize, D: Dissipation> Rhs for ChainSystem<'_, NS, D> {
         let mut ok = true;
         if self.skip {
             // The contact with the frozen bead behind, and with the bead at rest (at 0) ahead.
-            if lo > 0 && self.frozen_y(z, lo - 1, t) - z[bs * lo] > self.delta_quiet_veto {
+            // (No veto from a bead below the cut: its contact counts as open.)
+            if lo > self.cut && self.frozen_y(z, lo - 1, t) - z[bs * lo] > self.delta_quiet_veto {
                 self.veto_left = true;
                 ok = false;
             }
@@ -261,7 +347,7 @@ impl<const NS: usize, D: Dissipation> StepObserver for ChainSystem<'_, NS, D> {
         }
         let t_frozen = &self.t_frozen;
         let value = |i: usize, off: usize, t: f64| bead_value(step, t_frozen, i, off, t);
-        self.rec.record_step::<NS>(step.t_end(), &value);
+        self.rec.record_step::<NS, _>(step.t_end(), &value);
     }
 }
 
@@ -297,12 +383,13 @@ impl<const NS: usize, D: Dissipation> ActiveWindow for ChainSystem<'_, NS, D> {
             self.t_frozen[lo] = t;
             lo += 1;
         }
+        let lo = self.cut_unreachable(t, z, lo, hi);
         self.win = lo..hi + 1;
         self.win.clone()
     }
     fn widen_window(&mut self, t: f64, z: &mut [f64], win: Range<usize>) -> Range<usize> {
         let (mut lo, mut hi) = (win.start, win.end - 1);
-        if self.veto_left && lo > 0 {
+        if self.veto_left && lo > self.cut {
             self.unfreeze(z, lo - 1, t);
             lo -= 1;
         }
@@ -313,5 +400,47 @@ impl<const NS: usize, D: Dissipation> ActiveWindow for ChainSystem<'_, NS, D> {
         self.veto_right = false;
         self.win = lo..hi + 1;
         self.win.clone()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::chain::material::Material;
+    use crate::*;
+
+    /// The domain-of-dependence cut freezes the compressed tail of a dissipative pulse far
+    /// behind the sensors late in the run: it saves bead evaluations, and the forces and
+    /// their sensitivities match the run without it to far better than the integration's own
+    /// accuracy (here 6e-11 of the peak force, 8e-8 in the sensitivities, with 8 % fewer bead
+    /// evaluations; skipping against full integration differs by 6e-8 and 1e-6).
+    #[test]
+    fn dependence_cut_changes_no_output() {
+        let scene = Scene::paper(Material::steel(), 120, 1.55);
+        let req = Request::grid(vec![100, 120], 800.0, 0.5, true);
+        let p = Params::new(1.74, -4.9);
+        let tight = SimSettings {
+            rtol: 1e-11,
+            sensitivities_in_error_control: true,
+            ..Default::default()
+        };
+        let cut = simulate(&scene, p, &req, tight).unwrap();
+        let uncut = SimSettings {
+            dependence_cut: false,
+            ..tight
+        };
+        let uncut = simulate(&scene, p, &req, uncut).unwrap();
+        assert!(uncut.force.max() > 1.0, "the pulse must reach a sensor");
+        assert!(
+            cut.stats.bead_evals < uncut.stats.bead_evals * 95 / 100,
+            "{:?} vs {:?}",
+            cut.stats,
+            uncut.stats
+        );
+        let err = cut.relative_error(&uncut);
+        assert!(err < 1e-9, "force error {err:e}");
+        for (x, y) in cut.dforce_dtheta.iter().zip(&uncut.dforce_dtheta) {
+            let e = (x - y).norm() / y.norm();
+            assert!(e < 5e-7, "sensitivity error {e:e}");
+        }
     }
 }

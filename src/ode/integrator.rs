@@ -320,25 +320,28 @@ impl Integrator {
         };
         let (mut sum, mut sum_low, mut cnt) = (0.0, 0.0, 0usize);
         let mut worst = (0.0, r.start);
-        for i in r {
-            let sc = scales[i % bl];
-            if sc.is_infinite() {
-                // Not error-controlled, but it must stay finite.
-                if !self.y1[i].is_finite() {
-                    return (f64::NAN, i);
+        // Block by block, so that each component's scale is known without a division.
+        for b in r.start / bl..r.end / bl {
+            for (j, &sc) in scales.iter().enumerate() {
+                let i = bl * b + j;
+                if sc.is_infinite() {
+                    // Not error-controlled, but it must stay finite.
+                    if !self.y1[i].is_finite() {
+                        return (f64::NAN, i);
+                    }
+                    continue;
                 }
-                continue;
+                let den = rtol * (sc + z[i].abs().max(self.y1[i].abs()));
+                if low {
+                    sum_low += (self.err[1][i] / den).powi(2);
+                }
+                let q = (h_component * self.err[0][i] / den).powi(2);
+                if q.is_nan() || q > worst.0 {
+                    worst = (q, i);
+                }
+                sum += q;
+                cnt += 1;
             }
-            let den = rtol * (sc + z[i].abs().max(self.y1[i].abs()));
-            if low {
-                sum_low += (self.err[1][i] / den).powi(2);
-            }
-            let q = (h_component * self.err[0][i] / den).powi(2);
-            if q.is_nan() || q > worst.0 {
-                worst = (q, i);
-            }
-            sum += q;
-            cnt += 1;
         }
         if cnt == 0 {
             return (0.0, worst.1);
