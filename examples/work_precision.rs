@@ -129,8 +129,8 @@ fn work_precision_table(
 fn scaling(label: &str, p: Params) {
     println!();
     println!("Scaling, {label} (default settings, forward, sensor at the last bead, until the wave reaches it):");
-    println!("| N | until µs | median ms | steps | bead evaluations | ms per bead |");
-    println!("|---|---|---|---|---|---|");
+    println!("| N | until µs | median ms | steps | bead evaluations | ms per bead | without the dependence cut: ms, bead evaluations |");
+    println!("|---|---|---|---|---|---|---|");
     for n in [70usize, 188, 1000, 10000] {
         let scene = Scene::paper(Material::steel(), n, 1.55);
         // Arrival at the last bead: ~6.9 µs per bead at this speed, slower as the wave decays.
@@ -153,14 +153,27 @@ fn scaling(label: &str, p: Params) {
             .unwrap_or(8.0 * n as f64);
         let req = Request::grid(vec![n], until, 0.2, false);
         let mut sim = Simulator::new(&scene, SimSettings::default()).unwrap();
+        let uncut = SimSettings {
+            dependence_cut: false,
+            ..Default::default()
+        };
+        let mut sim_uncut = Simulator::new(&scene, uncut).unwrap();
         let out = sim.run(p, &req).unwrap();
+        let out_uncut = sim_uncut.run(p, &req).unwrap();
         let reps = if n >= 10000 { 3 } else { 7 };
-        let t = median_ms(|| drop(sim.run(p, &req).unwrap()), reps);
+        // Interleaved, so that load on the machine falls on both alike.
+        let (mut t, mut t_uncut) = (Vec::new(), Vec::new());
+        for _ in 0..reps {
+            t.push(median_ms(|| drop(sim.run(p, &req).unwrap()), 1));
+            t_uncut.push(median_ms(|| drop(sim_uncut.run(p, &req).unwrap()), 1));
+        }
+        let (t, t_uncut) = (median(t), median(t_uncut));
         println!(
-            "| {n} | {until:.0} | {t:.1} | {} | {} | {:.4} |",
+            "| {n} | {until:.0} | {t:.1} | {} | {} | {:.4} | {t_uncut:.1}, {} |",
             out.stats.accepted,
             out.stats.bead_evals,
-            t / n as f64
+            t / n as f64,
+            out_uncut.stats.bead_evals
         );
     }
 }
