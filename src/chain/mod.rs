@@ -8,6 +8,7 @@
 //! the simulation's entry points ([`simulate`]).
 
 pub mod contacts;
+mod jacobian;
 pub mod law;
 pub mod material;
 pub mod model;

@@ -17,7 +17,10 @@ use super::model::{
 use super::scene::{Scene, SceneError};
 use super::system::ChainSystem;
 use crate::limits::{self, LimitError};
-use crate::ode::{Integrator, IntegratorError, IntegratorSettings, IntegratorStats, Method};
+use crate::ode::{
+    Integrator, IntegratorError, IntegratorSettings, IntegratorStats, Method, Rosenbrock,
+    StiffSolver,
+};
 use crate::signal::highpass;
 use nalgebra::DMatrix;
 
@@ -46,7 +49,25 @@ pub struct SimSettings {
     pub max_steps: usize,
     /// Runge–Kutta pair (default DOPRI5).
     pub method: Method,
+    /// When to integrate with the linearly implicit Rosenbrock–W method instead of `method`
+    /// (default [`StiffSolver::Auto`]: for `laplacian` and `contact` with α < 1, the stiff
+    /// regime; `docs/model.md`, "Stiff regime").
+    pub stiff: StiffSolver,
+    /// Relative tolerance of the Rosenbrock–W method (default `None`: [`STIFF_RTOL_PER_RTOL`]
+    /// × `rtol`, 1e-8 at the default `rtol`: traces within 2.1e-6 of the peak of a tight
+    /// reference on the benchmark scene at (0.5, −100)).
+    pub stiff_rtol: Option<f64>,
 }
+
+/// The Rosenbrock–W method's default relative tolerance per unit of `rtol` (1e-8 at the
+/// default 3e-9; measured in `tests/stiff.rs`).
+pub const STIFF_RTOL_PER_RTOL: f64 = 1e-8 / 3e-9;
+
+/// The stiff path's [`SimSettings::front_force_rel`] (at most): a bead joins the integration
+/// as soon as it is touched. With α < 1 a contact's damping `|δ̇|^α` is far larger than its
+/// Hertz force while the compression is tiny, and neglecting it ahead of the wave cost 3e-5
+/// of the peak on the benchmark scene at (0.5, −100).
+pub const STIFF_FRONT_FORCE_REL: f64 = 1e-200;
 
 impl Default for SimSettings {
     fn default() -> Self {
@@ -58,6 +79,8 @@ impl Default for SimSettings {
             quiet_force_rel: 1e-9,
             max_steps: 5_000_000,
             method: Method::default(),
+            stiff: StiffSolver::default(),
+            stiff_rtol: None,
         }
     }
 }
@@ -265,7 +288,30 @@ impl SimSettings {
         }
     }
 
+    /// Whether a run with `p` uses the Rosenbrock–W method ([`SimSettings::stiff`]).
+    pub fn is_stiff(&self, p: &Params) -> bool {
+        match self.stiff {
+            StiffSolver::Never => false,
+            StiffSolver::Always => true,
+            StiffSolver::Auto => matches!(p.law, Law::Laplacian | Law::Contact) && p.alpha < 1.0,
+        }
+    }
+
+    /// The Rosenbrock–W method's relative tolerance ([`SimSettings::stiff_rtol`]).
+    pub fn stiff_rtol(&self) -> f64 {
+        self.stiff_rtol
+            .unwrap_or((STIFF_RTOL_PER_RTOL * self.rtol).min(0.1))
+    }
+
     pub fn validate(&self) -> Result<(), SimError> {
+        if let Some(r) = self.stiff_rtol {
+            if !(r.is_finite() && r > 0.0 && r < 1.0) {
+                return Err(SimError::Settings(format!(
+                    "stiff_rtol = {r} (expected 0 < stiff_rtol < 1)"
+                )));
+            }
+            limits::check_rtol("stiff_rtol", r, 1.0)?;
+        }
         if !(self.rtol.is_finite() && self.rtol > 0.0 && self.rtol < 1.0) {
             return Err(SimError::Settings(format!(
                 "rtol = {} (expected 0 < rtol < 1)",
@@ -298,6 +344,7 @@ pub struct Simulator {
     pub chain: Chain,
     pub settings: SimSettings,
     integrator: Integrator,
+    rosenbrock: Rosenbrock,
 }
 
 impl Simulator {
@@ -307,6 +354,7 @@ impl Simulator {
             chain: Chain::new(scene)?,
             settings,
             integrator: Integrator::new(IntegratorSettings::default()),
+            rosenbrock: Rosenbrock::new(IntegratorSettings::default()),
         })
     }
 
@@ -376,16 +424,22 @@ impl Simulator {
         p.validate()?;
         self.check_request(req)?;
         // The one dispatch on the law: everything below is monomorphised for it.
-        with_law!(p, |law| self.run_law(law, req))
+        let stiff = self.settings.is_stiff(&p);
+        with_law!(p, |law| self.run_law(law, req, stiff))
     }
 
-    fn run_law<D: Dissipation>(&mut self, law: D, req: &Request) -> Result<Simulation, SimError> {
+    fn run_law<D: Dissipation>(
+        &mut self,
+        law: D,
+        req: &Request,
+        stiff: bool,
+    ) -> Result<Simulation, SimError> {
         // One monomorphisation per parameter count keeps the forward and θ paths as fast as
         // without the velocity.
         match req.n_sensitivities() {
-            0 => self.run_impl::<0, D>(law, req),
-            N_SENS => self.run_impl::<N_SENS, D>(law, req),
-            _ => self.run_impl::<MAX_SENS, D>(law, req),
+            0 => self.run_impl::<0, D>(law, req, stiff),
+            N_SENS => self.run_impl::<N_SENS, D>(law, req, stiff),
+            _ => self.run_impl::<MAX_SENS, D>(law, req, stiff),
         }
     }
 
@@ -393,9 +447,17 @@ impl Simulator {
         &mut self,
         law: D,
         req: &Request,
+        stiff: bool,
     ) -> Result<Simulation, SimError> {
         let chain = &self.chain;
-        let settings = self.settings;
+        let mut settings = self.settings;
+        if stiff {
+            // With α < 1 the damping of a barely closed contact, `|δ̇|^α`, is not small next to
+            // its Hertz force: beads join as soon as they are touched (STIFF_FRONT_FORCE_REL)
+            // and freeze only in exact free flight (`docs/model.md`, "Stiff regime").
+            settings.quiet_force_rel = 0.0;
+            settings.front_force_rel = settings.front_force_rel.min(STIFF_FRONT_FORCE_REL);
+        }
         let bs = block_len(NS);
         let t_end_ms = req.times_us.last().copied().unwrap_or(0.0) * 1e-3;
         let win = if settings.skip_inactive && ChainSystem::<NS, D>::can_skip(chain) {
@@ -411,7 +473,16 @@ impl Simulator {
             max_steps: settings.max_steps,
             ..Default::default()
         };
-        let stats = if t_end_ms > 0.0 {
+        let stats = if t_end_ms > 0.0 && stiff {
+            self.rosenbrock.settings = IntegratorSettings {
+                rtol: settings.stiff_rtol(),
+                max_steps: settings.max_steps,
+                ..Default::default()
+            };
+            self.rosenbrock
+                .integrate(&mut sys, 0.0, t_end_ms, &mut z, win, |_| {})
+                .map_err(|e| integration_error(e, bs))?
+        } else if t_end_ms > 0.0 {
             self.integrator
                 .integrate(&mut sys, 0.0, t_end_ms, &mut z, win, |_| {})
                 .map_err(|e| integration_error(e, bs))?

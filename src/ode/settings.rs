@@ -26,6 +26,22 @@ impl Method {
     }
 }
 
+/// When a simulation integrates with the linearly implicit Rosenbrock–W method
+/// ([`super::Rosenbrock`]) instead of the explicit pair of [`Method`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum StiffSolver {
+    /// In the stiff regime only (default): a power-law damping (`laplacian`, `contact`) with
+    /// α < 1, whose derivative `α|L|^{α−1}` is unbounded at L = 0. Never for α ≥ 1 or the other
+    /// laws, whose explicit results stay as they were.
+    #[default]
+    Auto,
+    /// Never: always the explicit pair.
+    Never,
+    /// Always.
+    Always,
+}
+
 /// Settings of the integrator; see each field for its default.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct IntegratorSettings {

@@ -1,0 +1,589 @@
+//! A linearly implicit Rosenbrock–W integrator for stiff chains, with error control, dense
+//! output and the same moving window as the explicit pairs ([`super::integrator`]).
+//!
+//! The method is Rang & Angermann's ROS34PW2 (*BIT* 45, 2005): 4 stages, order 3 with an
+//! embedded order-2 estimate, L-stable and stiffly accurate, and a **W-method** — its order
+//! does not depend on the Jacobian being exact. The state part uses the exact tridiagonal
+//! acceleration Jacobian of the system ([`super::banded`]); the sensitivity pairs reuse it (the
+//! block-diagonal approximation of the variational system's Jacobian, which a W-method allows
+//! without losing order). In Hairer & Wanner's transformed variables (*Solving ODEs II*,
+//! §IV.7): `(1/(hγ) − J) U_i = f(z + Σ_j a_ij U_j) + Σ_j (c_ij / h) U_j`,
+//! `z₁ = z + Σ m_i U_i`, error `Σ e_i U_i`. The system is autonomous (no `∂f/∂t` term).
+//! Dense output is the cubic Hermite interpolant of the step's end points and derivatives (order
+//! 3, the method's); the derivative at the end is the next step's first stage, so it costs no
+//! extra evaluation. The step-size controller is [`PiController`] with exponent 1/3 (the
+//! embedded order 2).
+
+use super::banded::{AccelerationJacobian, StageMatrix, TridiagonalJacobian};
+use super::controller::PiController;
+use super::settings::{IntegratorError, IntegratorSettings, IntegratorStats};
+use super::system::OdeSystem;
+use super::tableau::ControllerConstants;
+use super::DenseStep;
+use std::ops::Range;
+
+/// Stages of ROS34PW2.
+const S: usize = 4;
+
+/// A Rosenbrock method as published (untransformed): `(I − hγJ) k_i = h f(z + Σ α_ij k_j) +
+/// hJ Σ γ_ij k_j`, `z₁ = z + Σ b_i k_i`, embedded `b̂`.
+#[derive(Debug, Clone, Copy)]
+pub struct RosenbrockTableau {
+    pub name: &'static str,
+    pub gamma: f64,
+    /// Strictly lower triangular.
+    pub alpha: [[f64; S]; S],
+    /// Strictly lower triangular (the diagonal is `gamma`).
+    pub gamma_ij: [[f64; S]; S],
+    pub b: [f64; S],
+    pub b_hat: [f64; S],
+}
+
+/// ROS34PW2 (Rang & Angermann 2005, Table 4.2).
+pub const ROS34PW2: RosenbrockTableau = RosenbrockTableau {
+    name: "ROS34PW2",
+    gamma: 4.358_665_215_084_590e-1,
+    alpha: [
+        [0.0; S],
+        [8.717_330_430_169_180e-1, 0.0, 0.0, 0.0],
+        [
+            8.445_706_001_536_942e-1,
+            -1.129_906_423_648_419e-1,
+            0.0,
+            0.0,
+        ],
+        [0.0, 0.0, 1.0, 0.0],
+    ],
+    gamma_ij: [
+        [0.0; S],
+        [-8.717_330_430_169_180e-1, 0.0, 0.0, 0.0],
+        [
+            -9.033_805_701_304_408e-1,
+            5.418_067_238_809_533e-2,
+            0.0,
+            0.0,
+        ],
+        [
+            2.421_238_070_609_535e-1,
+            -1.223_250_583_904_515,
+            5.452_602_553_351_021e-1,
+            0.0,
+        ],
+    ],
+    b: [
+        2.421_238_070_609_535e-1,
+        -1.223_250_583_904_515,
+        1.545_260_255_335_102,
+        4.358_665_215_084_590e-1,
+    ],
+    b_hat: [
+        3.781_090_314_581_937e-1,
+        -9.604_229_221_242_318e-2,
+        5.0e-1,
+        2.179_332_607_542_295e-1,
+    ],
+};
+
+/// The coefficients in transformed variables: `a = α Γ⁻¹`, `c = diag(1/γ) − Γ⁻¹`, `m = b Γ⁻¹`,
+/// `e = (b − b̂) Γ⁻¹`, Γ the full lower-triangular `γ_ij` with diagonal γ.
+#[derive(Debug, Clone, Copy)]
+pub struct Transformed {
+    pub gamma: f64,
+    /// Stage nodes `Σ_j α_ij`.
+    pub node: [f64; S],
+    pub a: [[f64; S]; S],
+    pub c: [[f64; S]; S],
+    pub m: [f64; S],
+    pub e: [f64; S],
+}
+
+impl RosenbrockTableau {
+    /// The transformed coefficients.
+    pub fn transformed(&self) -> Transformed {
+        // Γ⁻¹ by forward substitution (lower triangular).
+        let mut gi = [[0.0; S]; S];
+        for i in 0..S {
+            gi[i][i] = 1.0 / self.gamma;
+            for j in 0..i {
+                let s: f64 = (j..i).map(|k| self.gamma_ij[i][k] * gi[k][j]).sum();
+                gi[i][j] = -s / self.gamma;
+            }
+        }
+        let row_times = |v: &[f64; S]| -> [f64; S] {
+            std::array::from_fn(|j| (0..S).map(|i| v[i] * gi[i][j]).sum())
+        };
+        let a = std::array::from_fn(|i| row_times(&self.alpha[i]));
+        let c =
+            std::array::from_fn(|i| std::array::from_fn(|j| if j < i { -gi[i][j] } else { 0.0 }));
+        let diff: [f64; S] = std::array::from_fn(|i| self.b[i] - self.b_hat[i]);
+        Transformed {
+            gamma: self.gamma,
+            node: std::array::from_fn(|i| self.alpha[i].iter().sum()),
+            a,
+            c,
+            m: row_times(&self.b),
+            e: row_times(&diff),
+        }
+    }
+}
+
+/// Controller constants: the embedded order is 2; steps grow at most 5× and shrink at most 6×.
+const CONTROLLER: ControllerConstants = ControllerConstants {
+    exponent: 1.0 / 3.0,
+    beta: 0.0,
+    fac_min: 0.2,
+    fac_max: 6.0,
+};
+
+/// The Rosenbrock–W integrator, with caller-reusable buffers. `settings.method` is ignored (the
+/// method is ROS34PW2); `settings.beta` is the PI exponent (default 0).
+pub struct Rosenbrock {
+    pub settings: IntegratorSettings,
+    tab: Transformed,
+    /// Stage increments `U_i`.
+    u: [Vec<f64>; S],
+    /// f at the step's start and at its end (the next start).
+    f0: Vec<f64>,
+    f1: Vec<f64>,
+    /// Stage argument and stage right-hand side.
+    ytmp: Vec<f64>,
+    rhs: Vec<f64>,
+    y1: Vec<f64>,
+    err: Vec<f64>,
+    rcont: Vec<Vec<f64>>,
+    jac: TridiagonalJacobian,
+    lu: StageMatrix,
+}
+
+/// Where a step attempt ended.
+enum Attempt {
+    Done,
+    /// A stage left the window's domain.
+    Vetoed,
+    /// The stage matrix could not be factored.
+    Singular,
+}
+
+impl Rosenbrock {
+    pub fn new(settings: IntegratorSettings) -> Self {
+        Rosenbrock {
+            settings,
+            tab: ROS34PW2.transformed(),
+            u: Default::default(),
+            f0: Vec::new(),
+            f1: Vec::new(),
+            ytmp: Vec::new(),
+            rhs: Vec::new(),
+            y1: Vec::new(),
+            err: Vec::new(),
+            rcont: vec![Vec::new(); 3],
+            jac: TridiagonalJacobian::default(),
+            lu: StageMatrix::default(),
+        }
+    }
+
+    fn resize(&mut self, n: usize, blocks: usize) {
+        let bufs = self.u.iter_mut().chain(self.rcont.iter_mut());
+        for v in bufs.chain([
+            &mut self.f0,
+            &mut self.f1,
+            &mut self.ytmp,
+            &mut self.rhs,
+            &mut self.y1,
+            &mut self.err,
+        ]) {
+            v.resize(n, 0.0);
+        }
+        self.jac.resize(blocks);
+    }
+
+    /// Integrates `z` in place from `t_start` to `t_end` over the initial window `win`, as
+    /// [`super::Integrator::integrate`] does (observers, jumps, window moves), with ROS34PW2.
+    pub fn integrate<S: OdeSystem + AccelerationJacobian, F: FnMut(&DenseStep)>(
+        &mut self,
+        sys: &mut S,
+        t_start: f64,
+        t_end: f64,
+        z: &mut [f64],
+        mut win: Range<usize>,
+        mut observe: F,
+    ) -> Result<IntegratorStats, IntegratorError> {
+        self.settings.validate()?;
+        let settings = self.settings;
+        let (bl, nb) = (sys.block_len(), sys.n_blocks());
+        assert_eq!(
+            z.len(),
+            bl * nb,
+            "state length must be block_len * n_blocks"
+        );
+        self.resize(bl * nb, nb);
+        let scales: Vec<f64> = sys.error_scales().to_vec();
+        let mut st = IntegratorStats::default();
+        let mut t = t_start;
+        if t_end <= t_start {
+            return Ok(st);
+        }
+        while !eval(sys, &mut st, t, z, win.clone(), &mut self.f0) {
+            let w = sys.widen_window(t, z, win.clone());
+            if w == win {
+                return Err(IntegratorError::NonFinite { t, component: 0 });
+            }
+            win = w;
+        }
+        let mut h = settings
+            .h_init
+            .unwrap_or_else(|| self.first_step(z, bl * win.start..bl * win.end, &scales))
+            .min(settings.h_max)
+            .min(t_end - t);
+        let mut controller = PiController::new(&CONTROLLER, settings.safety, settings.beta);
+        let mut fresh_jacobian = false;
+        for _ in 0..settings.max_steps {
+            let h_min = settings.h_min_rel * (t.abs() + 1.0);
+            let last = t + h >= t_end - 1e-14 * t_end.abs();
+            if last {
+                h = t_end - t;
+            }
+            if !fresh_jacobian {
+                sys.acceleration_jacobian(t, z, win.clone(), &mut self.jac);
+                fresh_jacobian = true;
+            }
+            match self.attempt(sys, &mut st, t, h, z, win.clone()) {
+                Attempt::Done => {}
+                Attempt::Vetoed => {
+                    st.vetoed += 1;
+                    let w = sys.widen_window(t, z, win.clone());
+                    if w == win {
+                        h *= 0.25;
+                        if h < h_min {
+                            return Err(IntegratorError::StepTooSmall { t, h, component: 0 });
+                        }
+                    } else {
+                        win = w;
+                        eval(sys, &mut st, t, z, win.clone(), &mut self.f0);
+                        fresh_jacobian = false;
+                    }
+                    continue;
+                }
+                Attempt::Singular => {
+                    st.rejected += 1;
+                    h = controller.reject_non_finite(h);
+                    if h < h_min {
+                        return Err(IntegratorError::NonFinite { t, component: 0 });
+                    }
+                    continue;
+                }
+            }
+            let (err, worst) = self.error_norm(z, bl * win.start..bl * win.end, &scales);
+            if !err.is_finite() || err > 1.0 {
+                st.rejected += 1;
+                h = if err.is_finite() {
+                    controller.reject(h, err)
+                } else {
+                    controller.reject_non_finite(h)
+                };
+                if h < h_min {
+                    return Err(if err.is_finite() {
+                        IntegratorError::StepTooSmall {
+                            t,
+                            h,
+                            component: worst,
+                        }
+                    } else {
+                        IntegratorError::NonFinite {
+                            t,
+                            component: worst,
+                        }
+                    });
+                }
+                continue;
+            }
+            let h_next = controller.accept(h, err);
+            st.accepted += 1;
+            self.advance(sys, t, h, z, win.clone(), &mut observe);
+            t += h;
+            fresh_jacobian = false;
+            if last {
+                return Ok(st);
+            }
+            let jumped = sys.apply_jumps(t, z);
+            let mut w = sys.adapt_window(t, z, win.clone());
+            if w != win || jumped {
+                st.window_changes += 1;
+                if !eval(sys, &mut st, t, z, w.clone(), &mut self.f0) {
+                    w = sys.widen_window(t, z, w);
+                    eval(sys, &mut st, t, z, w.clone(), &mut self.f0);
+                }
+            }
+            win = w;
+            h = h_next.min(settings.h_max);
+        }
+        Err(IntegratorError::MaxSteps {
+            t,
+            max_steps: settings.max_steps,
+        })
+    }
+
+    /// The four stages of the step (t, h) from z with f0 in place: the candidate into y1, its
+    /// error estimate into err and f(y1) into f1.
+    fn attempt<S: OdeSystem>(
+        &mut self,
+        sys: &mut S,
+        st: &mut IntegratorStats,
+        t: f64,
+        h: f64,
+        z: &[f64],
+        win: Range<usize>,
+    ) -> Attempt {
+        let bl = sys.block_len();
+        let r = bl * win.start..bl * win.end;
+        let tab = self.tab;
+        if !self
+            .lu
+            .factor(&self.jac, win.clone(), 1.0 / (h * tab.gamma))
+        {
+            return Attempt::Singular;
+        }
+        for i in 0..S {
+            if i == 0 {
+                self.rhs[r.clone()].copy_from_slice(&self.f0[r.clone()]);
+            } else {
+                let (ytmp, u) = (&mut self.ytmp, &self.u);
+                for k in r.clone() {
+                    ytmp[k] = z[k] + (0..i).map(|j| tab.a[i][j] * u[j][k]).sum::<f64>();
+                }
+                let ti = t + tab.node[i] * h;
+                if !eval(sys, st, ti, &self.ytmp, win.clone(), &mut self.rhs) {
+                    return Attempt::Vetoed;
+                }
+                for k in r.clone() {
+                    let corr: f64 = (0..i).map(|j| tab.c[i][j] * self.u[j][k]).sum();
+                    self.rhs[k] += corr / h;
+                }
+            }
+            self.lu
+                .solve(&self.jac, win.clone(), bl, &self.rhs, &mut self.u[i]);
+        }
+        let u = &self.u;
+        for k in r.clone() {
+            self.y1[k] = z[k] + (0..S).map(|i| tab.m[i] * u[i][k]).sum::<f64>();
+            self.err[k] = (0..S).map(|i| tab.e[i] * u[i][k]).sum::<f64>();
+        }
+        if !eval(sys, st, t + h, &self.y1, win, &mut self.f1) {
+            return Attempt::Vetoed;
+        }
+        Attempt::Done
+    }
+
+    /// The scaled RMS error of the candidate over the error-controlled components, and the
+    /// worst component.
+    fn error_norm(&self, z: &[f64], r: Range<usize>, scales: &[f64]) -> (f64, usize) {
+        let (rtol, bl) = (self.settings.rtol, scales.len());
+        let (mut sum, mut cnt, mut worst) = (0.0, 0usize, (0.0, r.start));
+        for i in r {
+            let sc = scales[i % bl];
+            if sc.is_infinite() {
+                if !self.y1[i].is_finite() {
+                    return (f64::NAN, i);
+                }
+                continue;
+            }
+            let q = (self.err[i] / (rtol * (sc + z[i].abs().max(self.y1[i].abs())))).powi(2);
+            if q.is_nan() || q > worst.0 {
+                worst = (q, i);
+            }
+            sum += q;
+            cnt += 1;
+        }
+        if cnt == 0 {
+            (0.0, worst.1)
+        } else {
+            ((sum / cnt as f64).sqrt(), worst.1)
+        }
+    }
+
+    /// Accepts the step: the Hermite dense output, the observers, z ← y1, f0 ← f1.
+    fn advance<S: OdeSystem, F: FnMut(&DenseStep)>(
+        &mut self,
+        sys: &mut S,
+        t: f64,
+        h: f64,
+        z: &mut [f64],
+        win: Range<usize>,
+        observe: &mut F,
+    ) {
+        let bl = sys.block_len();
+        let r = bl * win.start..bl * win.end;
+        if sys.wants_dense(t + h, z, &self.y1, win.clone()) {
+            for i in r.clone() {
+                let ydiff = self.y1[i] - z[i];
+                let bspl = h * self.f0[i] - ydiff;
+                self.rcont[0][i] = ydiff;
+                self.rcont[1][i] = bspl;
+                self.rcont[2][i] = ydiff - h * self.f1[i] - bspl;
+            }
+        }
+        let step = DenseStep {
+            t,
+            h,
+            window: win,
+            block_len: bl,
+            z0: z,
+            z1: &self.y1,
+            rcont: &self.rcont,
+        };
+        sys.observe(&step);
+        observe(&step);
+        z[r.clone()].copy_from_slice(&self.y1[r]);
+        std::mem::swap(&mut self.f0, &mut self.f1);
+    }
+
+    /// A first step from the scaled sizes of z and f: `0.01 ‖z‖/‖f‖` (Hairer's first guess),
+    /// at most the order-3 local error's `rtol^{1/3}` fraction of that.
+    fn first_step(&self, z: &[f64], r: Range<usize>, scales: &[f64]) -> f64 {
+        let (rtol, bl) = (self.settings.rtol, scales.len());
+        let (mut dny, mut dnf) = (0.0f64, 0.0f64);
+        for i in r.filter(|i| scales[i % bl].is_finite()) {
+            let sc = rtol * (scales[i % bl] + z[i].abs());
+            dny = dny.max((z[i] / sc).abs()).max(scales[i % bl] / sc);
+            dnf = dnf.max((self.f0[i] / sc).abs());
+        }
+        if dnf <= 1e-10 {
+            1e-6
+        } else {
+            0.01 * rtol.cbrt() * dny / dnf
+        }
+    }
+}
+
+/// Evaluates the right-hand side and counts it.
+fn eval<S: OdeSystem>(
+    sys: &mut S,
+    st: &mut IntegratorStats,
+    t: f64,
+    z: &[f64],
+    win: Range<usize>,
+    dz: &mut [f64],
+) -> bool {
+    st.rhs_evals += 1;
+    st.block_evals += win.len();
+    sys.rhs(t, z, win, dz)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ode::{ActiveWindow, ErrorScales, Rhs, StateJumps, StepObserver};
+
+    /// A Duffing-like chain of two blocks: x₀'' = −x₀ − x₀³ + (x₁ − x₀), x₁'' = −x₁ + (x₀ − x₁)
+    /// − c x₁', with the Jacobian exact (`exact`) or zero (a W-method keeps its order).
+    struct Pair {
+        exact: bool,
+        c: f64,
+        scales: [f64; 2],
+    }
+    impl Rhs for Pair {
+        fn block_len(&self) -> usize {
+            2
+        }
+        fn n_blocks(&self) -> usize {
+            2
+        }
+        fn rhs(&mut self, _t: f64, z: &[f64], _w: Range<usize>, dz: &mut [f64]) -> bool {
+            let (x0, v0, x1, v1) = (z[0], z[1], z[2], z[3]);
+            dz[0] = v0;
+            dz[1] = -x0 - x0.powi(3) + (x1 - x0);
+            dz[2] = v1;
+            dz[3] = -x1 + (x0 - x1) - self.c * v1;
+            true
+        }
+    }
+    impl AccelerationJacobian for Pair {
+        fn acceleration_jacobian(
+            &mut self,
+            _t: f64,
+            z: &[f64],
+            _w: Range<usize>,
+            jac: &mut TridiagonalJacobian,
+        ) {
+            if !self.exact {
+                jac.ay.iter_mut().for_each(|x| *x = [0.0; 3]);
+                jac.av.iter_mut().for_each(|x| *x = [0.0; 3]);
+                return;
+            }
+            jac.ay[0] = [0.0, -2.0 - 3.0 * z[0] * z[0], 1.0];
+            jac.av[0] = [0.0; 3];
+            jac.ay[1] = [1.0, -2.0, 0.0];
+            jac.av[1] = [0.0, -self.c, 0.0];
+        }
+    }
+    impl ErrorScales for Pair {
+        fn error_scales(&self) -> &[f64] {
+            &self.scales
+        }
+    }
+    impl StepObserver for Pair {}
+    impl StateJumps for Pair {}
+    impl ActiveWindow for Pair {}
+
+    fn solve(exact: bool, c: f64, h: Option<f64>, rtol: f64) -> (Vec<f64>, IntegratorStats) {
+        let mut sys = Pair {
+            exact,
+            c,
+            scales: [1.0, 1.0],
+        };
+        let mut settings = IntegratorSettings {
+            rtol,
+            ..Default::default()
+        };
+        if let Some(h) = h {
+            settings.rtol = 0.999;
+            settings.h_init = Some(h);
+            settings.h_max = h;
+        }
+        let mut z = vec![1.0, 0.0, 0.0, 0.5];
+        let st = Rosenbrock::new(settings)
+            .integrate(&mut sys, 0.0, 2.0, &mut z, 0..2, |_| {})
+            .unwrap();
+        (z, st)
+    }
+
+    /// Global error falls as h³ with the exact Jacobian and with none (the W property).
+    #[test]
+    fn fixed_step_order_three_with_any_jacobian() {
+        let reference = solve(true, 0.3, None, 1e-12).0;
+        for exact in [true, false] {
+            let e = |h: f64| {
+                let z = solve(exact, 0.3, Some(h), 0.0).0;
+                (0..4)
+                    .map(|i| (z[i] - reference[i]).abs())
+                    .fold(0.0, f64::max)
+            };
+            let order = (e(0.02) / e(0.01)).log2();
+            assert!((order - 3.0).abs() < 0.3, "exact {exact}: order {order}");
+        }
+    }
+
+    /// A very stiff damper (c = 1e6: eigenvalue −1e6) is integrated in a few hundred steps,
+    /// where an explicit method would need ~1e6.
+    #[test]
+    fn stiff_damper_takes_large_steps() {
+        let (z, st) = solve(true, 1e6, None, 1e-8);
+        assert!(st.accepted < 2000, "{st:?}");
+        assert!(z.iter().all(|x| x.is_finite()));
+    }
+
+    #[test]
+    fn transformed_coefficients_are_consistent() {
+        let t = ROS34PW2.transformed();
+        // Stiff accuracy: the solution is the last stage's argument plus its increment, so
+        // m = (a₄ row, 0) + e₄.
+        for j in 0..S {
+            let expect = t.a[3][j] + if j == 3 { 1.0 } else { 0.0 };
+            assert!(
+                (t.m[j] - expect).abs() < 1e-12,
+                "m[{j}] {} vs {expect}",
+                t.m[j]
+            );
+        }
+    }
+}
