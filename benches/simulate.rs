@@ -2,7 +2,7 @@
 //! α 1.74, γ −4.9, sensors 9…63, 0–560 µs every 0.2 µs: forward, with ∂F/∂(α, γ), and with
 //! ∂F/∂(α, γ, v_imp); and forward + sensitivities (θ, 2 slots) for each dissipation law at its
 //! reference parameters (laplacian (1.74, −4.9), contact (1.5, −9), dashpot −5, kuwabara-kono
-//! τ = 0.18 µs). `cargo bench --bench simulate`.
+//! τ = 0.18 µs); and the stiff regime α < 1 (group `stiff`). `cargo bench --bench simulate`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use granfit::chain::law::Law;
@@ -46,5 +46,34 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench);
+/// The stiff regime (issue 12): the benchmark scene at (0.5, −100) beside (1.74, −4.9) in the
+/// same run (target ≤ 10×), and the 1000-bead 5 m/s cases (sensors 10, 500, 999, until
+/// 3000 µs every 5 µs; target ≤ 2 s each), at default settings (the Rosenbrock–W path engages
+/// by itself for α < 1).
+fn stiff(c: &mut Criterion) {
+    let mut g = c.benchmark_group("stiff");
+    g.sample_size(10);
+    let (scene, req) = scene_and_request(false, false);
+    let mut sim = Simulator::new(&scene, SimSettings::default()).unwrap();
+    for (name, a, gamma) in [
+        ("70_steel_1.74_-4.9", 1.74, -4.9),
+        ("70_steel_0.5_-100", 0.5, -100.0),
+    ] {
+        let p = Params::new(a, gamma);
+        g.bench_function(name, |b| b.iter(|| sim.run(p, &req).unwrap()));
+    }
+    let long = Scene::paper(Material::steel(), 1000, 5.0);
+    let req = Request::grid(vec![10, 500, 999], 3000.0, 5.0, false);
+    let mut sim = Simulator::new(&long, SimSettings::default()).unwrap();
+    for (name, a, gamma) in [
+        ("1000_steel_5ms_0.5_-100", 0.5, -100.0),
+        ("1000_steel_5ms_0.3_-5", 0.3, -5.0),
+    ] {
+        let p = Params::new(a, gamma);
+        g.bench_function(name, |b| b.iter(|| sim.run(p, &req).unwrap()));
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench, stiff);
 criterion_main!(benches);

@@ -39,7 +39,8 @@ pub struct RosenbrockTableau {
     pub b_hat: [f64; S],
 }
 
-/// ROS34PW2 (Rang & Angermann 2005, Table 4.2).
+/// ROS34PW2 (Rang & Angermann 2005), the digits as published.
+#[allow(clippy::excessive_precision)]
 pub const ROS34PW2: RosenbrockTableau = RosenbrockTableau {
     name: "ROS34PW2",
     gamma: 4.358_665_215_084_590e-1,
@@ -103,11 +104,13 @@ impl RosenbrockTableau {
         // Γ⁻¹ by forward substitution (lower triangular).
         let mut gi = [[0.0; S]; S];
         for i in 0..S {
-            gi[i][i] = 1.0 / self.gamma;
-            for j in 0..i {
+            let mut row = [0.0; S];
+            row[i] = 1.0 / self.gamma;
+            for (j, x) in row.iter_mut().enumerate().take(i) {
                 let s: f64 = (j..i).map(|k| self.gamma_ij[i][k] * gi[k][j]).sum();
-                gi[i][j] = -s / self.gamma;
+                *x = -s / self.gamma;
             }
+            gi[i] = row;
         }
         let row_times = |v: &[f64; S]| -> [f64; S] {
             std::array::from_fn(|j| (0..S).map(|i| v[i] * gi[i][j]).sum())
