@@ -208,7 +208,7 @@ impl Rosenbrock {
         t_start: f64,
         t_end: f64,
         z: &mut [f64],
-        mut win: Range<usize>,
+        win: Range<usize>,
         mut observe: F,
     ) -> Result<IntegratorStats, IntegratorError> {
         self.settings.validate()?;
@@ -226,32 +226,26 @@ impl Rosenbrock {
         if t_end <= t_start {
             return Ok(st);
         }
-        while !eval(sys, &mut st, t, z, win.clone(), &mut self.f0) {
-            let w = sys.widen_window(t, z, win.clone());
-            if w == win {
-                return Err(IntegratorError::NonFinite { t, component: 0 });
-            }
-            win = w;
-        }
-        let mut h = settings
+        let mut win = self.start_window(sys, &mut st, t, z, win)?;
+        let r = |w: &Range<usize>| bl * w.start..bl * w.end;
+        let h0 = settings
             .h_init
-            .unwrap_or_else(|| self.first_step(z, bl * win.start..bl * win.end, &scales))
-            .min(settings.h_max)
-            .min(t_end - t);
+            .unwrap_or_else(|| self.first_step(z, r(&win), &scales));
+        let mut h = h0.min(settings.h_max).min(t_end - t);
         let mut controller = PiController::new(&CONTROLLER, settings.safety, settings.beta);
-        let mut fresh_jacobian = false;
+        let mut jacobian_at = None;
         for _ in 0..settings.max_steps {
             let h_min = settings.h_min_rel * (t.abs() + 1.0);
             let last = t + h >= t_end - 1e-14 * t_end.abs();
             if last {
                 h = t_end - t;
             }
-            if !fresh_jacobian {
+            // One Jacobian per step start (rejections and a shorter step reuse it).
+            if jacobian_at != Some((t, win.clone())) {
                 sys.acceleration_jacobian(t, z, win.clone(), &mut self.jac);
-                fresh_jacobian = true;
+                jacobian_at = Some((t, win.clone()));
             }
-            match self.attempt(sys, &mut st, t, h, z, win.clone()) {
-                Attempt::Done => {}
+            let err = match self.attempt(sys, &mut st, t, h, z, win.clone()) {
                 Attempt::Vetoed => {
                     st.vetoed += 1;
                     let w = sys.widen_window(t, z, win.clone());
@@ -263,67 +257,75 @@ impl Rosenbrock {
                     } else {
                         win = w;
                         eval(sys, &mut st, t, z, win.clone(), &mut self.f0);
-                        fresh_jacobian = false;
                     }
                     continue;
                 }
-                Attempt::Singular => {
-                    st.rejected += 1;
-                    h = controller.reject_non_finite(h);
-                    if h < h_min {
-                        return Err(IntegratorError::NonFinite { t, component: 0 });
-                    }
-                    continue;
-                }
-            }
-            let (err, worst) = self.error_norm(z, bl * win.start..bl * win.end, &scales);
-            if !err.is_finite() || err > 1.0 {
+                Attempt::Singular => (f64::NAN, r(&win).start),
+                Attempt::Done => self.error_norm(z, r(&win), &scales),
+            };
+            if err.0.is_nan() || err.0 > 1.0 {
                 st.rejected += 1;
-                h = if err.is_finite() {
-                    controller.reject(h, err)
-                } else {
-                    controller.reject_non_finite(h)
-                };
-                if h < h_min {
-                    return Err(if err.is_finite() {
-                        IntegratorError::StepTooSmall {
-                            t,
-                            h,
-                            component: worst,
-                        }
-                    } else {
-                        IntegratorError::NonFinite {
-                            t,
-                            component: worst,
-                        }
-                    });
-                }
+                h = retry(&mut controller, h, err, (t, h_min))?;
                 continue;
             }
-            let h_next = controller.accept(h, err);
+            let h_next = controller.accept(h, err.0);
             st.accepted += 1;
             self.advance(sys, t, h, z, win.clone(), &mut observe);
             t += h;
-            fresh_jacobian = false;
             if last {
                 return Ok(st);
             }
-            let jumped = sys.apply_jumps(t, z);
-            let mut w = sys.adapt_window(t, z, win.clone());
-            if w != win || jumped {
-                st.window_changes += 1;
-                if !eval(sys, &mut st, t, z, w.clone(), &mut self.f0) {
-                    w = sys.widen_window(t, z, w);
-                    eval(sys, &mut st, t, z, w.clone(), &mut self.f0);
-                }
-            }
-            win = w;
+            win = self.next_window(sys, &mut st, t, z, win);
             h = h_next.min(settings.h_max);
         }
         Err(IntegratorError::MaxSteps {
             t,
             max_steps: settings.max_steps,
         })
+    }
+
+    /// f0 at the start, widening the window until the start state is valid.
+    fn start_window<S: OdeSystem>(
+        &mut self,
+        sys: &mut S,
+        st: &mut IntegratorStats,
+        t: f64,
+        z: &mut [f64],
+        mut win: Range<usize>,
+    ) -> Result<Range<usize>, IntegratorError> {
+        loop {
+            if eval(sys, st, t, z, win.clone(), &mut self.f0) {
+                return Ok(win);
+            }
+            match sys.widen_window(t, z, win.clone()) {
+                w if w == win => return Err(IntegratorError::NonFinite { t, component: 0 }),
+                w => win = w,
+            }
+        }
+    }
+
+    /// After an accepted step ending at `t`: the system's jumps and window move, with f0
+    /// re-evaluated if either changed anything.
+    fn next_window<S: OdeSystem>(
+        &mut self,
+        sys: &mut S,
+        st: &mut IntegratorStats,
+        t: f64,
+        z: &mut [f64],
+        win: Range<usize>,
+    ) -> Range<usize> {
+        let jumped = sys.apply_jumps(t, z);
+        let moved = sys.adapt_window(t, z, win.clone());
+        if moved == win && !jumped {
+            return moved;
+        }
+        st.window_changes += 1;
+        if eval(sys, st, t, z, moved.clone(), &mut self.f0) {
+            return moved;
+        }
+        let wider = sys.widen_window(t, z, moved);
+        eval(sys, st, t, z, wider.clone(), &mut self.f0);
+        wider
     }
 
     /// The four stages of the step (t, h) from z with f0 in place: the candidate into y1, its
@@ -455,6 +457,33 @@ impl Rosenbrock {
         } else {
             0.01 * rtol.cbrt() * dny / dnf
         }
+    }
+}
+
+/// The retry after rejecting a step `h` with scaled error `err.0` (worst component `err.1`;
+/// not finite: a tenth of the step), or the failure if it falls below `h_min` at time `t`.
+fn retry(
+    controller: &mut PiController,
+    h: f64,
+    (err, worst): (f64, usize),
+    (t, h_min): (f64, f64),
+) -> Result<f64, IntegratorError> {
+    let finite = err.is_finite();
+    let h = match finite {
+        true => controller.reject(h, err),
+        false => controller.reject_non_finite(h),
+    };
+    match (h < h_min, finite) {
+        (false, _) => Ok(h),
+        (true, true) => Err(IntegratorError::StepTooSmall {
+            t,
+            h,
+            component: worst,
+        }),
+        (true, false) => Err(IntegratorError::NonFinite {
+            t,
+            component: worst,
+        }),
     }
 }
 
