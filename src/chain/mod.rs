@@ -3,6 +3,7 @@
 //! One idea per module: bead materials and the Hertz stiffness ([`material`]), the scene's
 //! geometry ([`scene`]), contact indexing ([`contacts`]), the dissipation laws ([`law`]),
 //! the equations of motion with their Jacobian and parameter derivatives ([`model`]), the
+//! banded acceleration Jacobian of the stiff regime (`jacobian`), the
 //! sensors ([`sensors`]), the static load and equilibrium ([`statics`]), the chain as an ODE system over a moving window of beads
 //! (`system`), the contact switches and the sensitivities' jumps there (`switches`), and
 //! the simulation's entry points ([`simulate`]).
