@@ -68,7 +68,8 @@ pub const STIFF_RTOL_PER_RTOL: f64 = 1e-8 / 3e-9;
 /// Hertz force while the compression is tiny: at the default 1e-12 neglecting it ahead of the
 /// wave cost 4.5e-5 of the peak on the benchmark scene at (0.5, −100), at 1e-30 1.3e-6 (the
 /// rtol-level error), and below that nothing changes. The sub-linear damping carries the
-/// disturbance far ahead of the pulse anyway, so this costs no extra bead evaluations there.
+/// disturbance far ahead of the pulse anyway: 875 rather than 866 beads per evaluation on
+/// average on the 1000-bead 5 m/s chain.
 pub const STIFF_FRONT_FORCE_REL: f64 = 1e-200;
 
 impl Default for SimSettings {
