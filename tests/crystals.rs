@@ -5,6 +5,8 @@
 //! two-sphere Hertz stiffness and masses written out here, the peak force of a head-on
 //! collision from energy conservation, and a hand-written fixed-step RK4 of a dimer chain.
 
+mod reference;
+
 use granfit::chain::model::Chain;
 use granfit::chain::scene::{Scene, WallContact, WallMaterial};
 use granfit::chain::statics::G_MM_MS2;
@@ -574,16 +576,7 @@ fn sensitivities_under_a_static_load_match_finite_differences() {
         sensitivities: false,
         ..req.clone()
     };
-    let settings = SimSettings {
-        rtol: 1e-12,
-        sensitivities_in_error_control: true,
-        quiet_force_rel: 0.0,
-        ..Default::default()
-    };
-    let exact = SimSettings {
-        quiet_force_rel: 0.0,
-        ..SimSettings::reference()
-    };
+    let (settings, exact) = reference::fd_settings();
     let (a, g) = (1.81, -5.58);
     let sim = granfit::simulate(&scene, Params::new(a, g), &req, settings).unwrap();
     for (which, analytic) in [

@@ -59,16 +59,7 @@ fn sensitivities_of_every_law_match_finite_differences() {
         sensitivities: false,
         ..req.clone()
     };
-    let settings = SimSettings {
-        rtol: 1e-12,
-        sensitivities_in_error_control: true,
-        quiet_force_rel: 0.0,
-        ..Default::default()
-    };
-    let exact = SimSettings {
-        quiet_force_rel: 0.0,
-        ..SimSettings::reference()
-    };
+    let (settings, exact) = reference::fd_settings();
     let mut fd_sim = Simulator::new(&scene, exact).unwrap();
     for (l, theta) in [
         (Law::Laplacian, vec![1.81, -5.58]),

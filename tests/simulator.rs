@@ -238,24 +238,6 @@ fn skipping_matches_full_integration() {
     );
 }
 
-/// Settings of the finite-difference checks: the sensitivities' run (rtol 1e-12, sensitivities
-/// in the error control) and the finite differences' (the reference tolerance), both the exact
-/// model — no approximate freezing of quiet beads, whose on/off decisions would put steps into
-/// the finite differences (`skipping_matches_full_integration` covers it).
-fn fd_settings() -> (SimSettings, SimSettings) {
-    let settings = SimSettings {
-        rtol: 1e-12,
-        sensitivities_in_error_control: true,
-        quiet_force_rel: 0.0,
-        ..Default::default()
-    };
-    let exact = SimSettings {
-        quiet_force_rel: 0.0,
-        ..SimSettings::reference()
-    };
-    (settings, exact)
-}
-
 /// ∂F/∂θ from the sensitivity equations (with their jumps at contact switches) against finite
 /// differences of tight solves, through contact openings and closings and the reflection at
 /// the wall. The difference quotient is the 4-point stencil (truncation O(h⁴)); h = 2e-3 (×|γ|

@@ -38,3 +38,21 @@ pub const LAPLACIAN_PEAKS_N: [f64; 4] = [45.80, 35.71, 28.09, 20.61];
 pub const CONTACT_PEAKS_N: [f64; 4] = [43.39, 32.34, 24.09, 16.21];
 /// `kuwabara-kono` τ = 0.18 µs.
 pub const KUWABARA_KONO_PEAKS_N: [f64; 4] = [46.57, 36.23, 28.01, 19.66];
+
+/// Settings of the finite-difference checks: the sensitivities' run (rtol 1e-12, sensitivities
+/// in the error control) and the finite differences' (the reference tolerance), both the exact
+/// model — no approximate freezing of quiet beads, whose on/off decisions would put steps into
+/// the finite differences (`skipping_matches_full_integration` covers it).
+pub fn fd_settings() -> (granfit::SimSettings, granfit::SimSettings) {
+    let settings = granfit::SimSettings {
+        rtol: 1e-12,
+        sensitivities_in_error_control: true,
+        quiet_force_rel: 0.0,
+        ..Default::default()
+    };
+    let exact = granfit::SimSettings {
+        quiet_force_rel: 0.0,
+        ..granfit::SimSettings::reference()
+    };
+    (settings, exact)
+}
