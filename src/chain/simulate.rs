@@ -278,7 +278,7 @@ pub enum SimError {
     },
     #[error("invalid settings: {0}")]
     Settings(String),
-    /// A request beyond one of the [`limits`](crate::limits).
+    /// A request beyond one of the [`limits`].
     #[error(transparent)]
     Limit(#[from] LimitError),
     #[error("integration failed at t = {t_us:.4} µs near bead {bead}: {source}")]
@@ -369,7 +369,7 @@ impl Simulator {
         })
     }
 
-    /// Checks a request against the chain and the [`limits`](crate::limits): the values it
+    /// Checks a request against the chain and the [`limits`]: the values it
     /// asks for (samples × (sensors × (1 + sensitivities) + contacts)) at most
     /// [`limits::MAX_VALUES`].
     pub fn check_request(&self, req: &Request) -> Result<(), SimError> {

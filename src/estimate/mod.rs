@@ -22,7 +22,7 @@
 //!   covariance.
 //! * [`protocol`]: the paper's per-sensor protocol, summaries over experiments, pooled fits;
 //!   [`batch`]: many manifests at once; [`report`]: the JSON document and Table I.
-//! * [`profile`]: profile likelihoods of the law's parameters with calibrated 95 % intervals.
+//! * [`profile`](mod@profile): profile likelihoods of the law's parameters with calibrated 95 % intervals.
 //! * [`scan`] and [`scan_maps`]: the paper's D/Δ maps and their valley intersection.
 //!
 //! The model fitted is the one of the model document, `docs/model.md`.

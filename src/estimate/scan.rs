@@ -286,7 +286,7 @@ pub enum ExperimentScanError {
         #[source]
         source: ScanError,
     },
-    /// The grid or the tolerance beyond the [`limits`](crate::limits), refused before any
+    /// The grid or the tolerance beyond the [`limits`], refused before any
     /// simulation.
     #[error(transparent)]
     Limit(#[from] LimitError),

@@ -255,7 +255,7 @@ impl FitSettings {
         s
     }
 
-    /// Checks the sizes of the [`limits`](crate::limits): `rtol` and `final_rtol` in
+    /// Checks the sizes of the [`limits`]: `rtol` and `final_rtol` in
     /// [[`MIN_RTOL`](crate::limits::MIN_RTOL), 0.01), `max_iterations` at most
     /// [`MAX_ITERATIONS`](crate::limits::MAX_ITERATIONS). Also part of
     /// [`FitSettings::validate`].

@@ -7,7 +7,7 @@
 //! - [`compare`]: a recording against every dissipation law's best fit (`granfit compare`);
 //! - [`chart`]: line and scatter charts ([`Figure`], [`Series`], [`Style`]);
 //! - [`heatmap`]: maps of a value on a grid ([`Heatmap`]; the paper's Fig. 2a, b);
-//! - [`work_precision`]: the simulator's work-precision figure (error against run time);
+//! - [`work_precision`](mod@work_precision): the simulator's work-precision figure (error against run time);
 //! - [`profile`]: a profile likelihood with its threshold and both 95 % intervals
 //!   ([`profile_figure`]);
 //! - [`render`]: the output file (`.svg` or `.png`, by extension), font, palette and axes.

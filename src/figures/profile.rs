@@ -1,7 +1,7 @@
 //! The figure of one profile likelihood (`granfit profile --out`): ΔΦ against the held value,
 //! the calibrated threshold ΔΦ*, the profile 95 % interval where the profile crosses it, the
 //! Wald interval θ̂ ± 1.96 sd, and the parabola `½ (θ − θ̂)² / s_H²` that both coincide for
-//! (docs/model.md §7, "Profile likelihood"; [`crate::estimate::profile`]).
+//! (docs/model.md §7, "Profile likelihood"; [`crate::estimate::profile()`]).
 
 use super::chart::{Figure, Legend, Series, Style};
 use crate::estimate::profile::ParameterProfile;

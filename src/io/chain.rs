@@ -11,8 +11,8 @@
 //! chain. [`Crystal::scene`] (and [`ChainSpec::scene`] for the uniform chain) is the one place
 //! where such a description becomes a [`Scene`] to simulate.
 //!
-//! The manifest tables of a crystal are read here too ([`materials_tables`], [`pattern`],
-//! [`striker_table`], [`wall_table`], [`static_load`]), on the `Table` reader of `io/table.rs`.
+//! The manifest tables of a crystal are read here too (`materials_tables`, `pattern`,
+//! `striker_table`, `wall_table`, `static_load`), on the `Table` reader of `io/table.rs`.
 
 use super::error::{LoadError, LoadErrorKind};
 use super::suggest::did_you_mean;
