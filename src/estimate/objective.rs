@@ -468,7 +468,12 @@ impl Target {
             return Err(ObjectiveError::NoSensors);
         }
         let t = &traces.time_us;
-        let statics = Chain::new(&exp.scene()).ok().and_then(|c| c.statics);
+        // Only a statically loaded scene has a static reading (no chain is built otherwise).
+        let scene = exp.scene();
+        let statics = scene
+            .has_static_load()
+            .then(|| Chain::new(&scene).ok().and_then(|c| c.statics))
+            .flatten();
         // The static sensor reading: the mean of the bead's two static contact forces.
         let static_n = |b: usize| {
             statics.as_ref().map_or(0.0, |s| {
