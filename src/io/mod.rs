@@ -18,6 +18,7 @@
 //! - [`load`]: reading files and folders of manifests;
 //! - [`manifest`], [`traces`]: the two file formats; [`scope`]: oscilloscope files as they come
 //!   (a `[traces]` table); [`calibration`]: the `[sensors]` table;
+//! - `numbers`: `{}`-exact writing and `str::parse`-exact reading of numbers, fast;
 //! - [`error`], `suggest`: what the loader reports; `table`: reading a TOML table with those
 //!   errors (what a new manifest table is built on);
 //! - [`synth`]: synthetic experiments.
@@ -28,6 +29,7 @@ pub mod error;
 pub mod experiment;
 pub mod load;
 pub mod manifest;
+mod numbers;
 pub mod scope;
 mod suggest;
 pub mod synth;

@@ -6,6 +6,8 @@
 //! increasing (they may be negative: pre-trigger samples).
 
 use super::error::{quote, LoadError, LoadErrorKind, TracesError};
+use super::numbers::{parse_field_at, trim};
+pub use super::numbers::{parse_finite, write_number};
 use crate::chain::simulate::Simulation;
 use nalgebra::DMatrix;
 use std::collections::HashMap;
@@ -222,7 +224,6 @@ pub fn simulation_csv(sim: &Simulation) -> Result<String, TracesError> {
 /// quoting; lines end with `\n`.
 struct CsvText {
     buf: Vec<u8>,
-    ryu: ryu::Buffer,
 }
 
 impl CsvText {
@@ -233,7 +234,6 @@ impl CsvText {
                 rows.saturating_add(1)
                     .saturating_mul(cols.saturating_mul(10)),
             ),
-            ryu: ryu::Buffer::new(),
         }
     }
 
@@ -261,110 +261,12 @@ impl CsvText {
 
     /// Appends `x` exactly as `{}` prints it ([`write_number`]).
     fn number(&mut self, x: f64) {
-        write_number(&mut self.buf, &mut self.ryu, x);
+        write_number(&mut self.buf, x);
     }
 
     fn into_string(self) -> String {
         // Column names and numbers are ASCII.
         String::from_utf8(self.buf).expect("numbers and column names are UTF-8")
-    }
-}
-
-/// Appends `x` as the files write it: exactly the text of `{}` (the shortest decimal that
-/// parses back to the same `f64`, never in exponent notation: `0.6`, `12.3456`, `1`, `-0`,
-/// `0.0000001`, `100000000000000000000`), formatted fast: ryu finds the shortest digits, and
-/// they are placed here without an exponent. Non-finite values print as `{}` does (`NaN`,
-/// `inf`, `-inf`).
-pub fn write_number(out: &mut Vec<u8>, ryu: &mut ryu::Buffer, x: f64) {
-    // Where two shortest candidates are equally close to `x`, ryu and `{}` may pick different
-    // ones; those rare numbers (and non-finite ones) take `{}` itself.
-    if !(x.is_finite() && tie_free(x)) {
-        out.extend_from_slice(x.to_string().as_bytes());
-        return;
-    }
-    let text = ryu.format_finite(x).as_bytes();
-    let (sign, text) = match text.split_first() {
-        Some((b'-', rest)) => (true, rest),
-        _ => (false, text),
-    };
-    if sign {
-        out.push(b'-');
-    }
-    // ryu writes `d.ddd`, `ddd.0`, `0.000ddd`, or `d.ddde±x` / `de±x`.
-    let Some(k) = text.iter().position(|&b| b == b'e') else {
-        // Plain: `{}` drops a trailing `.0`.
-        out.extend_from_slice(text.strip_suffix(b".0").unwrap_or(text));
-        return;
-    };
-    let (mantissa, e) = text.split_at(k);
-    let exp = std::str::from_utf8(e.get(1..).unwrap_or(&[]))
-        .ok()
-        .and_then(|e| e.parse::<i64>().ok())
-        .unwrap_or(0);
-    // Digits d1 d2 … dn (at most 17) with the point after d1, times 10^exp.
-    let mut digits = [0u8; 24];
-    let mut n = 0;
-    for &b in mantissa.iter().filter(|&&b| b != b'.') {
-        if let Some(d) = digits.get_mut(n) {
-            *d = b;
-            n += 1;
-        }
-    }
-    let digits = digits.get(..n).unwrap_or(&[]);
-    // The point sits after `point` digits (≤ 0: leading zeros; ≥ n: trailing zeros).
-    let point = 1 + exp;
-    if point <= 0 {
-        out.extend_from_slice(b"0.");
-        out.extend(std::iter::repeat_n(b'0', point.unsigned_abs() as usize));
-        out.extend_from_slice(digits);
-    } else if point as usize >= digits.len() {
-        out.extend_from_slice(digits);
-        out.extend(std::iter::repeat_n(b'0', point as usize - digits.len()));
-    } else {
-        let (int, frac) = digits.split_at(point as usize);
-        out.extend_from_slice(int);
-        out.push(b'.');
-        out.extend_from_slice(frac);
-    }
-}
-
-/// Whether the shortest round-trip digits of finite `x` cannot tie: a tie needs the exact
-/// binary value to be a decimal of n + 1 ≤ 18 significant digits ending in 5 (n ≤ 17, the
-/// shortest length). `x = m·2^q` with m odd has, for q < 0, the exact decimal `m·5^(−q)·10^q`,
-/// of ≥ 19 digits when `m·5^(−q)` ≥ 1e18 (always for −q > 26); integers below 2^53 are their own
-/// shortest digits. Everything else (short dyadic fractions like 0.5 or 1.25, integers from
-/// 2^53) is reported as possibly tied.
-fn tie_free(x: f64) -> bool {
-    if x == 0.0 {
-        return true;
-    }
-    let bits = x.to_bits();
-    let biased = ((bits >> 52) & 0x7ff) as i64;
-    let fraction = bits & ((1u64 << 52) - 1);
-    let (m, q) = if biased == 0 {
-        (fraction, -1074)
-    } else {
-        (fraction | (1u64 << 52), biased - 1075)
-    };
-    let tz = m.trailing_zeros();
-    let (m, q) = (m >> tz, q + i64::from(tz));
-    if q >= 0 {
-        return x.abs() < 9_007_199_254_740_992.0; // 2^53
-    }
-    if q < -26 {
-        return true;
-    }
-    u128::from(m) * 5u128.pow(q.unsigned_abs() as u32) >= 1_000_000_000_000_000_000
-}
-
-/// Parses a CSV field as std's `str::parse::<f64>` does, fast: the same grammar and the same
-/// (correctly rounded) value. `None` when it is not a finite number; the caller then reads the
-/// field again the slow way for the error.
-#[inline]
-pub fn parse_finite(field: &[u8]) -> Option<f64> {
-    match fast_float2::parse::<f64, _>(field) {
-        Ok(v) if v.is_finite() => Some(v),
-        _ => None,
     }
 }
 
@@ -414,35 +316,26 @@ pub(super) fn line_at(bytes: &[u8], offset: usize) -> usize {
     line
 }
 
-/// A field without the spaces and tabs around it.
-fn trim(f: &[u8]) -> &[u8] {
-    let start = f
-        .iter()
-        .position(|&b| b != b' ' && b != b'\t')
-        .unwrap_or(f.len());
-    let end = f
-        .iter()
-        .rposition(|&b| b != b' ' && b != b'\t')
-        .map_or(start, |e| e + 1);
-    f.get(start..end).unwrap_or(&[])
-}
-
 /// The fast path of [`parse`]: a file of plain fields (no quotes, lines ending in `\n` or
-/// `\r\n`), split here without the csv reader, that is valid traces. `None` for anything
-/// else — any doubt at all — which the csv reader then reads, with its exact errors; so a file
-/// reads the same either way.
+/// `\r\n`) that is valid traces, read in one pass over the bytes without the csv reader.
+/// `None` for anything else — any doubt at all — which the csv reader then reads, with its
+/// exact errors; so a file reads the same either way. Lines of spaces and tabs are skipped.
 fn parse_plain(bytes: &[u8], n_beads: usize) -> Option<Traces> {
     if bytes.contains(&b'"') {
         return None;
     }
-    let mut lines = bytes
-        .split(|&b| b == b'\n')
-        .map(|l| l.strip_suffix(b"\r").unwrap_or(l))
-        .filter(|l| !trim(l).is_empty());
-    let header = lines.next()?;
+    let mut pos = skip_blank_lines(bytes, 0);
+    let header_len = bytes
+        .get(pos..)?
+        .iter()
+        .position(|&b| b == b'\n')
+        .unwrap_or(bytes.len() - pos);
+    let header = bytes.get(pos..pos + header_len)?;
+    let header = header.strip_suffix(b"\r").unwrap_or(header);
     if header.contains(&b'\r') {
         return None;
     }
+    pos += header_len + 1;
     let mut fields = header.split(|&b| b == b',').map(trim);
     if fields.next()? != TIME_HEADER.as_bytes() {
         return None;
@@ -461,22 +354,24 @@ fn parse_plain(bytes: &[u8], n_beads: usize) -> Option<Traces> {
     let rows = bytes.len() / (8 * (beads.len() + 1)) + 1;
     let mut time_us: Vec<f64> = Vec::with_capacity(rows);
     let mut forces: Vec<Vec<f64>> = vec![Vec::with_capacity(rows); beads.len()];
-    for line in lines {
-        if line.contains(&b'\r') {
-            return None;
+    loop {
+        pos = skip_blank_lines(bytes, pos);
+        if pos >= bytes.len() {
+            break;
         }
-        let mut fields = line.split(|&b| b == b',');
-        let t = parse_finite(trim(fields.next()?))?;
+        let t = parse_field_at(bytes, &mut pos)?;
         if time_us.last().is_some_and(|&prev| t <= prev) {
             return None;
         }
         time_us.push(t);
         for column in forces.iter_mut() {
-            column.push(parse_finite(trim(fields.next()?))?);
+            if bytes.get(pos) != Some(&b',') {
+                return None;
+            }
+            pos += 1;
+            column.push(parse_field_at(bytes, &mut pos)?);
         }
-        if fields.next().is_some() {
-            return None;
-        }
+        pos += line_end(bytes, pos)?;
     }
     if time_us.is_empty() {
         return None;
@@ -488,6 +383,33 @@ fn parse_plain(bytes: &[u8], n_beads: usize) -> Option<Traces> {
     })
 }
 
+/// The length of the line ending at `bytes[pos]` (`\n` 1, `\r\n` 2, `\r` at the end of the
+/// file 1, the end 0); `None` for anything else there.
+fn line_end(bytes: &[u8], pos: usize) -> Option<usize> {
+    match (bytes.get(pos), bytes.get(pos + 1)) {
+        (None, _) => Some(0),
+        (Some(b'\n'), _) => Some(1),
+        (Some(b'\r'), Some(b'\n')) => Some(2),
+        (Some(b'\r'), None) => Some(1),
+        _ => None,
+    }
+}
+
+/// The start of the first line from `pos` on that holds more than spaces and tabs (or the end).
+fn skip_blank_lines(bytes: &[u8], mut pos: usize) -> usize {
+    loop {
+        let mut i = pos;
+        while matches!(bytes.get(i), Some(b' ' | b'\t')) {
+            i += 1;
+        }
+        match line_end(bytes, i) {
+            Some(0) => return bytes.len(),
+            Some(n) => pos = i + n,
+            None => return pos,
+        }
+    }
+}
+
 fn parse(bytes: &[u8], path: &Path, n_beads: usize) -> Result<Traces, LoadError> {
     let err = |kind| LoadError::new(path, kind);
     let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
@@ -497,6 +419,12 @@ fn parse(bytes: &[u8], path: &Path, n_beads: usize) -> Result<Traces, LoadError>
     if let Some(traces) = parse_plain(bytes, n_beads) {
         return Ok(traces);
     }
+    parse_with_reader(bytes, path, n_beads)
+}
+
+/// [`parse`] with the csv reader: every file [`parse_plain`] declines, and the exact error.
+fn parse_with_reader(bytes: &[u8], path: &Path, n_beads: usize) -> Result<Traces, LoadError> {
+    let err = |kind| LoadError::new(path, kind);
     let mut reader = csv::ReaderBuilder::new()
         .has_headers(false)
         .flexible(true)
@@ -649,101 +577,42 @@ fn parse(bytes: &[u8], path: &Path, n_beads: usize) -> Result<Traces, LoadError>
 }
 
 #[cfg(test)]
-mod fast_io_tests {
-    use super::{parse_finite, write_number};
+mod tests {
+    use super::{parse_plain, parse_with_reader};
+    use std::path::Path;
 
-    /// A deterministic stream of f64 bit patterns (xorshift64*).
-    fn bits(n: usize) -> impl Iterator<Item = u64> {
-        let mut s: u64 = 0x9E37_79B9_7F4A_7C15;
-        (0..n).map(move |_| {
-            s ^= s >> 12;
-            s ^= s << 25;
-            s ^= s >> 27;
-            s.wrapping_mul(0x2545_F491_4F6C_DD1D)
-        })
-    }
-
-    fn formatted(x: f64) -> String {
-        let mut out = Vec::new();
-        write_number(&mut out, &mut ryu::Buffer::new(), x);
-        String::from_utf8(out).unwrap()
-    }
-
+    /// The one-pass reader and the csv reader read every plain file alike: line endings, blank
+    /// lines, spaces and tabs, signs, exponents and long digit strings.
     #[test]
-    fn numbers_print_exactly_as_display() {
-        let special = [
-            0.0,
-            -0.0,
-            1.0,
-            -1.0,
-            0.6,
-            12.3456,
-            0.1,
-            1e-7,
-            1e-5,
-            1e-4,
-            123456.0,
-            1e15,
-            1e16,
-            1e17,
-            1e21,
-            1e22,
-            1.5e300,
-            5e-324,
-            f64::MIN_POSITIVE,
-            f64::MAX,
-            f64::MIN,
-            f64::EPSILON,
-            0.30000000000000004,
-            1234567890123456789.0,
-            9007199254740993.0,
-            f64::NAN,
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-            2.5e-3,
-            -7.25e-12,
-            1e100,
+    fn fast_path_reads_as_the_csv_reader() {
+        let files = [
+            "time_us,bead_3,bead_1\n0,0.1328,-0.0644\n0.2,1,2\n",
+            "time_us,bead_3,bead_1\r\n0,0.1328,-0.0644\r\n0.2,1,2",
+            "time_us,bead_3,bead_1\r\n0,0.1328,-0.0644\r\n0.2,1,2\r",
+            "\n  \ntime_us, bead_3 ,bead_1\n\n 0 , +0.5e-3 ,\t-7.\n \t \n.2,1E2,-0\n\n",
+            "time_us,bead_2\n-1.5,123456789012345678901234567890\n1e-3,0.1000000000000000055511151231257827\n",
+            "time_us,bead_2\n0,9007199254740993\n1,4.9e-324\n2,1797693134862315e293\n",
+            "time_us,bead_2\n0,00012.5000\n1,-.5\n2,5.\n",
         ];
-        for x in special {
-            assert_eq!(formatted(x), format!("{x}"), "{x:e}");
+        let path = Path::new("t.csv");
+        for f in files {
+            let slow = parse_with_reader(f.as_bytes(), path, 3).unwrap();
+            assert_eq!(parse_plain(f.as_bytes(), 3), Some(slow), "{f:?}");
         }
-        for b in bits(1_000_000) {
-            let x = f64::from_bits(b);
-            assert_eq!(formatted(x), format!("{x}"), "{b:#x}");
-            // Also numbers of the files' sizes: forces and times with few digits.
-            let y = (x.abs().fract() * 1e4).round() / 1e4 * if b & 1 == 0 { 1.0 } else { -37.0 };
-            assert_eq!(formatted(y), format!("{y}"), "{y:e}");
-        }
-    }
-
-    #[test]
-    fn fields_parse_exactly_as_std() {
-        let cases = [
-            "0", "-0", "+0", "1", "+1", "-1", "1.", ".5", "-.5", "+.5", ".", "-", "+", "", "e5",
-            "1e5", "1E5", "1e+5", "1e-5", "1e", "1e+", "1.5e", "1..5", "1.5.", "0x10", "1_000",
-            "inf", "-inf", "+inf", "Infinity", "INF", "nan", "NaN", "+nan", "-nan", "infinity",
-            "1e400", "-1e400", "1e-400", "00012.5000", "1,5", " 1", "1 ", "1d", "1f", "١",
-            "12.3456", "0.6000000000000001", "2.2250738585072011e-308", "4.9e-324",
-            "179769313486231570000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000",
+        // What the fast path declines, the csv reader reads or reports.
+        let declined = [
+            "time_us,bead_2\n0,1\r2\n",
+            "time_us,bead_2\n0,1,\n",
+            "time_us,bead_2\n0,\n",
+            "time_us,bead_2\n0,1\n0,2\n",
+            "time_us,bead_2\n0,inf\n",
+            "time_us,bead_2\n0,1 2\n",
+            "time_us,bead_2\n0\n",
+            "time_us,bead_9\n0,1\n",
+            "time_us,\"bead_2\"\n0,1\n",
         ];
-        for c in cases {
-            let std = c.parse::<f64>().ok().filter(|v| v.is_finite());
-            assert_eq!(
-                parse_finite(c.as_bytes()).map(f64::to_bits),
-                std.map(f64::to_bits),
-                "{c:?}"
-            );
-        }
-        for b in bits(200_000) {
-            let x = f64::from_bits(b);
-            for text in [format!("{x}"), format!("{x:e}"), format!("{x:.3}")] {
-                let std = text.parse::<f64>().ok().filter(|v| v.is_finite());
-                assert_eq!(
-                    parse_finite(text.as_bytes()).map(f64::to_bits),
-                    std.map(f64::to_bits),
-                    "{text:?}"
-                );
-            }
+        for f in declined {
+            assert_eq!(parse_plain(f.as_bytes(), 3), None, "{f:?}");
         }
     }
 }
