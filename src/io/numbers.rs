@@ -33,7 +33,12 @@ pub fn write_number(out: &mut Vec<u8>, x: f64) {
         out.push(b'-');
     }
     // Żmij writes `d.ddd`, `ddd`, `0.000ddd`, or `d.ddde±xx` / `de±xx` (`.0` tolerated).
-    let Some(k) = text.iter().position(|&b| b == b'e') else {
+    // (An exponent has at most 3 digits and its sign: look at the last 5 bytes only.)
+    let tail = text.len().saturating_sub(5);
+    let e_at = text
+        .get(tail..)
+        .and_then(|t| t.iter().position(|&b| b == b'e'));
+    let Some(k) = e_at.map(|p| tail + p) else {
         // Plain: `{}` drops a trailing `.0`.
         out.extend_from_slice(text.strip_suffix(b".0").unwrap_or(text));
         return;
