@@ -2,7 +2,9 @@
 //! from memory and from its file, write it, and `simulation_csv` of a 2800 × 8 simulation with
 //! sensitivities (2800 × 33 numbers). Each is measured beside `baseline/…`, a copy of the code
 //! before the fast path (csv records with `str::parse`, `to_string` per number and a
-//! `Vec<String>` per row), in the same run. `cargo bench --bench io`.
+//! `Vec<String>` per row), in the same run. Group `process`: the whole `granfit simulate` of
+//! steel-01 (its manifest and recording read, the forward solve at its 2800 × 8 samples, the
+//! CSV written), beside `granfit --version` (the process start alone). `cargo bench --bench io`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use granfit::chain::material::Material;
@@ -151,6 +153,33 @@ fn bench(c: &mut Criterion) {
         b.iter(|| baseline_simulation_csv(black_box(&sim)))
     });
     g.finish();
+
+    // The whole process, as a user runs it (issue 12: ≤ 5 ms).
+    let exe = env!("CARGO_BIN_EXE_granfit");
+    let manifest = path.with_extension("toml");
+    let out = std::env::temp_dir().join(format!("granfit-bench-{}.csv", std::process::id()));
+    let run = |args: &[&std::ffi::OsStr]| {
+        let status = std::process::Command::new(exe).args(args).status().unwrap();
+        assert!(status.success());
+    };
+    let simulate: Vec<&std::ffi::OsStr> = vec![
+        "simulate".as_ref(),
+        manifest.as_os_str(),
+        "--alpha".as_ref(),
+        "1.81".as_ref(),
+        "--gamma".as_ref(),
+        "-5.58".as_ref(),
+        "--out".as_ref(),
+        out.as_os_str(),
+    ];
+    let mut g = c.benchmark_group("process");
+    g.sample_size(50);
+    g.bench_function("simulate_steel_01", |b| b.iter(|| run(&simulate)));
+    g.bench_function("baseline/version", |b| {
+        b.iter(|| run(&["--version".as_ref()]))
+    });
+    g.finish();
+    let _ = std::fs::remove_file(&out);
 }
 
 criterion_group!(benches, bench);
