@@ -39,6 +39,14 @@ pub const MAX_SENS: usize = N_SENS + 1;
 
 /// Index of the impact velocity among the sensitivity parameters (after θ's two slots).
 pub const VELOCITY: usize = N_SENS;
+
+/// Beads per chunk of the fused right-hand side ([`Chain::eval_window`]): the law's powers
+/// are evaluated over a chunk at once, from stack arrays of this length.
+pub const CHUNK: usize = 32;
+
+/// The law's batches run over a multiple of this many beads (one AVX2 vector; a divisor of
+/// [`CHUNK`]).
+const LANES: usize = 4;
 use super::material::hertz_stiffness;
 use super::scene::{Scene, SceneError};
 use super::statics::Statics;
@@ -70,21 +78,32 @@ pub struct Chain {
 }
 
 /// One contact's force and rate, with the linearisation used by the sensitivities.
-#[derive(Debug, Clone, Copy, Default)]
-struct Contact {
+#[derive(Debug, Clone, Copy)]
+struct Contact<const NS: usize> {
     /// The law's contact force f(δ, δ̇) (N; elastic `k δ^{3/2}` but for Kuwabara–Kono)
     f: f64,
     /// δ̇ (0 while open)
     rate: f64,
     /// The law's per-contact acceleration g(δ̇) (the `contact` law; 0 otherwise)
     g: f64,
-    /// ∂δ/∂θ_p, ∂δ̇/∂θ_p for each parameter p (sensitivity blocks only; the entries past the
-    /// block's parameters stay 0)
-    s: [f64; 2 * MAX_SENS],
+    /// (∂δ/∂θ_p, ∂δ̇/∂θ_p) for each sensitivity parameter p
+    s: [[f64; 2]; NS],
     /// ∂f/∂θ_p along the sensitivities: `∂f/∂δ ∂δ/∂θ_p (+ ∂f/∂δ̇ ∂δ̇/∂θ_p + ∂f/∂θ_p)`
-    fs: [f64; MAX_SENS],
+    fs: [f64; NS],
     /// ∂g/∂θ_p along the sensitivities: `∂g/∂δ̇ ∂δ̇/∂θ_p + ∂g/∂θ_p`
-    gs: [f64; MAX_SENS],
+    gs: [f64; NS],
+}
+
+impl<const NS: usize> Contact<NS> {
+    /// An open contact (everything 0).
+    const OPEN: Self = Contact {
+        f: 0.0,
+        rate: 0.0,
+        g: 0.0,
+        s: [[0.0; 2]; NS],
+        fs: [0.0; NS],
+        gs: [0.0; NS],
+    };
 }
 
 impl Chain {
@@ -195,7 +214,12 @@ impl Chain {
 
     /// Contact c (1..=N+1) in a state with blocks of [`block_len`]`(NS)`.
     #[inline(always)]
-    fn contact<const NS: usize, D: Dissipation>(&self, law: &D, z: &[f64], c: usize) -> Contact {
+    fn contact<const NS: usize, D: Dissipation>(
+        &self,
+        law: &D,
+        z: &[f64],
+        c: usize,
+    ) -> Contact<NS> {
         let bs = block_len(NS);
         // One branch on the contact's kind, then component `o` of the left block minus the
         // right one's (the wall's is 0).
@@ -212,47 +236,67 @@ impl Chain {
         law: &D,
         c: usize,
         across: impl Fn(usize) -> f64,
-    ) -> Contact {
+    ) -> Contact<NS> {
         let d = across(0);
         if d <= 0.0 {
-            return Contact::default();
+            return Contact::OPEN;
         }
         let kc = self.k[c];
         let sq = d.sqrt();
         let rate = across(1);
         let mut out = Contact {
             rate,
-            ..Default::default()
+            ..Contact::OPEN
         };
         if NS == 0 {
             out.f = law.contact_force(kc, d, sq, rate);
-            if D::CONTACT_TERM {
-                out.g = law.contact_term(rate);
-            }
             return out;
         }
-        for (off, s) in out.s.iter_mut().enumerate().take(2 * NS) {
-            *s = across(2 + off);
+        for (q, s) in out.s.iter_mut().enumerate() {
+            *s = [across(2 + 2 * q), across(3 + 2 * q)];
         }
         let lin = law.contact_force_lin(kc, d, sq, rate);
         out.f = lin.f;
         for q in (0..NS).filter(|q| !(D::N_PARAMS..N_SENS).contains(q)) {
-            let (sy, sv) = (out.s[2 * q], out.s[2 * q + 1]);
+            let [sy, sv] = out.s[q];
             out.fs[q] = lin.f_d * sy;
             if D::VISCOUS_CONTACT {
                 let f_theta = if q < N_SENS { lin.f_theta[q] } else { 0.0 };
                 out.fs[q] += lin.f_r * sv + f_theta;
             }
         }
-        if D::CONTACT_TERM {
-            let g = law.contact_term_lin(rate);
-            out.g = g.d;
-            for q in 0..NS {
-                let g_theta = if q < N_SENS { g.d_theta[q] } else { 0.0 };
-                out.gs[q] = g.d_l * out.s[2 * q + 1] + g_theta;
-            }
-        }
         out
+    }
+
+    /// Contact `c` with the law's per-contact term g (the `contact` law) from its value and
+    /// derivatives at the contact's rate (`g(0) = 0` with zero derivatives for an open one).
+    #[inline(always)]
+    fn with_contact_term<const NS: usize>(mut c: Contact<NS>, g: &Damping) -> Contact<NS> {
+        c.g = g.d;
+        for q in 0..NS {
+            let g_theta = if q < N_SENS { g.d_theta[q] } else { 0.0 };
+            c.gs[q] = g.d_l * c.s[q][1] + g_theta;
+        }
+        c
+    }
+
+    /// The rate of bead n's right contact in a window of beads ending at `hi` (0 while open,
+    /// as `Chain::right_contact`'s), without its force.
+    #[inline(always)]
+    fn right_rate<const NS: usize>(&self, z: &[f64], n: usize, hi: usize) -> f64 {
+        let bs = block_len(NS);
+        if !(n < hi || (n == self.n && self.wall)) {
+            return 0.0;
+        }
+        let (d, rate) = match self.contacts().beads(Contacts::right_of(n)) {
+            (l, Some(r)) => (z[bs * l] - z[bs * r], z[bs * l + 1] - z[bs * r + 1]),
+            (l, None) => (z[bs * l], z[bs * l + 1]),
+        };
+        if d <= 0.0 {
+            0.0
+        } else {
+            rate
+        }
     }
 
     /// The right contact of bead n in a window of beads ending at `hi`: open (default) for
@@ -264,11 +308,11 @@ impl Chain {
         z: &[f64],
         n: usize,
         hi: usize,
-    ) -> Contact {
+    ) -> Contact<NS> {
         if n < hi || (n == self.n && self.wall) {
             self.contact::<NS, D>(law, z, Contacts::right_of(n))
         } else {
-            Contact::default()
+            Contact::OPEN
         }
     }
 
@@ -276,7 +320,8 @@ impl Chain {
     /// `lo`'s left contact and bead `hi`'s right contact are treated as open unless `hi == N`
     /// (then the wall, if any, acts). With `NS` > 0, blocks hold the sensitivities to the
     /// first `NS` of (θ_0, θ_1, v_imp) — θ the law's parameters in slot order — and their
-    /// equations are evaluated too (`∂f/∂v_imp = 0`).
+    /// equations are evaluated too (`∂f/∂v_imp = 0`). Chunk by chunk of [`CHUNK`] beads
+    /// (`Chain::eval_chunk`).
     #[inline(always)]
     pub fn eval_window<const NS: usize, D: Dissipation>(
         &self,
@@ -286,29 +331,81 @@ impl Chain {
         hi: usize,
         dz: &mut [f64],
     ) {
+        let mut left = Contact::OPEN;
+        let mut first = lo;
+        while first <= hi {
+            let last = (first + CHUNK - 1).min(hi);
+            left = self.eval_chunk::<NS, D>(law, z, (first, last), hi, left, dz);
+            first = last + 1;
+        }
+    }
+
+    /// Beads `first..=last` of the window ending at `hi`, whose first bead's left contact is
+    /// `left`: the contact rates first (forward: the contacts), then the law's per-bead and
+    /// per-contact terms over the whole chunk at once (vectorised powers), then bead by bead
+    /// the contacts (with sensitivities: their linearisations, too large to keep a chunk of)
+    /// and the accelerations. Returns the last bead's right contact.
+    #[inline(always)]
+    fn eval_chunk<const NS: usize, D: Dissipation>(
+        &self,
+        law: &D,
+        z: &[f64],
+        (first, last): (usize, usize),
+        hi: usize,
+        mut left: Contact<NS>,
+        dz: &mut [f64],
+    ) -> Contact<NS> {
         let bs = block_len(NS);
-        let mut left = Contact::default();
-        for n in lo..=hi {
-            let right = self.right_contact::<NS, D>(law, z, n, hi);
-            let l = left.rate - right.rate;
+        let len = last - first + 1;
+        // The batches run over whole vectors of lanes (the rates past `len` are 0).
+        let padded = len.next_multiple_of(LANES);
+        // rate[j]: bead first + j's right contact (forward: the whole contact, c[j]); l[j] its L.
+        let (mut rate, mut l) = ([0.0; CHUNK], [0.0; CHUNK]);
+        let mut c = [Contact::<NS>::OPEN; CHUNK];
+        let mut rate_left = left.rate;
+        for j in 0..len {
+            rate[j] = if NS == 0 {
+                c[j] = self.right_contact::<NS, D>(law, z, first + j, hi);
+                c[j].rate
+            } else {
+                self.right_rate::<NS>(z, first + j, hi)
+            };
+            l[j] = rate_left - rate[j];
+            rate_left = rate[j];
+        }
+        // The per-bead term of L_n and the per-contact term, with their derivatives when
+        // sensitivities are asked for.
+        let (mut bead_d, mut bead) = ([0.0; CHUNK], [Damping::default(); CHUNK]);
+        let (mut g_d, mut g) = ([0.0; CHUNK], [Damping::default(); CHUNK]);
+        if D::BEAD_TERM && NS > 0 {
+            law.bead_terms_lin(&l[..padded], &mut bead[..padded]);
+        } else if D::BEAD_TERM {
+            law.bead_terms(&l[..padded], &mut bead_d[..padded]);
+        }
+        if D::CONTACT_TERM && NS > 0 {
+            law.contact_terms_lin(&rate[..padded], &mut g[..padded]);
+        } else if D::CONTACT_TERM {
+            law.contact_terms(&rate[..padded], &mut g_d[..padded]);
+        }
+        for j in 0..len {
+            let n = first + j;
+            let mut right = if NS == 0 {
+                c[j]
+            } else {
+                self.right_contact::<NS, D>(law, z, n, hi)
+            };
+            if D::CONTACT_TERM && NS > 0 {
+                right = Self::with_contact_term(right, &g[j]);
+            } else if D::CONTACT_TERM {
+                right.g = g_d[j];
+            }
             let im = self.inv_mass[n];
             let b = bs * n;
             dz[b] = z[b + 1];
-            // The per-bead term of L_n, with its derivatives when sensitivities are asked for.
-            let bead = if !D::BEAD_TERM {
-                Damping::default()
-            } else if NS > 0 {
-                law.bead_term_lin(l)
-            } else {
-                Damping {
-                    d: law.bead_term(l),
-                    ..Default::default()
-                }
-            };
             // Bead n's acceleration: its contact forces over its mass, then the law's terms.
             let mut acc = (left.f - right.f) * im;
             if D::BEAD_TERM {
-                acc += bead.d;
+                acc += if NS > 0 { bead[j].d } else { bead_d[j] };
             }
             if D::CONTACT_TERM {
                 acc += left.g - right.g;
@@ -326,9 +423,9 @@ impl Chain {
                 }
                 let mut ds = (left.fs[q] - right.fs[q]) * im;
                 if D::BEAD_TERM {
-                    let d_theta = if q < N_SENS { bead.d_theta[q] } else { 0.0 };
+                    let d_theta = if q < N_SENS { bead[j].d_theta[q] } else { 0.0 };
                     // Two additions, in the paper law's order since the first release.
-                    ds += bead.d_l * (left.s[sv] - right.s[sv]);
+                    ds += bead[j].d_l * (left.s[q][1] - right.s[q][1]);
                     ds += d_theta;
                 }
                 if D::CONTACT_TERM {
@@ -342,6 +439,7 @@ impl Chain {
             }
             left = right;
         }
+        left
     }
 
     /// `ż = f(z)` over the whole chain (blocks of 2), for `p`'s law.

@@ -5,17 +5,17 @@
 //! a_n += g(δ̇_n) − g(δ̇_{n+1}),    g(x) = −γ sgn(x)|x|^α = D(x)
 //! ```
 //!
-//! with `D` the paper's function of [`super::laplacian`] (the same safe evaluation at 0 and
-//! the same θ = (α, γ)). Contact c pushes its right bead c by +g and its left bead c − 1 by −g,
+//! with `D` the paper's function of [`super::laplacian`] ([`PowerDamping`]: the same safe
+//! evaluation at 0, the same fast power and the same θ = (α, γ)). Contact c pushes its right bead c by +g and its left bead c − 1 by −g,
 //! so for identical beads without a wall the damping conserves momentum at any α, and it
 //! dissipates `m γ Σ |δ̇_c|^{α+1}`. At α = 1 it is the `laplacian` (and `dashpot`) law.
 
-use super::laplacian::{damping, damping_value};
+use super::laplacian::PowerDamping;
 use super::{Damping, Dissipation, Law, Params};
 
 /// The `contact` law, θ = (α, γ): the per-contact term `g(δ̇) = −γ sgn(δ̇)|δ̇|^α`.
 #[derive(Debug, Clone, Copy)]
-pub struct ContactDamping(Params);
+pub struct ContactDamping(PowerDamping);
 
 impl Dissipation for ContactDamping {
     const LAW: Law = Law::Contact;
@@ -24,15 +24,23 @@ impl Dissipation for ContactDamping {
 
     #[inline(always)]
     fn of(p: &Params) -> Self {
-        ContactDamping(*p)
+        ContactDamping(PowerDamping::new(p))
     }
     #[inline(always)]
     fn contact_term(&self, rate: f64) -> f64 {
-        damping_value(&self.0, rate)
+        self.0.value(rate)
     }
     #[inline(always)]
     fn contact_term_lin(&self, rate: f64) -> Damping {
-        damping(&self.0, rate)
+        self.0.lin(rate)
+    }
+    #[inline(always)]
+    fn contact_terms(&self, rate: &[f64], out: &mut [f64]) {
+        self.0.values(rate, out)
+    }
+    #[inline(always)]
+    fn contact_terms_lin(&self, rate: &[f64], out: &mut [Damping]) {
+        self.0.values_lin(rate, out)
     }
 }
 

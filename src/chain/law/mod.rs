@@ -16,13 +16,14 @@
 
 pub mod contact;
 pub mod dashpot;
+pub mod fastpow;
 pub mod kuwabara_kono;
 pub mod laplacian;
 
 pub use contact::ContactDamping;
 pub use dashpot::Dashpot;
 pub use kuwabara_kono::KuwabaraKono;
-pub use laplacian::{damping, damping_value, Damping, Laplacian, N_SENS};
+pub use laplacian::{damping, damping_value, Damping, Laplacian, PowerDamping, N_SENS};
 
 use serde::{Deserialize, Serialize};
 
@@ -178,6 +179,23 @@ pub trait Dissipation: Copy + Send + Sync + std::fmt::Debug {
         Damping::default()
     }
 
+    /// [`Dissipation::bead_term`] over a batch: `out[i] = B(l[i])` over `l`'s length (a law may
+    /// vectorise it; the values are the single ones).
+    #[inline(always)]
+    fn bead_terms(&self, l: &[f64], out: &mut [f64]) {
+        for (o, &x) in out.iter_mut().zip(l) {
+            *o = self.bead_term(x);
+        }
+    }
+
+    /// [`Dissipation::bead_term_lin`] over a batch.
+    #[inline(always)]
+    fn bead_terms_lin(&self, l: &[f64], out: &mut [Damping]) {
+        for (o, &x) in out.iter_mut().zip(l) {
+            *o = self.bead_term_lin(x);
+        }
+    }
+
     /// The per-contact term `g(δ̇)` (acceleration; 0 unless [`Dissipation::CONTACT_TERM`]).
     #[inline(always)]
     fn contact_term(&self, rate: f64) -> f64 {
@@ -190,6 +208,22 @@ pub trait Dissipation: Copy + Send + Sync + std::fmt::Debug {
     fn contact_term_lin(&self, rate: f64) -> Damping {
         let _ = rate;
         Damping::default()
+    }
+
+    /// [`Dissipation::contact_term`] over a batch: `out[i] = g(rate[i])` over `rate`'s length.
+    #[inline(always)]
+    fn contact_terms(&self, rate: &[f64], out: &mut [f64]) {
+        for (o, &x) in out.iter_mut().zip(rate) {
+            *o = self.contact_term(x);
+        }
+    }
+
+    /// [`Dissipation::contact_term_lin`] over a batch.
+    #[inline(always)]
+    fn contact_terms_lin(&self, rate: &[f64], out: &mut [Damping]) {
+        for (o, &x) in out.iter_mut().zip(rate) {
+            *o = self.contact_term_lin(x);
+        }
     }
 
     /// The rate-dependent damping acceleration of a bead whose left and right contacts have
