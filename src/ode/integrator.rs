@@ -43,17 +43,52 @@ impl Weights {
     }
 }
 
-/// `out[r] = z[r] + h Σ_j a[j] k[j][r]`, skipping zero coefficients.
+/// `out[r] = z[r] + h Σ_j a[j] k[j][r]`, skipping zero coefficients, summed in stage order
+/// (one pass over the components for up to 8 terms, DOPRI5's and Tsit5's rows).
 #[inline(always)]
 fn combine(out: &mut [f64], z: &[f64], h: f64, a: &[f64], k: &[Vec<f64>], r: Range<usize>) {
     let w = Weights::new(a, h);
-    let (out, z) = (&mut out[r.clone()], &z[r.clone()]);
-    out.copy_from_slice(z);
-    for q in 0..w.len {
-        let c = w.coef[q];
-        for (o, x) in out.iter_mut().zip(&k[w.stage[q]][r.clone()]) {
-            *o += c * x;
+    match w.len {
+        1 => combine_n::<1>(out, z, &w, k, r),
+        2 => combine_n::<2>(out, z, &w, k, r),
+        3 => combine_n::<3>(out, z, &w, k, r),
+        4 => combine_n::<4>(out, z, &w, k, r),
+        5 => combine_n::<5>(out, z, &w, k, r),
+        6 => combine_n::<6>(out, z, &w, k, r),
+        7 => combine_n::<7>(out, z, &w, k, r),
+        8 => combine_n::<8>(out, z, &w, k, r),
+        _ => {
+            let (out, z) = (&mut out[r.clone()], &z[r.clone()]);
+            out.copy_from_slice(z);
+            for q in 0..w.len {
+                let c = w.coef[q];
+                for (o, x) in out.iter_mut().zip(&k[w.stage[q]][r.clone()]) {
+                    *o += c * x;
+                }
+            }
         }
+    }
+}
+
+/// [`combine`] with exactly `N` terms, in one pass.
+#[inline(always)]
+fn combine_n<const N: usize>(
+    out: &mut [f64],
+    z: &[f64],
+    w: &Weights,
+    k: &[Vec<f64>],
+    r: Range<usize>,
+) {
+    let ks: [&[f64]; N] = std::array::from_fn(|q| &k[w.stage[q]][r.clone()]);
+    let c: [f64; N] = std::array::from_fn(|q| w.coef[q]);
+    let (out, z) = (&mut out[r.clone()], &z[r.clone()]);
+    let n = out.len();
+    for i in 0..n {
+        let mut acc = z[i];
+        for q in 0..N {
+            acc += c[q] * ks[q][..n][i];
+        }
+        out[i] = acc;
     }
 }
 
@@ -304,19 +339,34 @@ impl Integrator {
         let rtol = self.settings.rtol;
         let bl = scales.len();
         // DOPRI5 scales each component's estimate by h, DOP853 the norm (1.0 · e = e exactly).
-        let (h_component, low) = match self.tableau().error {
+        // When some components are not error-controlled (sensitivities outside the error
+        // test), DOPRI5's estimate is summed per controlled component inside the norm's loop
+        // (in stage order, as `weighted_sum`); else beforehand over the range, as DOP853's two.
+        let skips = scales.iter().any(|s| s.is_infinite());
+        let (h_component, low, embedded) = match self.tableau().error {
+            ErrorEstimate::Embedded(e) if skips => (h, false, Some(Weights::new(e, 1.0))),
             ErrorEstimate::Embedded(e) => {
-                let w = Weights::new(e, 1.0);
-                weighted_sum(&mut self.err[0], &w, &self.k, r.clone());
-                (h, false)
+                weighted_sum(&mut self.err[0], &Weights::new(e, 1.0), &self.k, r.clone());
+                (h, false, None)
             }
             ErrorEstimate::Blended { e5, e3 } => {
                 for (out, e) in self.err.iter_mut().zip([e5, e3]) {
                     let w = Weights::new(e, 1.0);
                     weighted_sum(out, &w, &self.k, r.clone());
                 }
-                (1.0, true)
+                (1.0, true, None)
             }
+        };
+        let k = &self.k;
+        let estimate = |i: usize, err: &[f64]| match &embedded {
+            Some(w) => {
+                let mut acc = w.coef[0] * k[w.stage[0]][i];
+                for q in 1..w.len {
+                    acc += w.coef[q] * k[w.stage[q]][i];
+                }
+                acc
+            }
+            None => err[i],
         };
         let (mut sum, mut sum_low, mut cnt) = (0.0, 0.0, 0usize);
         let mut worst = (0.0, r.start);
@@ -335,7 +385,7 @@ impl Integrator {
                 if low {
                     sum_low += (self.err[1][i] / den).powi(2);
                 }
-                let q = (h_component * self.err[0][i] / den).powi(2);
+                let q = (h_component * estimate(i, &self.err[0]) / den).powi(2);
                 if q.is_nan() || q > worst.0 {
                     worst = (q, i);
                 }
