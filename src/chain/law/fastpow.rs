@@ -170,12 +170,10 @@ impl Pow {
         let y_hi = self.alpha * l_hi;
         let y_lo = self.alpha.mul_add(l_lo, self.alpha.mul_add(l_hi, -y_hi));
         // exp y = 2ⁿ exp r.
-        let yc = y_hi.max(Y_MIN).min(Y_MAX);
+        let yc = y_hi.clamp(Y_MIN, Y_MAX);
         let kn = yc.mul_add(INV_LN2, SHIFT);
         let nf = kn - SHIFT;
-        let r = ((-nf).mul_add(LN2_HI, yc) + (-nf).mul_add(LN2_LO, y_lo))
-            .max(-1.0)
-            .min(1.0);
+        let r = ((-nf).mul_add(LN2_HI, yc) + (-nf).mul_add(LN2_LO, y_lo)).clamp(-1.0, 1.0);
         let er = r.mul_add(r.mul_add(estrin12(r, &EXP_SERIES), 1.0), 1.0);
         let nb = kn
             .to_bits()
