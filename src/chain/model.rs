@@ -44,9 +44,9 @@ pub const VELOCITY: usize = N_SENS;
 /// are evaluated over a chunk at once, from stack arrays of this length.
 pub const CHUNK: usize = 32;
 
-/// The law's batches run over a multiple of this many beads (one AVX2 vector; a divisor of
-/// [`CHUNK`]).
-const LANES: usize = 4;
+/// The law's batches run over a multiple of this many beads (one AVX-512 vector, two AVX2
+/// ones; a divisor of [`CHUNK`]).
+const LANES: usize = 8;
 use super::material::hertz_stiffness;
 use super::scene::{Scene, SceneError};
 use super::statics::Statics;

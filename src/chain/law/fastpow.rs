@@ -14,12 +14,15 @@
 //!   both polynomials by Estrin's scheme, and the scale applied in two halves so that
 //!   subnormal results round once.
 //!
-//! The kernel needs a fused multiply-add: on x86-64 it runs with AVX2 and FMA when the CPU has
-//! them (detected once per [`Pow`]), elsewhere when the target has FMA (aarch64). Without it,
-//! and for α above [`FAST_ALPHA_MAX`], `|x|^α` is `(α ln|x|).exp()` by the standard library
-//! (measured on x86-64: an SSE2 kernel with Dekker products instead of FMA is 3× slower than
-//! the standard library, 2 lanes do not pay for twice the work). `x = 0` gives 0 (and
-//! ln = −∞); an infinite or NaN `x` gives itself.
+//! The kernel needs a fused multiply-add: on x86-64 it runs with AVX-512 (8 lanes) or AVX2 and
+//! FMA (4 lanes) when the CPU has them (detected once per [`Pow`]; the same bits either way,
+//! every operation being the same IEEE operation per lane), elsewhere when the target has FMA
+//! (aarch64). Without FMA, and for α above [`FAST_ALPHA_MAX`], `|x|^α` is `(α ln|x|).exp()` by
+//! the standard library, as before the kernel (measured on x86-64: an SSE2 kernel with Dekker
+//! products instead of FMA is 3× slower than the standard library; 2 lanes do not pay for
+//! twice the work). Measured on the benchmark scene's right-hand side (Xeon with AVX-512):
+//! 11.6 ns per bead with the standard library's power, 10.1 with AVX2, 8.4 with AVX-512.
+//! `x = 0` gives 0 (and ln = −∞); an infinite or NaN `x` gives itself.
 
 /// Largest α of the fast path (beyond it, `(α ln|x|).exp()`: the results overflow or
 /// underflow for all but `|x|` within a hair of 1).
@@ -88,6 +91,8 @@ enum Kernel {
     Target,
     /// The kernel with AVX2 and FMA, detected at run time (x86-64).
     Avx2,
+    /// The kernel with AVX-512 (8 lanes), detected at run time (x86-64).
+    Avx512,
 }
 
 /// `Σ c_j x^j` for 10 coefficients by Estrin's scheme (pairs `c_2i + c_2i+1 x`, then pairs
@@ -120,6 +125,8 @@ impl Pow {
             Kernel::Std
         } else if cfg!(target_feature = "fma") {
             Kernel::Target
+        } else if avx512() {
+            Kernel::Avx512
         } else if avx2_fma() {
             Kernel::Avx2
         } else {
@@ -226,7 +233,7 @@ impl Pow {
     pub fn pow_ln(&self, x: f64) -> (f64, f64) {
         match self.kernel {
             Kernel::Target => self.lane(x),
-            Kernel::Std | Kernel::Avx2 => self.slow(x),
+            Kernel::Std | Kernel::Avx2 | Kernel::Avx512 => self.slow(x),
         }
     }
 
@@ -258,14 +265,23 @@ impl Pow {
             #[cfg(target_arch = "x86_64")]
             // SAFETY: the CPU has AVX2 and FMA (`Kernel::Avx2` is chosen only then).
             Kernel::Avx2 => unsafe { self.batch_avx2::<LN>(x, pw, ln) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: the CPU has AVX-512F (`Kernel::Avx512` is chosen only then).
+            Kernel::Avx512 => unsafe { self.batch_avx512::<LN>(x, pw, ln) },
             #[cfg(not(target_arch = "x86_64"))]
-            Kernel::Avx2 => unreachable!(),
+            Kernel::Avx2 | Kernel::Avx512 => unreachable!(),
         }
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
     unsafe fn batch_avx2<const LN: bool>(&self, x: &[f64], pw: &mut [f64], ln: &mut [f64]) {
+        self.batch::<LN>(x, pw, ln);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx2,fma")]
+    unsafe fn batch_avx512<const LN: bool>(&self, x: &[f64], pw: &mut [f64], ln: &mut [f64]) {
         self.batch::<LN>(x, pw, ln);
     }
 
@@ -282,6 +298,18 @@ impl Pow {
                 *p = self.lane(xi).0;
             }
         }
+    }
+}
+
+/// Whether the CPU has AVX-512F, AVX2 and FMA (x86-64, detected at run time).
+fn avx512() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx512f") && avx2_fma()
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
     }
 }
 
@@ -381,6 +409,30 @@ mod tests {
             for &a in &alphas {
                 check(x, a);
             }
+        }
+    }
+
+    /// The AVX2 and AVX-512 batches agree bit for bit (where the CPU has both).
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    fn instruction_sets_agree() {
+        if !avx512() {
+            return;
+        }
+        let x: Vec<f64> = (0..1000)
+            .map(|i| (i as f64 * 0.731).sin() * 1e-3 * i as f64)
+            .collect();
+        for alpha in [0.5, 1.74, 3.3] {
+            let p = Pow::new(alpha);
+            let (mut a, mut b) = (vec![0.0; x.len()], vec![0.0; x.len()]);
+            let (mut la, mut lb) = (vec![0.0; x.len()], vec![0.0; x.len()]);
+            // SAFETY: the CPU has both (checked above).
+            unsafe {
+                p.batch_avx2::<true>(&x, &mut a, &mut la);
+                p.batch_avx512::<true>(&x, &mut b, &mut lb);
+            }
+            assert!(a.iter().zip(&b).all(|(a, b)| a.to_bits() == b.to_bits()));
+            assert!(la.iter().zip(&lb).all(|(a, b)| a.to_bits() == b.to_bits()));
         }
     }
 
