@@ -357,43 +357,61 @@ impl Chain {
     ) -> Contact<NS> {
         let bs = block_len(NS);
         let len = last - first + 1;
+        // A law without a costly term (no power) keeps the one pass: no batches.
+        let batched = D::BATCHED;
         // The batches run over whole vectors of lanes (the rates past `len` are 0).
         let padded = len.next_multiple_of(LANES);
         // rate[j]: bead first + j's right contact (forward: the whole contact, c[j]); l[j] its L.
         let (mut rate, mut l) = ([0.0; CHUNK], [0.0; CHUNK]);
         let mut c = [Contact::<NS>::OPEN; CHUNK];
-        let mut rate_left = left.rate;
-        for j in 0..len {
-            rate[j] = if NS == 0 {
-                c[j] = self.right_contact::<NS, D>(law, z, first + j, hi);
-                c[j].rate
-            } else {
-                self.right_rate::<NS>(z, first + j, hi)
-            };
-            l[j] = rate_left - rate[j];
-            rate_left = rate[j];
-        }
         // The per-bead term of L_n and the per-contact term, with their derivatives when
         // sensitivities are asked for.
         let (mut bead_d, mut bead) = ([0.0; CHUNK], [Damping::default(); CHUNK]);
         let (mut g_d, mut g) = ([0.0; CHUNK], [Damping::default(); CHUNK]);
-        if D::BEAD_TERM && NS > 0 {
-            law.bead_terms_lin(&l[..padded], &mut bead[..padded]);
-        } else if D::BEAD_TERM {
-            law.bead_terms(&l[..padded], &mut bead_d[..padded]);
-        }
-        if D::CONTACT_TERM && NS > 0 {
-            law.contact_terms_lin(&rate[..padded], &mut g[..padded]);
-        } else if D::CONTACT_TERM {
-            law.contact_terms(&rate[..padded], &mut g_d[..padded]);
+        if batched {
+            let mut rate_left = left.rate;
+            for j in 0..len {
+                rate[j] = if NS == 0 {
+                    c[j] = self.right_contact::<NS, D>(law, z, first + j, hi);
+                    c[j].rate
+                } else {
+                    self.right_rate::<NS>(z, first + j, hi)
+                };
+                l[j] = rate_left - rate[j];
+                rate_left = rate[j];
+            }
+            if D::BEAD_TERM && NS > 0 {
+                law.bead_terms_lin(&l[..padded], &mut bead[..padded]);
+            } else if D::BEAD_TERM {
+                law.bead_terms(&l[..padded], &mut bead_d[..padded]);
+            }
+            if D::CONTACT_TERM && NS > 0 {
+                law.contact_terms_lin(&rate[..padded], &mut g[..padded]);
+            } else if D::CONTACT_TERM {
+                law.contact_terms(&rate[..padded], &mut g_d[..padded]);
+            }
         }
         for j in 0..len {
             let n = first + j;
-            let mut right = if NS == 0 {
+            let mut right = if NS == 0 && batched {
                 c[j]
             } else {
                 self.right_contact::<NS, D>(law, z, n, hi)
             };
+            if !batched {
+                // The terms of this bead alone, as a batch of one.
+                let l = left.rate - right.rate;
+                if D::BEAD_TERM && NS > 0 {
+                    bead[j] = law.bead_term_lin(l);
+                } else if D::BEAD_TERM {
+                    bead_d[j] = law.bead_term(l);
+                }
+                if D::CONTACT_TERM && NS > 0 {
+                    g[j] = law.contact_term_lin(right.rate);
+                } else if D::CONTACT_TERM {
+                    g_d[j] = law.contact_term(right.rate);
+                }
+            }
             if D::CONTACT_TERM && NS > 0 {
                 right = Self::with_contact_term(right, &g[j]);
             } else if D::CONTACT_TERM {

@@ -21,6 +21,7 @@ impl Dissipation for ContactDamping {
     const LAW: Law = Law::Contact;
     const N_PARAMS: usize = 2;
     const CONTACT_TERM: bool = true;
+    const BATCHED: bool = true;
 
     #[inline(always)]
     fn of(p: &Params) -> Self {

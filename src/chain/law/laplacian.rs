@@ -127,6 +127,7 @@ impl Dissipation for Laplacian {
     const N_PARAMS: usize = 2;
     const BEAD_TERM: bool = true;
     const QUIET_CLOSED_CONTACTS: bool = true;
+    const BATCHED: bool = true;
 
     #[inline(always)]
     fn of(p: &Params) -> Self {

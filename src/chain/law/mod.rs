@@ -143,6 +143,11 @@ pub trait Dissipation: Copy + Send + Sync + std::fmt::Debug {
     /// free flight").
     const QUIET_CLOSED_CONTACTS: bool = false;
 
+    /// The law's rate-dependent terms are costly (a power) and are evaluated over a chunk of
+    /// beads at once ([`Dissipation::bead_terms`], [`Dissipation::contact_terms`]); the others
+    /// are evaluated bead by bead in the one pass over the chunk.
+    const BATCHED: bool = false;
+
     /// The law with the parameters of `p` (validated by the caller).
     fn of(p: &Params) -> Self;
 
