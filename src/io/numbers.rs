@@ -200,26 +200,21 @@ fn decimal_digits(m: u64) -> usize {
 }
 
 /// 5^0 … 5^26 (5^26 < 2^64): the exact decimals of negative powers of two, for [`tie_free`].
-const POW5_U64: [u64; 27] = {
-    let mut t = [1u64; 27];
-    let mut i = 1;
-    while i < 27 {
-        t[i] = t[i - 1] * 5;
-        i += 1;
-    }
-    t
-};
+const POW5_U64: [u64; 27] = powers(5);
 
 /// 10^0 … 10^19.
-const POW10_U64: [u64; 20] = {
-    let mut t = [1u64; 20];
+const POW10_U64: [u64; 20] = powers(10);
+
+/// `base^0 … base^(N−1)`.
+const fn powers<const N: usize>(base: u64) -> [u64; N] {
+    let mut t = [1u64; N];
     let mut i = 1;
-    while i < 20 {
-        t[i] = t[i - 1] * 10;
+    while i < N {
+        t[i] = t[i - 1] * base;
         i += 1;
     }
     t
-};
+}
 
 /// Reads the number field that starts at `bytes[*pos]` (spaces and tabs around it allowed) and
 /// moves `*pos` to the byte after it: a `,`, `\n`, `\r` or the end. The value is exactly
@@ -248,25 +243,14 @@ pub(super) fn parse_field_at(bytes: &[u8], pos: &mut usize) -> Option<f64> {
     };
     // The digits before and after the point into m (at most 19, so m cannot overflow).
     let mut m = 0u64;
-    let int_start = i;
-    while let Some(&b) = bytes
-        .get(i)
-        .filter(|b| b.is_ascii_digit() && i - int_start < 19)
-    {
-        m = m * 10 + u64::from(b - b'0');
-        i += 1;
-    }
-    let mut digits = i - int_start;
+    let mut digits = accumulate_digits(bytes.get(i..).unwrap_or(&[]), &mut m, 19);
+    i += digits;
     let mut decimals = 0;
     if bytes.get(i) == Some(&b'.') {
         i += 1;
-        let frac_start = i;
-        while let Some(&b) = bytes.get(i).filter(|b| b.is_ascii_digit() && digits < 19) {
-            m = m * 10 + u64::from(b - b'0');
-            digits += 1;
-            i += 1;
-        }
-        decimals = i - frac_start;
+        decimals = accumulate_digits(bytes.get(i..).unwrap_or(&[]), &mut m, 19 - digits);
+        digits += decimals;
+        i += decimals;
     }
     let mut end = i;
     while blank(bytes.get(end)) {
@@ -285,6 +269,21 @@ pub(super) fn parse_field_at(bytes: &[u8], pos: &mut usize) -> Option<f64> {
         .unwrap_or(bytes.len() - start);
     *pos = start + len;
     parse_finite(trim(bytes.get(start..start + len)?))
+}
+
+/// Appends the leading ASCII digits of `s` (at most `limit`) to `m` and returns how many.
+#[inline(always)]
+fn accumulate_digits(s: &[u8], m: &mut u64, limit: usize) -> usize {
+    let mut n = 0;
+    for &b in s.iter().take(limit) {
+        let d = b.wrapping_sub(b'0');
+        if d > 9 {
+            break;
+        }
+        *m = *m * 10 + u64::from(d);
+        n += 1;
+    }
+    n
 }
 
 /// A field without the spaces and tabs around it.

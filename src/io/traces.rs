@@ -351,7 +351,8 @@ fn parse_plain(bytes: &[u8], n_beads: usize) -> Option<Traces> {
     if beads.is_empty() {
         return None;
     }
-    let rows = bytes.len() / (8 * (beads.len() + 1)) + 1;
+    // Rows of at least 7 bytes per number (a recording's `-0.1234,`): few reallocations.
+    let rows = bytes.len() / (7 * (beads.len() + 1)) + 1;
     let mut time_us: Vec<f64> = Vec::with_capacity(rows);
     let mut forces: Vec<Vec<f64>> = vec![Vec::with_capacity(rows); beads.len()];
     loop {
