@@ -1158,7 +1158,10 @@ fn a_velocity_error_scales_the_peaks() {
 /// With the defaults the recording model is today's: `granfit synth --paper` remakes
 /// `data/paper` byte for byte (brass-07 here; all three files). A failure means either that a
 /// default changed the recording, or that the simulator moved at rounding level — then
-/// regenerate data/paper.
+/// regenerate data/paper. The bundled files were made with the vectorised power of the law
+/// (`fastpow`, on CPUs with FMA); on a CPU without it the power is the standard library's, a
+/// few ulp apart, so there the files must agree token for token, numbers within one step of
+/// the recorded resolution (1e-4 N) plus rounding.
 #[test]
 fn plain_settings_remake_the_bundled_files_byte_for_byte() {
     let dir = tmp("bytes");
@@ -1170,13 +1173,41 @@ fn plain_settings_remake_the_bundled_files_byte_for_byte() {
     assert!(s.is_plain());
     let (paths, _) = make(&dir, &e.spec, e.params, &s);
     let on_disk = OutputPaths::new(&bundled(), "brass-07");
+    let exact = granfit::chain::law::fastpow::Pow::new(e.params.alpha).is_vectorised();
     for (a, b) in paths.all().into_iter().zip(on_disk.all()) {
-        assert!(
-            bytes(a) == bytes(b),
-            "{} differs from {}",
-            a.display(),
-            b.display()
-        );
+        if exact {
+            assert!(
+                bytes(a) == bytes(b),
+                "{} differs from {}",
+                a.display(),
+                b.display()
+            );
+        } else {
+            assert_same_up_to_rounding(&bytes(a), &bytes(b), 1e-4);
+        }
+    }
+}
+
+/// Two texts with the same words and punctuation whose numbers differ by at most `step`
+/// (plus 1e-12 relative).
+fn assert_same_up_to_rounding(a: &[u8], b: &[u8], step: f64) {
+    let tokens = |t: &[u8]| -> Vec<String> {
+        String::from_utf8_lossy(t)
+            .split(|c: char| c.is_whitespace() || ",:=[]{}\"".contains(c))
+            .filter(|s| !s.is_empty())
+            .map(str::to_string)
+            .collect()
+    };
+    let (ta, tb) = (tokens(a), tokens(b));
+    assert_eq!(ta.len(), tb.len());
+    for (x, y) in ta.iter().zip(&tb) {
+        match (x.parse::<f64>(), y.parse::<f64>()) {
+            (Ok(u), Ok(v)) => assert!(
+                (u - v).abs() <= step * (1.0 + 1e-9) + 1e-12 * v.abs(),
+                "{x} against {y}"
+            ),
+            _ => assert_eq!(x, y),
+        }
     }
 }
 

@@ -140,6 +140,13 @@ impl Pow {
         self.alpha
     }
 
+    /// Whether batches run on the vectorised kernel (false: the standard library's
+    /// `(α ln|x|).exp()`, on a CPU without FMA or for α outside (0, [`FAST_ALPHA_MAX`]]). The
+    /// two agree within a few ulp, so simulations agree at the rounding level, not bit for bit.
+    pub fn is_vectorised(&self) -> bool {
+        self.kernel != Kernel::Std
+    }
+
     /// `(|x|^α, ln|x|)` for one lane: the whole computation without a branch.
     #[inline(always)]
     fn lane(&self, x: f64) -> (f64, f64) {
