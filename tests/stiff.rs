@@ -24,7 +24,9 @@ fn stiff_rtol(r: f64) -> SimSettings {
 
 /// The benchmark scene at (0.5, −100), default settings (the Rosenbrock–W path engages by
 /// itself), against a rtol 1e-11 Rosenbrock–W reference without skipping, cross-checked with
-/// DOPRI5 at rtol 1e-10 (also without skipping). Target ≤ 1e-5 of the peak; measured 2.1e-6.
+/// DOPRI5 at rtol 1e-10 (also without skipping). Target ≤ 1e-5 of the peak; measured 8.6e-6
+/// (2.2e-6 with the tangent slopes in the stage matrix, which fail on long chains:
+/// `long_chain_matches_tight_reference`).
 #[test]
 fn benchmark_scene_matches_tight_references() {
     let (scene, req) = bench_scene();
@@ -49,6 +51,24 @@ fn benchmark_scene_matches_tight_references() {
     // The stiff path takes thousands of steps, where DOPRI5 took hundreds of thousands.
     assert!(sim.stats.accepted < 20_000, "{:?}", sim.stats);
     assert!(dopri.stats.accepted > 100 * sim.stats.accepted);
+}
+
+/// A long chain whose tail relaxes onto L = 0 behind the pulse: 1000 steel beads struck at
+/// 5 m/s, (0.5, −100), sensors 10, 500, 999 until 3000 µs every 5 µs (the issue-12 stress case),
+/// default settings against a rtol 1e-10 reference. Target ≤ 1e-5 of the peak; measured
+/// 5.6e-6. With the tangent slopes in the stage matrix (before the secant) the default was
+/// 1.1e-4 off, and its own rtol 1e-11 solve agrees with this reference to 4e-8 (two stage
+/// matrices, one limit).
+#[test]
+fn long_chain_matches_tight_reference() {
+    let scene = Scene::paper(Material::steel(), 1000, 5.0);
+    let req = Request::grid(vec![10, 500, 999], 3000.0, 5.0, false);
+    let p = Params::new(0.5, -100.0);
+    let reference = simulate(&scene, p, &req, stiff_rtol(1e-10)).unwrap();
+    let sim = simulate(&scene, p, &req, SimSettings::default()).unwrap();
+    let err = sim.relative_error(&reference);
+    assert!(err < 1e-5, "default settings: {err:e}");
+    assert!(sim.stats.accepted < 5_000, "{:?}", sim.stats);
 }
 
 /// Steps of the stiff path at default settings (no timing: the step count bounds the work).

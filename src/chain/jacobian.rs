@@ -1,5 +1,6 @@
-//! The chain's tridiagonal acceleration Jacobian, for the linearly implicit integrator of the
-//! stiff regime (the model document, `docs/model.md`, "Stiff regime"; [`crate::ode::banded`]).
+//! The chain's tridiagonal acceleration Jacobian, and the stage matrix of the linearly implicit
+//! integrator of the stiff regime built from it (the model document, `docs/model.md`, "Stiff
+//! regime"; [`crate::ode::banded`]).
 //!
 //! Bead n's acceleration `a_n = (f_n − f_{n+1})/m_n + B(δ̇_n − δ̇_{n+1}) + g(δ̇_n) − g(δ̇_{n+1})`
 //! (§8, "Dissipation laws") depends on beads n − 1, n, n + 1 only. With, per closed contact c,
@@ -14,11 +15,42 @@
 //! (the wall contact has no right bead). Every law supplies these through the linearisations
 //! of [`Dissipation`] that the sensitivities already use; the window conventions are
 //! [`Chain::eval_window`]'s.
+//!
+//! **The stage matrix** ([`DampingSlope::Secant`], what the Rosenbrock–W method factors) is this
+//! Jacobian with each damping term's tangent slope `B'(L)`, `g'(δ̇)` replaced by its secant
+//! through the origin, `B(L)/L`, `g(δ̇)/δ̇` (equal for a linear term). A W-method keeps its order
+//! with any matrix, so this only changes how the stiff part is damped. For `B = −γ sgn(L)|L|^α`
+//! with α < 1 the tangent is α times the secant: on a rate relaxing towards 0 much faster than
+//! the step, the linearly implicit stage with the tangent lands at `L (1 − 1/α)` — past 0, with
+//! the same size at α = 1/2 and larger below — so the rates of a long chain's tail chatter
+//! about 0 and the error estimate misjudges them (traces 1.6e-3 of the peak off at the default
+//! tolerance on 1000 beads at (0.3, −5)); with the secant it lands at 0, and near the slow
+//! manifold it relaxes by `1 − α` per step.
 
 use super::model::{Chain, Contacts, Dissipation};
 use super::system::ChainSystem;
 use crate::ode::{AccelerationJacobian, TridiagonalJacobian};
 use std::ops::Range;
+
+/// The slope a damping term (`B` of the rate `L`, `g` of the rate `δ̇`) contributes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DampingSlope {
+    /// `∂B/∂L`: the exact Jacobian.
+    Tangent,
+    /// `B(L)/L` (the tangent at L = 0): the stiff integrator's stage matrix.
+    Secant,
+}
+
+impl DampingSlope {
+    /// The slope of a damping term of value `value` and derivative `tangent` at rate `x`.
+    #[inline(always)]
+    fn of(self, x: f64, value: impl FnOnce() -> f64, tangent: impl FnOnce() -> f64) -> f64 {
+        match self {
+            DampingSlope::Secant if x != 0.0 => value() / x,
+            _ => tangent(),
+        }
+    }
+}
 
 /// One contact's derivatives for the Jacobian (all 0 while open).
 #[derive(Debug, Clone, Copy, Default)]
@@ -29,7 +61,7 @@ struct ContactSlopes {
     f_d: f64,
     /// ∂f/∂δ̇ / m_n is added per bead; here ∂f/∂δ̇ (N per mm/ms).
     f_r: f64,
-    /// ∂g/∂δ̇.
+    /// ∂g/∂δ̇ (or its secant).
     g_r: f64,
     /// 1 if closed, else 0 (the factor of B').
     closed: f64,
@@ -43,6 +75,7 @@ impl Chain {
         z: &[f64],
         bs: usize,
         c: usize,
+        slope: DampingSlope,
     ) -> ContactSlopes {
         let contacts = self.contacts();
         let d = contacts.across(c, |i| z[bs * i]);
@@ -56,7 +89,11 @@ impl Chain {
             f_d: lin.f_d,
             f_r: lin.f_r,
             g_r: if D::CONTACT_TERM {
-                law.contact_term_lin(rate).d_l
+                slope.of(
+                    rate,
+                    || law.contact_term(rate),
+                    || law.contact_term_lin(rate).d_l,
+                )
             } else {
                 0.0
             },
@@ -65,26 +102,29 @@ impl Chain {
     }
 
     /// `∂a_n/∂(y, v)` of beads `lo..=hi` (state blocks of `bs`, position and velocity first) for
-    /// the law `law`, into `jac.ay[n]`, `jac.av[n]`: bead `lo`'s left contact and bead `hi`'s
-    /// right one count as open unless `hi = N` (then the wall, if any, acts).
+    /// the law `law`, into `jac.ay[n]`, `jac.av[n]`, with the damping terms' slopes taken as
+    /// `slope` says: bead `lo`'s left contact and bead `hi`'s right one count as open unless
+    /// `hi = N` (then the wall, if any, acts).
     pub fn acceleration_jacobian<D: Dissipation>(
         &self,
         law: &D,
         z: &[f64],
         bs: usize,
         (lo, hi): (usize, usize),
+        slope: DampingSlope,
         jac: &mut TridiagonalJacobian,
     ) {
         let mut left = ContactSlopes::default();
         for n in lo..=hi {
             let right = if n < hi || (n == self.n && self.wall) {
-                self.contact_slopes(law, z, bs, Contacts::right_of(n))
+                self.contact_slopes(law, z, bs, Contacts::right_of(n), slope)
             } else {
                 ContactSlopes::default()
             };
             let im = self.inv_mass[n];
             let b_l = if D::BEAD_TERM {
-                law.bead_term_lin(left.rate - right.rate).d_l
+                let l = left.rate - right.rate;
+                slope.of(l, || law.bead_term(l), || law.bead_term_lin(l).d_l)
             } else {
                 0.0
             };
@@ -97,6 +137,8 @@ impl Chain {
     }
 }
 
+/// The stiff integrator's matrix: the Jacobian with the damping terms' secants
+/// ([`DampingSlope::Secant`]).
 impl<const NS: usize, D: Dissipation> AccelerationJacobian for ChainSystem<'_, NS, D> {
     fn acceleration_jacobian(
         &mut self,
@@ -106,8 +148,14 @@ impl<const NS: usize, D: Dissipation> AccelerationJacobian for ChainSystem<'_, N
         jac: &mut TridiagonalJacobian,
     ) {
         let (lo, hi) = (win.start, win.end - 1);
-        self.chain
-            .acceleration_jacobian(&self.law, z, Self::BS, (lo, hi), jac);
+        self.chain.acceleration_jacobian(
+            &self.law,
+            z,
+            Self::BS,
+            (lo, hi),
+            DampingSlope::Secant,
+            jac,
+        );
     }
 }
 
@@ -141,7 +189,7 @@ mod tests {
                 for (lo, hi) in [(0, c.n), (2, 4)] {
                     let mut jac = TridiagonalJacobian::default();
                     jac.resize(nb);
-                    c.acceleration_jacobian(&d, &z, 2, (lo, hi), &mut jac);
+                    c.acceleration_jacobian(&d, &z, 2, (lo, hi), DampingSlope::Tangent, &mut jac);
                     let f = |z: &[f64]| {
                         let mut dz = vec![0.0; z.len()];
                         c.eval_window::<0, _>(&d, z, lo, hi, &mut dz);
@@ -169,6 +217,67 @@ mod tests {
                                 );
                             }
                         }
+                    }
+                }
+            });
+        }
+    }
+
+    /// The stage matrix's damping slopes are secants: with every contact closed, its velocity
+    /// rows times the velocities give each bead's damping acceleration `B(L_n) + g(δ̇_n) −
+    /// g(δ̇_{n+1})` exactly, for both power laws at α < 1; and for a linear term (α = 1, the
+    /// dashpot) the secant is the tangent.
+    #[test]
+    fn stage_matrix_slopes_are_secants() {
+        let c = Chain::new(&Scene::uniform(Material::steel(), 6, 2.38, true, 1.0)).unwrap();
+        let nb = c.n_bodies();
+        let mut z = vec![0.0; 2 * nb];
+        for i in 0..nb {
+            z[2 * i] = 0.02 - 0.003 * i as f64 + 1e-4 * (i as f64).sin();
+            z[2 * i + 1] = 0.8 + 0.3 * (1.7 * i as f64).cos();
+        }
+        let rate = |k: usize| z[2 * (k - 1) + 1] - z[2 * k + 1];
+        for (law, theta) in [
+            (Law::Laplacian, vec![0.5, -100.0]),
+            (Law::Contact, vec![0.3, -5.0]),
+        ] {
+            let p = Params::of_law(law, &theta).unwrap();
+            crate::chain::law::with_law!(p, |d| {
+                let mut jac = TridiagonalJacobian::default();
+                jac.resize(nb);
+                c.acceleration_jacobian(&d, &z, 2, (0, c.n), DampingSlope::Secant, &mut jac);
+                for n in 1..c.n {
+                    let cv: f64 = (0..3).map(|j| jac.av[n][j] * z[2 * (n + j - 1) + 1]).sum();
+                    let damping = d.damping_of_rates(rate(n), rate(n + 1));
+                    assert!(
+                        (cv - damping).abs() < 1e-12 * damping.abs().max(1.0),
+                        "{law} bead {n}: {cv} vs {damping}"
+                    );
+                }
+            });
+        }
+        for (law, theta) in [
+            (Law::Laplacian, vec![1.0, -5.0]),
+            (Law::Dashpot, vec![-4.0]),
+        ] {
+            let p = Params::of_law(law, &theta).unwrap();
+            crate::chain::law::with_law!(p, |d| {
+                let [mut tangent, mut secant] = [
+                    TridiagonalJacobian::default(),
+                    TridiagonalJacobian::default(),
+                ];
+                tangent.resize(nb);
+                secant.resize(nb);
+                c.acceleration_jacobian(&d, &z, 2, (0, c.n), DampingSlope::Tangent, &mut tangent);
+                c.acceleration_jacobian(&d, &z, 2, (0, c.n), DampingSlope::Secant, &mut secant);
+                for n in 0..nb {
+                    assert_eq!(tangent.ay[n], secant.ay[n]);
+                    for j in 0..3 {
+                        let (a, b) = (tangent.av[n][j], secant.av[n][j]);
+                        assert!(
+                            (a - b).abs() < 1e-12 * a.abs().max(1.0),
+                            "{law} {n} {j}: {a} vs {b}"
+                        );
                     }
                 }
             });
