@@ -55,8 +55,9 @@ pub trait AccelerationJacobian {
 #[derive(Debug, Clone, Default)]
 pub struct StageMatrix {
     g: f64,
-    /// Sub-diagonal of M (row n's coefficient of block n − 1).
-    sub: Vec<f64>,
+    /// Sub-diagonal of M (row n's coefficient of block n − 1) times row n's inverse pivot (the
+    /// forward sweep's recurrence is then one multiply-add long).
+    sub_inv: Vec<f64>,
     /// Thomas coefficients: the modified super-diagonal and the inverse pivots.
     cp: Vec<f64>,
     inv: Vec<f64>,
@@ -69,7 +70,12 @@ impl StageMatrix {
     /// non-zero (the step is then retried smaller).
     pub fn factor(&mut self, jac: &TridiagonalJacobian, win: Range<usize>, g: f64) -> bool {
         let n = jac.ay.len();
-        for v in [&mut self.sub, &mut self.cp, &mut self.inv, &mut self.tmp] {
+        for v in [
+            &mut self.sub_inv,
+            &mut self.cp,
+            &mut self.inv,
+            &mut self.tmp,
+        ] {
             v.resize(n, 0.0);
         }
         self.g = g;
@@ -87,7 +93,7 @@ impl StageMatrix {
                 return false;
             }
             let inv = 1.0 / pivot;
-            self.sub[i] = sub;
+            self.sub_inv[i] = sub * inv;
             self.inv[i] = inv;
             self.cp[i] = sup * inv;
             cp_prev = self.cp[i];
@@ -120,7 +126,7 @@ impl StageMatrix {
                     kr += k[2] * r1(i + 1);
                 }
                 let b = g * r[bs * i + p + 1] + kr;
-                prev = (b - self.sub[i] * prev) * self.inv[i];
+                prev = b * self.inv[i] - self.sub_inv[i] * prev;
                 self.tmp[i] = prev;
             }
             let mut next = 0.0;

@@ -349,30 +349,40 @@ impl Rosenbrock {
         {
             return Attempt::Singular;
         }
+        let n = r.len();
         for i in 0..S {
             if i == 0 {
                 self.rhs[r.clone()].copy_from_slice(&self.f0[r.clone()]);
             } else {
-                let (ytmp, u) = (&mut self.ytmp, &self.u);
-                for k in r.clone() {
-                    ytmp[k] = z[k] + (0..i).map(|j| tab.a[i][j] * u[j][k]).sum::<f64>();
-                }
+                let u: [&[f64]; S] = std::array::from_fn(|j| &self.u[j][r.clone()]);
+                stage_argument(
+                    &mut self.ytmp[r.clone()],
+                    &z[r.clone()],
+                    &u[..i],
+                    &tab.a[i][..i],
+                );
                 let ti = t + tab.node[i] * h;
                 if !eval(sys, st, ti, &self.ytmp, win.clone(), &mut self.rhs) {
                     return Attempt::Vetoed;
                 }
-                for k in r.clone() {
-                    let corr: f64 = (0..i).map(|j| tab.c[i][j] * self.u[j][k]).sum();
-                    self.rhs[k] += corr / h;
-                }
+                let c: [f64; S] = std::array::from_fn(|j| tab.c[i][j] / h);
+                add_combination(&mut self.rhs[r.clone()], &u[..i], &c[..i]);
             }
             self.lu
                 .solve(&self.jac, win.clone(), bl, &self.rhs, &mut self.u[i]);
         }
-        let u = &self.u;
-        for k in r.clone() {
-            self.y1[k] = z[k] + (0..S).map(|i| tab.m[i] * u[i][k]).sum::<f64>();
-            self.err[k] = (0..S).map(|i| tab.e[i] * u[i][k]).sum::<f64>();
+        let u: [&[f64]; S] = std::array::from_fn(|j| &self.u[j][r.clone()]);
+        let (y1, err, z) = (
+            &mut self.y1[r.clone()],
+            &mut self.err[r.clone()],
+            &z[r.clone()],
+        );
+        assert!(y1.len() == n && err.len() == n && z.len() == n && u.iter().all(|u| u.len() == n));
+        let (m, e) = (tab.m, tab.e);
+        for k in 0..n {
+            let (u0, u1, u2, u3) = (u[0][k], u[1][k], u[2][k], u[3][k]);
+            y1[k] = z[k] + (m[0] * u0 + m[1] * u1 + m[2] * u2 + m[3] * u3);
+            err[k] = e[0] * u0 + e[1] * u1 + e[2] * u2 + e[3] * u3;
         }
         if !eval(sys, st, t + h, &self.y1, win, &mut self.f1) {
             return Attempt::Vetoed;
@@ -485,6 +495,60 @@ fn retry(
             t,
             component: worst,
         }),
+    }
+}
+
+/// `out = base + Σ_j coef_j u_j` (the stage argument), for 1 to 3 stages, elementwise.
+#[inline(always)]
+fn stage_argument(out: &mut [f64], base: &[f64], u: &[&[f64]], coef: &[f64]) {
+    let n = out.len();
+    assert!(base.len() == n && u.iter().all(|u| u.len() == n));
+    match (u, coef) {
+        ([u0], [a0]) => {
+            for k in 0..n {
+                out[k] = base[k] + a0 * u0[k];
+            }
+        }
+        ([u0, u1], [a0, a1]) => {
+            for k in 0..n {
+                out[k] = base[k] + (a0 * u0[k] + a1 * u1[k]);
+            }
+        }
+        _ => {
+            let ([u0, u1, u2], [a0, a1, a2]) = (u, coef) else {
+                unreachable!("three stages at most")
+            };
+            for k in 0..n {
+                out[k] = base[k] + (a0 * u0[k] + a1 * u1[k] + a2 * u2[k]);
+            }
+        }
+    }
+}
+
+/// `out += Σ_j coef_j u_j` (the stage right-hand side's correction), for 1 to 3 stages.
+#[inline(always)]
+fn add_combination(out: &mut [f64], u: &[&[f64]], coef: &[f64]) {
+    let n = out.len();
+    assert!(u.iter().all(|u| u.len() == n));
+    match (u, coef) {
+        ([u0], [c0]) => {
+            for k in 0..n {
+                out[k] += c0 * u0[k];
+            }
+        }
+        ([u0, u1], [c0, c1]) => {
+            for k in 0..n {
+                out[k] += c0 * u0[k] + c1 * u1[k];
+            }
+        }
+        _ => {
+            let ([u0, u1, u2], [c0, c1, c2]) = (u, coef) else {
+                unreachable!("three stages at most")
+            };
+            for k in 0..n {
+                out[k] += c0 * u0[k] + c1 * u1[k] + c2 * u2[k];
+            }
+        }
     }
 }
 
