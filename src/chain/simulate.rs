@@ -48,7 +48,8 @@ pub struct SimSettings {
     /// With `skip_inactive`: also freeze for good the beads behind the wave that no
     /// disturbance can carry to a requested output before the last requested time (a
     /// domain-of-dependence cut: farther from every sensor bead, its neighbours and every
-    /// requested contact than 1.2 × the chain's largest sound speed × the time left + 30 beads;
+    /// requested contact than 1.2 × the chain's largest sound speed × the time left + 30 beads,
+    /// the speed bounded by the largest compression seen and by the energy left;
     /// `docs/model.md`, "Skipping beads at rest and in free flight"). Default true; the
     /// `final_state` of beads so cut is their constant-velocity extrapolation from the cut.
     pub dependence_cut: bool,

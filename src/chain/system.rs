@@ -68,7 +68,10 @@ pub(super) struct ChainSystem<'a, const NS: usize, D: Dissipation> {
 /// compression, on the lightest bead; beyond `c Δt` its amplitude falls off faster than
 /// exponentially with the distance (the lattice's Bessel-function front), so a bead farther
 /// than `REACH_FACTOR c Δt + REACH_MARGIN` beads from every watched bead, with Δt the time left
-/// to the last requested sample, cannot affect any requested output.
+/// to the last requested sample, cannot affect any requested output. The compression bound is
+/// the smaller of twice the largest compression seen and the compression that would hold
+/// [`ENERGY_FACTOR`] times the energy of the beads still integrated (or woken) in one contact,
+/// `(2 E / (0.4 k_max))^{2/5}`, while that energy has not grown.
 #[derive(Debug, Clone)]
 struct Reach {
     /// `SimSettings::dependence_cut`.
@@ -78,8 +81,16 @@ struct Reach {
     watched: Vec<usize>,
     /// `(3/2) max k / min m` (1/ms² per mm^{1/2}).
     k_over_m: f64,
+    /// The largest contact stiffness `k` (N/mm^{3/2}).
+    k_max: f64,
     /// Largest compression seen at the end of an accepted step (mm).
     delta_seen: f64,
+    /// The energy bound's compression (mm; infinite until the first energy, and for good once
+    /// the energy grew).
+    delta_energy: f64,
+    /// The last energy sampled (mJ), and the accepted steps since.
+    energy: f64,
+    steps_since_energy: usize,
 }
 
 /// The compression bound of the cut is this multiple of the largest one seen (the pulse can
@@ -89,6 +100,12 @@ const REACH_DELTA_FACTOR: f64 = 2.0;
 const REACH_FACTOR: f64 = 1.2;
 /// Beads added to that distance (the front's tail).
 const REACH_MARGIN: f64 = 30.0;
+/// The energy bound holds this multiple of the sampled energy (the paper's damping with α ≠ 1
+/// is not dissipative term by term).
+const ENERGY_FACTOR: f64 = 2.0;
+/// The energy is sampled every this many accepted steps (between samples the last one, if the
+/// energy falls, still bounds it).
+const ENERGY_EVERY: usize = 16;
 
 impl Reach {
     fn new(chain: &Chain, req: &Request, on: bool) -> Self {
@@ -107,13 +124,31 @@ impl Reach {
             on,
             watched,
             k_over_m: 1.5 * k_max / m_min,
+            k_max,
             delta_seen: chain.delta_scale(),
+            delta_energy: f64::INFINITY,
+            energy: f64::INFINITY,
+            steps_since_energy: ENERGY_EVERY,
+        }
+    }
+
+    /// Takes the energy `e` (mJ) of the beads that can still move: the energy bound from it
+    /// while it has not grown since the last sample, none for good once it has.
+    fn sample_energy(&mut self, e: f64) {
+        self.steps_since_energy = 0;
+        if e > self.energy * (1.0 + 1e-9) || !e.is_finite() {
+            self.delta_energy = f64::INFINITY;
+            self.energy = f64::NEG_INFINITY;
+        } else if self.energy != f64::NEG_INFINITY {
+            self.energy = e;
+            self.delta_energy = (ENERGY_FACTOR * e / (0.4 * self.k_max)).powf(0.4);
         }
     }
 
     /// Whether bead `i` is out of reach of every watched bead for `dt` (ms).
     fn out_of_reach(&self, i: usize, dt: f64) -> bool {
-        let c = (self.k_over_m * (REACH_DELTA_FACTOR * self.delta_seen).sqrt()).sqrt();
+        let delta = (REACH_DELTA_FACTOR * self.delta_seen).min(self.delta_energy);
+        let c = (self.k_over_m * delta.sqrt()).sqrt();
         let reach = REACH_FACTOR * c * dt + REACH_MARGIN;
         self.watched.iter().all(|&w| (w.abs_diff(i) as f64) > reach)
     }
@@ -222,9 +257,23 @@ impl<'a, const NS: usize, D: Dissipation> ChainSystem<'a, NS, D> {
     fn cut_unreachable(&mut self, t: f64, z: &[f64], mut lo: usize, hi: usize) -> usize {
         let contacts = self.chain.contacts();
         let bs = Self::BS;
+        let sample = self.reach.on && self.reach.steps_since_energy >= ENERGY_EVERY;
+        self.reach.steps_since_energy += 1;
+        let mut potential = 0.0;
         for c in lo + 1..=contacts.last_in_window(hi) {
             let d = contacts.across(c, |i| z[bs * i]);
             self.reach.delta_seen = self.reach.delta_seen.max(d);
+            if sample && d > 0.0 {
+                potential += 0.4 * self.chain.k[c] * d * d * d.sqrt();
+            }
+        }
+        if sample {
+            // Every bead not cut can move: the window's and the frozen ones it may wake (their
+            // contacts are quiet; the energy factor covers them).
+            let kinetic: f64 = (self.cut..=hi)
+                .map(|i| 0.5 * self.chain.mass[i] * z[bs * i + 1] * z[bs * i + 1])
+                .sum();
+            self.reach.sample_energy(kinetic + potential);
         }
         let dt = (self.t_end - t).max(0.0);
         while lo + 1 < hi && self.reach.on && self.reach.out_of_reach(lo, dt) {
@@ -405,6 +454,7 @@ impl<const NS: usize, D: Dissipation> ActiveWindow for ChainSystem<'_, NS, D> {
 
 #[cfg(test)]
 mod tests {
+    use super::*;
     use crate::chain::material::Material;
     use crate::*;
 
@@ -442,5 +492,55 @@ mod tests {
             let e = (x - y).norm() / y.norm();
             assert!(e < 5e-7, "sensitivity error {e:e}");
         }
+    }
+
+    /// The energy bound of the cut on a decaying pulse: 1000 steel beads, sensor 500, until
+    /// the pulse has passed it (6 ms). At rtol 1e-11 the outputs move by less than that solve's
+    /// own error (1e-10 and 1e-11 differ by 3e-5 of the peak; measured 1.4e-6), for at least
+    /// 15 % fewer bead evaluations (measured 20 %; the compression bound alone: 10 %).
+    #[test]
+    fn energy_bound_cut_changes_no_output_beyond_the_integration_error() {
+        let scene = Scene::paper(Material::steel(), 1000, 1.55);
+        let req = Request::grid(vec![500], 6000.0, 0.5, false);
+        let p = Params::new(1.74, -4.9);
+        let tight = SimSettings {
+            rtol: 1e-11,
+            ..Default::default()
+        };
+        let cut = simulate(&scene, p, &req, tight).unwrap();
+        let uncut = SimSettings {
+            dependence_cut: false,
+            ..tight
+        };
+        let uncut = simulate(&scene, p, &req, uncut).unwrap();
+        assert!(uncut.force.max() > 0.5, "the pulse must pass the sensor");
+        assert!(
+            cut.stats.bead_evals < uncut.stats.bead_evals * 85 / 100,
+            "{:?} vs {:?}",
+            cut.stats,
+            uncut.stats
+        );
+        let err = cut.relative_error(&uncut);
+        assert!(err < 1e-5, "force error {err:e}");
+    }
+
+    /// The energy bound holds while the sampled energy falls and is dropped for good once it
+    /// grows.
+    #[test]
+    fn energy_bound_is_dropped_once_the_energy_grows() {
+        let scene = Scene::paper(Material::steel(), 10, 1.55);
+        let chain = Chain::new(&scene).unwrap();
+        let req = Request::grid(vec![5], 100.0, 1.0, false);
+        let mut r = Reach::new(&chain, &req, true);
+        assert!(r.delta_energy.is_infinite());
+        r.sample_energy(1.0);
+        let d1 = r.delta_energy;
+        assert!((d1 - (ENERGY_FACTOR / (0.4 * r.k_max)).powf(0.4)).abs() < 1e-12 * d1);
+        r.sample_energy(0.5);
+        assert!(r.delta_energy < d1);
+        r.sample_energy(0.6);
+        assert!(r.delta_energy.is_infinite());
+        r.sample_energy(0.1);
+        assert!(r.delta_energy.is_infinite(), "dropped for good");
     }
 }
