@@ -56,7 +56,7 @@ fn benchmark_scene_matches_tight_references() {
 /// A long chain whose tail relaxes onto L = 0 behind the pulse: 1000 steel beads struck at
 /// 5 m/s, (0.5, −100), sensors 10, 500, 999 until 3000 µs every 5 µs (the issue-12 stress case),
 /// default settings against a rtol 1e-10 reference. Target ≤ 1e-5 of the peak; measured
-/// 5.6e-6. With the tangent slopes in the stage matrix (before the secant) the default was
+/// 5.9e-6. With the tangent slopes in the stage matrix (before the secant) the default was
 /// 1.1e-4 off, and its own rtol 1e-11 solve agrees with this reference to 4e-8 (two stage
 /// matrices, one limit).
 #[test]
