@@ -106,6 +106,42 @@ fn weighted_sum(out: &mut [f64], w: &Weights, k: &[Vec<f64>], r: Range<usize>) {
     }
 }
 
+/// `Σ_i (h e_i / (rtol (sc_i + max(|z_i|, |y1_i|))))²` in index order, `e_i = Σ_q w_q k_{s_q, i}`
+/// in stage order, over the `L` stages of `w` (the error norm's sum; `z`, `y1` already sliced to
+/// `r`, whole blocks of `scales.len()`).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn embedded_sum<const L: usize>(
+    w: &Weights,
+    k: &[Vec<f64>],
+    r: Range<usize>,
+    z: &[f64],
+    y1: &[f64],
+    scales: &[f64],
+    h: f64,
+    rtol: f64,
+) -> f64 {
+    let n = r.len();
+    let stages: [&[f64]; L] = std::array::from_fn(|q| &k[w.stage[q]][r.clone()]);
+    let coef: [f64; L] = std::array::from_fn(|q| w.coef[q]);
+    let bl = scales.len();
+    assert!(z.len() == n && y1.len() == n && stages.iter().all(|k| k.len() == n));
+    assert!(bl > 0 && r.start.is_multiple_of(bl) && n.is_multiple_of(bl));
+    let mut sum = 0.0;
+    for (b, (zb, yb)) in z.chunks_exact(bl).zip(y1.chunks_exact(bl)).enumerate() {
+        for (j, &sc) in scales.iter().enumerate() {
+            let i = bl * b + j;
+            let mut est = coef[0] * stages[0][i];
+            for q in 1..L {
+                est += coef[q] * stages[q][i];
+            }
+            let den = rtol * (sc + zb[j].abs().max(yb[j].abs()));
+            sum += (h * est / den).powi(2);
+        }
+    }
+    sum
+}
+
 /// The one place that evaluates the right-hand side: counts the evaluation and its blocks.
 #[inline(always)]
 fn evaluate<S: Rhs>(
@@ -336,6 +372,50 @@ impl Integrator {
 
     /// The scaled error norm of the step's candidate and the worst component.
     fn error_norm(&mut self, z: &[f64], h: f64, r: Range<usize>, scales: &[f64]) -> (f64, usize) {
+        if let Some(err) = self.accepted_embedded_norm(z, h, r.clone(), scales) {
+            return (err, r.start);
+        }
+        self.error_norm_with_worst(z, h, r, scales)
+    }
+
+    /// The common case in one pass: an embedded estimate (DOPRI5) with every component
+    /// error-controlled, its stages summed per component in registers — the same operations in
+    /// the same order as [`Integrator::error_norm_with_worst`], so the same norm to the bit. The
+    /// norm if the step passes (then the worst component is not needed), else `None`.
+    fn accepted_embedded_norm(
+        &self,
+        z: &[f64],
+        h: f64,
+        r: Range<usize>,
+        scales: &[f64],
+    ) -> Option<f64> {
+        let ErrorEstimate::Embedded(e) = self.tableau().error else {
+            return None;
+        };
+        if scales.iter().any(|s| s.is_infinite()) || r.is_empty() {
+            return None;
+        }
+        let rtol = self.settings.rtol;
+        let w = Weights::new(e, 1.0);
+        let (z, y1) = (&z[r.clone()], &self.y1[r.clone()]);
+        let sum = match w.len {
+            6 => embedded_sum::<6>(&w, &self.k, r.clone(), z, y1, scales, h, rtol),
+            7 => embedded_sum::<7>(&w, &self.k, r.clone(), z, y1, scales, h, rtol),
+            _ => return None,
+        };
+        let n = r.len();
+        let err = (sum / n as f64).sqrt();
+        (err <= 1.0).then_some(err)
+    }
+
+    /// [`Integrator::error_norm`] with the worst component.
+    fn error_norm_with_worst(
+        &mut self,
+        z: &[f64],
+        h: f64,
+        r: Range<usize>,
+        scales: &[f64],
+    ) -> (f64, usize) {
         let rtol = self.settings.rtol;
         let bl = scales.len();
         // DOPRI5 scales each component's estimate by h, DOP853 the norm (1.0 · e = e exactly).
