@@ -166,10 +166,8 @@ mod tests {
     use crate::chain::material::Material;
     use crate::chain::scene::Scene;
 
-    /// Every law's Jacobian against central differences of the right-hand side, on a state
-    /// with every contact closed and L ≠ 0 (α < 1 included), over a window and the whole chain.
-    #[test]
-    fn jacobian_matches_finite_differences() {
+    /// Six steel beads with a wall, every contact closed and every L ≠ 0 (blocks of 2).
+    fn closed_chain() -> (Chain, Vec<f64>) {
         let c = Chain::new(&Scene::uniform(Material::steel(), 6, 2.38, true, 1.0)).unwrap();
         let nb = c.n_bodies();
         let mut z = vec![0.0; 2 * nb];
@@ -177,6 +175,15 @@ mod tests {
             z[2 * i] = 0.02 - 0.003 * i as f64 + 1e-4 * (i as f64).sin();
             z[2 * i + 1] = 0.8 + 0.3 * (1.7 * i as f64).cos();
         }
+        (c, z)
+    }
+
+    /// Every law's Jacobian against central differences of the right-hand side, on a state
+    /// with every contact closed and L ≠ 0 (α < 1 included), over a window and the whole chain.
+    #[test]
+    fn jacobian_matches_finite_differences() {
+        let (c, z) = closed_chain();
+        let nb = c.n_bodies();
         for (law, theta) in [
             (Law::Laplacian, vec![0.5, -100.0]),
             (Law::Laplacian, vec![1.74, -4.9]),
@@ -229,13 +236,8 @@ mod tests {
     /// dashpot) the secant is the tangent.
     #[test]
     fn stage_matrix_slopes_are_secants() {
-        let c = Chain::new(&Scene::uniform(Material::steel(), 6, 2.38, true, 1.0)).unwrap();
+        let (c, z) = closed_chain();
         let nb = c.n_bodies();
-        let mut z = vec![0.0; 2 * nb];
-        for i in 0..nb {
-            z[2 * i] = 0.02 - 0.003 * i as f64 + 1e-4 * (i as f64).sin();
-            z[2 * i + 1] = 0.8 + 0.3 * (1.7 * i as f64).cos();
-        }
         let rate = |k: usize| z[2 * (k - 1) + 1] - z[2 * k + 1];
         for (law, theta) in [
             (Law::Laplacian, vec![0.5, -100.0]),

@@ -458,6 +458,30 @@ mod tests {
     use crate::chain::material::Material;
     use crate::*;
 
+    /// The run with the dependence cut (`settings`) and without, checking that the cut leaves
+    /// fewer than `percent` % of the bead evaluations.
+    fn with_and_without_cut(
+        scene: &Scene,
+        p: Params,
+        req: &Request,
+        settings: SimSettings,
+        percent: usize,
+    ) -> (Simulation, Simulation) {
+        let cut = simulate(scene, p, req, settings).unwrap();
+        let uncut = SimSettings {
+            dependence_cut: false,
+            ..settings
+        };
+        let uncut = simulate(scene, p, req, uncut).unwrap();
+        assert!(
+            cut.stats.bead_evals < uncut.stats.bead_evals * percent / 100,
+            "{:?} vs {:?}",
+            cut.stats,
+            uncut.stats
+        );
+        (cut, uncut)
+    }
+
     /// The domain-of-dependence cut freezes the compressed tail of a dissipative pulse far
     /// behind the sensors late in the run: it saves bead evaluations, and the forces and
     /// their sensitivities match the run without it to far better than the integration's own
@@ -473,19 +497,8 @@ mod tests {
             sensitivities_in_error_control: true,
             ..Default::default()
         };
-        let cut = simulate(&scene, p, &req, tight).unwrap();
-        let uncut = SimSettings {
-            dependence_cut: false,
-            ..tight
-        };
-        let uncut = simulate(&scene, p, &req, uncut).unwrap();
+        let (cut, uncut) = with_and_without_cut(&scene, p, &req, tight, 95);
         assert!(uncut.force.max() > 1.0, "the pulse must reach a sensor");
-        assert!(
-            cut.stats.bead_evals < uncut.stats.bead_evals * 95 / 100,
-            "{:?} vs {:?}",
-            cut.stats,
-            uncut.stats
-        );
         let err = cut.relative_error(&uncut);
         assert!(err < 1e-9, "force error {err:e}");
         for (x, y) in cut.dforce_dtheta.iter().zip(&uncut.dforce_dtheta) {
@@ -507,19 +520,8 @@ mod tests {
             rtol: 1e-11,
             ..Default::default()
         };
-        let cut = simulate(&scene, p, &req, tight).unwrap();
-        let uncut = SimSettings {
-            dependence_cut: false,
-            ..tight
-        };
-        let uncut = simulate(&scene, p, &req, uncut).unwrap();
+        let (cut, uncut) = with_and_without_cut(&scene, p, &req, tight, 85);
         assert!(uncut.force.max() > 0.5, "the pulse must pass the sensor");
-        assert!(
-            cut.stats.bead_evals < uncut.stats.bead_evals * 85 / 100,
-            "{:?} vs {:?}",
-            cut.stats,
-            uncut.stats
-        );
         let err = cut.relative_error(&uncut);
         assert!(err < 1e-5, "force error {err:e}");
     }
