@@ -106,9 +106,10 @@ fn weighted_sum(out: &mut [f64], w: &Weights, k: &[Vec<f64>], r: Range<usize>) {
     }
 }
 
-/// `Σ_i (h e_i / (rtol (sc_i + max(|z_i|, |y1_i|))))²` in index order, `e_i = Σ_q w_q k_{s_q, i}`
-/// in stage order, over the `L` stages of `w` (the error norm's sum; `z`, `y1` already sliced to
-/// `r`, whole blocks of `scales.len()`).
+/// `Σ_i (h e_i / (rtol (sc_i + max(|z_i|, |y1_i|))))²` in index order over the error-controlled
+/// components (finite `sc_i`), `e_i = Σ_q w_q k_{s_q, i}` in stage order, over the `L` stages of
+/// `w`, with the count of those components (`z`, `y1` already sliced to `r`, whole blocks of
+/// `scales.len()`); `None` if a component outside the error test is not finite.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn embedded_sum<const L: usize>(
@@ -120,7 +121,7 @@ fn embedded_sum<const L: usize>(
     scales: &[f64],
     h: f64,
     rtol: f64,
-) -> f64 {
+) -> Option<(f64, usize)> {
     let n = r.len();
     let stages: [&[f64]; L] = std::array::from_fn(|q| &k[w.stage[q]][r.clone()]);
     let coef: [f64; L] = std::array::from_fn(|q| w.coef[q]);
@@ -128,8 +129,13 @@ fn embedded_sum<const L: usize>(
     assert!(z.len() == n && y1.len() == n && stages.iter().all(|k| k.len() == n));
     assert!(bl > 0 && r.start.is_multiple_of(bl) && n.is_multiple_of(bl));
     let mut sum = 0.0;
+    let mut finite = true;
     for (b, (zb, yb)) in z.chunks_exact(bl).zip(y1.chunks_exact(bl)).enumerate() {
         for (j, &sc) in scales.iter().enumerate() {
+            if sc.is_infinite() {
+                finite &= yb[j].is_finite();
+                continue;
+            }
             let i = bl * b + j;
             let mut est = coef[0] * stages[0][i];
             for q in 1..L {
@@ -139,7 +145,8 @@ fn embedded_sum<const L: usize>(
             sum += (h * est / den).powi(2);
         }
     }
-    sum
+    let controlled = scales.iter().filter(|s| s.is_finite()).count();
+    finite.then_some((sum, n / bl * controlled))
 }
 
 /// The one place that evaluates the right-hand side: counts the evaluation and its blocks.
@@ -378,8 +385,8 @@ impl Integrator {
         self.error_norm_with_worst(z, h, r, scales)
     }
 
-    /// The common case in one pass: an embedded estimate (DOPRI5) with every component
-    /// error-controlled, its stages summed per component in registers — the same operations in
+    /// The common case in one pass: an embedded estimate (DOPRI5), its stages summed per
+    /// error-controlled component in registers — the same operations in
     /// the same order as [`Integrator::error_norm_with_worst`], so the same norm to the bit. The
     /// norm if the step passes (then the worst component is not needed), else `None`.
     fn accepted_embedded_norm(
@@ -392,19 +399,18 @@ impl Integrator {
         let ErrorEstimate::Embedded(e) = self.tableau().error else {
             return None;
         };
-        if scales.iter().any(|s| s.is_infinite()) || r.is_empty() {
-            return None;
-        }
         let rtol = self.settings.rtol;
         let w = Weights::new(e, 1.0);
         let (z, y1) = (&z[r.clone()], &self.y1[r.clone()]);
-        let sum = match w.len {
-            6 => embedded_sum::<6>(&w, &self.k, r.clone(), z, y1, scales, h, rtol),
-            7 => embedded_sum::<7>(&w, &self.k, r.clone(), z, y1, scales, h, rtol),
+        let (sum, cnt) = match w.len {
+            6 => embedded_sum::<6>(&w, &self.k, r.clone(), z, y1, scales, h, rtol)?,
+            7 => embedded_sum::<7>(&w, &self.k, r.clone(), z, y1, scales, h, rtol)?,
             _ => return None,
         };
-        let n = r.len();
-        let err = (sum / n as f64).sqrt();
+        if cnt == 0 {
+            return None;
+        }
+        let err = (sum / cnt as f64).sqrt();
         (err <= 1.0).then_some(err)
     }
 
