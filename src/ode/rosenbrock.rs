@@ -25,6 +25,8 @@ use std::ops::Range;
 
 /// Stages of ROS34PW2.
 const S: usize = 4;
+// The step's combination in `Rosenbrock::attempt` is written out for four stages.
+const _: () = assert!(S == 4);
 
 /// A Rosenbrock method as published (untransformed): `(I − hγJ) k_i = h f(z + Σ α_ij k_j) +
 /// hJ Σ γ_ij k_j`, `z₁ = z + Σ b_i k_i`, embedded `b̂`.
