@@ -85,12 +85,21 @@ struct Reach {
     k_max: f64,
     /// Largest compression seen at the end of an accepted step (mm).
     delta_seen: f64,
-    /// The energy bound's compression (mm; infinite until the first energy, and for good once
-    /// the energy grew).
-    delta_energy: f64,
-    /// The last energy sampled (mJ), and the accepted steps since.
-    energy: f64,
+    /// The energy bound, from the last energy sampled.
+    energy: EnergyBound,
+    /// Accepted steps since the last energy sample.
     steps_since_energy: usize,
+}
+
+/// Where the cut's energy bound stands.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum EnergyBound {
+    /// No energy sampled yet: no bound.
+    Unsampled,
+    /// The sampled energy (mJ) has not grown: it bounds every compression by `delta` (mm).
+    Falling { energy: f64, delta: f64 },
+    /// The energy grew once (or was not finite): no bound, for good.
+    Dropped,
 }
 
 /// The compression bound of the cut is this multiple of the largest one seen (the pulse can
@@ -126,8 +135,7 @@ impl Reach {
             k_over_m: 1.5 * k_max / m_min,
             k_max,
             delta_seen: chain.delta_scale(),
-            delta_energy: f64::INFINITY,
-            energy: f64::INFINITY,
+            energy: EnergyBound::Unsampled,
             steps_since_energy: ENERGY_EVERY,
         }
     }
@@ -136,18 +144,32 @@ impl Reach {
     /// while it has not grown since the last sample, none for good once it has.
     fn sample_energy(&mut self, e: f64) {
         self.steps_since_energy = 0;
-        if e > self.energy * (1.0 + 1e-9) || !e.is_finite() {
-            self.delta_energy = f64::INFINITY;
-            self.energy = f64::NEG_INFINITY;
-        } else if self.energy != f64::NEG_INFINITY {
-            self.energy = e;
-            self.delta_energy = (ENERGY_FACTOR * e / (0.4 * self.k_max)).powf(0.4);
+        let grew = match self.energy {
+            EnergyBound::Dropped => return,
+            EnergyBound::Falling { energy, .. } => e > energy * (1.0 + 1e-9),
+            EnergyBound::Unsampled => false,
+        };
+        self.energy = if grew || !e.is_finite() {
+            EnergyBound::Dropped
+        } else {
+            EnergyBound::Falling {
+                energy: e,
+                delta: (ENERGY_FACTOR * e / (0.4 * self.k_max)).powf(0.4),
+            }
+        };
+    }
+
+    /// The energy bound on every compression (mm; infinite without one).
+    fn delta_energy(&self) -> f64 {
+        match self.energy {
+            EnergyBound::Falling { delta, .. } => delta,
+            _ => f64::INFINITY,
         }
     }
 
     /// Whether bead `i` is out of reach of every watched bead for `dt` (ms).
     fn out_of_reach(&self, i: usize, dt: f64) -> bool {
-        let delta = (REACH_DELTA_FACTOR * self.delta_seen).min(self.delta_energy);
+        let delta = (REACH_DELTA_FACTOR * self.delta_seen).min(self.delta_energy());
         let c = (self.k_over_m * delta.sqrt()).sqrt();
         let reach = REACH_FACTOR * c * dt + REACH_MARGIN;
         self.watched.iter().all(|&w| (w.abs_diff(i) as f64) > reach)
@@ -534,15 +556,15 @@ mod tests {
         let chain = Chain::new(&scene).unwrap();
         let req = Request::grid(vec![5], 100.0, 1.0, false);
         let mut r = Reach::new(&chain, &req, true);
-        assert!(r.delta_energy.is_infinite());
+        assert!(r.delta_energy().is_infinite());
         r.sample_energy(1.0);
-        let d1 = r.delta_energy;
+        let d1 = r.delta_energy();
         assert!((d1 - (ENERGY_FACTOR / (0.4 * r.k_max)).powf(0.4)).abs() < 1e-12 * d1);
         r.sample_energy(0.5);
-        assert!(r.delta_energy < d1);
+        assert!(r.delta_energy() < d1);
         r.sample_energy(0.6);
-        assert!(r.delta_energy.is_infinite());
+        assert!(r.delta_energy().is_infinite());
         r.sample_energy(0.1);
-        assert!(r.delta_energy.is_infinite(), "dropped for good");
+        assert!(r.delta_energy().is_infinite(), "dropped for good");
     }
 }
