@@ -373,7 +373,7 @@ impl<const NS: usize, D: Dissipation> Rhs for ChainSystem<'_, NS, D> {
     fn n_blocks(&self) -> usize {
         self.chain.n_bodies()
     }
-    #[inline]
+    #[inline(always)]
     fn rhs(&mut self, t: f64, z: &[f64], win: Range<usize>, dz: &mut [f64]) -> bool {
         let (lo, hi) = (win.start, win.end - 1);
         let bs = Self::BS;
@@ -502,6 +502,35 @@ mod tests {
             uncut.stats
         );
         (cut, uncut)
+    }
+
+    /// The integrator's AVX2 build (chosen at run time) gives the portable build's results to
+    /// the bit: forces and every sensitivity, for a law with a power and one without, with
+    /// skipping and the dependence cut on.
+    #[test]
+    fn avx2_build_matches_portable_build_to_the_bit() {
+        let scene = Scene::paper(Material::steel(), 70, 1.55);
+        let req = Request::grid(vec![9, 40, 63], 560.0, 0.2, true).with_velocity_sensitivity(true);
+        for p in [
+            Params::new(1.74, -4.9),
+            Params::of_law(crate::chain::model::Law::Dashpot, &[-5.5]).unwrap(),
+        ] {
+            let run = |portable: bool| {
+                crate::ode::integrator::PORTABLE_ONLY.set(portable);
+                let sim = simulate(&scene, p, &req, SimSettings::default()).unwrap();
+                crate::ode::integrator::PORTABLE_ONLY.set(false);
+                sim
+            };
+            let (fast, portable) = (run(false), run(true));
+            let bits = |s: &Simulation| -> Vec<u64> {
+                let blocks = std::iter::once(&s.force)
+                    .chain(&s.dforce_dtheta)
+                    .chain(s.dforce_dvelocity.as_ref());
+                blocks.flat_map(|m| m.iter().map(|x| x.to_bits())).collect()
+            };
+            assert_eq!(fast.stats.accepted, portable.stats.accepted, "{p:?}");
+            assert!(bits(&fast) == bits(&portable), "{p:?}: outputs differ");
+        }
     }
 
     /// The domain-of-dependence cut freezes the compressed tail of a dissipative pulse far

@@ -218,6 +218,42 @@ impl Integrator {
         t_end: f64,
         z: &mut [f64],
         win: Range<usize>,
+        observe: F,
+    ) -> Result<IntegratorStats, IntegratorError> {
+        #[cfg(target_arch = "x86_64")]
+        if avx2() {
+            // SAFETY: the CPU has AVX2 (detected above).
+            return unsafe { self.integrate_avx2(sys, t_start, t_end, z, win, observe) };
+        }
+        self.integrate_body(sys, t_start, t_end, z, win, observe)
+    }
+
+    /// [`Integrator::integrate`] compiled with AVX2 (wider vectors for the stage
+    /// combinations, the error norm and the dense output, and the system's right-hand side
+    /// where it is inlined). No FMA: the same operations in the same order, so the same
+    /// results to the bit as the baseline build.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn integrate_avx2<S: OdeSystem, F: FnMut(&DenseStep)>(
+        &mut self,
+        sys: &mut S,
+        t_start: f64,
+        t_end: f64,
+        z: &mut [f64],
+        win: Range<usize>,
+        observe: F,
+    ) -> Result<IntegratorStats, IntegratorError> {
+        self.integrate_body(sys, t_start, t_end, z, win, observe)
+    }
+
+    #[inline(always)]
+    fn integrate_body<S: OdeSystem, F: FnMut(&DenseStep)>(
+        &mut self,
+        sys: &mut S,
+        t_start: f64,
+        t_end: f64,
+        z: &mut [f64],
+        win: Range<usize>,
         mut observe: F,
     ) -> Result<IntegratorStats, IntegratorError> {
         self.settings.validate()?;
@@ -324,6 +360,7 @@ impl Integrator {
     /// Accepts the step from (t, z): dense output if wanted, the observers, then z ← y1 and the
     /// FSAL stage becomes the next step's first.
     #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
     fn advance<S: OdeSystem, F: FnMut(&DenseStep)>(
         &mut self,
         sys: &mut S,
@@ -357,6 +394,7 @@ impl Integrator {
 
     /// After an accepted step ending at `t`: the system's jumps and new window; `k[0]` is
     /// re-evaluated if either changed anything.
+    #[inline(always)]
     fn after_step<S: OdeSystem>(
         &mut self,
         sys: &mut S,
@@ -378,6 +416,7 @@ impl Integrator {
     }
 
     /// The scaled error norm of the step's candidate and the worst component.
+    #[inline(always)]
     fn error_norm(&mut self, z: &[f64], h: f64, r: Range<usize>, scales: &[f64]) -> (f64, usize) {
         if let Some(err) = self.accepted_embedded_norm(z, h, r.clone(), scales) {
             return (err, r.start);
@@ -389,6 +428,7 @@ impl Integrator {
     /// error-controlled component in registers — the same operations in
     /// the same order as [`Integrator::error_norm_with_worst`], so the same norm to the bit. The
     /// norm if the step passes (then the worst component is not needed), else `None`.
+    #[inline(always)]
     fn accepted_embedded_norm(
         &self,
         z: &[f64],
@@ -494,6 +534,7 @@ impl Integrator {
 
     /// All stages of one step from (t, z) with k[0] in place; the candidate goes to y1 and the
     /// FSAL stage is evaluated at it. Returns false if any evaluation was vetoed.
+    #[inline(always)]
     fn stages<S: OdeSystem>(
         &mut self,
         sys: &mut S,
@@ -518,6 +559,7 @@ impl Integrator {
 
     /// Stage `stage` of the step `(t, h)` from z: its argument into ytmp, its derivative into
     /// `k[stage]`; false if the evaluation was vetoed.
+    #[inline(always)]
     fn stage<S: OdeSystem>(
         &mut self,
         sys: &mut S,
@@ -536,6 +578,7 @@ impl Integrator {
 
     /// Continuous-extension coefficients over the window (after the dense-only stages, if the
     /// method has any).
+    #[inline(always)]
     fn dense_coefficients<S: OdeSystem>(
         &mut self,
         sys: &mut S,
@@ -756,4 +799,21 @@ mod tests {
             "DOP853 dense local order {order}"
         );
     }
+}
+
+/// Whether the CPU has AVX2 (x86-64, detected at run time; cached by std), and unit tests
+/// have not asked for the portable build ([`PORTABLE_ONLY`]).
+#[cfg(target_arch = "x86_64")]
+fn avx2() -> bool {
+    #[cfg(test)]
+    if PORTABLE_ONLY.get() {
+        return false;
+    }
+    std::arch::is_x86_feature_detected!("avx2")
+}
+
+#[cfg(test)]
+thread_local! {
+    /// Unit tests set this to run [`Integrator::integrate`]'s portable build on an AVX2 CPU.
+    pub(crate) static PORTABLE_ONLY: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
 }
