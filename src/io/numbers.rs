@@ -301,7 +301,10 @@ pub(super) fn trim(f: &[u8]) -> &[u8] {
 
 #[cfg(test)]
 mod fast_io_tests {
-    use super::{parse_field_at, parse_finite, write_number};
+    use super::{
+        parse_field_at, parse_finite, write_number, write_short_decimal, SHORT_DECIMALS,
+        SHORT_LIMIT,
+    };
 
     /// A deterministic stream of f64 bit patterns (xorshift64*).
     fn bits(n: usize) -> impl Iterator<Item = u64> {
@@ -409,6 +412,10 @@ mod fast_io_tests {
             let k = ((b >> 5) % 14) as u32;
             let x = m as f64 / pow(k) * if i % 2 == 0 { 1.0 } else { -1.0 };
             assert_eq!(formatted(x), format!("{x}"), "{m} e-{k}");
+            // Within its limits the short path finds every such decimal.
+            if m > 0 && k <= SHORT_DECIMALS as u32 && x.abs() < SHORT_LIMIT {
+                assert!(write_short_decimal(&mut Vec::new(), x), "{m} e-{k}");
+            }
             let near = f64::from_bits(x.to_bits() + 1);
             assert_eq!(formatted(near), format!("{near}"), "{near:e}");
         }
