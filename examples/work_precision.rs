@@ -69,7 +69,7 @@ fn work_precision_table(
     req: &Request,
     reference: &Simulation,
 ) -> Vec<WorkPrecisionRow> {
-    const ROUNDS: usize = 3;
+    const ROUNDS: usize = 7;
     const REPS: usize = 11;
     let req_s = Request {
         sensitivities: true,
