@@ -210,7 +210,8 @@ impl Integrator {
 
     /// Integrates `z` in place from `t_start` to `t_end` over the initial window `win`, calling
     /// [`super::StepObserver::observe`] and `observe` after every accepted step (before the
-    /// window moves).
+    /// window moves). On a CPU with AVX2 this runs the loop's AVX2 build, which gives the same
+    /// bits.
     pub fn integrate<S: OdeSystem, F: FnMut(&DenseStep)>(
         &mut self,
         sys: &mut S,
@@ -231,7 +232,7 @@ impl Integrator {
     /// [`Integrator::integrate`] compiled with AVX2 (wider vectors for the stage
     /// combinations, the error norm and the dense output, and the system's right-hand side
     /// where it is inlined). No FMA: the same operations in the same order, so the same
-    /// results to the bit as the baseline build.
+    /// results to the bit as the portable build.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     fn integrate_avx2<S: OdeSystem, F: FnMut(&DenseStep)>(
