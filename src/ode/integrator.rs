@@ -667,6 +667,23 @@ impl Integrator {
     }
 }
 
+/// Whether the CPU has AVX2 (x86-64, detected at run time; cached by std), and unit tests
+/// have not asked for the portable build ([`PORTABLE_ONLY`]).
+#[cfg(target_arch = "x86_64")]
+fn avx2() -> bool {
+    #[cfg(test)]
+    if PORTABLE_ONLY.get() {
+        return false;
+    }
+    std::arch::is_x86_feature_detected!("avx2")
+}
+
+#[cfg(test)]
+thread_local! {
+    /// Unit tests set this to run [`Integrator::integrate`]'s portable build on an AVX2 CPU.
+    pub(crate) static PORTABLE_ONLY: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -800,21 +817,4 @@ mod tests {
             "DOP853 dense local order {order}"
         );
     }
-}
-
-/// Whether the CPU has AVX2 (x86-64, detected at run time; cached by std), and unit tests
-/// have not asked for the portable build ([`PORTABLE_ONLY`]).
-#[cfg(target_arch = "x86_64")]
-fn avx2() -> bool {
-    #[cfg(test)]
-    if PORTABLE_ONLY.get() {
-        return false;
-    }
-    std::arch::is_x86_feature_detected!("avx2")
-}
-
-#[cfg(test)]
-thread_local! {
-    /// Unit tests set this to run [`Integrator::integrate`]'s portable build on an AVX2 CPU.
-    pub(crate) static PORTABLE_ONLY: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
 }
