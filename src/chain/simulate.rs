@@ -68,7 +68,7 @@ pub struct SimSettings {
 }
 
 /// The Rosenbrock–W method's default relative tolerance per unit of `rtol` (1e-8 at the
-/// default 3e-9; measured in `tests/stiff.rs`).
+/// default 3e-9; measured in `tests/it/stiff.rs`).
 pub const STIFF_RTOL_PER_RTOL: f64 = 1e-8 / 3e-9;
 
 /// The stiff path's [`SimSettings::front_force_rel`] (at most): a bead joins the integration

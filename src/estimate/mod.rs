@@ -33,7 +33,7 @@
 //! default) is fitted with (α, γ): θ = (α, γ, t₀) for one experiment, (α, γ, t₀_1, …, t₀_E)
 //! for a pooled fit, whose experiments keep their own offsets. A 0.5 µs offset left unfitted
 //! biases a steel fit's α̂ by ≈ 20 standard errors; fitted, α̂ and γ̂ are unbiased and t₀'s
-//! standard error is ≈ 0.013 µs (`tests/fit_trigger.rs`, `tests/fit_calibration.rs`).
+//! standard error is ≈ 0.013 µs (`tests/it/fit_trigger.rs`, `tests/it/fit_calibration.rs`).
 
 pub mod batch;
 pub mod compare;

@@ -34,7 +34,7 @@
 //! `∂r/∂t₀` is the residuals' derivative through `∂F/∂t₀ = dF/dt`, the time derivative of the
 //! same 4-point Lagrange interpolant ([`SensorTarget::dstencil`]; for the peak residual through
 //! the parabola's weights, as for α and γ). Against central differences of the simulation the
-//! column is accurate to 1e-4 (relative; `tests/fit_trigger.rs`). It needs no sensitivities, so
+//! column is accurate to 1e-4 (relative; `tests/it/fit_trigger.rs`). It needs no sensitivities, so
 //! forward-only evaluations have it too ([`Target::evaluate_with`]).
 //!
 //! # Peaks
@@ -47,7 +47,7 @@
 //! (smoothed) `∂F/∂θ` at the peak time — with no term from the moving vertex. The pulse is
 //! located on a 9-sample moving average ([`crate::signal::pulse`]) (first stretch above 70 % of its maximum, until it falls
 //! below 50 %) and the parabola is re-centred on its vertex. Measured over 400 noise
-//! realisations at 1 % noise (`tests/fit_objective.rs`): mean bias +0.02 … +0.09 % of the peak
+//! realisations at 1 % noise (`tests/it/fit_objective.rs`): mean bias +0.02 … +0.09 % of the peak
 //! (the raw maximum: +1.3 … +5.6 %).
 //!
 //! # Sampling

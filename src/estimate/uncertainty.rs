@@ -26,7 +26,7 @@
 //!
 //! * **White noise.** ρ ≈ 0: no whitening, b ≈ 1 sample, and `S ≈ σ² Σ g gᵀ`, the classical
 //!   (heteroscedasticity-robust) result, valid for any objective weights. Measured: 200 noise
-//!   replicates cover the truth within ±1 sd in 72 % and ±2 sd in 97.5 % (`tests/fit_calibration.rs`).
+//!   replicates cover the truth within ±1 sd in 72 % and ±2 sd in 97.5 % (`tests/it/fit_calibration.rs`).
 //! * **Correlated errors** (model error on densely sampled traces, where a naive s²(JᵀJ)⁻¹ is
 //!   overconfident by a large factor): the AR(1) part is removed exactly and what remains is
 //!   picked up by the Bartlett sum. For AR(1) errors with ρ = 0.9 per 0.2 µs sample the

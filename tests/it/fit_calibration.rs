@@ -5,7 +5,7 @@
 //! the recording, fitted (`fit_trigger`, pre-pulse baselines): the same bands for α, γ and t₀
 //! (200 replicates, measured 66/95 %, 66/94 %, 67/95 %).
 
-mod fit_support;
+use crate::fit_support;
 
 use fit_support::{add_noise, recording, synth};
 use granfit::chain::material::Material;

@@ -1,7 +1,7 @@
 //! Synthetic experiments (`granfit::io::synth`, `granfit synth`): determinism, fidelity to the
 //! truth, white noise, no overwriting, and the bundled `data/paper/` programme.
 
-mod reference;
+use crate::reference;
 
 use granfit::chain::material::Material;
 use granfit::io::synth::{

@@ -1,7 +1,7 @@
 //! Physics and numerics of the simulator, against known solutions and the reference figures of
 //! the model document, `docs/model.md` (independent scipy DOP853 solves; see [`reference`]).
 
-mod reference;
+use crate::reference;
 
 use granfit::chain::material::Material;
 use granfit::chain::model::Chain;

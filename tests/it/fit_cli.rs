@@ -1,7 +1,7 @@
 //! `granfit fit` and `granfit table`: the JSON document's shape, a bad file in a batch, exit
 //! codes, the CSV table and never overwriting an input.
 
-mod fit_support;
+use crate::fit_support;
 
 use fit_support::{recording, synth};
 use granfit::chain::material::Material;

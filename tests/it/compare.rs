@@ -2,7 +2,7 @@
 //! law by BIC, and the criteria and weights are consistent (the model document,
 //! `docs/model.md`, "Comparing laws").
 
-mod fit_support;
+use crate::fit_support;
 
 use fit_support::synth;
 use granfit::chain::law::{Law, Params};

@@ -4,7 +4,7 @@
 //! together: every estimate within 3 of its reported standard errors of the truth (a 3-sd
 //! band holds a correct estimate 99.7 % of the time; each test is one fixed seed).
 
-mod fit_support;
+use crate::fit_support;
 
 use fit_support::lab::{z, Lab};
 use granfit::estimate::{fit_experiment, FitReport, FitSettings, FitStatus};

@@ -5,7 +5,7 @@
 //! two-sphere Hertz stiffness and masses written out here, the peak force of a head-on
 //! collision from energy conservation, and a hand-written fixed-step RK4 of a dimer chain.
 
-mod reference;
+use crate::reference;
 
 use granfit::chain::model::Chain;
 use granfit::chain::scene::{Scene, WallContact, WallMaterial};

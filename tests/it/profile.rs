@@ -4,7 +4,7 @@
 //! steel fit, it covers the truth at the nominal rate over noise replicates, and bad names are
 //! errors (library) and exit code 2 (CLI).
 
-mod fit_support;
+use crate::fit_support;
 
 use fit_support::{add_noise, synth};
 use granfit::chain::law::Law;

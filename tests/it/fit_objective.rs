@@ -1,7 +1,7 @@
 //! The objective: unbiased peaks, the paper's D and Δ_n as defined, and the Jacobian of the
 //! least-squares form against finite differences.
 
-mod fit_support;
+use crate::fit_support;
 
 use fit_support::{add_noise, synth};
 use granfit::chain::material::Material;

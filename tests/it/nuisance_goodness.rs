@@ -3,7 +3,7 @@
 //! docs/model.md §8, integrated here by an independent fixed-step RK4), fitted with the
 //! granfit model, does not.
 
-mod fit_support;
+use crate::fit_support;
 
 use fit_support::lab::{ar1_noise, Lab};
 use granfit::estimate::{fit_experiment, FitReport, FitSettings};

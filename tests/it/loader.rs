@@ -25,7 +25,7 @@ fn write(dir: &Path, name: &str, content: impl AsRef<[u8]>) -> PathBuf {
     p
 }
 
-mod common;
+use crate::common;
 use common::MANIFEST;
 
 const CSV: &str = "time_us,bead_9,bead_16\n0,0,0\n0.2,1.5,0\n0.4,3.25,0.01\n";

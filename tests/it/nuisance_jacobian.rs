@@ -2,7 +2,7 @@
 //! ∂r/∂g, RC ∂r/∂τ, impact velocity ∂r/∂v, α, γ and t₀), and the simulator's velocity
 //! sensitivity and `set_impact_velocity` against the chain's exact scaling law.
 
-mod fit_support;
+use crate::fit_support;
 
 use fit_support::lab::Lab;
 use granfit::estimate::objective::{ObjectiveSettings, Target};

@@ -1,7 +1,7 @@
 //! Fits that end on a bound say so; trial points whose simulation fails (or is not finite) are
 //! rejected and the step shortened; a start that cannot be simulated is an error, not NaN.
 
-mod fit_support;
+use crate::fit_support;
 
 use fit_support::synth;
 use granfit::chain::material::Material;

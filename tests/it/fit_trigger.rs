@@ -10,7 +10,7 @@
 //!   late for one says so;
 //! * pooled fits keep a t₀ per experiment; L-BFGS agrees with Gauss–Newton.
 
-mod fit_support;
+use crate::fit_support;
 
 use fit_support::assert_close;
 use granfit::chain::material::Material;

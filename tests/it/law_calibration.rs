@@ -5,7 +5,7 @@
 //! for each parameter of `contact`, `dashpot` and `kuwabara-kono` (the paper's law has its own
 //! calibration tests, tests/fit_calibration.rs).
 
-mod fit_support;
+use crate::fit_support;
 
 use fit_support::{add_noise, assert_coverage, synth};
 use granfit::chain::law::{Law, Params};

@@ -10,7 +10,7 @@
 //! to correlation 0.999 and the reported sd the exact sandwich of the true noise to 0.5 %, and
 //! the same influences on fresh noise gave 1.00–1.02: the seeds' luck, not the method.)
 
-mod fit_support;
+use crate::fit_support;
 
 use fit_support::lab::Lab;
 use granfit::estimate::{fit_experiment, FitReport, FitSettings, FitStatus};

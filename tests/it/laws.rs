@@ -3,7 +3,7 @@
 //! switches, the three laws that coincide at α = 1, energy and momentum, the reference decay
 //! shapes of an independent solver, and bad parameters.
 
-mod reference;
+use crate::reference;
 
 use granfit::chain::law::{Law, ParamsError};
 use granfit::chain::material::Material;

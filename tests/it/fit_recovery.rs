@@ -2,7 +2,7 @@
 //! protocol beside it), other truths, starts in the wrong part of the D valley, L-BFGS, pooled
 //! fits.
 
-mod fit_support;
+use crate::fit_support;
 
 use fit_support::{assert_close, synth};
 use granfit::chain::material::Material;
