@@ -41,7 +41,7 @@ fn bench(c: &mut Criterion) {
             b.iter(|| {
                 let e = load_manifest(&m).unwrap();
                 let r = fit_experiment(&e, &settings).unwrap();
-                assert!(r.alpha.std.is_some());
+                assert!(r.alpha().std.is_some());
                 r
             })
         });

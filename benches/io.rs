@@ -90,8 +90,8 @@ fn baseline_simulation_csv(sim: &Simulation) -> String {
         .chain(dv.into_iter().flat_map(|_| named("dvelocity_")));
     baseline_row(&mut w, header);
     let (da, dg) = (
-        sim.dforce_dalpha.as_ref().unwrap(),
-        sim.dforce_dgamma.as_ref().unwrap(),
+        sim.dforce_d(LawParam::Alpha).unwrap(),
+        sim.dforce_d(LawParam::Gamma).unwrap(),
     );
     let blocks: Vec<_> = [&sim.force, da, dg].into_iter().chain(dv).collect();
     for (i, t) in sim.times_us.iter().enumerate() {

@@ -29,7 +29,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let (exp, truth) = if path.exists() {
         let exp = load_manifest(&path)?;
         let truth = Truth::load(&path.with_extension("truth.json")).ok();
-        (exp, truth.map(|t| Params::new(t.alpha, t.gamma)))
+        (exp, truth.map(|t| t.params()))
     } else {
         eprintln!(
             "{} not found: fitting a synthetic steel experiment",
@@ -53,18 +53,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         r.sensors.len(),
         r.samples
     );
-    println!("  alpha = {:.4} ± {}", r.alpha.value, sd(r.alpha.std));
+    println!("  alpha = {:.4} ± {}", r.alpha().value, sd(r.alpha().std));
     println!(
         "  gamma = {:.4} ± {}   (correlation {:.3})",
-        r.gamma.value,
-        sd(r.gamma.std),
+        r.gamma().value,
+        sd(r.gamma().std),
         r.correlation
     );
     if let Some(t) = r.trigger_offset() {
         println!("  trigger offset t0 = {:.4} ± {} µs", t.value, sd(t.std));
     }
     if let Some(t) = truth {
-        println!("  truth: alpha {}, gamma {}", t.alpha, t.gamma);
+        let shown: Vec<String> = t.iter().map(|(p, v)| format!("{p} {v}")).collect();
+        println!("  truth: {}", shown.join(", "));
     }
     let b = &r.baselines[0];
     println!(

@@ -3,7 +3,7 @@
 //! `cargo run --release --example simulate_paper`
 
 use granfit::chain::material::Material;
-use granfit::{simulate, Params, Request, Scene, SimSettings};
+use granfit::{simulate, LawParam, Params, Request, Scene, SimSettings};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     // 70 steel beads (R = 2.38 mm) with a wall, struck at 1.77 m/s.
@@ -22,8 +22,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let col = sim.force.column(j);
         let i = col.imax();
         let (da, dg, dv) = (
-            sim.dforce_dalpha.as_ref().unwrap(),
-            sim.dforce_dgamma.as_ref().unwrap(),
+            sim.dforce_d(LawParam::Alpha).unwrap(),
+            sim.dforce_d(LawParam::Gamma).unwrap(),
             sim.dforce_dvelocity.as_ref().unwrap(),
         );
         println!(

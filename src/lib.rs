@@ -18,6 +18,6 @@ pub mod limits;
 pub mod ode;
 pub mod signal;
 
-pub use chain::model::Params;
+pub use chain::law::{Law, LawParam, Params};
 pub use chain::scene::Scene;
 pub use chain::simulate::{simulate, Request, SimSettings, Simulation, Simulator};

@@ -104,22 +104,22 @@ impl FitResult {
     /// The estimate of α (the dashpot's fixed α = 1; None for Kuwabara–Kono, which has none).
     #[getter]
     fn alpha(&self) -> Option<f64> {
-        self.has_gamma().then_some(self.report.alpha.value)
+        self.has_gamma().then_some(self.report.alpha().value)
     }
     /// The estimate of γ (None for Kuwabara–Kono, which has none).
     #[getter]
     fn gamma(&self) -> Option<f64> {
-        self.has_gamma().then_some(self.report.gamma.value)
+        self.has_gamma().then_some(self.report.gamma().value)
     }
     /// The standard deviation of α̂ (None if it could not be computed, or α is not fitted).
     #[getter]
     fn alpha_std(&self) -> Option<f64> {
-        finite_opt(self.report.alpha.std).filter(|_| self.has_gamma())
+        finite_opt(self.report.alpha().std).filter(|_| self.has_gamma())
     }
     /// The standard deviation of γ̂ (None if it could not be computed, or the law has no γ).
     #[getter]
     fn gamma_std(&self) -> Option<f64> {
-        finite_opt(self.report.gamma.std).filter(|_| self.has_gamma())
+        finite_opt(self.report.gamma().std).filter(|_| self.has_gamma())
     }
     /// Kuwabara–Kono's viscous time τ̂ (µs; None for the other laws).
     #[getter]

@@ -143,7 +143,7 @@ fn write_outputs(
     let p = output("estimate.json")?;
     std::fs::write(&p, format!("{summary:#}\n")).map_err(|e| cannot(&p, &e))?;
     written.push(p);
-    let at = (fit.alpha.value, fit.gamma.value);
+    let at = (fit.alpha().value, fit.gamma().value);
     for (k, name) in scan.grid.names.iter().enumerate() {
         let fig = heatmap(scan, k, at);
         for ext in ["svg", "png"] {

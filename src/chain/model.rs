@@ -31,7 +31,7 @@
 pub use super::contacts::Contacts;
 use super::law::with_law;
 pub use super::law::{
-    damping, damping_value, Damping, Dissipation, Law, Params, ParamsError, N_SENS,
+    damping, damping_value, Damping, Dissipation, Law, LawParam, Params, ParamsError, N_SENS,
 };
 
 /// Most sensitivity parameters a state block can carry: θ (two slots) and the impact velocity.
@@ -672,7 +672,7 @@ mod tests {
                 diss += rate * rate;
             }
         }
-        let expect = p.gamma * c.mass[0] * diss;
+        let expect = p.value(LawParam::Gamma) * c.mass[0] * diss;
         assert!(
             (power - expect).abs() < 1e-9 * expect.abs(),
             "{power} vs {expect}"

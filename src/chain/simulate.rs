@@ -12,7 +12,7 @@
 
 use super::law::with_law;
 use super::model::{
-    block_len, Chain, Dissipation, Law, Params, ParamsError, MAX_SENS, N_SENS, VELOCITY,
+    block_len, Chain, Dissipation, Law, LawParam, Params, ParamsError, MAX_SENS, N_SENS, VELOCITY,
 };
 use super::scene::{Scene, SceneError};
 use super::system::ChainSystem;
@@ -220,16 +220,10 @@ pub struct Simulation {
     pub law: Law,
     /// Force, times × sensors (N): the elastic Hertz force for every law.
     pub force: DMatrix<f64>,
-    /// ∂F/∂θ_q, times × sensors, for each of the law's parameters in the order of
-    /// [`Law::param_names`] (∂F/∂τ per µs for Kuwabara–Kono), when sensitivities are asked for
-    /// (empty otherwise).
+    /// ∂F/∂θ_q, times × sensors, for each of the law's parameters in slot order
+    /// ([`Law::params`]; ∂F/∂τ per µs for Kuwabara–Kono), when sensitivities are asked for
+    /// (empty otherwise); [`Simulation::dforce_d`] picks one.
     pub dforce_dtheta: Vec<DMatrix<f64>>,
-    /// ∂F/∂α (N), times × sensors, when asked for and the law has α (laplacian, contact; the
-    /// dashpot's α = 1 is fixed: `None`).
-    pub dforce_dalpha: Option<DMatrix<f64>>,
-    /// ∂F/∂γ (N per unit γ), times × sensors, when asked for and the law has γ (laplacian,
-    /// contact, dashpot).
-    pub dforce_dgamma: Option<DMatrix<f64>>,
     /// ∂F/∂v_imp (N per m/s), times × sensors, when asked for (`sensitivities` and
     /// `velocity_sensitivity`).
     pub dforce_dvelocity: Option<DMatrix<f64>>,
@@ -247,10 +241,15 @@ impl Simulation {
         (&self.force - &reference.force).abs().max() / reference.force.max()
     }
 
-    /// ∂F/∂θ for the law's parameter `name` (as [`Law::param_names`] spells it), if recorded.
+    /// ∂F/∂θ for the law's parameter `param`, times × sensors, if the law has it and the
+    /// sensitivities were recorded.
+    pub fn dforce_d(&self, param: LawParam) -> Option<&DMatrix<f64>> {
+        self.dforce_dtheta.get(self.law.slot(param)?)
+    }
+
+    /// [`Simulation::dforce_d`] of the parameter named `name` (`alpha`, `gamma`, `tau_us`).
     pub fn dforce_dparam(&self, name: &str) -> Option<&DMatrix<f64>> {
-        let q = self.law.param_names().iter().position(|&n| n == name)?;
-        self.dforce_dtheta.get(q)
+        self.dforce_d(LawParam::of_name(name)?)
     }
 
     /// Column of sensor bead `bead`, if recorded.
@@ -305,7 +304,7 @@ impl SimSettings {
         match self.stiff {
             StiffSolver::Never => false,
             StiffSolver::Always => true,
-            StiffSolver::Auto => matches!(p.law, Law::Laplacian | Law::Contact) && p.alpha < 1.0,
+            StiffSolver::Auto => p.get(LawParam::Alpha).is_some_and(|a| a < 1.0),
         }
     }
 
@@ -523,15 +522,12 @@ impl Simulator {
             None
         };
         dforce_dtheta.truncate(D::LAW.n_params());
-        let (dforce_dalpha, dforce_dgamma) = alpha_gamma(D::LAW, &dforce_dtheta);
         Ok(Simulation {
             times_us: req.times_us.clone(),
             sensors: req.sensors.clone(),
             law: D::LAW,
             force: recording.force,
             dforce_dtheta,
-            dforce_dalpha,
-            dforce_dgamma,
             dforce_dvelocity,
             contact_force: recording.contact_force,
             final_state,
@@ -601,7 +597,6 @@ impl Simulator {
             out
         };
         let dforce_dtheta: Vec<_> = run.dforce_dtheta.iter().map(filtered).collect();
-        let (dforce_dalpha, dforce_dgamma) = alpha_gamma(run.law, &dforce_dtheta);
         let mut contact_force = DMatrix::zeros(n_out, run.contact_force.ncols());
         for k in skip..nodes.len() {
             contact_force.set_row(first + k - skip, &run.contact_force.row(k));
@@ -611,8 +606,6 @@ impl Simulator {
             sensors: run.sensors.clone(),
             law: run.law,
             force: filtered(&run.force),
-            dforce_dalpha,
-            dforce_dgamma,
             dforce_dtheta,
             dforce_dvelocity: run.dforce_dvelocity.as_ref().map(filtered),
             contact_force,
@@ -620,15 +613,6 @@ impl Simulator {
             stats: run.stats,
         })
     }
-}
-
-/// Copies of ∂F/∂α and ∂F/∂γ among a law's ∂F/∂θ (slot order), for the laws that have them.
-fn alpha_gamma(law: Law, dtheta: &[DMatrix<f64>]) -> (Option<DMatrix<f64>>, Option<DMatrix<f64>>) {
-    let named = |name: &str| {
-        let q = law.param_names().iter().position(|&n| n == name)?;
-        dtheta.get(q).cloned()
-    };
-    (named("alpha"), named("gamma"))
 }
 
 /// The integrator's failure, with its time in µs and the bead of the failing component

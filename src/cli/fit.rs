@@ -30,7 +30,7 @@ use granfit::estimate::{
 };
 use granfit::io::{load_paths, Experiment, LoadError};
 use granfit::signal::baseline::BaselineRule;
-use granfit::Params;
+use granfit::{LawParam, Params};
 use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
 
@@ -127,11 +127,9 @@ impl FitOptions {
         let d = FitSettings::default();
         let bounds = match &self.bounds {
             None => d.bounds,
-            Some(v) if v.len() == 4 => Bounds {
-                alpha: (v[0], v[1]),
-                gamma: (v[2], v[3]),
-                ..Bounds::default()
-            },
+            Some(v) if v.len() == 4 => Bounds::default()
+                .with(LawParam::Alpha, (v[0], v[1]))
+                .with(LawParam::Gamma, (v[2], v[3])),
             Some(v) => {
                 return Err(input_error(format!(
                     "--bounds takes 4 numbers ALPHA_LO,ALPHA_HI,GAMMA_LO,GAMMA_HI (got {})",
@@ -141,10 +139,7 @@ impl FitOptions {
         };
         let bounds = match &self.tau_bounds_us {
             None => bounds,
-            Some(v) if v.len() == 2 => Bounds {
-                tau_us: (v[0], v[1]),
-                ..bounds
-            },
+            Some(v) if v.len() == 2 => bounds.with(LawParam::Tau, (v[0], v[1])),
             Some(v) => {
                 return Err(input_error(format!(
                     "--tau-bounds-us takes 2 numbers LO,HI (got {})",
@@ -467,8 +462,8 @@ pub fn text_report(result: &BatchResult, paper: bool) -> String {
     }
     if fitted().any(|f| {
         let r = &f.report;
-        r.alpha.bound.is_some()
-            || r.gamma.bound.is_some()
+        r.alpha().bound.is_some()
+            || r.gamma().bound.is_some()
             || r.trigger_offsets.iter().any(|t| t.bound.is_some())
     }) {
         s.push_str("↓/↑: the estimate is on its lower/upper bound; its sd is one-sided\n");

@@ -138,7 +138,7 @@ impl LawArgs {
             )));
         }
         let mut theta = Vec::new();
-        for n in names {
+        for n in &names {
             match given.iter().find(|(m, _)| m == n).and_then(|(_, v)| *v) {
                 Some(v) => theta.push(v),
                 None => {

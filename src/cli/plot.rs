@@ -109,11 +109,10 @@ pub fn run(a: Args) -> Result<(), Failure> {
         e => failure(e.to_string()),
     })?;
     save_all(&out, &figures).map_err(|e| failure(e.to_string()))?;
-    let at = match best.law {
-        Law::Laplacian | Law::Contact => {
-            format!("(α, γ) = ({:.4}, {:.4})", best.alpha, best.gamma)
-        }
-        _ => describe(&best),
+    let at = if best.law().n_params() > 1 {
+        best.label_with(4)
+    } else {
+        describe(&best)
     };
     println!(
         "{}: {} figures at {at} → {}",

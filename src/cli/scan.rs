@@ -140,12 +140,12 @@ pub fn run(a: Args) -> Result<(), Failure> {
         "  paper's estimate (mean of sensors): α = {:.4}, γ = {:.4}  (grid steps {:.4}, {:.4})",
         scan.alpha, scan.gamma, scan.alpha_step, scan.gamma_step
     );
-    let (fa, fg) = (fit.alpha.value, fit.gamma.value);
+    let (fa, fg) = (fit.alpha().value, fit.gamma().value);
     let std = |s: Option<f64>| s.map_or("—".to_string(), |v| format!("{v:.4}"));
     println!(
         "  derivative-based fit:                α = {fa:.4} ± {}, γ = {fg:.4} ± {}",
-        std(fit.alpha.std),
-        std(fit.gamma.std)
+        std(fit.alpha().std),
+        std(fit.gamma().std)
     );
     Ok(())
 }
@@ -185,7 +185,7 @@ fn write_outputs(
         let file = std::fs::File::create(&p).map_err(|e| cannot(&p, &e))?;
         writer(scan, BufWriter::new(file)).map_err(|e| cannot(&p, &e))?;
     }
-    let (fa, fg) = (fit.alpha.value, fit.gamma.value);
+    let (fa, fg) = (fit.alpha().value, fit.gamma().value);
     let summary = estimate_summary(scan, fit, (alpha, gamma), seconds);
     let p = output("estimate.json")?;
     std::fs::write(&p, format!("{summary:#}\n")).map_err(|e| cannot(&p, &e))?;

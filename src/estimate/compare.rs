@@ -294,10 +294,10 @@ impl Serialize for LawFit {
         m.serialize_entry("law", self.law.name())?;
         let mut params = serde_json::Map::new();
         if let Ok(r) = &self.fit {
-            for (name, e) in &r.law_estimates {
-                params.insert((*name).into(), serde_json::json!(num(e.value)));
+            for (param, e) in &r.law_estimates {
+                params.insert(param.name().into(), serde_json::json!(num(e.value)));
                 let sd = e.std.and_then(num);
-                params.insert(format!("{name}_std"), serde_json::json!(sd));
+                params.insert(param.std_key(), serde_json::json!(sd));
             }
         }
         m.serialize_entry("params", &params)?;

@@ -11,6 +11,7 @@ use super::problem::{FitProblem, Member};
 use super::qp::box_qp;
 use super::settings::{FitSettings, SolverKind};
 use super::{gauss_newton, lbfgs, start, uncertainty};
+use crate::chain::law::LawParam;
 use crate::chain::simulate::{SimSettings, Simulator};
 use crate::io::Experiment;
 use crate::signal::noise::{ar1_noise, white_noise_std, NoiseEstimate, NoiseSource};
@@ -380,20 +381,11 @@ fn finish(
         std: None,
         bound: None,
     };
-    let law_estimates: Vec<(&'static str, Estimate)> = layout
-        .law()
-        .param_names()
+    let law_estimates: Vec<(LawParam, Estimate)> = fitted_params
         .iter()
         .zip(layout.law_entries())
-        .zip(fitted_params.theta())
-        .map(|((n, e), v)| (*n, e.map_or(held(v), estimate)))
+        .map(|((q, v), e)| (q, e.map_or(held(v), estimate)))
         .collect();
-    let by_name = |n: &str, v: f64| {
-        law_estimates
-            .iter()
-            .find(|(m, _)| *m == n)
-            .map_or(held(v), |(_, e)| *e)
-    };
     let correlation = match (layout.fitted_law().count() >= 2, unc.as_ref()) {
         (true, Some(u)) => u.correlation,
         _ => f64::NAN,
@@ -408,8 +400,6 @@ fn finish(
         material,
         sensors,
         law: layout.law(),
-        alpha: by_name("alpha", fitted_params.alpha),
-        gamma: by_name("gamma", fitted_params.gamma),
         law_estimates,
         trigger_offsets: layout.triggers().map(|(_, i)| estimate(i)).collect(),
         correlation,

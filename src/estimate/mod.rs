@@ -6,7 +6,7 @@
 //! use granfit::estimate::{fit_experiment, FitSettings};
 //! let exp = load_manifest("data/steel/steel-01.toml".as_ref())?;
 //! let report = fit_experiment(&exp, &FitSettings::default())?;
-//! println!("alpha = {} ± {:?}", report.alpha.value, report.alpha.std);
+//! println!("alpha = {} ± {:?}", report.alpha().value, report.alpha().std);
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 //!

@@ -5,7 +5,7 @@ use super::diagnostics::{Budget, GoodnessOfFit, NuisanceEstimates};
 use super::parameters::ParameterLayout;
 use super::uncertainty::Uncertainty;
 use super::SolverKind;
-use crate::chain::law::{Law, Params};
+use crate::chain::law::{Law, LawParam, Params};
 use crate::chain::simulate::SimError;
 use crate::estimate::metrics::PaperMetrics;
 use crate::estimate::objective::ObjectiveError;
@@ -95,14 +95,9 @@ pub struct FitReport {
     pub sensors: Vec<usize>,
     /// The dissipation law fitted (default of [`super::FitSettings::law`]: the paper's).
     pub law: Law,
-    /// The law's parameters in the order of [`Law::param_names`], with their names: fitted
-    /// ones with their standard errors, held ones (`FitSettings::hold`) without.
-    pub law_estimates: Vec<(&'static str, Estimate)>,
-    /// α̂ (for a law without α — the dashpot, Kuwabara–Kono — the value the law holds it at,
-    /// without a standard error).
-    pub alpha: Estimate,
-    /// γ̂ (for Kuwabara–Kono, which has none: 0 without a standard error).
-    pub gamma: Estimate,
+    /// The law's parameters in slot order ([`Law::params`]): fitted ones with their standard
+    /// errors, held ones (`FitSettings::hold`) without.
+    pub law_estimates: Vec<(LawParam, Estimate)>,
     /// Correlation of the first two fitted law parameters, α̂ and γ̂ for the paper's law (NaN
     /// without standard errors or with one fitted parameter).
     pub correlation: f64,
@@ -170,12 +165,32 @@ impl FitReport {
         Params::of_law(self.law, &theta).expect("one estimate per law parameter")
     }
 
-    /// The estimate of the law parameter `name` (`alpha`, `gamma`, `tau_us`), if the law has it.
-    pub fn law_estimate(&self, name: &str) -> Option<&Estimate> {
+    /// The estimate of the law parameter `param`, if the law has it.
+    pub fn law_estimate(&self, param: LawParam) -> Option<&Estimate> {
         self.law_estimates
             .iter()
-            .find(|(n, _)| *n == name)
+            .find(|(q, _)| *q == param)
             .map(|(_, e)| e)
+    }
+
+    /// The estimate of `param`: the law's, or (for a law without it) the value the law holds
+    /// it at, without a standard error (the dashpot's α = 1).
+    pub fn estimate(&self, param: LawParam) -> Estimate {
+        self.law_estimate(param).copied().unwrap_or(Estimate {
+            value: param.spec().neutral,
+            std: None,
+            bound: None,
+        })
+    }
+
+    /// α̂ ([`FitReport::estimate`] of α).
+    pub fn alpha(&self) -> Estimate {
+        self.estimate(LawParam::Alpha)
+    }
+
+    /// γ̂ ([`FitReport::estimate`] of γ).
+    pub fn gamma(&self) -> Estimate {
+        self.estimate(LawParam::Gamma)
     }
 
     /// The (first) experiment's fitted trigger offset, if fitted.

@@ -27,31 +27,21 @@
 use super::nuisances::NuisanceBuilder;
 use super::settings::FitSettings;
 use super::BoundSide;
-use crate::chain::law::{Law, Params};
+use crate::chain::law::{Law, LawParam, Params, StepSize};
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 
 /// The law's parameters of `p` as `name = value` pairs (`alpha = 1.8, gamma = -5.6`).
 pub fn describe(p: &Params) -> String {
-    p.law
-        .param_names()
-        .iter()
-        .zip(p.theta())
-        .map(|(n, v)| format!("{n} = {v}"))
-        .collect::<Vec<_>>()
-        .join(", ")
+    p.describe()
 }
 
 /// What a parameter is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ParameterKind {
-    /// The dissipation exponent α.
-    Alpha,
-    /// The dissipation prefactor γ (mm/ms² per (mm/ms)^α).
-    Gamma,
-    /// Kuwabara–Kono's viscous time τ (µs).
-    Tau,
+    /// A parameter of the dissipation law (α, γ, τ).
+    Law(LawParam),
     /// The trigger offset t₀ (µs) of one experiment (its index in the fit).
     TriggerOffset { experiment: usize },
     /// The impact velocity (m/s) of one experiment.
@@ -74,34 +64,29 @@ impl ParameterKind {
 
     /// Whether this is a dissipation law's parameter (α, γ or τ).
     pub fn is_law(&self) -> bool {
-        matches!(
-            self,
-            ParameterKind::Alpha | ParameterKind::Gamma | ParameterKind::Tau
-        )
+        matches!(self, ParameterKind::Law(_))
     }
 
-    /// The law parameter of a name of [`Law::param_names`] (`alpha`, `gamma`, `tau_us`).
-    pub fn of_law_name(name: &str) -> Option<ParameterKind> {
-        match name {
-            "alpha" => Some(ParameterKind::Alpha),
-            "gamma" => Some(ParameterKind::Gamma),
-            "tau_us" => Some(ParameterKind::Tau),
+    /// The law parameter, if it is one.
+    pub fn law_param(&self) -> Option<LawParam> {
+        match self {
+            ParameterKind::Law(p) => Some(*p),
             _ => None,
         }
     }
 
     /// The parameters of `law`, in its slot order.
     pub fn of_law(law: Law) -> Vec<ParameterKind> {
-        law.param_names()
+        law.params()
             .iter()
-            .map(|n| Self::of_law_name(n).expect("every law parameter has a kind"))
+            .map(|&p| ParameterKind::Law(p))
             .collect()
     }
 
     /// The nuisance group of the uncertainty budget (`None` for the law's parameters).
     pub fn group(&self) -> Option<NuisanceGroup> {
         match self {
-            ParameterKind::Alpha | ParameterKind::Gamma | ParameterKind::Tau => None,
+            ParameterKind::Law(_) => None,
             ParameterKind::TriggerOffset { .. } => Some(NuisanceGroup::Trigger),
             ParameterKind::Velocity { .. } => Some(NuisanceGroup::Velocity),
             ParameterKind::Gain { .. } => Some(NuisanceGroup::Gains),
@@ -237,24 +222,8 @@ pub struct Prior {
     pub std: f64,
 }
 
-/// When a step in a parameter counts as converged.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub enum StepTolerance {
-    /// `|Δθ| ≤ this`.
-    Absolute(f64),
-    /// `|Δθ| ≤ factor · max(|θ|, floor)`.
-    Relative { factor: f64, floor: f64 },
-}
-
-impl StepTolerance {
-    /// The largest converged step at θ = `value`.
-    pub fn at(&self, value: f64) -> f64 {
-        match *self {
-            StepTolerance::Absolute(t) => t,
-            StepTolerance::Relative { factor, floor } => factor * value.abs().max(floor),
-        }
-    }
-}
+/// When a step in a parameter counts as converged: below [`StepSize::at`] its value.
+pub type StepTolerance = StepSize;
 
 /// One entry of the parameter vector.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -304,7 +273,7 @@ impl ParameterLayout {
     /// A layout of `base.law` from its entries: each of the law's parameters appears at most
     /// once; those that do not are held at `base`'s values.
     pub fn of_law(base: Params, parameters: Vec<Parameter>) -> Self {
-        let law_entries = ParameterKind::of_law(base.law)
+        let law_entries = ParameterKind::of_law(base.law())
             .into_iter()
             .map(|k| {
                 let at: Vec<usize> = (0..parameters.len())
@@ -317,9 +286,9 @@ impl ParameterLayout {
         assert!(
             parameters
                 .iter()
-                .all(|p| !p.kind.is_law() || ParameterKind::of_law(base.law).contains(&p.kind)),
+                .all(|p| !p.kind.is_law() || ParameterKind::of_law(base.law()).contains(&p.kind)),
             "a parameter of another law than {}",
-            base.law
+            base.law()
         );
         ParameterLayout {
             parameters,
@@ -330,36 +299,12 @@ impl ParameterLayout {
     }
 
     /// The entry of one law parameter for a fit with `settings`.
-    fn law_parameter(settings: &FitSettings, kind: ParameterKind) -> Parameter {
-        let b = &settings.bounds;
-        let (name, bounds, step_tolerance) = match kind {
-            ParameterKind::Alpha => (
-                "alpha",
-                b.alpha,
-                StepTolerance::Absolute(settings.xtol_alpha),
-            ),
-            ParameterKind::Gamma => (
-                "gamma",
-                b.gamma,
-                StepTolerance::Relative {
-                    factor: settings.xtol_gamma_rel,
-                    floor: 1e-3,
-                },
-            ),
-            _ => (
-                "tau_us",
-                b.tau_us,
-                StepTolerance::Relative {
-                    factor: settings.xtol_tau_rel,
-                    floor: 1e-3,
-                },
-            ),
-        };
+    fn law_parameter(settings: &FitSettings, param: LawParam) -> Parameter {
         Parameter {
-            name: name.into(),
-            kind,
-            bounds,
-            step_tolerance,
+            name: param.name().into(),
+            kind: ParameterKind::Law(param),
+            bounds: settings.bounds.of(param),
+            step_tolerance: settings.law_xtol(param),
             prior: None,
             nominal: 0.0,
         }
@@ -372,14 +317,10 @@ impl ParameterLayout {
         let mut base = Params::of_law(settings.law, &vec![0.0; settings.law.n_params()])
             .expect("the law's own parameter count");
         let mut p = Vec::new();
-        for (q, kind) in ParameterKind::of_law(settings.law).into_iter().enumerate() {
-            match settings.hold.iter().find(|(k, _)| *k == kind) {
-                Some(&(_, v)) => {
-                    let mut theta = base.theta();
-                    theta[q] = v;
-                    base = base.with_theta(&theta);
-                }
-                None => p.push(Self::law_parameter(settings, kind)),
+        for &param in settings.law.params() {
+            match settings.hold.iter().find(|(k, _)| *k == param) {
+                Some(&(_, v)) => base = base.with(param, v),
+                None => p.push(Self::law_parameter(settings, param)),
             }
         }
         if settings.fit_trigger {
@@ -471,7 +412,7 @@ impl ParameterLayout {
 
     /// The law of the fit.
     pub fn law(&self) -> Law {
-        self.base.law
+        self.base.law()
     }
 
     /// Per law parameter (slot order of [`Law::param_names`]): its entry, `None` when held.
@@ -507,12 +448,12 @@ impl ParameterLayout {
 
     /// The entry of α (the paper's law: always), if fitted.
     pub fn alpha_entry(&self) -> Option<usize> {
-        self.index_of(ParameterKind::Alpha)
+        self.index_of(ParameterKind::Law(LawParam::Alpha))
     }
 
     /// The entry of γ, if fitted.
     pub fn gamma_entry(&self) -> Option<usize> {
-        self.index_of(ParameterKind::Gamma)
+        self.index_of(ParameterKind::Law(LawParam::Gamma))
     }
 
     /// The entry of α. Panics when α is not fitted (see [`ParameterLayout::alpha_entry`]).
@@ -579,7 +520,7 @@ impl ParameterLayout {
 
     /// The law and its parameters at a parameter vector (held ones at their values).
     pub fn params(&self, x: &DVector<f64>) -> Params {
-        let mut theta = self.base.theta();
+        let mut theta = self.base.theta().to_vec();
         for (q, e) in self.fitted_law() {
             theta[q] = x[e];
         }
@@ -598,9 +539,7 @@ impl ParameterLayout {
         DVector::from_iterator(
             self.len(),
             self.parameters.iter().map(|q| match q.kind {
-                ParameterKind::Alpha => p.alpha,
-                ParameterKind::Gamma => p.gamma,
-                ParameterKind::Tau => p.tau_us,
+                ParameterKind::Law(param) => p.value(param),
                 ParameterKind::TriggerOffset { experiment } => {
                     t0.get(experiment).copied().unwrap_or(0.0)
                 }

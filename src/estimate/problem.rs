@@ -36,7 +36,7 @@
 use super::objective::Target;
 use super::parameters::{describe, ParameterKind, ParameterLayout};
 use super::residuals::{Columns, Evaluation};
-use crate::chain::law::{Law, Params};
+use crate::chain::law::{LawParam, Params};
 use crate::chain::simulate::{Request, SimError, Simulation, Simulator};
 use argmin::core::Error;
 use nalgebra::{DMatrix, DVector};
@@ -48,12 +48,6 @@ use std::sync::Mutex;
 /// Below this α the damping `|L|^α` is not Lipschitz at L = 0 and the forward sensitivities do
 /// not exist (they grow without bound); the Jacobian is then taken by forward differences.
 pub const FD_BELOW_ALPHA: f64 = 1.0;
-/// Forward-difference step in α.
-pub const FD_STEP_ALPHA: f64 = 1e-2;
-/// Forward-difference step in γ, relative to |γ|.
-pub const FD_STEP_GAMMA_REL: f64 = 1e-2;
-/// Forward-difference step in Kuwabara–Kono's τ, relative to max(τ, 0.01 µs).
-pub const FD_STEP_TAU_REL: f64 = 1e-2;
 /// Forward-difference step in the impact velocity, relative to it.
 pub const FD_STEP_VELOCITY_REL: f64 = 1e-3;
 
@@ -266,9 +260,10 @@ impl FitProblem {
         Ok(out)
     }
 
-    /// Forward-difference Jacobians (steps `+FD_STEP_ALPHA` in α, `−FD_STEP_GAMMA_REL·|γ|` in
-    /// γ, `+FD_STEP_TAU_REL·max(τ, 0.01 µs)` in τ: one forward simulation per member and fitted
-    /// law parameter more) for where the sensitivities do not exist. The Jacobian has a column
+    /// Forward-difference Jacobians (each law parameter's step of its table,
+    /// [`crate::chain::law::LawParamSpec::fd_step`]: +0.01 in α, −0.01·max(|γ|, 0.01) in γ,
+    /// +0.01·max(τ, 0.01 µs) in τ; one forward simulation per member and fitted law parameter
+    /// more) for where the sensitivities do not exist. The Jacobian has a column
     /// per law parameter (zero for a held one); the trigger columns are the interpolant's time
     /// derivative as always.
     fn run_fd(
@@ -283,11 +278,8 @@ impl FitProblem {
         }
         let fitted: Vec<(usize, usize)> = self.layout.fitted_law().collect();
         for (q, e) in fitted {
-            let h = match self.layout[e].kind {
-                ParameterKind::Alpha => FD_STEP_ALPHA,
-                ParameterKind::Gamma => -FD_STEP_GAMMA_REL * x[e].abs().max(1e-2),
-                _ => FD_STEP_TAU_REL * x[e].max(1e-2),
-            };
+            let spec = self.layout.law().params()[q].spec();
+            let h = spec.sign * spec.fd_step.at(x[e]);
             let mut xq = x.clone();
             xq[e] += h;
             let stepped = self.run_all(&xq, true, rtol)?;
@@ -397,7 +389,7 @@ impl FitProblem {
             let nuis = self.layout.member(e);
             for (col, p) in self.layout.iter().enumerate() {
                 let source = match p.kind {
-                    ParameterKind::Alpha | ParameterKind::Gamma | ParameterKind::Tau => {
+                    ParameterKind::Law(_) => {
                         let q = self.layout.slot_of(p.kind).expect("a parameter of the law");
                         theta_j.column(q).into_owned()
                     }
@@ -450,10 +442,7 @@ impl FitProblem {
 /// Whether the forward sensitivities exist at `p`: not for a power law with α < 1
 /// ([`FD_BELOW_ALPHA`]).
 pub fn sensitivities_exist(p: &Params) -> bool {
-    match p.law {
-        Law::Laplacian | Law::Contact => p.alpha >= FD_BELOW_ALPHA,
-        Law::Dashpot | Law::KuwabaraKono => true,
-    }
+    p.get(LawParam::Alpha).is_none_or(|a| a >= FD_BELOW_ALPHA)
 }
 
 /// Whether an argmin error is a failed simulation (a rejected trial, not a bug).

@@ -39,6 +39,7 @@
 
 use super::objective::Target;
 use super::{fit_experiment, FitError, FitReport, FitSettings, FitStatus, NumericalBudget};
+use crate::chain::law::LawParam;
 use crate::chain::law::{Law, Params};
 use crate::chain::simulate::{SimSettings, Simulator};
 use crate::estimate::parameters::{describe, ParameterKind};
@@ -111,17 +112,10 @@ impl ProfileSettings {
 
     /// The parameters to profile for a fit of `law` holding `held` (names checked: an unknown
     /// name gets a "did you mean", a parameter of another law or a held one is an error).
-    pub fn resolve(
-        &self,
-        law: Law,
-        held: &[ParameterKind],
-    ) -> Result<Vec<ParameterKind>, FitError> {
-        let free = |k: &ParameterKind| !held.contains(k);
+    pub fn resolve(&self, law: Law, held: &[LawParam]) -> Result<Vec<LawParam>, FitError> {
+        let free = |k: &LawParam| !held.contains(k);
         let Some(names) = &self.params else {
-            return Ok(ParameterKind::of_law(law)
-                .into_iter()
-                .filter(free)
-                .collect());
+            return Ok(law.params().iter().copied().filter(free).collect());
         };
         if names.is_empty() {
             return Err(FitError::Settings(
@@ -130,37 +124,35 @@ impl ProfileSettings {
         }
         let mut out = Vec::new();
         for name in names {
-            let kind = resolve_name(name.trim(), law)?;
-            if !free(&kind) {
+            let param = resolve_name(name.trim(), law)?;
+            if !free(&param) {
                 return Err(FitError::Settings(format!(
                     "parameter {name} is held by the fit settings: it cannot be profiled"
                 )));
             }
-            if !out.contains(&kind) {
-                out.push(kind);
+            if !out.contains(&param) {
+                out.push(param);
             }
         }
         Ok(out)
     }
 }
 
-/// Every law parameter name, for suggestions.
-const ALL_NAMES: [&str; 3] = ["alpha", "gamma", "tau_us"];
-
-/// The kind of a parameter name of `law`.
-fn resolve_name(name: &str, law: Law) -> Result<ParameterKind, FitError> {
+/// The parameter of `law` a name names.
+fn resolve_name(name: &str, law: Law) -> Result<LawParam, FitError> {
     let own = law.param_names();
     let expected = own.join(", ");
     if let Some(q) = own.iter().position(|n| n.eq_ignore_ascii_case(name)) {
-        return Ok(ParameterKind::of_law(law)[q]);
+        return Ok(law.params()[q]);
     }
-    if ALL_NAMES.iter().any(|n| n.eq_ignore_ascii_case(name)) {
+    let all = LawParam::names();
+    if all.iter().any(|n| n.eq_ignore_ascii_case(name)) {
         return Err(FitError::Settings(format!(
             "law {law} has no parameter {name} (its parameters: {expected})"
         )));
     }
-    let hint = did_you_mean(name, own)
-        .or_else(|| did_you_mean(name, &ALL_NAMES))
+    let hint = did_you_mean(name, &own)
+        .or_else(|| did_you_mean(name, &all))
         .map_or(String::new(), |s| format!(" (did you mean {s}?)"));
     Err(FitError::Settings(format!(
         "unknown parameter '{name}'{hint}: expected one of {expected} (law {law})"
@@ -185,9 +177,10 @@ pub struct ProfilePoint {
 /// The profile of one parameter.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ParameterProfile {
-    /// `alpha`, `gamma` or `tau_us`.
+    /// `alpha`, `gamma` or `tau_us` ([`LawParam::name`]).
     pub name: &'static str,
-    pub kind: ParameterKind,
+    /// The parameter.
+    pub param: LawParam,
     /// θ̂.
     pub estimate: f64,
     /// The reported (sandwich) sd of θ̂.
@@ -271,7 +264,7 @@ pub fn profile(
 ) -> Result<ProfileReport, FitError> {
     profile.validate()?;
     settings.validate()?;
-    let held: Vec<ParameterKind> = settings.hold.iter().map(|(k, _)| *k).collect();
+    let held: Vec<LawParam> = settings.hold.iter().map(|(k, _)| *k).collect();
     let kinds = profile.resolve(settings.law, &held)?;
     let fit = fit_experiment(exp, settings)?;
     let centres: Vec<Centre> = kinds
@@ -313,7 +306,7 @@ pub fn profile(
 
 /// What a profile of one parameter starts from.
 struct Centre {
-    kind: ParameterKind,
+    param: LawParam,
     name: &'static str,
     estimate: f64,
     std: f64,
@@ -326,17 +319,13 @@ struct Centre {
 }
 
 impl Centre {
-    fn of(fit: &FitReport, settings: &FitSettings, kind: ParameterKind) -> Result<Self, FitError> {
+    fn of(fit: &FitReport, settings: &FitSettings, param: LawParam) -> Result<Self, FitError> {
         let layout = &fit.parameters;
-        let law = fit.law;
-        let slot = layout
-            .slot_of(kind)
-            .expect("resolved parameters belong to the law");
-        let name = law.param_names()[slot];
-        let i = layout.index_of(kind).ok_or_else(|| {
+        let name = param.name();
+        let i = layout.index_of(ParameterKind::Law(param)).ok_or_else(|| {
             FitError::Settings(format!("{name} is not fitted: nothing to profile"))
         })?;
-        let est = fit.law_estimate(name).expect("the law's parameter");
+        let est = fit.law_estimate(param).expect("the law's parameter");
         let no_sd = || {
             FitError::Solver(format!(
                 "the fit has no standard error of {name} (singular normal equations): no grid \
@@ -361,12 +350,12 @@ impl Centre {
             .collect();
         let slope_trigger = layout.triggers().map(|(_, e)| regress(Some(e))).collect();
         Ok(Centre {
-            kind,
+            param,
             name,
             estimate: est.value,
             std,
             hessian_std: var_h.sqrt(),
-            bounds: settings.bounds.of(name),
+            bounds: settings.bounds.of(param),
             slope_law,
             slope_trigger,
         })
@@ -432,13 +421,13 @@ fn walk(
     dir: f64,
 ) -> Side {
     let law = fit.law;
-    let slot = fit.parameters.slot_of(c.kind).expect("a law parameter");
+    let slot = fit.law.slot(c.param).expect("a law parameter");
     let h = profile.width_sd * c.std / profile.points_per_side as f64;
     let edge = if dir > 0.0 { c.bounds.1 } else { c.bounds.0 };
     let threshold = c.threshold();
     let mut states = vec![State {
         value: c.estimate,
-        theta: fit.params().theta(),
+        theta: fit.params().theta().to_vec(),
         trigger: fit.trigger_values_us(),
     }];
     let mut points = Vec::new();
@@ -473,7 +462,7 @@ fn walk(
                 extrapolate(last, (&sl, &st), value, slot, settings)
             }
         };
-        let s = point_settings(settings, c.kind, law, &start);
+        let s = point_settings(settings, c.param, law, &start);
         // With nothing else to re-fit (a one-parameter law, no nuisances) the profile is the
         // objective itself at the held value.
         let refit = if fit.parameters.len() == 1 {
@@ -505,7 +494,7 @@ fn walk(
         });
         states.push(State {
             value,
-            theta: params.theta(),
+            theta: params.theta().to_vec(),
             trigger,
         });
         if value == edge {
@@ -532,14 +521,9 @@ fn cost_at(exp: &Experiment, settings: &FitSettings, p: Params) -> Result<f64, F
 
 /// The fit settings of one grid point: `settings` with θ held at `start.value` (after the
 /// settings' own holds), started at `start`, without the numerical budget (it does not move Φ).
-fn point_settings(
-    settings: &FitSettings,
-    kind: ParameterKind,
-    law: Law,
-    start: &State,
-) -> FitSettings {
+fn point_settings(settings: &FitSettings, param: LawParam, law: Law, start: &State) -> FitSettings {
     let mut s = settings.clone();
-    s.hold.push((kind, start.value));
+    s.hold.push((param, start.value));
     let p = Params::of_law(law, &start.theta).expect("the law's own parameters");
     s.start = Some(settings.bounds.clip(p));
     s.trigger_start_us = settings.fit_trigger.then(|| start.trigger.clone());
@@ -595,7 +579,7 @@ fn assemble(c: &Centre, fit: &FitReport, down: &Side, up: &Side) -> ParameterPro
     let half = Z_95 * c.std;
     ParameterProfile {
         name: c.name,
-        kind: c.kind,
+        param: c.param,
         estimate: c.estimate,
         std: c.std,
         hessian_std: c.hessian_std,
@@ -625,17 +609,17 @@ mod tests {
         let all = ProfileSettings::default();
         assert_eq!(
             all.resolve(Law::Laplacian, &[]).unwrap(),
-            vec![ParameterKind::Alpha, ParameterKind::Gamma]
+            vec![LawParam::Alpha, LawParam::Gamma]
         );
         assert_eq!(
             all.resolve(Law::KuwabaraKono, &[]).unwrap(),
-            vec![ParameterKind::Tau]
+            vec![LawParam::Tau]
         );
         assert_eq!(
             s(&["gamma", "alpha", "gamma"])
                 .resolve(Law::Laplacian, &[])
                 .unwrap(),
-            vec![ParameterKind::Gamma, ParameterKind::Alpha]
+            vec![LawParam::Gamma, LawParam::Alpha]
         );
         let e = s(&["alpah"]).resolve(Law::Laplacian, &[]).unwrap_err();
         assert!(e.to_string().contains("did you mean alpha?"), "{e}");
@@ -644,7 +628,7 @@ mod tests {
         let e = s(&["alpha"]).resolve(Law::Dashpot, &[]).unwrap_err();
         assert!(e.to_string().contains("its parameters: gamma"), "{e}");
         let e = s(&["alpha"])
-            .resolve(Law::Laplacian, &[ParameterKind::Alpha])
+            .resolve(Law::Laplacian, &[LawParam::Alpha])
             .unwrap_err();
         assert!(e.to_string().contains("held"), "{e}");
         assert!(s(&[]).resolve(Law::Laplacian, &[]).is_err());
@@ -678,7 +662,7 @@ mod tests {
     #[test]
     fn signed_root_interpolation_is_exact_for_a_parabola() {
         let c = Centre {
-            kind: ParameterKind::Alpha,
+            param: LawParam::Alpha,
             name: "alpha",
             estimate: 1.8,
             std: 0.01,

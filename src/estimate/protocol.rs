@@ -11,7 +11,7 @@
 //!   all their recordings at once, with standard errors from the stacked sandwich.
 
 use super::{fit_experiment, fit_experiments, FitError, FitReport, FitSettings};
-use crate::chain::model::Params;
+use crate::chain::model::{LawParam, Params};
 use crate::io::Experiment;
 use crate::signal::stats::mean_std;
 use serde::Serialize;
@@ -85,8 +85,8 @@ pub fn fit_paper_protocol(
         };
         fits.push(fit_experiment(exp, &s)?);
     }
-    let (alpha, alpha_std) = mean_std(fits.iter().map(|f| f.alpha.value));
-    let (gamma, gamma_std) = mean_std(fits.iter().map(|f| f.gamma.value));
+    let (alpha, alpha_std) = mean_std(fits.iter().map(|f| f.alpha().value));
+    let (gamma, gamma_std) = mean_std(fits.iter().map(|f| f.gamma().value));
     Ok(PaperProtocol {
         name: exp.name.clone(),
         sensors,
@@ -115,8 +115,8 @@ pub struct Summary {
 
 /// Summary of `(α̂, γ̂)` pairs.
 pub fn summarize(estimates: &[Params]) -> Summary {
-    let (alpha_mean, alpha_std) = mean_std(estimates.iter().map(|p| p.alpha));
-    let (gamma_mean, gamma_std) = mean_std(estimates.iter().map(|p| p.gamma));
+    let (alpha_mean, alpha_std) = mean_std(estimates.iter().map(|p| p.value(LawParam::Alpha)));
+    let (gamma_mean, gamma_std) = mean_std(estimates.iter().map(|p| p.value(LawParam::Gamma)));
     Summary {
         alpha_mean,
         alpha_std,
@@ -147,7 +147,7 @@ pub fn combine_with_triggers(fits: &[&FitReport]) -> Option<(Params, Vec<f64>)> 
         let (he, ge) = f.normal_equations.as_ref()?;
         let layout = &f.parameters;
         let (a, g) = (layout.alpha(), layout.gamma());
-        let th = Vector2::new(f.alpha.value, f.gamma.value);
+        let th = Vector2::new(f.alpha().value, f.gamma().value);
         let mut hr = Matrix2::new(he[(a, a)], he[(a, g)], he[(g, a)], he[(g, g)]);
         let mut gr = Vector2::new(ge[a], ge[g]);
         // A single experiment's fit has at most one trigger offset.

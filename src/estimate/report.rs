@@ -42,26 +42,33 @@
 use super::diagnostics::NuisanceEstimates;
 use super::protocol::{PaperProtocol, Summary};
 use super::FitReport;
+use crate::chain::law::LawParam;
 use crate::chain::material::Material;
 use serde::ser::{SerializeMap, Serializer};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::Path;
 
-/// Writes the `alpha`, `gamma`, `alpha_std`, `gamma_std` keys of a fit (of a law with α and
-/// γ: the dashpot's α is 1 with a null std), then `law` and, for Kuwabara–Kono, `tau_us` and
-/// `tau_us_std`.
+/// The parameters written as a pair for every law with γ: α and γ (the dashpot's α is its
+/// held 1, with a null std).
+const PAIR: [LawParam; 2] = [LawParam::Alpha, LawParam::Gamma];
+
+/// Writes the `alpha`, `gamma`, `alpha_std`, `gamma_std` keys of a fit of a law with γ, then
+/// `law` and, for Kuwabara–Kono, `tau_us` and `tau_us_std` (each parameter's
+/// [`LawParam::name`] and [`LawParam::std_key`]).
 fn put_estimates<M: SerializeMap>(m: &mut M, r: &FitReport) -> Result<(), M::Error> {
-    if r.law_estimate("gamma").is_some() {
-        m.serialize_entry("alpha", &r.alpha.value)?;
-        m.serialize_entry("gamma", &r.gamma.value)?;
-        m.serialize_entry("alpha_std", &r.alpha.std)?;
-        m.serialize_entry("gamma_std", &r.gamma.std)?;
+    if r.law.has(LawParam::Gamma) {
+        for p in PAIR {
+            m.serialize_entry(p.name(), &r.estimate(p).value)?;
+        }
+        for p in PAIR {
+            m.serialize_entry(&p.std_key(), &r.estimate(p).std)?;
+        }
     }
     m.serialize_entry("law", r.law.name())?;
-    if let Some(t) = r.law_estimate("tau_us") {
-        m.serialize_entry("tau_us", &t.value)?;
-        m.serialize_entry("tau_us_std", &t.std)?;
+    if let Some(t) = r.law_estimate(LawParam::Tau) {
+        m.serialize_entry(LawParam::Tau.name(), &t.value)?;
+        m.serialize_entry(&LawParam::Tau.std_key(), &t.std)?;
     }
     Ok(())
 }
@@ -70,12 +77,13 @@ fn put_estimates<M: SerializeMap>(m: &mut M, r: &FitReport) -> Result<(), M::Err
 /// "lower"/"upper" or null; the std is one-sided on a bound).
 fn put_correlation_bounds<M: SerializeMap>(m: &mut M, r: &FitReport) -> Result<(), M::Error> {
     m.serialize_entry("correlation", &r.correlation)?;
-    if r.law_estimate("gamma").is_some() {
-        m.serialize_entry("alpha_bound", &r.alpha.bound)?;
-        m.serialize_entry("gamma_bound", &r.gamma.bound)?;
+    if r.law.has(LawParam::Gamma) {
+        for p in PAIR {
+            m.serialize_entry(&format!("{}_bound", p.name()), &r.estimate(p).bound)?;
+        }
     }
-    if let Some(t) = r.law_estimate("tau_us") {
-        m.serialize_entry("tau_us_bound", &t.bound)?;
+    if let Some(t) = r.law_estimate(LawParam::Tau) {
+        m.serialize_entry(&format!("{}_bound", LawParam::Tau.name()), &t.bound)?;
     }
     Ok(())
 }
@@ -383,10 +391,10 @@ pub fn write_table_csv<W: std::io::Write>(rows: &[MaterialRow], out: W) -> csv::
             f(Some(sm.gamma_mean)),
             f(Some(sm.gamma_std)),
             sm.n.to_string(),
-            f(p.map(|p| p.alpha.value)),
-            f(p.and_then(|p| p.alpha.std)),
-            f(p.map(|p| p.gamma.value)),
-            f(p.and_then(|p| p.gamma.std)),
+            f(p.map(|p| p.alpha().value)),
+            f(p.and_then(|p| p.alpha().std)),
+            f(p.map(|p| p.gamma().value)),
+            f(p.and_then(|p| p.gamma().std)),
             f(pp.map(|p| p.alpha_mean)),
             f(pp.map(|p| p.alpha_std)),
             f(pp.map(|p| p.gamma_mean)),
@@ -431,8 +439,8 @@ pub fn table_text(rows: &[MaterialRow]) -> String {
             match &r.pooled {
                 Some(p) => s.push_str(&format!(
                     "  {:>19} {:>19}",
-                    pm(p.report.alpha.value, p.report.alpha.std, 4),
-                    pm(p.report.gamma.value, p.report.gamma.std, 4)
+                    pm(p.report.alpha().value, p.report.alpha().std, 4),
+                    pm(p.report.gamma().value, p.report.gamma().std, 4)
                 )),
                 None => s.push_str(&format!("  {:>19} {:>19}", "–", "–")),
             }

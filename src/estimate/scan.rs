@@ -9,7 +9,7 @@
 
 use super::objective::{ObjectiveError, ObjectiveSettings, Target};
 use super::protocol::spread_sensors;
-use crate::chain::law::{Law, Params};
+use crate::chain::law::{Law, LawParam, Params};
 use crate::chain::simulate::{SimError, SimSettings, Simulator};
 use crate::io::Experiment;
 use crate::limits::{self, LimitError};
@@ -83,9 +83,10 @@ impl Axis {
     /// The default grids around a fit `p`: α ± 0.5 (α ≥ 0.05) and γ × [1.4, 0.6], 41 points
     /// each.
     pub fn around(p: Params) -> (Axis, Axis) {
+        let (alpha, gamma) = (p.value(LawParam::Alpha), p.value(LawParam::Gamma));
         (
-            Axis::new((p.alpha - 0.5).max(0.05), p.alpha + 0.5, 41),
-            Axis::new(1.4 * p.gamma, 0.6 * p.gamma, 41),
+            Axis::new((alpha - 0.5).max(0.05), alpha + 0.5, 41),
+            Axis::new(1.4 * gamma, 0.6 * gamma, 41),
         )
     }
 
@@ -371,10 +372,7 @@ pub fn scan_experiment(
         names,
         |a, g| -> Result<Vec<f64>, SimError> {
             let mut sim = Simulator::new(&scene, sim_settings)?;
-            let p = Params {
-                law: settings.law,
-                ..Params::new(a, g)
-            };
+            let p = Params::of_law(settings.law, &[a, g])?;
             let out = sim.run(p, &req)?;
             let m = target.paper_metrics(&out);
             let mut v = vec![m.d];

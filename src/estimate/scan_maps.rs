@@ -114,7 +114,7 @@ pub fn estimate_summary(
     (alpha, gamma): (&Axis, &Axis),
     seconds: f64,
 ) -> serde_json::Value {
-    let (fa, fg) = (fit.alpha.value, fit.gamma.value);
+    let (fa, fg) = (fit.alpha().value, fit.gamma().value);
     serde_json::json!({
         "name": scan.name,
         "paper_estimate": {"alpha": scan.alpha, "gamma": scan.gamma,
@@ -122,7 +122,7 @@ pub fn estimate_summary(
                            "sensors": scan.sensors.iter().map(|s| serde_json::json!({
                                "bead": s.bead, "alpha": s.alpha, "gamma": s.gamma, "crossed": s.crossed}))
                                .collect::<Vec<_>>()},
-        "fit": {"alpha": fa, "gamma": fg, "alpha_std": fit.alpha.std, "gamma_std": fit.gamma.std,
+        "fit": {"alpha": fa, "gamma": fg, "alpha_std": fit.alpha().std, "gamma_std": fit.gamma().std,
                 "correlation": fit.correlation},
         "grid": {"alpha": alpha, "gamma": gamma, "failed_points": scan.grid.failures},
         "seconds": seconds,

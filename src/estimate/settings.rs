@@ -6,89 +6,75 @@
 pub use super::parameters::{NuisanceGroup, NuisanceMode, ParameterKind};
 use super::uncertainty::UncertaintySettings;
 use super::FitError;
-use crate::chain::law::{Law, Params};
+use crate::chain::law::{Law, LawParam, Params, StepSize};
 use crate::estimate::objective::ObjectiveSettings;
 use crate::limits::{self, LimitError};
 use crate::signal::baseline::BaselineRule;
 use serde::Serialize;
 
-/// Box bounds on the law's parameters θ, enforced on every step.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+/// Box bounds on the law's parameters θ, enforced on every step: one `(lo, hi)` per
+/// [`LawParam`], by default its table's ([`crate::chain::law::LawParamSpec::bounds`]: α ∈
+/// [0.5, 3], γ ∈ [−50, −1e-6], τ ∈ [0, 10] µs).
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Bounds {
-    /// α ∈ [lo, hi] (default [0.5, 3]).
-    pub alpha: (f64, f64),
-    /// γ ∈ [lo, hi] (default [−50, −1e-6]: dissipative).
-    pub gamma: (f64, f64),
-    /// Kuwabara–Kono's τ ∈ [lo, hi] µs (default [0, 10]: steel's τ is a fraction of a µs).
-    pub tau_us: (f64, f64),
+    boxes: [(f64, f64); 3],
 }
 
 impl Default for Bounds {
     fn default() -> Self {
         Bounds {
-            alpha: (0.5, 3.0),
-            gamma: (-50.0, -1e-6),
-            tau_us: (0.0, 10.0),
+            boxes: LawParam::ALL.map(|p| p.spec().bounds),
         }
     }
 }
 
 impl Bounds {
-    pub fn lower(&self) -> [f64; 2] {
-        [self.alpha.0, self.gamma.0]
+    /// The box of `param`.
+    pub fn of(&self, param: LawParam) -> (f64, f64) {
+        self.boxes[param as usize]
     }
-    pub fn upper(&self) -> [f64; 2] {
-        [self.alpha.1, self.gamma.1]
+
+    /// The same bounds with `param` in `[lo, hi]`.
+    pub fn with(mut self, param: LawParam, lo_hi: (f64, f64)) -> Self {
+        self.boxes[param as usize] = lo_hi;
+        self
     }
+
+    /// Each box is finite with lo < hi, and lo a value its parameter allows (α > 0, τ ≥ 0).
     pub fn validate(&self) -> Result<(), String> {
-        let (a, g) = (self.alpha, self.gamma);
-        if !(a.0.is_finite() && a.1.is_finite() && a.0 > 0.0 && a.0 < a.1) {
-            return Err(format!(
-                "alpha bounds [{}, {}] (expected 0 < lo < hi, finite)",
-                a.0, a.1
-            ));
-        }
-        if !(g.0.is_finite() && g.1.is_finite() && g.0 < g.1) {
-            return Err(format!(
-                "gamma bounds [{}, {}] (expected lo < hi, finite)",
-                g.0, g.1
-            ));
-        }
-        let t = self.tau_us;
-        if !(t.0.is_finite() && t.1.is_finite() && t.0 >= 0.0 && t.0 < t.1) {
-            return Err(format!(
-                "tau_us bounds [{}, {}] (expected 0 <= lo < hi, finite)",
-                t.0, t.1
-            ));
+        for p in LawParam::ALL {
+            let (lo, hi) = self.of(p);
+            if !(lo.is_finite() && hi.is_finite() && p.allows(lo) && lo < hi) {
+                let rule = match p {
+                    LawParam::Alpha => "0 < lo < hi",
+                    LawParam::Gamma => "lo < hi",
+                    LawParam::Tau => "0 <= lo < hi",
+                };
+                return Err(format!(
+                    "{} bounds [{lo}, {hi}] (expected {rule}, finite)",
+                    p.name()
+                ));
+            }
         }
         Ok(())
     }
-    /// The box of a law parameter (`alpha`, `gamma`, `tau_us`).
-    pub fn of(&self, name: &str) -> (f64, f64) {
-        match name {
-            "alpha" => self.alpha,
-            "gamma" => self.gamma,
-            _ => self.tau_us,
-        }
-    }
-    /// θ clipped into the box (the dashpot's α stays 1).
+
+    /// θ clipped into the box.
     pub fn clip(&self, p: Params) -> Params {
         let theta: Vec<f64> = p
-            .law
-            .param_names()
             .iter()
-            .zip(p.theta())
-            .map(|(n, v)| {
-                let (lo, hi) = self.of(n);
+            .map(|(q, v)| {
+                let (lo, hi) = self.of(q);
                 v.clamp(lo, hi)
             })
             .collect();
         p.with_theta(&theta)
     }
+
     /// Whether the law's parameters of `p` are inside the box.
     pub fn contains(&self, p: &Params) -> bool {
-        p.law.param_names().iter().zip(p.theta()).all(|(n, v)| {
-            let (lo, hi) = self.of(n);
+        p.iter().all(|(q, v)| {
+            let (lo, hi) = self.of(q);
             v >= lo && v <= hi
         })
     }
@@ -117,13 +103,13 @@ impl std::str::FromStr for SolverKind {
 }
 
 /// Everything a fit can be told; see each field for its default.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct FitSettings {
     /// The dissipation law (default [`Law::Laplacian`], the paper's Eq. 1).
     pub law: Law,
     /// Law parameters held at a value instead of fitted (default none; `granfit profile`
     /// holds one at a time). Each must be a parameter of `law`, at most once, inside its bounds.
-    pub hold: Vec<(ParameterKind, f64)>,
+    pub hold: Vec<(LawParam, f64)>,
     /// Sensor beads to fit (default `None`: every recorded sensor).
     pub sensors: Option<Vec<usize>>,
     /// Optimiser (default Gauss–Newton).
@@ -246,6 +232,20 @@ impl Default for FitSettings {
 pub const DEFAULT_TRIGGER_BOUNDS_US: (f64, f64) = (-5.0, 5.0);
 
 impl FitSettings {
+    /// The convergence tolerance of a step in the law parameter `param` (`xtol_alpha`,
+    /// `xtol_gamma_rel`, `xtol_tau_rel`).
+    pub fn law_xtol(&self, param: LawParam) -> StepSize {
+        let factor = match param {
+            LawParam::Alpha => return StepSize::Absolute(self.xtol_alpha),
+            LawParam::Gamma => self.xtol_gamma_rel,
+            LawParam::Tau => self.xtol_tau_rel,
+        };
+        match param.spec().xtol {
+            StepSize::Relative { floor, .. } => StepSize::Relative { factor, floor },
+            StepSize::Absolute(_) => StepSize::Absolute(factor),
+        }
+    }
+
     /// The default settings, reading the recording with `baseline` and fitting a trigger
     /// offset when `fit_trigger` (what `granfit scan` and `granfit plot` fit).
     pub fn for_recording(baseline: BaselineRule, fit_trigger: bool) -> Self {
@@ -315,52 +315,45 @@ impl FitSettings {
         }
         if let Some(p) = self.start {
             let b = &self.bounds;
-            if p.law != self.law {
+            if p.law() != self.law {
                 return bad(format!(
                     "start is of law {} but the fit's law is {}",
-                    p.law, self.law
+                    p.law(),
+                    self.law
                 ));
             }
             if !b.contains(&p) {
-                let show = |n: &&str| {
-                    let (lo, hi) = b.of(n);
-                    format!("{n} [{lo}, {hi}]")
+                let join = |f: &dyn Fn(LawParam, f64) -> String| {
+                    p.iter()
+                        .map(|(q, v)| f(q, v))
+                        .collect::<Vec<_>>()
+                        .join(", ")
                 };
                 return bad(format!(
                     "start ({}) is outside the bounds {}",
-                    p.law
-                        .param_names()
-                        .iter()
-                        .zip(p.theta())
-                        .map(|(n, v)| format!("{n} {v}"))
-                        .collect::<Vec<_>>()
-                        .join(", "),
-                    p.law
-                        .param_names()
-                        .iter()
-                        .map(show)
-                        .collect::<Vec<_>>()
-                        .join(", ")
+                    join(&|q, v| format!("{q} {v}")),
+                    join(&|q, _| {
+                        let (lo, hi) = b.of(q);
+                        format!("{q} [{lo}, {hi}]")
+                    })
                 ));
             }
         }
-        let kinds = ParameterKind::of_law(self.law);
         for (i, (k, v)) in self.hold.iter().enumerate() {
-            let Some(q) = kinds.iter().position(|x| x == k) else {
+            if !self.law.has(*k) {
                 return bad(format!(
                     "hold: {k:?} is not a parameter of law {} (expected one of {})",
                     self.law,
                     self.law.param_names().join(", ")
                 ));
-            };
+            }
             if self.hold[..i].iter().any(|(x, _)| x == k) {
                 return bad(format!("hold: {k:?} is held twice"));
             }
-            let name = self.law.param_names()[q];
-            let (lo, hi) = self.bounds.of(name);
+            let (lo, hi) = self.bounds.of(*k);
             if !(v.is_finite() && *v >= lo && *v <= hi) {
                 return bad(format!(
-                    "hold: {name} = {v} is outside its bounds [{lo}, {hi}]"
+                    "hold: {k} = {v} is outside its bounds [{lo}, {hi}]"
                 ));
             }
         }

@@ -21,15 +21,15 @@
 //! gives two more starts along the valley (α = 1.2 and α = 2.5 at the scan's γ) and the next
 //! best scan point; the fit with the lowest objective wins.
 
-use super::parameters::{describe, ParameterKind, ParameterLayout};
+use super::parameters::{describe, ParameterLayout};
 use super::problem::FitProblem;
 use super::residuals::Evaluation;
 use super::{Bounds, FitError, FitSettings};
-use crate::chain::model::Params;
+use crate::chain::law::{LawParam, Params, ScanGrid};
 use crate::signal::stats::parabola_vertex;
 
-/// The exponent the scan holds fixed (clipped to the bounds).
-pub const SCAN_ALPHA: f64 = 1.75;
+/// The exponent the scan holds fixed (clipped to the bounds): α's typical value.
+pub const SCAN_ALPHA: f64 = LawParam::Alpha.spec().typical;
 
 /// What the scan found.
 #[derive(Debug, Clone, PartialEq)]
@@ -80,33 +80,23 @@ pub fn trigger_estimate(
     Ok(profile_trigger(&evals, settings.trigger_bounds_us).1)
 }
 
-/// The γ values of the scan.
-pub fn scan_gammas(bounds: &Bounds) -> Vec<f64> {
-    let (lo, hi) = bounds.gamma;
-    let inside: Vec<f64> = (0..8)
-        .map(|k| -0.25 * 2f64.powi(k))
-        .filter(|g| *g >= lo && *g <= hi)
-        .collect();
-    if inside.len() >= 3 {
-        return inside;
-    }
-    if lo > 0.0 {
-        // Positive γ bounds (feeding energy in): evenly, as the scan always did.
-        return (0..8).map(|k| lo + (hi - lo) * k as f64 / 7.0).collect();
-    }
-    spread(lo, hi)
-}
-
-/// The τ values (µs) of the scan of Kuwabara–Kono: 0.02·2^k, k = 0…7 (0.02 … 2.56 µs), those
-/// inside the bounds, or 8 points spread over them.
-pub fn scan_taus(bounds: &Bounds) -> Vec<f64> {
-    let (lo, hi) = bounds.tau_us;
-    let inside: Vec<f64> = (0..8)
-        .map(|k| 0.02 * 2f64.powi(k))
-        .filter(|t| *t >= lo && *t <= hi)
-        .collect();
-    if inside.len() >= 3 {
-        return inside;
+/// The values the scan tries for `param` within `(lo, hi)`: its table's grid
+/// ([`ScanGrid`]): `first · 2^k`, k = 0…7, those inside the bounds (γ: −0.25 … −32; τ: 0.02 …
+/// 2.56 µs) when at least three are, else evenly over bounds of the other sign, else eight
+/// points spread over them ([`ScanGrid::Spread`], α's grid).
+pub fn scan_values(param: LawParam, (lo, hi): (f64, f64)) -> Vec<f64> {
+    if let ScanGrid::Doubling { first } = param.spec().scan {
+        let inside: Vec<f64> = (0..8)
+            .map(|k| first * 2f64.powi(k))
+            .filter(|v| *v >= lo && *v <= hi)
+            .collect();
+        if inside.len() >= 3 {
+            return inside;
+        }
+        if (first < 0.0 && lo > 0.0) || (first > 0.0 && hi < 0.0) {
+            // Bounds of the other sign (γ > 0 feeds energy in): evenly.
+            return (0..8).map(|k| lo + (hi - lo) * k as f64 / 7.0).collect();
+        }
     }
     spread(lo, hi)
 }
@@ -126,31 +116,29 @@ fn spread(lo: f64, hi: f64) -> Vec<f64> {
 
 /// What the start scan varies: the law's scale (γ; τ for Kuwabara–Kono), or α when γ is held;
 /// `None` when every law parameter is held.
-fn scanned(layout: &ParameterLayout) -> Option<ParameterKind> {
-    let fitted: Vec<ParameterKind> = layout.fitted_law().map(|(_, e)| layout[e].kind).collect();
-    fitted.last().copied()
+fn scanned(layout: &ParameterLayout) -> Option<LawParam> {
+    let last = layout.fitted_law().last();
+    last.map(|(q, _)| layout.law().params()[q])
 }
 
-/// The law's parameters at scan value `v`: the scanned one at `v`, α (when fitted and not
-/// scanned) at [`SCAN_ALPHA`] clipped to its bounds, the held ones at their values.
-fn scan_point(layout: &ParameterLayout, bounds: &Bounds, kind: ParameterKind, v: f64) -> Params {
+/// The law's parameters at scan value `v`: the scanned one at `v`, the other fitted ones at
+/// their typical values ([`crate::chain::law::LawParamSpec::typical`]: α = 1.75, the paper's common exponent)
+/// clipped to their bounds, the held ones at their values.
+fn scan_point(layout: &ParameterLayout, bounds: &Bounds, param: LawParam, v: f64) -> Params {
     let mut p = layout.base();
-    if layout.alpha_entry().is_some() {
-        p.alpha = SCAN_ALPHA.clamp(bounds.alpha.0, bounds.alpha.1);
+    for (q, _) in layout.fitted_law() {
+        let other = layout.law().params()[q];
+        let (lo, hi) = bounds.of(other);
+        p = p.with(other, other.spec().typical.clamp(lo, hi));
     }
-    match kind {
-        ParameterKind::Alpha => p.alpha = v,
-        ParameterKind::Gamma => p.gamma = v,
-        _ => p.tau_us = v,
-    }
-    p
+    p.with(param, v)
 }
 
 /// Scans the objective (see the module docs) and returns the start.
 pub fn scan(problem: &FitProblem, settings: &FitSettings) -> Result<StartScan, FitError> {
     let bounds = &settings.bounds;
     let layout = problem.layout();
-    let Some(kind) = scanned(layout) else {
+    let Some(param) = scanned(layout) else {
         // Every law parameter held: nothing to scan, the start is the held values.
         let trigger_us = if settings.fit_trigger {
             trigger_estimate(problem, layout.base(), settings)?
@@ -163,12 +151,8 @@ pub fn scan(problem: &FitProblem, settings: &FitSettings) -> Result<StartScan, F
             trigger_us,
         });
     };
-    let values = match kind {
-        ParameterKind::Gamma => scan_gammas(bounds),
-        ParameterKind::Alpha => spread(bounds.alpha.0, bounds.alpha.1),
-        _ => scan_taus(bounds),
-    };
-    let at = |v: f64| scan_point(layout, bounds, kind, v);
+    let values = scan_values(param, bounds.of(param));
+    let at = |v: f64| scan_point(layout, bounds, param, v);
     let evals: Vec<Option<(f64, Vec<f64>)>> = values
         .iter()
         .map(|&v| {
@@ -185,18 +169,14 @@ pub fn scan(problem: &FitProblem, settings: &FitSettings) -> Result<StartScan, F
         .min_by(|&i, &j| costs[i].unwrap().total_cmp(&costs[j].unwrap()))
         .ok_or_else(|| {
             FitError::Start(format!(
-                "every simulation of the start scan failed ({}, {kind:?} over {values:?})",
+                "every simulation of the start scan failed ({}, {param:?} over {values:?})",
                 describe(&at(values[0]))
             ))
         })?;
     let mut value = values[best];
     // The vertex of a parabola in log|v| when the scan is one-signed and geometric.
-    let sign = if kind == ParameterKind::Gamma {
-        -1.0
-    } else {
-        1.0
-    };
-    let log_scan = kind != ParameterKind::Alpha && values.iter().all(|v| v * sign > 0.0);
+    let sign = param.spec().sign;
+    let log_scan = param.spec().log_scan && values.iter().all(|v| v * sign > 0.0);
     if best > 0 && best + 1 < values.len() && log_scan {
         if let (Some(c0), Some(c1), Some(c2)) = (costs[best - 1], costs[best], costs[best + 1]) {
             let u = |g: f64| (sign * g).ln();
@@ -228,10 +208,7 @@ pub fn fallback_starts(scan: &StartScan, bounds: &Bounds, alpha_fitted: bool) ->
     let mut out = Vec::new();
     if alpha_fitted {
         for a in [1.2, 2.5] {
-            out.push(bounds.clip(Params {
-                alpha: a,
-                ..scan.start
-            }));
+            out.push(bounds.clip(scan.start.with(LawParam::Alpha, a)));
         }
     }
     if let Some((p, _)) = scan.ranked.get(1) {

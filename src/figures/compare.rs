@@ -1,7 +1,7 @@
 //! The figures of `granfit compare`: a recording against each law's best fit at two sensors, and
 //! the residuals of every law there (the model document, `docs/model.md`, "Comparing laws").
 
-use super::paper::{model_label, simulator, traces, traces_vs_models, FigureError};
+use super::paper::{simulator, traces, traces_vs_models, FigureError};
 use super::{Figure, Series, Style};
 use crate::chain::law::Params;
 use crate::chain::simulate::Request;
@@ -34,14 +34,9 @@ pub fn compare_figures(
     Ok(out)
 }
 
-/// A model's legend with its law: `laplacian (α, γ) = (1.81, -5.58)`.
+/// A model's legend with its law: `laplacian (α, γ) = (1.81, -5.58)` ([`Params::label`]).
 fn law_label(p: &Params) -> String {
-    match p.law {
-        crate::chain::law::Law::Laplacian => {
-            format!("laplacian (α, γ) = ({:.2}, {:.2})", p.alpha, p.gamma)
-        }
-        _ => model_label(p),
-    }
+    format!("{} {}", p.law(), p.label())
 }
 
 /// Samples of the centred running mean of the residuals (noise shrinks by its square root, so

@@ -15,7 +15,7 @@
 //! samples before the first pulse) propagated through the estimator's weights.
 
 use super::{Figure, Legend, PlotError, Series, Style};
-use crate::chain::law::{Law, Params};
+use crate::chain::law::{Law, LawParam, Params};
 use crate::chain::simulate::{Request, SimError, SimSettings, Simulator};
 use crate::io::{Experiment, Traces};
 use crate::signal::noise::{ar1_noise, NoiseSource};
@@ -178,8 +178,8 @@ pub fn peak_profile(
         let pts = fit.iter().zip(&lo).map(|(p, l)| (p.0, *l)).collect();
         series.push(Series::new("model ± 1 sd", pts, Style::Band(hi), 0));
     }
-    let label = match best.law {
-        Law::Laplacian => format!("model (α, γ) = ({:.3}, {:.3})", best.alpha, best.gamma),
+    let label = match best.law() {
+        Law::Laplacian => format!("model {}", best.label_with(3)),
         _ => model_label(&best),
     };
     series.push(Series::new(label, fit, Style::Line, 0));
@@ -341,13 +341,11 @@ pub fn traces_vs_models(
 }
 
 /// A model's legend: `model (α, γ) = (1.81, -5.58)` for the paper's law, else the law and its
-/// parameters (`kuwabara-kono τ = 0.18 µs`).
+/// parameters (`kuwabara-kono τ = 0.180 µs`; [`Params::label`]).
 pub fn model_label(p: &Params) -> String {
-    match p.law {
-        Law::Laplacian => format!("model (α, γ) = ({:.2}, {:.2})", p.alpha, p.gamma),
-        Law::Contact => format!("contact (α, γ) = ({:.2}, {:.2})", p.alpha, p.gamma),
-        Law::Dashpot => format!("dashpot γ = {:.3}", p.gamma),
-        Law::KuwabaraKono => format!("kuwabara-kono τ = {:.3} µs", p.tau_us),
+    match p.law() {
+        Law::Laplacian => format!("model {}", p.label()),
+        law => format!("{law} {}", p.label()),
     }
 }
 
@@ -388,11 +386,8 @@ pub fn residuals(exp: &Experiment, best: Params) -> Result<Figure, FigureError> 
         })
         .collect();
     Ok(Figure {
-        title: match best.law {
-            Law::Laplacian => format!(
-                "{}: residuals at (α, γ) = ({:.3}, {:.3})",
-                exp.name, best.alpha, best.gamma
-            ),
+        title: match best.law() {
+            Law::Laplacian => format!("{}: residuals at {}", exp.name, best.label_with(3)),
             _ => format!("{}: residuals at {}", exp.name, model_label(&best)),
         },
         x_label: "time after impact (µs)".into(),
@@ -419,8 +414,11 @@ pub fn default_sensors(exp: &Experiment) -> Vec<usize> {
 /// paper's law α = 1 and α = 1.4 at `best`'s γ (the paper's Fig. 4c comparison); none for the
 /// other laws (`granfit compare` draws every law's best fit).
 pub fn default_models(best: Params) -> Vec<Params> {
-    match best.law {
-        Law::Laplacian => vec![Params::new(1.0, best.gamma), Params::new(1.4, best.gamma)],
+    match best.law() {
+        Law::Laplacian => {
+            let gamma = best.value(LawParam::Gamma);
+            vec![Params::new(1.0, gamma), Params::new(1.4, gamma)]
+        }
         _ => Vec::new(),
     }
 }

@@ -11,6 +11,7 @@ use granfit::chain::model::Chain;
 use granfit::chain::scene::{Scene, WallContact, WallMaterial};
 use granfit::chain::statics::G_MM_MS2;
 use granfit::io::{parse_manifest, Experiment};
+use granfit::LawParam;
 use granfit::{Params, Request, SimSettings, Simulator};
 use std::path::{Path, PathBuf};
 
@@ -580,8 +581,8 @@ fn sensitivities_under_a_static_load_match_finite_differences() {
     let (a, g) = (1.81, -5.58);
     let sim = granfit::simulate(&scene, Params::new(a, g), &req, settings).unwrap();
     for (which, analytic) in [
-        (0, sim.dforce_dalpha.unwrap()),
-        (1, sim.dforce_dgamma.unwrap()),
+        (0, sim.dforce_d(LawParam::Alpha).unwrap().clone()),
+        (1, sim.dforce_d(LawParam::Gamma).unwrap().clone()),
     ] {
         let h = 2.5e-4 * if which == 0 { 1.0 } else { g.abs() };
         let at = |d: f64| {
@@ -628,8 +629,8 @@ fn precompressed_recording_is_fitted_with_the_default_baseline() {
     let (exp, _) = synthesize_crystal(&spec, &crystal, truth, &settings).unwrap();
     let r = fit_experiment(&exp, &FitSettings::default()).unwrap();
     for (name, e, t) in [
-        ("alpha", r.alpha, truth.alpha),
-        ("gamma", r.gamma, truth.gamma),
+        ("alpha", r.alpha(), truth.value(LawParam::Alpha)),
+        ("gamma", r.gamma(), truth.value(LawParam::Gamma)),
     ] {
         let sd = e.std.expect("an sd");
         assert!(

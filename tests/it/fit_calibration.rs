@@ -11,6 +11,7 @@ use fit_support::{add_noise, recording, synth};
 use granfit::chain::material::Material;
 use granfit::estimate::uncertainty::{CovarianceMethod, UncertaintySettings};
 use granfit::estimate::{fit_experiment, FitReport, FitSettings, FitStatus};
+use granfit::LawParam;
 use granfit::Params;
 use rayon::prelude::*;
 
@@ -40,8 +41,8 @@ fn coverage(fits: &[FitReport], std: impl Fn(&FitReport) -> [f64; 2]) -> [[f64; 
     for f in fits {
         let s = std(f);
         let z = [
-            (f.alpha.value - TRUTH.alpha) / s[0],
-            (f.gamma.value - TRUTH.gamma) / s[1],
+            (f.alpha().value - TRUTH.value(LawParam::Alpha)) / s[0],
+            (f.gamma().value - TRUTH.value(LawParam::Gamma)) / s[1],
         ];
         for p in 0..2 {
             for (k, lim) in [1.0, 2.0].iter().enumerate() {
@@ -55,7 +56,7 @@ fn coverage(fits: &[FitReport], std: impl Fn(&FitReport) -> [f64; 2]) -> [[f64; 
 }
 
 fn reported(f: &FitReport) -> [f64; 2] {
-    [f.alpha.std.unwrap(), f.gamma.std.unwrap()]
+    [f.alpha().std.unwrap(), f.gamma().std.unwrap()]
 }
 
 fn white(f: &FitReport) -> [f64; 2] {
@@ -70,7 +71,13 @@ fn standard_errors_are_calibrated_for_white_noise() {
     let spread = |k: usize| {
         let v: Vec<f64> = fits
             .iter()
-            .map(|f| if k == 0 { f.alpha.value } else { f.gamma.value })
+            .map(|f| {
+                if k == 0 {
+                    f.alpha().value
+                } else {
+                    f.gamma().value
+                }
+            })
             .collect();
         let m = v.iter().sum::<f64>() / v.len() as f64;
         (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() as f64 - 1.0)).sqrt()
@@ -146,7 +153,7 @@ fn hac_errors_are_not_overconfident_for_correlated_errors() {
     let (clean, truth) = synth("calib", Material::steel(), 1.40, TRUTH, 0.0, 1);
     let e = add_noise(&clean, 0.01 * truth.clean_peak_n, 0.9, 20_000);
     let w = fit_experiment(&e, &s).unwrap();
-    assert!((w.alpha.std.unwrap() / white(&fits[0])[0] - 1.0).abs() < 1e-6);
+    assert!((w.alpha().std.unwrap() / white(&fits[0])[0] - 1.0).abs() < 1e-6);
 }
 
 #[test]
@@ -184,8 +191,8 @@ fn standard_errors_are_calibrated_with_a_fitted_trigger_offset_and_baselines() {
     for f in &fits {
         let t = f.trigger_offset().unwrap();
         let z = [
-            (f.alpha.value - TRUTH.alpha) / f.alpha.std.unwrap(),
-            (f.gamma.value - TRUTH.gamma) / f.gamma.std.unwrap(),
+            (f.alpha().value - TRUTH.value(LawParam::Alpha)) / f.alpha().std.unwrap(),
+            (f.gamma().value - TRUTH.value(LawParam::Gamma)) / f.gamma().std.unwrap(),
             (t.value - OFFSET_US) / t.std.unwrap(),
         ];
         for p in 0..3 {
@@ -195,8 +202,8 @@ fn standard_errors_are_calibrated_with_a_fitted_trigger_offset_and_baselines() {
                 }
             }
         }
-        mean_sd[0] += f.alpha.std.unwrap() / N as f64;
-        mean_sd[1] += f.gamma.std.unwrap() / N as f64;
+        mean_sd[0] += f.alpha().std.unwrap() / N as f64;
+        mean_sd[1] += f.gamma().std.unwrap() / N as f64;
         mean_sd[2] += t.std.unwrap() / N as f64;
     }
     let spread = |g: &dyn Fn(&FitReport) -> f64| {
@@ -205,8 +212,8 @@ fn standard_errors_are_calibrated_with_a_fitted_trigger_offset_and_baselines() {
         (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() as f64 - 1.0)).sqrt()
     };
     let spreads = [
-        spread(&|f| f.alpha.value),
-        spread(&|f| f.gamma.value),
+        spread(&|f| f.alpha().value),
+        spread(&|f| f.gamma().value),
         spread(&|f| f.trigger_offset().unwrap().value),
     ];
     println!(

@@ -8,6 +8,7 @@ use granfit::chain::material::Material;
 use granfit::estimate::objective::{
     find_pulse, parabola_peak, ObjectiveSettings, PeakRule, Target,
 };
+use granfit::LawParam;
 use granfit::{Params, SimSettings, Simulator};
 
 const STEEL: (f64, f64) = (1.81, -5.58);
@@ -217,9 +218,9 @@ fn jacobian_matches_finite_differences() {
         let h = 1e-4 * if k == 0 { 1.0 } else { 5.0 };
         let shift = |d: f64| {
             if k == 0 {
-                Params::new(p0.alpha + d, p0.gamma)
+                Params::new(p0.value(LawParam::Alpha) + d, p0.value(LawParam::Gamma))
             } else {
-                Params::new(p0.alpha, p0.gamma + d)
+                Params::new(p0.value(LawParam::Alpha), p0.value(LawParam::Gamma) + d)
             }
         };
         let rp = target.evaluate(&sim.run(shift(h), &fwd).unwrap()).residuals;

@@ -12,21 +12,23 @@ use granfit::estimate::{
     fit_experiment, fit_paper_protocol, fit_pooled, FitSettings, FitStatus, SolverKind,
 };
 use granfit::io::synth::Truth;
+use granfit::LawParam;
 use granfit::{Params, SimSettings, Simulator};
 use std::path::{Path, PathBuf};
 
 fn check_recovery(what: &str, got: Params, truth: Params) {
     assert!(
-        (got.alpha - truth.alpha).abs() <= 0.02,
+        (got.value(LawParam::Alpha) - truth.value(LawParam::Alpha)).abs() <= 0.02,
         "{what}: alpha {} vs true {} (target |Δα| ≤ 0.02)",
-        got.alpha,
-        truth.alpha
+        got.value(LawParam::Alpha),
+        truth.value(LawParam::Alpha)
     );
     assert!(
-        (got.gamma - truth.gamma).abs() <= 0.02 * truth.gamma.abs(),
+        (got.value(LawParam::Gamma) - truth.value(LawParam::Gamma)).abs()
+            <= 0.02 * truth.value(LawParam::Gamma).abs(),
         "{what}: gamma {} vs true {} (target 2 %)",
-        got.gamma,
-        truth.gamma
+        got.value(LawParam::Gamma),
+        truth.value(LawParam::Gamma)
     );
 }
 
@@ -52,10 +54,13 @@ fn bundled_data_is_recovered_for_every_experiment() {
         check_recovery(&r.name, r.params(), tp);
         let p = f.paper.as_ref().unwrap();
         let (da, dg) = (
-            r.alpha.value - tp.alpha,
-            (r.gamma.value - tp.gamma) / tp.gamma.abs(),
+            r.alpha().value - tp.value(LawParam::Alpha),
+            (r.gamma().value - tp.value(LawParam::Gamma)) / tp.value(LawParam::Gamma).abs(),
         );
-        let (pa, pg) = (p.alpha - tp.alpha, (p.gamma - tp.gamma) / tp.gamma.abs());
+        let (pa, pg) = (
+            p.alpha - tp.value(LawParam::Alpha),
+            (p.gamma - tp.value(LawParam::Gamma)) / tp.value(LawParam::Gamma).abs(),
+        );
         println!(
             "{:<12} {da:+.4}     {:+.3} %     {pa:+.4}     {:+.3} %",
             r.name,
@@ -93,16 +98,16 @@ fn bundled_data_is_recovered_for_every_experiment() {
         );
         // The pooled standard errors are honest: the truth within 4 of them.
         assert!(
-            (p.alpha.value - a).abs() < 4.0 * p.alpha.std.unwrap(),
+            (p.alpha().value - a).abs() < 4.0 * p.alpha().std.unwrap(),
             "pooled alpha {} ± {:?}",
-            p.alpha.value,
-            p.alpha.std
+            p.alpha().value,
+            p.alpha().std
         );
         assert!(
-            (p.gamma.value - g).abs() < 4.0 * p.gamma.std.unwrap(),
+            (p.gamma().value - g).abs() < 4.0 * p.gamma().std.unwrap(),
             "pooled gamma {} ± {:?}",
-            p.gamma.value,
-            p.gamma.std
+            p.gamma().value,
+            p.gamma().std
         );
     }
 }
@@ -124,9 +129,9 @@ fn other_truths_are_recovered_from_the_default_start() {
         let r = fit_experiment(&e, &FitSettings::default()).unwrap();
         assert_eq!(r.status, FitStatus::Converged);
         check_recovery(&format!("truth ({a}, {g})"), r.params(), truth);
-        let (sa, sg) = (r.alpha.std.unwrap(), r.gamma.std.unwrap());
+        let (sa, sg) = (r.alpha().std.unwrap(), r.gamma().std.unwrap());
         assert!(
-            (r.alpha.value - a).abs() < 4.0 * sa && (r.gamma.value - g).abs() < 4.0 * sg,
+            (r.alpha().value - a).abs() < 4.0 * sa && (r.gamma().value - g).abs() < 4.0 * sg,
             "{r:?}"
         );
     }
@@ -189,18 +194,18 @@ fn lbfgs_agrees_with_gauss_newton() {
     .unwrap();
     assert_eq!(lb.status, FitStatus::Converged);
     assert_eq!(lb.solver, SolverKind::Lbfgs);
-    let (sa, sg) = (gn.alpha.std.unwrap(), gn.gamma.std.unwrap());
+    let (sa, sg) = (gn.alpha().std.unwrap(), gn.gamma().std.unwrap());
     assert!(
-        (lb.alpha.value - gn.alpha.value).abs() < 0.2 * sa,
+        (lb.alpha().value - gn.alpha().value).abs() < 0.2 * sa,
         "{} vs {}",
-        lb.alpha.value,
-        gn.alpha.value
+        lb.alpha().value,
+        gn.alpha().value
     );
     assert!(
-        (lb.gamma.value - gn.gamma.value).abs() < 0.2 * sg,
+        (lb.gamma().value - gn.gamma().value).abs() < 0.2 * sg,
         "{} vs {}",
-        lb.gamma.value,
-        gn.gamma.value
+        lb.gamma().value,
+        gn.gamma().value
     );
     check_recovery("L-BFGS", lb.params(), truth);
 }
@@ -218,9 +223,13 @@ fn paper_protocol_and_pooled_fit() {
         assert_eq!(f.sensors.len(), 1);
     }
     // The average of four single-sensor fits: the paper's estimate, much less precise.
-    assert!((paper.alpha - truth.alpha).abs() < 0.15, "{paper:?}");
     assert!(
-        (paper.gamma - truth.gamma).abs() < 0.1 * truth.gamma.abs(),
+        (paper.alpha - truth.value(LawParam::Alpha)).abs() < 0.15,
+        "{paper:?}"
+    );
+    assert!(
+        (paper.gamma - truth.value(LawParam::Gamma)).abs()
+            < 0.1 * truth.value(LawParam::Gamma).abs(),
         "{paper:?}"
     );
     let ja = fit_experiment(&a, &s).unwrap();
@@ -231,7 +240,7 @@ fn paper_protocol_and_pooled_fit() {
     assert_eq!(pooled.status, FitStatus::Converged);
     check_recovery("pooled", pooled.params(), truth);
     // Pooling two experiments is more precise than either alone.
-    assert!(pooled.alpha.std.unwrap() < ja.alpha.std.unwrap().min(jb.alpha.std.unwrap()));
+    assert!(pooled.alpha().std.unwrap() < ja.alpha().std.unwrap().min(jb.alpha().std.unwrap()));
     // Started from the combination of the joint fits, it needs one simulation per experiment
     // (and at most one more step).
     assert!(
@@ -241,7 +250,7 @@ fn paper_protocol_and_pooled_fit() {
     );
     // Without the joint fits it is an ordinary fit of the stacked residuals, to the same point.
     let cold = fit_pooled(&[&a, &b], &s, &[]).unwrap();
-    assert!((cold.alpha.value - pooled.alpha.value).abs() < 0.2 * pooled.alpha.std.unwrap());
+    assert!((cold.alpha().value - pooled.alpha().value).abs() < 0.2 * pooled.alpha().std.unwrap());
 }
 
 #[test]

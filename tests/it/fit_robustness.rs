@@ -11,6 +11,7 @@ use granfit::estimate::problem::{Evaluator, Member};
 use granfit::estimate::{
     fit_experiment, fit_members, BoundSide, Bounds, FitError, FitSettings, FitStatus,
 };
+use granfit::LawParam;
 use granfit::{Params, SimSettings, Simulator};
 use std::time::Instant;
 
@@ -26,24 +27,22 @@ fn a_fit_that_ends_on_a_bound_is_flagged() {
         51,
     );
     let s = FitSettings {
-        bounds: Bounds {
-            alpha: (0.5, 3.0),
-            gamma: (-50.0, -1.0),
-            ..Bounds::default()
-        },
+        bounds: Bounds::default()
+            .with(LawParam::Alpha, (0.5, 3.0))
+            .with(LawParam::Gamma, (-50.0, -1.0)),
         ..Default::default()
     };
     let r = fit_experiment(&e, &s).unwrap();
-    assert_eq!(r.gamma.bound, Some(BoundSide::Upper), "{r:?}");
-    assert_eq!(r.gamma.value, -1.0);
+    assert_eq!(r.gamma().bound, Some(BoundSide::Upper), "{r:?}");
+    assert_eq!(r.gamma().value, -1.0);
     assert!(
-        r.gamma.std.is_some_and(|v| v.is_finite() && v > 0.0),
+        r.gamma().std.is_some_and(|v| v.is_finite() && v > 0.0),
         "one-sided sd kept"
     );
     // With γ held on its bound the best α is far from the truth (here on its own lower
     // bound): whichever, its flag matches its value.
-    let on_a_bound = r.alpha.value <= 0.5 + 1e-7 || r.alpha.value >= 3.0 - 1e-7;
-    assert_eq!(r.alpha.bound.is_some(), on_a_bound, "{r:?}");
+    let on_a_bound = r.alpha().value <= 0.5 + 1e-7 || r.alpha().value >= 3.0 - 1e-7;
+    assert_eq!(r.alpha().bound.is_some(), on_a_bound, "{r:?}");
     // The step is the box-constrained one: the fit gets below the point an α-only-upwards
     // step would stop at (the fallback start α = 1.2 at γ = −1).
     let s12 = FitSettings {
@@ -64,22 +63,20 @@ fn a_fit_that_ends_on_a_bound_is_flagged() {
         52,
     );
     let s = FitSettings {
-        bounds: Bounds {
-            alpha: (0.5, 1.5),
-            gamma: (-50.0, -1e-6),
-            ..Bounds::default()
-        },
+        bounds: Bounds::default()
+            .with(LawParam::Alpha, (0.5, 1.5))
+            .with(LawParam::Gamma, (-50.0, -1e-6)),
         ..Default::default()
     };
     let r = fit_experiment(&e, &s).unwrap();
-    assert_eq!(r.alpha.bound, Some(BoundSide::Upper), "{r:?}");
-    assert!((r.alpha.value - 1.5).abs() < 1e-12, "{r:?}");
-    assert!(r.alpha.std.is_some());
+    assert_eq!(r.alpha().bound, Some(BoundSide::Upper), "{r:?}");
+    assert!((r.alpha().value - 1.5).abs() < 1e-12, "{r:?}");
+    assert!(r.alpha().std.is_some());
     assert!(r.status == FitStatus::Converged, "{:?}", r.status);
 
     // An interior fit has no flags.
     let r = fit_experiment(&e, &FitSettings::default()).unwrap();
-    assert_eq!((r.alpha.bound, r.gamma.bound), (None, None));
+    assert_eq!((r.alpha().bound, r.gamma().bound), (None, None));
 }
 
 /// The simulator, failing (or returning NaN forces) on chosen calls.
@@ -95,7 +92,7 @@ struct Flaky {
 impl Evaluator for Flaky {
     fn simulate(&mut self, p: Params, req: &Request, rtol: f64) -> Result<Simulation, SimError> {
         self.calls += 1;
-        if self.fail_on.contains(&self.calls) || p.alpha > self.fail_above_alpha {
+        if self.fail_on.contains(&self.calls) || p.value(LawParam::Alpha) > self.fail_above_alpha {
             return Err(SimError::Settings(format!(
                 "injected failure (call {})",
                 self.calls
@@ -136,10 +133,10 @@ fn flaky_fit(
 }
 
 fn all_finite(r: &granfit::estimate::FitReport) -> bool {
-    [r.alpha.value, r.gamma.value, r.cost, r.correlation]
+    [r.alpha().value, r.gamma().value, r.cost, r.correlation]
         .iter()
-        .chain(r.alpha.std.iter())
-        .chain(r.gamma.std.iter())
+        .chain(r.alpha().std.iter())
+        .chain(r.gamma().std.iter())
         .all(|v| v.is_finite())
 }
 
@@ -154,7 +151,8 @@ fn failed_trial_points_are_rejected_and_the_step_shortened() {
     assert_eq!(r.status, FitStatus::Converged);
     assert!(all_finite(&r));
     assert!(
-        (r.alpha.value - truth.alpha).abs() < 0.02 && (r.gamma.value - truth.gamma).abs() < 0.1
+        (r.alpha().value - truth.value(LawParam::Alpha)).abs() < 0.02
+            && (r.gamma().value - truth.value(LawParam::Gamma)).abs() < 0.1
     );
 
     // A trial whose forces are NaN is a failure too.
@@ -165,8 +163,11 @@ fn failed_trial_points_are_rejected_and_the_step_shortened() {
 
     // A region where every simulation fails: the steps stay out of it.
     let r = flaky_fit(&e, vec![], vec![], 1.83, Params::new(1.4, -6.5)).unwrap();
-    assert!(r.alpha.value <= 1.83 && all_finite(&r), "{r:?}");
-    assert!((r.alpha.value - truth.alpha).abs() < 0.02, "{r:?}");
+    assert!(r.alpha().value <= 1.83 && all_finite(&r), "{r:?}");
+    assert!(
+        (r.alpha().value - truth.value(LawParam::Alpha)).abs() < 0.02,
+        "{r:?}"
+    );
 }
 
 #[test]
@@ -189,11 +190,9 @@ fn a_start_that_cannot_be_simulated_is_an_error() {
 fn settings_are_validated() {
     let bad = [
         FitSettings {
-            bounds: Bounds {
-                alpha: (3.0, 0.5),
-                gamma: (-50.0, -1e-6),
-                ..Bounds::default()
-            },
+            bounds: Bounds::default()
+                .with(LawParam::Alpha, (3.0, 0.5))
+                .with(LawParam::Gamma, (-50.0, -1e-6)),
             ..Default::default()
         },
         FitSettings {

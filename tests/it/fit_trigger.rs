@@ -19,6 +19,7 @@ use granfit::estimate::{fit_experiment, fit_pooled, FitError, FitReport, FitSett
 use granfit::estimate::{SolverKind, DEFAULT_TRIGGER_BOUNDS_US};
 use granfit::io::synth::Truth;
 use granfit::io::Experiment;
+use granfit::LawParam;
 use granfit::{Params, SimSettings, Simulator};
 
 const STEEL: Params = Params::new(1.81, -5.58);
@@ -66,8 +67,8 @@ fn without_corrections() -> FitSettings {
 
 /// The larger of |α̂ − α| and |γ̂ − γ| in the fit's own standard errors.
 fn worst_z(r: &FitReport, truth: Params) -> f64 {
-    let za = (r.alpha.value - truth.alpha) / r.alpha.std.unwrap();
-    let zg = (r.gamma.value - truth.gamma) / r.gamma.std.unwrap();
+    let za = (r.alpha().value - truth.value(LawParam::Alpha)) / r.alpha().std.unwrap();
+    let zg = (r.gamma().value - truth.value(LawParam::Gamma)) / r.gamma().std.unwrap();
     za.abs().max(zg.abs())
 }
 
@@ -154,7 +155,11 @@ fn offset_and_baseline_are_recovered_with_the_corrections_and_biased_without() {
         let r = fit_experiment(&e, &real_recording_settings()).unwrap();
         assert_eq!(r.status, FitStatus::Converged, "{name}");
         let t = *r.trigger_offset().expect("a fitted trigger offset");
-        let (sa, sg, st) = (r.alpha.std.unwrap(), r.gamma.std.unwrap(), t.std.unwrap());
+        let (sa, sg, st) = (
+            r.alpha().std.unwrap(),
+            r.gamma().std.unwrap(),
+            t.std.unwrap(),
+        );
         let none = fit_experiment(&e, &without_corrections()).unwrap();
         let trigger_only = fit_experiment(
             &e,
@@ -166,22 +171,28 @@ fn offset_and_baseline_are_recovered_with_the_corrections_and_biased_without() {
         .unwrap();
         println!(
             "{name:<28} {:+.4} ({:+.1})  {:+.2} % ({:+.1})  {:+.3} ({:+.1}) | {:.1} | {:.1}",
-            r.alpha.value - truth.alpha,
-            (r.alpha.value - truth.alpha) / sa,
-            100.0 * (r.gamma.value - truth.gamma) / truth.gamma.abs(),
-            (r.gamma.value - truth.gamma) / sg,
+            r.alpha().value - truth.value(LawParam::Alpha),
+            (r.alpha().value - truth.value(LawParam::Alpha)) / sa,
+            100.0 * (r.gamma().value - truth.value(LawParam::Gamma))
+                / truth.value(LawParam::Gamma).abs(),
+            (r.gamma().value - truth.value(LawParam::Gamma)) / sg,
             t.value - offset,
             (t.value - offset) / st,
             worst_z(&none, truth),
             worst_z(&trigger_only, truth)
         );
         // With both corrections: the bundled-data targets, and honest standard errors.
-        assert_close(&format!("{name}: alpha"), r.alpha.value, truth.alpha, 0.02);
+        assert_close(
+            &format!("{name}: alpha"),
+            r.alpha().value,
+            truth.value(LawParam::Alpha),
+            0.02,
+        );
         assert_close(
             &format!("{name}: gamma"),
-            r.gamma.value,
-            truth.gamma,
-            0.02 * truth.gamma.abs(),
+            r.gamma().value,
+            truth.value(LawParam::Gamma),
+            0.02 * truth.value(LawParam::Gamma).abs(),
         );
         assert!(worst_z(&r, truth) < 4.0, "{name}: {r:?}");
         assert_close(&format!("{name}: t0"), t.value, offset, 4.0 * st);
@@ -286,12 +297,17 @@ fn pooled_fits_keep_a_trigger_offset_per_experiment() {
     for (t, truth) in pooled.trigger_offsets.iter().zip([0.5, -1.0]) {
         assert_close("pooled t0", t.value, truth, 4.0 * t.std.unwrap());
     }
-    assert_close("pooled alpha", pooled.alpha.value, STEEL.alpha, 0.02);
+    assert_close(
+        "pooled alpha",
+        pooled.alpha().value,
+        STEEL.value(LawParam::Alpha),
+        0.02,
+    );
     assert_close(
         "pooled gamma",
-        pooled.gamma.value,
-        STEEL.gamma,
-        0.02 * STEEL.gamma.abs(),
+        pooled.gamma().value,
+        STEEL.value(LawParam::Gamma),
+        0.02 * STEEL.value(LawParam::Gamma).abs(),
     );
     assert!(worst_z(&pooled, STEEL) < 4.0, "{pooled:?}");
     assert_eq!(pooled.baselines.len(), 2);
@@ -303,7 +319,7 @@ fn pooled_fits_keep_a_trigger_offset_per_experiment() {
     );
     // Cold (start scan and t0 estimates), to the same point.
     let cold = fit_pooled(&[&a, &b], &s, &[]).unwrap();
-    assert!((cold.alpha.value - pooled.alpha.value).abs() < 0.2 * pooled.alpha.std.unwrap());
+    assert!((cold.alpha().value - pooled.alpha().value).abs() < 0.2 * pooled.alpha().std.unwrap());
     for (c, p) in cold.trigger_offsets.iter().zip(&pooled.trigger_offsets) {
         assert!((c.value - p.value).abs() < 0.2 * p.std.unwrap());
     }
@@ -324,8 +340,8 @@ fn lbfgs_and_given_starts_fit_the_trigger_too() {
     .unwrap();
     assert_eq!(lb.status, FitStatus::Converged);
     let (tg, tl) = (gn.trigger_offset().unwrap(), lb.trigger_offset().unwrap());
-    assert!((lb.alpha.value - gn.alpha.value).abs() < 0.2 * gn.alpha.std.unwrap());
-    assert!((lb.gamma.value - gn.gamma.value).abs() < 0.2 * gn.gamma.std.unwrap());
+    assert!((lb.alpha().value - gn.alpha().value).abs() < 0.2 * gn.alpha().std.unwrap());
+    assert!((lb.gamma().value - gn.gamma().value).abs() < 0.2 * gn.gamma().std.unwrap());
     assert!((tl.value - tg.value).abs() < 0.2 * tg.std.unwrap());
     // A given (α, γ) start: t0 starts from its one-step estimate there; a given t0 start too.
     for trigger_start_us in [None, Some(vec![2.0])] {
@@ -342,7 +358,7 @@ fn lbfgs_and_given_starts_fit_the_trigger_too() {
         if let Some(t) = &trigger_start_us {
             assert_eq!(&r.trigger_start_us, t);
         }
-        assert!((r.alpha.value - gn.alpha.value).abs() < 0.2 * gn.alpha.std.unwrap());
+        assert!((r.alpha().value - gn.alpha().value).abs() < 0.2 * gn.alpha().std.unwrap());
         assert!((r.trigger_offset().unwrap().value - tg.value).abs() < 0.2 * tg.std.unwrap());
     }
 }

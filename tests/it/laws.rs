@@ -106,7 +106,7 @@ fn sensitivities_of_every_law_match_finite_differences() {
 
 /// The slot layout: named derivatives where the law has the parameter, slot 1 of a
 /// one-parameter law identically zero (its equation has no source), and the dashpot's γ in
-/// `dforce_dgamma`.
+/// `dforce_d(LawParam::Gamma)`.
 #[test]
 fn sensitivity_slots_follow_the_law() {
     let (scene, req) = switching_scene(1.6);
@@ -121,14 +121,19 @@ fn sensitivity_slots_follow_the_law() {
         for (q, name) in l.param_names().iter().enumerate() {
             assert_eq!(sim.dforce_dparam(name), Some(&sim.dforce_dtheta[q]));
         }
-        assert_eq!(sim.dforce_dalpha.as_ref(), sim.dforce_dparam("alpha"));
-        assert_eq!(sim.dforce_dgamma.as_ref(), sim.dforce_dparam("gamma"));
+        assert_eq!(sim.dforce_d(LawParam::Alpha), sim.dforce_dparam("alpha"));
+        assert_eq!(sim.dforce_d(LawParam::Gamma), sim.dforce_dparam("gamma"));
         assert!(sim.dforce_dparam("beta").is_none());
         match l {
-            Law::Laplacian | Law::Contact => assert!(sim.dforce_dalpha.is_some()),
-            Law::Dashpot => assert!(sim.dforce_dalpha.is_none() && sim.dforce_dgamma.is_some()),
+            Law::Laplacian | Law::Contact => assert!(sim.dforce_d(LawParam::Alpha).is_some()),
+            Law::Dashpot => assert!(
+                sim.dforce_d(LawParam::Alpha).is_none() && sim.dforce_d(LawParam::Gamma).is_some()
+            ),
             Law::KuwabaraKono => {
-                assert!(sim.dforce_dalpha.is_none() && sim.dforce_dgamma.is_none());
+                assert!(
+                    sim.dforce_d(LawParam::Alpha).is_none()
+                        && sim.dforce_d(LawParam::Gamma).is_none()
+                );
                 assert!(sim.dforce_dparam("tau_us").is_some());
             }
         }
@@ -144,7 +149,7 @@ fn sensitivity_slots_follow_the_law() {
         SimSettings::default(),
     )
     .unwrap();
-    assert!(sim.dforce_dtheta.is_empty() && sim.dforce_dgamma.is_none());
+    assert!(sim.dforce_dtheta.is_empty() && sim.dforce_d(LawParam::Gamma).is_none());
 }
 
 /// `contact` at α = 1, `laplacian` at α = 1 and `dashpot` are one model: forces, ∂F/∂γ and
@@ -175,7 +180,7 @@ fn contact_laplacian_and_dashpot_agree_at_alpha_one() {
     let pick = |s: &Simulation| {
         [
             s.force.clone(),
-            s.dforce_dgamma.clone().unwrap(),
+            s.dforce_d(LawParam::Gamma).unwrap().clone(),
             s.dforce_dvelocity.clone().unwrap(),
         ]
     };
@@ -220,11 +225,16 @@ fn expected_power(c: &Chain, p: &Params, z: &[f64]) -> f64 {
                 return 0.0;
             }
             let r = c.contacts().across(k, |b| z[2 * b + 1]);
-            match p.law {
-                Law::Contact => c.mass[0] * p.gamma * r.abs().powf(p.alpha + 1.0),
+            match p.law() {
+                Law::Contact => {
+                    c.mass[0]
+                        * p.value(LawParam::Gamma)
+                        * r.abs().powf(p.value(LawParam::Alpha) + 1.0)
+                }
                 Law::KuwabaraKono => {
                     let e = c.k[k] * d.powf(1.5);
-                    let f = (e + 1.5 * c.k[k] * p.tau_us * 1e-3 * d.sqrt() * r).max(0.0);
+                    let f =
+                        (e + 1.5 * c.k[k] * p.value(LawParam::Tau) * 1e-3 * d.sqrt() * r).max(0.0);
                     -(f - e) * r
                 }
                 _ => unreachable!(),
@@ -332,10 +342,11 @@ fn reference_decay_shapes() {
             let (m, r) = (grid_max(&col), refined_max(&col));
             eprintln!(
                 "{}: bead {b}: grid max {m:.4}, peak {r:.4}, reference {}",
-                p.law, peaks[j]
+                p.law(),
+                peaks[j]
             );
-            assert!((m - peaks[j]).abs() < 0.006, "{} bead {b}: {m}", p.law);
-            assert!((r - peaks[j]).abs() < 0.01, "{} bead {b}: {r}", p.law);
+            assert!((m - peaks[j]).abs() < 0.006, "{} bead {b}: {m}", p.law());
+            assert!((r - peaks[j]).abs() < 0.01, "{} bead {b}: {r}", p.law());
         }
     }
 }
@@ -348,7 +359,13 @@ fn bad_parameters_are_refused() {
     for tau in [-0.1, f64::NAN, f64::INFINITY] {
         let e = bad(law(Law::KuwabaraKono, &[tau]));
         assert!(
-            matches!(e, SimError::Params(ParamsError::Tau(_))),
+            matches!(
+                e,
+                SimError::Params(ParamsError::Value {
+                    param: LawParam::Tau,
+                    ..
+                })
+            ),
             "τ = {tau}: {e:?}"
         );
     }
@@ -361,12 +378,8 @@ fn bad_parameters_are_refused() {
         let e = bad(law(l, &theta));
         assert!(matches!(e, SimError::Params(_)), "{l} {theta:?}: {e:?}");
     }
-    // A one-parameter law's unused fields do not matter; τ = 0 is the Hamiltonian chain.
-    let p = Params {
-        alpha: f64::NAN,
-        gamma: f64::NAN,
-        ..law(Law::KuwabaraKono, &[0.0])
-    };
+    // τ = 0 is the Hamiltonian chain.
+    let p = law(Law::KuwabaraKono, &[0.0]);
     assert!(simulate(&scene, p, &req, SimSettings::default()).is_ok());
 }
 
@@ -430,15 +443,15 @@ fn skipping_matches_full_integration_for_every_law() {
         let a = simulate(&scene, p, &req, skip).unwrap();
         let b = simulate(&scene, p, &req, full).unwrap();
         let rel = a.relative_error(&b);
-        assert!(rel < 1e-8, "{}: forces {rel:e}", p.law);
+        assert!(rel < 1e-8, "{}: forces {rel:e}", p.law());
         for (x, y) in a.dforce_dtheta.iter().zip(&b.dforce_dtheta) {
             let rel = (x - y).norm() / y.norm();
-            assert!(rel < 1e-6, "{}: sensitivities {rel:e}", p.law);
+            assert!(rel < 1e-6, "{}: sensitivities {rel:e}", p.law());
         }
         assert!(
             (a.stats.bead_evals as f64) < 0.65 * b.stats.bead_evals as f64,
             "{}: {:?} vs {:?}",
-            p.law,
+            p.law(),
             a.stats,
             b.stats
         );

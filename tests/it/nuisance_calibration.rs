@@ -14,6 +14,7 @@ use crate::fit_support;
 
 use fit_support::lab::Lab;
 use granfit::estimate::{fit_experiment, FitReport, FitSettings, FitStatus};
+use granfit::LawParam;
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
 use rayon::prelude::*;
@@ -60,8 +61,8 @@ fn standard_errors_are_calibrated_with_velocity_gains_trigger_baselines_and_ar1_
     for (v, f) in &fits {
         let vel = &f.nuisances[0].velocity_m_s;
         let z = [
-            (f.alpha.value - truth.alpha) / f.alpha.std.unwrap(),
-            (f.gamma.value - truth.gamma) / f.gamma.std.unwrap(),
+            (f.alpha().value - truth.value(LawParam::Alpha)) / f.alpha().std.unwrap(),
+            (f.gamma().value - truth.value(LawParam::Gamma)) / f.gamma().std.unwrap(),
             (vel.value - v) / vel.std.unwrap(),
         ];
         for p in 0..3 {
@@ -80,12 +81,12 @@ fn standard_errors_are_calibrated_with_velocity_gains_trigger_baselines_and_ar1_
     let mean = |g: &dyn Fn(&FitReport) -> f64| fits.iter().map(|(_, f)| g(f)).sum::<f64>() / n;
     println!(
         "  alpha: mean sd {:.5}, spread {:.5}, mean bias {:+.5}; gamma: mean sd {:.5}, spread {:.5}, mean bias {:+.5}",
-        mean(&|f| f.alpha.std.unwrap()),
-        spread(&|f| f.alpha.value),
-        mean(&|f| f.alpha.value) - truth.alpha,
-        mean(&|f| f.gamma.std.unwrap()),
-        spread(&|f| f.gamma.value),
-        mean(&|f| f.gamma.value) - truth.gamma
+        mean(&|f| f.alpha().std.unwrap()),
+        spread(&|f| f.alpha().value),
+        mean(&|f| f.alpha().value) - truth.value(LawParam::Alpha),
+        mean(&|f| f.gamma().std.unwrap()),
+        spread(&|f| f.gamma().value),
+        mean(&|f| f.gamma().value) - truth.value(LawParam::Gamma)
     );
     let ms = fits.iter().map(|(_, f)| f.seconds).sum::<f64>() / n * 1e3;
     println!(

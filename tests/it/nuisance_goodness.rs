@@ -8,6 +8,7 @@ use crate::fit_support;
 use fit_support::lab::{ar1_noise, Lab};
 use granfit::estimate::{fit_experiment, FitReport, FitSettings};
 use granfit::io::Experiment;
+use granfit::LawParam;
 use granfit::Params;
 
 fn verdict(e: &Experiment) -> FitReport {
@@ -78,7 +79,7 @@ fn contact_law_chain(
     times_us: &[f64],
 ) -> Vec<Vec<f64>> {
     let nb = n + 1; // beads 0..=n
-    let s = |x: f64| x.signum() * x.abs().powf(p.alpha);
+    let s = |x: f64| x.signum() * x.abs().powf(p.value(LawParam::Alpha));
     let accel = |y: &[f64], v: &[f64], out: &mut [f64]| {
         // Contacts 1..=n+1 (n+1: the wall): compression and rate.
         let contact = |c: usize| -> (f64, f64) {
@@ -96,7 +97,8 @@ fn contact_law_chain(
         let mut left: (f64, f64) = (0.0, 0.0);
         for (i, o) in out.iter_mut().enumerate().take(nb) {
             let right = contact(i + 1);
-            *o = a * (left.0.powf(1.5) - right.0.powf(1.5)) - p.gamma * (s(left.1) - s(right.1));
+            *o = a * (left.0.powf(1.5) - right.0.powf(1.5))
+                - p.value(LawParam::Gamma) * (s(left.1) - s(right.1));
             left = right;
         }
     };

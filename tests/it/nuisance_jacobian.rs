@@ -9,6 +9,7 @@ use granfit::estimate::objective::{ObjectiveSettings, Target};
 use granfit::estimate::parameters::{ParameterKind, ParameterLayout, Stated};
 use granfit::estimate::problem::{FitProblem, Member};
 use granfit::estimate::FitSettings;
+use granfit::LawParam;
 use granfit::{Params, Request, SimSettings, Simulator};
 use nalgebra::DVector;
 
@@ -60,9 +61,9 @@ fn nuisance_columns_match_finite_differences() {
     let layout = problem.layout().clone();
     for (i, p) in layout.iter().enumerate() {
         let h = match p.kind {
-            ParameterKind::Alpha => 1e-4,
-            ParameterKind::Gamma => 1e-4 * x[i].abs(),
-            ParameterKind::Tau => 1e-4 * x[i].abs().max(1e-2),
+            ParameterKind::Law(LawParam::Alpha) => 1e-4,
+            ParameterKind::Law(LawParam::Gamma) => 1e-4 * x[i].abs(),
+            ParameterKind::Law(LawParam::Tau) => 1e-4 * x[i].abs().max(1e-2),
             ParameterKind::TriggerOffset { .. } => 1e-3,
             ParameterKind::Velocity { .. } => 1e-5 * x[i],
             ParameterKind::Gain { .. } => 1e-4,
@@ -125,7 +126,10 @@ fn velocity_sensitivity_follows_the_scaling_law() {
         let sim = moved.run(p, &req).unwrap();
         // The scaled solve at v0.
         let lambda: f64 = ratio.powf(0.8);
-        let inner = Params::new(p.alpha, p.gamma * lambda.powf(1.25 * p.alpha - 1.5));
+        let inner = Params::new(
+            p.value(LawParam::Alpha),
+            p.value(LawParam::Gamma) * lambda.powf(1.25 * p.value(LawParam::Alpha) - 1.5),
+        );
         let scaled_req = Request {
             times_us: req.times_us.iter().map(|t| t * lambda.powf(0.25)).collect(),
             ..req.clone()
@@ -137,7 +141,7 @@ fn velocity_sensitivity_follows_the_scaling_law() {
         let ef = rel(&(scaled.force.clone() * lambda.powf(1.5)), &sim.force);
         // The law's derivative from the moved solve itself (interior samples).
         let f = &sim.force;
-        let dg = sim.dforce_dgamma.as_ref().unwrap();
+        let dg = sim.dforce_d(LawParam::Gamma).unwrap();
         let dv = sim.dforce_dvelocity.as_ref().unwrap();
         let mut worst: f64 = 0.0;
         for c in 0..f.ncols() {
@@ -145,7 +149,7 @@ fn velocity_sensitivity_follows_the_scaling_law() {
                 let rate = (f[(i + 1, c)] - f[(i - 1, c)]) / (2.0 * h);
                 let law = (1.2 * f[(i, c)]
                     + sim.times_us[i] / 5.0 * rate
-                    + (p.alpha - 1.2) * p.gamma * dg[(i, c)])
+                    + (p.value(LawParam::Alpha) - 1.2) * p.value(LawParam::Gamma) * dg[(i, c)])
                     / v;
                 worst = worst.max((law - dv[(i, c)]).abs());
             }

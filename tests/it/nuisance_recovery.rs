@@ -8,6 +8,7 @@ use crate::fit_support;
 
 use fit_support::lab::{z, Lab};
 use granfit::estimate::{fit_experiment, FitReport, FitSettings, FitStatus};
+use granfit::LawParam;
 
 const Z_MAX: f64 = 3.0;
 
@@ -20,14 +21,22 @@ fn fit(lab: &Lab, settings: &FitSettings, seed: u64) -> FitReport {
 
 /// α and γ within `Z_MAX` sd of the truth; returns their z-scores.
 fn check_theta(what: &str, lab: &Lab, r: &FitReport) -> [f64; 2] {
-    let za = z(r.alpha.value, r.alpha.std, lab.params.alpha);
-    let zg = z(r.gamma.value, r.gamma.std, lab.params.gamma);
+    let za = z(
+        r.alpha().value,
+        r.alpha().std,
+        lab.params.value(LawParam::Alpha),
+    );
+    let zg = z(
+        r.gamma().value,
+        r.gamma().std,
+        lab.params.value(LawParam::Gamma),
+    );
     println!(
         "{what}: alpha {:.4} ± {:.4} (z {za:+.2}), gamma {:.4} ± {:.4} (z {zg:+.2}); {} sims, {:.0} ms; {}",
-        r.alpha.value,
-        r.alpha.std.unwrap(),
-        r.gamma.value,
-        r.gamma.std.unwrap(),
+        r.alpha().value,
+        r.alpha().std.unwrap(),
+        r.gamma().value,
+        r.gamma().std.unwrap(),
         r.simulations,
         r.seconds * 1e3,
         r.goodness_of_fit.as_ref().unwrap().verdict

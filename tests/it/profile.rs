@@ -10,6 +10,7 @@ use fit_support::{add_noise, synth};
 use granfit::chain::law::Law;
 use granfit::chain::material::Material;
 use granfit::estimate::{profile, FitError, FitSettings, ParameterProfile, ProfileSettings};
+use granfit::LawParam;
 use granfit::Params;
 use rayon::prelude::*;
 use serde_json::Value;
@@ -120,7 +121,7 @@ fn profile_interval_covers_the_truth() {
             let a = &p.parameters[0];
             let (lo, hi) = (a.interval[0].unwrap(), a.interval[1].unwrap());
             (
-                lo <= TRUTH.alpha && TRUTH.alpha <= hi,
+                lo <= TRUTH.value(LawParam::Alpha) && TRUTH.value(LawParam::Alpha) <= hi,
                 (hi - lo) / wald_width(a),
             )
         })

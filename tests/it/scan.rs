@@ -5,6 +5,7 @@ use granfit::estimate::scan::{scan_experiment, Axis, ScanSettings};
 use granfit::estimate::{fit_experiment, FitSettings};
 use granfit::io::load_manifest;
 use granfit::io::synth::Truth;
+use granfit::LawParam;
 use std::path::Path;
 
 #[test]
@@ -16,7 +17,7 @@ fn valley_intersection_agrees_with_the_fit_within_the_grid_spacing() {
             .unwrap()
             .params();
         let fit = fit_experiment(&exp, &FitSettings::default()).unwrap();
-        let (fa, fg) = (fit.alpha.value, fit.gamma.value);
+        let (fa, fg) = (fit.alpha().value, fit.gamma().value);
         // A 21 × 21 grid around the fit, as `granfit scan` lays it by default (coarser).
         let alpha = Axis::new(fa - 0.5, fa + 0.5, 21);
         let gamma = Axis::new(1.4 * fg, 0.6 * fg, 21);
@@ -40,11 +41,11 @@ fn valley_intersection_agrees_with_the_fit_within_the_grid_spacing() {
             gamma.step()
         );
         assert!(
-            (scan.alpha - truth.alpha).abs() <= alpha.step(),
+            (scan.alpha - truth.value(LawParam::Alpha)).abs() <= alpha.step(),
             "{name}: α vs truth"
         );
         assert!(
-            (scan.gamma - truth.gamma).abs() <= gamma.step(),
+            (scan.gamma - truth.value(LawParam::Gamma)).abs() <= gamma.step(),
             "{name}: γ vs truth"
         );
     }

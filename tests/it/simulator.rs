@@ -219,10 +219,10 @@ fn skipping_matches_full_integration() {
     let b = simulate(&scene, p, &req, full).unwrap();
     assert!(a.relative_error(&b) < 1e-8);
     for (x, y) in [
-        (&a.dforce_dalpha, &b.dforce_dalpha),
-        (&a.dforce_dgamma, &b.dforce_dgamma),
+        (a.dforce_d(LawParam::Alpha), b.dforce_d(LawParam::Alpha)),
+        (a.dforce_d(LawParam::Gamma), b.dforce_d(LawParam::Gamma)),
     ] {
-        let (x, y) = (x.as_ref().unwrap(), y.as_ref().unwrap());
+        let (x, y) = (x.unwrap(), y.unwrap());
         assert!(
             (x - y).norm() < 1e-6 * y.norm(),
             "{:e}",
@@ -261,8 +261,8 @@ fn sensitivities_match_finite_differences() {
     ] {
         let sim = simulate(&scene, Params::new(a, g), &req, settings).unwrap();
         for (which, analytic) in [
-            (0, sim.dforce_dalpha.unwrap()),
-            (1, sim.dforce_dgamma.unwrap()),
+            (0, sim.dforce_d(LawParam::Alpha).unwrap().clone()),
+            (1, sim.dforce_d(LawParam::Gamma).unwrap().clone()),
         ] {
             // ∂F/∂α ∝ γ: at small |γ| the solver noise (∝ 1/h) needs a longer α step; the
             // stencil's O(h⁴) truncation stays far below 1e-5 up to h = 1e-2.
@@ -354,8 +354,14 @@ fn velocity_sensitivity_leaves_the_rest_unchanged() {
         .unwrap();
     assert!(two.dforce_dvelocity.is_none());
     assert_eq!(two.force, three.force);
-    assert_eq!(two.dforce_dalpha, three.dforce_dalpha);
-    assert_eq!(two.dforce_dgamma, three.dforce_dgamma);
+    assert_eq!(
+        two.dforce_d(LawParam::Alpha),
+        three.dforce_d(LawParam::Alpha)
+    );
+    assert_eq!(
+        two.dforce_d(LawParam::Gamma),
+        three.dforce_d(LawParam::Gamma)
+    );
     assert_eq!(two.stats, three.stats);
     let dv = three.dforce_dvelocity.unwrap();
     assert_eq!(dv.shape(), three.force.shape());
@@ -363,7 +369,7 @@ fn velocity_sensitivity_leaves_the_rest_unchanged() {
     let fwd =
         Request::grid(PAPER_SENSORS.to_vec(), 560.0, 0.2, false).with_velocity_sensitivity(true);
     let f = sim.run(p, &fwd).unwrap();
-    assert!(f.dforce_dalpha.is_none() && f.dforce_dvelocity.is_none());
+    assert!(f.dforce_d(LawParam::Alpha).is_none() && f.dforce_dvelocity.is_none());
     assert_eq!(f.force, two.force);
 }
 
@@ -398,12 +404,12 @@ fn sensitivities_do_not_depend_on_sampling_or_history() {
         for (a, b) in [
             (&run.force, &reference.force),
             (
-                run.dforce_dalpha.as_ref().unwrap(),
-                reference.dforce_dalpha.as_ref().unwrap(),
+                run.dforce_d(LawParam::Alpha).unwrap(),
+                reference.dforce_d(LawParam::Alpha).unwrap(),
             ),
             (
-                run.dforce_dgamma.as_ref().unwrap(),
-                reference.dforce_dgamma.as_ref().unwrap(),
+                run.dforce_d(LawParam::Gamma).unwrap(),
+                reference.dforce_d(LawParam::Gamma).unwrap(),
             ),
             (
                 run.dforce_dvelocity.as_ref().unwrap(),
@@ -550,8 +556,16 @@ fn check_finite_or_typed(scene: &Scene, p: Params, until: f64) {
     match simulate(scene, p, &req, settings) {
         Ok(sim) => {
             assert!(sim.force.iter().all(|x| x.is_finite()));
-            assert!(sim.dforce_dalpha.unwrap().iter().all(|x| x.is_finite()));
-            assert!(sim.dforce_dgamma.unwrap().iter().all(|x| x.is_finite()));
+            assert!(sim
+                .dforce_d(LawParam::Alpha)
+                .unwrap()
+                .iter()
+                .all(|x| x.is_finite()));
+            assert!(sim
+                .dforce_d(LawParam::Gamma)
+                .unwrap()
+                .iter()
+                .all(|x| x.is_finite()));
             assert!(sim.dforce_dvelocity.unwrap().iter().all(|x| x.is_finite()));
         }
         Err(SimError::Integration { t_us, .. }) => assert!(t_us.is_finite()),
@@ -674,12 +688,12 @@ fn run_through_rc_filters_force_and_sensitivities_from_zero() {
     for (raw, filtered) in [
         (&plain.force, &rc.force),
         (
-            plain.dforce_dalpha.as_ref().unwrap(),
-            rc.dforce_dalpha.as_ref().unwrap(),
+            plain.dforce_d(LawParam::Alpha).unwrap(),
+            rc.dforce_d(LawParam::Alpha).unwrap(),
         ),
         (
-            plain.dforce_dgamma.as_ref().unwrap(),
-            rc.dforce_dgamma.as_ref().unwrap(),
+            plain.dforce_d(LawParam::Gamma).unwrap(),
+            rc.dforce_d(LawParam::Gamma).unwrap(),
         ),
         (
             plain.dforce_dvelocity.as_ref().unwrap(),

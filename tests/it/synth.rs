@@ -9,6 +9,7 @@ use granfit::io::synth::{
     PAPER_SENSORS, PAPER_TABLE_I, PAPER_VELOCITIES,
 };
 use granfit::io::{load_manifest, load_paths, ChainSpec};
+use granfit::LawParam;
 use granfit::{Params, Request, SimSettings, Simulator};
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -1148,7 +1149,7 @@ fn a_velocity_error_scales_the_peaks() {
             assert!(
                 (ratio / want - 1.0).abs() < tol,
                 "γ {}: bead {}: peak ratio {ratio} vs (1 + E)^(6/5) = {want}",
-                p.gamma,
+                p.value(LawParam::Gamma),
                 a.bead
             );
         }
@@ -1173,7 +1174,8 @@ fn plain_settings_remake_the_bundled_files_byte_for_byte() {
     assert!(s.is_plain());
     let (paths, _) = make(&dir, &e.spec, e.params, &s);
     let on_disk = OutputPaths::new(&bundled(), "brass-07");
-    let exact = granfit::chain::law::fastpow::Pow::new(e.params.alpha).is_vectorised();
+    let exact =
+        granfit::chain::law::fastpow::Pow::new(e.params.value(LawParam::Alpha)).is_vectorised();
     for (a, b) in paths.all().into_iter().zip(on_disk.all()) {
         if exact {
             assert!(

@@ -3,7 +3,7 @@
 //! "Dissipation laws"): `a_n += −γ L_n`, `L_n = δ̇_n − δ̇_{n+1}`. It dissipates `m γ Σ δ̇_c²`
 //! for identical beads.
 
-use super::{Damping, Dissipation, Law, Params, N_SENS};
+use super::{Damping, Dissipation, Law, LawParam, Params, N_SENS};
 
 /// The `dashpot` law: the per-bead term `B(L) = −γ L`; slot 0 is γ, slot 1 is unused.
 #[derive(Debug, Clone, Copy)]
@@ -18,7 +18,9 @@ impl Dissipation for Dashpot {
 
     #[inline(always)]
     fn of(p: &Params) -> Self {
-        Dashpot { gamma: p.gamma }
+        Dashpot {
+            gamma: p.value(LawParam::Gamma),
+        }
     }
     #[inline(always)]
     fn bead_term(&self, l: f64) -> f64 {

@@ -15,7 +15,7 @@
 //! The energy `½ Σ m v² + (2/5) Σ k δ^{5/2}` decreases at the rate
 //! `−Σ (f_c − k δ_c^{3/2}) δ̇_c ≤ 0`, the clamp included.
 
-use super::{ContactForce, Dissipation, Law, Params, N_SENS};
+use super::{ContactForce, Dissipation, Law, LawParam, Params, N_SENS};
 
 /// The `kuwabara-kono` law, θ = (τ µs): a viscous contact force, no other term.
 #[derive(Debug, Clone, Copy)]
@@ -35,7 +35,7 @@ impl Dissipation for KuwabaraKono {
     #[inline(always)]
     fn of(p: &Params) -> Self {
         KuwabaraKono {
-            tau_ms: p.tau_us * MS_PER_US,
+            tau_ms: p.value(LawParam::Tau) * MS_PER_US,
         }
     }
 

@@ -9,7 +9,7 @@
 //! `contact` law applies it to each contact's rate ([`super::ContactDamping`]).
 
 use super::fastpow::Pow;
-use super::{Dissipation, Law, Params};
+use super::{Dissipation, Law, LawParam, Params};
 
 /// Number of sensitivity slots for θ (the paper's (α, γ); a one-parameter law leaves slot 1 at
 /// 0): a state block with sensitivities holds
@@ -40,8 +40,8 @@ pub struct PowerDamping {
 impl PowerDamping {
     pub fn new(p: &Params) -> Self {
         PowerDamping {
-            gamma: p.gamma,
-            pow: Pow::new(p.alpha),
+            gamma: p.value(LawParam::Gamma),
+            pow: Pow::new(p.value(LawParam::Alpha)),
         }
     }
 
@@ -182,13 +182,16 @@ mod tests {
             assert!(close(d[i].d_l, lin.d_l), "{x}");
             assert!(close(d[i].d_theta[0], lin.d_theta[0]), "{x}");
             assert!(close(d[i].d_theta[1], lin.d_theta[1]), "{x}");
-            let want = -p.gamma * x.signum() * x.abs().powf(p.alpha);
+            let want =
+                -p.value(LawParam::Gamma) * x.signum() * x.abs().powf(p.value(LawParam::Alpha));
             assert!(
                 close(one, want) && close(v[i], want),
                 "{x}: {one} vs {want}"
             );
             if x != 0.0 {
-                let dl = -p.gamma * p.alpha * x.abs().powf(p.alpha - 1.0);
+                let dl = -p.value(LawParam::Gamma)
+                    * p.value(LawParam::Alpha)
+                    * x.abs().powf(p.value(LawParam::Alpha) - 1.0);
                 assert!(close(lin.d_l, dl), "{x}");
             } else {
                 assert_eq!(

@@ -10,7 +10,7 @@
 //! | [`Law::KuwabaraKono`] | `(f_n − f_{n+1})/m_n`, `f_c = max(0, k_c(δ^{3/2} + (3/2) τ δ^{1/2} δ̇))` | (τ, µs) |
 //!
 //! The sensors read the elastic Hertz force `k δ^{3/2}` for every law. A law's parameters
-//! are, in the order of [`Law::param_names`], the sensitivity parameters of a simulation
+//! are, in the order of [`Law::params`] (their table: [`LawParam`]), the sensitivity parameters of a simulation
 //! (slot q of a sensitivity block is the law's q-th parameter; a law with one parameter
 //! leaves slot 1 at zero).
 
@@ -19,11 +19,13 @@ pub mod dashpot;
 pub mod fastpow;
 pub mod kuwabara_kono;
 pub mod laplacian;
+mod params;
 
 pub use contact::ContactDamping;
 pub use dashpot::Dashpot;
 pub use kuwabara_kono::KuwabaraKono;
 pub use laplacian::{damping, damping_value, Damping, Laplacian, PowerDamping, N_SENS};
+pub use params::{LawParam, LawParamSpec, Params, ParamsError, ScanGrid, StepSize, MAX_LAW_PARAMS};
 
 use serde::{Deserialize, Serialize};
 
@@ -69,21 +71,6 @@ impl Law {
         Law::ALL
             .into_iter()
             .find(|l| l.name().eq_ignore_ascii_case(name))
-    }
-
-    /// The names of the law's parameters θ, in slot order (JSON keys: each also has a
-    /// `<name>_std`).
-    pub fn param_names(&self) -> &'static [&'static str] {
-        match self {
-            Law::Laplacian | Law::Contact => &["alpha", "gamma"],
-            Law::Dashpot => &["gamma"],
-            Law::KuwabaraKono => &["tau_us"],
-        }
-    }
-
-    /// Number of parameters θ (1 or 2).
-    pub fn n_params(&self) -> usize {
-        self.param_names().len()
     }
 }
 
@@ -259,7 +246,7 @@ macro_rules! with_law {
             ContactDamping, Dashpot, Dissipation, KuwabaraKono, Laplacian, Law,
         };
         let p = &$p;
-        match p.law {
+        match p.law() {
             Law::Laplacian => {
                 let $law = Laplacian::of(p);
                 $run
@@ -281,121 +268,6 @@ macro_rules! with_law {
 }
 pub(crate) use with_law;
 
-/// A law and its parameters: α and γ (γ in mm/ms² per (mm/ms)^α, `docs/model.md`, Units) for
-/// the power laws, γ alone for the dashpot (α = 1), τ (µs) for Kuwabara–Kono. The fields a
-/// law does not use are ignored by it.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Params {
-    /// Dissipation exponent α (> 0; 1 for the dashpot).
-    pub alpha: f64,
-    /// Dissipation prefactor γ (< 0 dissipates; 0 is the Hamiltonian chain).
-    pub gamma: f64,
-    /// Kuwabara–Kono's viscous time τ (µs, ≥ 0); 0 for the other laws.
-    #[serde(default)]
-    pub tau_us: f64,
-    /// The law (default: [`Law::Laplacian`]).
-    #[serde(default)]
-    pub law: Law,
-}
-
-/// A parameter value the model cannot use.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum ParamsError {
-    #[error("alpha = {0} is not allowed (expected a finite exponent > 0)")]
-    Alpha(f64),
-    #[error("gamma = {0} is not allowed (expected a finite prefactor; < 0 dissipates)")]
-    Gamma(f64),
-    #[error("tau_us = {0} is not allowed (expected a finite viscous time >= 0 µs)")]
-    Tau(f64),
-    #[error("law {law} has {expected} parameter(s) ({names}), got {got}")]
-    Count {
-        law: Law,
-        expected: usize,
-        names: String,
-        got: usize,
-    },
-}
-
-impl Params {
-    /// The paper's law with (α, γ).
-    pub const fn new(alpha: f64, gamma: f64) -> Self {
-        Params {
-            alpha,
-            gamma,
-            tau_us: 0.0,
-            law: Law::Laplacian,
-        }
-    }
-
-    /// `law` with its parameters θ in the order of [`Law::param_names`]; the dashpot's α is 1.
-    pub fn of_law(law: Law, theta: &[f64]) -> Result<Self, ParamsError> {
-        if theta.len() != law.n_params() {
-            return Err(ParamsError::Count {
-                law,
-                expected: law.n_params(),
-                names: law.param_names().join(", "),
-                got: theta.len(),
-            });
-        }
-        let base = Params {
-            alpha: 1.0,
-            gamma: 0.0,
-            tau_us: 0.0,
-            law,
-        };
-        Ok(base.with_theta(theta))
-    }
-
-    /// θ, the law's parameters in slot order.
-    pub fn theta(&self) -> Vec<f64> {
-        match self.law {
-            Law::Laplacian | Law::Contact => vec![self.alpha, self.gamma],
-            Law::Dashpot => vec![self.gamma],
-            Law::KuwabaraKono => vec![self.tau_us],
-        }
-    }
-
-    /// The same law with θ replaced (entries past the law's parameters are ignored; missing
-    /// ones keep their value).
-    pub fn with_theta(&self, theta: &[f64]) -> Self {
-        let mut p = *self;
-        let get = |q: usize, old: f64| theta.get(q).copied().unwrap_or(old);
-        match self.law {
-            Law::Laplacian | Law::Contact => {
-                p.alpha = get(0, p.alpha);
-                p.gamma = get(1, p.gamma);
-            }
-            Law::Dashpot => {
-                p.alpha = 1.0;
-                p.gamma = get(0, p.gamma);
-            }
-            Law::KuwabaraKono => p.tau_us = get(0, p.tau_us),
-        }
-        p
-    }
-
-    /// The parameters the law uses are finite, α > 0, τ ≥ 0 (γ of either sign: γ > 0 feeds
-    /// energy in, and is allowed).
-    pub fn validate(&self) -> Result<(), ParamsError> {
-        match self.law {
-            Law::Laplacian | Law::Contact | Law::Dashpot => {
-                if !(self.alpha.is_finite() && self.alpha > 0.0) {
-                    return Err(ParamsError::Alpha(self.alpha));
-                }
-                if !self.gamma.is_finite() {
-                    return Err(ParamsError::Gamma(self.gamma));
-                }
-            }
-            Law::KuwabaraKono => {
-                if !(self.tau_us.is_finite() && self.tau_us >= 0.0) {
-                    return Err(ParamsError::Tau(self.tau_us));
-                }
-            }
-        }
-        Ok(())
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -406,17 +278,5 @@ mod tests {
         assert_eq!(ContactDamping::N_PARAMS, ContactDamping::LAW.n_params());
         assert_eq!(Dashpot::N_PARAMS, Dashpot::LAW.n_params());
         assert_eq!(KuwabaraKono::N_PARAMS, KuwabaraKono::LAW.n_params());
-    }
-
-    #[test]
-    fn theta_round_trips_for_every_law() {
-        for law in Law::ALL {
-            let theta: Vec<f64> = (0..law.n_params()).map(|q| 0.3 + q as f64).collect();
-            let p = Params::of_law(law, &theta).unwrap();
-            assert_eq!(p.theta(), theta, "{law}");
-            assert_eq!(Law::from_name(law.name()), Some(law));
-        }
-        assert_eq!(Params::of_law(Law::Dashpot, &[-2.0]).unwrap().alpha, 1.0);
-        assert!(Params::of_law(Law::Contact, &[1.0]).is_err());
     }
 }

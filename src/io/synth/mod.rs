@@ -78,7 +78,7 @@ pub use spec::{SynthError, SynthSettings, SynthSpec};
 pub use truth::{SensorTruth, Truth};
 
 use crate::chain::material::Material;
-use crate::chain::model::Params;
+use crate::chain::model::{LawParam, Params};
 use crate::chain::simulate::{Request, SimError, SimSettings, Simulator};
 use crate::io::{same_file, Crystal, Experiment, SensorCalibration, Traces};
 use crate::signal::pulse::first_pulse_peak;
@@ -269,10 +269,10 @@ pub fn synthesize_crystal(
         name: spec.name.clone(),
         manifest,
         traces: traces_file,
-        alpha: params.alpha,
-        gamma: params.gamma,
-        law: params.law,
-        tau_us: params.tau_us,
+        alpha: params.value(LawParam::Alpha),
+        gamma: params.value(LawParam::Gamma),
+        law: params.law(),
+        tau_us: params.value(LawParam::Tau),
         chain: spec.chain.clone(),
         crystal: crystal.clone(),
         settings: *s,

@@ -4,7 +4,7 @@
 
 use super::spec::{SynthError, SynthSettings};
 use super::TRUTH_SUFFIX;
-use crate::chain::law::{Law, Params};
+use crate::chain::law::{Law, LawParam, Params};
 use crate::io::{ChainSpec, Crystal};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -100,12 +100,17 @@ impl Truth {
 
     /// The parameters of the clean signal.
     pub fn params(&self) -> Params {
-        Params {
-            alpha: self.alpha,
-            gamma: self.gamma,
-            tau_us: self.tau_us,
-            law: self.law,
-        }
+        let theta: Vec<f64> = self
+            .law
+            .params()
+            .iter()
+            .map(|p| match p {
+                LawParam::Alpha => self.alpha,
+                LawParam::Gamma => self.gamma,
+                LawParam::Tau => self.tau_us,
+            })
+            .collect();
+        Params::of_law(self.law, &theta).expect("one value per parameter of the law")
     }
 
     /// The truth as pretty JSON (a trailing newline).
