@@ -16,6 +16,8 @@ pub mod figures;
 pub mod io;
 pub mod limits;
 pub mod ode;
+pub mod options;
+pub mod settings;
 pub mod signal;
 
 pub use chain::law::{Law, LawParam, Params};

@@ -10,6 +10,7 @@
 //! - [`work_precision`](mod@work_precision): the simulator's work-precision figure (error against run time);
 //! - [`profile`]: a profile likelihood with its threshold and both 95 % intervals
 //!   ([`profile_figure`]);
+//! - [`scan`]: the maps of a D/Δ scan ([`scan::heatmap`]);
 //! - [`render`]: the output file (`.svg` or `.png`, by extension), font, palette and axes.
 //!
 //! The drawing modules take plain data; only [`paper`] knows experiments and the simulator.
@@ -22,6 +23,7 @@ pub mod heatmap;
 pub mod paper;
 pub mod profile;
 pub mod render;
+pub mod scan;
 pub mod work_precision;
 
 pub use chart::{Figure, Legend, Note, Series, Style};

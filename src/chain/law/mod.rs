@@ -57,7 +57,7 @@ impl Law {
     ];
 
     /// The law's name as the CLI, manifests and JSON spell it.
-    pub fn name(&self) -> &'static str {
+    pub const fn name(&self) -> &'static str {
         match self {
             Law::Laplacian => "laplacian",
             Law::Contact => "contact",

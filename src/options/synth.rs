@@ -1,0 +1,513 @@
+//! The options of `granfit synth` ([`SynthOptions`]): the chain (a preset material, or a
+//! manifest's scene), the law and its parameters, what is recorded, and the impairments of a
+//! lab recording; [`SynthOptions::settings`] makes the [`SynthSettings`], [`SynthOptions::jobs`]
+//! the experiments to make (one, or the paper's programme), and [`SynthOptions::run`] makes and
+//! writes them without ever overwriting an input (or, without `force`, any file).
+
+use super::choices::{Choice, Preset};
+use super::law::{law_options, LawOptions};
+use super::{Kind, OptionDef, OptionError, Options};
+use crate::chain::law::Params;
+use crate::chain::material::PAPER_RADIUS_MM;
+use crate::chain::simulate::SimError;
+use crate::io::synth::{
+    check_outputs, paper_programme, synthesize_crystal, write, OutputConflict, OutputPaths,
+    SynthError, SynthSettings, SynthSpec, Truth, PAPER_BEADS, PAPER_SENSORS,
+};
+use crate::io::{load_manifest, ChainSpec, Crystal, Experiment};
+use std::path::{Path, PathBuf};
+
+/// The options `paper` cannot be given with: those that describe one experiment.
+const SINGLE: &[&str] = &[
+    "scene",
+    "material",
+    "beads",
+    "radius_mm",
+    "no_wall",
+    "velocity",
+    "law",
+    "alpha",
+    "gamma",
+    "tau_us",
+    "sensors",
+    "name",
+];
+
+/// The options of `granfit synth` (`granfit.synth`) as given.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct SynthOptions {
+    /// `paper`.
+    pub paper: bool,
+    /// `scene`: the manifest whose chain is made.
+    pub scene: Option<PathBuf>,
+    /// `material`.
+    pub material: Option<Preset>,
+    /// `beads`.
+    pub beads: Option<usize>,
+    /// `radius_mm`.
+    pub radius_mm: Option<f64>,
+    /// `no_wall`.
+    pub no_wall: bool,
+    /// `velocity`.
+    pub velocity: Option<f64>,
+    /// `law`, `alpha`, `gamma`, `tau_us`.
+    pub law: LawOptions,
+    /// `sensors`.
+    pub sensors: Option<Vec<usize>>,
+    /// `name`.
+    pub name: Option<String>,
+    /// The recording and its impairments (`step_us` … `gain_sd_stated`, `seed`).
+    pub settings: SynthSettings,
+    /// `force`.
+    pub force: bool,
+}
+
+/// One experiment to make: its spec, the law's parameters, the settings and its crystal.
+pub type Job = (SynthSpec, Params, SynthSettings, Crystal);
+
+/// A number option of the recording's settings at `get`.
+fn setting<T: 'static>(
+    name: &'static str,
+    help: &'static str,
+    get: fn(&mut T) -> &mut f64,
+) -> OptionDef<T> {
+    OptionDef::new(name, Kind::Number, help, move |t, v| {
+        *get(t) = v.number();
+        Ok(())
+    })
+    .negative()
+}
+
+/// An optional number option of the recording's settings at `get`.
+fn stated<T: 'static>(
+    name: &'static str,
+    help: &'static str,
+    get: fn(&mut T) -> &mut Option<f64>,
+) -> OptionDef<T> {
+    OptionDef::new(name, Kind::Number, help, move |t, v| {
+        *get(t) = Some(v.number());
+        Ok(())
+    })
+    .negative()
+}
+
+impl SynthOptions {
+    /// The options of `granfit synth`.
+    pub fn options() -> Options<Self> {
+        let d = SynthSettings::default();
+        let mut defs = vec![
+            OptionDef::new(
+                "paper",
+                Kind::Switch,
+                "Make the paper's programme instead of one experiment: steel, PTFE and brass, \
+                 ten each at 1.77, 1.77, 1.55, 1.55, 1.40, 1.40, 1.04, 1.04, 0.79, 0.79 m/s, 70 \
+                 beads, a wall, sensors 9,16,24,31,40,50,56,63, at Table I's (α, γ); named \
+                 steel-01 … brass-10, each seeded from `seed` and its name.",
+                |c: &mut Self, v| {
+                    c.paper = v.switch();
+                    Ok(())
+                },
+            )
+            .conflicts(SINGLE),
+            OptionDef::new(
+                "scene",
+                Kind::Path,
+                "Take the chain (material or pattern, beads, radius, wall, striker, static load, \
+                 impact velocity) from this manifest (default: none; give `material` instead); \
+                 the experiment's manifest keeps every one of those keys. Its traces are ignored.",
+                |c: &mut Self, v| {
+                    c.scene = Some(v.path());
+                    Ok(())
+                },
+            )
+            .conflicts(&["material", "beads", "radius_mm", "no_wall"]),
+            OptionDef::new(
+                "material",
+                Kind::Choice(Preset::docs()),
+                "Material preset (required without `paper` or `scene`).",
+                |c: &mut Self, v| {
+                    c.material = Some(v.choice());
+                    Ok(())
+                },
+            )
+            .required_unless(&["paper", "scene"]),
+            OptionDef::new(
+                "beads",
+                Kind::Count,
+                "Chain length N, the striker not counted.",
+                |c: &mut Self, v| {
+                    c.beads = Some(usize::try_from(v.count()).unwrap_or(usize::MAX));
+                    Ok(())
+                },
+            )
+            .default(PAPER_BEADS.to_string()),
+            OptionDef::new(
+                "radius_mm",
+                Kind::Number,
+                "Bead radius in mm.",
+                |c: &mut Self, v| {
+                    c.radius_mm = Some(v.number());
+                    Ok(())
+                },
+            )
+            .default(PAPER_RADIUS_MM.to_string())
+            .negative(),
+            OptionDef::new(
+                "no_wall",
+                Kind::Switch,
+                "No rigid wall after bead N (default: a wall).",
+                |c: &mut Self, v| {
+                    c.no_wall = v.switch();
+                    Ok(())
+                },
+            ),
+            OptionDef::new(
+                "velocity",
+                Kind::Number,
+                "Impact velocity in m/s (required without `paper`; default with `scene`: the \
+                 manifest's).",
+                |c: &mut Self, v| {
+                    c.velocity = Some(v.number());
+                    Ok(())
+                },
+            )
+            .required_unless(&["paper", "scene"])
+            .negative(),
+        ];
+        defs.extend(law_options(|c: &mut Self| &mut c.law));
+        defs.extend([
+            OptionDef::new(
+                "sensors",
+                Kind::Beads,
+                "Sensor beads, comma separated.",
+                |c: &mut Self, v| {
+                    c.sensors = Some(v.beads());
+                    Ok(())
+                },
+            )
+            .default(
+                PAPER_SENSORS
+                    .iter()
+                    .map(|b| b.to_string())
+                    .collect::<Vec<_>>()
+                    .join(","),
+            ),
+            OptionDef::new(
+                "name",
+                Kind::Text,
+                "Experiment name, the files' stem (default: the material and the velocity, e.g. \
+                 steel-1p77).",
+                |c: &mut Self, v| {
+                    c.name = Some(v.text());
+                    Ok(())
+                },
+            ),
+            setting("step_us", "Sampling interval in µs.", |c: &mut Self| {
+                &mut c.settings.step_us
+            })
+            .default(d.step_us.to_string()),
+            stated(
+                "record_us",
+                "Last recorded time in µs (default: the farthest sensor's pulse peak + 100 µs).",
+                |c: &mut Self| &mut c.settings.record_us,
+            ),
+            setting(
+                "noise",
+                "White-noise σ as a fraction of the largest clean peak over all sensors.",
+                |c: &mut Self| &mut c.settings.noise_frac,
+            )
+            .default(d.noise_frac.to_string()),
+            setting(
+                "gain_sd",
+                "Per-sensor gain error: each trace is multiplied by a draw of N(1, gain_sd).",
+                |c: &mut Self| &mut c.settings.gain_sd,
+            )
+            .default(d.gain_sd.to_string()),
+            setting(
+                "baseline_n",
+                "Baseline offset added to every sensor, N.",
+                |c: &mut Self| &mut c.settings.baseline_n,
+            )
+            .default(d.baseline_n.to_string()),
+            setting(
+                "baseline_sd_n",
+                "Per-sensor spread of the baseline: offsets drawn from N(baseline_n, \
+                 baseline_sd_n), N.",
+                |c: &mut Self| &mut c.settings.baseline_sd_n,
+            )
+            .default(d.baseline_sd_n.to_string()),
+            setting(
+                "trigger_offset_us",
+                "Trigger-time offset in µs: the true time of the file's t = 0, so t_true = \
+                 time_us + offset; a positive offset shows every pulse that much earlier.",
+                |c: &mut Self| &mut c.settings.trigger_offset_us,
+            )
+            .default(d.trigger_offset_us.to_string()),
+            setting(
+                "resolution_n",
+                "Forces are rounded to a multiple of this, N; 0 keeps full precision.",
+                |c: &mut Self| &mut c.settings.resolution_n,
+            )
+            .default(d.resolution_n.to_string()),
+            setting(
+                "rtol",
+                "Relative tolerance of the clean simulation.",
+                |c: &mut Self| &mut c.settings.rtol,
+            )
+            .default(d.rtol.to_string()),
+            setting(
+                "velocity_error",
+                "Relative error of the stated impact velocity: the chain is simulated at v·(1 + \
+                 E) while the manifest states v (`velocity` or the scene's); in (-1, 1].",
+                |c: &mut Self| &mut c.settings.velocity_error,
+            )
+            .default(d.velocity_error.to_string()),
+            stated(
+                "velocity_sd_m_s",
+                "Stated standard uncertainty of the impact velocity, written into the manifest \
+                 as `impact_velocity_sd_m_s`, m/s; in (0, v) (default: not written).",
+                |c: &mut Self| &mut c.settings.velocity_sd_m_s,
+            ),
+            stated(
+                "rc_us",
+                "RC time constant of the sensors' first-order high-pass, µs: the clean force is \
+                 filtered from t = 0 before gains, baselines and noise (default: ideal sensors).",
+                |c: &mut Self| &mut c.settings.rc_us,
+            ),
+            stated(
+                "rc_stated_us",
+                "RC stated in the manifest (`[sensors] rc_us`), µs (default: `rc_us`, the true \
+                 one).",
+                |c: &mut Self| &mut c.settings.rc_stated_us,
+            ),
+            stated(
+                "rc_sd_us",
+                "Stated standard uncertainty of the RC (`[sensors] rc_sd_us`), µs; needs \
+                 `rc_us` or `rc_stated_us` (default: not written).",
+                |c: &mut Self| &mut c.settings.rc_sd_us,
+            ),
+            setting(
+                "noise_rho",
+                "Lag-1 correlation ρ of AR(1) noise, e_k = ρ e_(k-1) + sqrt(1-ρ²) σ w_k \
+                 (stationary, marginal sd σ as `noise` sets it); |ρ| < 1 (0: white noise).",
+                |c: &mut Self| &mut c.settings.noise_rho,
+            )
+            .default(d.noise_rho.to_string()),
+            stated(
+                "gain_sd_stated",
+                "Stated calibration uncertainty of the gains (`[sensors] gain_sd`), in (0, 0.5); \
+                 the true spread is `gain_sd` (default: not written).",
+                |c: &mut Self| &mut c.settings.gain_sd_stated,
+            ),
+            OptionDef::new(
+                "seed",
+                Kind::Count,
+                "Random seed; with `paper` the base from which each experiment's seed is \
+                 derived by name.",
+                |c: &mut Self, v| {
+                    c.settings.seed = v.count();
+                    Ok(())
+                },
+            )
+            .default(d.seed.to_string()),
+            OptionDef::new(
+                "force",
+                Kind::Switch,
+                "Overwrite existing output files (default: refuse, before writing anything).",
+                |c: &mut Self, v| {
+                    c.force = v.switch();
+                    Ok(())
+                },
+            ),
+        ]);
+        Options::new(defs)
+    }
+
+    /// The recording's settings, checked.
+    pub fn settings(&self) -> Result<SynthSettings, OptionError> {
+        self.settings.validate().map_err(|e| synth_error(e, ""))?;
+        Ok(self.settings)
+    }
+
+    /// The experiments to make: the paper's programme, or one experiment of the chain `given`
+    /// (a chain handed over by a caller), else of `scene`'s manifest, else of `material`; with
+    /// the manifest read for it (an input never to overwrite), if any.
+    pub fn jobs(
+        &self,
+        given: Option<(ChainSpec, Crystal)>,
+    ) -> Result<(Vec<Job>, Option<PathBuf>), OptionError> {
+        let settings = self.settings()?;
+        if self.paper {
+            let jobs = paper_programme(self.settings.seed)
+                .into_iter()
+                .map(|p| {
+                    let s = p.settings(&settings);
+                    (p.spec, p.params, s, Crystal::default())
+                })
+                .collect();
+            return Ok((jobs, None));
+        }
+        let (spec, crystal, input) = self.single_spec(given)?;
+        let params = self.law.params()?;
+        spec.validate().map_err(|e| synth_error(e, ""))?;
+        Ok((vec![(spec, params, settings, crystal)], input))
+    }
+
+    /// The spec of one experiment, its crystal and the manifest read for it.
+    fn single_spec(
+        &self,
+        given: Option<(ChainSpec, Crystal)>,
+    ) -> Result<(SynthSpec, Crystal, Option<PathBuf>), OptionError> {
+        let sensors = self
+            .sensors
+            .clone()
+            .unwrap_or_else(|| PAPER_SENSORS.to_vec());
+        let (mut spec, crystal, input) = match (given, &self.scene) {
+            (Some((chain, crystal)), _) => (new_spec(chain, sensors), crystal, None),
+            (None, Some(path)) => {
+                let exp = load_manifest(path).map_err(|e| OptionError::invalid(e.to_string()))?;
+                let spec = SynthSpec::from_experiment(&exp, "", sensors);
+                (spec, exp.crystal, Some(path.clone()))
+            }
+            (None, None) => {
+                let material = self.material.ok_or_else(|| {
+                    OptionError::invalid("`material` is required (or `scene`, or `paper`)")
+                })?;
+                let chain = ChainSpec {
+                    material: material.material(),
+                    beads: self.beads.unwrap_or(PAPER_BEADS),
+                    radius_mm: self.radius_mm.unwrap_or(PAPER_RADIUS_MM),
+                    wall: !self.no_wall,
+                    impact_velocity_m_s: f64::NAN,
+                };
+                (new_spec(chain, sensors), Crystal::default(), None)
+            }
+        };
+        if let Some(r) = self.radius_mm {
+            if !(r.is_finite() && r > 0.0) {
+                return Err(OptionError::invalid(format!(
+                    "`radius_mm` {r} is not physical (expected a finite radius > 0 mm)"
+                )));
+            }
+            spec.chain.radius_mm = r;
+        }
+        if let Some(v) = self.velocity {
+            spec.chain.impact_velocity_m_s = v;
+        }
+        let v = spec.chain.impact_velocity_m_s;
+        if v.is_nan() && self.velocity.is_none() {
+            return Err(OptionError::invalid(
+                "`velocity` is required (or `scene`, or `paper`)",
+            ));
+        }
+        if !(v.is_finite() && v > 0.0) {
+            return Err(OptionError::invalid(format!(
+                "`velocity` {v} is not physical (expected a finite speed > 0 m/s)"
+            )));
+        }
+        if spec.chain.beads == 0 {
+            return Err(OptionError::invalid(
+                "`beads` 0 is not allowed (expected at least 1 bead)",
+            ));
+        }
+        spec.name = self.name.clone().unwrap_or_else(|| spec.default_name());
+        Ok((spec, crystal, input))
+    }
+
+    /// Makes and writes the experiments of [`SynthOptions::jobs`] into `out_dir`, every output
+    /// checked before any is written; `written` hears of each experiment as it is written.
+    pub fn run(
+        &self,
+        out_dir: &Path,
+        given: Option<(ChainSpec, Crystal)>,
+        written: &mut dyn FnMut(&OutputPaths, &Experiment, &Truth, &SynthSettings),
+    ) -> Result<Vec<PathBuf>, OptionError> {
+        let (jobs, input) = self.jobs(given)?;
+        let inputs: Vec<PathBuf> = input.into_iter().collect();
+        let names = jobs.iter().map(|(spec, _, _, _)| spec.name.as_str());
+        check_outputs(out_dir, names, &inputs, self.force).map_err(|c| match c {
+            OutputConflict::Input(p) => OptionError::invalid(format!(
+                "{} is an input (`scene`); granfit never overwrites its inputs",
+                p.display()
+            )),
+            OutputConflict::Exists(p) => OptionError::invalid(format!(
+                "{} exists; refusing to overwrite it (use `force`)",
+                p.display()
+            )),
+        })?;
+        let mut manifests = Vec::new();
+        for (spec, params, s, crystal) in &jobs {
+            let context = format!("{}: ", spec.name);
+            let (exp, truth) = synthesize_crystal(spec, crystal, *params, s)
+                .map_err(|e| synth_error(e, &context))?;
+            let paths =
+                write(out_dir, &exp, &truth, self.force).map_err(|e| synth_error(e, &context))?;
+            written(&paths, &exp, &truth, s);
+            manifests.push(paths.manifest);
+        }
+        Ok(manifests)
+    }
+}
+
+/// A spec of `chain` recorded at `sensors`, named later.
+fn new_spec(chain: ChainSpec, sensors: Vec<usize>) -> SynthSpec {
+    SynthSpec {
+        name: String::new(),
+        chain,
+        sensors,
+    }
+}
+
+/// The option that sets a [`SynthSettings`] / [`SynthSpec`] field.
+fn option_of(field: &str) -> &str {
+    match field {
+        "noise_frac" => "noise",
+        f => f,
+    }
+}
+
+/// A limit error named by the options: `step_us` → `` `step_us` ``, `record_us = R with step_us
+/// = S` → `` `record_us` R with `step_us` S ``.
+fn limit_message(l: &crate::limits::LimitError) -> String {
+    let what = l
+        .what()
+        .replace("record_us = ", "`record_us` ")
+        .replace("step_us = ", "`step_us` ");
+    let plain = l
+        .what()
+        .bytes()
+        .all(|b| b.is_ascii_lowercase() || b == b'_');
+    if what != l.what() {
+        l.clone().with_what(what).to_string()
+    } else if plain {
+        l.clone().with_what(format!("`{}`", l.what())).to_string()
+    } else {
+        l.to_string()
+    }
+}
+
+/// A synthesis error as an option error: a bad value names its option and is the input's
+/// fault ([`OptionError::Invalid`]), as are a refused overwrite, an empty record and a scene
+/// or parameters the simulator refuses; anything else failed ([`OptionError::Failed`]).
+/// `context` (the experiment) goes first.
+fn synth_error(e: SynthError, context: &str) -> OptionError {
+    match e {
+        SynthError::Invalid {
+            field,
+            value,
+            expected,
+        } => OptionError::invalid(format!(
+            "{context}`{}` {value} is not allowed (expected {expected})",
+            option_of(field)
+        )),
+        SynthError::Limit(l) | SynthError::Sim(SimError::Limit(l)) => {
+            OptionError::invalid(format!("{context}{}", limit_message(&l)))
+        }
+        e @ (SynthError::Exists(_)
+        | SynthError::EmptyRecord { .. }
+        | SynthError::Sim(SimError::Scene(_) | SimError::Params(_))) => {
+            OptionError::invalid(format!("{context}{e}"))
+        }
+        e => OptionError::Failed(format!("{context}{e}")),
+    }
+}
