@@ -13,8 +13,9 @@
 //!   fitted in parallel, Table I and a pooled fit per material — target ≤ 1.5 s wall.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use granfit::estimate::batch::{run_batch, BatchOptions};
-use granfit::estimate::compare::{compare_experiment, CompareSettings};
+use granfit::estimate::studies::batch::{run_batch, BatchOptions};
+use granfit::estimate::studies::compare::{compare_experiment, CompareSettings};
+use granfit::estimate::ParameterSettings;
 use granfit::estimate::{fit_experiment, FitSettings};
 use granfit::io::load_manifest;
 use std::path::{Path, PathBuf};
@@ -47,7 +48,10 @@ fn bench(c: &mut Criterion) {
         });
     }
     let trigger = FitSettings {
-        fit_trigger: true,
+        parameters: ParameterSettings {
+            fit_trigger: true,
+            ..Default::default()
+        },
         ..FitSettings::default()
     };
     let m = dir.join("steel-01.toml");
@@ -60,7 +64,10 @@ fn bench(c: &mut Criterion) {
         })
     });
     let nuisances = FitSettings {
-        fit_trigger: true,
+        parameters: ParameterSettings {
+            fit_trigger: true,
+            ..Default::default()
+        },
         ..FitSettings::default()
     };
     g.bench_function("steel-01_velocity_gains_trigger", |b| {

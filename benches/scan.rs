@@ -3,7 +3,7 @@
 //! `cargo bench --bench scan`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use granfit::estimate::scan::{scan_experiment, Axis, ScanSettings};
+use granfit::estimate::studies::scan::{scan_experiment, Axis, ScanSettings};
 use granfit::io::load_manifest;
 use std::path::Path;
 use std::time::Duration;

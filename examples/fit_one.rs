@@ -40,10 +40,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let (exp, _) = synthesize(&spec, p, &SynthSettings::default())?;
         (exp, Some(p))
     };
-    let settings = FitSettings {
-        fit_trigger,
-        ..FitSettings::default()
-    };
+    let mut settings = FitSettings::default();
+    settings.parameters.fit_trigger = fit_trigger;
     let r = fit_experiment(&exp, &settings)?;
     let sd = |s: Option<f64>| s.map_or("–".to_string(), |v| format!("{v:.4}"));
     println!(

@@ -1,4 +1,5 @@
-//! The `granfit` command line. One module per subcommand in `src/cli/`.
+//! The `granfit` command line: one module per subcommand in `src/cli/`, every flag made from
+//! the library's option tables (`granfit::options`).
 
 mod cli;
 

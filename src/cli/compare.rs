@@ -6,52 +6,31 @@
 //! Exit codes as `granfit fit`: 2 when some input was bad (the others are still compared), 1
 //! when some fit failed.
 
-use super::fit::FitOptions;
-use super::{failure, input_error, Failure};
-use granfit::chain::law::Law;
-use granfit::estimate::compare::{compare_experiment, summarize, CompareSettings, Comparison};
+use super::{failure, input_error, option_failure, Failure, Opts};
 use granfit::estimate::report::pm;
+use granfit::estimate::studies::compare::{compare_experiment, summarize, Comparison};
 use granfit::figures::{compare_figures, default_sensors, save_all};
 use granfit::io::load_paths;
+use granfit::options::compare::CompareOptions;
 use std::io::Write;
 use std::path::PathBuf;
 
+/// `granfit compare`'s arguments: the manifests and the options of the library's table.
 #[derive(clap::Args, Debug)]
 pub struct Args {
+    /// Manifests, or folders of manifests (every *.toml directly inside).
+    #[arg(required = true)]
+    pub paths: Vec<PathBuf>,
     #[command(flatten)]
-    pub fit: FitOptions,
-    /// The laws to compare, comma separated (default: laplacian,contact,dashpot,kuwabara-kono).
-    #[arg(long, value_enum, value_delimiter = ',', ignore_case = true)]
-    pub laws: Vec<Law>,
-    /// One JSON document on stdout instead of the tables.
-    #[arg(long)]
-    pub json: bool,
-    /// Also write each experiment's comparison figures (SVG and PNG) into this folder
-    /// (created if missing; default: no figures).
-    #[arg(long)]
-    pub out: Option<PathBuf>,
+    pub options: Opts<CompareOptions>,
 }
 
+/// Runs `granfit compare`.
 pub fn run(a: Args) -> Result<(), Failure> {
-    if a.fit.law != Law::Laplacian {
-        return Err(input_error(
-            "compare fits every law of --laws; --law is for granfit fit",
-        ));
-    }
-    let laws = if a.laws.is_empty() {
-        Law::ALL.to_vec()
-    } else {
-        a.laws.clone()
-    };
-    let settings = CompareSettings {
-        laws,
-        fit: a.fit.settings()?,
-    };
-    settings
-        .validate()
-        .map_err(|e| input_error(e.to_string()))?;
-    if let Some(dir) = &a.out {
-        let clash = a.fit.paths.iter().any(|p| super::same_file(p, dir));
+    let c = a.options.read()?;
+    let settings = c.settings().map_err(option_failure)?;
+    if let Some(dir) = &c.out {
+        let clash = a.paths.iter().any(|p| super::same_file(p, dir));
         if clash || dir.is_file() {
             return Err(input_error(format!(
                 "--out {} is a file or one of the inputs (expected a folder for the figures)",
@@ -59,7 +38,7 @@ pub fn run(a: Args) -> Result<(), Failure> {
             )));
         }
     }
-    let loaded = load_paths(&a.fit.paths);
+    let loaded = load_paths(&a.paths);
     let mut bad = 0;
     let mut experiments = Vec::new();
     let mut compared = Vec::new();
@@ -83,10 +62,10 @@ pub fn run(a: Args) -> Result<(), Failure> {
         }
     }
     let comparison = summarize(compared, &settings.laws);
-    if let Some(dir) = &a.out {
+    if let Some(dir) = &c.out {
         write_figures(dir, &experiments, &comparison)?;
     }
-    let text = if a.json {
+    let text = if c.json {
         let mut s = serde_json::to_string_pretty(&comparison)
             .map_err(|e| failure(format!("cannot write JSON: {e}")))?;
         s.push('\n');
@@ -167,7 +146,7 @@ fn text_report(c: &Comparison) -> String {
                 Ok(r) => r
                     .law_estimates
                     .iter()
-                    .map(|(n, est)| format!("{n} {}", pm(est.value, est.std, 4)))
+                    .map(|(p, est)| format!("{p} {}", pm(est.value, est.std, 4)))
                     .collect::<Vec<_>>()
                     .join(", "),
                 Err(_) => "(fit failed)".into(),

@@ -1,5 +1,7 @@
-//! Subcommands of the `granfit` binary, and the failure type they share. The subcommands parse
-//! arguments, call the library and print; nothing else.
+//! Subcommands of the `granfit` binary, the failure type they share, and the flags: every
+//! option's flag is made from the library's table (`granfit::options`) — its help, value name,
+//! parsing and constraints — and read back into the command's options struct ([`Opts`]). The
+//! subcommands call the library and print; nothing else.
 
 pub mod compare;
 pub mod fit;
@@ -10,15 +12,20 @@ pub mod simulate;
 pub mod synth;
 pub mod table;
 
-use granfit::chain::law::Law;
-use granfit::estimate::{FitReport, FitSettings};
+use clap::builder::{PossibleValue, PossibleValuesParser};
+use clap::parser::ValueSource;
+use clap::{Arg, ArgAction, ArgMatches};
 use granfit::io::Experiment;
-use granfit::signal::baseline::BaselineRule;
-use granfit::Params;
+use granfit::options::{
+    find_choice, CommandOptions, Front, Kind, OptionDef, OptionError, Spelling, Value,
+};
+use std::path::{Path, PathBuf};
 
 /// A failure with its exit code: 2 for bad input, 1 for anything else.
 pub struct Failure {
+    /// The exit code.
     pub code: u8,
+    /// What went wrong.
     pub message: String,
 }
 
@@ -38,8 +45,19 @@ pub fn failure(message: impl Into<String>) -> Failure {
     }
 }
 
+/// An option error with its flags spelled: bad input (exit 2), or a failure (exit 1) when the
+/// work failed rather than the options.
+pub fn option_failure(e: OptionError) -> Failure {
+    let message = e.render(Spelling::Cli);
+    if e.is_bad_input() {
+        input_error(message)
+    } else {
+        failure(message)
+    }
+}
+
 /// Whether two paths name the same file (so that no input is ever overwritten).
-pub fn same_file(a: &std::path::Path, b: &std::path::Path) -> bool {
+pub fn same_file(a: &Path, b: &Path) -> bool {
     match (a.canonicalize(), b.canonicalize()) {
         (Ok(x), Ok(y)) => x == y,
         _ => a == b,
@@ -48,11 +66,7 @@ pub fn same_file(a: &std::path::Path, b: &std::path::Path) -> bool {
 
 /// The file `name` in the output folder `out`, unless it names one of `exp`'s inputs (the
 /// manifest or its traces): then a bad-input failure, so that no input is ever overwritten.
-pub fn output_file(
-    exp: &Experiment,
-    out: &std::path::Path,
-    name: &str,
-) -> Result<std::path::PathBuf, Failure> {
+pub fn output_file(exp: &Experiment, out: &Path, name: &str) -> Result<PathBuf, Failure> {
     let p = out.join(name);
     let inputs = std::iter::once(&exp.manifest_path).chain(exp.traces_path.as_ref());
     for i in inputs {
@@ -66,104 +80,126 @@ pub fn output_file(
     Ok(p)
 }
 
-/// The options of `scan` and `plot` that decide how the recording is read: the baseline rule and
-/// whether a trigger offset is fitted (as in `granfit fit`).
-#[derive(clap::Args, Debug, Clone)]
-pub struct RecordingOptions {
-    /// Baseline correction: `pre-pulse` (default; each sensor's mean before its window) or
-    /// `none`.
-    #[arg(long, value_enum, ignore_case = true, default_value = "pre-pulse")]
-    pub baseline: BaselineRule,
-    /// Fit a trigger-time offset t0 beside (α, γ) (default off; real recordings should use it).
-    #[arg(long)]
-    pub fit_trigger: bool,
+/// A command's options from its flags: the flags are made from the library's table of `T`,
+/// and [`Opts::read`] stores what was given.
+#[derive(Debug, Clone)]
+pub struct Opts<T> {
+    matches: ArgMatches,
+    _options: std::marker::PhantomData<T>,
 }
 
-impl RecordingOptions {
-    /// Fit settings with these options ([`FitSettings::for_recording`]).
-    pub fn fit_settings(&self) -> Result<FitSettings, Failure> {
-        Ok(FitSettings::for_recording(self.baseline, self.fit_trigger))
-    }
-}
-
-/// The recording as the fit read it ([`FitReport::corrected`]).
-pub fn corrected(exp: &Experiment, report: &FitReport) -> Experiment {
-    report.corrected(exp)
-}
-
-/// A dissipation law and its parameters on the command line (`simulate`, `synth`): `--law`
-/// (default `laplacian`) with `--alpha`/`--gamma` (laplacian, contact), `--gamma` (dashpot) or
-/// `--tau-us` (kuwabara-kono).
-#[derive(clap::Args, Debug, Clone)]
-pub struct LawArgs {
-    /// Dissipation law: laplacian (the paper's Eq. 1), contact, dashpot (α = 1) or
-    /// kuwabara-kono (viscoelastic Hertz contacts).
-    #[arg(long, value_enum, ignore_case = true, default_value = "laplacian")]
-    pub law: Law,
-    /// Dissipation exponent α > 0 (laplacian, contact).
-    #[arg(long, allow_hyphen_values = true)]
-    pub alpha: Option<f64>,
-    /// Dissipation prefactor γ, mm/ms² per (mm/ms)^α; < 0 dissipates (laplacian, contact,
-    /// dashpot).
-    #[arg(long, allow_hyphen_values = true)]
-    pub gamma: Option<f64>,
-    /// Kuwabara–Kono's viscous time τ ≥ 0 in µs (kuwabara-kono).
-    #[arg(long, allow_hyphen_values = true)]
-    pub tau_us: Option<f64>,
-}
-
-impl LawArgs {
-    /// The law's parameters, each given exactly when the law has it (exit 2 otherwise).
-    pub fn params(&self) -> Result<Params, Failure> {
-        let given = [
-            ("alpha", self.alpha),
-            ("gamma", self.gamma),
-            ("tau_us", self.tau_us),
-        ];
-        let names = self.law.param_names();
-        let flag = |n: &str| format!("--{}", n.replace('_', "-"));
-        if let Some((n, _)) = given
-            .iter()
-            .find(|(n, v)| v.is_some() && !names.contains(n))
-        {
-            return Err(input_error(format!(
-                "{} is not a parameter of law {} (expected {})",
-                flag(n),
-                self.law,
-                names
-                    .iter()
-                    .map(|n| flag(n))
-                    .collect::<Vec<_>>()
-                    .join(" and ")
-            )));
-        }
-        let mut theta = Vec::new();
-        for n in &names {
-            match given.iter().find(|(m, _)| m == n).and_then(|(_, v)| *v) {
-                Some(v) => theta.push(v),
-                None => {
-                    return Err(input_error(format!(
-                        "law {} needs {} (expected {})",
-                        self.law,
-                        flag(n),
-                        names
-                            .iter()
-                            .map(|n| flag(n))
-                            .collect::<Vec<_>>()
-                            .join(" and ")
-                    )))
-                }
+impl<T: CommandOptions> Opts<T> {
+    /// The options given, stored into `T`'s defaults by the table's setters.
+    pub fn read(&self) -> Result<T, Failure> {
+        let mut out = T::default();
+        for def in T::options().of(Front::Cli) {
+            if let Some(v) = value(&self.matches, def) {
+                def.set(&mut out, v).map_err(option_failure)?;
             }
         }
-        let p = Params::of_law(self.law, &theta).map_err(|e| input_error(e.to_string()))?;
-        p.validate().map_err(|e| {
-            let shown: Vec<String> = names
-                .iter()
-                .zip(&theta)
-                .map(|(n, v)| format!("{} {v}", flag(n)))
-                .collect();
-            input_error(format!("{}: {e}", shown.join(" ")))
-        })?;
-        Ok(p)
+        Ok(out)
     }
+}
+
+impl<T: CommandOptions> clap::FromArgMatches for Opts<T> {
+    fn from_arg_matches(m: &ArgMatches) -> Result<Self, clap::Error> {
+        Ok(Opts {
+            matches: m.clone(),
+            _options: std::marker::PhantomData,
+        })
+    }
+
+    fn update_from_arg_matches(&mut self, m: &ArgMatches) -> Result<(), clap::Error> {
+        self.matches = m.clone();
+        Ok(())
+    }
+}
+
+impl<T: CommandOptions> clap::Args for Opts<T> {
+    fn augment_args(cmd: clap::Command) -> clap::Command {
+        cmd.args(T::options().of(Front::Cli).map(arg))
+    }
+
+    fn augment_args_for_update(cmd: clap::Command) -> clap::Command {
+        Self::augment_args(cmd)
+    }
+}
+
+/// The flag of one option (see the module docs).
+fn arg<T>(def: &OptionDef<T>) -> Arg {
+    let mut help = granfit::options::spell(&def.help, Spelling::Cli);
+    if let Some(d) = &def.default {
+        help.push_str(&format!(" [default: {d}]"));
+    }
+    let mut a = Arg::new(def.name)
+        .long(def.name.replace('_', "-"))
+        .help(help)
+        .value_name(def.name.to_uppercase())
+        .allow_hyphen_values(def.negative);
+    a = match def.kind {
+        Kind::Switch => a.action(ArgAction::SetTrue),
+        Kind::Number => a.value_parser(clap::value_parser!(f64)),
+        Kind::Count => a.value_parser(clap::value_parser!(u64)),
+        Kind::Numbers(_) | Kind::Series => a
+            .value_parser(clap::value_parser!(f64))
+            .value_delimiter(',')
+            .num_args(1),
+        Kind::Choice(docs) => a.value_parser(choices(docs)).ignore_case(true),
+        Kind::Choices(docs) => a
+            .value_parser(choices(docs))
+            .ignore_case(true)
+            .value_delimiter(',')
+            .action(ArgAction::Append),
+        Kind::Beads => a
+            .value_parser(clap::value_parser!(usize))
+            .value_delimiter(',')
+            .action(ArgAction::Append),
+        Kind::Names => a.value_delimiter(',').action(ArgAction::Append),
+        Kind::Path => a.value_parser(clap::value_parser!(PathBuf)),
+        Kind::Text | Kind::Grid => a,
+    };
+    if !def.requires.is_empty() {
+        a = def.requires.iter().fold(a, |a, r| a.requires(*r));
+    }
+    if !def.conflicts.is_empty() {
+        a = a.conflicts_with_all(def.conflicts);
+    }
+    if !def.required_unless.is_empty() {
+        a = a.required_unless_present_any(def.required_unless);
+    }
+    a
+}
+
+/// The possible values of a choice, with their aliases and help.
+fn choices(docs: &'static [granfit::options::ChoiceDoc]) -> PossibleValuesParser {
+    PossibleValuesParser::new(docs.iter().map(|d| {
+        PossibleValue::new(d.name)
+            .aliases(d.aliases.iter().copied())
+            .help(d.help)
+    }))
+}
+
+/// The value given on the command line for `def`, if any.
+fn value<T>(m: &ArgMatches, def: &OptionDef<T>) -> Option<Value> {
+    let id = def.name;
+    if m.value_source(id) != Some(ValueSource::CommandLine) {
+        return None;
+    }
+    let choice = |docs, s: &String| find_choice(id, docs, s).expect("clap checked the name");
+    Some(match def.kind {
+        Kind::Switch => Value::Switch(m.get_flag(id)),
+        Kind::Number => Value::Number(*m.get_one::<f64>(id)?),
+        Kind::Count => Value::Count(*m.get_one::<u64>(id)?),
+        Kind::Numbers(_) | Kind::Series => {
+            Value::Numbers(m.get_many::<f64>(id)?.copied().collect())
+        }
+        Kind::Choice(docs) => Value::Choice(choice(docs, m.get_one::<String>(id)?)),
+        Kind::Choices(docs) => {
+            Value::Choices(m.get_many::<String>(id)?.map(|s| choice(docs, s)).collect())
+        }
+        Kind::Beads => Value::Beads(m.get_many::<usize>(id)?.copied().collect()),
+        Kind::Names => Value::Names(m.get_many::<String>(id)?.cloned().collect()),
+        Kind::Path => Value::Path(m.get_one::<PathBuf>(id)?.clone()),
+        Kind::Text | Kind::Grid => Value::Text(m.get_one::<String>(id)?.clone()),
+    })
 }

@@ -4,72 +4,44 @@
 //! Exit codes: 2 for bad input (a manifest that does not load, an unknown or foreign parameter
 //! name, a bad option, an output that would overwrite an input), 1 when the fit fails.
 
-use super::{failure, input_error, output_file, Failure, RecordingOptions};
-use granfit::chain::law::Law;
-use granfit::estimate::profile::{profile, ParameterProfile, ProfileReport, ProfileSettings};
+use super::{failure, input_error, option_failure, output_file, Failure, Opts};
+use granfit::estimate::studies::profile::{profile, ParameterProfile, ProfileReport};
 use granfit::estimate::FitError;
 use granfit::figures::profile::decimals;
 use granfit::figures::profile_figure;
 use granfit::io::{load_manifest, Experiment};
+use granfit::options::profile::ProfileOptions;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+/// `granfit profile`'s arguments: the manifest and the options of the library's table.
 #[derive(clap::Args, Debug)]
 pub struct Args {
     /// Experiment manifest (TOML) with recordings.
     manifest: PathBuf,
-    /// Parameters to profile, comma separated: alpha, gamma, tau_us (default: every parameter
-    /// of the law).
-    #[arg(long, value_delimiter = ',')]
-    params: Option<Vec<String>>,
-    /// Dissipation law: laplacian (default, the paper's), contact, dashpot, kuwabara-kono.
-    #[arg(long, value_enum, ignore_case = true, default_value = "laplacian")]
-    law: Law,
-    /// Grid points on each side of the estimate (default 10: 21 in all, more where the profile
-    /// has not crossed its threshold at the grid's end).
-    #[arg(long, default_value_t = 10)]
-    points: usize,
-    /// Half-width of the grid in standard deviations of the estimate (default 4).
-    #[arg(long, default_value_t = 4.0)]
-    width_sd: f64,
-    /// One JSON document on stdout instead of the text report.
-    #[arg(long)]
-    json: bool,
-    /// Also write, into this folder, a figure per parameter (profile-<name>.svg and .png)
-    /// and profile.json (default: no files).
-    #[arg(long)]
-    out: Option<PathBuf>,
     #[command(flatten)]
-    recording: RecordingOptions,
+    options: Opts<ProfileOptions>,
 }
 
 /// A library error as a CLI failure: bad settings are bad input (exit 2).
 fn fit_failure(what: &Path, e: FitError) -> Failure {
     match e {
-        FitError::Settings(m) => input_error(m),
+        FitError::Settings(m) => input_error(m.to_string()),
         e => failure(format!("{}: {e}", what.display())),
     }
 }
 
+/// Runs `granfit profile`.
 pub fn run(a: Args) -> Result<(), Failure> {
-    let mut settings = a.recording.fit_settings()?;
-    settings.law = a.law;
-    let grid = ProfileSettings {
-        params: a.params.clone(),
-        width_sd: a.width_sd,
-        points_per_side: a.points,
-        ..ProfileSettings::default()
-    };
-    let bad = |e: FitError| input_error(format!("--params/--points/--width-sd: {e}"));
-    grid.validate().map_err(bad)?;
-    grid.resolve(a.law, &[]).map_err(bad)?;
+    let c = a.options.read()?;
+    let (settings, grid) = c.settings().map_err(option_failure)?;
     let exp = load_manifest(&a.manifest).map_err(|e| input_error(e.to_string()))?;
     let report = profile(&exp, &settings, &grid).map_err(|e| fit_failure(&a.manifest, e))?;
     let mut doc = format!("{:#}\n", report.document());
-    if let Some(out) = &a.out {
+    if let Some(out) = &c.out {
         write_outputs(&exp, out, &report, &doc)?;
     }
-    if !a.json {
+    if !c.json {
         doc = text_report(&report);
     }
     std::io::stdout()

@@ -1,13 +1,13 @@
 //! `granfit scan`: the paper's D/Δ maps, their valleys and intersection, beside the fit.
 
-use super::{failure, input_error, same_file, Failure, RecordingOptions};
-use granfit::chain::law::Law;
-use granfit::estimate::scan::{scan_experiment, Axis, ExperimentScan, ScanSettings};
-use granfit::estimate::scan_maps::{estimate_summary, heatmap, write_grid_csv, write_valleys_csv};
-use granfit::estimate::{fit_experiment, FitReport, FitSettings};
+use super::{failure, input_error, option_failure, same_file, Failure, Opts};
+use granfit::estimate::studies::scan::{scan_experiment, Axis, ExperimentScan};
+use granfit::estimate::studies::scan_files::{estimate_summary, write_grid_csv, write_valleys_csv};
+use granfit::estimate::{fit_experiment, FitReport};
+use granfit::figures::scan::heatmap;
 use granfit::io::load_manifest;
 use granfit::io::Experiment;
-use granfit::limits;
+use granfit::options::scan::ScanOptions;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::{BufWriter, IsTerminal};
 use std::path::{Path, PathBuf};
@@ -15,78 +15,24 @@ use std::path::{Path, PathBuf};
 /// A CSV writer of the scan's files.
 type CsvWriter = fn(&ExperimentScan, BufWriter<std::fs::File>) -> csv::Result<()>;
 
+/// `granfit scan`'s arguments: the manifest and the options of the library's table.
 #[derive(clap::Args)]
 pub struct Args {
     /// Experiment manifest (TOML) with recordings.
     manifest: PathBuf,
-    /// α grid START:END:N (default: the fitted α ± 0.5, 41 points).
-    #[arg(long)]
-    alpha: Option<String>,
-    /// γ grid START:END:N (default: the fitted γ × [1.4, 0.6], 41 points).
-    #[arg(long, allow_hyphen_values = true)]
-    gamma: Option<String>,
-    /// Map Δ_n of this sensor only (default: four recorded sensors spread along the chain).
-    #[arg(long)]
-    sensor: Option<usize>,
-    /// Output folder for CSVs and figures (default: scan-<name> in the current folder).
-    #[arg(long)]
-    out: Option<PathBuf>,
-    /// Dissipation law whose (α, γ) plane is mapped: laplacian (default) or contact. The
-    /// one-parameter laws (dashpot, kuwabara-kono) have no plane: profile them with
-    /// `granfit profile`.
-    #[arg(long, value_enum, ignore_case = true, default_value = "laplacian")]
-    law: Law,
-    /// Simulator tolerance per grid point (default 1e-7).
-    #[arg(long, default_value_t = 1e-7)]
-    rtol: f64,
     #[command(flatten)]
-    recording: RecordingOptions,
+    options: Opts<ScanOptions>,
 }
 
+/// Runs `granfit scan`.
 pub fn run(a: Args) -> Result<(), Failure> {
-    if a.law.param_names() != ["alpha", "gamma"] {
-        return Err(input_error(format!(
-            "--law {}: scan maps the (alpha, gamma) plane, and this law has only {} \
-             (expected laplacian or contact; for one parameter use granfit profile)",
-            a.law,
-            a.law.param_names().join(", ")
-        )));
-    }
+    let c = a.options.read()?;
+    let (alpha, gamma) = c.check().map_err(option_failure)?;
     let exp = load_manifest(&a.manifest).map_err(|e| input_error(e.to_string()))?;
-    if !(a.rtol.is_finite() && a.rtol > 0.0 && a.rtol < 1.0) {
-        return Err(input_error(format!(
-            "--rtol {} (expected 0 < rtol < 1)",
-            a.rtol
-        )));
-    }
-    let parse = |flag: &str, s: &Option<String>| -> Result<Option<Axis>, Failure> {
-        s.as_deref()
-            .map(|t| Axis::parse(t).map_err(|e| input_error(format!("--{flag}: {e}"))))
-            .transpose()
-    };
-    limits::check_rtol("--rtol", a.rtol, 1.0).map_err(|e| input_error(e.to_string()))?;
-    let (alpha, gamma) = (parse("alpha", &a.alpha)?, parse("gamma", &a.gamma)?);
-    // The grid is bounded before the fit that centres a default axis (41 points) starts.
-    let default_n = Axis::around(granfit::Params::new(1.0, -1.0)).0;
-    Axis::check_grid(
-        alpha.as_ref().unwrap_or(&default_n),
-        gamma.as_ref().unwrap_or(&default_n),
-    )
-    .map_err(|e| {
-        let flags = match (&a.alpha, &a.gamma) {
-            (Some(x), Some(y)) => format!("--alpha {x} --gamma {y}"),
-            (Some(x), None) => format!("--alpha {x} (with the default 41 γ points)"),
-            (None, Some(y)) => format!("--gamma {y} (with the default 41 α points)"),
-            (None, None) => "the default grid".to_string(),
-        };
-        input_error(e.with_what(flags).to_string())
-    })?;
     // The derivative-based fit: reported beside the paper's estimate, and the default grid's
     // centre.
-    let fit_settings = FitSettings {
-        law: a.law,
-        ..a.recording.fit_settings()?
-    };
+    let mut fit_settings = c.recording.fit_settings();
+    fit_settings.parameters.law = c.law;
     let fit = fit_experiment(&exp, &fit_settings)
         .map_err(|e| failure(format!("{}: fit failed: {e}", a.manifest.display())))?;
     // The maps compare the model with the recording as the fit read it (baselines removed,
@@ -95,13 +41,8 @@ pub fn run(a: Args) -> Result<(), Failure> {
     let (alpha_around, gamma_around) = Axis::around(fit.params());
     let alpha = alpha.unwrap_or(alpha_around);
     let gamma = gamma.unwrap_or(gamma_around);
-    let settings = ScanSettings {
-        sensors: a.sensor.map(|b| vec![b]),
-        rtol: a.rtol,
-        law: a.law,
-        ..Default::default()
-    };
-    let out = a
+    let settings = c.settings();
+    let out = c
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("scan-{}", exp.name)));

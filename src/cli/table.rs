@@ -4,58 +4,57 @@
 //!
 //! Exit codes as `granfit fit`.
 
-use super::fit::{report_errors, FitOptions};
-use super::{failure, input_error, same_file, Failure};
-use granfit::estimate::batch::BatchOptions;
-use granfit::estimate::report::{table_text, write_table_csv};
+use super::fit::{fit_with_progress, report_errors};
+use super::{failure, input_error, option_failure, same_file, Failure, Opts};
+use granfit::estimate::studies::batch::BatchOptions;
+use granfit::estimate::studies::table::{table_text, write_table_csv};
+use granfit::options::fit::{TableCommand, TABLE_CSV};
 use std::io::Write;
 use std::path::PathBuf;
 
+/// `granfit table`'s arguments: the manifests and the options of the library's table.
 #[derive(clap::Args, Debug)]
 pub struct Args {
+    /// Manifests, or folders of manifests (every *.toml directly inside).
+    #[arg(required = true)]
+    pub paths: Vec<PathBuf>,
     #[command(flatten)]
-    pub fit: FitOptions,
-    /// CSV output, in the current folder unless a path is given; never one of the inputs.
-    #[arg(long, default_value = "granfit-table.csv")]
-    pub csv: PathBuf,
-    /// Also run the paper's per-sensor protocol (four sensors per experiment, averaged).
-    #[arg(long)]
-    pub paper: bool,
-    /// Skip the pooled fits (one (α, γ) per material).
-    #[arg(long)]
-    pub no_pooled: bool,
+    pub options: Opts<TableCommand>,
 }
 
+/// Runs `granfit table`.
 pub fn run(a: Args) -> Result<(), Failure> {
-    super::fit::require_alpha_gamma(a.fit.law, true, true)?;
-    let settings = a.fit.settings()?;
-    let loaded = granfit::io::load_paths(&a.fit.paths);
+    let c = a.options.read()?;
+    c.check().map_err(option_failure)?;
+    let settings = c.fit.settings().map_err(option_failure)?;
+    let csv = c.csv.clone().unwrap_or_else(|| PathBuf::from(TABLE_CSV));
+    let loaded = granfit::io::load_paths(&a.paths);
     // Refuse to overwrite an input before doing any work.
-    let given = a.fit.paths.iter().any(|p| same_file(p, &a.csv));
+    let given = a.paths.iter().any(|p| same_file(p, &csv));
     for (manifest, exp) in &loaded {
         let traces = exp.as_ref().ok().and_then(|e| e.traces_path.as_deref());
-        let clash = same_file(manifest, &a.csv) || traces.is_some_and(|t| same_file(t, &a.csv));
+        let clash = same_file(manifest, &csv) || traces.is_some_and(|t| same_file(t, &csv));
         if clash || given {
             return Err(input_error(format!(
                 "--csv {} is one of the inputs; granfit never overwrites its inputs",
-                a.csv.display()
+                csv.display()
             )));
         }
     }
     let opts = BatchOptions {
-        paper: a.paper,
-        pooled: !a.no_pooled,
+        paper: c.paper,
+        pooled: !c.no_pooled,
     };
-    let result = a.fit.fit_loaded(loaded, &settings, &opts);
+    let result = fit_with_progress(loaded, &settings, &opts);
     let rows = result.rows();
     let mut out = table_text(&rows);
-    out.push_str(&format!("(CSV: {})\n", a.csv.display()));
+    out.push_str(&format!("(CSV: {})\n", csv.display()));
     std::io::stdout()
         .write_all(out.as_bytes())
         .map_err(|e| failure(format!("cannot write to stdout: {e}")))?;
     let cannot =
-        |e: &dyn std::fmt::Display| failure(format!("cannot write {}: {e}", a.csv.display()));
-    let file = std::fs::File::create(&a.csv).map_err(|e| cannot(&e))?;
+        |e: &dyn std::fmt::Display| failure(format!("cannot write {}: {e}", csv.display()));
+    let file = std::fs::File::create(&csv).map_err(|e| cannot(&e))?;
     write_table_csv(&rows, std::io::BufWriter::new(file)).map_err(|e| cannot(&e))?;
     report_errors(&result)
 }

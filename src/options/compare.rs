@@ -3,7 +3,7 @@
 
 use super::choices::Choice;
 use super::fit::{fit_options, json_option, FitOptions};
-use super::{Front, Kind, OptionDef, OptionError, Options};
+use super::{CommandOptions, Front, Kind, OptionDef, OptionError, Options};
 use crate::chain::law::Law;
 use crate::estimate::studies::compare::CompareSettings;
 use std::path::PathBuf;
@@ -21,9 +21,11 @@ pub struct CompareOptions {
     pub out: Option<PathBuf>,
 }
 
-impl CompareOptions {
+impl CommandOptions for CompareOptions {
+    const COMMAND: &'static str = "compare";
+
     /// The options of `granfit compare`.
-    pub fn options() -> Options<Self> {
+    fn options() -> Options<Self> {
         let mut defs = fit_options(|c: &mut Self| &mut c.fit);
         defs.extend([
             OptionDef::new(
@@ -51,7 +53,9 @@ impl CompareOptions {
         ]);
         Options::new(defs)
     }
+}
 
+impl CompareOptions {
     /// The comparison's settings, checked: every law of `laws` (default all four) with the
     /// fit options; `law` itself must not be given.
     pub fn settings(&self) -> Result<CompareSettings, OptionError> {

@@ -6,7 +6,7 @@
 
 use super::choices::Choice;
 use super::law::{law_option, start_options, StartOptions};
-use super::{exactly, Front, Kind, OptionDef, OptionError, Options, Value};
+use super::{exactly, CommandOptions, Front, Kind, OptionDef, OptionError, Options, Value};
 use crate::chain::law::{Law, LawParam};
 use crate::estimate::inference::{CovarianceMethod, NumericalBudget};
 use crate::estimate::parameters::{NuisanceGroup, NuisanceMode};
@@ -397,9 +397,11 @@ pub struct FitCommand {
     pub pooled: bool,
 }
 
-impl FitCommand {
+impl CommandOptions for FitCommand {
+    const COMMAND: &'static str = "fit";
+
     /// The options of `granfit fit` (`granfit.fit`).
-    pub fn options() -> Options<Self> {
+    fn options() -> Options<Self> {
         let mut defs = fit_options(|c: &mut Self| &mut c.fit);
         defs.extend(protocol_options(
             |c: &mut Self| &mut c.protocol,
@@ -408,7 +410,9 @@ impl FitCommand {
         defs.push(json_option(|c: &mut Self| &mut c.json));
         Options::new(defs)
     }
+}
 
+impl FitCommand {
     /// Checks the combination: the paper's protocol and pooling need (α, γ).
     pub fn check(&self) -> Result<(), OptionError> {
         if self.protocol == Protocol::Paper || self.pooled {
@@ -482,9 +486,11 @@ pub struct TableCommand {
     pub no_pooled: bool,
 }
 
-impl TableCommand {
+impl CommandOptions for TableCommand {
+    const COMMAND: &'static str = "table";
+
     /// The options of `granfit table` (`granfit.table`).
-    pub fn options() -> Options<Self> {
+    fn options() -> Options<Self> {
         let mut defs = fit_options(|c: &mut Self| &mut c.fit);
         defs.extend([
             OptionDef::new(
@@ -520,7 +526,9 @@ impl TableCommand {
         ]);
         Options::new(defs)
     }
+}
 
+impl TableCommand {
     /// Checks the combination: Table I combines (α, γ) fits.
     pub fn check(&self) -> Result<(), OptionError> {
         self.fit

@@ -26,7 +26,7 @@ pub mod scan;
 pub mod simulate;
 pub mod synth;
 
-pub use choices::{choice_names, Choice, ChoiceDoc};
+pub use choices::{choice_names, find_choice, Choice, ChoiceDoc};
 
 use crate::limits::LimitError;
 use crate::settings::SettingsError;
@@ -304,6 +304,14 @@ pub struct OptionDoc {
     pub requires: &'static [&'static str],
     /// The front ends that have it.
     pub front: Front,
+}
+
+/// A command's options struct: the defaults of every option, and its table.
+pub trait CommandOptions: Default + Sized + 'static {
+    /// The command's name (`fit`, `synth`).
+    const COMMAND: &'static str;
+    /// The command's table.
+    fn options() -> Options<Self>;
 }
 
 /// A command's options: its table, applied to its options struct `T`.

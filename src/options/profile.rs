@@ -2,7 +2,7 @@
 //! profile and the grid; [`ProfileOptions::settings`] makes the fit's and the grid's settings.
 
 use super::fit::{fit_options, json_option, FitOptions};
-use super::{Front, Kind, OptionDef, OptionError, Options};
+use super::{CommandOptions, Front, Kind, OptionDef, OptionError, Options};
 use crate::estimate::studies::ProfileSettings;
 use crate::estimate::FitSettings;
 use std::path::PathBuf;
@@ -38,9 +38,11 @@ impl Default for ProfileOptions {
     }
 }
 
-impl ProfileOptions {
+impl CommandOptions for ProfileOptions {
+    const COMMAND: &'static str = "profile";
+
     /// The options of `granfit profile`.
-    pub fn options() -> Options<Self> {
+    fn options() -> Options<Self> {
         let g = ProfileSettings::default();
         let mut defs = vec![
             OptionDef::new(
@@ -90,7 +92,9 @@ impl ProfileOptions {
         defs.extend(fit_options(|c: &mut Self| &mut c.fit));
         Options::new(defs)
     }
+}
 
+impl ProfileOptions {
     /// The fit settings and the grid, checked (a bad grid or parameter name is named by the
     /// grid's options).
     pub fn settings(&self) -> Result<(FitSettings, ProfileSettings), OptionError> {

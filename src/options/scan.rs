@@ -5,7 +5,7 @@
 
 use super::fit::{recording_options, RecordingOptions};
 use super::law::law_option;
-use super::{Front, Kind, OptionDef, OptionError, Options};
+use super::{CommandOptions, Front, Kind, OptionDef, OptionError, Options};
 use crate::chain::law::{Law, LawParam, Params};
 use crate::estimate::studies::scan::{Axis, ScanSettings};
 use crate::limits;
@@ -47,9 +47,11 @@ impl Default for ScanOptions {
 /// The grids a scan maps, checked: the given ones, `None` for the default grid around the fit.
 pub type Grids = (Option<Axis>, Option<Axis>);
 
-impl ScanOptions {
+impl CommandOptions for ScanOptions {
+    const COMMAND: &'static str = "scan";
+
     /// The options of `granfit scan`.
-    pub fn options() -> Options<Self> {
+    fn options() -> Options<Self> {
         let mut defs = vec![
             OptionDef::new(
                 "alpha",
@@ -105,7 +107,9 @@ impl ScanOptions {
         defs.extend(recording_options(|c: &mut Self| &mut c.recording));
         Options::new(defs)
     }
+}
 
+impl ScanOptions {
     /// The law (one with α and γ), the tolerance and the grids, checked before any work: the
     /// grid's size against the limits, with the default 41 points for a grid not given.
     pub fn check(&self) -> Result<Grids, OptionError> {
@@ -175,9 +179,11 @@ pub struct PlotOptions {
     pub recording: RecordingOptions,
 }
 
-impl PlotOptions {
+impl CommandOptions for PlotOptions {
+    const COMMAND: &'static str = "plot";
+
     /// The options of `granfit plot`.
-    pub fn options() -> Options<Self> {
+    fn options() -> Options<Self> {
         let mut defs = vec![
             OptionDef::new(
                 "out",
@@ -237,7 +243,9 @@ impl PlotOptions {
         defs.extend(recording_options(|c: &mut Self| &mut c.recording));
         Options::new(defs)
     }
+}
 
+impl PlotOptions {
     /// The parameters to plot at instead of fitting, if given (both or neither; the paper's
     /// law's).
     pub fn fixed(&self) -> Result<Option<Params>, OptionError> {

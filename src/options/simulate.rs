@@ -4,7 +4,7 @@
 //! recording's sensors and times (if any) are known.
 
 use super::law::{law_options, LawOptions};
-use super::{Front, Kind, OptionDef, OptionError, Options};
+use super::{CommandOptions, Front, Kind, OptionDef, OptionError, Options};
 use crate::chain::law::Params;
 use crate::chain::simulate::{Request, SimSettings};
 use crate::limits;
@@ -58,9 +58,11 @@ impl Default for SimulateOptions {
     }
 }
 
-impl SimulateOptions {
+impl CommandOptions for SimulateOptions {
+    const COMMAND: &'static str = "simulate";
+
     /// The options of `granfit simulate`.
-    pub fn options() -> Options<Self> {
+    fn options() -> Options<Self> {
         let mut defs = law_options(|c: &mut Self| &mut c.law);
         defs.extend([
             OptionDef::new(
@@ -168,7 +170,9 @@ impl SimulateOptions {
         ]);
         Options::new(defs)
     }
+}
 
+impl SimulateOptions {
     /// The law's parameters and the simulator's settings, after checking the values that do not
     /// depend on the scene (`rc_us` > 0, `rtol` within the limits).
     pub fn check(&self) -> Result<(Params, SimSettings), OptionError> {

@@ -6,7 +6,7 @@
 
 use super::choices::{Choice, Preset};
 use super::law::{law_options, LawOptions};
-use super::{Kind, OptionDef, OptionError, Options};
+use super::{CommandOptions, Kind, OptionDef, OptionError, Options};
 use crate::chain::law::Params;
 use crate::chain::material::PAPER_RADIUS_MM;
 use crate::chain::simulate::SimError;
@@ -91,9 +91,11 @@ fn stated<T: 'static>(
     .negative()
 }
 
-impl SynthOptions {
+impl CommandOptions for SynthOptions {
+    const COMMAND: &'static str = "synth";
+
     /// The options of `granfit synth`.
-    pub fn options() -> Options<Self> {
+    fn options() -> Options<Self> {
         let d = SynthSettings::default();
         let mut defs = vec![
             OptionDef::new(
@@ -322,7 +324,9 @@ impl SynthOptions {
         ]);
         Options::new(defs)
     }
+}
 
+impl SynthOptions {
     /// The recording's settings, checked.
     pub fn settings(&self) -> Result<SynthSettings, OptionError> {
         self.settings.validate().map_err(|e| synth_error(e, ""))?;

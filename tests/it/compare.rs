@@ -7,7 +7,7 @@ use crate::fit_support;
 use fit_support::synth;
 use granfit::chain::law::{Law, Params};
 use granfit::chain::material::Material;
-use granfit::estimate::compare::{compare, compare_experiment, CompareSettings};
+use granfit::estimate::studies::compare::{compare, compare_experiment, CompareSettings};
 
 /// The truths: the model document's reference parameters of each law (steel, 1.55 m/s).
 fn truth(law: Law) -> Params {

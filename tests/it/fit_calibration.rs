@@ -9,7 +9,8 @@ use crate::fit_support;
 
 use fit_support::{add_noise, recording, synth};
 use granfit::chain::material::Material;
-use granfit::estimate::uncertainty::{CovarianceMethod, UncertaintySettings};
+use granfit::estimate::inference::uncertainty::{CovarianceMethod, UncertaintySettings};
+use granfit::estimate::ParameterSettings;
 use granfit::estimate::{fit_experiment, FitReport, FitSettings, FitStatus};
 use granfit::LawParam;
 use granfit::Params;
@@ -174,7 +175,10 @@ fn standard_errors_are_calibrated_with_a_fitted_trigger_offset_and_baselines() {
     );
     let sigma = 0.01 * truth.clean_peak_n;
     let settings = FitSettings {
-        fit_trigger: true,
+        parameters: ParameterSettings {
+            fit_trigger: true,
+            ..Default::default()
+        },
         ..Default::default()
     };
     let fits: Vec<FitReport> = (0..N)

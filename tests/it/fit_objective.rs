@@ -121,7 +121,7 @@ fn steel_target(noise: f64) -> (granfit::io::Experiment, Target) {
         noise,
         3,
     );
-    let t = Target::new(&e, None, &ObjectiveSettings::default()).unwrap();
+    let t = Target::new(&e, &ObjectiveSettings::default()).unwrap();
     (e, t)
 }
 
@@ -187,7 +187,7 @@ fn paper_d_and_delta_follow_their_definitions() {
     for c in &mut strong.traces.as_mut().unwrap().forces {
         c.iter_mut().for_each(|v| *v *= 1.1);
     }
-    let t2 = Target::new(&strong, None, &ObjectiveSettings::default()).unwrap();
+    let t2 = Target::new(&strong, &ObjectiveSettings::default()).unwrap();
     let m2 = t2.paper_metrics(&at_truth);
     assert!(
         (m2.d - 0.1 / 1.1).abs() < 2e-4,
@@ -261,7 +261,6 @@ fn windows_follow_the_rule_and_sampling_is_interpolated_accurately() {
     // is accurate.
     let every = Target::new(
         &e,
-        None,
         &ObjectiveSettings {
             sample_step_rise_times: 0.0,
             ..Default::default()

@@ -6,8 +6,10 @@ use crate::fit_support;
 
 use fit_support::{assert_close, synth};
 use granfit::chain::material::Material;
-use granfit::estimate::batch::{run_batch, BatchOptions};
 use granfit::estimate::objective::{ObjectiveSettings, Target};
+use granfit::estimate::studies::batch::{run_batch, BatchOptions};
+use granfit::estimate::SolverSettings;
+use granfit::estimate::StartSettings;
 use granfit::estimate::{
     fit_experiment, fit_paper_protocol, fit_pooled, FitSettings, FitStatus, SolverKind,
 };
@@ -155,7 +157,7 @@ fn paper_d(e: &granfit::io::Experiment, t: &Target, p: Params) -> f64 {
 fn a_start_in_the_wrong_part_of_the_d_valley_converges_to_the_truth() {
     let truth = Params::new(1.81, -5.58);
     let (e, _) = synth("valley", Material::steel(), 1.77, truth, 0.01, 21);
-    let target = Target::new(&e, None, &ObjectiveSettings::default()).unwrap();
+    let target = Target::new(&e, &ObjectiveSettings::default()).unwrap();
     // The paper's Fig. 3 points (1, −5.5) and (1.4, −6) lie on the D valley of (1.81, −5.58);
     // so does a point beyond the truth, found here along γ at α = 2.6.
     let far = (0..=40)
@@ -170,7 +172,10 @@ fn a_start_in_the_wrong_part_of_the_d_valley_converges_to_the_truth() {
             "start {start:?} is not in the D valley: D = {d}, {off_valley} off it"
         );
         let s = FitSettings {
-            start: Some(start),
+            start: StartSettings {
+                params: Some(start),
+                ..Default::default()
+            },
             ..Default::default()
         };
         let r = fit_experiment(&e, &s).unwrap();
@@ -187,7 +192,10 @@ fn lbfgs_agrees_with_gauss_newton() {
     let lb = fit_experiment(
         &e,
         &FitSettings {
-            solver: SolverKind::Lbfgs,
+            solver: SolverSettings {
+                kind: SolverKind::Lbfgs,
+                ..Default::default()
+            },
             ..Default::default()
         },
     )

@@ -6,8 +6,11 @@ use crate::fit_support;
 use fit_support::synth;
 use granfit::chain::material::Material;
 use granfit::chain::simulate::{Request, SimError, Simulation};
+use granfit::estimate::fit::problem::{Evaluator, Member};
 use granfit::estimate::objective::{ObjectiveSettings, Target};
-use granfit::estimate::problem::{Evaluator, Member};
+use granfit::estimate::ParameterSettings;
+use granfit::estimate::SolverSettings;
+use granfit::estimate::StartSettings;
 use granfit::estimate::{
     fit_experiment, fit_members, BoundSide, Bounds, FitError, FitSettings, FitStatus,
 };
@@ -27,9 +30,12 @@ fn a_fit_that_ends_on_a_bound_is_flagged() {
         51,
     );
     let s = FitSettings {
-        bounds: Bounds::default()
-            .with(LawParam::Alpha, (0.5, 3.0))
-            .with(LawParam::Gamma, (-50.0, -1.0)),
+        parameters: ParameterSettings {
+            bounds: Bounds::default()
+                .with(LawParam::Alpha, (0.5, 3.0))
+                .with(LawParam::Gamma, (-50.0, -1.0)),
+            ..Default::default()
+        },
         ..Default::default()
     };
     let r = fit_experiment(&e, &s).unwrap();
@@ -46,8 +52,14 @@ fn a_fit_that_ends_on_a_bound_is_flagged() {
     // The step is the box-constrained one: the fit gets below the point an α-only-upwards
     // step would stop at (the fallback start α = 1.2 at γ = −1).
     let s12 = FitSettings {
-        start: Some(Params::new(1.2, -1.0)),
-        max_iterations: 1,
+        start: StartSettings {
+            params: Some(Params::new(1.2, -1.0)),
+            ..s.clone().start.clone()
+        },
+        solver: SolverSettings {
+            max_iterations: 1,
+            ..s.clone().solver
+        },
         ..s.clone()
     };
     let stuck = fit_experiment(&e, &s12).unwrap();
@@ -63,9 +75,12 @@ fn a_fit_that_ends_on_a_bound_is_flagged() {
         52,
     );
     let s = FitSettings {
-        bounds: Bounds::default()
-            .with(LawParam::Alpha, (0.5, 1.5))
-            .with(LawParam::Gamma, (-50.0, -1e-6)),
+        parameters: ParameterSettings {
+            bounds: Bounds::default()
+                .with(LawParam::Alpha, (0.5, 1.5))
+                .with(LawParam::Gamma, (-50.0, -1e-6)),
+            ..Default::default()
+        },
         ..Default::default()
     };
     let r = fit_experiment(&e, &s).unwrap();
@@ -113,7 +128,7 @@ fn flaky_fit(
     fail_above_alpha: f64,
     start: Params,
 ) -> Result<granfit::estimate::FitReport, FitError> {
-    let target = Target::new(e, None, &ObjectiveSettings::default()).unwrap();
+    let target = Target::new(e, &ObjectiveSettings::default()).unwrap();
     let flaky = Flaky {
         inner: Simulator::new(&e.scene(), SimSettings::default()).unwrap(),
         calls: 0,
@@ -126,7 +141,10 @@ fn flaky_fit(
         evaluator: Box::new(flaky),
     }];
     let s = FitSettings {
-        start: Some(start),
+        start: StartSettings {
+            params: Some(start),
+            ..Default::default()
+        },
         ..Default::default()
     };
     fit_members("flaky".into(), "steel".into(), members, &s, Instant::now())
@@ -190,31 +208,46 @@ fn a_start_that_cannot_be_simulated_is_an_error() {
 fn settings_are_validated() {
     let bad = [
         FitSettings {
-            bounds: Bounds::default()
-                .with(LawParam::Alpha, (3.0, 0.5))
-                .with(LawParam::Gamma, (-50.0, -1e-6)),
+            parameters: ParameterSettings {
+                bounds: Bounds::default()
+                    .with(LawParam::Alpha, (3.0, 0.5))
+                    .with(LawParam::Gamma, (-50.0, -1e-6)),
+                ..Default::default()
+            },
             ..Default::default()
         },
         FitSettings {
-            rtol: 0.0,
+            solver: SolverSettings {
+                rtol: 0.0,
+                ..Default::default()
+            },
             ..Default::default()
         },
         FitSettings {
-            final_rtol: 1e-5,
-            rtol: 1e-7,
+            solver: SolverSettings {
+                final_rtol: 1e-5,
+                rtol: 1e-7,
+                ..Default::default()
+            },
             ..Default::default()
         },
         FitSettings {
-            start: Some(Params::new(5.0, -5.0)),
+            start: StartSettings {
+                params: Some(Params::new(5.0, -5.0)),
+                ..Default::default()
+            },
             ..Default::default()
         },
         FitSettings {
-            sensors: Some(vec![]),
+            objective: ObjectiveSettings {
+                sensors: Some(vec![]),
+                ..Default::default()
+            },
             ..Default::default()
         },
     ];
     for s in bad {
-        assert!(matches!(s.validate(), Err(FitError::Settings(_))), "{s:?}");
+        assert!(s.validate().is_err(), "{s:?}");
     }
     assert!(FitSettings::default().validate().is_ok());
     let (e, _) = synth(
@@ -226,7 +259,10 @@ fn settings_are_validated() {
         55,
     );
     let s = FitSettings {
-        sensors: Some(vec![9, 17]),
+        objective: ObjectiveSettings {
+            sensors: Some(vec![9, 17]),
+            ..Default::default()
+        },
         ..Default::default()
     };
     match fit_experiment(&e, &s) {

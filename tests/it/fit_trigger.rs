@@ -15,6 +15,9 @@ use crate::fit_support;
 use fit_support::assert_close;
 use granfit::chain::material::Material;
 use granfit::estimate::objective::{BaselineRule, BaselineStatus, ObjectiveSettings, Target};
+use granfit::estimate::ParameterSettings;
+use granfit::estimate::SolverSettings;
+use granfit::estimate::StartSettings;
 use granfit::estimate::{fit_experiment, fit_pooled, FitError, FitReport, FitSettings, FitStatus};
 use granfit::estimate::{SolverKind, DEFAULT_TRIGGER_BOUNDS_US};
 use granfit::io::synth::Truth;
@@ -49,10 +52,7 @@ fn recording(
 }
 
 fn real_recording_settings() -> FitSettings {
-    FitSettings {
-        fit_trigger: true,
-        ..Default::default()
-    }
+    FitSettings::for_recording(BaselineRule::default(), true)
 }
 
 fn without_corrections() -> FitSettings {
@@ -75,7 +75,7 @@ fn worst_z(r: &FitReport, truth: Params) -> f64 {
 #[test]
 fn trigger_column_matches_finite_differences() {
     let (e, _) = recording(Material::steel(), 1.77, STEEL, 0.5, 1.0, 0.5, 3);
-    let target = Target::new(&e, None, &ObjectiveSettings::default()).unwrap();
+    let target = Target::new(&e, &ObjectiveSettings::default()).unwrap();
     let mut sim = Simulator::new(
         &e.scene(),
         SimSettings {
@@ -164,7 +164,10 @@ fn offset_and_baseline_are_recovered_with_the_corrections_and_biased_without() {
         let trigger_only = fit_experiment(
             &e,
             &FitSettings {
-                fit_trigger: true,
+                parameters: ParameterSettings {
+                    fit_trigger: true,
+                    ..without_corrections().parameters.clone()
+                },
                 ..without_corrections()
             },
         )
@@ -217,7 +220,7 @@ fn offset_and_baseline_are_recovered_with_the_corrections_and_biased_without() {
 #[test]
 fn baselines_are_estimated_and_a_late_start_is_reported() {
     let (e, truth) = recording(Material::steel(), 1.55, STEEL, 0.5, 2.0, 0.5, 81);
-    let target = Target::new(&e, None, &ObjectiveSettings::default()).unwrap();
+    let target = Target::new(&e, &ObjectiveSettings::default()).unwrap();
     for (b, st) in target.baselines().iter().zip(&truth.sensors) {
         assert_eq!(b.status, BaselineStatus::Estimated);
         assert!(b.samples >= 150, "bead {}: {} samples", b.bead, b.samples);
@@ -237,7 +240,7 @@ fn baselines_are_estimated_and_a_late_start_is_reported() {
     }
     // Zero-baseline data: a noise-level mean.
     let (z, _) = recording(Material::steel(), 1.55, STEEL, 0.0, 0.0, 0.0, 82);
-    for b in Target::new(&z, None, &ObjectiveSettings::default())
+    for b in Target::new(&z, &ObjectiveSettings::default())
         .unwrap()
         .baselines()
     {
@@ -248,7 +251,7 @@ fn baselines_are_estimated_and_a_late_start_is_reported() {
         baseline: BaselineRule::None,
         ..Default::default()
     };
-    let t_off = Target::new(&e, None, &off).unwrap();
+    let t_off = Target::new(&e, &off).unwrap();
     assert!(t_off
         .baselines()
         .iter()
@@ -333,7 +336,10 @@ fn lbfgs_and_given_starts_fit_the_trigger_too() {
     let lb = fit_experiment(
         &e,
         &FitSettings {
-            solver: SolverKind::Lbfgs,
+            solver: SolverSettings {
+                kind: SolverKind::Lbfgs,
+                ..real_recording_settings().solver
+            },
             ..real_recording_settings()
         },
     )
@@ -348,8 +354,10 @@ fn lbfgs_and_given_starts_fit_the_trigger_too() {
         let r = fit_experiment(
             &e,
             &FitSettings {
-                start: Some(Params::new(1.5, -6.0)),
-                trigger_start_us: trigger_start_us.clone(),
+                start: StartSettings {
+                    params: Some(Params::new(1.5, -6.0)),
+                    trigger_us: trigger_start_us.clone(),
+                },
                 ..real_recording_settings()
             },
         )
@@ -366,40 +374,50 @@ fn lbfgs_and_given_starts_fit_the_trigger_too() {
 #[test]
 fn trigger_settings_are_validated() {
     assert_eq!(
-        FitSettings::default().trigger_bounds_us,
+        FitSettings::default().parameters.trigger_bounds_us,
         DEFAULT_TRIGGER_BOUNDS_US
     );
     for bad in [
         FitSettings {
-            trigger_bounds_us: (1.0, -1.0),
+            parameters: ParameterSettings {
+                trigger_bounds_us: (1.0, -1.0),
+                ..real_recording_settings().parameters.clone()
+            },
             ..real_recording_settings()
         },
         FitSettings {
-            trigger_bounds_us: (f64::NAN, 1.0),
+            parameters: ParameterSettings {
+                trigger_bounds_us: (f64::NAN, 1.0),
+                ..real_recording_settings().parameters.clone()
+            },
             ..real_recording_settings()
         },
         FitSettings {
-            trigger_start_us: Some(vec![7.0]),
+            start: StartSettings {
+                trigger_us: Some(vec![7.0]),
+                ..real_recording_settings().start.clone()
+            },
             ..real_recording_settings()
         },
-        FitSettings {
-            xtol_trigger_us: 0.0,
-            ..real_recording_settings()
+        {
+            let mut s = real_recording_settings();
+            s.parameters.tolerances.trigger_us = 0.0;
+            s
         },
     ] {
-        assert!(
-            matches!(bad.validate(), Err(FitError::Settings(_))),
-            "{bad:?}"
-        );
+        assert!(bad.validate().is_err(), "{bad:?}");
     }
     // One trigger start per experiment.
     let (e, _) = recording(Material::steel(), 1.55, STEEL, 0.5, 1.0, 0.5, 96);
     let s = FitSettings {
-        trigger_start_us: Some(vec![0.0, 0.0]),
+        start: StartSettings {
+            trigger_us: Some(vec![0.0, 0.0]),
+            ..real_recording_settings().start.clone()
+        },
         ..real_recording_settings()
     };
     assert!(matches!(
         fit_experiment(&e, &s),
-        Err(FitError::Settings(m)) if m.contains("one per experiment")
+        Err(FitError::Settings(m)) if m.to_string().contains("one per experiment")
     ));
 }

@@ -19,10 +19,7 @@ fn calibrate(law: Law, theta: &[f64], seed0: u64) {
     let truth = Params::of_law(law, theta).unwrap();
     let (clean, t) = synth(law.name(), Material::steel(), 1.40, truth, 0.0, 1);
     let sigma = 0.01 * t.clean_peak_n;
-    let settings = FitSettings {
-        law,
-        ..Default::default()
-    };
+    let settings = FitSettings::of_law(law);
     let fits: Vec<Vec<(f64, f64)>> = (0..REPLICATES)
         .into_par_iter()
         .map(|r| {

@@ -3,8 +3,9 @@
 //! [`LimitError`]; a request exactly at a limit is accepted.
 
 use granfit::chain::simulate::{Request, SimError, SimSettings, Simulator};
-use granfit::estimate::scan::{scan_experiment, Axis, ExperimentScanError, ScanSettings};
+use granfit::estimate::studies::scan::{scan_experiment, Axis, ExperimentScanError, ScanSettings};
 use granfit::estimate::FitSettings;
+use granfit::estimate::SolverSettings;
 use granfit::io::load_manifest;
 use granfit::io::synth::{SynthError, SynthSettings, SynthSpec};
 use granfit::limits::{self, LimitError, MAX_VALUES};
@@ -219,23 +220,35 @@ fn library_returns_typed_errors() {
 
     // Fit settings.
     let fit = FitSettings {
-        rtol: 1e-300,
-        ..Default::default()
-    };
-    assert!(matches!(fit.check_limits(), Err(LimitError::Rtol { .. })));
-    assert!(fit.validate().is_err());
-    let fit = FitSettings {
-        max_iterations: limits::MAX_ITERATIONS + 1,
+        solver: SolverSettings {
+            rtol: 1e-300,
+            ..Default::default()
+        },
         ..Default::default()
     };
     assert!(matches!(
-        fit.check_limits(),
+        fit.solver.check_limits(),
+        Err(LimitError::Rtol { .. })
+    ));
+    assert!(fit.validate().is_err());
+    let fit = FitSettings {
+        solver: SolverSettings {
+            max_iterations: limits::MAX_ITERATIONS + 1,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    assert!(matches!(
+        fit.solver.check_limits(),
         Err(LimitError::Iterations { .. })
     ));
     let fit = FitSettings {
-        max_iterations: limits::MAX_ITERATIONS,
-        rtol: 1e-6,
-        final_rtol: limits::MIN_RTOL,
+        solver: SolverSettings {
+            max_iterations: limits::MAX_ITERATIONS,
+            rtol: 1e-6,
+            final_rtol: limits::MIN_RTOL,
+            ..Default::default()
+        },
         ..Default::default()
     };
     assert!(fit.validate().is_ok());

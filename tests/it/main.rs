@@ -22,6 +22,7 @@ mod nuisance_calibration;
 mod nuisance_goodness;
 mod nuisance_jacobian;
 mod nuisance_recovery;
+mod options;
 mod profile;
 mod scan;
 mod scope;

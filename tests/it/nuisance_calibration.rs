@@ -13,6 +13,7 @@
 use crate::fit_support;
 
 use fit_support::lab::Lab;
+use granfit::estimate::ParameterSettings;
 use granfit::estimate::{fit_experiment, FitReport, FitSettings, FitStatus};
 use granfit::LawParam;
 use rand::SeedableRng;
@@ -24,7 +25,10 @@ const REPLICATES: u64 = 600;
 #[test]
 fn standard_errors_are_calibrated_with_velocity_gains_trigger_baselines_and_ar1_noise() {
     let settings = FitSettings {
-        fit_trigger: true,
+        parameters: ParameterSettings {
+            fit_trigger: true,
+            ..Default::default()
+        },
         ..Default::default()
     };
     let labs: Vec<Lab> = (0..REPLICATES)

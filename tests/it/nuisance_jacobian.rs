@@ -5,10 +5,12 @@
 use crate::fit_support;
 
 use fit_support::lab::Lab;
+use granfit::estimate::fit::problem::{FitProblem, Member};
+use granfit::estimate::objective::Stated;
 use granfit::estimate::objective::{ObjectiveSettings, Target};
-use granfit::estimate::parameters::{ParameterKind, ParameterLayout, Stated};
-use granfit::estimate::problem::{FitProblem, Member};
+use granfit::estimate::parameters::{ParameterKind, ParameterLayout};
 use granfit::estimate::FitSettings;
+use granfit::estimate::ParameterSettings;
 use granfit::LawParam;
 use granfit::{Params, Request, SimSettings, Simulator};
 use nalgebra::DVector;
@@ -27,13 +29,16 @@ fn problem() -> (FitProblem, DVector<f64>) {
         ..Lab::steel()
     };
     let (e, _) = lab.clean();
-    let target = Target::new(&e, None, &ObjectiveSettings::default()).unwrap();
+    let target = Target::new(&e, &ObjectiveSettings::default()).unwrap();
     let settings = FitSettings {
-        fit_trigger: true,
+        parameters: ParameterSettings {
+            fit_trigger: true,
+            ..Default::default()
+        },
         ..Default::default()
     };
     let stated = Stated::of(&e, &target.request.sensors);
-    let layout = ParameterLayout::for_members(&settings, &[stated]).unwrap();
+    let layout = ParameterLayout::for_members(&settings.parameters, &[stated]).unwrap();
     assert_eq!(layout.len(), 2 + 1 + 1 + 8 + 1);
     let sim = Simulator::new(&e.scene(), SimSettings::default()).unwrap();
     let mut x = layout.vector(Params::new(1.8, -5.5), &[0.2]);

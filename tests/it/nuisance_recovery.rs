@@ -7,6 +7,7 @@
 use crate::fit_support;
 
 use fit_support::lab::{z, Lab};
+use granfit::estimate::ParameterSettings;
 use granfit::estimate::{fit_experiment, FitReport, FitSettings, FitStatus};
 use granfit::LawParam;
 
@@ -125,7 +126,10 @@ fn trigger_offset_of_0p4_us() {
         ..Lab::steel()
     };
     let s = FitSettings {
-        fit_trigger: true,
+        parameters: ParameterSettings {
+            fit_trigger: true,
+            ..Default::default()
+        },
         ..Default::default()
     };
     let r = fit(&lab, &s, 15);
@@ -172,7 +176,10 @@ fn everything_together() {
         ..Lab::steel()
     };
     let s = FitSettings {
-        fit_trigger: true,
+        parameters: ParameterSettings {
+            fit_trigger: true,
+            ..Default::default()
+        },
         ..Default::default()
     };
     let r = fit(&lab, &s, 18);
@@ -213,7 +220,10 @@ fn pooled_fit_with_gains_shared_by_the_same_sensors() {
     assert_eq!(gains(0), gains(1));
     assert!(gains(0).iter().any(|g| (g - 1.0).abs() > 0.01));
     let settings = FitSettings {
-        shared_gains: true,
+        parameters: ParameterSettings {
+            shared_gains: true,
+            ..Default::default()
+        },
         ..Default::default()
     };
     let exps: Vec<_> = recs.iter().map(|(e, _)| e).collect();

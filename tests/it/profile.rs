@@ -9,6 +9,7 @@ use crate::fit_support;
 use fit_support::{add_noise, synth};
 use granfit::chain::law::Law;
 use granfit::chain::material::Material;
+use granfit::estimate::ParameterSettings;
 use granfit::estimate::{profile, FitError, FitSettings, ParameterProfile, ProfileSettings};
 use granfit::LawParam;
 use granfit::Params;
@@ -81,7 +82,10 @@ fn one_parameter_law_profile_without_nuisances() {
     let truth = Params::of_law(Law::KuwabaraKono, &[0.18]).unwrap();
     let (exp, _) = synth("prof-kk", Material::steel(), 1.40, truth, 0.01, 8);
     let settings = FitSettings {
-        law: Law::KuwabaraKono,
+        parameters: ParameterSettings {
+            law: Law::KuwabaraKono,
+            ..Default::default()
+        },
         ..Default::default()
     };
     let r = profile(&exp, &settings, &ProfileSettings::default()).unwrap();
@@ -144,14 +148,17 @@ fn bad_parameter_names_are_errors() {
         ..ProfileSettings::default()
     };
     let err = |s: &FitSettings, p: &ProfileSettings| match profile(&exp, s, p) {
-        Err(FitError::Settings(m)) => m,
+        Err(FitError::Settings(m)) => m.to_string(),
         other => panic!("expected a settings error, got {:?}", other.map(|_| ())),
     };
     let d = FitSettings::default();
     assert!(err(&d, &named(&["gama"])).contains("did you mean gamma?"));
     assert!(err(&d, &named(&["tau_us"])).contains("law laplacian has no parameter tau_us"));
     let dashpot = FitSettings {
-        law: Law::Dashpot,
+        parameters: ParameterSettings {
+            law: Law::Dashpot,
+            ..Default::default()
+        },
         ..FitSettings::default()
     };
     assert!(err(&dashpot, &named(&["alpha"])).contains("its parameters: gamma"));

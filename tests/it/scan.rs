@@ -1,7 +1,7 @@
 //! The paper's valley-intersection estimate against the derivative-based fit, on the bundled
 //! synthetic data: they must agree within the grid spacing, and both near the truth.
 
-use granfit::estimate::scan::{scan_experiment, Axis, ScanSettings};
+use granfit::estimate::studies::scan::{scan_experiment, Axis, ScanSettings};
 use granfit::estimate::{fit_experiment, FitSettings};
 use granfit::io::load_manifest;
 use granfit::io::synth::Truth;

@@ -76,8 +76,10 @@ pub struct LawParamSpec {
     pub symbol: &'static str,
     /// Its unit (empty for a pure number).
     pub unit: &'static str,
-    /// Its column header in text tables (`α`, `τ (µs)`).
+    /// Its row header in text tables (`α`, `τ (µs)`).
     pub header: &'static str,
+    /// Its column header of `value ± sd` cells (`α ± sd`, `τ ± sd (µs)`).
+    pub column: &'static str,
     /// What follows a value of it in labels (` µs` for τ; empty where the unit is 1 or too
     /// long for a legend).
     pub label_unit: &'static str,
@@ -114,6 +116,7 @@ const ALPHA: LawParamSpec = LawParamSpec {
     symbol: "α",
     unit: "",
     header: "α",
+    column: "α ± sd",
     label_unit: "",
     description: "dissipation exponent α > 0",
     start_name: "alpha0",
@@ -133,6 +136,7 @@ const GAMMA: LawParamSpec = LawParamSpec {
     symbol: "γ",
     unit: "mm/ms² per (mm/ms)^α",
     header: "γ",
+    column: "γ ± sd",
     label_unit: "",
     description: "dissipation prefactor γ, mm/ms² per (mm/ms)^α; < 0 dissipates",
     start_name: "gamma0",
@@ -158,6 +162,7 @@ const TAU: LawParamSpec = LawParamSpec {
     symbol: "τ",
     unit: "µs",
     header: "τ (µs)",
+    column: "τ ± sd (µs)",
     label_unit: " µs",
     description: "Kuwabara–Kono's viscous time τ ≥ 0, µs",
     start_name: "tau0_us",

@@ -405,9 +405,9 @@ mod tests {
 
     #[test]
     fn layout_of_a_fit() {
-        let s = FitSettings {
+        let s = ParameterSettings {
             fit_trigger: true,
-            ..FitSettings::default()
+            ..Default::default()
         };
         let l = ParameterLayout::for_fit(&s, 2);
         assert_eq!(l.len(), 4);
@@ -418,7 +418,7 @@ mod tests {
         assert_eq!(x.as_slice(), &[1.8, -5.0, 0.5, 0.0]);
         assert_eq!(l.params(&x), Params::new(1.8, -5.0));
         assert!(!l.on_bound(&x));
-        let plain = ParameterLayout::for_fit(&FitSettings::default(), 2);
+        let plain = ParameterLayout::for_fit(&ParameterSettings::default(), 2);
         assert_eq!(plain.len(), 2);
         assert_eq!(plain.trigger(0), None);
         // No priors: no prior residuals.
@@ -427,7 +427,7 @@ mod tests {
 
     #[test]
     fn priors_add_one_residual_each() {
-        let mut p: Vec<Parameter> = ParameterLayout::for_fit(&FitSettings::default(), 1)
+        let mut p: Vec<Parameter> = ParameterLayout::for_fit(&ParameterSettings::default(), 1)
             .iter()
             .cloned()
             .collect();

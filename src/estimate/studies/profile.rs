@@ -643,7 +643,7 @@ mod tests {
                 ..Default::default()
             },
         ] {
-            assert!(matches!(bad.validate(), Err(FitError::Settings(_))));
+            assert!(bad.validate().is_err());
         }
     }
 

@@ -227,19 +227,6 @@ pub fn fit_pooled(
     fit_experiments(exps, &s)
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn spread() {
-        let s = [9, 16, 24, 31, 40, 50, 56, 63];
-        assert_eq!(spread_sensors(&s, 4), vec![9, 24, 50, 63]);
-        assert_eq!(spread_sensors(&[9, 16], 4), vec![9, 16]);
-        assert_eq!(spread_sensors(&s, 2), vec![9, 63]);
-    }
-}
-
 /// The paper's protocol: `sensors`, `alpha`, `alpha_sd`, `gamma`, `gamma_sd` and
 /// `per_sensor` (`bead`, `alpha`, `gamma`, `alpha_std`, `gamma_std`, `converged` per fit).
 impl Serialize for PaperProtocol {
@@ -265,5 +252,18 @@ impl Serialize for PaperProtocol {
         let fits: Vec<SensorFit> = self.fits.iter().map(SensorFit).collect();
         m.serialize_entry("per_sensor", &fits)?;
         m.end()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spread() {
+        let s = [9, 16, 24, 31, 40, 50, 56, 63];
+        assert_eq!(spread_sensors(&s, 4), vec![9, 24, 50, 63]);
+        assert_eq!(spread_sensors(&[9, 16], 4), vec![9, 16]);
+        assert_eq!(spread_sensors(&s, 2), vec![9, 63]);
     }
 }
