@@ -1,3 +1,4 @@
+#![warn(missing_docs)]
 //! granfit: fit the dissipation parameters (α, γ) of the dissipative Hertzian chain
 //! (Carretero-González et al., "Dissipative Solitary Waves in Granular Crystals") to
 //! force recordings of solitary waves in granular chains.
@@ -12,6 +13,7 @@
 
 pub mod chain;
 pub mod estimate;
+#[cfg(feature = "figures")]
 pub mod figures;
 pub mod io;
 pub mod limits;

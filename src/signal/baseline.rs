@@ -17,26 +17,16 @@ use serde::Serialize;
 /// How each sensor's baseline (a constant force offset of the recording) is estimated and
 /// removed before peaks, windows and shapes are computed (see the module docs). On the command
 /// line: `pre-pulse` (alias `prepulse`, `pre_pulse`) or `none` (alias `off`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum BaselineRule {
     /// The mean of the samples before the window start `t_p − 3τ` (at least
     /// [`BASELINE_MIN_SAMPLES`] of them; otherwise the baseline is taken as 0 and the
     /// [`Baseline`] says so). Default.
     #[default]
-    #[value(name = "pre-pulse", alias = "prepulse", alias = "pre_pulse")]
     PrePulse,
     /// No baseline correction (the recording's zero is exact).
-    #[value(alias = "off")]
     None,
-}
-
-impl std::str::FromStr for BaselineRule {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        <Self as clap::ValueEnum>::from_str(s, true)
-            .map_err(|_| format!("unknown baseline rule '{s}' (expected pre-pulse or none)"))
-    }
 }
 
 /// Fewest pre-pulse samples [`BaselineRule::PrePulse`] averages (20: the mean is then within

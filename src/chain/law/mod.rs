@@ -31,7 +31,7 @@ use serde::{Deserialize, Serialize};
 
 /// A dissipation law (`--law NAME`; default `laplacian`, the paper's).
 #[derive(
-    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize, clap::ValueEnum,
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize,
 )]
 #[serde(rename_all = "kebab-case")]
 pub enum Law {

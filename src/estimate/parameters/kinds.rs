@@ -64,7 +64,7 @@ impl ParameterKind {
 }
 
 /// The nuisance groups (the rows of the uncertainty budget and the names of `--fix`/`--free`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum NuisanceGroup {
     /// The impact velocity of each experiment.
@@ -74,7 +74,6 @@ pub enum NuisanceGroup {
     /// The sensors' RC time constant.
     Rc,
     /// The trigger offsets (only via `fit_trigger`; not a `--fix`/`--free` name).
-    #[value(skip)]
     Trigger,
 }
 

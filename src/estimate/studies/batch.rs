@@ -21,13 +21,12 @@ use std::path::Path;
 use std::path::PathBuf;
 
 /// Which protocol `granfit fit` runs (`--protocol`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Protocol {
     /// All sensors in one fit per experiment (default).
     #[default]
     Joint,
     /// Also the paper's protocol beside it (alias `both`).
-    #[value(alias = "both")]
     Paper,
 }
 
