@@ -1,48 +1,47 @@
-//! `granfit.compare` and `granfit.profile`: which dissipation law explains a recording
-//! (`granfit compare --json`, `granfit::estimate::compare`; `docs/model.md`, "Comparing laws")
-//! and the profile likelihoods of a law's parameters (`granfit profile --json`,
-//! `granfit::estimate::profile`), both returned as the CLI's JSON document (a dict). Every fit
-//! option of `granfit.fit` applies (`crate::options`).
+//! `granfit.compare` and `granfit.profile`: which dissipation law explains a recording and the
+//! profile likelihoods of a law's parameters, each returned as the command line's JSON document
+//! (a dict). The keywords are the options of `granfit compare` and `granfit profile`
+//! (`CompareOptions::options`, `ProfileOptions::options`): the fit options and their own.
 
-use crate::fit::{inputs, load_inputs, Input};
-use crate::options::{call_options, check_kwargs, get_names, FIT_OPTIONS};
+use crate::fit::{inputs, load_inputs, Input, TARGET};
+use crate::options::{as_keywords, option_error, Command};
 use crate::{error, json_loads, run_released};
 use granfit::chain::law::Law;
-use granfit::estimate::compare::{compare_experiment, summarize, CompareSettings};
-use granfit::estimate::profile::{profile as profile_of, ProfileSettings};
+use granfit::estimate::studies::compare::{compare_experiment, summarize};
+use granfit::estimate::studies::profile as profile_of;
+use granfit::options::compare::CompareOptions;
+use granfit::options::profile::ProfileOptions;
+use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use rayon::prelude::*;
 
-/// The laws of `laws=`: a comma-separated str or a sequence of names (None: all four).
-fn get_laws(v: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<Law>> {
-    let Some(v) = v.filter(|v| !v.is_none()) else {
-        return Ok(Law::ALL.to_vec());
-    };
-    let names = get_names("laws", v)?;
-    if names.is_empty() {
-        return Err(error(
-            "laws: empty list (expected at least one law, or None for all four)",
-        ));
+/// `granfit.compare` over the options of `granfit compare`.
+pub(crate) fn compare_command() -> Command<CompareOptions> {
+    Command {
+        name: "compare",
+        table: CompareOptions::options(),
+        params: &[TARGET],
+        positional: vec![],
     }
-    names
-        .iter()
-        .map(|n| crate::law::law_of_name("laws", n).map_err(error))
-        .collect()
 }
 
-/// Fits every dissipation law to every experiment and ranks them, as ``granfit compare
-/// --json``: per experiment each law's parameters ± sd, cost, AIC, BIC (with the effective
-/// number of observations n_eff of autocorrelated residuals) and Akaike weight, the best law
-/// by BIC; over the batch the summed criteria and the best law.
-///
-/// Arguments:
-///     target: a ``granfit.Experiment``, a manifest path, a folder (every ``*.toml`` in it) or
-///         a list of them; each needs recordings.
-///     laws: the laws to compare, a sequence of names or a comma-separated str (default None:
-///         ``laplacian, contact, dashpot, kuwabara-kono``).
-///     every other keyword: a fit option of ``granfit.fit`` (the same for every law; its
-///         ``law`` is not one: each law of ``laws`` is fitted).
+/// `granfit.profile` over the options of `granfit profile`.
+pub(crate) fn profile_command() -> Command<ProfileOptions> {
+    Command {
+        name: "profile",
+        table: ProfileOptions::options(),
+        params: &[TARGET],
+        positional: vec![],
+    }
+}
+
+/// Fits every dissipation law of ``laws`` to every experiment and ranks them, as ``granfit
+/// compare --json``: per experiment each law's parameters ± sd, cost, AIC, BIC (with the
+/// effective number of observations n_eff of autocorrelated residuals) and Akaike weight, the
+/// best law by BIC; over the batch the summed criteria and the best law. Every experiment needs
+/// recordings. The fit options are those of ``granfit.fit``, the same for every law (its
+/// ``law`` is not one: each law of ``laws`` is fitted).
 ///
 /// Returns the document as a dict: ``{"experiments": [{"name", "best", "samples", "n_eff",
 /// "rho", "laws": [{"law", "params": {"alpha": …, "alpha_std": …, …}, "cost", "aic", "bic",
@@ -52,28 +51,22 @@ fn get_laws(v: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<Law>> {
 /// recordings, an unknown law or a bad option; TypeError for a wrong argument type. The laws
 /// (and the experiments) are fitted in parallel; the GIL is released.
 #[pyfunction]
-#[pyo3(signature = (target, *, laws = None, **options))]
-#[pyo3(
-    text_signature = "(target, *, laws=None, sensors=None, solver='gn', alpha0=None, gamma0=None, bounds=None, tau_bounds_us=None, window_us=None, weights=None, rtol=None, final_rtol=None, max_iterations=None, covariance='hac', baseline='pre-pulse', fit_trigger=False, trigger_bound_us=None, fix=None, free=None, numerical_budget='auto')"
-)]
+#[pyo3(signature = (target, **options))]
 pub fn compare<'py>(
     py: Python<'py>,
     target: &Bound<'py, PyAny>,
-    laws: Option<&Bound<'py, PyAny>>,
     options: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let laws = get_laws(laws)?;
-    let opts = call_options(&check_kwargs(options, &FIT_OPTIONS, "compare")?)?;
-    if opts.settings.law != Law::Laplacian {
-        return Err(error(
-            "compare fits every law of laws=; law= is for granfit.fit",
-        ));
-    }
-    let settings = CompareSettings {
-        laws,
-        fit: opts.settings,
-    };
-    settings.validate().map_err(|e| error(e.to_string()))?;
+    let mut c = CompareOptions::default();
+    compare_command().apply(&mut c, &[], options, &[])?;
+    let settings = c.settings().map_err(|e| {
+        if c.fit.law != Law::default() {
+            // The fit's law is a keyword of granfit.fit, not of compare.
+            error(as_keywords(&e))
+        } else {
+            option_error(e)
+        }
+    })?;
     let (inputs, _) = inputs(target)?;
     let json = run_released(py, move || {
         let mut experiments = Vec::new();
@@ -97,21 +90,12 @@ pub fn compare<'py>(
     json_loads(py, &json)
 }
 
-/// Profile likelihoods of one experiment's law parameters, as ``granfit profile --json``:
-/// for each parameter the objective over a grid around the estimate, re-fitting every other
+/// Profile likelihoods of one experiment's law parameters, as ``granfit profile --json``: for
+/// each parameter the objective over a grid around the estimate, re-fitting every other
 /// parameter (nuisances included) at each point; the 95 % interval where the profile crosses
 /// its threshold (calibrated to the sandwich scale of the reported sd) beside the Wald
-/// interval from the sd.
-///
-/// Arguments:
-///     target: a ``granfit.Experiment`` or a manifest path, with recordings.
-///     params: the parameters to profile, a sequence of names or a comma-separated str:
-///         ``alpha``, ``gamma``, ``tau_us`` (default None: every parameter of the law).
-///     points: grid points on each side of the estimate (default 10: 21 in all, more where
-///         the profile has not crossed its threshold at the grid's end).
-///     width_sd: half-width of the grid in standard deviations of the estimate (default 4.0).
-///     law: the dissipation law fitted (default ``"laplacian"``; see ``granfit.fit``).
-///     every other keyword: a fit option of ``granfit.fit``.
+/// interval from the sd. ``target`` is one experiment (a ``granfit.Experiment`` or a manifest
+/// path) with recordings; the other keywords are the fit options of ``granfit.fit``.
 ///
 /// Returns the document as a dict: ``{"name", "law", "converged", "parameters": [{"name",
 /// "estimate", "std", "interval_95": [lo, hi], "wald_95": [lo, hi], "threshold",
@@ -121,38 +105,23 @@ pub fn compare<'py>(
 /// "did you mean"), a bad option or a failed fit; TypeError for a wrong argument type. The
 /// two sides of every profile are walked in parallel; the GIL is released.
 #[pyfunction]
-#[pyo3(signature = (target, *, params = None, points = 10, width_sd = 4.0, **options))]
-#[pyo3(
-    text_signature = "(target, *, params=None, points=10, width_sd=4.0, law='laplacian', sensors=None, tau0_us=None, tau_bounds_us=None, solver='gn', alpha0=None, gamma0=None, bounds=None, window_us=None, weights=None, rtol=None, final_rtol=None, max_iterations=None, covariance='hac', baseline='pre-pulse', fit_trigger=False, trigger_bound_us=None, fix=None, free=None, numerical_budget='auto')"
-)]
+#[pyo3(signature = (target, **options))]
 pub fn profile<'py>(
     py: Python<'py>,
     target: &Bound<'py, PyAny>,
-    params: Option<&Bound<'py, PyAny>>,
-    points: usize,
-    width_sd: f64,
     options: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let names = params
-        .filter(|p| !p.is_none())
-        .map(|p| get_names("params", p))
-        .transpose()?;
-    let opts = call_options(&check_kwargs(options, &FIT_OPTIONS, "profile")?)?;
-    let settings = opts.settings;
-    let grid = ProfileSettings {
-        params: names,
-        width_sd,
-        points_per_side: points,
-        ..ProfileSettings::default()
-    };
-    let bad = |e: granfit::estimate::FitError| error(format!("params/points/width_sd: {e}"));
-    grid.validate().map_err(bad)?;
-    grid.resolve(settings.law, &[]).map_err(bad)?;
+    let mut c = ProfileOptions::default();
+    profile_command().apply(&mut c, &[], options, &[])?;
+    let (settings, grid) = c.settings().map_err(option_error)?;
     let input = match inputs(target)? {
         (mut v, true) if v.len() == 1 => v.remove(0),
-        _ => return Err(pyo3::exceptions::PyTypeError::new_err(
-            "profile: expected one granfit.Experiment or manifest path (not a folder or a list)",
-        )),
+        _ => {
+            return Err(PyTypeError::new_err(
+                "profile: expected one granfit.Experiment or manifest path (not a folder or a \
+                 list)",
+            ))
+        }
     };
     let path = match &input {
         Input::Loaded(e) => e.manifest_path.clone(),

@@ -1,28 +1,64 @@
-//! `granfit.fit`, `granfit.table`, `granfit.FitResult` and `granfit.Table`: the options of
-//! `granfit fit` and `granfit table` as keyword arguments (`crate::options`), for every
-//! dissipation law (`law=`, `tau0_us=`, `tau_bounds_us=`).
+//! `granfit.fit`, `granfit.table`, `granfit.FitResult` and `granfit.Table`: the keywords are
+//! the options of `granfit fit` and `granfit table` (`FitCommand::options`,
+//! `TableCommand::options`), read by `crate::options`; `errors=` is Python's own.
 
 use crate::experiment::Experiment;
-use crate::law::require_alpha_gamma;
-use crate::options::{call_options, check_kwargs, FIT_OPTIONS};
-use crate::{error, finite, finite_opt, json_loads, run_released};
-use granfit::estimate::batch::{fit_loaded, BatchOptions, EntryError, Protocol};
-use granfit::estimate::report::{table_text, write_table_csv, ExperimentEntry, PooledEntry};
+use crate::options::{option_error, raises, Command, Param, ERRORS};
+use crate::{error, finite, finite_opt, json_loads, object_dir, run_released};
+use granfit::chain::law::LawParam;
+use granfit::estimate::report::PooledEntry;
+use granfit::estimate::studies::batch::{
+    fit_loaded, BatchOptions, EntryError, ExperimentEntry, Protocol,
+};
+use granfit::estimate::studies::table::{table_text, write_table_csv};
 use granfit::estimate::{
     fit_experiment, fit_paper_protocol, fit_pooled, FitReport, FitSettings, PaperProtocol,
 };
 use granfit::io::{discover, load_paths, same_file, LoadError};
+use granfit::options::fit::{FitCommand, TableCommand};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2};
-use pyo3::exceptions::PyTypeError;
+use pyo3::exceptions::{PyAttributeError, PyTypeError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
 use rayon::prelude::*;
 use std::path::PathBuf;
 use std::sync::Arc;
 
-/// One fitted experiment (or a pooled fit): the estimates as attributes, everything the CLI's
-/// ``--json`` reports through ``to_dict()``.
+/// The target of `fit`, `table`, `compare` and `profile`.
+pub(crate) const TARGET: Param = Param {
+    name: "target",
+    positional: true,
+    default: None,
+    ty: "Experiment, path or list of them",
+    help: "A granfit.Experiment, a manifest path (str or os.PathLike), a folder (every *.toml \
+           in it) or a list of them.",
+};
+
+/// `granfit.fit` over the options of `granfit fit`.
+pub(crate) fn fit_command() -> Command<FitCommand> {
+    Command {
+        name: "fit",
+        table: FitCommand::options(),
+        params: &[TARGET, ERRORS],
+        positional: vec![],
+    }
+}
+
+/// `granfit.table` over the options of `granfit table`.
+pub(crate) fn table_command() -> Command<TableCommand> {
+    Command {
+        name: "table",
+        table: TableCommand::options(),
+        params: &[TARGET, ERRORS],
+        positional: vec![],
+    }
+}
+
+/// One fitted experiment (or a pooled fit): the estimates as attributes, everything
+/// ``granfit fit --json`` reports through ``to_dict()``. Each law parameter (``alpha``,
+/// ``gamma``, ``tau_us``) is an attribute, with ``<name>_std``, as the JSON writes it (the
+/// dashpot's α is its fixed 1; None for a parameter the fit does not report).
 #[pyclass(frozen, module = "granfit")]
 pub struct FitResult {
     report: FitReport,
@@ -31,22 +67,46 @@ pub struct FitResult {
     paper: Option<PaperProtocol>,
     /// Experiments pooled (a pooled fit).
     pooled_n: Option<usize>,
+    /// Each law parameter's attributes (`<name>`, `<name>_std`) as the fit's JSON writes them.
+    law_values: Vec<(String, Option<f64>)>,
 }
 
 impl FitResult {
-    /// One experiment's fit (no paper protocol), read from the manifest at `path`.
-    pub(crate) fn single(report: FitReport, path: PathBuf) -> Self {
-        FitResult {
+    /// A fit read from the manifest at `path` (None: pooled, of `pooled_n` experiments).
+    pub(crate) fn new(
+        report: FitReport,
+        path: Option<PathBuf>,
+        paper: Option<PaperProtocol>,
+        pooled_n: Option<usize>,
+    ) -> Self {
+        let mut r = FitResult {
             report,
-            path: Some(path),
-            paper: None,
-            pooled_n: None,
-        }
+            path,
+            paper,
+            pooled_n,
+            law_values: Vec::new(),
+        };
+        r.law_values = r.law_attributes();
+        r
     }
 
-    /// Whether the law has γ (and so α: the dashpot's is 1), as the fit JSON writes them.
-    fn has_gamma(&self) -> bool {
-        self.report.law_estimate("gamma").is_some()
+    /// One experiment's fit (no paper protocol), read from the manifest at `path`.
+    pub(crate) fn single(report: FitReport, path: PathBuf) -> Self {
+        FitResult::new(report, Some(path), None, None)
+    }
+
+    /// `<name>` and `<name>_std` of every law parameter, read from the report's JSON (the
+    /// library decides which it writes); None where it writes none.
+    fn law_attributes(&self) -> Vec<(String, Option<f64>)> {
+        let json = serde_json::to_value(&self.report).unwrap_or_default();
+        let read = |key: String| {
+            let v = json.get(&key).and_then(|v| v.as_f64());
+            (key, v)
+        };
+        LawParam::ALL
+            .into_iter()
+            .flat_map(|p| [read(p.name().to_string()), read(p.std_key())])
+            .collect()
     }
 
     fn json(&self) -> Result<String, String> {
@@ -68,6 +128,22 @@ impl FitResult {
 
 #[pymethods]
 impl FitResult {
+    /// A law parameter's estimate (``alpha``, ``gamma``, ``tau_us``) or its standard deviation
+    /// (``alpha_std``, …): None if the fit has none.
+    fn __getattr__(&self, name: &str) -> PyResult<Option<f64>> {
+        match self.law_values.iter().find(|(n, _)| n == name) {
+            Some((_, v)) => Ok(v.and_then(finite)),
+            None => Err(PyAttributeError::new_err(format!(
+                "'granfit.FitResult' object has no attribute '{name}'"
+            ))),
+        }
+    }
+    fn __dir__(slf: &Bound<'_, Self>) -> PyResult<Vec<String>> {
+        let mut names = object_dir(slf.as_any())?;
+        names.extend(slf.get().law_values.iter().map(|(n, _)| n.clone()));
+        names.sort();
+        Ok(names)
+    }
     /// The experiment's name (``a+b+…`` for a pooled fit).
     #[getter]
     fn name(&self) -> &str {
@@ -89,50 +165,15 @@ impl FitResult {
         self.report.law.name()
     }
     /// The law's parameters and their standard deviations, as ``granfit compare --json``
-    /// writes them: ``{name: value, name_std: sd or None}`` for each of the law's parameters
-    /// (``alpha``, ``gamma`` for the paper's law; ``gamma`` for the dashpot; ``tau_us`` for
-    /// Kuwabara–Kono).
+    /// writes them: ``{name: value, name_std: sd or None}`` for each of the law's parameters.
     #[getter]
     fn params<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
-        for (name, e) in &self.report.law_estimates {
-            d.set_item(*name, finite(e.value))?;
-            d.set_item(format!("{name}_std"), finite_opt(e.std))?;
+        for (p, e) in &self.report.law_estimates {
+            d.set_item(p.name(), finite(e.value))?;
+            d.set_item(p.std_key(), finite_opt(e.std))?;
         }
         Ok(d)
-    }
-    /// The estimate of α (the dashpot's fixed α = 1; None for Kuwabara–Kono, which has none).
-    #[getter]
-    fn alpha(&self) -> Option<f64> {
-        self.has_gamma().then_some(self.report.alpha().value)
-    }
-    /// The estimate of γ (None for Kuwabara–Kono, which has none).
-    #[getter]
-    fn gamma(&self) -> Option<f64> {
-        self.has_gamma().then_some(self.report.gamma().value)
-    }
-    /// The standard deviation of α̂ (None if it could not be computed, or α is not fitted).
-    #[getter]
-    fn alpha_std(&self) -> Option<f64> {
-        finite_opt(self.report.alpha().std).filter(|_| self.has_gamma())
-    }
-    /// The standard deviation of γ̂ (None if it could not be computed, or the law has no γ).
-    #[getter]
-    fn gamma_std(&self) -> Option<f64> {
-        finite_opt(self.report.gamma().std).filter(|_| self.has_gamma())
-    }
-    /// Kuwabara–Kono's viscous time τ̂ (µs; None for the other laws).
-    #[getter]
-    fn tau_us(&self) -> Option<f64> {
-        self.report.law_estimate("tau_us").map(|e| e.value)
-    }
-    /// The standard deviation of τ̂ (µs; None for the other laws or if it could not be
-    /// computed).
-    #[getter]
-    fn tau_us_std(&self) -> Option<f64> {
-        self.report
-            .law_estimate("tau_us")
-            .and_then(|e| finite_opt(e.std))
     }
     /// The correlation of α̂ and γ̂ (None if it could not be computed).
     #[getter]
@@ -305,7 +346,7 @@ impl FitResult {
         let params: Vec<String> = r
             .law_estimates
             .iter()
-            .map(|(n, e)| format!("{n} = {:.4} ± {}", e.value, sd(e.std)))
+            .map(|(p, e)| format!("{p} = {:.4} ± {}", e.value, sd(e.std)))
             .collect();
         format!(
             "<granfit.FitResult {} ({}): {}, {}>",
@@ -371,7 +412,8 @@ pub(crate) fn load_inputs(inputs: Vec<Input>) -> Loaded {
     out
 }
 
-/// One experiment's fit, and the paper's protocol when asked for (as `granfit fit` runs them).
+/// One experiment's fit, and the paper's protocol when asked for (each per-sensor fit started
+/// from the joint fit, its trigger offset too).
 fn fit_one(
     exp: &granfit::io::Experiment,
     settings: &FitSettings,
@@ -380,10 +422,11 @@ fn fit_one(
     let label = |e: &dyn std::fmt::Display| format!("{}: {e}", exp.manifest_path.display());
     let report = fit_experiment(exp, settings).map_err(|e| label(&e))?;
     let protocol = if paper {
-        let s = FitSettings {
-            trigger_start_us: settings.fit_trigger.then(|| report.trigger_values_us()),
-            ..settings.clone()
-        };
+        let mut s = settings.clone();
+        s.start.trigger_us = settings
+            .parameters
+            .fit_trigger
+            .then(|| report.trigger_values_us());
         Some(fit_paper_protocol(exp, &s, Some(report.params())).map_err(|e| label(&e))?)
     } else {
         None
@@ -393,78 +436,33 @@ fn fit_one(
 
 /// Fits one experiment, or many in parallel, with the options of ``granfit fit``.
 ///
-/// ``target``: a ``granfit.Experiment``, a manifest path (str or os.PathLike), a folder (every
-/// ``*.toml`` in it) or a list of experiments and paths. One experiment gives one
-/// ``FitResult``; a folder or a list gives a list of them, fitted in parallel by the library's
-/// thread pool. The GIL is released while fitting, so Python threads can fit side by side.
-///
-/// Keyword arguments (the CLI's flags, ``_`` for ``-``; defaults as the CLI's):
-///     sensors: beads to fit, e.g. ``[9, 24]`` (default: every recorded sensor).
-///     law: the dissipation law fitted, ``"laplacian"`` (default, the paper's: α, γ),
-///         ``"contact"`` (α, γ), ``"dashpot"`` (α = 1: γ) or ``"kuwabara-kono"`` (τ, µs).
-///     tau0_us: start τ (µs) with ``law="kuwabara-kono"`` (default: the start scan).
-///     tau_bounds_us: ``(lo, hi)``, bounds of τ in µs with ``law="kuwabara-kono"`` (default
-///         (0, 10)).
-///     solver: ``"gn"`` (bounded Gauss–Newton, default) or ``"lbfgs"``.
-///     alpha0, gamma0: the start, both or neither (default: the deterministic start scan);
-///         ``gamma0`` alone for the dashpot.
-///     bounds: ``(alpha_lo, alpha_hi, gamma_lo, gamma_hi)`` (default (0.5, 3, -50, -1e-6)).
-///     window_us: shortest comparison window per sensor, µs (default 100).
-///     weights: ``(wd, ws)``, weights of the peak and shape residuals (default (1, 20)).
-///     rtol: integrator tolerance while iterating (default 1e-6).
-///     final_rtol: tolerance of the polish and the reported point (default min(1e-7, rtol)).
-///     max_iterations: most optimiser iterations (default 30).
-///     covariance: ``"hac"`` (default) or ``"white"``.
-///     baseline: ``"pre-pulse"`` (default) or ``"none"``.
-///     fit_trigger: also fit a trigger offset t₀ per experiment (default False).
-///     trigger_bound_us: t₀ within ±this µs, with fit_trigger (default 5).
-///     fix: nuisance groups held at the manifest's values: ``["velocity", "gains", "rc"]`` or
-///         ``"velocity,gains"`` (default: none).
-///     free: nuisance groups fitted without a prior (default: none).
-///     shared_gains: in a pooled fit, one gain per sensor bead (default False).
-///     numerical_budget: ``"auto"`` (default), ``"always"`` or ``"never"``.
-///     protocol: ``"joint"`` (default) or ``"paper"``: also the paper's per-sensor protocol
-///         (``result.paper``, and ``"paper"`` in ``to_dict()``).
-///     pooled: fit one (α, γ) shared by all the experiments given (one material; started
-///         from their joint fits) and return that one ``FitResult`` (its ``to_dict()`` is the
-///         CLI's ``pooled`` object) (default False).
-///     errors: ``"raise"`` (default: the first bad file or failed fit raises GranfitError)
-///         or ``"return"`` (a list holds a GranfitError in place of that result).
-///
-/// The result's ``law``, ``params`` (the law's parameters and their sd), ``tau_us`` and
-/// ``tau_us_std`` (Kuwabara–Kono) say what was fitted; ``protocol="paper"`` and ``pooled``
-/// need a law with α and γ.
+/// One experiment gives one ``FitResult``; a folder or a list gives a list of them, fitted in
+/// parallel by the library's thread pool. The GIL is released while fitting, so Python threads
+/// can fit side by side. ``pooled=True`` fits one (α, γ) shared by all the experiments given
+/// (one material; started from their joint fits) and returns that one ``FitResult`` (its
+/// ``to_dict()`` is the CLI's ``pooled`` object); ``protocol="paper"`` adds the paper's
+/// per-sensor protocol (``result.paper``). Both need a law with α and γ.
 ///
 /// Raises GranfitError for a file that does not load (the message names the file, line and
-/// key), a bad option value (an unknown law, a start of another law's parameter) or a failed
-/// fit; TypeError for an argument of the wrong type or an unknown keyword.
+/// key), a bad option value or a failed fit; TypeError for an argument of the wrong type or an
+/// unknown keyword.
 #[pyfunction]
 #[pyo3(signature = (target, **options))]
-#[pyo3(
-    text_signature = "(target, *, sensors=None, law='laplacian', tau0_us=None, tau_bounds_us=None, solver='gn', alpha0=None, gamma0=None, bounds=None, window_us=None, weights=None, rtol=None, final_rtol=None, max_iterations=None, covariance='hac', baseline='pre-pulse', fit_trigger=False, trigger_bound_us=None, fix=None, free=None, shared_gains=False, numerical_budget='auto', protocol='joint', pooled=False, errors='raise')"
-)]
 pub fn fit(
     py: Python<'_>,
     target: &Bound<'_, PyAny>,
     options: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<PyObject> {
-    let mut allowed = FIT_OPTIONS.to_vec();
-    allowed.extend(["protocol", "pooled", "errors"]);
-    let opts = call_options(&check_kwargs(options, &allowed, "fit")?)?;
+    let mut c = FitCommand::default();
+    let call = fit_command().apply(&mut c, &[], options, &[])?;
+    let raise = raises(&call)?;
+    c.check().map_err(option_error)?;
+    let settings = c.fit.settings().map_err(option_error)?;
     let (inputs, single) = inputs(target)?;
-    let settings = opts.settings.clone();
-    let paper = opts.protocol == Protocol::Paper;
-    if paper || opts.pooled {
-        require_alpha_gamma(
-            settings.law,
-            "protocol='paper' and pooled=True combine (alpha, gamma) fits",
-        )
-        .map_err(error)?;
-    }
-    if opts.pooled {
-        let report = run_released(py, move || {
-            let loaded = load_inputs(inputs);
-            let exps = loaded
+    let paper = c.protocol == Protocol::Paper;
+    if c.pooled {
+        let (report, n) = run_released(py, move || {
+            let exps = load_inputs(inputs)
                 .into_iter()
                 .map(|(_, r)| r.map_err(|e| e.to_string()))
                 .collect::<Result<Vec<_>, String>>()?;
@@ -473,7 +471,8 @@ pub fn fit(
                 .find(|e| e.chain.material != exps[0].chain.material)
             {
                 return Err(format!(
-                    "pooled: {} is {} but {} is {} (pool one material at a time; granfit.table pools per material)",
+                    "pooled: {} is {} but {} is {} (pool one material at a time; granfit.table \
+                     pools per material)",
                     e.name, e.chain.material.name, exps[0].name, exps[0].chain.material.name
                 ));
             }
@@ -483,29 +482,17 @@ pub fn fit(
                 .collect::<Result<Vec<_>, String>>()?;
             let refs: Vec<&granfit::io::Experiment> = exps.iter().map(|e| &**e).collect();
             let jrefs: Vec<&FitReport> = joint.iter().collect();
-            let n = refs.len();
             fit_pooled(&refs, &settings, &jrefs)
-                .map(|r| (r, n))
+                .map(|r| (r, refs.len()))
                 .map_err(|e| format!("pooled fit: {e}"))
         })?;
-        let r = FitResult {
-            report: report.0,
-            path: None,
-            paper: None,
-            pooled_n: Some(report.1),
-        };
-        return Ok(Py::new(py, r)?.into_any());
+        return Ok(Py::new(py, FitResult::new(report, None, None, Some(n)))?.into_any());
     }
     let results = run_released(py, move || {
         let fit = |(path, r): (PathBuf, Result<Arc<granfit::io::Experiment>, LoadError>)| {
-            let exp: Arc<granfit::io::Experiment> = r.map_err(|e| e.to_string())?;
+            let exp = r.map_err(|e| e.to_string())?;
             let (report, paper) = fit_one(&exp, &settings, paper)?;
-            Ok::<_, String>(FitResult {
-                report,
-                path: Some(path),
-                paper,
-                pooled_n: None,
-            })
+            Ok::<_, String>(FitResult::new(report, Some(path), paper, None))
         };
         let loaded = load_inputs(inputs);
         Ok(if loaded.len() == 1 {
@@ -527,7 +514,7 @@ pub fn fit(
     for r in results {
         match r {
             Ok(r) => list.append(Py::new(py, r)?)?,
-            Err(e) if !opts.raise => list.append(error(e).value(py))?,
+            Err(e) if !raise => list.append(error(e).value(py))?,
             Err(e) => return Err(error(e)),
         }
     }
@@ -577,38 +564,32 @@ impl Table {
 
 /// Fits experiments and builds the paper's Table I per material, as ``granfit table``.
 ///
-/// ``target``: a folder (e.g. ``"data/paper"``), a manifest, an Experiment or a list of them.
 /// Per material: m, E, ν, α ± sd and γ ± sd over the experiments' joint fits, n, and a pooled
-/// fit with (α, γ) shared by all of them (skip it with ``no_pooled=True``); ``paper=True``
-/// adds the paper's per-sensor protocol. ``csv``: also write the table's CSV there (never one
-/// of the inputs; default: no file, unlike the CLI). ``errors``: ``"raise"`` (default: a file
-/// that does not load or a failed fit raises GranfitError) or ``"return"`` (they are listed
-/// in ``Table.errors``). Every other keyword argument is a fit option of ``granfit.fit``; the
-/// table pools (α, γ) fits, so ``law`` must be ``"laplacian"`` (default) or ``"contact"``.
+/// fit with (α, γ) shared by all of them. ``csv`` also writes the table's CSV (the command
+/// line writes one by default; Python only when asked). The other keywords are the fit
+/// options of ``granfit.fit``; the table pools (α, γ) fits, so ``law`` must be a law with α
+/// and γ. With ``errors="return"`` the files that do not load or fit are listed in
+/// ``Table.errors``.
 ///
 /// Returns a ``granfit.Table`` (``rows``, ``text``, ``results``, ``to_dict()``).
 #[pyfunction]
 #[pyo3(signature = (target, **options))]
-#[pyo3(
-    text_signature = "(target, *, csv=None, paper=False, no_pooled=False, errors='raise', sensors=None, law='laplacian', tau0_us=None, tau_bounds_us=None, solver='gn', alpha0=None, gamma0=None, bounds=None, window_us=None, weights=None, rtol=None, final_rtol=None, max_iterations=None, covariance='hac', baseline='pre-pulse', fit_trigger=False, trigger_bound_us=None, fix=None, free=None, shared_gains=False, numerical_budget='auto')"
-)]
 pub fn table(
     py: Python<'_>,
     target: &Bound<'_, PyAny>,
     options: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<Table> {
-    let mut allowed = FIT_OPTIONS.to_vec();
-    allowed.extend(["csv", "paper", "no_pooled", "errors"]);
-    let opts = call_options(&check_kwargs(options, &allowed, "table")?)?;
-    require_alpha_gamma(
-        opts.settings.law,
-        "table pools (alpha, gamma) fits per material",
-    )
-    .map_err(error)?;
+    let mut c = TableCommand::default();
+    let call = table_command().apply(&mut c, &[], options, &[])?;
+    let raise = raises(&call)?;
+    c.check().map_err(option_error)?;
+    let settings = c.fit.settings().map_err(option_error)?;
     let (inputs, _) = inputs(target)?;
-    let settings = opts.settings.clone();
-    let (paper, pooled, raise, csv) = (opts.paper, !opts.no_pooled, opts.raise, opts.csv);
-    let csv_out = csv.clone();
+    let batch = BatchOptions {
+        paper: c.paper,
+        pooled: !c.no_pooled,
+    };
+    let csv = c.csv.clone();
     let (json, text, fitted) = run_released(py, move || {
         let loaded = load_inputs(inputs);
         if let Some(c) = &csv {
@@ -632,12 +613,7 @@ pub fn table(
             .into_iter()
             .map(|(p, r)| (p, r.map(Arc::unwrap_or_clone)))
             .collect();
-        let result = fit_loaded(
-            batch_input,
-            &settings,
-            &BatchOptions { paper, pooled },
-            &|_| {},
-        );
+        let result = fit_loaded(batch_input, &settings, &batch, &|_| {});
         if raise {
             for e in &result.entries {
                 if let Err(EntryError::Fit(err)) = &e.result {
@@ -665,12 +641,9 @@ pub fn table(
             .into_iter()
             .filter_map(|e| {
                 let path = e.path;
-                e.result.ok().map(|f| FitResult {
-                    report: f.report,
-                    path: Some(path),
-                    paper: f.paper,
-                    pooled_n: None,
-                })
+                e.result
+                    .ok()
+                    .map(|f| FitResult::new(f.report, Some(path), f.paper, None))
             })
             .collect();
         Ok((json, text, fitted))
@@ -683,6 +656,6 @@ pub fn table(
         json,
         text,
         results: results.unbind(),
-        csv: csv_out,
+        csv: c.csv,
     })
 }

@@ -1,6 +1,9 @@
 //! `granfit` for Python: a thin layer over the Rust library (PyO3 + numpy).
 //!
-//! Every entry point releases the GIL while the library works (`Python::allow_threads`), so
+//! Each function's keywords are the options of its command in the library's tables
+//! (`granfit::options`), read by [`options`]; `_options(command)` describes them, and the
+//! `granfit` package builds each function's signature and docstring from it. Every entry point
+//! releases the GIL while the library works (`Python::allow_threads`), so
 //! Python threads run simulations and fits side by side; a list of experiments is fitted in
 //! parallel by the library's rayon pool. Every library error becomes a `granfit.GranfitError`
 //! (a `ValueError`) carrying the library's message (file, line, key); a panic never crosses
@@ -15,7 +18,6 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 mod compare;
 mod experiment;
 mod fit;
-mod law;
 mod options;
 mod scan;
 mod simulate;
@@ -74,6 +76,36 @@ pub(crate) fn finite_opt(x: Option<f64>) -> Option<f64> {
     x.filter(|v| v.is_finite())
 }
 
+/// `object.__dir__(o)`: the attributes Python finds on `o` by itself.
+pub(crate) fn object_dir(o: &Bound<'_, PyAny>) -> PyResult<Vec<String>> {
+    o.py()
+        .import("builtins")?
+        .getattr("object")?
+        .call_method1("__dir__", (o,))?
+        .extract()
+}
+
+/// The parameters of the function `command` (``fit``, ``table``, ``compare``, ``profile``,
+/// ``simulate``, ``synth``, ``scan``, ``plot``) in signature order, each a dict (see
+/// `options::describe`): the package builds the signatures and docstrings from them.
+#[pyfunction]
+fn _options<'py>(py: Python<'py>, command: &str) -> PyResult<Bound<'py, pyo3::types::PyList>> {
+    match command {
+        "fit" => options::describe(py, &fit::fit_command()),
+        "table" => options::describe(py, &fit::table_command()),
+        "compare" => options::describe(py, &compare::compare_command()),
+        "profile" => options::describe(py, &compare::profile_command()),
+        "simulate" => options::describe(py, &simulate::simulate_command()),
+        "synth" => options::describe(py, &synth::synth_command()),
+        "scan" => options::describe(py, &scan::scan_command()),
+        "plot" => options::describe(py, &scan::plot_command()),
+        other => Err(error(format!(
+            "no command {other:?} (expected fit, table, compare, profile, simulate, synth, scan \
+             or plot)"
+        ))),
+    }
+}
+
 /// `json.loads(text)`.
 pub(crate) fn json_loads<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
     py.import("json")?.call_method1("loads", (text,))
@@ -100,5 +132,6 @@ fn _granfit(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(synth::synth, m)?)?;
     m.add_function(wrap_pyfunction!(scan::scan, m)?)?;
     m.add_function(wrap_pyfunction!(scan::plot, m)?)?;
+    m.add_function(wrap_pyfunction!(_options, m)?)?;
     Ok(())
 }

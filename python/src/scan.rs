@@ -1,27 +1,66 @@
 //! `granfit.scan`, `granfit.plot` and `granfit.ScanResult`: the paper's D/Δ maps with their
 //! valleys and intersection, and the validation figures, as `granfit scan` and `granfit plot`
-//! (`src/cli/scan.rs`, `src/cli/plot.rs`) compute and write them.
+//! compute and write them. The keywords are the options of those commands
+//! (`ScanOptions::options`, `PlotOptions::options`).
 
 use crate::experiment::Experiment;
 use crate::fit::FitResult;
-use crate::law::{get_law, require_alpha_gamma};
-use crate::options::{get_enum, get_f64, get_sensors, get_str, type_error};
+use crate::options::{option_error, Command, Param};
 use crate::{error, finite, json_loads, run_released};
-use granfit::estimate::scan::{scan_experiment, Axis, ExperimentScan, ScanSettings};
-use granfit::estimate::scan_maps::{estimate_summary, heatmap, write_grid_csv, write_valleys_csv};
-use granfit::estimate::{fit_experiment, FitReport, FitSettings};
+use granfit::estimate::studies::scan::{scan_experiment, Axis, ExperimentScan};
+use granfit::estimate::studies::scan_files::{estimate_summary, write_grid_csv, write_valleys_csv};
+use granfit::estimate::{fit_experiment, FitReport};
+use granfit::figures::scan::heatmap;
 use granfit::figures::{default_models, default_sensors, save_all, validation_figures};
 use granfit::io::{load_manifest, same_file};
-use granfit::signal::baseline::BaselineRule;
-use granfit::Params;
+use granfit::options::scan::{PlotOptions, ScanOptions};
 use numpy::ndarray::{Array1, Array2};
 use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList, PyString, PyTuple};
+use pyo3::types::{PyDict, PyList};
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
+
+/// The experiment of `scan` and `plot`.
+const EXP_OR_PATH: Param = Param {
+    name: "exp_or_path",
+    positional: true,
+    default: None,
+    ty: "Experiment or path",
+    help: "A granfit.Experiment or a manifest path (str or os.PathLike).",
+};
+
+/// `granfit.scan` over the options of `granfit scan`.
+pub(crate) fn scan_command() -> Command<ScanOptions> {
+    Command {
+        name: "scan",
+        table: ScanOptions::options(),
+        params: &[EXP_OR_PATH],
+        positional: vec![],
+    }
+}
+
+/// `granfit.plot` over the options of `granfit plot` (its output folder is the second
+/// positional argument).
+pub(crate) fn plot_command() -> Command<PlotOptions> {
+    Command {
+        name: "plot",
+        table: PlotOptions::options(),
+        params: &[
+            EXP_OR_PATH,
+            Param {
+                name: "out",
+                positional: true,
+                default: None,
+                ty: "str or os.PathLike",
+                help: "The output folder (created if missing).",
+            },
+        ],
+        positional: vec![],
+    }
+}
 
 /// The experiment to scan or plot: a `granfit.Experiment`, or a manifest path to load.
 enum Input {
@@ -49,61 +88,6 @@ impl Input {
             Input::Path(p) => load_manifest(&p).map(Arc::new).map_err(|e| e.to_string()),
         }
     }
-}
-
-/// The options `scan` and `plot` share: the baseline rule and whether a trigger offset is fitted
-/// (the CLI's `RecordingOptions`).
-fn recording(baseline: Option<&Bound<'_, PyAny>>, fit_trigger: bool) -> PyResult<FitSettings> {
-    let baseline = match baseline {
-        Some(b) => get_enum::<BaselineRule>("baseline", b)?,
-        None => BaselineRule::PrePulse,
-    };
-    Ok(FitSettings::for_recording(baseline, fit_trigger))
-}
-
-/// A grid axis: `"START:END:N"` (as on the command line) or a `(start, end, n)` sequence.
-fn get_axis(key: &str, v: &Bound<'_, PyAny>) -> PyResult<Axis> {
-    let expected = "a 'START:END:N' str or a (start, end, n) sequence";
-    let text = if v.is_instance_of::<PyString>() {
-        get_str(key, v)?
-    } else if v.is_instance_of::<PyList>() || v.is_instance_of::<PyTuple>() {
-        let items: Vec<Bound<'_, PyAny>> = v.try_iter()?.collect::<PyResult<_>>()?;
-        if items.len() != 3 {
-            return Err(error(format!(
-                "{key}: expected (start, end, n) (got {} values)",
-                items.len()
-            )));
-        }
-        let start = get_f64(key, &items[0])?;
-        let end = get_f64(key, &items[1])?;
-        let n = items[2]
-            .extract::<i64>()
-            .map_err(|_| type_error(key, "an int n", &items[2]))?;
-        format!("{start}:{end}:{n}")
-    } else {
-        return Err(type_error(key, expected, v));
-    };
-    Axis::parse(&text).map_err(|e| error(format!("{key}: {e}")))
-}
-
-/// A bead number ≥ 1.
-fn get_bead(key: &str, v: &Bound<'_, PyAny>) -> PyResult<usize> {
-    if v.is_instance_of::<PyString>() {
-        return Err(type_error(key, "a bead number (int >= 1)", v));
-    }
-    let b = v
-        .extract::<i64>()
-        .map_err(|_| type_error(key, "a bead number (int >= 1)", v))?;
-    usize::try_from(b)
-        .ok()
-        .filter(|&b| b >= 1)
-        .ok_or_else(|| error(format!("{key} = {b} (expected a bead number >= 1)")))
-}
-
-/// An output directory.
-fn get_dir(key: &str, v: &Bound<'_, PyAny>) -> PyResult<PathBuf> {
-    v.extract::<PathBuf>()
-        .map_err(|_| type_error(key, "a path (str or os.PathLike)", v))
 }
 
 /// Writes the scan's files into `out` as `granfit scan` does (never over an input): grid.csv,
@@ -326,71 +310,28 @@ impl ScanResult {
 /// The experiment is fitted first (the grid's default centre and the estimate shown beside
 /// the paper's); the maps compare the model with the recording as the fit read it (baselines
 /// removed, time moved by the fitted trigger offset). Grid points are simulated in parallel by
-/// the library's thread pool; the GIL is released throughout.
-///
-/// Arguments (the CLI's flags, ``_`` for ``-``; defaults as the CLI's):
-///     exp_or_path: a ``granfit.Experiment`` or a manifest path (str or os.PathLike).
-///     alpha: α grid, ``"START:END:N"`` or ``(start, end, n)`` (default: the fitted α ± 0.5,
-///         41 points).
-///     gamma: γ grid, likewise (default: the fitted γ × [1.4, 0.6], 41 points).
-///     sensor: map Δ_n of this sensor bead only (default: four recorded sensors spread along
-///         the chain, the paper's protocol).
-///     out: write grid.csv, valleys.csv, estimate.json and a heatmap per map (SVG and PNG)
-///         into this folder (created if missing; never over an input). Default: write nothing.
-///     rtol: simulator tolerance per grid point (default 1e-7).
-///     baseline: ``"pre-pulse"`` (default) or ``"none"``.
-///     fit_trigger: also fit a trigger offset t₀ (default False).
-///     law: the dissipation law whose (α, γ) plane is mapped and fitted: ``"laplacian"``
-///         (default) or ``"contact"`` (the one-parameter laws have no plane: use
-///         ``granfit.profile``).
+/// the library's thread pool; the GIL is released throughout. Files (grid.csv, valleys.csv,
+/// estimate.json and a heatmap per map, SVG and PNG) are written only with ``out`` (never over
+/// an input).
 ///
 /// Returns a ``granfit.ScanResult``. Raises GranfitError for a file that does not load, a bad
 /// value (an axis, a sensor not recorded, rtol), a failed fit or scan; TypeError for an
 /// argument of the wrong type.
 #[pyfunction]
-#[pyo3(signature = (exp_or_path, *, alpha = None, gamma = None, sensor = None, out = None, rtol = None, baseline = None, fit_trigger = false, law = None))]
-#[pyo3(
-    text_signature = "(exp_or_path, *, alpha=None, gamma=None, sensor=None, out=None, rtol=1e-7, baseline='pre-pulse', fit_trigger=False, law='laplacian')"
-)]
-#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (exp_or_path, **options))]
 pub fn scan(
     py: Python<'_>,
     exp_or_path: &Bound<'_, PyAny>,
-    alpha: Option<&Bound<'_, PyAny>>,
-    gamma: Option<&Bound<'_, PyAny>>,
-    sensor: Option<&Bound<'_, PyAny>>,
-    out: Option<&Bound<'_, PyAny>>,
-    rtol: Option<&Bound<'_, PyAny>>,
-    baseline: Option<&Bound<'_, PyAny>>,
-    fit_trigger: bool,
-    law: Option<&Bound<'_, PyAny>>,
+    options: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<ScanResult> {
     let input = input("scan", exp_or_path)?;
-    let law = law
-        .map(|l| get_law("law", l))
-        .transpose()?
-        .unwrap_or_default();
-    require_alpha_gamma(
-        law,
-        "scan maps the (alpha, gamma) plane (for one parameter use granfit.profile)",
-    )
-    .map_err(error)?;
-    let alpha = alpha.map(|v| get_axis("alpha", v)).transpose()?;
-    let gamma = gamma.map(|v| get_axis("gamma", v)).transpose()?;
-    let sensor = sensor.map(|v| get_bead("sensor", v)).transpose()?;
-    let out = out.map(|v| get_dir("out", v)).transpose()?;
-    let rtol = match rtol {
-        Some(v) => get_f64("rtol", v)?,
-        None => ScanSettings::default().rtol,
-    };
-    if !(rtol.is_finite() && rtol > 0.0 && rtol < 1.0) {
-        return Err(error(format!("rtol = {rtol} (expected 0 < rtol < 1)")));
-    }
-    let settings = FitSettings {
-        law,
-        ..recording(baseline, fit_trigger)?
-    };
-    let out_dir = out.clone();
+    let mut o = ScanOptions::default();
+    scan_command().apply(&mut o, &[], options, &[])?;
+    let (alpha, gamma) = o.check().map_err(option_error)?;
+    let scan_settings = o.settings();
+    let mut settings = o.recording.fit_settings();
+    settings.parameters.law = o.law;
+    let out = o.out.clone();
     let (scan, fit, path, summary, written) = run_released(py, move || {
         let exp = input.experiment()?;
         let path = exp.manifest_path.clone();
@@ -400,18 +341,12 @@ pub fn scan(
         let (alpha_around, gamma_around) = Axis::around(fit.params());
         let alpha = alpha.unwrap_or(alpha_around);
         let gamma = gamma.unwrap_or(gamma_around);
-        let scan_settings = ScanSettings {
-            sensors: sensor.map(|b| vec![b]),
-            rtol,
-            law,
-            ..Default::default()
-        };
         let started = std::time::Instant::now();
         let scan = scan_experiment(&corrected, &alpha, &gamma, &scan_settings, &|| {})
             .map_err(|e| e.to_string())?;
         let seconds = started.elapsed().as_secs_f64();
         let summary = estimate_summary(&scan, &fit, (&alpha, &gamma), seconds);
-        let written = match &out {
+        let written = match &o.out {
             Some(dir) => write_outputs(&corrected, dir, &scan, &fit, &summary)?,
             None => Vec::new(),
         };
@@ -422,101 +357,35 @@ pub fn scan(
         fit: Py::new(py, FitResult::single(fit, path))?,
         summary,
         written,
-        out: out_dir,
+        out,
     })
-}
-
-/// Extra (α, γ) models: `"A,G;A,G"` (as on the command line) or a sequence of (α, γ) pairs.
-fn get_models(v: &Bound<'_, PyAny>) -> PyResult<Vec<Params>> {
-    let bad = |pair: &str| {
-        error(format!(
-            "compare: '{pair}' is not an (α, γ) pair (expected e.g. 1.4,-6 with α > 0)"
-        ))
-    };
-    let pairs: Vec<(f64, f64)> = if v.is_instance_of::<PyString>() {
-        let text = get_str("compare", v)?;
-        text.split(';')
-            .filter(|s| !s.trim().is_empty())
-            .map(|pair| {
-                let f: Vec<&str> = pair.split(',').collect();
-                let num = |s: &str| s.trim().parse::<f64>().ok();
-                match (
-                    f.len(),
-                    f.first().and_then(|s| num(s)),
-                    f.get(1).and_then(|s| num(s)),
-                ) {
-                    (2, Some(a), Some(g)) => Ok((a, g)),
-                    _ => Err(bad(pair)),
-                }
-            })
-            .collect::<PyResult<_>>()?
-    } else {
-        v.extract::<Vec<(f64, f64)>>().map_err(|_| {
-            type_error(
-                "compare",
-                "an 'A,G;A,G' str or a sequence of (alpha, gamma) pairs",
-                v,
-            )
-        })?
-    };
-    pairs
-        .into_iter()
-        .map(|(a, g)| {
-            if a.is_finite() && g.is_finite() && a > 0.0 {
-                Ok(Params::new(a, g))
-            } else {
-                Err(bad(&format!("{a},{g}")))
-            }
-        })
-        .collect()
 }
 
 /// Writes the paper's validation figures of one experiment, as ``granfit plot``: force maxima
 /// along the chain (Fig. 2c), pulse velocity against force (Fig. 2d), force against time
-/// beside models (Figs. 3, 4) and the fit's residuals, each as SVG and PNG.
-///
-/// Arguments (the CLI's flags, ``_`` for ``-``; defaults as the CLI's):
-///     exp_or_path: a ``granfit.Experiment`` or a manifest path (str or os.PathLike).
-///     out: the output folder (created if missing).
-///     alpha, gamma: draw at this (α, γ) instead of fitting (both or neither; no ±sd band
-///         then).
-///     sensors: sensor beads of the force-against-time figures, e.g. ``[16, 56]`` or
-///         ``"16,56"`` (default: the second and the second-to-last recorded sensor).
-///     compare: extra (α, γ) models for those figures, ``[(1.0, -6.0), (1.4, -6.0)]`` or
-///         ``"1,-6;1.4,-6"`` (default: α = 1 and α = 1.4 at the fitted γ).
-///     baseline: ``"pre-pulse"`` (default) or ``"none"``.
-///     fit_trigger: also fit a trigger offset t₀ (default False).
+/// beside models (Figs. 3, 4) and the fit's residuals, each as SVG and PNG, into ``out``.
+/// ``alpha`` and ``gamma`` draw at that (α, γ) instead of fitting (no ±sd band then);
+/// ``compare`` also takes a sequence of (α, γ) pairs.
 ///
 /// Returns the paths written (pathlib.Path), in order. Raises GranfitError for a file that
 /// does not load, no recordings, a sensor not recorded, a bad value or a failed fit; TypeError
 /// for an argument of the wrong type. The GIL is released while it works.
 #[pyfunction]
-#[pyo3(signature = (exp_or_path, out, *, alpha = None, gamma = None, sensors = None, compare = None, baseline = None, fit_trigger = false))]
-#[pyo3(
-    text_signature = "(exp_or_path, out, *, alpha=None, gamma=None, sensors=None, compare=None, baseline='pre-pulse', fit_trigger=False)"
-)]
-#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (exp_or_path, out, **options))]
 pub fn plot(
     py: Python<'_>,
     exp_or_path: &Bound<'_, PyAny>,
-    out: &Bound<'_, PyAny>,
-    alpha: Option<&Bound<'_, PyAny>>,
-    gamma: Option<&Bound<'_, PyAny>>,
-    sensors: Option<&Bound<'_, PyAny>>,
-    compare: Option<&Bound<'_, PyAny>>,
-    baseline: Option<&Bound<'_, PyAny>>,
-    fit_trigger: bool,
+    out: PathBuf,
+    options: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<Vec<PathBuf>> {
     let input = input("plot", exp_or_path)?;
-    let out = get_dir("out", out)?;
-    let given = match (alpha, gamma) {
-        (Some(a), Some(g)) => Some(Params::new(get_f64("alpha", a)?, get_f64("gamma", g)?)),
-        (None, None) => None,
-        _ => return Err(error("alpha and gamma go together (give both or neither)")),
-    };
-    let sensors = sensors.map(get_sensors).transpose()?;
-    let compare = compare.map(get_models).transpose()?;
-    let settings = recording(baseline, fit_trigger)?;
+    let mut o = PlotOptions::default();
+    plot_command().apply(&mut o, &[], options, &[])?;
+    let given = o.fixed().map_err(option_error)?;
+    let compare = o.models().map_err(option_error)?;
+    let mut settings = o.recording.fit_settings();
+    settings.parameters.law = o.law;
+    let sensors = o.sensors.clone();
     run_released(py, move || {
         let exp = input.experiment()?;
         let path = exp.manifest_path.clone();
@@ -524,10 +393,7 @@ pub fn plot(
             return Err(format!("{}: no recordings to plot", path.display()));
         }
         let (best, cov, exp) = match given {
-            Some(p) => {
-                p.validate().map_err(|e| e.to_string())?;
-                (p, None, (*exp).clone())
-            }
+            Some(p) => (p, None, (*exp).clone()),
             None => {
                 let fit = fit_experiment(&exp, &settings)
                     .map_err(|e| format!("{}: fit failed: {e}", path.display()))?;

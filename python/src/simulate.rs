@@ -1,22 +1,45 @@
-//! `granfit.simulate` and `granfit.Simulation`.
+//! `granfit.simulate` and `granfit.Simulation`. The keywords are the options of `granfit
+//! simulate` (`SimulateOptions::options`, with its Python-only `times_us`, `velocity` and
+//! `velocity_sensitivity`); the default law's parameters may also be given by position.
 
 use crate::experiment::{Experiment, Scene};
-use crate::law::{get_law, law_params};
-use crate::{error, run_released};
-use granfit::chain::law::Law;
-use granfit::chain::simulate::{Request, SimSettings, SimStats, Simulator};
-use granfit::io::Traces;
+use crate::options::{option_error, Command, Param};
+use crate::{object_dir, run_released};
+use granfit::chain::law::{Law, LawParam};
+use granfit::chain::simulate::{SimStats, Simulator};
+use granfit::options::simulate::SimulateOptions;
 use nalgebra::DMatrix;
 use numpy::ndarray::{Array1, Array2};
-use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyUntypedArrayMethods};
-use pyo3::exceptions::PyTypeError;
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyUntypedArrayMethods};
+use pyo3::exceptions::{PyAttributeError, PyTypeError};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyString};
+use pyo3::types::{PyDict, PyTuple};
 use std::time::Instant;
+
+/// `granfit.simulate` over the options of `granfit simulate`; the default law's parameters
+/// (α, γ of the paper's law) are also its second and third positional arguments.
+pub(crate) fn simulate_command() -> Command<SimulateOptions> {
+    Command {
+        name: "simulate",
+        table: SimulateOptions::options(),
+        params: &[Param {
+            name: "target",
+            positional: true,
+            default: None,
+            ty: "Experiment or Scene",
+            help: "A granfit.Experiment (default times and sensors: its recording's) or a \
+                   granfit.Scene (give sensors and times_us, or until_us). A crystal's pattern, \
+                   striker, wall and static load are simulated as its manifest states them.",
+        }],
+        positional: Law::default().params().iter().map(|p| p.name()).collect(),
+    }
+}
 
 /// The result of ``granfit.simulate``: sensor forces at the requested times, and their
 /// derivatives when asked for. Arrays are times × sensors (columns in the order of
-/// ``sensors``); forces in N, ∂F/∂α in N, ∂F/∂γ in N per unit γ, ∂F/∂v in N per m/s.
+/// ``sensors``); forces in N, ∂F/∂v in N per m/s. ``dforce_d<name>`` is ∂F/∂θ of each law
+/// parameter (``dforce_dalpha`` in N, ``dforce_dgamma`` in N per unit γ, ``dforce_dtau_us``
+/// in N per µs): None unless ``sensitivities=True`` and the law has it.
 #[pyclass(frozen, module = "granfit")]
 pub struct Simulation {
     /// Sample times (µs), 1-D.
@@ -30,24 +53,14 @@ pub struct Simulation {
     force: Py<PyArray2<f64>>,
     law: Law,
     /// ∂F/∂θ for each of the law's parameters: ``{name: array}`` in the order of the law's
-    /// parameters (``alpha``, ``gamma``, ``tau_us``; ∂F/∂τ in N per µs), times × sensors; None
-    /// unless ``sensitivities=True``.
+    /// parameters, times × sensors; None unless ``sensitivities=True``.
     #[pyo3(get)]
     dforce_dtheta: Option<Py<PyDict>>,
-    /// ∂F/∂α (N), times × sensors; None unless ``sensitivities=True`` and the law has α
-    /// (laplacian, contact).
-    #[pyo3(get)]
-    dforce_dalpha: Option<Py<PyArray2<f64>>>,
-    /// ∂F/∂γ (N per unit γ), times × sensors; None unless ``sensitivities=True`` and the law
-    /// has γ (laplacian, contact, dashpot).
-    #[pyo3(get)]
-    dforce_dgamma: Option<Py<PyArray2<f64>>>,
     /// ∂F/∂v_imp (N per m/s), times × sensors; None unless ``velocity_sensitivity=True``.
     #[pyo3(get)]
     dforce_dvelocity: Option<Py<PyArray2<f64>>>,
     /// The parameters simulated: ``{law, <the law's parameters>, impact_velocity_m_s, rc_us,
-    /// rtol}`` (e.g. ``alpha`` and ``gamma`` for the paper's law, ``tau_us`` for
-    /// Kuwabara–Kono).
+    /// rtol}``.
     #[pyo3(get)]
     params: Py<PyDict>,
     /// Integrator counters and the library's own wall time: ``{accepted, rejected, vetoed,
@@ -56,8 +69,35 @@ pub struct Simulation {
     stats: Py<PyDict>,
 }
 
+/// The attribute of ∂F/∂θ for law parameter `p`.
+fn sensitivity_name(p: LawParam) -> String {
+    format!("dforce_d{}", p.name())
+}
+
 #[pymethods]
 impl Simulation {
+    /// ``dforce_d<name>``: ∂F/∂θ of the law parameter ``<name>`` (None unless computed and the
+    /// law has it).
+    fn __getattr__(&self, py: Python<'_>, name: &str) -> PyResult<Option<PyObject>> {
+        let Some(p) = LawParam::ALL
+            .into_iter()
+            .find(|p| sensitivity_name(*p) == name)
+        else {
+            return Err(PyAttributeError::new_err(format!(
+                "'granfit.Simulation' object has no attribute '{name}'"
+            )));
+        };
+        match &self.dforce_dtheta {
+            Some(d) => Ok(d.bind(py).get_item(p.name())?.map(|a| a.unbind())),
+            None => Ok(None),
+        }
+    }
+    fn __dir__(slf: &Bound<'_, Self>) -> PyResult<Vec<String>> {
+        let mut names = object_dir(slf.as_any())?;
+        names.extend(LawParam::ALL.into_iter().map(sensitivity_name));
+        names.sort();
+        Ok(names)
+    }
     /// The dissipation law simulated (``"laplacian"``, ``"contact"``, ``"dashpot"`` or
     /// ``"kuwabara-kono"``).
     #[getter]
@@ -84,30 +124,6 @@ fn to_array(m: &DMatrix<f64>) -> Array2<f64> {
     Array2::from_shape_fn((m.nrows(), m.ncols()), |(i, j)| m[(i, j)])
 }
 
-/// Sample times from a 1-D array-like of numbers.
-pub fn times_from(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
-    if obj.is_instance_of::<PyString>() {
-        return Err(PyTypeError::new_err(
-            "times_us: expected a 1-D array or sequence of numbers, got a str",
-        ));
-    }
-    let np = py.import("numpy")?;
-    let arr = np.call_method1("asarray", (obj, "float64")).map_err(|e| {
-        PyTypeError::new_err(format!(
-            "times_us: expected a 1-D array or sequence of numbers ({e})"
-        ))
-    })?;
-    let arr: PyReadonlyArray1<f64> = arr.extract().map_err(|_| {
-        error(format!(
-            "times_us: expected a 1-D array of times (got {} dimensions)",
-            arr.getattr("ndim")
-                .and_then(|n| n.extract::<usize>())
-                .unwrap_or(0)
-        ))
-    })?;
-    Ok(arr.as_array().to_vec())
-}
-
 /// The integrator's counters and the library's wall time, as ``Simulation.stats``.
 fn stats_dict<'py>(py: Python<'py>, st: &SimStats, seconds: f64) -> PyResult<Bound<'py, PyDict>> {
     let stats = PyDict::new(py);
@@ -127,76 +143,15 @@ fn theta_dict(py: Python<'_>, law: Law, dtheta: Vec<Array2<f64>>) -> PyResult<Op
         return Ok(None);
     }
     let d = PyDict::new(py);
-    for (name, a) in law.param_names().iter().zip(dtheta) {
-        d.set_item(*name, a.into_pyarray(py))?;
+    for (p, a) in law.params().iter().zip(dtheta) {
+        d.set_item(p.name(), a.into_pyarray(py))?;
     }
     Ok(Some(d.unbind()))
 }
 
-/// The sample times: ``times_us``, a grid to ``until_us``, or the recording's.
-fn sample_times(
-    py: Python<'_>,
-    times_us: Option<&Bound<'_, PyAny>>,
-    until_us: Option<f64>,
-    step_us: f64,
-    traces: Option<&Traces>,
-    label: &str,
-) -> PyResult<Vec<f64>> {
-    Ok(match (times_us, until_us) {
-        (Some(_), Some(_)) => return Err(error("give times_us or until_us, not both")),
-        (Some(t), None) => times_from(py, t)?,
-        (None, Some(until)) => {
-            if !(step_us.is_finite() && step_us > 0.0) {
-                return Err(error(format!(
-                    "step_us = {step_us} (expected a finite interval > 0 µs)"
-                )));
-            }
-            if !(until.is_finite() && until > 0.0) {
-                return Err(error(format!(
-                    "until_us = {until} (expected a finite time > 0 µs)"
-                )));
-            }
-            Request::grid(vec![], until, step_us, false).times_us
-        }
-        (None, None) => match traces {
-            Some(t) => t.time_us.clone(),
-            None => {
-                return Err(error(format!(
-                    "{label}no recording to take the times from; give times_us= or until_us="
-                )))
-            }
-        },
-    })
-}
-
 /// Simulates a chain with a dissipation law: an experiment at its recording's times and
-/// sensors, or a scene at the given ones.
-///
-/// Arguments:
-///     target: a ``granfit.Experiment`` (default times and sensors: its recording's) or a
-///         ``granfit.Scene`` (give ``sensors`` and ``times_us``, or ``until_us``). A crystal's
-///         pattern, striker, wall and static load are simulated as its manifest states them.
-///     alpha: dissipation exponent α > 0 (laws laplacian and contact; default None).
-///     gamma: dissipation prefactor γ (mm/ms² per (mm/ms)^α); γ < 0 dissipates (laws
-///         laplacian, contact and dashpot; default None).
-///     law: the dissipation law, ``"laplacian"`` (default, the paper's Eq. 1: alpha, gamma),
-///         ``"contact"`` (alpha, gamma), ``"dashpot"`` (α = 1: gamma) or ``"kuwabara-kono"``
-///         (tau_us). Each of the law's parameters must be given, and no other (as the CLI's
-///         ``--law``).
-///     tau_us: Kuwabara–Kono's viscous time τ ≥ 0 in µs (law kuwabara-kono; default None).
-///     sensitivities: also compute ∂F/∂θ for each of the law's parameters
-///         (``dforce_dtheta``; ``dforce_dalpha``/``dforce_dgamma`` for the laws with them)
-///         (default False).
-///     sensors: sensor beads 1..N (default: the experiment's recorded sensors).
-///     times_us: sample times in µs, strictly increasing (default: the experiment's).
-///     rtol: integrator relative tolerance (default 3e-9, as ``granfit simulate``).
-///     velocity: impact velocity in m/s (default: the experiment's or scene's).
-///     rc_us: read the sensors through a first-order RC high-pass of this time constant (µs),
-///         from t = 0; the sensitivities are filtered alike (default: ideal sensors).
-///     velocity_sensitivity: also compute ∂F/∂v_imp (implies ``sensitivities``; default
-///         False).
-///     until_us, step_us: instead of ``times_us``, sample every ``step_us`` (default 0.2) µs
-///         from 0 to ``until_us``.
+/// sensors, or a scene at the given ones. Each of the law's parameters must be given, and no
+/// other; the paper's (α, γ) may also be given by position.
 ///
 /// Returns a ``granfit.Simulation`` (numpy arrays, times × sensors). The sensors read the
 /// elastic Hertz force of every law. Raises GranfitError for an unknown law, a missing or
@@ -204,33 +159,17 @@ fn sample_times(
 /// failed integration (the message says at what time and near which bead); TypeError for a
 /// wrong argument type. The GIL is released while it runs.
 #[pyfunction]
-#[pyo3(signature = (target, alpha = None, gamma = None, *, law = None, tau_us = None, sensitivities = false, sensors = None, times_us = None, rtol = None, velocity = None, rc_us = None, velocity_sensitivity = false, until_us = None, step_us = 0.2))]
-#[pyo3(
-    text_signature = "(target, alpha=None, gamma=None, *, law='laplacian', tau_us=None, sensitivities=False, sensors=None, times_us=None, rtol=None, velocity=None, rc_us=None, velocity_sensitivity=False, until_us=None, step_us=0.2)"
-)]
-#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (target, *args, **options))]
 pub fn simulate(
     py: Python<'_>,
     target: &Bound<'_, PyAny>,
-    alpha: Option<f64>,
-    gamma: Option<f64>,
-    law: Option<&Bound<'_, PyAny>>,
-    tau_us: Option<f64>,
-    sensitivities: bool,
-    sensors: Option<Vec<usize>>,
-    times_us: Option<&Bound<'_, PyAny>>,
-    rtol: Option<f64>,
-    velocity: Option<f64>,
-    rc_us: Option<f64>,
-    velocity_sensitivity: bool,
-    until_us: Option<f64>,
-    step_us: f64,
+    args: &Bound<'_, PyTuple>,
+    options: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<Simulation> {
-    let law = match law {
-        Some(l) => get_law("law", l)?,
-        None => Law::Laplacian,
-    };
-    let params = law_params(law, alpha, gamma, tau_us).map_err(error)?;
+    let mut o = SimulateOptions::default();
+    let positional: Vec<Bound<'_, PyAny>> = args.iter().collect();
+    simulate_command().apply(&mut o, &positional, options, &[])?;
+    let (params, settings) = o.check().map_err(option_error)?;
     let (scene, label, exp) = if let Ok(e) = target.downcast::<Experiment>() {
         let e = e.get().inner.clone();
         (
@@ -247,42 +186,25 @@ pub fn simulate(
         )));
     };
     let traces = exp.as_ref().and_then(|e| e.traces.as_ref());
-    let times = sample_times(py, times_us, until_us, step_us, traces, &label)?;
-    let sensors = match sensors {
-        Some(s) => s,
-        None => match traces {
-            Some(t) => t.beads.clone(),
-            None => {
-                return Err(error(format!(
-                    "{label}no recording to take the sensors from; give sensors="
-                )))
-            }
-        },
-    };
-    let settings = SimSettings {
-        rtol: rtol.unwrap_or(SimSettings::default().rtol),
-        ..Default::default()
-    };
-    let req = Request {
-        sensors: sensors.clone(),
-        times_us: times,
-        sensitivities: sensitivities || velocity_sensitivity,
-        velocity_sensitivity,
-        contacts: vec![],
-    };
+    let times = o
+        .times(traces.map(|t| t.time_us.as_slice()), &label)
+        .map_err(option_error)?;
+    let req = o
+        .request(
+            traces.map(|t| t.beads.as_slice()),
+            times,
+            o.velocity_sensitivity,
+            &label,
+        )
+        .map_err(option_error)?;
+    let sensors: Vec<i64> = req.sensors.iter().map(|&b| b as i64).collect();
+    let (rc_us, velocity) = (o.rc_us, o.velocity);
     let (run, seconds, v) = run_released(py, move || {
         let started = Instant::now();
-        if let Some(rc) = rc_us {
-            if !(rc.is_finite() && rc > 0.0) {
-                return Err(format!(
-                    "rc_us = {rc} (expected a finite time constant > 0 µs)"
-                ));
-            }
-        }
         let mut sim = Simulator::new(&scene, settings).map_err(|e| format!("{label}{e}"))?;
         if let Some(v) = velocity {
             sim.set_impact_velocity(v)
-                .map_err(|e| format!("velocity: {e}"))?;
+                .map_err(|e| format!("{label}{e}"))?;
         }
         sim.check_request(&req).map_err(|e| format!("{label}{e}"))?;
         let run = match rc_us {
@@ -294,34 +216,29 @@ pub fn simulate(
         let out = (
             Array1::from(run.times_us.clone()),
             to_array(&run.force),
-            run.dforce_dalpha.as_ref().map(to_array),
-            run.dforce_dgamma.as_ref().map(to_array),
             run.dforce_dvelocity.as_ref().map(to_array),
             run.dforce_dtheta.iter().map(to_array).collect::<Vec<_>>(),
             run.stats,
         );
         Ok((out, seconds, sim.impact_velocity()))
     })?;
-    let (t, f, da, dg, dv, dtheta, st) = run;
+    let (t, f, dv, dtheta, st) = run;
     let stats = stats_dict(py, &st, seconds)?;
     let p = PyDict::new(py);
+    let law = params.law();
     p.set_item("law", law.name())?;
-    for (name, value) in law.param_names().iter().zip(params.theta()) {
-        p.set_item(*name, value)?;
+    for (param, value) in params.iter() {
+        p.set_item(param.name(), value)?;
     }
     p.set_item("impact_velocity_m_s", v)?;
     p.set_item("rc_us", rc_us)?;
     p.set_item("rtol", settings.rtol)?;
-    let sensors: Vec<i64> = sensors.iter().map(|&b| b as i64).collect();
-    let dforce_dtheta = theta_dict(py, law, dtheta)?;
     Ok(Simulation {
         law,
-        dforce_dtheta,
+        dforce_dtheta: theta_dict(py, law, dtheta)?,
         time_us: t.into_pyarray(py).unbind(),
         sensors: sensors.into_pyarray(py).unbind(),
         force: f.into_pyarray(py).unbind(),
-        dforce_dalpha: da.map(|a| a.into_pyarray(py).unbind()),
-        dforce_dgamma: dg.map(|a| a.into_pyarray(py).unbind()),
         dforce_dvelocity: dv.map(|a| a.into_pyarray(py).unbind()),
         params: p.unbind(),
         stats: stats.unbind(),
