@@ -1,6 +1,6 @@
 """granfit: fit the dissipation law (the paper's (alpha, gamma), or contact, dashpot,
-Kuwabara–Kono) of the dissipative Hertzian chain to
-force recordings of solitary waves in granular chains.
+Kuwabara–Kono) of the dissipative Hertzian chain to force recordings of solitary waves in
+granular chains.
 
 A thin layer over the Rust library (numpy in and out)::
 
@@ -15,10 +15,18 @@ A thin layer over the Rust library (numpy in and out)::
     p = granfit.profile(exp, params="alpha")  # profile likelihood (`granfit profile --json`)
     k = granfit.fit(exp, law="kuwabara-kono")  # another law: k.law, k.params, k.tau_us
 
-Every library error raises ``granfit.GranfitError`` (a ``ValueError``) with the library's
-message (file, line, key); the GIL is released while simulating and fitting.
+The keyword arguments of ``fit``, ``table``, ``compare``, ``profile``, ``simulate``,
+``synth``, ``scan`` and ``plot`` are the options of the command-line commands of the same
+names (``_`` for ``-``), defined once in the library: ``inspect.signature`` and ``help`` show
+each with its default. Every library error raises ``granfit.GranfitError`` (a
+``ValueError``) with the library's message (file, line, key); the GIL is released while
+simulating and fitting.
 """
 
+import inspect as _inspect
+import textwrap as _textwrap
+
+from . import _granfit
 from ._granfit import (
     Experiment,
     FitResult,
@@ -28,17 +36,65 @@ from ._granfit import (
     Simulation,
     Table,
     __version__,
-    compare,
-    fit,
     load,
     load_dir,
-    plot,
-    profile,
-    scan,
-    simulate,
-    synth,
-    table,
 )
+
+def _parameter(p):
+    """An `inspect.Parameter` of an `_options` entry."""
+    if p["positional"]:
+        kind = _inspect.Parameter.POSITIONAL_OR_KEYWORD
+    else:
+        kind = _inspect.Parameter.KEYWORD_ONLY
+    default = _inspect.Parameter.empty if p["required"] else p["default"]
+    return _inspect.Parameter(p["name"], kind, default=default)
+
+
+def _doc_line(p):
+    """The docstring's lines of one parameter: name, type, default, help, choices."""
+    head = f"{p['name']} ({p['type']}"
+    if p["default"] is not None:
+        head += f", default {p['default']!r}"
+    elif p["documented"] is not None:
+        # Not given (None): the library's default.
+        head += f", default {p['documented']!r}"
+    head += ")"
+    text = p["help"]
+    if p["choices"] and p["kind"] in ("choice", "choices"):
+        text += " One of: " + ", ".join(p["choices"]) + "."
+    if p["numbers"]:
+        text += " Numbers: " + ", ".join(p["numbers"]) + "."
+    body = _textwrap.fill(text, width=88, initial_indent="        ",
+                          subsequent_indent="        ", break_on_hyphens=False)
+    return f"    {head}:\n{body}"
+
+
+def _public(name):
+    """The public function `name`: the extension's, with the signature and the docstring of
+    its command's options."""
+    ext = getattr(_granfit, name)
+    params = _granfit._options(name)
+
+    def function(*args, **kwargs):
+        return ext(*args, **kwargs)
+
+    function.__name__ = function.__qualname__ = name
+    function.__module__ = __name__
+    function.__signature__ = _inspect.Signature([_parameter(p) for p in params])
+    summary = _inspect.cleandoc(ext.__doc__ or "")
+    lines = [_doc_line(p) for p in params]
+    function.__doc__ = summary + "\n\nParameters:\n" + "\n".join(lines) + "\n"
+    return function
+
+
+fit = _public("fit")
+table = _public("table")
+compare = _public("compare")
+profile = _public("profile")
+simulate = _public("simulate")
+synth = _public("synth")
+scan = _public("scan")
+plot = _public("plot")
 
 __all__ = [
     "Experiment",
