@@ -108,6 +108,9 @@ class Simulation:
     def dforce_dgamma(self) -> Optional[FloatArray]:
         """∂F/∂γ (laws laplacian, contact, dashpot; else None)."""
     @property
+    def dforce_dtau_us(self) -> Optional[FloatArray]:
+        """∂F/∂τ in N per µs (law kuwabara-kono; else None)."""
+    @property
     def dforce_dvelocity(self) -> Optional[FloatArray]: ...
     @property
     def params(self) -> Dict[str, Any]: ...
@@ -212,19 +215,22 @@ def simulate(
     *,
     law: LawName = "laplacian",
     tau_us: Optional[float] = None,
-    sensitivities: bool = False,
-    sensors: Optional[Sequence[int]] = None,
-    times_us: Optional[npt.ArrayLike] = None,
     rtol: Optional[float] = None,
-    velocity: Optional[float] = None,
-    rc_us: Optional[float] = None,
-    velocity_sensitivity: bool = False,
+    sensors: Optional[Union[Sequence[int], str]] = None,
     until_us: Optional[float] = None,
     step_us: float = 0.2,
+    times_us: Optional[npt.ArrayLike] = None,
+    sensitivities: bool = False,
+    velocity_sensitivity: bool = False,
+    rc_us: Optional[float] = None,
+    velocity: Optional[float] = None,
 ) -> Simulation: ...
 
 Target = Union[Experiment, PathLike]
 Nuisances = Union[str, Sequence[Literal["velocity", "gains", "rc"]]]
+
+# The keywords of fit, table, compare and profile below are the library's option tables in
+# their order (python/tests/test_options.py checks them against granfit._granfit._options).
 
 @overload
 def fit(
@@ -232,11 +238,11 @@ def fit(
     *,
     sensors: Optional[Union[Sequence[int], str]] = None,
     law: LawName = "laplacian",
+    alpha0: Optional[float] = None,
+    gamma0: Optional[float] = None,
     tau0_us: Optional[float] = None,
     tau_bounds_us: Optional[Tuple[float, float]] = None,
     solver: Literal["gn", "lbfgs"] = "gn",
-    alpha0: Optional[float] = None,
-    gamma0: Optional[float] = None,
     bounds: Optional[Tuple[float, float, float, float]] = None,
     window_us: Optional[float] = None,
     weights: Optional[Tuple[float, float]] = None,
@@ -263,29 +269,89 @@ def fit(
 def table(
     target: Union[Target, Sequence[Target]],
     *,
+    sensors: Optional[Union[Sequence[int], str]] = None,
+    law: LawName = "laplacian",
+    alpha0: Optional[float] = None,
+    gamma0: Optional[float] = None,
+    tau0_us: Optional[float] = None,
+    tau_bounds_us: Optional[Tuple[float, float]] = None,
+    solver: Literal["gn", "lbfgs"] = "gn",
+    bounds: Optional[Tuple[float, float, float, float]] = None,
+    window_us: Optional[float] = None,
+    weights: Optional[Tuple[float, float]] = None,
+    rtol: Optional[float] = None,
+    final_rtol: Optional[float] = None,
+    max_iterations: Optional[int] = None,
+    covariance: Literal["hac", "white"] = "hac",
+    baseline: Literal["pre-pulse", "none"] = "pre-pulse",
+    fit_trigger: bool = False,
+    trigger_bound_us: Optional[float] = None,
+    fix: Optional[Nuisances] = None,
+    free: Optional[Nuisances] = None,
+    shared_gains: bool = False,
+    numerical_budget: Literal["auto", "always", "never"] = "auto",
     csv: Optional[PathLike] = None,
     paper: bool = False,
     no_pooled: bool = False,
     errors: Literal["raise", "return"] = "raise",
-    **fit_options: Any,
 ) -> Table:
-    """Table I per material, as ``granfit table`` (law "laplacian" or "contact" only)."""
+    """Table I per material, as ``granfit table`` (a law with alpha and gamma only)."""
 def compare(
     target: Union[Target, Sequence[Target]],
     *,
+    sensors: Optional[Union[Sequence[int], str]] = None,
+    law: LawName = "laplacian",
+    alpha0: Optional[float] = None,
+    gamma0: Optional[float] = None,
+    tau0_us: Optional[float] = None,
+    tau_bounds_us: Optional[Tuple[float, float]] = None,
+    solver: Literal["gn", "lbfgs"] = "gn",
+    bounds: Optional[Tuple[float, float, float, float]] = None,
+    window_us: Optional[float] = None,
+    weights: Optional[Tuple[float, float]] = None,
+    rtol: Optional[float] = None,
+    final_rtol: Optional[float] = None,
+    max_iterations: Optional[int] = None,
+    covariance: Literal["hac", "white"] = "hac",
+    baseline: Literal["pre-pulse", "none"] = "pre-pulse",
+    fit_trigger: bool = False,
+    trigger_bound_us: Optional[float] = None,
+    fix: Optional[Nuisances] = None,
+    free: Optional[Nuisances] = None,
+    shared_gains: bool = False,
+    numerical_budget: Literal["auto", "always", "never"] = "auto",
     laws: Optional[Union[str, Sequence[LawName]]] = None,
-    **fit_options: Any,
 ) -> Dict[str, Any]:
     """Every law of ``laws`` (default all four) fitted to every experiment and ranked by BIC
-    with Akaike weights: the ``granfit compare --json`` document."""
+    with Akaike weights: the ``granfit compare --json`` document (``law`` must stay the
+    default: each law of ``laws`` is fitted)."""
 def profile(
     target: Union[Experiment, PathLike],
     *,
     params: Optional[Union[str, Sequence[Literal["alpha", "gamma", "tau_us"]]]] = None,
     points: int = 10,
     width_sd: float = 4.0,
+    sensors: Optional[Union[Sequence[int], str]] = None,
     law: LawName = "laplacian",
-    **fit_options: Any,
+    alpha0: Optional[float] = None,
+    gamma0: Optional[float] = None,
+    tau0_us: Optional[float] = None,
+    tau_bounds_us: Optional[Tuple[float, float]] = None,
+    solver: Literal["gn", "lbfgs"] = "gn",
+    bounds: Optional[Tuple[float, float, float, float]] = None,
+    window_us: Optional[float] = None,
+    weights: Optional[Tuple[float, float]] = None,
+    rtol: Optional[float] = None,
+    final_rtol: Optional[float] = None,
+    max_iterations: Optional[int] = None,
+    covariance: Literal["hac", "white"] = "hac",
+    baseline: Literal["pre-pulse", "none"] = "pre-pulse",
+    fit_trigger: bool = False,
+    trigger_bound_us: Optional[float] = None,
+    fix: Optional[Nuisances] = None,
+    free: Optional[Nuisances] = None,
+    shared_gains: bool = False,
+    numerical_budget: Literal["auto", "always", "never"] = "auto",
 ) -> Dict[str, Any]:
     """Profile likelihoods of the law's parameters with their 95 % intervals beside the Wald
     intervals: the ``granfit profile --json`` document."""
@@ -295,19 +361,19 @@ def synth(out_dir: PathLike, *, paper: Literal[True], seed: int = 1, force: bool
 def synth(
     out_dir: PathLike,
     *,
-    material: Optional[Literal["steel", "ptfe", "teflon", "brass"]] = None,
-    velocity: Optional[float] = None,
-    alpha: Optional[float] = None,
-    gamma: Optional[float] = None,
-    law: LawName = "laplacian",
-    tau_us: Optional[float] = None,
+    paper: Literal[False] = False,
     scene: Optional[Union[PathLike, Experiment, Scene]] = None,
+    material: Optional[Literal["steel", "ptfe", "teflon", "brass"]] = None,
     beads: Optional[int] = None,
     radius_mm: Optional[float] = None,
     no_wall: bool = False,
-    sensors: Optional[Sequence[int]] = None,
+    velocity: Optional[float] = None,
+    law: Optional[LawName] = None,
+    alpha: Optional[float] = None,
+    gamma: Optional[float] = None,
+    tau_us: Optional[float] = None,
+    sensors: Optional[Union[Sequence[int], str]] = None,
     name: Optional[str] = None,
-    paper: Literal[False] = False,
     step_us: float = 0.2,
     record_us: Optional[float] = None,
     noise: float = 0.01,
@@ -317,8 +383,6 @@ def synth(
     trigger_offset_us: float = 0.0,
     resolution_n: float = 1e-4,
     rtol: float = 1e-10,
-    seed: int = 1,
-    force: bool = False,
     velocity_error: float = 0.0,
     velocity_sd_m_s: Optional[float] = None,
     rc_us: Optional[float] = None,
@@ -326,6 +390,8 @@ def synth(
     rc_sd_us: Optional[float] = None,
     noise_rho: float = 0.0,
     gain_sd_stated: Optional[float] = None,
+    seed: int = 1,
+    force: bool = False,
 ) -> pathlib.Path: ...
 
 Axis = Union[str, Tuple[float, float, int]]
@@ -392,10 +458,10 @@ def scan(
     gamma: Optional[Axis] = None,
     sensor: Optional[int] = None,
     out: Optional[PathLike] = None,
-    rtol: Optional[float] = None,
+    law: Literal["laplacian", "contact"] = "laplacian",
+    rtol: float = 1e-07,
     baseline: Literal["pre-pulse", "none"] = "pre-pulse",
     fit_trigger: bool = False,
-    law: Literal["laplacian", "contact"] = "laplacian",
 ) -> ScanResult:
     """Maps D and Δ_n on an (α, γ) grid, as ``granfit scan`` (writes its files only with
     ``out``)."""
@@ -408,6 +474,7 @@ def plot(
     gamma: Optional[float] = None,
     sensors: Optional[Union[Sequence[int], str]] = None,
     compare: Optional[Union[str, Sequence[Tuple[float, float]]]] = None,
+    law: LawName = "laplacian",
     baseline: Literal["pre-pulse", "none"] = "pre-pulse",
     fit_trigger: bool = False,
 ) -> List[pathlib.Path]:
