@@ -7,6 +7,7 @@ use crate::experiment::Experiment;
 use crate::fit::FitResult;
 use crate::options::{option_error, Command, Param};
 use crate::{error, finite, json_loads, run_released};
+use granfit::chain::law::LawParam;
 use granfit::estimate::studies::scan::{scan_experiment, Axis, ExperimentScan};
 use granfit::estimate::studies::scan_files::{estimate_summary, write_grid_csv, write_valleys_csv};
 use granfit::estimate::{fit_experiment, FitReport};
@@ -248,8 +249,8 @@ impl ScanResult {
         for s in &self.scan.sensors {
             let d = PyDict::new(py);
             d.set_item("bead", s.bead)?;
-            d.set_item("alpha", finite(s.alpha))?;
-            d.set_item("gamma", finite(s.gamma))?;
+            d.set_item(LawParam::Alpha.name(), finite(s.alpha))?;
+            d.set_item(LawParam::Gamma.name(), finite(s.gamma))?;
             d.set_item("crossed", s.crossed)?;
             d.set_item("valley", valley_array(&s.valley).into_pyarray(py))?;
             list.append(d)?;
