@@ -6,6 +6,7 @@
 use crate::fit::{inputs, load_inputs, Input, TARGET};
 use crate::options::{as_keywords, option_error, Command};
 use crate::{error, json_loads, run_released};
+use granfit::options::CommandOptions;
 use granfit::chain::law::Law;
 use granfit::estimate::studies::compare::{compare_experiment, summarize};
 use granfit::estimate::studies::profile as profile_of;

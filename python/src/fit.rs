@@ -5,6 +5,7 @@
 use crate::experiment::Experiment;
 use crate::options::{option_error, raises, Command, Param, ERRORS};
 use crate::{error, finite, finite_opt, json_loads, object_dir, run_released};
+use granfit::options::CommandOptions;
 use granfit::chain::law::LawParam;
 use granfit::estimate::report::PooledEntry;
 use granfit::estimate::studies::batch::{

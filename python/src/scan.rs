@@ -7,20 +7,20 @@ use crate::experiment::Experiment;
 use crate::fit::FitResult;
 use crate::options::{option_error, Command, Param};
 use crate::{error, finite, json_loads, run_released};
+use granfit::options::CommandOptions;
 use granfit::chain::law::LawParam;
 use granfit::estimate::studies::scan::{scan_experiment, Axis, ExperimentScan};
-use granfit::estimate::studies::scan_files::{estimate_summary, write_grid_csv, write_valleys_csv};
+use granfit::estimate::studies::scan_files::estimate_summary;
 use granfit::estimate::{fit_experiment, FitReport};
-use granfit::figures::scan::heatmap;
+use granfit::figures::scan::write_scan;
 use granfit::figures::{default_models, default_sensors, save_all, validation_figures};
-use granfit::io::{load_manifest, same_file};
+use granfit::io::load_manifest;
 use granfit::options::scan::{PlotOptions, ScanOptions};
 use numpy::ndarray::{Array1, Array2};
 use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
-use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -100,44 +100,7 @@ fn write_outputs(
     fit: &FitReport,
     summary: &serde_json::Value,
 ) -> Result<Vec<PathBuf>, String> {
-    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
-    let inputs: Vec<PathBuf> = [Some(exp.manifest_path.clone()), exp.traces_path.clone()]
-        .into_iter()
-        .flatten()
-        .collect();
-    let output = |name: &str| -> Result<PathBuf, String> {
-        let p = out.join(name);
-        if inputs.iter().any(|i| same_file(i, &p)) {
-            return Err(format!("{} is an input; not overwriting it", p.display()));
-        }
-        Ok(p)
-    };
-    let cannot = |p: &Path, e: &dyn std::fmt::Display| format!("cannot write {}: {e}", p.display());
-    let mut written = Vec::new();
-    for name in ["grid.csv", "valleys.csv"] {
-        let p = output(name)?;
-        let file = BufWriter::new(std::fs::File::create(&p).map_err(|e| cannot(&p, &e))?);
-        let r = if name == "grid.csv" {
-            write_grid_csv(scan, file)
-        } else {
-            write_valleys_csv(scan, file)
-        };
-        r.map_err(|e| cannot(&p, &e))?;
-        written.push(p);
-    }
-    let p = output("estimate.json")?;
-    std::fs::write(&p, format!("{summary:#}\n")).map_err(|e| cannot(&p, &e))?;
-    written.push(p);
-    let at = (fit.alpha().value, fit.gamma().value);
-    for (k, name) in scan.grid.names.iter().enumerate() {
-        let fig = heatmap(scan, k, at);
-        for ext in ["svg", "png"] {
-            let p = output(&format!("{name}.{ext}"))?;
-            fig.save(&p).map_err(|e| e.to_string())?;
-            written.push(p);
-        }
-    }
-    Ok(written)
+    write_scan(exp, out, scan, fit, summary).map_err(|e| e.to_string())
 }
 
 /// A map (γ rows × α columns) as an array.

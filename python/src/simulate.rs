@@ -5,6 +5,7 @@
 use crate::experiment::{Experiment, Scene};
 use crate::options::{option_error, Command, Param};
 use crate::{object_dir, run_released};
+use granfit::options::CommandOptions;
 use granfit::chain::law::{Law, LawParam};
 use granfit::chain::simulate::{SimStats, Simulator};
 use granfit::options::simulate::SimulateOptions;

@@ -5,6 +5,7 @@
 use crate::experiment::{Experiment, Scene};
 use crate::options::{message, Command, Param};
 use crate::run_released;
+use granfit::options::CommandOptions;
 use granfit::options::synth::SynthOptions;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;

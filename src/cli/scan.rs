@@ -1,19 +1,15 @@
 //! `granfit scan`: the paper's D/Δ maps, their valleys and intersection, beside the fit.
 
-use super::{failure, input_error, option_failure, same_file, Failure, Opts};
-use granfit::estimate::studies::scan::{scan_experiment, Axis, ExperimentScan};
-use granfit::estimate::studies::scan_files::{estimate_summary, write_grid_csv, write_valleys_csv};
-use granfit::estimate::{fit_experiment, FitReport};
-use granfit::figures::scan::heatmap;
+use super::{failure, input_error, option_failure, Failure, Opts};
+use granfit::estimate::fit_experiment;
+use granfit::estimate::studies::scan::{scan_experiment, Axis};
+use granfit::estimate::studies::scan_files::estimate_summary;
+use granfit::figures::scan::{write_scan, ScanFilesError};
 use granfit::io::load_manifest;
-use granfit::io::Experiment;
 use granfit::options::scan::ScanOptions;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use std::io::{BufWriter, IsTerminal};
-use std::path::{Path, PathBuf};
-
-/// A CSV writer of the scan's files.
-type CsvWriter = fn(&ExperimentScan, BufWriter<std::fs::File>) -> csv::Result<()>;
+use std::io::IsTerminal;
+use std::path::PathBuf;
 
 /// `granfit scan`'s arguments: the manifest and the options of the library's table.
 #[derive(clap::Args)]
@@ -62,7 +58,11 @@ pub fn run(a: Args) -> Result<(), Failure> {
         .map_err(|e| input_error(e.to_string()))?;
     bar.finish_and_clear();
     let seconds = started.elapsed().as_secs_f64();
-    write_outputs(&exp, &out, &scan, &fit, (&alpha, &gamma), seconds)?;
+    let summary = estimate_summary(&scan, &fit, (&alpha, &gamma), seconds);
+    write_scan(&exp, &out, &scan, &fit, &summary).map_err(|e| match e {
+        ScanFilesError::Input(_) => input_error(e.to_string()),
+        e => failure(e.to_string()),
+    })?;
     println!(
         "{}: {}×{} scan in {seconds:.2} s → {}",
         scan.name,
@@ -88,54 +88,5 @@ pub fn run(a: Args) -> Result<(), Failure> {
         std(fit.alpha().std),
         std(fit.gamma().std)
     );
-    Ok(())
-}
-
-/// Writes the scan's files into `out` (never over an input): the grid and valleys as CSV, the
-/// summary as JSON, and a heatmap per map (SVG and PNG).
-fn write_outputs(
-    exp: &Experiment,
-    out: &Path,
-    scan: &ExperimentScan,
-    fit: &FitReport,
-    (alpha, gamma): (&Axis, &Axis),
-    seconds: f64,
-) -> Result<(), Failure> {
-    let inputs: Vec<PathBuf> = [Some(exp.manifest_path.clone()), exp.traces_path.clone()]
-        .into_iter()
-        .flatten()
-        .collect();
-    // An output file in `out`, never one of the inputs.
-    let output = |name: &str| -> Result<PathBuf, Failure> {
-        let p = out.join(name);
-        if inputs.iter().any(|i| same_file(i, &p)) {
-            return Err(input_error(format!(
-                "{} is an input; not overwriting it",
-                p.display()
-            )));
-        }
-        Ok(p)
-    };
-    let cannot =
-        |p: &Path, e: &dyn std::fmt::Display| failure(format!("cannot write {}: {e}", p.display()));
-    for (name, writer) in [
-        ("grid.csv", write_grid_csv as CsvWriter),
-        ("valleys.csv", write_valleys_csv),
-    ] {
-        let p = output(name)?;
-        let file = std::fs::File::create(&p).map_err(|e| cannot(&p, &e))?;
-        writer(scan, BufWriter::new(file)).map_err(|e| cannot(&p, &e))?;
-    }
-    let (fa, fg) = (fit.alpha().value, fit.gamma().value);
-    let summary = estimate_summary(scan, fit, (alpha, gamma), seconds);
-    let p = output("estimate.json")?;
-    std::fs::write(&p, format!("{summary:#}\n")).map_err(|e| cannot(&p, &e))?;
-    for (k, name) in scan.grid.names.iter().enumerate() {
-        let fig = heatmap(scan, k, (fa, fg));
-        for ext in ["svg", "png"] {
-            let p = out.join(format!("{name}.{ext}"));
-            fig.save(&p).map_err(|e| failure(e.to_string()))?;
-        }
-    }
     Ok(())
 }

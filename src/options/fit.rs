@@ -531,8 +531,7 @@ impl CommandOptions for TableCommand {
 impl TableCommand {
     /// Checks the combination: Table I combines (α, γ) fits.
     pub fn check(&self) -> Result<(), OptionError> {
-        self.fit
-            .require_alpha_gamma("`protocol` paper and `pooled`")
+        self.fit.require_alpha_gamma("Table I and the pooled fits")
     }
 }
 

@@ -116,13 +116,14 @@ impl CommandOptions for SynthOptions {
                 Kind::Path,
                 "Take the chain (material or pattern, beads, radius, wall, striker, static load, \
                  impact velocity) from this manifest (default: none; give `material` instead); \
-                 the experiment's manifest keeps every one of those keys. Its traces are ignored.",
+                 the experiment's manifest keeps every one of those keys (`radius_mm` and \
+                 `velocity` override the manifest's). Its traces are ignored.",
                 |c: &mut Self, v| {
                     c.scene = Some(v.path());
                     Ok(())
                 },
             )
-            .conflicts(&["material", "beads", "radius_mm", "no_wall"]),
+            .conflicts(&["material", "beads", "no_wall"]),
             OptionDef::new(
                 "material",
                 Kind::Choice(Preset::docs()),

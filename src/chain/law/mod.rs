@@ -30,9 +30,7 @@ pub use params::{LawParam, LawParamSpec, Params, ParamsError, ScanGrid, StepSize
 use serde::{Deserialize, Serialize};
 
 /// A dissipation law (`--law NAME`; default `laplacian`, the paper's).
-#[derive(
-    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize,
-)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Law {
     /// The paper's Eq. (1): a power of the velocity Laplacian, θ = (α, γ).
