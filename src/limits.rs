@@ -19,7 +19,10 @@
 //! settings. Each error names what was asked (`what`: a field, or on the command line a flag),
 //! the limit and why.
 
-pub use crate::io::MAX_BEADS;
+/// The largest chain a manifest may describe, and any request: 1e6 beads (a guard against absurd
+/// allocations; a simulation holds a few hundred bytes per bead and takes ~0.4 ms per bead).
+/// The manifest reader checks `beads` against it, and [`check_beads`] every other chain length.
+pub const MAX_BEADS: usize = 1_000_000;
 
 /// Most values (samples × columns) one simulation may record, or one request may ask for:
 /// 1e8, i.e. 800 MB per matrix of `f64` (a simulation with sensitivities holds four). The

@@ -65,8 +65,7 @@ use crate::chain::material::{Material, MaterialError, PAPER_RADIUS_MM, PRESET_NA
 use crate::chain::scene::WallContact;
 use std::path::{Path, PathBuf};
 
-/// The largest chain a manifest may describe (a guard against absurd allocations).
-pub const MAX_BEADS: usize = 1_000_000;
+pub use crate::limits::MAX_BEADS;
 
 /// Keys allowed at the top level of a manifest.
 pub const TOP_KEYS: &[&str] = &[

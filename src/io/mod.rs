@@ -36,12 +36,13 @@ pub mod synth;
 mod table;
 pub mod traces;
 
+pub use crate::limits::MAX_BEADS;
 pub use calibration::{BeadCalibration, SensorCalibration};
 pub use chain::{ChainSpec, Crystal, Striker};
 pub use error::{LoadError, LoadErrorDetails, LoadErrorKind, TracesError};
 pub use experiment::Experiment;
 pub use load::{discover, load_manifest, load_paths, parse_manifest, same_file};
-pub use manifest::{Manifest, MaterialSpec, MAX_BEADS};
+pub use manifest::{Manifest, MaterialSpec};
 pub use scope::{load_scope, parse_scope, ColumnKey, ScopeFormat, TimeParam, TimeUnit};
 pub use suggest::{did_you_mean, levenshtein};
 pub use traces::{load_traces, simulation_csv, Traces};
