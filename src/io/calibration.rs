@@ -21,8 +21,8 @@
 //! When the traces are loaded, a `[sensors.bead_<n>]` table must name a recorded bead.
 
 use super::error::{LoadError, LoadErrorKind};
+use super::fields::parse_bead_name;
 use super::table::Table;
-use super::traces::parse_bead_name;
 use std::collections::BTreeMap;
 
 /// Per-sensor calibration (`[sensors.bead_<n>]`).

@@ -5,28 +5,11 @@
 
 use super::error::{LoadError, LoadErrorKind};
 use super::experiment::Experiment;
+use super::files::read_file;
 use super::manifest::Manifest;
 use super::table::{line_col, Document};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
-
-/// Reads a whole file, mapping "not found" and other I/O errors.
-pub(crate) fn read_file(path: &Path) -> Result<Vec<u8>, LoadError> {
-    if path.is_dir() {
-        return Err(LoadError::new(
-            path,
-            LoadErrorKind::Io(std::io::Error::other("is a folder, not a file")),
-        ));
-    }
-    std::fs::read(path).map_err(|e| {
-        let kind = if e.kind() == std::io::ErrorKind::NotFound {
-            LoadErrorKind::NotFound
-        } else {
-            LoadErrorKind::Io(e)
-        };
-        LoadError::new(path, kind)
-    })
-}
 
 /// Manifest bytes as text: UTF-8 without NUL bytes (a BOM is dropped).
 fn manifest_text<'a>(bytes: &'a [u8], path: &Path) -> Result<&'a str, LoadError> {

@@ -19,6 +19,8 @@
 //! - [`manifest`], [`traces`]: the two file formats; [`scope`]: oscilloscope files as they come
 //!   (a `[traces]` table); [`calibration`]: the `[sensors]` table;
 //! - `numbers`: `{}`-exact writing and `str::parse`-exact reading of numbers, fast;
+//! - `files`: reading a file whole; `fields`: the CSV fields, lines and `bead_<n>` names both
+//!   traces readers share;
 //! - [`error`], `suggest`: what the loader reports; `table`: reading a TOML table with those
 //!   errors (what a new manifest table is built on);
 //! - [`synth`]: synthetic experiments.
@@ -27,6 +29,8 @@ pub mod calibration;
 pub mod chain;
 pub mod error;
 pub mod experiment;
+mod fields;
+mod files;
 pub mod load;
 pub mod manifest;
 mod numbers;

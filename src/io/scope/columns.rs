@@ -4,8 +4,8 @@
 use super::read::{blank, Source};
 use super::{is_number_ref, toml_key, ColumnKey, ScopeFormat, TimeParam, ROW_INDEX};
 use crate::io::error::{LoadError, LoadErrorKind};
+use crate::io::fields::parse_bead_name;
 use crate::io::suggest::did_you_mean;
-use crate::io::traces::parse_bead_name;
 use std::collections::BTreeMap;
 
 /// What a column reference is for.

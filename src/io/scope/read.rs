@@ -5,7 +5,9 @@ use super::columns::{read_header, Layout, Ref};
 use super::rows::Rows;
 use super::ScopeFormat;
 use crate::io::error::{LoadError, LoadErrorKind};
-use crate::io::traces::{field_text, line_at, Traces};
+use crate::io::fields::{field_text, line_at};
+use crate::io::files::read_file;
+use crate::io::traces::Traces;
 use std::path::Path;
 
 /// The CSV text being read: its file (for messages), its bytes (after a BOM), where the
@@ -184,6 +186,6 @@ pub fn parse_scope(
 
 /// Reads and parses an oscilloscope's CSV file (see [`parse_scope`]).
 pub fn load_scope(path: &Path, format: &ScopeFormat, n_beads: usize) -> Result<Traces, LoadError> {
-    let bytes = crate::io::load::read_file(path)?;
+    let bytes = read_file(path)?;
     parse_scope(&bytes, path, format, n_beads)
 }
