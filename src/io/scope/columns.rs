@@ -1,8 +1,8 @@
 //! The columns of an oscilloscope's file: the ones the `[traces]` table refers to, the header
 //! row that names them, and where each is (time, time parameters, sensors).
 
-use super::read::{blank, Source};
-use super::{is_number_ref, toml_key, ColumnKey, ScopeFormat, TimeParam, ROW_INDEX};
+use super::source::{blank, Source};
+use super::spec::{is_number_ref, toml_key, ColumnKey, ScopeFormat, TimeParam, ROW_INDEX};
 use crate::io::error::{LoadError, LoadErrorKind};
 use crate::io::fields::parse_bead_name;
 use crate::io::suggest::did_you_mean;

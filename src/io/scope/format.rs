@@ -1,8 +1,8 @@
 //! The `[traces]` table: reading it into a [`ScopeFormat`] (with the loader's errors) and
 //! writing it back.
 
-use super::{is_number_ref, toml_key, ColumnKey, ScopeFormat, TimeParam, TimeUnit};
-use super::{ROW_INDEX, TRACES_KEYS};
+use super::spec::{is_number_ref, toml_key, ColumnKey, ScopeFormat, TimeParam, TimeUnit};
+use super::spec::{ROW_INDEX, TRACES_KEYS};
 use crate::io::error::{quote, LoadError, LoadErrorKind};
 use crate::io::suggest::did_you_mean;
 use crate::io::table::Table;

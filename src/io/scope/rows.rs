@@ -1,8 +1,8 @@
 //! The data rows of an oscilloscope's file: times in µs and calibrated forces.
 
 use super::columns::{Header, Layout};
-use super::read::{blank, shifted, Source};
-use super::{ScopeFormat, TimeParam, ROW_INDEX};
+use super::source::{blank, shifted, Source};
+use super::spec::{ScopeFormat, TimeParam, ROW_INDEX};
 use crate::io::error::{quote, LoadError, LoadErrorKind};
 use crate::io::traces::Traces;
 
