@@ -1,6 +1,6 @@
-//! The CSV pieces both traces readers share (granfit's layout in [`super::traces`] and an
-//! oscilloscope's in [`super::scope`]): a field's text, the line of a byte offset, and the
-//! `bead_<n>` column names (also the `[sensors.bead_<n>]` tables' names).
+//! The CSV pieces both traces readers share (granfit's own layout, `io::traces`, and an
+//! oscilloscope's, `io::scope`): a field's text, the line of a byte offset, and the
+//! `bead_<n>` column names (also the names of the `[sensors.bead_<n>]` tables).
 
 use super::error::{LoadError, LoadErrorKind};
 use std::path::Path;

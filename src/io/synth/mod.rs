@@ -69,13 +69,15 @@
 //! not TOML, so that a folder of synthetic experiments is still a folder of manifests: the
 //! loader takes every `*.toml` in a folder as a manifest.
 
+mod paper;
 mod seed;
 mod spec;
 mod truth;
 
+pub use paper::{PAPER_BEADS, PAPER_SENSORS, PAPER_TABLE_I, PAPER_VELOCITIES};
 pub use seed::{seed_from_name, stream_seed, STREAM_CALIBRATION, STREAM_NOISE};
-pub use spec::{SynthError, SynthSettings, SynthSpec};
-pub use truth::{SensorTruth, Truth};
+pub use spec::{SynthError, SynthSettings, SynthSpec, TAIL_US};
+pub use truth::{SensorTruth, Truth, TRUTH_SUFFIX};
 
 use crate::chain::material::Material;
 use crate::chain::model::{LawParam, Params};
@@ -88,24 +90,6 @@ use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
 use spec::validate_name;
 use std::path::{Path, PathBuf};
-
-/// The paper's impact velocities (m/s), one per experiment of a material.
-pub const PAPER_VELOCITIES: [f64; 10] =
-    [1.77, 1.77, 1.55, 1.55, 1.40, 1.40, 1.04, 1.04, 0.79, 0.79];
-/// The paper's sensor beads.
-pub const PAPER_SENSORS: [usize; 8] = [9, 16, 24, 31, 40, 50, 56, 63];
-/// The paper's chain length.
-pub const PAPER_BEADS: usize = 70;
-/// The paper's Table I fits: (material preset, α, γ).
-pub const PAPER_TABLE_I: [(&str, f64, f64); 3] = [
-    ("steel", 1.81, -5.58),
-    ("ptfe", 1.68, -1.56),
-    ("brass", 1.85, -6.84),
-];
-/// Recorded time after the farthest sensor's pulse peak in the default record length (µs).
-pub const TAIL_US: f64 = 100.0;
-/// Suffix of the truth file beside `NAME.toml`: `NAME.truth.json`.
-pub const TRUTH_SUFFIX: &str = ".truth.json";
 
 /// Longest simulated time when looking for the farthest sensor's pulse (µs).
 const MAX_SEARCH_US: f64 = 1e7;

@@ -5,7 +5,7 @@
 //! The settings' field names are also the truth file's JSON keys and, with `-` for `_`, the
 //! `granfit synth` flags (`noise_frac` is `--noise`).
 
-use super::{PAPER_BEADS, PAPER_SENSORS};
+use super::paper::{PAPER_BEADS, PAPER_SENSORS};
 use crate::chain::material::Material;
 use crate::chain::scene::Scene;
 use crate::chain::simulate::SimError;
@@ -105,13 +105,16 @@ impl SynthSpec {
     }
 }
 
+/// Recorded time after the farthest sensor's pulse peak in the default record length (µs).
+pub const TAIL_US: f64 = 100.0;
+
 /// How to degrade the clean signal; see the module documentation for the model.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SynthSettings {
     /// Sampling interval (µs; default 0.2).
     pub step_us: f64,
     /// Last recorded time (µs, file axis; default `None`: the farthest sensor's pulse peak plus
-    /// [`TAIL_US`](super::TAIL_US), found by simulating).
+    /// [`TAIL_US`], found by simulating).
     pub record_us: Option<f64>,
     /// White-noise σ as a fraction of the largest clean peak over all sensors (default 0.01).
     pub noise_frac: f64,

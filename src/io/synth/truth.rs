@@ -3,11 +3,13 @@
 //! folder of manifests).
 
 use super::spec::{SynthError, SynthSettings};
-use super::TRUTH_SUFFIX;
 use crate::chain::law::{Law, LawParam, Params};
 use crate::io::{ChainSpec, Crystal};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
+
+/// Suffix of the truth file beside `NAME.toml`: `NAME.truth.json`.
+pub const TRUTH_SUFFIX: &str = ".truth.json";
 
 /// What one sensor's recording was made of.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
