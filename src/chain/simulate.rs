@@ -9,181 +9,24 @@
 //! [`super::sensors`] at the requested times by dense output. It skips what a scene does not
 //! need (`chain::system`): beads ahead of the wave, beads behind it in free flight,
 //! sensitivity work when none is asked for, and everything after the last requested time.
+//!
+//! What to record ([`Request`]), how to run ([`SimSettings`]) and why a run failed
+//! ([`SimError`]) are defined below the chain system, in `chain::request`, `chain::settings`
+//! and `chain::error`, and re-exported here.
 
+pub use super::error::SimError;
 use super::law::with_law;
 use super::model::{
-    block_len, Chain, Dissipation, Law, LawParam, Params, ParamsError, MAX_SENS, N_SENS, VELOCITY,
+    block_len, Chain, Dissipation, Law, LawParam, Params, MAX_SENS, N_SENS, VELOCITY,
 };
+pub use super::request::Request;
 use super::scene::{Scene, SceneError};
+pub use super::settings::{SimSettings, STIFF_FRONT_FORCE_REL, STIFF_RTOL_PER_RTOL};
 use super::system::ChainSystem;
-use crate::limits::{self, LimitError};
-use crate::ode::{
-    Integrator, IntegratorError, IntegratorSettings, IntegratorStats, Method, Rosenbrock,
-    StiffSolver,
-};
+use crate::limits;
+use crate::ode::{Integrator, IntegratorError, IntegratorSettings, IntegratorStats, Rosenbrock};
 use crate::signal::highpass;
 use nalgebra::DMatrix;
-
-/// Settings of a simulation; see each field for its default.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SimSettings {
-    /// Relative tolerance of the integrator's local error test (default 3e-9: traces within
-    /// 1e-6 of the peak force of a 1e-13 reference on the paper's scenes; see the README's
-    /// work-precision table).
-    pub rtol: f64,
-    /// Include the sensitivities in the error test (default false: the step sequence is the
-    /// state's, and sensitivities ride along).
-    pub sensitivities_in_error_control: bool,
-    /// Skip beads at rest ahead of the wave and beads in free flight behind it (default true).
-    pub skip_inactive: bool,
-    /// A bead ahead of the wave joins the integration when the contact force it would feel
-    /// exceeds this fraction of the scene's force scale (default 1e-12).
-    pub front_force_rel: f64,
-    /// A bead behind the wave is frozen (moved at constant velocity, not integrated) when it is
-    /// not approaching either neighbour and its contact and damping forces are below this
-    /// fraction of the scene's force scale (default 1e-9); woken when a neighbour presses on it
-    /// with 100× that. 0 freezes only beads in exact free flight — what every law but the
-    /// paper's `laplacian` does whatever this value (`docs/model.md`, "Dissipation laws").
-    pub quiet_force_rel: f64,
-    /// With `skip_inactive`: also freeze for good the beads behind the wave that no
-    /// disturbance can carry to a requested output before the last requested time (a
-    /// domain-of-dependence cut: farther from every sensor bead, its neighbours and every
-    /// requested contact than 1.2 × the chain's largest sound speed × the time left + 30 beads,
-    /// the speed bounded by the largest compression seen and by the energy left;
-    /// `docs/model.md`, "Skipping beads at rest and in free flight"). Default true; the
-    /// `final_state` of beads so cut is their constant-velocity extrapolation from the cut.
-    pub dependence_cut: bool,
-    /// Largest number of attempted steps (default 5 000 000).
-    pub max_steps: usize,
-    /// Runge–Kutta pair (default DOPRI5).
-    pub method: Method,
-    /// When to integrate with the linearly implicit Rosenbrock–W method instead of `method`
-    /// (default [`StiffSolver::Auto`]: for `laplacian` and `contact` with α < 1, the stiff
-    /// regime; `docs/model.md`, "Stiff regime").
-    pub stiff: StiffSolver,
-    /// Relative tolerance of the Rosenbrock–W method (default `None`: [`STIFF_RTOL_PER_RTOL`]
-    /// × `rtol`, 1e-8 at the default `rtol`: traces within 2.1e-6 of the peak of a tight
-    /// reference on the benchmark scene at (0.5, −100)).
-    pub stiff_rtol: Option<f64>,
-}
-
-/// The Rosenbrock–W method's default relative tolerance per unit of `rtol` (1e-8 at the
-/// default 3e-9; measured in `tests/it/stiff.rs`).
-pub const STIFF_RTOL_PER_RTOL: f64 = 1e-8 / 3e-9;
-
-/// The stiff path's [`SimSettings::front_force_rel`] (at most): a bead joins the integration
-/// as soon as it is touched. With α < 1 a contact's damping `|δ̇|^α` is far larger than its
-/// Hertz force while the compression is tiny: at the default 1e-12 neglecting it ahead of the
-/// wave cost 4.5e-5 of the peak on the benchmark scene at (0.5, −100), at 1e-30 1.3e-6 (the
-/// rtol-level error), and below that nothing changes. The sub-linear damping carries the
-/// disturbance far ahead of the pulse anyway: 875 rather than 866 beads per evaluation on
-/// average on the 1000-bead 5 m/s chain.
-pub const STIFF_FRONT_FORCE_REL: f64 = 1e-200;
-
-impl Default for SimSettings {
-    fn default() -> Self {
-        SimSettings {
-            rtol: 3e-9,
-            sensitivities_in_error_control: false,
-            skip_inactive: true,
-            front_force_rel: 1e-12,
-            quiet_force_rel: 1e-9,
-            dependence_cut: true,
-            max_steps: 5_000_000,
-            method: Method::default(),
-            stiff: StiffSolver::default(),
-            stiff_rtol: None,
-        }
-    }
-}
-
-/// What to record.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Request {
-    /// Sensor beads (1..=N), in output column order.
-    pub sensors: Vec<usize>,
-    /// Sample times (µs after the striker's first contact), strictly increasing. Times ≤ 0
-    /// read 0 N (the chain is at rest before impact).
-    pub times_us: Vec<f64>,
-    /// Also compute ∂F/∂θ for the law's parameters (∂F/∂α and ∂F/∂γ for the paper's law).
-    pub sensitivities: bool,
-    /// Also compute ∂F/∂v_imp, the derivative with respect to the impact velocity (N per m/s)
-    /// — only when `sensitivities` is true too (ignored otherwise). Default false (as
-    /// [`Request::grid`] builds it); see [`Request::with_velocity_sensitivity`].
-    pub velocity_sensitivity: bool,
-    /// Contacts (1..=N, and N+1 for the wall) whose elastic force `k δ^{3/2}` to record as well
-    /// (default: none; the elastic force for every law, as the sensors).
-    pub contacts: Vec<usize>,
-}
-
-impl Request {
-    /// Samples every `step_us` from 0 to `until_us` (inclusive where it falls on the grid).
-    ///
-    /// Panics when the grid has more than [`limits::MAX_VALUES`] samples or `step_us` is not
-    /// finite and > 0; for sizes that come from input use [`Request::try_grid`].
-    pub fn grid(sensors: Vec<usize>, until_us: f64, step_us: f64, sensitivities: bool) -> Self {
-        Self::try_grid(sensors, until_us, step_us, sensitivities)
-            .unwrap_or_else(|e| panic!("Request::grid: {e}"))
-    }
-
-    /// [`Request::grid`], refused before anything is allocated when `step_us` is not a finite
-    /// interval above 0, `until_us` is not finite, or the samples × sensors (× 3 with
-    /// `sensitivities`: force, ∂F/∂α, ∂F/∂γ) exceed [`limits::MAX_VALUES`].
-    pub fn try_grid(
-        sensors: Vec<usize>,
-        until_us: f64,
-        step_us: f64,
-        sensitivities: bool,
-    ) -> Result<Self, SimError> {
-        if !(step_us.is_finite() && step_us > 0.0 && until_us.is_finite()) {
-            return Err(SimError::Settings(format!(
-                "sample grid to {until_us} µs every {step_us} µs (expected a finite end and a \
-                 finite interval > 0 µs)"
-            )));
-        }
-        let samples = limits::grid_samples(until_us, step_us);
-        let columns = sensors.len().max(1) * if sensitivities { 1 + N_SENS } else { 1 };
-        limits::check_values(
-            format!(
-                "until_us = {} with step_us = {}",
-                limits::show(until_us),
-                limits::show(step_us)
-            ),
-            samples,
-            columns,
-        )?;
-        // As many as checked: 0, step, …, the last multiple of step ≤ until (at least 0).
-        let n = samples as usize;
-        Ok(Request {
-            sensors,
-            // Rounded to 1e-9 µs so that 0.2-µs grids print as 0.6, not 0.6000000000000001.
-            times_us: (0..n)
-                .map(|i| (i as f64 * step_us * 1e9).round() / 1e9)
-                .collect(),
-            sensitivities,
-            velocity_sensitivity: false,
-            contacts: Vec::new(),
-        })
-    }
-
-    /// The same request, with the impact-velocity sensitivity on or off (it is computed only
-    /// together with `sensitivities`).
-    pub fn with_velocity_sensitivity(self, on: bool) -> Self {
-        Request {
-            velocity_sensitivity: on,
-            ..self
-        }
-    }
-
-    /// Number of sensitivity slots the request asks for: 0, 2 (θ) or 3 (θ, v_imp).
-    pub fn n_sensitivities(&self) -> usize {
-        match (self.sensitivities, self.velocity_sensitivity) {
-            (false, _) => 0,
-            (true, false) => N_SENS,
-            (true, true) => MAX_SENS,
-        }
-    }
-}
 
 /// Counters of one simulation.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
@@ -256,96 +99,6 @@ impl Simulation {
     pub fn column(&self, bead: usize) -> Option<Vec<f64>> {
         let j = self.sensors.iter().position(|&b| b == bead)?;
         Some(self.force.column(j).iter().copied().collect())
-    }
-}
-
-/// Why a simulation failed.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum SimError {
-    #[error(transparent)]
-    Scene(#[from] SceneError),
-    #[error(transparent)]
-    Params(#[from] ParamsError),
-    #[error("sensor bead {bead} is outside the chain (expected 1..={n})")]
-    SensorOutOfRange { bead: usize, n: usize },
-    #[error("contact {contact} is outside the chain (expected 1..={max})")]
-    ContactOutOfRange { contact: usize, max: usize },
-    #[error("sample time {value} µs at index {index} is {problem}")]
-    BadTime {
-        index: usize,
-        value: f64,
-        problem: &'static str,
-    },
-    #[error("invalid settings: {0}")]
-    Settings(String),
-    /// A request beyond one of the [`limits`].
-    #[error(transparent)]
-    Limit(#[from] LimitError),
-    #[error("integration failed at t = {t_us:.4} µs near bead {bead}: {source}")]
-    Integration {
-        t_us: f64,
-        bead: usize,
-        #[source]
-        source: IntegratorError,
-    },
-}
-
-impl SimSettings {
-    /// The reference accuracy of the tests and benchmarks: rtol 1e-13, otherwise default.
-    pub fn reference() -> Self {
-        SimSettings {
-            rtol: 1e-13,
-            ..Default::default()
-        }
-    }
-
-    /// Whether a run with `p` uses the Rosenbrock–W method ([`SimSettings::stiff`]).
-    pub fn is_stiff(&self, p: &Params) -> bool {
-        match self.stiff {
-            StiffSolver::Never => false,
-            StiffSolver::Always => true,
-            StiffSolver::Auto => p.get(LawParam::Alpha).is_some_and(|a| a < 1.0),
-        }
-    }
-
-    /// The Rosenbrock–W method's relative tolerance ([`SimSettings::stiff_rtol`]).
-    pub fn stiff_rtol(&self) -> f64 {
-        self.stiff_rtol
-            .unwrap_or((STIFF_RTOL_PER_RTOL * self.rtol).min(0.1))
-    }
-
-    pub fn validate(&self) -> Result<(), SimError> {
-        if let Some(r) = self.stiff_rtol {
-            if !(r.is_finite() && r > 0.0 && r < 1.0) {
-                return Err(SimError::Settings(format!(
-                    "stiff_rtol = {r} (expected 0 < stiff_rtol < 1)"
-                )));
-            }
-            limits::check_rtol("stiff_rtol", r, 1.0)?;
-        }
-        if !(self.rtol.is_finite() && self.rtol > 0.0 && self.rtol < 1.0) {
-            return Err(SimError::Settings(format!(
-                "rtol = {} (expected 0 < rtol < 1)",
-                self.rtol
-            )));
-        }
-        limits::check_rtol("rtol", self.rtol, 1.0)?;
-        if !(self.front_force_rel.is_finite()
-            && self.front_force_rel > 0.0
-            && self.front_force_rel < 1.0)
-        {
-            return Err(SimError::Settings(format!(
-                "front_force_rel = {} (expected in (0, 1))",
-                self.front_force_rel
-            )));
-        }
-        if !(self.quiet_force_rel.is_finite() && (0.0..1.0).contains(&self.quiet_force_rel)) {
-            return Err(SimError::Settings(format!(
-                "quiet_force_rel = {} (expected in [0, 1))",
-                self.quiet_force_rel
-            )));
-        }
-        Ok(())
     }
 }
 

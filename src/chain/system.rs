@@ -13,8 +13,9 @@
 //! (precompression, tilt) nothing is skipped: every bead is integrated from the start.
 
 use super::model::{block_len, Chain, Dissipation, MAX_SENS, N_SENS};
+use super::request::Request;
 use super::sensors::{SensorRecorder, SensorSet};
-use super::simulate::{Request, SimSettings};
+use super::settings::SimSettings;
 use crate::ode::{ActiveWindow, DenseStep, ErrorScales, Rhs, StateJumps, StepObserver};
 use std::ops::Range;
 
