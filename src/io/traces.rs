@@ -381,156 +381,243 @@ fn parse(bytes: &[u8], path: &Path, n_beads: usize) -> Result<Traces, LoadError>
 
 /// [`parse`] with the csv reader: every file [`parse_plain`] declines, and the exact error.
 fn parse_with_reader(bytes: &[u8], path: &Path, n_beads: usize) -> Result<Traces, LoadError> {
-    let err = |kind| LoadError::new(path, kind);
+    let file = CsvFile { bytes, path };
     let mut reader = csv::ReaderBuilder::new()
         .has_headers(false)
         .flexible(true)
         .trim(csv::Trim::All)
         .from_reader(bytes);
     let mut record = csv::ByteRecord::new();
-    // csv's own line numbers skip blank lines, so lines are counted here, from the byte offset
-    // where a record starts (only when an error is reported).
-    let line_of = |r: &csv::ByteRecord| {
-        r.position()
-            .and_then(|p| usize::try_from(p.byte()).ok())
-            .map(|offset| line_at(bytes, offset))
-    };
-    let csv_err = |e: csv::Error| {
-        let line = e
-            .position()
-            .and_then(|p| usize::try_from(p.byte()).ok())
-            .map(|offset| line_at(bytes, offset));
-        err(LoadErrorKind::CsvSyntax {
-            message: e.to_string(),
-        })
-        .at_line(line)
-    };
-
-    // ---- header ----
-    loop {
-        if !reader.read_byte_record(&mut record).map_err(csv_err)? {
-            return Err(err(LoadErrorKind::EmptyCsv));
-        }
-        // Lines of blank space before the header are skipped.
-        if !(record.len() == 1 && record.get(0).is_some_and(|f| f.is_empty())) {
-            break;
-        }
-    }
-    let header_line = line_of(&record);
-    let mut names: Vec<String> = Vec::with_capacity(record.len());
-    let mut beads: Vec<usize> = Vec::new();
-    let mut first_col: HashMap<usize, usize> = HashMap::new();
-    for (i, field) in record.iter().enumerate() {
-        let col = i + 1;
-        let name = field_text(field, path, || header_line, col)?;
-        let at = |kind| err(kind).at(header_line, Some(col));
-        if col == 1 {
-            if name != TIME_HEADER {
-                return Err(at(LoadErrorKind::BadFirstColumn { found: quote(name) }));
-            }
-        } else {
-            let Some(bead) = parse_bead_name(name) else {
-                return Err(at(LoadErrorKind::BadColumnName { found: quote(name) }));
-            };
-            if let Some(&first) = first_col.get(&bead) {
-                return Err(at(LoadErrorKind::DuplicateColumn {
-                    name: name.to_string(),
-                    first,
-                })
-                .in_column(name));
-            }
-            if bead == 0 || bead > n_beads {
-                return Err(at(LoadErrorKind::SensorOutOfRange { bead, n_beads }).in_column(name));
-            }
-            first_col.insert(bead, col);
-            beads.push(bead);
-        }
-        names.push(name.to_string());
-    }
-    if beads.is_empty() {
-        return Err(err(LoadErrorKind::NoSensorColumns).at_line(header_line));
-    }
-    let n_fields = names.len();
-
-    // ---- data ----
-    let mut time_us = Vec::new();
-    let mut forces: Vec<Vec<f64>> = vec![Vec::new(); beads.len()];
-    let mut previous: Option<(f64, Option<usize>)> = None;
-    while reader.read_byte_record(&mut record).map_err(csv_err)? {
-        // A line of blank space only is skipped.
-        if record.len() == 1 && record.get(0).is_some_and(|f| f.is_empty()) {
-            continue;
-        }
-        if record.len() != n_fields {
-            let line = line_of(&record);
-            let column = (record.len() > n_fields).then_some(n_fields + 1);
-            return Err(err(LoadErrorKind::RowLength {
-                found: record.len(),
-                expected: n_fields,
-            })
-            .at(line, column));
-        }
-        for (i, (field, name)) in record.iter().zip(&names).enumerate() {
-            let col = i + 1;
-            // Fast path: a finite number, and for a force nothing else to check.
-            let fast = parse_finite(field);
-            if let (Some(value), Some(column)) = (fast, i.checked_sub(1)) {
-                if let Some(column) = forces.get_mut(column) {
-                    column.push(value);
-                }
-                continue;
-            }
-            let at = |kind| {
-                err(kind)
-                    .at(line_of(&record), Some(col))
-                    .in_column(name.as_str())
-            };
-            let text = field_text(field, path, || line_of(&record), col)?;
-            let expected = if col == 1 {
-                TIME_EXPECTED
-            } else {
-                FORCE_EXPECTED
-            };
-            let value: f64 = fast.map_or_else(|| text.parse(), Ok).map_err(|_| {
-                at(LoadErrorKind::NotANumber {
-                    cell: quote(text),
-                    expected,
-                })
-            })?;
-            if !value.is_finite() {
-                return Err(at(LoadErrorKind::NonFinite {
-                    cell: quote(text),
-                    expected,
-                }));
-            }
-            if col == 1 {
-                if let Some((prev, prev_offset)) = previous {
-                    if value <= prev {
-                        return Err(at(LoadErrorKind::TimeNotIncreasing {
-                            time: value,
-                            previous: prev,
-                            previous_line: prev_offset.map_or(0, |o| line_at(bytes, o)),
-                        }));
-                    }
-                }
-                let offset = record
-                    .position()
-                    .and_then(|p| usize::try_from(p.byte()).ok());
-                previous = Some((value, offset));
-                time_us.push(value);
-            } else if let Some(column) = forces.get_mut(i - 1) {
-                column.push(value);
-            }
-        }
-    }
+    let (names, beads) = file.header(&mut reader, &mut record, n_beads)?;
+    let (time_us, forces) = file.rows(&mut reader, &mut record, &names, beads.len())?;
     if time_us.is_empty() {
-        return Err(err(LoadErrorKind::NoData));
+        return Err(file.error(LoadErrorKind::NoData));
     }
     Ok(Traces {
         time_us,
         beads,
         forces,
     })
+}
+
+/// A traces CSV read by the csv reader: its bytes (after a BOM) and its path, for messages.
+struct CsvFile<'a> {
+    bytes: &'a [u8],
+    path: &'a Path,
+}
+
+/// Whether a record is a line of blank space only.
+fn blank_record(r: &csv::ByteRecord) -> bool {
+    r.len() == 1 && r.get(0).is_some_and(|f| f.is_empty())
+}
+
+impl CsvFile<'_> {
+    fn error(&self, kind: LoadErrorKind) -> LoadError {
+        LoadError::new(self.path, kind)
+    }
+
+    /// The line where record `r` starts. csv's own line numbers skip blank lines, so lines are
+    /// counted here, from the record's byte offset (only when an error is reported).
+    fn line_of(&self, r: &csv::ByteRecord) -> Option<usize> {
+        r.position()
+            .and_then(|p| usize::try_from(p.byte()).ok())
+            .map(|offset| line_at(self.bytes, offset))
+    }
+
+    /// The csv reader's error `e`, at its line.
+    fn csv_error(&self, e: csv::Error) -> LoadError {
+        let line = e
+            .position()
+            .and_then(|p| usize::try_from(p.byte()).ok())
+            .map(|offset| line_at(self.bytes, offset));
+        self.error(LoadErrorKind::CsvSyntax {
+            message: e.to_string(),
+        })
+        .at_line(line)
+    }
+
+    /// The next record into `record`; `false` at the end.
+    fn next(
+        &self,
+        reader: &mut csv::Reader<&[u8]>,
+        record: &mut csv::ByteRecord,
+    ) -> Result<bool, LoadError> {
+        reader
+            .read_byte_record(record)
+            .map_err(|e| self.csv_error(e))
+    }
+
+    /// The header row (after lines of blank space): its column names, and the sensor bead of
+    /// each force column, checked (`time_us` first, then distinct `bead_<n>` in 1..=`n_beads`).
+    fn header(
+        &self,
+        reader: &mut csv::Reader<&[u8]>,
+        record: &mut csv::ByteRecord,
+        n_beads: usize,
+    ) -> Result<(Vec<String>, Vec<usize>), LoadError> {
+        loop {
+            if !self.next(reader, record)? {
+                return Err(self.error(LoadErrorKind::EmptyCsv));
+            }
+            if !blank_record(record) {
+                break;
+            }
+        }
+        let header_line = self.line_of(record);
+        let mut names: Vec<String> = Vec::with_capacity(record.len());
+        let mut beads: Vec<usize> = Vec::new();
+        let mut first_col: HashMap<usize, usize> = HashMap::new();
+        for (i, field) in record.iter().enumerate() {
+            let col = i + 1;
+            let name = field_text(field, self.path, || header_line, col)?;
+            let at = |kind| self.error(kind).at(header_line, Some(col));
+            if col == 1 {
+                if name != TIME_HEADER {
+                    return Err(at(LoadErrorKind::BadFirstColumn { found: quote(name) }));
+                }
+            } else {
+                let Some(bead) = parse_bead_name(name) else {
+                    return Err(at(LoadErrorKind::BadColumnName { found: quote(name) }));
+                };
+                if let Some(&first) = first_col.get(&bead) {
+                    return Err(at(LoadErrorKind::DuplicateColumn {
+                        name: name.to_string(),
+                        first,
+                    })
+                    .in_column(name));
+                }
+                if bead == 0 || bead > n_beads {
+                    return Err(
+                        at(LoadErrorKind::SensorOutOfRange { bead, n_beads }).in_column(name)
+                    );
+                }
+                first_col.insert(bead, col);
+                beads.push(bead);
+            }
+            names.push(name.to_string());
+        }
+        if beads.is_empty() {
+            return Err(self
+                .error(LoadErrorKind::NoSensorColumns)
+                .at_line(header_line));
+        }
+        Ok((names, beads))
+    }
+
+    /// The data rows after the header (`names`: its columns, time first): the times and the
+    /// `n_sensors` force columns. Lines of blank space are skipped.
+    fn rows(
+        &self,
+        reader: &mut csv::Reader<&[u8]>,
+        record: &mut csv::ByteRecord,
+        names: &[String],
+        n_sensors: usize,
+    ) -> Result<(Vec<f64>, Vec<Vec<f64>>), LoadError> {
+        let n_fields = names.len();
+        let mut time_us = Vec::new();
+        let mut forces: Vec<Vec<f64>> = vec![Vec::new(); n_sensors];
+        let mut previous: Option<(f64, Option<usize>)> = None;
+        while self.next(reader, record)? {
+            if blank_record(record) {
+                continue;
+            }
+            if record.len() != n_fields {
+                let line = self.line_of(record);
+                let column = (record.len() > n_fields).then_some(n_fields + 1);
+                return Err(self
+                    .error(LoadErrorKind::RowLength {
+                        found: record.len(),
+                        expected: n_fields,
+                    })
+                    .at(line, column));
+            }
+            for (i, (field, name)) in record.iter().zip(names).enumerate() {
+                // Fast path: a finite number, and for a force nothing else to check.
+                let fast = parse_finite(field);
+                if let (Some(value), Some(column)) = (fast, i.checked_sub(1)) {
+                    if let Some(column) = forces.get_mut(column) {
+                        column.push(value);
+                    }
+                    continue;
+                }
+                let value = self.cell(record, field, fast, i + 1, name)?;
+                if i == 0 {
+                    if let Some((prev, prev_offset)) = previous {
+                        if value <= prev {
+                            let kind = LoadErrorKind::TimeNotIncreasing {
+                                time: value,
+                                previous: prev,
+                                previous_line: prev_offset.map_or(0, |o| line_at(self.bytes, o)),
+                            };
+                            return Err(self.cell_error(record, 1, name, kind));
+                        }
+                    }
+                    let offset = record
+                        .position()
+                        .and_then(|p| usize::try_from(p.byte()).ok());
+                    previous = Some((value, offset));
+                    time_us.push(value);
+                } else if let Some(column) = forces.get_mut(i - 1) {
+                    column.push(value);
+                }
+            }
+        }
+        Ok((time_us, forces))
+    }
+
+    /// The error `kind` at cell `col` (1-based) of record `r`, in column `name`.
+    fn cell_error(
+        &self,
+        r: &csv::ByteRecord,
+        col: usize,
+        name: &str,
+        kind: LoadErrorKind,
+    ) -> LoadError {
+        self.error(kind)
+            .at(self.line_of(r), Some(col))
+            .in_column(name)
+    }
+
+    /// Cell `col` (1-based; 1 is the time) of record `r`, whose bytes are `field`, as a finite
+    /// number (`fast`: the fast path's reading, if it had one); else the error, naming the cell.
+    fn cell(
+        &self,
+        r: &csv::ByteRecord,
+        field: &[u8],
+        fast: Option<f64>,
+        col: usize,
+        name: &str,
+    ) -> Result<f64, LoadError> {
+        let text = field_text(field, self.path, || self.line_of(r), col)?;
+        let expected = if col == 1 {
+            TIME_EXPECTED
+        } else {
+            FORCE_EXPECTED
+        };
+        let value: f64 = fast.map_or_else(|| text.parse(), Ok).map_err(|_| {
+            self.cell_error(
+                r,
+                col,
+                name,
+                LoadErrorKind::NotANumber {
+                    cell: quote(text),
+                    expected,
+                },
+            )
+        })?;
+        if !value.is_finite() {
+            return Err(self.cell_error(
+                r,
+                col,
+                name,
+                LoadErrorKind::NonFinite {
+                    cell: quote(text),
+                    expected,
+                },
+            ));
+        }
+        Ok(value)
+    }
 }
 
 #[cfg(test)]
