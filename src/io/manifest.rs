@@ -337,6 +337,8 @@ impl Parser<'_> {
         }
     }
 
+    /// The manifest: the TOML text, its top-level keys, then each key or table in turn (the
+    /// first error found in this order is the one reported).
     fn parse(&self) -> Result<Manifest, LoadError> {
         let table: toml::Table = self.doc.text.parse().map_err(|e| self.toml_error(&e))?;
         let top = Table::top(self.doc, &table);
@@ -345,50 +347,10 @@ impl Parser<'_> {
             .string("name", "a non-empty name string")?
             .map(str::to_string);
         let materials = materials_tables(&top)?;
-        let material = match pattern(&top, &materials)? {
-            Some(names) => {
-                if top.get("material").is_some() {
-                    return Err(top.invalid_value(
-                        "pattern",
-                        "given with `material`".into(),
-                        "either `pattern = [...]` or `material` / a [material] table, not both",
-                    ));
-                }
-                MaterialSpec::Pattern(names)
-            }
-            None => material(&top)?,
-        };
-
-        const BEADS_EXPECTED: &str = "an integer number of beads in 1..=1000000";
-        let beads = match top.get("beads") {
-            None => {
-                return Err(top.missing(
-                    "beads",
-                    "N, the number of chain beads without the striker (an integer >= 1)",
-                ))
-            }
-            Some(toml::Value::Integer(n)) => match usize::try_from(*n) {
-                Ok(n) if (1..=MAX_BEADS).contains(&n) => n,
-                _ => return Err(top.not_physical("beads", n.to_string(), BEADS_EXPECTED)),
-            },
-            Some(v) => return Err(top.wrong_type("beads", v, BEADS_EXPECTED)),
-        };
-
-        let radius_mm = top.number("radius_mm", "a number (mm)")?;
-        if let Some(r) = radius_mm {
-            if !(r.is_finite() && r > 0.0) {
-                return Err(top.not_physical("radius_mm", r.to_string(), "a finite radius > 0 mm"));
-            }
-        }
-        let (wall, wall_contact) = match top.get("wall") {
-            Some(toml::Value::Table(t)) => {
-                (None, Some(wall_table(&top.nested("wall", t), &materials)?))
-            }
-            _ => (
-                top.boolean("wall", "true or false, or a [wall] table")?,
-                None,
-            ),
-        };
+        let material = chain_material(&top, &materials)?;
+        let beads = bead_count(&top)?;
+        let radius_mm = radius(&top)?;
+        let (wall, wall_contact) = wall_support(&top, &materials)?;
         let (precompression_n, tilt_deg) = static_load(&top, wall.unwrap_or(true))?;
         let striker = match top.subtable(
             "striker",
@@ -397,38 +359,8 @@ impl Parser<'_> {
             Some(t) => Some(striker_table(&t, &materials)?),
             None => None,
         };
-        let v =
-            top.required_number("impact_velocity_m_s", "the striker's speed, a number (m/s)")?;
-        if !(v.is_finite() && v > 0.0) {
-            return Err(top.not_physical(
-                "impact_velocity_m_s",
-                v.to_string(),
-                "a finite speed > 0 m/s",
-            ));
-        }
-        let sd = top.number(
-            "impact_velocity_sd_m_s",
-            "the striker speed's standard uncertainty, a number (m/s)",
-        )?;
-        if let Some(sd) = sd {
-            if !(sd.is_finite() && sd > 0.0 && sd < v) {
-                return Err(top.not_physical(
-                    "impact_velocity_sd_m_s",
-                    sd.to_string(),
-                    "a finite standard uncertainty > 0 m/s and smaller than impact_velocity_m_s",
-                ));
-            }
-        }
-        const TRACES_EXPECTED: &str =
-            "a path to the traces CSV, relative to the manifest, or a [traces] table";
-        let (traces, traces_format) = match top.get("traces") {
-            Some(toml::Value::Table(t)) => traces_table(&top.nested("traces", t), beads)?,
-            Some(toml::Value::String(_)) | None => (
-                top.string("traces", TRACES_EXPECTED)?.map(PathBuf::from),
-                None,
-            ),
-            Some(v) => return Err(top.wrong_type("traces", v, TRACES_EXPECTED)),
-        };
+        let (v, sd) = impact_velocity(&top)?;
+        let (traces, traces_format) = traces_file(&top, beads)?;
         let sensors = match top.subtable(
             "sensors",
             "a [sensors] table (gain_sd, rc_us, rc_sd_us, [sensors.bead_<n>])",
@@ -454,6 +386,112 @@ impl Parser<'_> {
             precompression_n,
             tilt_deg,
         })
+    }
+}
+
+/// The chain's material: `pattern = [...]`, or (not both) `material` / a `[material]` table.
+fn chain_material(
+    top: &Table,
+    materials: &[(String, Material)],
+) -> Result<MaterialSpec, LoadError> {
+    match pattern(top, materials)? {
+        Some(names) => {
+            if top.get("material").is_some() {
+                return Err(top.invalid_value(
+                    "pattern",
+                    "given with `material`".into(),
+                    "either `pattern = [...]` or `material` / a [material] table, not both",
+                ));
+            }
+            Ok(MaterialSpec::Pattern(names))
+        }
+        None => material(top),
+    }
+}
+
+/// `beads`: N, required, an integer in 1..=[`MAX_BEADS`].
+fn bead_count(top: &Table) -> Result<usize, LoadError> {
+    const BEADS_EXPECTED: &str = "an integer number of beads in 1..=1000000";
+    match top.get("beads") {
+        None => Err(top.missing(
+            "beads",
+            "N, the number of chain beads without the striker (an integer >= 1)",
+        )),
+        Some(toml::Value::Integer(n)) => match usize::try_from(*n) {
+            Ok(n) if (1..=MAX_BEADS).contains(&n) => Ok(n),
+            _ => Err(top.not_physical("beads", n.to_string(), BEADS_EXPECTED)),
+        },
+        Some(v) => Err(top.wrong_type("beads", v, BEADS_EXPECTED)),
+    }
+}
+
+/// `radius_mm`: optional, finite and > 0.
+fn radius(top: &Table) -> Result<Option<f64>, LoadError> {
+    let radius_mm = top.number("radius_mm", "a number (mm)")?;
+    if let Some(r) = radius_mm {
+        if !(r.is_finite() && r > 0.0) {
+            return Err(top.not_physical("radius_mm", r.to_string(), "a finite radius > 0 mm"));
+        }
+    }
+    Ok(radius_mm)
+}
+
+/// `wall = true | false`, or a `[wall]` table (then `wall` is `None`).
+fn wall_support(
+    top: &Table,
+    materials: &[(String, Material)],
+) -> Result<(Option<bool>, Option<WallContact>), LoadError> {
+    Ok(match top.get("wall") {
+        Some(toml::Value::Table(t)) => (None, Some(wall_table(&top.nested("wall", t), materials)?)),
+        _ => (
+            top.boolean("wall", "true or false, or a [wall] table")?,
+            None,
+        ),
+    })
+}
+
+/// `impact_velocity_m_s` (required, finite, > 0) and `impact_velocity_sd_m_s` (optional, in
+/// (0, the speed)).
+fn impact_velocity(top: &Table) -> Result<(f64, Option<f64>), LoadError> {
+    let v = top.required_number("impact_velocity_m_s", "the striker's speed, a number (m/s)")?;
+    if !(v.is_finite() && v > 0.0) {
+        return Err(top.not_physical(
+            "impact_velocity_m_s",
+            v.to_string(),
+            "a finite speed > 0 m/s",
+        ));
+    }
+    let sd = top.number(
+        "impact_velocity_sd_m_s",
+        "the striker speed's standard uncertainty, a number (m/s)",
+    )?;
+    if let Some(sd) = sd {
+        if !(sd.is_finite() && sd > 0.0 && sd < v) {
+            return Err(top.not_physical(
+                "impact_velocity_sd_m_s",
+                sd.to_string(),
+                "a finite standard uncertainty > 0 m/s and smaller than impact_velocity_m_s",
+            ));
+        }
+    }
+    Ok((v, sd))
+}
+
+/// `traces = "file.csv"` (granfit's layout), or a `[traces]` table (an oscilloscope's file,
+/// for a chain of `beads` beads).
+fn traces_file(
+    top: &Table,
+    beads: usize,
+) -> Result<(Option<PathBuf>, Option<ScopeFormat>), LoadError> {
+    const TRACES_EXPECTED: &str =
+        "a path to the traces CSV, relative to the manifest, or a [traces] table";
+    match top.get("traces") {
+        Some(toml::Value::Table(t)) => traces_table(&top.nested("traces", t), beads),
+        Some(toml::Value::String(_)) | None => Ok((
+            top.string("traces", TRACES_EXPECTED)?.map(PathBuf::from),
+            None,
+        )),
+        Some(v) => Err(top.wrong_type("traces", v, TRACES_EXPECTED)),
     }
 }
 
