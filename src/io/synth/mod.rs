@@ -170,38 +170,13 @@ pub fn synthesize_crystal(
     params: Params,
     settings: &SynthSettings,
 ) -> Result<(Experiment, Truth), SynthError> {
-    spec.validate()?;
-    let scene = crystal.scene(&spec.chain);
-    scene.validate().map_err(SimError::from)?;
-    let v_stated = spec.chain.impact_velocity_m_s;
-    settings.validate_for(v_stated)?;
-    params.validate().map_err(SimError::from)?;
     let s = settings;
-    let sim_settings = SimSettings {
-        rtol: s.rtol,
-        ..SimSettings::default()
-    };
-    let mut sim = Simulator::new(&scene, sim_settings)?;
-    let v_true = s.true_velocity(v_stated);
-    if v_true != v_stated {
-        sim.set_impact_velocity(v_true)?;
-    }
+    let (mut sim, v_true) = simulator(spec, crystal, params, s)?;
     let record_us = match s.record_us {
         Some(r) => r,
         None => default_record_us(&mut sim, params, spec, s)?,
     };
-
-    // Bounded (samples × sensors) before the grid is built.
-    let grid = Request::try_grid(spec.sensors.clone(), record_us, s.step_us, false).map_err(
-        |e| match e {
-            SimError::Limit(l) => SynthError::Limit(l.with_what(format!(
-                "record_us = {} with step_us = {}",
-                crate::limits::show(record_us),
-                crate::limits::show(s.step_us)
-            ))),
-            e => SynthError::Sim(e),
-        },
-    )?;
+    let grid = record_grid(spec, record_us, s)?;
     let time_us = grid.times_us.clone();
     let req = Request {
         times_us: time_us.iter().map(|t| t + s.trigger_offset_us).collect(),
@@ -226,12 +201,80 @@ pub fn synthesize_crystal(
             record_sensor(&col, &read, &time_us, bead, noise_std, clean_peak, s)
         })
         .unzip();
+    let recorded = Recorded {
+        record_us,
+        samples: time_us.len(),
+        clean_peak_n: clean_peak,
+        noise_sigma_n: noise_std,
+        v_true,
+        sensors,
+    };
+    let experiment = synthetic_experiment(spec, crystal, s, time_us, forces);
+    Ok((experiment, truth(spec, crystal, params, s, recorded)))
+}
 
-    let manifest = format!("{}.toml", spec.name);
-    let traces_file = format!("{}.csv", spec.name);
-    let experiment = Experiment {
+/// The simulator of `spec`'s chain in `crystal` at the true impact velocity (returned with
+/// it), after every check of the spec, the settings and the parameters.
+fn simulator(
+    spec: &SynthSpec,
+    crystal: &Crystal,
+    params: Params,
+    s: &SynthSettings,
+) -> Result<(Simulator, f64), SynthError> {
+    spec.validate()?;
+    let scene = crystal.scene(&spec.chain);
+    scene.validate().map_err(SimError::from)?;
+    let v_stated = spec.chain.impact_velocity_m_s;
+    s.validate_for(v_stated)?;
+    params.validate().map_err(SimError::from)?;
+    let sim_settings = SimSettings {
+        rtol: s.rtol,
+        ..SimSettings::default()
+    };
+    let mut sim = Simulator::new(&scene, sim_settings)?;
+    let v_true = s.true_velocity(v_stated);
+    if v_true != v_stated {
+        sim.set_impact_velocity(v_true)?;
+    }
+    Ok((sim, v_true))
+}
+
+/// The recorded grid `0, step_us, …, record_us` at the spec's sensors, bounded (samples ×
+/// sensors) before it is built.
+fn record_grid(spec: &SynthSpec, record_us: f64, s: &SynthSettings) -> Result<Request, SynthError> {
+    Request::try_grid(spec.sensors.clone(), record_us, s.step_us, false).map_err(|e| match e {
+        SimError::Limit(l) => SynthError::Limit(l.with_what(format!(
+            "record_us = {} with step_us = {}",
+            crate::limits::show(record_us),
+            crate::limits::show(s.step_us)
+        ))),
+        e => SynthError::Sim(e),
+    })
+}
+
+/// What a synthesis recorded besides the forces, for its [`Truth`].
+struct Recorded {
+    record_us: f64,
+    samples: usize,
+    clean_peak_n: f64,
+    noise_sigma_n: f64,
+    /// The impact velocity simulated (m/s).
+    v_true: f64,
+    sensors: Vec<SensorTruth>,
+}
+
+/// The synthetic experiment: `NAME.toml` stating the spec's chain, `crystal` and the
+/// settings' stated uncertainties and RC, with the traces `forces` at `time_us` as `NAME.csv`.
+fn synthetic_experiment(
+    spec: &SynthSpec,
+    crystal: &Crystal,
+    s: &SynthSettings,
+    time_us: Vec<f64>,
+    forces: Vec<Vec<f64>>,
+) -> Experiment {
+    Experiment {
         name: spec.name.clone(),
-        manifest_path: PathBuf::from(&manifest),
+        manifest_path: PathBuf::from(format!("{}.toml", spec.name)),
         chain: spec.chain.clone(),
         crystal: crystal.clone(),
         impact_velocity_sd_m_s: s.velocity_sd_m_s,
@@ -241,18 +284,29 @@ pub fn synthesize_crystal(
             rc_sd_us: s.rc_sd_us,
             per_bead: Default::default(),
         },
-        traces_path: Some(PathBuf::from(&traces_file)),
+        traces_path: Some(PathBuf::from(format!("{}.csv", spec.name))),
         traces: Some(Traces {
-            time_us: time_us.clone(),
+            time_us,
             beads: spec.sensors.clone(),
             forces,
         }),
-    };
-    let truth = Truth {
+    }
+}
+
+/// The truth of a synthesis of `spec` in `crystal` at `params` with settings `s`.
+fn truth(
+    spec: &SynthSpec,
+    crystal: &Crystal,
+    params: Params,
+    s: &SynthSettings,
+    recorded: Recorded,
+) -> Truth {
+    let (v_true, v_stated) = (recorded.v_true, spec.chain.impact_velocity_m_s);
+    Truth {
         granfit_version: env!("CARGO_PKG_VERSION").to_string(),
         name: spec.name.clone(),
-        manifest,
-        traces: traces_file,
+        manifest: format!("{}.toml", spec.name),
+        traces: format!("{}.csv", spec.name),
         alpha: params.value(LawParam::Alpha),
         gamma: params.value(LawParam::Gamma),
         law: params.law(),
@@ -261,30 +315,35 @@ pub fn synthesize_crystal(
         crystal: crystal.clone(),
         settings: *s,
         seed: s.seed,
-        record_us,
-        samples: time_us.len(),
-        clean_peak_n: clean_peak,
-        noise_sigma_n: noise_std,
+        record_us: recorded.record_us,
+        samples: recorded.samples,
+        clean_peak_n: recorded.clean_peak_n,
+        noise_sigma_n: recorded.noise_sigma_n,
         time_convention: "t_true_us = time_us + trigger_offset_us".to_string(),
-        signal_model: if s.is_plain() {
-            "F = round(gain * F_clean(t_true) + baseline_n + N(0, noise_sigma_n^2), \
-             resolution_n); noise white, independent per sample and sensor"
-                .to_string()
-        } else {
-            "F = round(gain * HP_rc(F_clean)(t_true) + baseline_n + e, resolution_n); F_clean \
-             simulated at impact_velocity_true_m_s; HP_rc the first-order high-pass of time \
-             constant rc_us from t_true = 0 (identity without rc_us); e AR(1) per sensor, \
-             e_k = noise_rho e_(k-1) + sqrt(1 - noise_rho^2) noise_sigma_n w_k, stationary, \
-             marginal sd noise_sigma_n"
-                .to_string()
-        },
+        signal_model: signal_model(s),
         impact_velocity_true_m_s: (v_true != v_stated).then_some(v_true),
         impact_velocity_stated_m_s: (v_true != v_stated).then_some(v_stated),
         rc_us: s.rc_us,
         noise_rho: s.noise_rho,
-        sensors,
-    };
-    Ok((experiment, truth))
+        sensors: recorded.sensors,
+    }
+}
+
+/// The truth file's `signal_model`: the plain model, or the one with the lab-recording
+/// impairments.
+fn signal_model(s: &SynthSettings) -> String {
+    if s.is_plain() {
+        "F = round(gain * F_clean(t_true) + baseline_n + N(0, noise_sigma_n^2), \
+         resolution_n); noise white, independent per sample and sensor"
+            .to_string()
+    } else {
+        "F = round(gain * HP_rc(F_clean)(t_true) + baseline_n + e, resolution_n); F_clean \
+         simulated at impact_velocity_true_m_s; HP_rc the first-order high-pass of time \
+         constant rc_us from t_true = 0 (identity without rc_us); e AR(1) per sensor, \
+         e_k = noise_rho e_(k-1) + sqrt(1 - noise_rho^2) noise_sigma_n w_k, stationary, \
+         marginal sd noise_sigma_n"
+            .to_string()
+    }
 }
 
 /// The default record length (µs, file axis): the farthest sensor's first pulse peak plus
