@@ -195,14 +195,15 @@ impl Default for SynthSettings {
 impl SynthSettings {
     /// Checks every field; the error names the field and its value.
     pub fn validate(&self) -> Result<(), SynthError> {
+        self.validate_grid()?;
+        self.validate_degradation()?;
+        self.validate_solver()?;
+        self.validate_lab()
+    }
+
+    /// The sampling interval and the record length.
+    fn validate_grid(&self) -> Result<(), SynthError> {
         let s = self;
-        let check = |ok: bool, field: &'static str, v: f64, expected: &str| {
-            if ok {
-                Ok(())
-            } else {
-                Err(invalid(field, &v.to_string(), expected))
-            }
-        };
         check(
             s.step_us.is_finite() && s.step_us > 0.0 && s.step_us <= 1e4,
             "step_us",
@@ -218,6 +219,12 @@ impl SynthSettings {
                 "a record length of at least one step and at most 1e8 steps (µs)",
             )?;
         }
+        Ok(())
+    }
+
+    /// The noise level, gains, baselines, trigger offset and resolution.
+    fn validate_degradation(&self) -> Result<(), SynthError> {
+        let s = self;
         check(
             s.noise_frac.is_finite() && (0.0..1.0).contains(&s.noise_frac),
             "noise_frac",
@@ -253,7 +260,12 @@ impl SynthSettings {
             "resolution_n",
             s.resolution_n,
             "a finite resolution ≥ 0 N",
-        )?;
+        )
+    }
+
+    /// The clean simulation's tolerance.
+    fn validate_solver(&self) -> Result<(), SynthError> {
+        let s = self;
         check(
             s.rtol.is_finite() && s.rtol > 0.0 && s.rtol < 1e-3,
             "rtol",
@@ -261,6 +273,13 @@ impl SynthSettings {
             "a relative tolerance in (0, 1e-3)",
         )?;
         limits::check_rtol("rtol", s.rtol, 1e-3)?;
+        Ok(())
+    }
+
+    /// The lab-recording impairments and the stated uncertainties: velocity error, RC, AR(1)
+    /// noise, stated gain spread.
+    fn validate_lab(&self) -> Result<(), SynthError> {
+        let s = self;
         check(
             s.velocity_error.is_finite() && s.velocity_error > -1.0 && s.velocity_error <= 1.0,
             "velocity_error",
@@ -392,6 +411,15 @@ pub enum SynthError {
     Load(#[from] LoadError),
     #[error("{}: not a truth file: {message}", path.display())]
     BadTruth { path: PathBuf, message: String },
+}
+
+/// `Ok` when `ok`, else the [`SynthError::Invalid`] of `field` = `v`.
+fn check(ok: bool, field: &'static str, v: f64, expected: &str) -> Result<(), SynthError> {
+    if ok {
+        Ok(())
+    } else {
+        Err(invalid(field, &v.to_string(), expected))
+    }
 }
 
 pub(super) fn invalid(field: &'static str, value: &str, expected: &str) -> SynthError {
