@@ -46,10 +46,11 @@
 //! ```
 //! `[traces]` (an oscilloscope file as it comes) is documented in [`super::scope`], `[sensors]`
 //! in [`super::calibration`]. A manifest without `impact_velocity_sd_m_s`, `[sensors]` and a
-//! `[traces]` table loads exactly as before these keys existed. Unknown keys are errors. Integers are accepted where a number is expected. Each table is
-//! read through one `Table` reader (`io/table.rs`: key checks, typed values, positions in
-//! messages): a new table is its list of keys (like [`MATERIAL_KEYS`]) and a function like
-//! `material_table`.
+//! `[traces]` table states an exact impact velocity, ideal sensors of gain 1 and traces in
+//! granfit's own layout (or none). Unknown keys are errors. Integers are accepted where a number
+//! is expected. Each table is read through one `Table` reader (`io/table.rs`: key checks, typed
+//! values, positions in messages): a new table is its list of keys (like [`MATERIAL_KEYS`]) and
+//! a function like `material_table`.
 
 use super::calibration::{sensors_table, SensorCalibration};
 use super::chain::{

@@ -1,11 +1,11 @@
 //! Numbers in the files: writing an `f64` exactly as `{}` prints it and reading a field exactly
-//! as `str::parse::<f64>` does, fast (issue 12, item 3: a 25 000-number recording read or
-//! written in ≤ 0.5 ms).
+//! as `str::parse::<f64>` does, fast (a 25 000-number recording is read or written in ≤ 0.5 ms).
 //!
 //! Both directions have a short-decimal fast path for what recordings hold — forces and times
-//! with a few decimals — and fall back to the general algorithms (Żmij's shortest digits, the `zmij` crate;
-//! fast-float's correctly rounded parse) for everything else, so the text and the values are
-//! those of std in every case (the tests below compare them on a million bit patterns).
+//! with a few decimals — and fall back to the general algorithms (Żmij's shortest digits, the
+//! `zmij` crate; fast-float's correctly rounded parse) for everything else, so the text and the
+//! values are those of std in every case (the tests below compare them on a million bit
+//! patterns).
 
 /// Appends `x` as the files write it: exactly the text of `{}` (the shortest decimal that
 /// parses back to the same `f64`, never in exponent notation: `0.6`, `12.3456`, `1`, `-0`,

@@ -2,8 +2,8 @@
 //!
 //! Instead of `traces = "file.csv"` (granfit's own layout, [`super::traces`]), a manifest may
 //! describe the file a scope wrote, and the loader turns it into the same
-//! [`Traces`](crate::io::traces::Traces): time in µs, forces in N, one column per sensor bead in the file's
-//! column order, times strictly increasing.
+//! [`Traces`](crate::io::traces::Traces): time in µs, forces in N, one column per sensor bead
+//! in the file's column order, times strictly increasing.
 //!
 //! ```toml
 //! [traces]

@@ -24,8 +24,8 @@
 //! ```
 //!
 //! With the defaults (no velocity error, no RC, ρ = 0) this is the plain model: white noise
-//! `e_k = σ w_k`, ideal sensors, the stated velocity — and the same bytes as before these
-//! options existed.
+//! `e_k = σ w_k`, ideal sensors, the stated velocity; the manifest and the truth file then hold
+//! no key of those impairments.
 //!
 //! * **Impact velocity.** The manifest states `v_stated` (the spec's `impact_velocity_m_s`);
 //!   the chain is simulated at `v_true` (no rebuild: [`Simulator::set_impact_velocity`]).
@@ -38,7 +38,7 @@
 //! * **Gains.** The true gains are drawn with `gain_sd`; the manifest states `[sensors]
 //!   gain_sd` = `gain_sd_stated` (the fit's prior), independently.
 //! * **Noise.** AR(1) with lag-1 correlation ρ, started stationary, so its marginal standard
-//!   deviation is σ whatever ρ; ρ = 0 is white noise, drawn exactly as before.
+//!   deviation is σ whatever ρ; ρ = 0 is white noise, `e_k = σ w_k` exactly.
 //!
 //! * **Trigger offset.** `trigger_offset_us` is the true time of the recorder's zero: a positive
 //!   offset is a late trigger, so every pulse appears `trigger_offset_us` *earlier* in the file
@@ -52,9 +52,10 @@
 //!   is the time, on the file's axis, of the first pulse peak at the farthest sensor (the largest
 //!   bead index) plus [`TAIL_US`] = 100 µs, rounded up to the grid; the peak is found by
 //!   simulating.
-//! * **Truth.** The truth file records every setting (the new ones only when set), the
-//!   realised gains and baselines, and `impact_velocity_true_m_s`, `impact_velocity_stated_m_s`
-//!   (when they differ), the true `rc_us` and `noise_rho` (when set).
+//! * **Truth.** The truth file records every setting (those of the impairments only when set),
+//!   the realised gains and baselines, and `impact_velocity_true_m_s`,
+//!   `impact_velocity_stated_m_s` (when they differ), the true `rc_us` and `noise_rho` (when
+//!   set).
 //! * **Determinism.** Every random stream is a [`StdRng`] seeded from the experiment's `seed`
 //!   with a tag and the sensor's bead (see [`stream_seed`]): the gain and baseline of a sensor
 //!   come from one stream, its noise from another, so the same seed gives the same bytes, and
