@@ -12,17 +12,21 @@
 //!
 //! Units are the files' units: time in µs, force in N, speed in m/s, radius in mm.
 //!
-//! - [`chain`]: the chain a manifest describes, and the one constructor of its
-//!   [`Scene`](crate::chain::scene::Scene);
-//! - [`experiment`]: an experiment (chain + recordings) and its conversion to and from a manifest;
-//! - [`load`]: reading files and folders of manifests;
-//! - [`manifest`], [`traces`]: the two file formats; [`scope`]: oscilloscope files as they come
-//!   (a `[traces]` table); [`calibration`]: the `[sensors]` table;
-//! - `numbers`: `{}`-exact writing and `str::parse`-exact reading of numbers, fast;
-//! - `files`: reading a file whole; `fields`: the CSV fields, lines and `bead_<n>` names both
+//! The modules, each importing only from those before it in this list:
+//!
+//! - [`error`], `suggest`: what the loader reports; `numbers`: `{}`-exact writing and
+//!   `str::parse`-exact reading of numbers, fast;
+//! - `table`: reading a TOML table with those errors (what a new manifest table is built on);
+//!   `files`: reading a file whole; `fields`: the CSV fields, lines and `bead_<n>` names both
 //!   traces readers share;
-//! - [`error`], `suggest`: what the loader reports; `table`: reading a TOML table with those
-//!   errors (what a new manifest table is built on);
+//! - [`traces`]: granfit's traces CSV; [`calibration`]: the `[sensors]` table; [`chain`]: the
+//!   chain a manifest describes, and the one constructor of its
+//!   [`Scene`](crate::chain::scene::Scene);
+//! - [`scope`]: oscilloscope files as they come (a `[traces]` table);
+//! - [`manifest`]: the manifest file;
+//! - [`experiment`]: an experiment (chain + recordings) and its conversion to and from a
+//!   manifest;
+//! - [`load`]: reading files and folders of manifests;
 //! - [`synth`]: synthetic experiments.
 
 pub mod calibration;
