@@ -14,8 +14,8 @@
 //!
 //! The checks are functions of this module ([`check_values`], [`check_rtol`],
 //! [`check_iterations`], [`check_scan_points`], [`check_step_us`], [`check_beads`]), called by
-//! the library's validation: [`crate::chain::simulate::Request::try_grid`] and
-//! [`crate::chain::simulate::Simulator::check_request`], the fit's, scan's and synthesis's
+//! the library's validation: `chain::simulate::Request::try_grid` and
+//! `chain::simulate::Simulator::check_request`, the fit's, scan's and synthesis's
 //! settings. Each error names what was asked (`what`: a field, or on the command line a flag),
 //! the limit and why.
 

@@ -12,7 +12,7 @@
 //!
 //! and the positions follow from the wall back, `y_N = δ_{N+1}`, `y_{c−1} = y_c + δ_c`; the
 //! striker touches bead 1 without overlap (`y_0 = y_1`, F_1 = 0). Positions are displacements
-//! from the unloaded, touching chain, the wall at 0, as everywhere in [`super::model`].
+//! from the unloaded, touching chain, the wall at 0, as everywhere in `chain::model`.
 
 /// Gravity (mm/ms²): 9.81 m/s².
 pub const G_MM_MS2: f64 = 9.81e-3;
@@ -71,8 +71,9 @@ impl Statics {
         self.force.iter().copied().fold(0.0, f64::max)
     }
 
-    /// Potential energy (units of [`super::model::Chain::energy`]) of the static forces in positions `y` (beads 0..=N):
-    /// `−Σ m_n a_n y_n`, so that kinetic + Hertz + this is conserved without dissipation.
+    /// Potential energy (units of `Chain::energy`, `chain::model`) of the static forces in
+    /// positions `y` (beads 0..=N): `−Σ m_n a_n y_n`, so that kinetic + Hertz + this is
+    /// conserved without dissipation.
     pub fn potential(&self, mass: &[f64], y: impl Fn(usize) -> f64) -> f64 {
         -(0..self.accel.len())
             .map(|i| mass[i] * self.accel[i] * y(i))

@@ -9,7 +9,7 @@
 //! freeze test is the law's; every law but the paper's freezes beads only in exact free flight
 //! ([`Dissipation::QUIET_CLOSED_CONTACTS`]). With
 //! sensitivities, each accepted step is searched for contact switches
-//! ([`super::switches`]), whose jumps are applied before the next step. Under a static load
+//! (`switches`), whose jumps are applied before the next step. Under a static load
 //! (precompression, tilt) nothing is skipped: every bead is integrated from the start.
 
 use super::model::{block_len, Chain, Dissipation, MAX_SENS, N_SENS};

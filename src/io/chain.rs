@@ -4,8 +4,8 @@
 //! [`ChainSpec`] is what a manifest says about the set-up (the model document, `docs/model.md`,
 //! "Chain, striker, wall"): `beads` identical beads plus a striker (bead 0) of the same
 //! material, all touching at rest, and optionally a rigid wall after bead N. It is held by an
-//! [`Experiment`](super::Experiment), a [`SynthSpec`](super::synth::SynthSpec) and a
-//! [`Truth`](super::synth::Truth). [`Crystal`] is what a manifest adds to it (`docs/model.md`,
+//! experiment (`io::Experiment`), a synthesis spec (`io::synth::SynthSpec`) and a truth file
+//! (`io::synth::Truth`). [`Crystal`] is what a manifest adds to it (`docs/model.md`,
 //! "Crystals: patterns, strikers, walls, static load"): `pattern`, `[materials.NAME]`,
 //! `[striker]`, a `[wall]` table, `precompression_n` and `tilt_deg`; its default is the uniform
 //! chain. [`Crystal::scene`] (and [`ChainSpec::scene`] for the uniform chain) is the one place

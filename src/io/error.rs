@@ -331,7 +331,7 @@ pub enum LoadErrorKind {
     InvalidTraces(#[source] TracesError),
 }
 
-/// Why a [`super::Traces`] value is not a valid set of recordings (checked before writing).
+/// Why a `Traces` value (`io::traces`) is not a valid set of recordings (checked before writing).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum TracesError {
     #[error("no samples")]

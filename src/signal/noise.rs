@@ -24,7 +24,7 @@
 //!
 //! It needs no quiet stretch (it works on the comparison window, pulse included, and on a
 //! recording that starts late), which is why it is the one kept: the fit's noise floor uses it
-//! ([`crate::estimate::objective::Target::noise_levels`]). A pre-pulse sample standard
+//! (`estimate::objective::Target::noise_levels`). A pre-pulse sample standard
 //! deviation ([`crate::signal::stats::mean_std`]) estimates the same σ only where the
 //! recording has enough samples before the pulse; the baseline's standard error uses that,
 //! since it is the spread of exactly the samples the baseline averages.
@@ -43,7 +43,7 @@ pub fn white_noise_std(y: &[f64]) -> f64 {
 }
 
 /// Largest lag-1 autocorrelation [`NoiseEstimate::long_run_sd`] uses (the prewhitening cap
-/// of [`crate::estimate::uncertainty`]).
+/// of `estimate::uncertainty`).
 pub const MAX_NOISE_RHO: f64 = 0.97;
 
 /// Where a sensor's noise estimate comes from.
