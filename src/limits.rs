@@ -14,12 +14,15 @@
 //!
 //! The checks are functions of this module ([`check_values`], [`check_rtol`],
 //! [`check_iterations`], [`check_scan_points`], [`check_step_us`], [`check_beads`]), called by
-//! the library's validation: [`crate::chain::simulate::Request::try_grid`] and
-//! [`crate::chain::simulate::Simulator::check_request`], the fit's, scan's and synthesis's
+//! the library's validation: `chain::simulate::Request::try_grid` and
+//! `chain::simulate::Simulator::check_request`, the fit's, scan's and synthesis's
 //! settings. Each error names what was asked (`what`: a field, or on the command line a flag),
 //! the limit and why.
 
-pub use crate::io::MAX_BEADS;
+/// The largest chain a manifest may describe, and any request: 1e6 beads (a guard against absurd
+/// allocations; a simulation holds a few hundred bytes per bead and takes ~0.4 ms per bead).
+/// The manifest reader checks `beads` against it, and [`check_beads`] every other chain length.
+pub const MAX_BEADS: usize = 1_000_000;
 
 /// Most values (samples × columns) one simulation may record, or one request may ask for:
 /// 1e8, i.e. 800 MB per matrix of `f64` (a simulation with sensitivities holds four). The

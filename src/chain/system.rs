@@ -9,12 +9,13 @@
 //! freeze test is the law's; every law but the paper's freezes beads only in exact free flight
 //! ([`Dissipation::QUIET_CLOSED_CONTACTS`]). With
 //! sensitivities, each accepted step is searched for contact switches
-//! ([`super::switches`]), whose jumps are applied before the next step. Under a static load
+//! (`switches`), whose jumps are applied before the next step. Under a static load
 //! (precompression, tilt) nothing is skipped: every bead is integrated from the start.
 
 use super::model::{block_len, Chain, Dissipation, MAX_SENS, N_SENS};
+use super::request::Request;
 use super::sensors::{SensorRecorder, SensorSet};
-use super::simulate::{Request, SimSettings};
+use super::settings::SimSettings;
 use crate::ode::{ActiveWindow, DenseStep, ErrorScales, Rhs, StateJumps, StepObserver};
 use std::ops::Range;
 

@@ -12,21 +12,29 @@
 //!
 //! Units are the files' units: time in µs, force in N, speed in m/s, radius in mm.
 //!
-//! - [`chain`]: the chain a manifest describes, and the one constructor of its
+//! The modules, each importing only from those before it in this list:
+//!
+//! - [`error`], `suggest`: what the loader reports; `numbers`: `{}`-exact writing and
+//!   `str::parse`-exact reading of numbers, fast;
+//! - `table`: reading a TOML table with those errors (what a new manifest table is built on);
+//!   `files`: reading a file whole; `fields`: the CSV fields, lines and `bead_<n>` names both
+//!   traces readers share;
+//! - [`traces`]: granfit's traces CSV; [`calibration`]: the `[sensors]` table; [`chain`]: the
+//!   chain a manifest describes, and the one constructor of its
 //!   [`Scene`](crate::chain::scene::Scene);
-//! - [`experiment`]: an experiment (chain + recordings) and its conversion to and from a manifest;
+//! - [`scope`]: oscilloscope files as they come (a `[traces]` table);
+//! - [`manifest`]: the manifest file;
+//! - [`experiment`]: an experiment (chain + recordings) and its conversion to and from a
+//!   manifest;
 //! - [`load`]: reading files and folders of manifests;
-//! - [`manifest`], [`traces`]: the two file formats; [`scope`]: oscilloscope files as they come
-//!   (a `[traces]` table); [`calibration`]: the `[sensors]` table;
-//! - `numbers`: `{}`-exact writing and `str::parse`-exact reading of numbers, fast;
-//! - [`error`], `suggest`: what the loader reports; `table`: reading a TOML table with those
-//!   errors (what a new manifest table is built on);
 //! - [`synth`]: synthetic experiments.
 
 pub mod calibration;
 pub mod chain;
 pub mod error;
 pub mod experiment;
+mod fields;
+mod files;
 pub mod load;
 pub mod manifest;
 mod numbers;
@@ -36,12 +44,13 @@ pub mod synth;
 mod table;
 pub mod traces;
 
+pub use crate::limits::MAX_BEADS;
 pub use calibration::{BeadCalibration, SensorCalibration};
 pub use chain::{ChainSpec, Crystal, Striker};
 pub use error::{LoadError, LoadErrorDetails, LoadErrorKind, TracesError};
 pub use experiment::Experiment;
 pub use load::{discover, load_manifest, load_paths, parse_manifest, same_file};
-pub use manifest::{Manifest, MaterialSpec, MAX_BEADS};
+pub use manifest::{Manifest, MaterialSpec};
 pub use scope::{load_scope, parse_scope, ColumnKey, ScopeFormat, TimeParam, TimeUnit};
 pub use suggest::{did_you_mean, levenshtein};
 pub use traces::{load_traces, simulation_csv, Traces};

@@ -24,8 +24,8 @@
 //! ```
 //!
 //! With the defaults (no velocity error, no RC, ρ = 0) this is the plain model: white noise
-//! `e_k = σ w_k`, ideal sensors, the stated velocity — and the same bytes as before these
-//! options existed.
+//! `e_k = σ w_k`, ideal sensors, the stated velocity; the manifest and the truth file then hold
+//! no key of those impairments.
 //!
 //! * **Impact velocity.** The manifest states `v_stated` (the spec's `impact_velocity_m_s`);
 //!   the chain is simulated at `v_true` (no rebuild: [`Simulator::set_impact_velocity`]).
@@ -38,7 +38,7 @@
 //! * **Gains.** The true gains are drawn with `gain_sd`; the manifest states `[sensors]
 //!   gain_sd` = `gain_sd_stated` (the fit's prior), independently.
 //! * **Noise.** AR(1) with lag-1 correlation ρ, started stationary, so its marginal standard
-//!   deviation is σ whatever ρ; ρ = 0 is white noise, drawn exactly as before.
+//!   deviation is σ whatever ρ; ρ = 0 is white noise, `e_k = σ w_k` exactly.
 //!
 //! * **Trigger offset.** `trigger_offset_us` is the true time of the recorder's zero: a positive
 //!   offset is a late trigger, so every pulse appears `trigger_offset_us` *earlier* in the file
@@ -52,9 +52,10 @@
 //!   is the time, on the file's axis, of the first pulse peak at the farthest sensor (the largest
 //!   bead index) plus [`TAIL_US`] = 100 µs, rounded up to the grid; the peak is found by
 //!   simulating.
-//! * **Truth.** The truth file records every setting (the new ones only when set), the
-//!   realised gains and baselines, and `impact_velocity_true_m_s`, `impact_velocity_stated_m_s`
-//!   (when they differ), the true `rc_us` and `noise_rho` (when set).
+//! * **Truth.** The truth file records every setting (those of the impairments only when set),
+//!   the realised gains and baselines, and `impact_velocity_true_m_s`,
+//!   `impact_velocity_stated_m_s` (when they differ), the true `rc_us` and `noise_rho` (when
+//!   set).
 //! * **Determinism.** Every random stream is a [`StdRng`] seeded from the experiment's `seed`
 //!   with a tag and the sensor's bead (see [`stream_seed`]): the gain and baseline of a sensor
 //!   come from one stream, its noise from another, so the same seed gives the same bytes, and
@@ -69,13 +70,15 @@
 //! not TOML, so that a folder of synthetic experiments is still a folder of manifests: the
 //! loader takes every `*.toml` in a folder as a manifest.
 
+mod paper;
 mod seed;
 mod spec;
 mod truth;
 
+pub use paper::{PAPER_BEADS, PAPER_SENSORS, PAPER_TABLE_I, PAPER_VELOCITIES};
 pub use seed::{seed_from_name, stream_seed, STREAM_CALIBRATION, STREAM_NOISE};
-pub use spec::{SynthError, SynthSettings, SynthSpec};
-pub use truth::{SensorTruth, Truth};
+pub use spec::{SynthError, SynthSettings, SynthSpec, TAIL_US};
+pub use truth::{SensorTruth, Truth, TRUTH_SUFFIX};
 
 use crate::chain::material::Material;
 use crate::chain::model::{LawParam, Params};
@@ -88,24 +91,6 @@ use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
 use spec::validate_name;
 use std::path::{Path, PathBuf};
-
-/// The paper's impact velocities (m/s), one per experiment of a material.
-pub const PAPER_VELOCITIES: [f64; 10] =
-    [1.77, 1.77, 1.55, 1.55, 1.40, 1.40, 1.04, 1.04, 0.79, 0.79];
-/// The paper's sensor beads.
-pub const PAPER_SENSORS: [usize; 8] = [9, 16, 24, 31, 40, 50, 56, 63];
-/// The paper's chain length.
-pub const PAPER_BEADS: usize = 70;
-/// The paper's Table I fits: (material preset, α, γ).
-pub const PAPER_TABLE_I: [(&str, f64, f64); 3] = [
-    ("steel", 1.81, -5.58),
-    ("ptfe", 1.68, -1.56),
-    ("brass", 1.85, -6.84),
-];
-/// Recorded time after the farthest sensor's pulse peak in the default record length (µs).
-pub const TAIL_US: f64 = 100.0;
-/// Suffix of the truth file beside `NAME.toml`: `NAME.truth.json`.
-pub const TRUTH_SUFFIX: &str = ".truth.json";
 
 /// Longest simulated time when looking for the farthest sensor's pulse (µs).
 const MAX_SEARCH_US: f64 = 1e7;
@@ -186,38 +171,13 @@ pub fn synthesize_crystal(
     params: Params,
     settings: &SynthSettings,
 ) -> Result<(Experiment, Truth), SynthError> {
-    spec.validate()?;
-    let scene = crystal.scene(&spec.chain);
-    scene.validate().map_err(SimError::from)?;
-    let v_stated = spec.chain.impact_velocity_m_s;
-    settings.validate_for(v_stated)?;
-    params.validate().map_err(SimError::from)?;
     let s = settings;
-    let sim_settings = SimSettings {
-        rtol: s.rtol,
-        ..SimSettings::default()
-    };
-    let mut sim = Simulator::new(&scene, sim_settings)?;
-    let v_true = s.true_velocity(v_stated);
-    if v_true != v_stated {
-        sim.set_impact_velocity(v_true)?;
-    }
+    let (mut sim, v_true) = simulator(spec, crystal, params, s)?;
     let record_us = match s.record_us {
         Some(r) => r,
         None => default_record_us(&mut sim, params, spec, s)?,
     };
-
-    // Bounded (samples × sensors) before the grid is built.
-    let grid = Request::try_grid(spec.sensors.clone(), record_us, s.step_us, false).map_err(
-        |e| match e {
-            SimError::Limit(l) => SynthError::Limit(l.with_what(format!(
-                "record_us = {} with step_us = {}",
-                crate::limits::show(record_us),
-                crate::limits::show(s.step_us)
-            ))),
-            e => SynthError::Sim(e),
-        },
-    )?;
+    let grid = record_grid(spec, record_us, s)?;
     let time_us = grid.times_us.clone();
     let req = Request {
         times_us: time_us.iter().map(|t| t + s.trigger_offset_us).collect(),
@@ -242,12 +202,80 @@ pub fn synthesize_crystal(
             record_sensor(&col, &read, &time_us, bead, noise_std, clean_peak, s)
         })
         .unzip();
+    let recorded = Recorded {
+        record_us,
+        samples: time_us.len(),
+        clean_peak_n: clean_peak,
+        noise_sigma_n: noise_std,
+        v_true,
+        sensors,
+    };
+    let experiment = synthetic_experiment(spec, crystal, s, time_us, forces);
+    Ok((experiment, truth(spec, crystal, params, s, recorded)))
+}
 
-    let manifest = format!("{}.toml", spec.name);
-    let traces_file = format!("{}.csv", spec.name);
-    let experiment = Experiment {
+/// The simulator of `spec`'s chain in `crystal` at the true impact velocity (returned with
+/// it), after every check of the spec, the settings and the parameters.
+fn simulator(
+    spec: &SynthSpec,
+    crystal: &Crystal,
+    params: Params,
+    s: &SynthSettings,
+) -> Result<(Simulator, f64), SynthError> {
+    spec.validate()?;
+    let scene = crystal.scene(&spec.chain);
+    scene.validate().map_err(SimError::from)?;
+    let v_stated = spec.chain.impact_velocity_m_s;
+    s.validate_for(v_stated)?;
+    params.validate().map_err(SimError::from)?;
+    let sim_settings = SimSettings {
+        rtol: s.rtol,
+        ..SimSettings::default()
+    };
+    let mut sim = Simulator::new(&scene, sim_settings)?;
+    let v_true = s.true_velocity(v_stated);
+    if v_true != v_stated {
+        sim.set_impact_velocity(v_true)?;
+    }
+    Ok((sim, v_true))
+}
+
+/// The recorded grid `0, step_us, …, record_us` at the spec's sensors, bounded (samples ×
+/// sensors) before it is built.
+fn record_grid(spec: &SynthSpec, record_us: f64, s: &SynthSettings) -> Result<Request, SynthError> {
+    Request::try_grid(spec.sensors.clone(), record_us, s.step_us, false).map_err(|e| match e {
+        SimError::Limit(l) => SynthError::Limit(l.with_what(format!(
+            "record_us = {} with step_us = {}",
+            crate::limits::show(record_us),
+            crate::limits::show(s.step_us)
+        ))),
+        e => SynthError::Sim(e),
+    })
+}
+
+/// What a synthesis recorded besides the forces, for its [`Truth`].
+struct Recorded {
+    record_us: f64,
+    samples: usize,
+    clean_peak_n: f64,
+    noise_sigma_n: f64,
+    /// The impact velocity simulated (m/s).
+    v_true: f64,
+    sensors: Vec<SensorTruth>,
+}
+
+/// The synthetic experiment: `NAME.toml` stating the spec's chain, `crystal` and the
+/// settings' stated uncertainties and RC, with the traces `forces` at `time_us` as `NAME.csv`.
+fn synthetic_experiment(
+    spec: &SynthSpec,
+    crystal: &Crystal,
+    s: &SynthSettings,
+    time_us: Vec<f64>,
+    forces: Vec<Vec<f64>>,
+) -> Experiment {
+    Experiment {
         name: spec.name.clone(),
-        manifest_path: PathBuf::from(&manifest),
+        manifest_path: PathBuf::from(format!("{}.toml", spec.name)),
         chain: spec.chain.clone(),
         crystal: crystal.clone(),
         impact_velocity_sd_m_s: s.velocity_sd_m_s,
@@ -257,18 +285,29 @@ pub fn synthesize_crystal(
             rc_sd_us: s.rc_sd_us,
             per_bead: Default::default(),
         },
-        traces_path: Some(PathBuf::from(&traces_file)),
+        traces_path: Some(PathBuf::from(format!("{}.csv", spec.name))),
         traces: Some(Traces {
-            time_us: time_us.clone(),
+            time_us,
             beads: spec.sensors.clone(),
             forces,
         }),
-    };
-    let truth = Truth {
+    }
+}
+
+/// The truth of a synthesis of `spec` in `crystal` at `params` with settings `s`.
+fn truth(
+    spec: &SynthSpec,
+    crystal: &Crystal,
+    params: Params,
+    s: &SynthSettings,
+    recorded: Recorded,
+) -> Truth {
+    let (v_true, v_stated) = (recorded.v_true, spec.chain.impact_velocity_m_s);
+    Truth {
         granfit_version: env!("CARGO_PKG_VERSION").to_string(),
         name: spec.name.clone(),
-        manifest,
-        traces: traces_file,
+        manifest: format!("{}.toml", spec.name),
+        traces: format!("{}.csv", spec.name),
         alpha: params.value(LawParam::Alpha),
         gamma: params.value(LawParam::Gamma),
         law: params.law(),
@@ -277,30 +316,35 @@ pub fn synthesize_crystal(
         crystal: crystal.clone(),
         settings: *s,
         seed: s.seed,
-        record_us,
-        samples: time_us.len(),
-        clean_peak_n: clean_peak,
-        noise_sigma_n: noise_std,
+        record_us: recorded.record_us,
+        samples: recorded.samples,
+        clean_peak_n: recorded.clean_peak_n,
+        noise_sigma_n: recorded.noise_sigma_n,
         time_convention: "t_true_us = time_us + trigger_offset_us".to_string(),
-        signal_model: if s.is_plain() {
-            "F = round(gain * F_clean(t_true) + baseline_n + N(0, noise_sigma_n^2), \
-             resolution_n); noise white, independent per sample and sensor"
-                .to_string()
-        } else {
-            "F = round(gain * HP_rc(F_clean)(t_true) + baseline_n + e, resolution_n); F_clean \
-             simulated at impact_velocity_true_m_s; HP_rc the first-order high-pass of time \
-             constant rc_us from t_true = 0 (identity without rc_us); e AR(1) per sensor, \
-             e_k = noise_rho e_(k-1) + sqrt(1 - noise_rho^2) noise_sigma_n w_k, stationary, \
-             marginal sd noise_sigma_n"
-                .to_string()
-        },
+        signal_model: signal_model(s),
         impact_velocity_true_m_s: (v_true != v_stated).then_some(v_true),
         impact_velocity_stated_m_s: (v_true != v_stated).then_some(v_stated),
         rc_us: s.rc_us,
         noise_rho: s.noise_rho,
-        sensors,
-    };
-    Ok((experiment, truth))
+        sensors: recorded.sensors,
+    }
+}
+
+/// The truth file's `signal_model`: the plain model, or the one with the lab-recording
+/// impairments.
+fn signal_model(s: &SynthSettings) -> String {
+    if s.is_plain() {
+        "F = round(gain * F_clean(t_true) + baseline_n + N(0, noise_sigma_n^2), \
+         resolution_n); noise white, independent per sample and sensor"
+            .to_string()
+    } else {
+        "F = round(gain * HP_rc(F_clean)(t_true) + baseline_n + e, resolution_n); F_clean \
+         simulated at impact_velocity_true_m_s; HP_rc the first-order high-pass of time \
+         constant rc_us from t_true = 0 (identity without rc_us); e AR(1) per sensor, \
+         e_k = noise_rho e_(k-1) + sqrt(1 - noise_rho^2) noise_sigma_n w_k, stationary, \
+         marginal sd noise_sigma_n"
+            .to_string()
+    }
 }
 
 /// The default record length (µs, file axis): the farthest sensor's first pulse peak plus

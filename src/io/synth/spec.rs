@@ -5,7 +5,7 @@
 //! The settings' field names are also the truth file's JSON keys and, with `-` for `_`, the
 //! `granfit synth` flags (`noise_frac` is `--noise`).
 
-use super::{PAPER_BEADS, PAPER_SENSORS};
+use super::paper::{PAPER_BEADS, PAPER_SENSORS};
 use crate::chain::material::Material;
 use crate::chain::scene::Scene;
 use crate::chain::simulate::SimError;
@@ -105,13 +105,16 @@ impl SynthSpec {
     }
 }
 
+/// Recorded time after the farthest sensor's pulse peak in the default record length (µs).
+pub const TAIL_US: f64 = 100.0;
+
 /// How to degrade the clean signal; see the module documentation for the model.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SynthSettings {
     /// Sampling interval (µs; default 0.2).
     pub step_us: f64,
     /// Last recorded time (µs, file axis; default `None`: the farthest sensor's pulse peak plus
-    /// [`TAIL_US`](super::TAIL_US), found by simulating).
+    /// [`TAIL_US`], found by simulating).
     pub record_us: Option<f64>,
     /// White-noise σ as a fraction of the largest clean peak over all sensors (default 0.01).
     pub noise_frac: f64,
@@ -192,14 +195,15 @@ impl Default for SynthSettings {
 impl SynthSettings {
     /// Checks every field; the error names the field and its value.
     pub fn validate(&self) -> Result<(), SynthError> {
+        self.validate_grid()?;
+        self.validate_degradation()?;
+        self.validate_solver()?;
+        self.validate_lab()
+    }
+
+    /// The sampling interval and the record length.
+    fn validate_grid(&self) -> Result<(), SynthError> {
         let s = self;
-        let check = |ok: bool, field: &'static str, v: f64, expected: &str| {
-            if ok {
-                Ok(())
-            } else {
-                Err(invalid(field, &v.to_string(), expected))
-            }
-        };
         check(
             s.step_us.is_finite() && s.step_us > 0.0 && s.step_us <= 1e4,
             "step_us",
@@ -215,6 +219,12 @@ impl SynthSettings {
                 "a record length of at least one step and at most 1e8 steps (µs)",
             )?;
         }
+        Ok(())
+    }
+
+    /// The noise level, gains, baselines, trigger offset and resolution.
+    fn validate_degradation(&self) -> Result<(), SynthError> {
+        let s = self;
         check(
             s.noise_frac.is_finite() && (0.0..1.0).contains(&s.noise_frac),
             "noise_frac",
@@ -250,7 +260,12 @@ impl SynthSettings {
             "resolution_n",
             s.resolution_n,
             "a finite resolution ≥ 0 N",
-        )?;
+        )
+    }
+
+    /// The clean simulation's tolerance.
+    fn validate_solver(&self) -> Result<(), SynthError> {
+        let s = self;
         check(
             s.rtol.is_finite() && s.rtol > 0.0 && s.rtol < 1e-3,
             "rtol",
@@ -258,6 +273,13 @@ impl SynthSettings {
             "a relative tolerance in (0, 1e-3)",
         )?;
         limits::check_rtol("rtol", s.rtol, 1e-3)?;
+        Ok(())
+    }
+
+    /// The lab-recording impairments and the stated uncertainties: velocity error, RC, AR(1)
+    /// noise, stated gain spread.
+    fn validate_lab(&self) -> Result<(), SynthError> {
+        let s = self;
         check(
             s.velocity_error.is_finite() && s.velocity_error > -1.0 && s.velocity_error <= 1.0,
             "velocity_error",
@@ -389,6 +411,15 @@ pub enum SynthError {
     Load(#[from] LoadError),
     #[error("{}: not a truth file: {message}", path.display())]
     BadTruth { path: PathBuf, message: String },
+}
+
+/// `Ok` when `ok`, else the [`SynthError::Invalid`] of `field` = `v`.
+fn check(ok: bool, field: &'static str, v: f64, expected: &str) -> Result<(), SynthError> {
+    if ok {
+        Ok(())
+    } else {
+        Err(invalid(field, &v.to_string(), expected))
+    }
 }
 
 pub(super) fn invalid(field: &'static str, value: &str, expected: &str) -> SynthError {
