@@ -10,8 +10,10 @@
 //! so for identical beads without a wall the damping conserves momentum at any α, and it
 //! dissipates `m γ Σ |δ̇_c|^{α+1}`. At α = 1 it is the `laplacian` (and `dashpot`) law.
 
+use super::dissipation::{Damping, Dissipation};
 use super::laplacian::PowerDamping;
-use super::{Damping, Dissipation, Law, Params};
+use super::laws::Law;
+use super::params::Params;
 
 /// The `contact` law, θ = (α, γ): the per-contact term `g(δ̇) = −γ sgn(δ̇)|δ̇|^α`.
 #[derive(Debug, Clone, Copy)]

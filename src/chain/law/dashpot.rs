@@ -3,7 +3,9 @@
 //! "Dissipation laws"): `a_n += −γ L_n`, `L_n = δ̇_n − δ̇_{n+1}`. It dissipates `m γ Σ δ̇_c²`
 //! for identical beads.
 
-use super::{Damping, Dissipation, Law, LawParam, Params, N_SENS};
+use super::dissipation::{Damping, Dissipation, N_SENS};
+use super::laws::Law;
+use super::params::{LawParam, Params};
 
 /// The `dashpot` law: the per-bead term `B(L) = −γ L`; slot 0 is γ, slot 1 is unused.
 #[derive(Debug, Clone, Copy)]

@@ -15,7 +15,9 @@
 //! The energy `½ Σ m v² + (2/5) Σ k δ^{5/2}` decreases at the rate
 //! `−Σ (f_c − k δ_c^{3/2}) δ̇_c ≤ 0`, the clamp included.
 
-use super::{ContactForce, Dissipation, Law, LawParam, Params, N_SENS};
+use super::dissipation::{ContactForce, Dissipation, N_SENS};
+use super::laws::Law;
+use super::params::{LawParam, Params};
 
 /// The `kuwabara-kono` law, θ = (τ µs): a viscous contact force, no other term.
 #[derive(Debug, Clone, Copy)]

@@ -8,24 +8,10 @@
 //! are vectorised). It is the per-bead term of [`Laplacian`], its [`Dissipation`]; the
 //! `contact` law applies it to each contact's rate ([`super::ContactDamping`]).
 
+use super::dissipation::{Damping, Dissipation};
 use super::fastpow::Pow;
-use super::{Dissipation, Law, LawParam, Params};
-
-/// Number of sensitivity slots for θ (the paper's (α, γ); a one-parameter law leaves slot 1 at
-/// 0): a state block with sensitivities holds
-/// `(y, v)` and then `(∂y/∂θ_p, ∂v/∂θ_p)` for each p.
-pub const N_SENS: usize = 2;
-
-/// Damping term `D(L) = -γ sgn(L)|L|^α` and its derivatives, safe at L = 0 (all zero there;
-/// `|L|^α ln|L|` → 0 as L → 0).
-#[derive(Debug, Clone, Copy, Default)]
-pub struct Damping {
-    pub d: f64,
-    /// ∂D/∂L
-    pub d_l: f64,
-    /// ∂D/∂θ: ∂D/∂α, ∂D/∂γ.
-    pub d_theta: [f64; N_SENS],
-}
+use super::laws::Law;
+use super::params::{LawParam, Params};
 
 /// Rates per batch of [`PowerDamping::values_lin`]'s scratch arrays.
 const BATCH: usize = 32;
@@ -153,6 +139,7 @@ impl Dissipation for Laplacian {
 
 #[cfg(test)]
 mod tests {
+    use super::super::N_SENS;
     use super::*;
 
     #[test]

@@ -12,7 +12,7 @@
 //! | `gamma` | γ | mm/ms² per (mm/ms)^α | laplacian, contact, dashpot | [−50, −1e-6] (γ < 0 dissipates) |
 //! | `tau_us` | τ | µs | kuwabara-kono | [0, 10] |
 
-use super::Law;
+use super::laws::Law;
 use serde::{Deserialize, Serialize};
 
 /// One parameter of a dissipation law (see the module docs for the table).
