@@ -139,7 +139,7 @@ impl Dissipation for Laplacian {
 
 #[cfg(test)]
 mod tests {
-    use super::super::N_SENS;
+    use super::super::dissipation::N_SENS;
     use super::*;
 
     #[test]
