@@ -6,7 +6,7 @@
 //! protocol, batches and Table I, law comparison, profiles, scans). Each room imports only the
 //! rooms before it in this list.
 //!
-//! ```no_run
+//! ```
 //! use granfit::io::load_manifest;
 //! use granfit::estimate::{fit_experiment, FitSettings};
 //! let exp = load_manifest("data/paper/steel-01.toml".as_ref())?;
