@@ -314,20 +314,7 @@ pub(crate) fn to_value(name: &str, kind: Kind, v: &Bound<'_, PyAny>) -> PyResult
                 .map_err(|_| type_error(name, "True or False", v))?,
         ),
         Kind::Number => Value::Number(number(name, v)?),
-        Kind::Count => {
-            let expected = "an int >= 0";
-            if is_str {
-                return Err(type_error(name, expected, v));
-            }
-            let n = v
-                .extract::<i64>()
-                .map_err(|_| type_error(name, expected, v))?;
-            Value::Count(u64::try_from(n).map_err(|_| {
-                error(format!(
-                    "{name} = {n} is not allowed (expected a whole number >= 0)"
-                ))
-            })?)
-        }
+        Kind::Count => count(name, v)?,
         Kind::Numbers(names) => {
             let expected = format!(
                 "a sequence of {} numbers ({})",
@@ -365,56 +352,79 @@ pub(crate) fn to_value(name: &str, kind: Kind, v: &Bound<'_, PyAny>) -> PyResult
         }
         Kind::Names => Value::Names(names(name, v)?),
         Kind::Series => Value::Numbers(series(name, v)?),
-        Kind::Grid => {
-            let expected = "a 'START:END:N' str or a (start, end, n) sequence";
-            if let Ok(s) = v.downcast::<PyString>() {
-                Value::Text(s.to_cow()?.to_string())
-            } else if let Some(xs) = items(v)? {
-                if xs.len() != 3 {
-                    return Err(error(format!(
-                        "{name}: expected (start, end, n) (got {} values)",
-                        xs.len()
-                    )));
-                }
-                let n = xs[2]
-                    .extract::<i64>()
-                    .map_err(|_| type_error(name, "an int n", &xs[2]))?;
-                Value::Text(format!(
-                    "{}:{}:{n}",
-                    text_of(number(name, &xs[0])?),
-                    text_of(number(name, &xs[1])?)
-                ))
-            } else {
-                return Err(type_error(name, expected, v));
-            }
-        }
+        Kind::Grid => grid(name, v)?,
         Kind::Path => Value::Path(
             v.extract::<PathBuf>()
                 .map_err(|_| type_error(name, "a path (str or os.PathLike)", v))?,
         ),
-        Kind::Text => {
-            let expected = "a str or a sequence of number tuples";
-            if let Ok(s) = v.downcast::<PyString>() {
-                Value::Text(s.to_cow()?.to_string())
-            } else if let Some(rows) = items(v)? {
-                // Rows of numbers, written as the command line writes them: `A,B;C,D`.
-                let rows = rows
-                    .iter()
-                    .map(|r| {
-                        let xs = items(r)?.ok_or_else(|| type_error(name, expected, r))?;
-                        let xs = xs
-                            .iter()
-                            .map(|x| number(name, x).map(text_of))
-                            .collect::<PyResult<Vec<_>>>()?;
-                        Ok(xs.join(","))
-                    })
-                    .collect::<PyResult<Vec<_>>>()?;
-                Value::Text(rows.join(";"))
-            } else {
-                return Err(type_error(name, expected, v));
-            }
-        }
+        Kind::Text => text(name, v)?,
     })
+}
+
+/// A [`Kind::Count`] value: an int ≥ 0 (not a str).
+fn count(name: &str, v: &Bound<'_, PyAny>) -> PyResult<Value> {
+    let expected = "an int >= 0";
+    if v.is_instance_of::<PyString>() {
+        return Err(type_error(name, expected, v));
+    }
+    let n = v
+        .extract::<i64>()
+        .map_err(|_| type_error(name, expected, v))?;
+    let n = u64::try_from(n).map_err(|_| {
+        error(format!(
+            "{name} = {n} is not allowed (expected a whole number >= 0)"
+        ))
+    })?;
+    Ok(Value::Count(n))
+}
+
+/// A [`Kind::Grid`] value: a `START:END:N` str or a `(start, end, n)` sequence.
+fn grid(name: &str, v: &Bound<'_, PyAny>) -> PyResult<Value> {
+    let expected = "a 'START:END:N' str or a (start, end, n) sequence";
+    if let Ok(s) = v.downcast::<PyString>() {
+        return Ok(Value::Text(s.to_cow()?.to_string()));
+    }
+    let Some(xs) = items(v)? else {
+        return Err(type_error(name, expected, v));
+    };
+    if xs.len() != 3 {
+        return Err(error(format!(
+            "{name}: expected (start, end, n) (got {} values)",
+            xs.len()
+        )));
+    }
+    let n = xs[2]
+        .extract::<i64>()
+        .map_err(|_| type_error(name, "an int n", &xs[2]))?;
+    Ok(Value::Text(format!(
+        "{}:{}:{n}",
+        text_of(number(name, &xs[0])?),
+        text_of(number(name, &xs[1])?)
+    )))
+}
+
+/// A [`Kind::Text`] value: a str, or rows of numbers written as the command line writes them
+/// (`A,B;C,D`).
+fn text(name: &str, v: &Bound<'_, PyAny>) -> PyResult<Value> {
+    let expected = "a str or a sequence of number tuples";
+    if let Ok(s) = v.downcast::<PyString>() {
+        return Ok(Value::Text(s.to_cow()?.to_string()));
+    }
+    let Some(rows) = items(v)? else {
+        return Err(type_error(name, expected, v));
+    };
+    let rows = rows
+        .iter()
+        .map(|r| {
+            let xs = items(r)?.ok_or_else(|| type_error(name, expected, r))?;
+            let xs = xs
+                .iter()
+                .map(|x| number(name, x).map(text_of))
+                .collect::<PyResult<Vec<_>>>()?;
+            Ok(xs.join(","))
+        })
+        .collect::<PyResult<Vec<_>>>()?;
+    Ok(Value::Text(rows.join(";")))
 }
 
 /// A 1-D array-like of numbers (not a str).
