@@ -62,8 +62,8 @@ pub trait Dissipation: Copy + Send + Sync + std::fmt::Debug {
     /// The law has a per-contact term g(δ̇_c) (contact).
     const CONTACT_TERM: bool = false;
     /// Beads behind the wave may freeze with contacts compressed below the quiet threshold
-    /// (`SimSettings::quiet_force_rel`): the paper law's behaviour since the first release
-    /// (its numbers do not move). The other laws freeze beads only in exact free flight (both
+    /// (`SimSettings::quiet_force_rel`): the paper's law, whose results (the bundled data,
+    /// Table I) these thresholds give. The other laws freeze beads only in exact free flight (both
     /// contacts open), as with `quiet_force_rel = 0`: on a barely closed contact their
     /// linearisation is not small (the dashpot's `∂B/∂L = −γ`, Kuwabara–Kono's `∂f/∂δ ∝
     /// δ^{−1/2}`) and the sensitivities would err by up to 2e-4 of their peak; exact free flight
