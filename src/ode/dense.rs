@@ -3,7 +3,9 @@
 //! Both pairs share the cubic Hermite part `z₀ + s (r₀ + s' (r₁ + s r₂ …))` (s the position in
 //! the step, s' = 1 − s) and add their own terms in the same alternating nested form: one for
 //! DOPRI5 (order 4), four for DOP853 (order 7) (Hairer, Nørsett & Wanner, *Solving ODEs I*,
-//! §II.6; the coefficients are filled in by the integrator from [`super::Tableau::dense`]).
+//! §II.6; the coefficients are filled in by the explicit stepper, [`super::explicit`], from
+//! [`super::tableau::Tableau::dense`]). The Rosenbrock–W stepper's extension is the Hermite
+//! part alone (order 3).
 
 use std::ops::Range;
 

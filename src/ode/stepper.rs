@@ -1,0 +1,97 @@
+//! What the step loop ([`super::driver`]) asks of a one-step method: the [`Stepper`] trait.
+//!
+//! A stepper owns its buffers and does everything that differs between methods for one
+//! attempted step from `(t, z)` with step `h` over a window of blocks: the stages, the candidate
+//! solution and its scaled error norm, the continuous extension of an accepted step, and the
+//! first-step guess. The derivative at the step's start lives in the stepper's
+//! [`Stepper::start_derivative`]; the loop fills it at the start and whenever the window moves
+//! or the state jumps, and the stepper carries it from one accepted step to the next (the FSAL
+//! stage of an explicit pair, `f(z₁)` of a Rosenbrock step).
+
+use super::settings::IntegratorStats;
+use super::system::{OdeSystem, Rhs};
+use super::tableau::ControllerConstants;
+use std::ops::Range;
+
+/// The error test's tolerance: the norm uses `rtol * (scales[j] + |z_i|)` for component j of
+/// each block (see [`super::system::ErrorScales`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ErrorControl {
+    pub rtol: f64,
+    pub scales: Vec<f64>,
+}
+
+/// How an attempted step ended.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Attempt {
+    /// A stage left the window's domain ([`Rhs::rhs`] returned `false`).
+    Vetoed,
+    /// The candidate's scaled error norm (≤ 1 passes; NaN or infinite: retried with a tenth of
+    /// the step) and the component that contributed most to it.
+    Done { err: f64, worst: usize },
+}
+
+/// One adaptive one-step method for the system `S`, with caller-reusable buffers.
+pub trait Stepper<S: OdeSystem> {
+    /// The constants of the PI controller for this method's error estimate.
+    fn controller(&self) -> &ControllerConstants;
+    /// Sizes the buffers for a state of `n_blocks` blocks of `block_len` components.
+    fn resize(&mut self, n_blocks: usize, block_len: usize);
+    /// `f(t, z)` at the step's start (the whole state's length; the window's entries count).
+    fn start_derivative(&mut self) -> &mut [f64];
+    /// The first step over `span` from `(t, z)`, with [`Stepper::start_derivative`] in place.
+    #[allow(clippy::too_many_arguments)]
+    fn first_step(
+        &mut self,
+        sys: &mut S,
+        st: &mut IntegratorStats,
+        t: f64,
+        z: &[f64],
+        win: Range<usize>,
+        span: f64,
+        tol: &ErrorControl,
+    ) -> f64;
+    /// Attempts the step `(t, h)` from `z` over `win`: the stages, the candidate
+    /// ([`Stepper::candidate`]) and its error norm.
+    fn attempt(
+        &mut self,
+        sys: &mut S,
+        st: &mut IntegratorStats,
+        step: (f64, f64),
+        z: &[f64],
+        win: Range<usize>,
+        tol: &ErrorControl,
+    ) -> Attempt;
+    /// The last attempt's candidate solution (the window's entries count).
+    fn candidate(&self) -> &[f64];
+    /// The continuous extension of the accepted step `(t, h)` from `z` over `win`, into
+    /// [`Stepper::dense_coefficients`] (called only for steps that need dense output).
+    fn dense(
+        &mut self,
+        sys: &mut S,
+        st: &mut IntegratorStats,
+        step: (f64, f64),
+        z: &[f64],
+        win: Range<usize>,
+    );
+    /// The coefficients of [`super::dense::DenseStep`] for the accepted step.
+    fn dense_coefficients(&self) -> &[Vec<f64>];
+    /// After the candidate became the state: the derivative at the step's end becomes the next
+    /// step's [`Stepper::start_derivative`].
+    fn advance(&mut self);
+}
+
+/// The one place that evaluates the right-hand side: counts the evaluation and its blocks.
+#[inline(always)]
+pub fn evaluate<S: Rhs>(
+    sys: &mut S,
+    stats: &mut IntegratorStats,
+    t: f64,
+    z: &[f64],
+    win: Range<usize>,
+    dz: &mut [f64],
+) -> bool {
+    stats.rhs_evals += 1;
+    stats.block_evals += win.len();
+    sys.rhs(t, z, win, dz)
+}
