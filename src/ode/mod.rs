@@ -29,7 +29,7 @@ pub use controller::PiController;
 pub use dense::DenseStep;
 pub use explicit::ExplicitRk;
 pub use integrator::{Integrator, IntegratorError, IntegratorSettings, IntegratorStats, Method};
-pub use rosenbrock::{Rosenbrock, RosenbrockTableau, ROS34PW2};
+pub use rosenbrock::{Rosenbrock, RosenbrockTableau, RosenbrockW, ROS34PW2};
 pub use settings::StiffSolver;
 pub use stepper::{Attempt, ErrorControl, Stepper};
 pub use system::{ActiveWindow, ErrorScales, OdeSystem, Rhs, StateJumps, StepObserver};

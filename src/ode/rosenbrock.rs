@@ -1,5 +1,6 @@
-//! A linearly implicit Rosenbrock–W integrator for stiff chains, with error control, dense
-//! output and the same moving window as the explicit pairs ([`super::integrator`]).
+//! The linearly implicit Rosenbrock–W stepper for stiff chains, [`RosenbrockW`], and its
+//! integrator [`Rosenbrock`] (the step loop of [`super::driver`], with error control, dense
+//! output and the same moving window as the explicit pairs).
 //!
 //! The method is Rang & Angermann's ROS34PW2 (*BIT* 45, 2005): 4 stages, order 3 with an
 //! embedded order-2 estimate, L-stable and stiffly accurate, and a **W-method** — its order
@@ -12,20 +13,21 @@
 //! `z₁ = z + Σ m_i U_i`, error `Σ e_i U_i`. The system is autonomous (no `∂f/∂t` term).
 //! Dense output is the cubic Hermite interpolant of the step's end points and derivatives (order
 //! 3, the method's); the derivative at the end is the next step's first stage, so it costs no
-//! extra evaluation. The step-size controller is [`PiController`] with exponent 1/3 (the
-//! embedded order 2).
+//! extra evaluation. The step-size controller is the [`super::controller::PiController`] with
+//! exponent 1/3 (the embedded order 2).
 
 use super::banded::{AccelerationJacobian, StageMatrix, TridiagonalJacobian};
-use super::controller::PiController;
+use super::dense::DenseStep;
+use super::driver;
 use super::settings::{IntegratorError, IntegratorSettings, IntegratorStats};
+use super::stepper::{evaluate, Attempt, ErrorControl, Stepper};
 use super::system::OdeSystem;
 use super::tableau::ControllerConstants;
-use super::DenseStep;
 use std::ops::Range;
 
 /// Stages of ROS34PW2.
 const S: usize = 4;
-// The step's combination in `Rosenbrock::attempt` is written out for four stages.
+// The step's combination in `RosenbrockW::stages` is written out for four stages.
 const _: () = assert!(S == 4);
 
 /// A Rosenbrock method as published (untransformed): `(I − hγJ) k_i = h f(z + Σ α_ij k_j) +
@@ -141,10 +143,8 @@ const CONTROLLER: ControllerConstants = ControllerConstants {
     fac_max: 6.0,
 };
 
-/// The Rosenbrock–W integrator, with caller-reusable buffers. `settings.method` is ignored (the
-/// method is ROS34PW2); `settings.beta` is the PI exponent (default 0).
-pub struct Rosenbrock {
-    pub settings: IntegratorSettings,
+/// The ROS34PW2 stepper, with caller-reusable buffers.
+pub struct RosenbrockW {
     tab: Transformed,
     /// Stage increments `U_i`.
     u: [Vec<f64>; S],
@@ -158,23 +158,47 @@ pub struct Rosenbrock {
     err: Vec<f64>,
     rcont: Vec<Vec<f64>>,
     jac: TridiagonalJacobian,
+    /// Where the Jacobian was last evaluated: one Jacobian per step start (rejections and a
+    /// shorter step reuse it).
+    jacobian_at: Option<(f64, Range<usize>)>,
     lu: StageMatrix,
 }
 
-/// Where a step attempt ended.
-enum Attempt {
-    Done,
-    /// A stage left the window's domain.
-    Vetoed,
-    /// The stage matrix could not be factored.
-    Singular,
+/// The Rosenbrock–W integrator. `settings.method` is ignored (the method is ROS34PW2);
+/// `settings.beta` is the PI exponent (default 0).
+pub struct Rosenbrock {
+    pub settings: IntegratorSettings,
+    stepper: RosenbrockW,
 }
 
 impl Rosenbrock {
     pub fn new(settings: IntegratorSettings) -> Self {
         Rosenbrock {
             settings,
-            tab: ROS34PW2.transformed(),
+            stepper: RosenbrockW::new(&ROS34PW2),
+        }
+    }
+
+    /// Integrates `z` in place from `t_start` to `t_end` over the initial window `win` with the
+    /// step loop of [`super::driver`] (observers, jumps, window moves) and ROS34PW2.
+    pub fn integrate<S: OdeSystem + AccelerationJacobian, F: FnMut(&DenseStep)>(
+        &mut self,
+        sys: &mut S,
+        t_start: f64,
+        t_end: f64,
+        z: &mut [f64],
+        win: Range<usize>,
+        observe: F,
+    ) -> Result<IntegratorStats, IntegratorError> {
+        let span = (t_start, t_end);
+        driver::integrate(&mut self.stepper, self.settings, sys, span, z, win, observe)
+    }
+}
+
+impl RosenbrockW {
+    pub fn new(tableau: &RosenbrockTableau) -> Self {
+        RosenbrockW {
+            tab: tableau.transformed(),
             u: Default::default(),
             f0: Vec::new(),
             f1: Vec::new(),
@@ -184,173 +208,25 @@ impl Rosenbrock {
             err: Vec::new(),
             rcont: vec![Vec::new(); 3],
             jac: TridiagonalJacobian::default(),
+            jacobian_at: None,
             lu: StageMatrix::default(),
         }
     }
 
-    fn resize(&mut self, n: usize, blocks: usize) {
-        let bufs = self.u.iter_mut().chain(self.rcont.iter_mut());
-        for v in bufs.chain([
-            &mut self.f0,
-            &mut self.f1,
-            &mut self.ytmp,
-            &mut self.rhs,
-            &mut self.y1,
-            &mut self.err,
-        ]) {
-            v.resize(n, 0.0);
-        }
-        self.jac.resize(blocks);
-    }
-
-    /// Integrates `z` in place from `t_start` to `t_end` over the initial window `win`, as
-    /// [`super::Integrator::integrate`] does (observers, jumps, window moves), with ROS34PW2.
-    pub fn integrate<S: OdeSystem + AccelerationJacobian, F: FnMut(&DenseStep)>(
+    /// The four stages of the step (t, h) from z with f0 in place and the stage matrix
+    /// factored: the candidate into y1, its error estimate into err and f(y1) into f1; false if
+    /// an evaluation was vetoed.
+    fn stages<Sys: OdeSystem>(
         &mut self,
-        sys: &mut S,
-        t_start: f64,
-        t_end: f64,
-        z: &mut [f64],
-        win: Range<usize>,
-        mut observe: F,
-    ) -> Result<IntegratorStats, IntegratorError> {
-        self.settings.validate()?;
-        let settings = self.settings;
-        let (bl, nb) = (sys.block_len(), sys.n_blocks());
-        assert_eq!(
-            z.len(),
-            bl * nb,
-            "state length must be block_len * n_blocks"
-        );
-        self.resize(bl * nb, nb);
-        let scales: Vec<f64> = sys.error_scales().to_vec();
-        let mut st = IntegratorStats::default();
-        let mut t = t_start;
-        if t_end <= t_start {
-            return Ok(st);
-        }
-        let mut win = self.start_window(sys, &mut st, t, z, win)?;
-        let r = |w: &Range<usize>| bl * w.start..bl * w.end;
-        let h0 = settings
-            .h_init
-            .unwrap_or_else(|| self.first_step(z, r(&win), &scales));
-        let mut h = h0.min(settings.h_max).min(t_end - t);
-        let mut controller = PiController::new(&CONTROLLER, settings.safety, settings.beta);
-        let mut jacobian_at = None;
-        for _ in 0..settings.max_steps {
-            let h_min = settings.h_min_rel * (t.abs() + 1.0);
-            let last = t + h >= t_end - 1e-14 * t_end.abs();
-            if last {
-                h = t_end - t;
-            }
-            // One Jacobian per step start (rejections and a shorter step reuse it).
-            if jacobian_at != Some((t, win.clone())) {
-                sys.acceleration_jacobian(t, z, win.clone(), &mut self.jac);
-                jacobian_at = Some((t, win.clone()));
-            }
-            let err = match self.attempt(sys, &mut st, t, h, z, win.clone()) {
-                Attempt::Vetoed => {
-                    st.vetoed += 1;
-                    let w = sys.widen_window(t, z, win.clone());
-                    if w == win {
-                        h *= 0.25;
-                        if h < h_min {
-                            return Err(IntegratorError::StepTooSmall { t, h, component: 0 });
-                        }
-                    } else {
-                        win = w;
-                        eval(sys, &mut st, t, z, win.clone(), &mut self.f0);
-                    }
-                    continue;
-                }
-                Attempt::Singular => (f64::NAN, r(&win).start),
-                Attempt::Done => self.error_norm(z, r(&win), &scales),
-            };
-            if err.0.is_nan() || err.0 > 1.0 {
-                st.rejected += 1;
-                h = retry(&mut controller, h, err, (t, h_min))?;
-                continue;
-            }
-            let h_next = controller.accept(h, err.0);
-            st.accepted += 1;
-            self.advance(sys, t, h, z, win.clone(), &mut observe);
-            t += h;
-            if last {
-                return Ok(st);
-            }
-            win = self.next_window(sys, &mut st, t, z, win);
-            h = h_next.min(settings.h_max);
-        }
-        Err(IntegratorError::MaxSteps {
-            t,
-            max_steps: settings.max_steps,
-        })
-    }
-
-    /// f0 at the start, widening the window until the start state is valid.
-    fn start_window<S: OdeSystem>(
-        &mut self,
-        sys: &mut S,
+        sys: &mut Sys,
         st: &mut IntegratorStats,
-        t: f64,
-        z: &mut [f64],
-        mut win: Range<usize>,
-    ) -> Result<Range<usize>, IntegratorError> {
-        loop {
-            if eval(sys, st, t, z, win.clone(), &mut self.f0) {
-                return Ok(win);
-            }
-            match sys.widen_window(t, z, win.clone()) {
-                w if w == win => return Err(IntegratorError::NonFinite { t, component: 0 }),
-                w => win = w,
-            }
-        }
-    }
-
-    /// After an accepted step ending at `t`: the system's jumps and window move, with f0
-    /// re-evaluated if either changed anything.
-    fn next_window<S: OdeSystem>(
-        &mut self,
-        sys: &mut S,
-        st: &mut IntegratorStats,
-        t: f64,
-        z: &mut [f64],
-        win: Range<usize>,
-    ) -> Range<usize> {
-        let jumped = sys.apply_jumps(t, z);
-        let moved = sys.adapt_window(t, z, win.clone());
-        if moved == win && !jumped {
-            return moved;
-        }
-        st.window_changes += 1;
-        if eval(sys, st, t, z, moved.clone(), &mut self.f0) {
-            return moved;
-        }
-        let wider = sys.widen_window(t, z, moved);
-        eval(sys, st, t, z, wider.clone(), &mut self.f0);
-        wider
-    }
-
-    /// The four stages of the step (t, h) from z with f0 in place: the candidate into y1, its
-    /// error estimate into err and f(y1) into f1.
-    fn attempt<S: OdeSystem>(
-        &mut self,
-        sys: &mut S,
-        st: &mut IntegratorStats,
-        t: f64,
-        h: f64,
+        (t, h): (f64, f64),
         z: &[f64],
         win: Range<usize>,
-    ) -> Attempt {
+    ) -> bool {
         let bl = sys.block_len();
         let r = bl * win.start..bl * win.end;
         let tab = self.tab;
-        if !self
-            .lu
-            .factor(&self.jac, win.clone(), 1.0 / (h * tab.gamma))
-        {
-            return Attempt::Singular;
-        }
         let n = r.len();
         for i in 0..S {
             if i == 0 {
@@ -364,8 +240,8 @@ impl Rosenbrock {
                     &tab.a[i][..i],
                 );
                 let ti = t + tab.node[i] * h;
-                if !eval(sys, st, ti, &self.ytmp, win.clone(), &mut self.rhs) {
-                    return Attempt::Vetoed;
+                if !evaluate(sys, st, ti, &self.ytmp, win.clone(), &mut self.rhs) {
+                    return false;
                 }
                 let c: [f64; S] = std::array::from_fn(|j| tab.c[i][j] / h);
                 add_combination(&mut self.rhs[r.clone()], &u[..i], &c[..i]);
@@ -386,16 +262,14 @@ impl Rosenbrock {
             y1[k] = z[k] + (m[0] * u0 + m[1] * u1 + m[2] * u2 + m[3] * u3);
             err[k] = e[0] * u0 + e[1] * u1 + e[2] * u2 + e[3] * u3;
         }
-        if !eval(sys, st, t + h, &self.y1, win, &mut self.f1) {
-            return Attempt::Vetoed;
-        }
-        Attempt::Done
+        evaluate(sys, st, t + h, &self.y1, win, &mut self.f1)
     }
 
     /// The scaled RMS error of the candidate over the error-controlled components, and the
     /// worst component.
-    fn error_norm(&self, z: &[f64], r: Range<usize>, scales: &[f64]) -> (f64, usize) {
-        let (rtol, bl) = (self.settings.rtol, scales.len());
+    fn error_norm(&self, z: &[f64], r: Range<usize>, tol: &ErrorControl) -> (f64, usize) {
+        let (rtol, scales) = (tol.rtol, &tol.scales[..]);
+        let bl = scales.len();
         let (mut sum, mut cnt, mut worst) = (0.0, 0usize, (0.0, r.start));
         for i in r {
             let sc = scales[i % bl];
@@ -419,46 +293,11 @@ impl Rosenbrock {
         }
     }
 
-    /// Accepts the step: the Hermite dense output, the observers, z ← y1, f0 ← f1.
-    fn advance<S: OdeSystem, F: FnMut(&DenseStep)>(
-        &mut self,
-        sys: &mut S,
-        t: f64,
-        h: f64,
-        z: &mut [f64],
-        win: Range<usize>,
-        observe: &mut F,
-    ) {
-        let bl = sys.block_len();
-        let r = bl * win.start..bl * win.end;
-        if sys.wants_dense(t + h, z, &self.y1, win.clone()) {
-            for i in r.clone() {
-                let ydiff = self.y1[i] - z[i];
-                let bspl = h * self.f0[i] - ydiff;
-                self.rcont[0][i] = ydiff;
-                self.rcont[1][i] = bspl;
-                self.rcont[2][i] = ydiff - h * self.f1[i] - bspl;
-            }
-        }
-        let step = DenseStep {
-            t,
-            h,
-            window: win,
-            block_len: bl,
-            z0: z,
-            z1: &self.y1,
-            rcont: &self.rcont,
-        };
-        sys.observe(&step);
-        observe(&step);
-        z[r.clone()].copy_from_slice(&self.y1[r]);
-        std::mem::swap(&mut self.f0, &mut self.f1);
-    }
-
     /// A first step from the scaled sizes of z and f: `0.01 ‖z‖/‖f‖` (Hairer's first guess),
     /// at most the order-3 local error's `rtol^{1/3}` fraction of that.
-    fn first_step(&self, z: &[f64], r: Range<usize>, scales: &[f64]) -> f64 {
-        let (rtol, bl) = (self.settings.rtol, scales.len());
+    fn first_guess(&self, z: &[f64], r: Range<usize>, tol: &ErrorControl) -> f64 {
+        let (rtol, scales) = (tol.rtol, &tol.scales[..]);
+        let bl = scales.len();
         let (mut dny, mut dnf) = (0.0f64, 0.0f64);
         for i in r.filter(|i| scales[i % bl].is_finite()) {
             let sc = rtol * (scales[i % bl] + z[i].abs());
@@ -473,30 +312,108 @@ impl Rosenbrock {
     }
 }
 
-/// The retry after rejecting a step `h` with scaled error `err.0` (worst component `err.1`;
-/// not finite: a tenth of the step), or the failure if it falls below `h_min` at time `t`.
-fn retry(
-    controller: &mut PiController,
-    h: f64,
-    (err, worst): (f64, usize),
-    (t, h_min): (f64, f64),
-) -> Result<f64, IntegratorError> {
-    let finite = err.is_finite();
-    let h = match finite {
-        true => controller.reject(h, err),
-        false => controller.reject_non_finite(h),
-    };
-    match (h < h_min, finite) {
-        (false, _) => Ok(h),
-        (true, true) => Err(IntegratorError::StepTooSmall {
-            t,
-            h,
-            component: worst,
-        }),
-        (true, false) => Err(IntegratorError::NonFinite {
-            t,
-            component: worst,
-        }),
+impl<Sys: OdeSystem + AccelerationJacobian> Stepper<Sys> for RosenbrockW {
+    fn controller(&self) -> &ControllerConstants {
+        &CONTROLLER
+    }
+
+    fn resize(&mut self, n_blocks: usize, block_len: usize) {
+        let n = n_blocks * block_len;
+        let bufs = self.u.iter_mut().chain(self.rcont.iter_mut());
+        for v in bufs.chain([
+            &mut self.f0,
+            &mut self.f1,
+            &mut self.ytmp,
+            &mut self.rhs,
+            &mut self.y1,
+            &mut self.err,
+        ]) {
+            v.resize(n, 0.0);
+        }
+        self.jac.resize(n_blocks);
+        self.jacobian_at = None;
+    }
+
+    fn start_derivative(&mut self) -> &mut [f64] {
+        &mut self.f0
+    }
+
+    fn first_step(
+        &mut self,
+        sys: &mut Sys,
+        _st: &mut IntegratorStats,
+        _t: f64,
+        z: &[f64],
+        win: Range<usize>,
+        _span: f64,
+        tol: &ErrorControl,
+    ) -> f64 {
+        let bl = sys.block_len();
+        self.first_guess(z, bl * win.start..bl * win.end, tol)
+    }
+
+    /// The Jacobian at the step's start (once per start), the stage matrix's factorisation (if
+    /// it fails, the error is NaN and the step is retried smaller), the stages and the norm.
+    fn attempt(
+        &mut self,
+        sys: &mut Sys,
+        st: &mut IntegratorStats,
+        (t, h): (f64, f64),
+        z: &[f64],
+        win: Range<usize>,
+        tol: &ErrorControl,
+    ) -> Attempt {
+        if self.jacobian_at != Some((t, win.clone())) {
+            sys.acceleration_jacobian(t, z, win.clone(), &mut self.jac);
+            self.jacobian_at = Some((t, win.clone()));
+        }
+        let bl = sys.block_len();
+        let r = bl * win.start..bl * win.end;
+        let g = 1.0 / (h * self.tab.gamma);
+        if !self.lu.factor(&self.jac, win.clone(), g) {
+            return Attempt::Done {
+                err: f64::NAN,
+                worst: r.start,
+            };
+        }
+        if !self.stages(sys, st, (t, h), z, win) {
+            return Attempt::Vetoed;
+        }
+        let (err, worst) = self.error_norm(z, r, tol);
+        Attempt::Done { err, worst }
+    }
+
+    fn candidate(&self) -> &[f64] {
+        &self.y1
+    }
+
+    /// The cubic Hermite interpolant's coefficients from z, y1, f0 and f1.
+    fn dense(
+        &mut self,
+        sys: &mut Sys,
+        _st: &mut IntegratorStats,
+        (_t, h): (f64, f64),
+        z: &[f64],
+        win: Range<usize>,
+    ) {
+        let bl = sys.block_len();
+        let r = bl * win.start..bl * win.end;
+        for i in r {
+            let ydiff = self.y1[i] - z[i];
+            let bspl = h * self.f0[i] - ydiff;
+            self.rcont[0][i] = ydiff;
+            self.rcont[1][i] = bspl;
+            self.rcont[2][i] = ydiff - h * self.f1[i] - bspl;
+        }
+    }
+
+    fn dense_coefficients(&self) -> &[Vec<f64>] {
+        &self.rcont
+    }
+
+    /// f at the candidate becomes the next step's f0.
+    fn advance(&mut self) {
+        std::mem::swap(&mut self.f0, &mut self.f1);
     }
 }
 
@@ -554,24 +471,10 @@ fn add_combination(out: &mut [f64], u: &[&[f64]], coef: &[f64]) {
     }
 }
 
-/// Evaluates the right-hand side and counts it.
-fn eval<S: OdeSystem>(
-    sys: &mut S,
-    st: &mut IntegratorStats,
-    t: f64,
-    z: &[f64],
-    win: Range<usize>,
-    dz: &mut [f64],
-) -> bool {
-    st.rhs_evals += 1;
-    st.block_evals += win.len();
-    sys.rhs(t, z, win, dz)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ode::{ActiveWindow, ErrorScales, Rhs, StateJumps, StepObserver};
+    use crate::ode::system::{ActiveWindow, ErrorScales, Rhs, StateJumps, StepObserver};
 
     /// A Duffing-like chain of two blocks: x₀'' = −x₀ − x₀³ + (x₁ − x₀), x₁'' = −x₁ + (x₀ − x₁)
     /// − c x₁', with the Jacobian exact (`exact`) or zero (a W-method keeps its order).
