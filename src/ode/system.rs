@@ -1,11 +1,11 @@
-//! What the integrator asks of a system, one capability per trait (in the style of diffsol's
+//! What the step loop asks of a system, one capability per trait (in the style of diffsol's
 //! operator traits): the right-hand side over a window of blocks ([`Rhs`]), the error scales
 //! ([`ErrorScales`]), what to do with accepted steps and whether they need dense output
 //! ([`StepObserver`]), jumps of the state at events located inside a step ([`StateJumps`]), and
 //! how the window of integrated blocks moves ([`ActiveWindow`]). Every capability but the first
 //! two has a default that does nothing; [`OdeSystem`] is all five together.
 
-use super::DenseStep;
+use super::dense::DenseStep;
 use std::ops::Range;
 
 /// A system of ODEs whose state is made of equal blocks, and its right-hand side over a window
@@ -63,7 +63,7 @@ pub trait ActiveWindow {
     }
 }
 
-/// Everything [`super::Integrator::integrate`] needs.
+/// Everything the step loop ([`super::driver::integrate`]) needs.
 pub trait OdeSystem: Rhs + ErrorScales + StepObserver + StateJumps + ActiveWindow {}
 
 impl<T: Rhs + ErrorScales + StepObserver + StateJumps + ActiveWindow> OdeSystem for T {}
