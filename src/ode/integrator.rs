@@ -218,4 +218,92 @@ mod tests {
             "DOP853 dense local order {order}"
         );
     }
+
+    /// Three masses on springs, the first displaced: the window starts at the first block and
+    /// a step is vetoed when the last integrated block moves (the window then widens); a
+    /// velocity jump at t = 1.
+    struct Ladder {
+        scales: [f64; 2],
+        jumped: bool,
+    }
+    impl Rhs for Ladder {
+        fn block_len(&self) -> usize {
+            2
+        }
+        fn n_blocks(&self) -> usize {
+            3
+        }
+        fn rhs(&mut self, _t: f64, z: &[f64], w: Range<usize>, dz: &mut [f64]) -> bool {
+            let x = |b: usize| if b < 3 { z[2 * b] } else { 0.0 };
+            for b in w.clone() {
+                let left = if b == 0 { 0.0 } else { x(b - 1) };
+                dz[2 * b] = z[2 * b + 1];
+                dz[2 * b + 1] = left + x(b + 1) - 2.0 * x(b) - 0.1 * x(b).powi(3);
+            }
+            w.end == 3 || z[2 * (w.end - 1)].abs() < 1e-3
+        }
+    }
+    impl ErrorScales for Ladder {
+        fn error_scales(&self) -> &[f64] {
+            &self.scales
+        }
+    }
+    impl StepObserver for Ladder {}
+    impl StateJumps for Ladder {
+        fn apply_jumps(&mut self, t: f64, z: &mut [f64]) -> bool {
+            if t < 1.0 || self.jumped {
+                return false;
+            }
+            self.jumped = true;
+            z[1] += 0.1;
+            true
+        }
+    }
+    impl ActiveWindow for Ladder {
+        fn widen_window(&mut self, _t: f64, _z: &mut [f64], w: Range<usize>) -> Range<usize> {
+            w.start..(w.end + 1).min(3)
+        }
+    }
+
+    /// The AVX2 build of the step loop (chosen at run time) gives the portable build's bits:
+    /// the state, every dense-output sample and the counters, for both pairs, with and without
+    /// a component outside the error test, through window widening and a state jump.
+    #[test]
+    fn avx2_build_matches_portable_build_to_the_bit() {
+        for method in [Method::Dopri5, Method::Dop853] {
+            for scales in [[1.0, 1.0], [1.0, f64::INFINITY]] {
+                let run = |portable: bool| {
+                    PORTABLE_ONLY.set(portable);
+                    let mut sys = Ladder {
+                        scales,
+                        jumped: false,
+                    };
+                    let settings = IntegratorSettings {
+                        method,
+                        rtol: 1e-9,
+                        ..Default::default()
+                    };
+                    let mut z = vec![0.5, 0.0, 0.0, 0.0, 0.0, 0.0];
+                    let mut samples = Vec::new();
+                    let st = Integrator::new(settings)
+                        .integrate(&mut sys, 0.0, 3.0, &mut z, 0..1, |step| {
+                            for i in 0..2 * step.window.end {
+                                samples.push(step.eval(i, step.t + 0.3 * step.h).to_bits());
+                            }
+                        })
+                        .unwrap();
+                    PORTABLE_ONLY.set(false);
+                    samples.extend(z.iter().map(|x| x.to_bits()));
+                    (st, samples)
+                };
+                let ((fast_st, fast), (portable_st, portable)) = (run(false), run(true));
+                assert!(
+                    fast_st.vetoed > 0 && fast_st.window_changes > 0,
+                    "{fast_st:?}"
+                );
+                assert_eq!(fast_st, portable_st, "{method:?} {scales:?}");
+                assert!(fast == portable, "{method:?} {scales:?}: outputs differ");
+            }
+        }
+    }
 }
