@@ -14,7 +14,7 @@
 use super::controller::PiController;
 use super::dense::DenseStep;
 use super::settings::{IntegratorError, IntegratorSettings, IntegratorStats};
-use super::stepper::{evaluate, Attempt, ErrorControl, Stepper};
+use super::stepper::{Attempt, ErrorControl, Stepper};
 use super::system::OdeSystem;
 use std::ops::Range;
 
@@ -75,7 +75,7 @@ pub fn integrate<S: OdeSystem, M: Stepper<S>, F: FnMut(&DenseStep)>(
                     }
                 } else {
                     win = w;
-                    evaluate(sys, &mut st, t, z, win.clone(), stepper.start_derivative());
+                    stepper.eval_start(sys, &mut st, t, z, win.clone());
                 }
                 continue;
             }
@@ -110,7 +110,7 @@ fn start_window<S: OdeSystem, M: Stepper<S>>(
     z: &mut [f64],
     mut win: Range<usize>,
 ) -> Result<Range<usize>, IntegratorError> {
-    while !evaluate(sys, st, t, z, win.clone(), stepper.start_derivative()) {
+    while !stepper.eval_start(sys, st, t, z, win.clone()) {
         let w = sys.widen_window(t, z, win.clone());
         if w == win {
             return Err(IntegratorError::NonFinite { t, component: 0 });
@@ -195,9 +195,9 @@ fn after_step<S: OdeSystem, M: Stepper<S>>(
     let mut w = sys.adapt_window(t, z, win.clone());
     if w != win || jumped {
         st.window_changes += 1;
-        if !evaluate(sys, st, t, z, w.clone(), stepper.start_derivative()) {
+        if !stepper.eval_start(sys, st, t, z, w.clone()) {
             w = sys.widen_window(t, z, w);
-            evaluate(sys, st, t, z, w.clone(), stepper.start_derivative());
+            stepper.eval_start(sys, st, t, z, w.clone());
         }
     }
     w

@@ -364,9 +364,17 @@ impl<S: OdeSystem> Stepper<S> for ExplicitRk {
         }
     }
 
+    /// Into `k[0]`.
     #[inline(always)]
-    fn start_derivative(&mut self) -> &mut [f64] {
-        &mut self.k[0]
+    fn eval_start(
+        &mut self,
+        sys: &mut S,
+        st: &mut IntegratorStats,
+        t: f64,
+        z: &[f64],
+        win: Range<usize>,
+    ) -> bool {
+        evaluate(sys, st, t, z, win, &mut self.k[0])
     }
 
     /// Hairer's initial step heuristic (`hinit`), one extra evaluation.

@@ -21,7 +21,7 @@ use super::dense::DenseStep;
 use super::driver;
 use super::settings::{IntegratorError, IntegratorSettings, IntegratorStats};
 use super::stepper::{evaluate, Attempt, ErrorControl, Stepper};
-use super::system::OdeSystem;
+use super::system::{OdeSystem, Rhs};
 use super::tableau::ControllerConstants;
 use std::ops::Range;
 
@@ -240,7 +240,7 @@ impl RosenbrockW {
                     &tab.a[i][..i],
                 );
                 let ti = t + tab.node[i] * h;
-                if !evaluate(sys, st, ti, &self.ytmp, win.clone(), &mut self.rhs) {
+                if !eval(sys, st, ti, &self.ytmp, win.clone(), &mut self.rhs) {
                     return false;
                 }
                 let c: [f64; S] = std::array::from_fn(|j| tab.c[i][j] / h);
@@ -262,7 +262,7 @@ impl RosenbrockW {
             y1[k] = z[k] + (m[0] * u0 + m[1] * u1 + m[2] * u2 + m[3] * u3);
             err[k] = e[0] * u0 + e[1] * u1 + e[2] * u2 + e[3] * u3;
         }
-        evaluate(sys, st, t + h, &self.y1, win, &mut self.f1)
+        eval(sys, st, t + h, &self.y1, win, &mut self.f1)
     }
 
     /// The scaled RMS error of the candidate over the error-controlled components, and the
@@ -334,8 +334,16 @@ impl<Sys: OdeSystem + AccelerationJacobian> Stepper<Sys> for RosenbrockW {
         self.jacobian_at = None;
     }
 
-    fn start_derivative(&mut self) -> &mut [f64] {
-        &mut self.f0
+    /// Into f0.
+    fn eval_start(
+        &mut self,
+        sys: &mut Sys,
+        st: &mut IntegratorStats,
+        t: f64,
+        z: &[f64],
+        win: Range<usize>,
+    ) -> bool {
+        eval(sys, st, t, z, win, &mut self.f0)
     }
 
     fn first_step(
@@ -415,6 +423,20 @@ impl<Sys: OdeSystem + AccelerationJacobian> Stepper<Sys> for RosenbrockW {
     fn advance(&mut self) {
         std::mem::swap(&mut self.f0, &mut self.f1);
     }
+}
+
+/// [`evaluate`], as a function of its own: the system's right-hand side is compiled once for
+/// the stiff path, apart from the step loop, rather than inlined at every call.
+#[inline(never)]
+fn eval<Sys: Rhs>(
+    sys: &mut Sys,
+    st: &mut IntegratorStats,
+    t: f64,
+    z: &[f64],
+    win: Range<usize>,
+    dz: &mut [f64],
+) -> bool {
+    evaluate(sys, st, t, z, win, dz)
 }
 
 /// `out = base + Σ_j coef_j u_j` (the stage argument), for 1 to 3 stages, elementwise.

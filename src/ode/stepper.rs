@@ -3,10 +3,10 @@
 //! A stepper owns its buffers and does everything that differs between methods for one
 //! attempted step from `(t, z)` with step `h` over a window of blocks: the stages, the candidate
 //! solution and its scaled error norm, the continuous extension of an accepted step, and the
-//! first-step guess. The derivative at the step's start lives in the stepper's
-//! [`Stepper::start_derivative`]; the loop fills it at the start and whenever the window moves
-//! or the state jumps, and the stepper carries it from one accepted step to the next (the FSAL
-//! stage of an explicit pair, `f(z₁)` of a Rosenbrock step).
+//! first-step guess. The stepper also holds the derivative at the step's start: the loop has it
+//! evaluated ([`Stepper::eval_start`]) at the start and whenever the window moves or the state
+//! jumps, and the stepper carries it from one accepted step to the next (the FSAL stage of an
+//! explicit pair, `f(z₁)` of a Rosenbrock step).
 
 use super::settings::IntegratorStats;
 use super::system::{OdeSystem, Rhs};
@@ -37,9 +37,17 @@ pub trait Stepper<S: OdeSystem> {
     fn controller(&self) -> &ControllerConstants;
     /// Sizes the buffers for a state of `n_blocks` blocks of `block_len` components.
     fn resize(&mut self, n_blocks: usize, block_len: usize);
-    /// `f(t, z)` at the step's start (the whole state's length; the window's entries count).
-    fn start_derivative(&mut self) -> &mut [f64];
-    /// The first step over `span` from `(t, z)`, with [`Stepper::start_derivative`] in place.
+    /// Evaluates `f(t, z)` over `win` (counted, with [`evaluate`]) as the derivative at the
+    /// step's start; false if `z` is outside the window's domain.
+    fn eval_start(
+        &mut self,
+        sys: &mut S,
+        st: &mut IntegratorStats,
+        t: f64,
+        z: &[f64],
+        win: Range<usize>,
+    ) -> bool;
+    /// The first step over `span` from `(t, z)`, with the start derivative in place.
     #[allow(clippy::too_many_arguments)]
     fn first_step(
         &mut self,
@@ -77,7 +85,7 @@ pub trait Stepper<S: OdeSystem> {
     /// The coefficients of [`super::dense::DenseStep`] for the accepted step.
     fn dense_coefficients(&self) -> &[Vec<f64>];
     /// After the candidate became the state: the derivative at the step's end becomes the next
-    /// step's [`Stepper::start_derivative`].
+    /// step's start derivative.
     fn advance(&mut self);
 }
 
