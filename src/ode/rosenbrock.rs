@@ -6,7 +6,7 @@
 //! embedded order-2 estimate, L-stable and stiffly accurate, and a **W-method** — its order
 //! does not depend on the Jacobian being exact. The state part uses the system's tridiagonal
 //! acceleration matrix ([`super::banded`]; for the chain, its Jacobian with the damping terms'
-//! secant slopes, [`crate::chain::jacobian`]); the sensitivity pairs reuse it (the
+//! secant slopes, `chain::jacobian`); the sensitivity pairs reuse it (the
 //! block-diagonal approximation of the variational system's Jacobian, which a W-method allows
 //! without losing order). In Hairer & Wanner's transformed variables (*Solving ODEs II*,
 //! §IV.7): `(1/(hγ) − J) U_i = f(z + Σ_j a_ij U_j) + Σ_j (c_ij / h) U_j`,
