@@ -1,8 +1,8 @@
 //! The paper's distances as printed: D (Eq. 2), the mean relative error of the peaks, and
 //! Δ_n (Eq. 3), the time-mean relative shape error of sensor n after rescaling the recording so
-//! that the maxima match, over the objective's windows (see [`super::objective`]). They are
-//! reported beside the fit and mapped by [`super::scan`]; the fit itself minimises their
-//! least-squares forms ([`super::residuals`]).
+//! that the maxima match, over the objective's windows (see [`super`]; `docs/model.md` §7).
+//! They are reported beside the fit and mapped by [`crate::estimate::studies::scan`]; the fit
+//! itself minimises their least-squares forms ([`super::residuals`]).
 
 use super::target::Target;
 use crate::chain::simulate::Simulation;
@@ -11,7 +11,7 @@ use serde::Serialize;
 /// The paper's distances at one θ (see the module docs).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PaperMetrics {
-    /// Eq. (2) with unbiased peaks.
+    /// Eq. (2) with unbiased peaks (dimensionless: relative to the mean recorded peak).
     pub d: f64,
     /// Eq. (3) per sensor bead (µs⁻¹), with unbiased peaks.
     pub delta: Vec<(usize, f64)>,
@@ -19,7 +19,7 @@ pub struct PaperMetrics {
     pub d_raw: f64,
     /// Eq. (3) with raw sample maxima.
     pub delta_raw: Vec<(usize, f64)>,
-    /// Recorded peaks (unbiased) and simulated peaks per sensor (N).
+    /// Per sensor: `(bead, recorded peak, simulated peak)` (N; both unbiased).
     pub peaks: Vec<(usize, f64, f64)>,
 }
 
@@ -36,7 +36,7 @@ impl Target {
     }
 
     /// [`Target::paper_metrics`] of the model readings `readings` (per sensor, at the window's
-    /// recorded times: gains and RC included, [`super::residuals::Evaluation::readings`]).
+    /// recorded times: gains and RC included, [`Evaluation::readings`](super::Evaluation::readings)).
     pub fn paper_metrics_of(&self, readings: &[Vec<f64>]) -> PaperMetrics {
         let mut delta = Vec::new();
         let mut delta_raw = Vec::new();

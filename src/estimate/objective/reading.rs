@@ -8,13 +8,15 @@ use serde::Serialize;
 /// [`crate::io::Experiment`]): the fit's parameters are made from it.
 #[derive(Debug, Clone, PartialEq, Serialize, Default)]
 pub struct Stated {
-    /// The stated impact velocity (m/s) and its standard uncertainty.
+    /// The stated impact velocity (m/s; the manifest's `impact_velocity_m_s`).
     pub velocity_m_s: f64,
+    /// Its standard uncertainty (m/s; `impact_velocity_sd_m_s`, `None` when not stated).
     pub velocity_sd_m_s: Option<f64>,
     /// Per fitted sensor (the target's order): its bead, stated gain and gain sd.
     pub gains: Vec<(usize, f64, Option<f64>)>,
-    /// The stated RC time constant (µs) and its standard uncertainty.
+    /// The stated RC time constant of the sensors (µs; `None`: ideal sensors, no high-pass).
     pub rc_us: Option<f64>,
+    /// Its standard uncertainty (µs; `None` when not stated).
     pub rc_sd_us: Option<f64>,
 }
 

@@ -18,13 +18,13 @@
 //! Per sensor n (of `N_s`), in order: one peak row `r_D(n) = κ_n c_D (g_n F_m(n; θ) − F̂_m(n)) / F̄_m`
 //! with `c_D = sqrt(w_D / N_s)`, then one shape row per window sample,
 //! `r_Δ(n, k) = κ_n c_k (F(t_k; n, θ) / F_m(n; θ) − F^exp(t_k; n) / F̂_m(n))` with
-//! `c_k = sqrt(w_Δ w_k / (N_s T_n))` (see [`super::objective`] for the symbols; F is the
+//! `c_k = sqrt(w_Δ w_k / (N_s T_n))` (see [`super`] for the symbols; F is the
 //! filtered force). The shape rows are gain-free; only the peak row depends on g_n:
 //! `∂r_D(n)/∂g_n = κ_n c_D F_m(n; θ) / F̄_m`.
 //!
-//! **Scaling.** Without priors κ_n = 1: the objective of the paper's D + Δ_n in least-squares
-//! form, exactly as before nuisances existed. With a prior in the fit, its residual
-//! `(θ − μ)/σ` has unit variance, and the data rows must be in the same units:
+//! **Scaling.** Without priors κ_n = 1: the paper's D + Δ_n in least-squares form, the
+//! objective of `docs/model.md` §7. With a prior in the fit, its residual `(θ − μ)/σ` has unit
+//! variance, and the data rows must be in the same units:
 //! `κ_n = F̂_m(n) / (c̄_n σ̂_n)` with `c̄_n = sqrt(w_Δ/(N_s n_k))` (the mean shape coefficient,
 //! n_k window samples) and σ̂_n the sensor's long-run noise sd `σ_n sqrt((1 + ρ_n)/(1 − ρ_n))`
 //! ([`crate::signal::noise`]), so that each shape row's noise has unit sd (per independent
@@ -37,7 +37,8 @@
 //! along it ([`Target::residual_column`]): α and γ from the simulator's sensitivities, the
 //! trigger offset from the time derivative of the interpolant, τ from the filter's derivative,
 //! a gain analytically (above), the impact velocity from the simulator's velocity sensitivity
-//! `∂F/∂v` (the forward sensitivity from the striker's initial velocity; [`super::problem`]).
+//! `∂F/∂v` (the forward sensitivity from the striker's initial velocity;
+//! [`crate::estimate::fit::problem`]).
 
 use super::reading::Reading;
 use super::sensor::SensorTarget;
@@ -250,16 +251,16 @@ impl Target {
     }
 }
 
-/// Sensor `s`'s reading of `sim` at its window samples (the RC high-pass with `tau`, if any,
-/// on the node grid, then the 4-point interpolation), and its derivative series in the
-/// Jacobian's column order: the simulation's `series.0` (α, γ), the trigger offset's time
-/// derivative when `trigger`, `series.1` (the velocity's), and `∂/∂τ` when `want_rc`.
 /// The simulation's sensitivities to the law's parameters, in slot order (`None` without
 /// sensitivities).
 fn theta_sensitivities(sim: &Simulation) -> Option<Vec<&DMatrix<f64>>> {
     (!sim.dforce_dtheta.is_empty()).then(|| sim.dforce_dtheta.iter().collect())
 }
 
+/// Sensor `s`'s reading of `sim` at its window samples (the RC high-pass with `tau`, if any,
+/// on the node grid, then the 4-point interpolation), and its derivative series in the
+/// Jacobian's column order: the simulation's `series.0` (α, γ), the trigger offset's time
+/// derivative when `trigger`, `series.1` (the velocity's), and `∂/∂τ` when `want_rc`.
 fn reading_series(
     s: &SensorTarget,
     sim: &Simulation,

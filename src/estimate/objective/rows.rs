@@ -16,8 +16,8 @@ pub struct SensorRows {
     pub peak_weight: f64,
     /// `c_k`, each shape row's weight.
     pub shape_weights: Vec<f64>,
-    /// κ_n, the noise-unit factor already in both weights (1 without priors; see the module
-    /// docs).
+    /// κ_n, the noise-unit factor already in both weights (1 without priors; see
+    /// [`Target::scale_to_noise`](super::Target::scale_to_noise)).
     pub kappa: f64,
 }
 
@@ -30,7 +30,8 @@ impl SensorRows {
     }
 }
 
-/// Where every residual is (see the module docs).
+/// Where every residual is: each sensor's peak row, then its shape rows, sensor after sensor
+/// (data rows only; a fit's prior rows follow them).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ResidualLayout {
     /// By sensor, in the target's order.

@@ -9,6 +9,7 @@ use serde::Serialize;
 /// One sensor's part of a target: its window of the recording and the recorded peak.
 #[derive(Debug, Clone, Serialize)]
 pub struct SensorTarget {
+    /// The sensor bead n (1..=N).
     pub bead: usize,
     /// Window `[t_i, t_i + T]` actually used (µs), after clipping to the recording.
     pub window_us: (f64, f64),
@@ -16,23 +17,25 @@ pub struct SensorTarget {
     pub rise_time_us: f64,
     /// Half-width of the peak parabola (µs), the same for recording and simulation.
     pub peak_half_width_us: f64,
-    /// Window sample times (µs) and recorded forces (N).
+    /// Window sample times (µs, the file's time axis).
     pub times_us: Vec<f64>,
+    /// Recorded forces at `times_us` (N), baseline removed.
     pub force: Vec<f64>,
-    /// Trapezoid weights of the window samples (µs); they sum to `length_us`.
+    /// Trapezoid weights `w_k` of the window samples (µs); they sum to `length_us`.
     pub dt_us: Vec<f64>,
+    /// The window's length T_n (µs): the sum of `dt_us`.
     pub length_us: f64,
     /// The recorded peak (indices relative to the window).
     pub peak: PeakFit,
     /// Raw maximum of the window's samples (the paper's literal `max_t F`), N.
     pub raw_max: f64,
-    /// Per window sample: the first of four simulation rows (in [`Target::request`]) and the
+    /// Per window sample: the first of four simulation rows (in [`Target::request`](super::Target::request)) and the
     /// 4-point Lagrange weights that interpolate the simulation to the sample's time.
     pub stencil: Vec<(usize, [f64; 4])>,
     /// Per window sample: the time derivative (µs⁻¹) of the same Lagrange interpolant, which
-    /// gives `∂F/∂t₀` of the trigger offset ([`Target::evaluate_with`]).
+    /// gives `∂F/∂t₀` of the trigger offset ([`Target::evaluate_with`](super::Target::evaluate_with)).
     pub dstencil: Vec<[f64; 4]>,
-    /// Column of this sensor in the simulation.
+    /// Column of this sensor in the simulation (its index in the target's sensors).
     pub col: usize,
     /// Index (into the recording) of the window's first sample.
     pub first_sample: usize,

@@ -140,14 +140,30 @@ impl ObjectiveSettings {
 /// Why a recording cannot be turned into a fit target.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ObjectiveError {
+    /// The experiment has no traces.
     #[error("the experiment has no recordings (traces) to fit")]
     NoTraces,
+    /// A chosen sensor bead is not recorded.
     #[error("sensor bead {bead} is not in the recordings (they have beads {available:?})")]
-    MissingSensor { bead: usize, available: Vec<usize> },
+    MissingSensor {
+        /// The bead asked for.
+        bead: usize,
+        /// The recorded sensor beads.
+        available: Vec<usize>,
+    },
+    /// The sensor list is empty.
     #[error("no sensors chosen")]
     NoSensors,
+    /// A sensor's pulse could not be located, or its window holds too few samples (fewer than
+    /// 10; fewer than 4 over all windows for the interpolation stencil).
     #[error("sensor bead {bead}: {problem}")]
-    NoPulse { bead: usize, problem: String },
+    NoPulse {
+        /// The sensor bead.
+        bead: usize,
+        /// What is wrong with its recording.
+        problem: String,
+    },
+    /// The settings are invalid ([`ObjectiveSettings::validate`]).
     #[error("invalid objective settings: {0}")]
     Settings(#[from] SettingsError),
 }

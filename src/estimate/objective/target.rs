@@ -17,12 +17,15 @@ use crate::signal::pulse::{find_pulse, Pulse};
 /// records exactly those samples.
 #[derive(Debug, Clone)]
 pub struct Target {
+    /// The experiment's name.
     pub name: String,
+    /// The chosen sensors, in the order of the settings' `sensors` (default: the recording's).
     pub sensors: Vec<SensorTarget>,
     /// Sensors and the union of the window times, with sensitivities.
     pub request: Request,
     /// Mean recorded peak F̄_m over the chosen sensors (N).
     pub mean_peak: f64,
+    /// The settings the target was built with.
     pub settings: ObjectiveSettings,
     /// Where each sensor's residuals are and how they are weighted (built once, here).
     pub residuals: ResidualLayout,
@@ -288,7 +291,8 @@ impl Target {
     /// Puts the data rows in noise units: sensor n's rows (peak and shapes) are multiplied by
     /// `κ_n = F̂_n / (c̄_n σ̂_n)`, `c̄_n = sqrt(w_Δ/(N_s n_k))` the mean shape coefficient and
     /// σ̂_n `noise_sd[n]` (N; the long-run noise sd), so that each shape row's noise has unit
-    /// sd and the peak row keeps its weight relative to them (see [`super::residuals`]).
+    /// sd and the peak row keeps its weight relative to them (`docs/model.md` §8, "Priors and
+    /// noise units").
     pub fn scale_to_noise(&mut self, noise_sd: &[f64]) {
         let ns = self.sensors.len() as f64;
         for ((s, rows), &sd) in self
