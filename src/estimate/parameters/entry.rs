@@ -11,7 +11,9 @@ use serde::Serialize;
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Value {
+    /// Held at this value (in the nuisance's unit).
     Fixed(f64),
+    /// The entry of the parameter vector with this index.
     Parameter(usize),
 }
 
@@ -49,7 +51,9 @@ pub struct MemberNuisances {
 /// A Gaussian prior `θ ~ N(mean, std²)`: one extra residual `(θ − mean)/std`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Prior {
+    /// The prior mean μ (in the parameter's unit): the stated value.
     pub mean: f64,
+    /// The prior standard deviation σ (same unit, > 0): the stated standard uncertainty.
     pub std: f64,
 }
 
@@ -59,14 +63,17 @@ pub type StepTolerance = StepSize;
 /// One entry of the parameter vector.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Parameter {
-    /// Short name for reports (`alpha`, `gamma`, `t0[e]`).
+    /// Short name for reports (`alpha`, `gamma`, `tau_us`, `t0[e]`, `velocity[e]`,
+    /// `gain[e].bead_n`, `gain.bead_n`, `rc[e]`, `rc`).
     pub name: String,
+    /// What the parameter is.
     pub kind: ParameterKind,
-    /// Box bounds `(lo, hi)`, enforced on every step.
+    /// Box bounds `(lo, hi)` (in the parameter's unit), enforced on every step.
     pub bounds: (f64, f64),
     /// Convergence tolerance of a step.
     pub step_tolerance: StepTolerance,
-    /// Gaussian prior (see the module docs).
+    /// Gaussian prior (`None`: none; a stated nuisance's uncertainty, see
+    /// [`super::layout`]).
     pub prior: Option<Prior>,
     /// Where a nuisance starts and, for the report, the value it is held at without a fit: the
     /// prior mean or the stated value (0 for α, γ and t₀, whose starts come from the start
@@ -85,16 +92,19 @@ impl Parameter {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum BoundSide {
+    /// The lower bound.
     Lower,
+    /// The upper bound.
     Upper,
 }
 
 /// A fitted parameter.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Estimate {
+    /// The fitted (or held) value, in the parameter's unit.
     pub value: f64,
-    /// Standard error (`None` when the Hessian is singular). When `bound` is set it is
-    /// one-sided: the interval extends only into the box.
+    /// Standard error (same unit; `None` for a held value or when the Hessian is singular).
+    /// When `bound` is set it is one-sided: the interval extends only into the box.
     pub std: Option<f64>,
     /// The bound the estimate ended on, if any.
     pub bound: Option<BoundSide>,

@@ -10,18 +10,29 @@ use serde::Serialize;
 pub enum ParameterKind {
     /// A parameter of the dissipation law (α, γ, τ).
     Law(LawParam),
-    /// The trigger offset t₀ (µs) of one experiment (its index in the fit).
-    TriggerOffset { experiment: usize },
+    /// The trigger offset t₀ (µs) of one experiment.
+    TriggerOffset {
+        /// The experiment's index in the fit.
+        experiment: usize,
+    },
     /// The impact velocity (m/s) of one experiment.
-    Velocity { experiment: usize },
-    /// The gain of sensor `bead` in one experiment (`None`: shared by every experiment that
-    /// records that bead, `shared_gains`).
+    Velocity {
+        /// The experiment's index in the fit.
+        experiment: usize,
+    },
+    /// The gain (dimensionless; the sensor reads `g_n F_n`) of one sensor in one experiment.
     Gain {
+        /// The sensor bead.
         bead: usize,
+        /// The experiment's index in the fit (`None`: shared by every experiment that records
+        /// that bead, [`ParameterSettings::shared_gains`](super::ParameterSettings::shared_gains)).
         experiment: Option<usize>,
     },
-    /// The sensors' RC time constant τ (µs) of one experiment (`None`: shared by all).
-    Rc { experiment: Option<usize> },
+    /// The sensors' RC time constant τ (µs) of one experiment.
+    Rc {
+        /// The experiment's index in the fit (`None`: shared by all).
+        experiment: Option<usize>,
+    },
 }
 
 impl ParameterKind {

@@ -2,8 +2,9 @@
 //! its convergence tolerance and its Gaussian prior; and, for every experiment of the fit, what
 //! its sensor reading holds fixed ([`MemberNuisances`]).
 //!
-//! A fit has α and γ (the dissipation law of the model document, `docs/model.md`) and, as the
-//! experiment requires (docs/model.md §8, "Beyond the paper"), *nuisance* parameters:
+//! A fit has the law's parameters (α and γ for the paper's law; `docs/model.md` §8,
+//! "Dissipation laws") and, as the experiment requires (§8, "Beyond the paper"), *nuisance*
+//! parameters:
 //!
 //! | kind | unit | one per | default ([`NuisanceMode::Manifest`]) |
 //! |---|---|---|---|
@@ -13,16 +14,23 @@
 //! | [`ParameterKind::Rc`] τ | µs | experiment (shared in a pooled fit when the manifests agree) | prior N(rc_us, rc_sd_us) when both are stated, fixed at rc_us when only it is, else no RC |
 //!
 //! [`NuisanceMode::Fixed`] holds a group at the manifest's value, [`NuisanceMode::Free`] fits
-//! it without a prior. A manifest without the issue-9 keys therefore gives α, γ (and t₀) only:
-//! the fit of before, bit for bit.
+//! it without a prior. A manifest that states no standard uncertainty (`impact_velocity_sd_m_s`,
+//! `gain_sd`, `rc_sd_us`) therefore makes no nuisance a parameter: the fit has the law's
+//! parameters (and t₀) only, no priors, and the objective of `docs/model.md` §7 (a stated gain
+//! or RC is held in the reading).
 //!
-//! The order is α, γ, the trigger offsets by experiment, then the velocities, gains and RC
-//! constants, but nothing outside this module relies on it: the optimisers see
+//! The order is the law's parameters, the trigger offsets by experiment, then the velocities,
+//! gains and RC constants, but nothing outside this module relies on it: the optimisers see
 //! [`ParameterLayout::lower`]/[`ParameterLayout::upper`] and per-entry step tolerances, the
 //! problem fills the Jacobian column of each [`ParameterKind`] from the evaluation that
 //! provides it, and the report reads each estimate by kind. A parameter with a [`Prior`] adds
 //! one residual `(θ − μ)/σ` ([`ParameterLayout::prior_residuals`]), in noise units like the
-//! data rows (see [`super::residuals`]).
+//! data rows ([`Target::scale_to_noise`]).
+//!
+//! [`NuisanceMode::Manifest`]: super::NuisanceMode::Manifest
+//! [`NuisanceMode::Fixed`]: super::NuisanceMode::Fixed
+//! [`NuisanceMode::Free`]: super::NuisanceMode::Free
+//! [`Target::scale_to_noise`]: crate::estimate::objective::Target::scale_to_noise
 
 use super::entry::{MemberNuisances, Parameter, Prior, StepTolerance};
 use super::kinds::{NuisanceGroup, ParameterKind};
@@ -127,7 +135,7 @@ impl ParameterLayout {
 
     /// The parameters of a fit of experiments stating `stated` (one per member, the fit's
     /// order) with `settings`: [`ParameterLayout::for_fit`]'s, then the nuisances each
-    /// [`NuisanceMode`] and each manifest make parameters (see the module docs and
+    /// [`NuisanceMode`](super::NuisanceMode) and each manifest make parameters (see the module docs and
     /// [`super::nuisances`]), with the members' readings. Bad statements (a zero sd, `--free rc`
     /// without a stated RC, shared gains whose priors disagree) are errors naming the experiment.
     pub fn for_members(
@@ -185,14 +193,17 @@ impl ParameterLayout {
             .collect()
     }
 
+    /// Number of parameters (entries of the vector).
     pub fn len(&self) -> usize {
         self.parameters.len()
     }
 
+    /// Whether there is no parameter.
     pub fn is_empty(&self) -> bool {
         self.parameters.is_empty()
     }
 
+    /// The parameters, by entry.
     pub fn iter(&self) -> std::slice::Iter<'_, Parameter> {
         self.parameters.iter()
     }
@@ -258,12 +269,12 @@ impl ParameterLayout {
         self.gamma_entry().expect("gamma is a fitted parameter")
     }
 
-    /// The entry of experiment `e`'s trigger offset, if fitted.
+    /// The entry of the trigger offset of experiment `experiment`, if fitted.
     pub fn trigger(&self, experiment: usize) -> Option<usize> {
         self.index_of(ParameterKind::TriggerOffset { experiment })
     }
 
-    /// The entry of experiment `e`'s impact velocity, if fitted.
+    /// The entry of the impact velocity of experiment `experiment`, if fitted.
     pub fn velocity(&self, experiment: usize) -> Option<usize> {
         self.members.get(experiment).and_then(|m| m.velocity)
     }

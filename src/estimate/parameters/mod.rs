@@ -1,6 +1,7 @@
-//! The fit's parameter vector: what each entry is ([`kinds`]), one entry and an estimate of it
-//! ([`entry`]), the bounds of the law's parameters ([`settings`]), the nuisances a manifest makes
-//! parameters ([`nuisances`]) and the whole vector ([`layout`], [`ParameterLayout`]).
+//! The fit's parameter vector (`docs/model.md` §7, "Optimiser"; §8 for the nuisances): what each
+//! entry is ([`kinds`]), one entry and an estimate of it ([`entry`]), what a fit is told about
+//! its parameters ([`settings`]), the nuisances a manifest makes parameters ([`nuisances`]) and
+//! the whole vector ([`layout`], [`ParameterLayout`]).
 
 pub mod entry;
 pub mod kinds;

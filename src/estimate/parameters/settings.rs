@@ -138,11 +138,11 @@ pub struct StepTolerances {
     /// |Δt₀| ≤ this for every trigger offset (µs; default 1e-4, a few percent of a steel
     /// experiment's standard error of t₀).
     pub trigger_us: f64,
-    /// |Δv| ≤ this × v (default 1e-5).
+    /// |Δv| ≤ this × max(v, 1e-3 m/s) (default 1e-5).
     pub velocity_rel: f64,
     /// |Δg| ≤ this (default 1e-5).
     pub gain: f64,
-    /// |Δτ_RC| ≤ this × τ_RC (default 1e-4).
+    /// |Δτ_RC| ≤ this × max(τ_RC, 1 µs) (default 1e-4).
     pub rc_rel: f64,
 }
 
