@@ -66,7 +66,7 @@ pub struct Columns {
 #[derive(Debug, Clone)]
 pub struct Evaluation {
     /// Per sensor: 1 peak residual, then one shape residual per window sample
-    /// ([`ResidualLayout`]).
+    /// ([`ResidualLayout`](super::ResidualLayout)).
     pub residuals: DVector<f64>,
     /// `∂r/∂(α, γ)`, rows as `residuals`, when the simulation had sensitivities.
     pub jacobian: Option<DMatrix<f64>>,
