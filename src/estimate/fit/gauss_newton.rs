@@ -4,9 +4,9 @@
 //! 1. the step p minimises `½‖J p + r‖²` subject to `lb ≤ θ + p ≤ ub` ([`super::qp`], Clarabel);
 //! 2. if the step is shorter than `step_tol_se` standard errors (κ² = predicted decrease of Φ
 //!    over Φ/m, m residuals: moving θ by κ standard errors changes Φ by about κ²Φ/m), or every
-//!    parameter's step is under its own tolerance
-//!    ([`ParameterLayout::step_is_small`]: `|p_α| ≤ xtol_alpha`, `|p_γ| ≤ xtol_gamma_rel · |γ|`,
-//!    `|p_t₀| ≤ xtol_trigger_us`), θ has converged at the current
+//!    parameter's step is under its own tolerance ([`ParameterLayout::step_is_small`], with
+//!    the [`StepTolerances`]: by default `|p_α| ≤ 1e-4`, `|p_γ| ≤ 1e-4 · max(|γ|, 1e-3)`,
+//!    `|p_t₀| ≤ 1e-4 µs`), θ has converged at the current
 //!    integrator tolerance: the first time (where the threshold is 5 × `step_tol_se`), the
 //!    tolerance is tightened to `final_rtol` and the iteration repeats at the same θ (a
 //!    *polish*); at `final_rtol` the solver stops ([`FitStatus::Converged`]);
@@ -23,6 +23,8 @@
 //! The box is convex, so every trial point is feasible. The integrator tolerance is the
 //! solver's own state (`rtol`, then `final_rtol` after the polish), passed to every
 //! evaluation of the problem.
+//!
+//! [`StepTolerances`]: crate::estimate::parameters::StepTolerances
 
 use super::outcome::{FitError, FitStatus, SolverRun};
 use super::problem::{is_simulation_failure, FitProblem, Point};

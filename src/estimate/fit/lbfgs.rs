@@ -34,11 +34,15 @@ fn logistic(u: f64) -> f64 {
 
 /// The fit problem seen through the box transform.
 pub struct Transformed<'a> {
+    /// The problem in θ.
     pub inner: &'a FitProblem,
-    /// Bounds of every parameter (α, γ, then the trigger offsets, if fitted).
+    /// Lower bounds of every parameter, by entry ([`ParameterLayout::lower`]).
+    ///
+    /// [`ParameterLayout::lower`]: crate::estimate::parameters::ParameterLayout::lower
     pub lower: Vec<f64>,
+    /// Upper bounds of every parameter, by entry.
     pub upper: Vec<f64>,
-    /// Φ is divided by this.
+    /// Φ is divided by this (Φ at the start: the objective L-BFGS sees starts at 1).
     pub scale: f64,
     /// Integrator tolerance of the evaluations.
     pub rtol: f64,
@@ -53,6 +57,8 @@ impl Transformed<'_> {
         )
     }
 
+    /// The `u` of the parameters `x` (the inverse of [`Transformed::theta`]; `x` is kept
+    /// 1e-9 of the box's width inside each bound, where `u` is finite).
     pub fn to_u(&self, x: &DVector<f64>) -> DVector<f64> {
         DVector::from_iterator(
             x.len(),
@@ -112,6 +118,7 @@ pub struct SafeBacktracking {
 }
 
 impl SafeBacktracking {
+    /// The line search with the defaults of its fields.
     pub fn new() -> Self {
         SafeBacktracking {
             c: 1e-4,

@@ -1,4 +1,4 @@
-//! The fit itself: its settings ([`settings`]), the least-squares problem the optimisers see
+//! The fit itself (`docs/model.md` §7, "Optimiser"): its settings ([`settings`]), the least-squares problem the optimisers see
 //! ([`problem`]), the bounded Gauss–Newton step as a box QP ([`qp`], Clarabel), the start
 //! search ([`start`]), the optimisers ([`gauss_newton`], default, and [`lbfgs`]) and the runs
 //! that choose among their results ([`optimise`]), how a fit ended ([`outcome`]), and the

@@ -1,34 +1,36 @@
 //! The least-squares problem the optimisers see: the parameter vector of a [`ParameterLayout`]
 //! in, residuals and Jacobian out ([`FitProblem::point`], at an integrator tolerance the caller
-//! passes).
+//! passes; the objective of `docs/model.md` §7).
 //!
-//! Each Jacobian column comes from what its parameter is ([`ParameterKind`]): α and γ from the
-//! simulator's sensitivities (every member's rows), a trigger offset t₀_e (µs) from the time
-//! derivative of member e's interpolated simulation ([`Target::evaluate_reading`]; member e is
-//! simulated at its recorded times shifted by t₀_e, [`Target::request_at`]), a sensor gain
-//! and the RC constant from the reading ([`super::residuals`]), the impact velocity from the
-//! simulator's velocity sensitivity (below); zero in the other members' rows. Parameters with a prior add one row
-//! each after the members' residuals ([`ParameterLayout::prior_residuals`]).
+//! Each Jacobian column comes from what its parameter is ([`ParameterKind`]): the law's
+//! parameters from the simulator's sensitivities (every member's rows), a trigger offset t₀_e
+//! (µs) from the time derivative of member e's interpolated simulation (member e is simulated
+//! at its recorded times shifted by t₀_e, [`Target::request_at`]), a sensor gain and the RC
+//! constant from the reading, the impact velocity from the simulator's velocity sensitivity
+//! (below), all through [`Target::evaluate_reading`]; zero in the other members' rows.
+//! Parameters with a prior add one row each after the members' residuals
+//! ([`ParameterLayout::prior_residuals`]).
 //!
 //! # Impact velocity
 //! A member whose impact velocity is a parameter is simulated at that velocity
 //! ([`Evaluator::set_impact_velocity`]; nothing is rebuilt) with the simulator's own velocity
 //! sensitivity `∂F/∂v` ([`Request::velocity_sensitivity`]: the forward sensitivity that starts
 //! from the unit vector at the striker's velocity, with the same switch jumps as α and γ;
-//! docs/model.md §8), filtered and interpolated like the other series
-//! ([`super::residuals`]). On the finite-difference path (α < 1) its column is a forward
-//! difference too. A member without a velocity parameter runs at its scene's velocity.
+//! `docs/model.md` §8), filtered and interpolated like the other series. On the
+//! finite-difference path (α < 1) its column is a forward difference too. A member without a
+//! velocity parameter runs at its scene's velocity.
 //!
 //! One problem holds one or more *members* (an experiment's [`Target`] and something that
 //! simulates its scene): one for a per-experiment fit, all experiments of a material for a
 //! pooled fit (their residuals are stacked, their simulations run in parallel). Every
 //! evaluation simulates with sensitivities (a Gauss–Newton trial that is accepted needs its
-//! Jacobian next, so one simulation serves both) and is cached, so that `apply`, `jacobian`,
-//! `cost` and `gradient` at the same θ and tolerance cost one simulation per member.
+//! Jacobian next, so one simulation serves both) and is cached: the residuals, Jacobian, cost
+//! and gradient at the same θ and tolerance ([`Point`]) cost one simulation per member.
 //!
-//! Where α < 1 the sensitivities do not exist (the model document, `docs/model.md`: `|L|^α` has
-//! an unbounded derivative
-//! at L = 0) and the Jacobian is a forward difference of three forward simulations instead.
+//! Where α < 1 the sensitivities do not exist (`|L|^α` has an unbounded derivative at L = 0;
+//! `docs/model.md` §5) and the Jacobian is a forward difference instead: one forward
+//! simulation per member at θ, one more per fitted law parameter, and one for all impact
+//! velocities.
 //!
 //! A simulation that fails is reported as a [`SimulationFailed`] error, never as NaN; the
 //! solvers reject such trial points and shorten the step.
@@ -81,14 +83,18 @@ impl Evaluator for Simulator {
 pub struct SimulationFailed {
     /// The law and its parameters at the trial point (boxed: errors stay small).
     pub params: Box<Params>,
+    /// The name of the experiment whose simulation failed.
     pub experiment: String,
+    /// Why it failed.
     #[source]
     pub source: SimError,
 }
 
 /// One experiment of a problem.
 pub struct Member {
+    /// What the experiment's fit compares.
     pub target: Target,
+    /// What simulates its scene.
     pub evaluator: Box<dyn Evaluator>,
 }
 
@@ -97,13 +103,17 @@ pub struct Member {
 pub struct Point {
     /// The parameter vector (as the problem's [`ParameterLayout`]).
     pub x: DVector<f64>,
+    /// The law and its parameters at `x` (held ones included).
     pub theta: Params,
+    /// The integrator tolerance the members were simulated at.
     pub rtol: f64,
     /// Per member: the simulation and its evaluation.
     pub members: Vec<(Simulation, Evaluation)>,
     /// The members' residuals stacked, then the prior residuals.
     pub residuals: DVector<f64>,
+    /// `∂r/∂x`, rows as `residuals`, one column per parameter (the layout's entries).
     pub jacobian: DMatrix<f64>,
+    /// `Φ = ½ ‖r‖²`, prior rows included.
     pub cost: f64,
 }
 
@@ -157,10 +167,12 @@ impl FitProblem {
         &self.layout
     }
 
+    /// The simulations run so far, and how many failed.
     pub fn counts(&self) -> Counts {
         self.counts.get()
     }
 
+    /// Number of members (experiments).
     pub fn n_members(&self) -> usize {
         self.members.len()
     }

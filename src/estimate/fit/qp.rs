@@ -4,16 +4,15 @@
 //! minimise ½ ‖J p + r‖² = ½ pᵀ (JᵀJ) p + (Jᵀr)ᵀ p + const   subject to   lb ≤ θ + p ≤ ub
 //! ```
 //!
-//! for any number of parameters (α and γ; a trigger offset per experiment with
-//! `fit_trigger`). The variables are Jacobi-scaled (`p = D z`, `D = diag(JᵀJ)^{-1/2}`) so that
-//! the QP is well conditioned whatever the units of α, γ and t₀. Clarabel's interior-point
+//! for any number of parameters (the law's, the trigger offsets and the nuisances). The
+//! variables are Jacobi-scaled (`p = D z`, `D = diag(JᵀJ)^{-1/2}`) so that the QP is well
+//! conditioned whatever the parameters' units (α, γ, µs, m/s). Clarabel's interior-point
 //! solution lies ~1e-9 inside an active bound; it is clipped to the box.
 //!
-//! Clarabel is the only solver: an active-set enumeration and projected Gauss–Seidel used to
-//! stand behind it, but over every fit of the fit and scan tests (robustness cases with failed
-//! simulations included) Clarabel never failed to solve a step, so they were never used. When
-//! it does fail (non-finite input, no convergence) [`box_qp`] says so and the caller treats the
-//! step as impossible.
+//! Clarabel is the only solver, with no fallback: it solves every step of every fit of the fit
+//! and scan tests, robustness cases with failed simulations included. When it does fail
+//! (non-finite input, no convergence) [`box_qp`] says so and the caller treats the step as
+//! impossible.
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{

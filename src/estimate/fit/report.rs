@@ -21,12 +21,16 @@ use nalgebra::{DMatrix, DVector};
 pub struct FitReport {
     /// The experiment's name (several, joined by '+', for a pooled fit).
     pub name: String,
+    /// The bead material's name (of the first experiment in a pooled fit).
     pub material: String,
+    /// The fitted sensor beads (of the first experiment in a pooled fit).
     pub sensors: Vec<usize>,
     /// The dissipation law fitted (default of [`super::FitSettings::law`]: the paper's).
     pub law: Law,
     /// The law's parameters in slot order ([`Law::params`]): fitted ones with their standard
-    /// errors, held ones (`FitSettings::hold`) without.
+    /// errors, held ones ([`ParameterSettings::hold`]) without.
+    ///
+    /// [`ParameterSettings::hold`]: crate::estimate::parameters::ParameterSettings::hold
     pub law_estimates: Vec<(LawParam, Estimate)>,
     /// Correlation of the first two fitted law parameters, α̂ and γ̂ for the paper's law (NaN
     /// without standard errors or with one fitted parameter).
@@ -37,8 +41,11 @@ pub struct FitReport {
     pub metrics: Vec<PaperMetrics>,
     /// Φ = ½‖r‖² at the fit.
     pub cost: f64,
+    /// How the fit ended.
     pub status: FitStatus,
+    /// Whether `status` is [`FitStatus::Converged`].
     pub converged: bool,
+    /// The optimiser that ran.
     pub solver: SolverKind,
     /// Iterations of the optimiser (polish included; the start search not).
     pub iterations: u64,

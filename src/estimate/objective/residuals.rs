@@ -68,7 +68,8 @@ pub struct Evaluation {
     /// Per sensor: 1 peak residual, then one shape residual per window sample
     /// ([`ResidualLayout`](super::ResidualLayout)).
     pub residuals: DVector<f64>,
-    /// `∂r/∂(α, γ)`, rows as `residuals`, when the simulation had sensitivities.
+    /// `∂r/∂θ` of the law's parameters (columns in slot order: α, γ for the paper's law), rows
+    /// as `residuals`, when the simulation had sensitivities.
     pub jacobian: Option<DMatrix<f64>>,
     /// `∂r/∂t₀` (per µs) of the trigger offset, when asked for ([`Target::evaluate_with`]).
     pub trigger_column: Option<DVector<f64>>,
