@@ -1,5 +1,6 @@
 //! What a fit says beyond (α̂, γ̂): the nuisances' estimates by experiment, the uncertainty
-//! budget of α̂ and γ̂, and whether the model explains the recording (goodness of fit).
+//! budget of α̂ and γ̂, and whether the model explains the recording (goodness of fit;
+//! `docs/model.md` §8 and §10).
 //!
 //! # Budget
 //! For α and for γ ([`Budget`]): `statistical`, the sandwich standard error with every nuisance
@@ -9,7 +10,8 @@
 //! sandwich's error (all parameters, priors included: the groups' growths need not add up to
 //! it in quadrature when groups are correlated); `numerical`, how far α̂ moves when the optimum
 //! is re-solved at a 10× tighter integrator tolerance (one Gauss–Newton step from it at
-//! `final_rtol / 10`; [`super::FitSettings::numerical_budget`]).
+//! `final_rtol / 10`; [`UncertaintySettings::numerical_budget`]). For a law with one parameter
+//! both lines are that parameter's.
 //!
 //! # Goodness of fit
 //! Per sensor ([`SensorFit`]): the residual RMS in N (recording − model reading, over the
@@ -25,7 +27,7 @@
 //!
 //! (≈ 1.25 for white noise on a steel window and 200 pre-pulse samples, ≈ 1.5 for ρ = 0.8).
 //! The verdict is "the model explains the recording" or "the model does not explain sensor(s)
-//! …: RMS k× the noise". When a sensor's noise could only be estimated from the residuals
+//! …: RMS up to k× the noise". When a sensor's noise could only be estimated from the residuals
 //! themselves (too few pre-pulse samples) its ratio is 1 by construction and it is not judged;
 //! the verdict says so.
 
@@ -54,47 +56,65 @@ pub struct NuisanceEstimates {
 /// (a group the fit does not have, or a singular sub-problem).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
 pub struct BudgetLine {
+    /// The sandwich standard error with every nuisance held at its estimate.
     pub statistical: Option<f64>,
+    /// The growth of the error when the impact velocities are estimated too.
     pub velocity: Option<f64>,
+    /// The growth when the sensor gains are estimated too.
     pub gains: Option<f64>,
+    /// The growth when the RC constants are estimated too.
     pub rc: Option<f64>,
+    /// The growth when the trigger offsets are estimated too.
     pub trigger: Option<f64>,
+    /// How far the estimate moves when re-solved at a 10× tighter integrator tolerance.
     pub numerical: Option<f64>,
+    /// The full sandwich's standard error (every parameter, priors included).
     pub total: Option<f64>,
 }
 
-/// The uncertainty budget of α̂ and γ̂.
+/// The uncertainty budget of α̂ and γ̂ (in the parameters' units).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Budget {
+    /// The budget of the first fitted law parameter (α̂ for the paper's law).
     pub alpha: BudgetLine,
+    /// The budget of the second (γ̂ for the paper's law; the first again for a one-parameter
+    /// law).
     pub gamma: BudgetLine,
 }
 
 /// How well one sensor's recording is explained.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SensorFit {
-    /// The experiment (its index in the fit) and the sensor bead.
+    /// The experiment (its index in the fit).
     pub experiment: usize,
+    /// The sensor bead.
     pub bead: usize,
     /// Residual RMS over the window (N).
     pub rms_n: f64,
-    /// The noise sd σ_n (N) and where it was estimated.
+    /// The noise sd σ_n (N).
     pub noise_n: f64,
+    /// Where σ_n was estimated (pre-pulse samples, or the fit's residuals).
     pub noise_source: NoiseSource,
-    /// `rms_n / noise_n`, and the threshold above which the sensor is not explained.
+    /// `rms_n / noise_n`.
     pub ratio: f64,
+    /// The ratio above which the sensor is not explained (see the module docs).
     pub threshold: f64,
-    /// Lag-1 autocorrelation of the residuals, and of the noise.
+    /// Lag-1 autocorrelation of the residuals over the window.
     pub autocorrelation: f64,
+    /// Lag-1 autocorrelation ρ_n of the noise.
     pub noise_autocorrelation: f64,
 }
 
 /// The goodness of fit (see the module docs).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct GoodnessOfFit {
+    /// Every sensor of every experiment.
     pub sensors: Vec<SensorFit>,
+    /// `Σ (e/σ_n)² / (n − p)` over all windows (n samples, p fitted parameters).
     pub reduced_chi2: f64,
+    /// The verdict in words (see the module docs).
     pub verdict: String,
+    /// Whether every judged sensor is explained (its ratio at most its threshold).
     pub explains: bool,
 }
 
@@ -294,7 +314,8 @@ pub fn goodness_of_fit(
     }
 }
 
-/// Whether the layout has any parameter of a kind other than α, γ and trigger offsets.
+/// Whether the layout has a velocity, gain or RC parameter (anything but the law's parameters
+/// and trigger offsets).
 pub fn has_nuisances(layout: &ParameterLayout) -> bool {
     layout.iter().any(|p| {
         matches!(

@@ -1,5 +1,5 @@
 //! What a fit knows of its own uncertainty: every recorded sample's influence on the estimate
-//! ([`influence`]), the sandwich covariance with a HAC residual covariance ([`uncertainty`]),
+//! ([`mod@influence`]), the sandwich covariance with a HAC residual covariance ([`uncertainty`]),
 //! and the diagnostics of a fitted recording — nuisance estimates, the uncertainty budget and
 //! the goodness of fit ([`diagnostics`]; `docs/model.md` §7–8).
 

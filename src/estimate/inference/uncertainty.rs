@@ -1,11 +1,11 @@
 //! Standard errors of (α̂, γ̂): a sandwich estimator with a Newey–West (HAC) covariance of the
-//! recording's errors.
+//! recording's errors (`docs/model.md` §7, "Uncertainty"; priors: §8).
 //!
 //! # Method
 //! Linearise the fit around θ̂: a perturbation δy of the recorded samples moves the
 //! Gauss–Newton solution by `δθ = −H⁻¹ Σ_k g_k δy_k`, with `H = JᵀJ` and `g_k = Jᵀ ∂r/∂y_k`
-//! ([`super::influence`]; it includes the recorded peak's dependence on
-//! the samples near the top). So
+//! ([`mod@super::influence`]; it includes the recorded peak's dependence on the samples near
+//! the top). So
 //!
 //! ```text
 //! Cov(θ̂) = H⁻¹ S H⁻¹,   S = Var(Σ_k g_k ε_k),   ε = the recording's errors (noise and model error)
@@ -22,7 +22,7 @@
 //!    `s_m = h_m u_m`, Bartlett weights `w_j = max(0, 1 − j/b)` (Newey & West 1987), b from
 //!    Andrews' (1991) AR(1) plug-in rule on the whitened residuals,
 //!    `b = 1.1447 (a n)^{1/3}`, `a = 4ρ_u²/((1−ρ_u)²(1+ρ_u)²)`, n the mean window length in
-//!    samples; `c = M/(M−2)` for the two fitted parameters (M recorded samples).
+//!    samples; `c = M/(M−P)` for P fitted parameters and M recorded samples.
 //!
 //! * **White noise.** ρ ≈ 0: no whitening, b ≈ 1 sample, and `S ≈ σ² Σ g gᵀ`, the classical
 //!   (heteroscedasticity-robust) result, valid for any objective weights. Measured: 200 noise
@@ -34,23 +34,25 @@
 //!   ~95 %. [`Uncertainty::inflation`] reports the ratio of the HAC standard errors to the
 //!   white-noise ones.
 //!
-//! * **More parameters.** With trigger offsets fitted (`fit_trigger`) θ has a t₀ per
-//!   experiment besides (α, γ) and everything above is the same with `P × P` matrices; the
-//!   reported pair (α and γ: the `pair` entries of [`sandwich`]) has the marginal standard
-//!   errors and correlation from the full covariance (t₀'s uncertainty included),
-//!   `c = M/(M−P)`. This module knows nothing of what the parameters are.
+//! * **More parameters.** With trigger offsets or nuisances θ has more entries than (α, γ)
+//!   and everything above is the same with `P × P` matrices; the reported pair (the `pair`
+//!   entries of [`sandwich`], α and γ) has the marginal standard errors and correlation from
+//!   the full covariance (the other parameters' uncertainty included). This module knows
+//!   nothing of what the parameters are.
 //! * **Baselines.** A sensor whose baseline was estimated (the mean of its pre-pulse samples)
-//!   contributes those samples too ([`super::influence`]).
+//!   contributes those samples too ([`mod@super::influence`]).
 //!
 //! * **Priors.** A parameter with a Gaussian prior has one more residual row `(θ − μ)/σ`
 //!   (below the data rows of the Jacobian; [`sandwich_with_priors`]). It enters the sandwich
 //!   as an independent observation of unit variance: `H = J_dᵀJ_d + J_pᵀJ_p` and
 //!   `S = S_HAC(data) + J_pᵀJ_p` (the data rows are then in noise units,
-//!   [`super::residuals`]). A nuisance known to ±σ therefore widens (α̂, γ̂)'s errors by what
-//!   the data cannot tell it apart from them.
+//!   [`Target::scale_to_noise`]). A nuisance known to ±σ therefore widens (α̂, γ̂)'s errors by
+//!   what the data cannot tell it apart from them.
 //!
 //! A parameter that ends on a bound keeps its standard error (from the same formula, as if the
 //! bound were not there), and the report flags it as one-sided.
+//!
+//! [`Target::scale_to_noise`]: crate::estimate::objective::Target::scale_to_noise
 
 use crate::settings::{require, SettingsError};
 use nalgebra::DMatrix;
@@ -141,6 +143,7 @@ pub struct Uncertainty {
     pub covariance: [[f64; 2]; 2],
     /// Standard errors of α̂ and γ̂.
     pub std: [f64; 2],
+    /// Correlation of α̂ and γ̂.
     pub correlation: f64,
     /// Standard errors of α̂ and γ̂ under independent samples (the white-noise sandwich).
     pub white_std: [f64; 2],
@@ -152,9 +155,10 @@ pub struct Uncertainty {
     pub prewhitening: f64,
     /// Bartlett bandwidth used on the prewhitened residuals (samples).
     pub bandwidth_samples: f64,
+    /// How the residual covariance was estimated.
     pub method: CovarianceMethod,
     /// Covariance of all fitted parameters, in the order of the Jacobian's columns (the fit's
-    /// [`super::parameters::ParameterLayout`]).
+    /// [`ParameterLayout`](crate::estimate::parameters::ParameterLayout)).
     pub full_covariance: Vec<Vec<f64>>,
     /// Standard errors of all fitted parameters, in the same order.
     pub full_std: Vec<f64>,
@@ -186,7 +190,7 @@ fn andrews_bandwidth(rho: f64, n: f64) -> f64 {
     (1.1447 * (a * n).cbrt()).clamp(1.0, (n / 2.0).max(1.0))
 }
 
-/// Largest AR(1) coefficient used to prewhiten (Andrews & Monahan's cap).
+/// Largest AR(1) coefficient the residuals are prewhitened with (Andrews & Monahan's cap).
 pub const MAX_PREWHITEN_RHO: f64 = 0.97;
 
 /// Newey–West sum `Σ_k s_k s_kᵀ + Σ_j w_j Σ_k (s_k s_{k+j}ᵀ + s_{k+j} s_kᵀ)` of one series of

@@ -213,11 +213,13 @@ impl Serialize for FitReport {
     }
 }
 
-/// A pooled fit's entry: its estimates, convergence and cost, the number `n` of experiments
-/// pooled and, with `--fit-trigger`, each experiment's own trigger offset (µs) and its
-/// standard error.
+/// A pooled fit's entry: its estimates with their standard errors, correlation and bounds,
+/// `converged`, `iterations`, `simulations`, `seconds`, the number `n` of experiments pooled,
+/// with `--fit-trigger` each experiment's own trigger offset (`trigger_offsets_us`, µs) and its
+/// standard error (`trigger_offsets_std_us`), and each experiment's `nuisances`.
 #[derive(Debug, Clone, Copy)]
 pub struct PooledEntry<'a> {
+    /// The pooled fit.
     pub report: &'a FitReport,
     /// Experiments pooled.
     pub n: usize,
