@@ -4,8 +4,9 @@
 //! and fitted in parallel (rayon). A file that fails to load or to fit
 //! is reported in its entry and does not stop the others. Then, per material: mean ± sd of the
 //! joint fits (Table I), optionally the pooled fit (one (α, γ) for all its experiments, started
-//! from the mean of their joint fits) and the paper's per-sensor protocol (each per-sensor fit
-//! started from the experiment's joint fit).
+//! from the combination of their joint fits, [`super::protocol::fit_pooled`]) and the paper's
+//! per-sensor protocol (each per-sensor fit started from the experiment's joint fit;
+//! `docs/model.md` §11).
 
 use super::protocol::{fit_paper_protocol, fit_pooled, summarize, PaperProtocol, Summary};
 use super::table::MaterialRow;
@@ -53,33 +54,45 @@ pub enum EntryError {
 /// One manifest of a batch.
 #[derive(Debug)]
 pub struct Entry {
+    /// The manifest's path.
     pub path: PathBuf,
+    /// Its fit, or why there is none.
     pub result: Result<Fitted, EntryError>,
 }
 
 /// A fitted experiment.
 #[derive(Debug)]
 pub struct Fitted {
+    /// The experiment as loaded.
     pub experiment: Experiment,
+    /// Its joint fit.
     pub report: FitReport,
+    /// The paper's per-sensor protocol, when asked for ([`BatchOptions::paper`]).
     pub paper: Option<PaperProtocol>,
 }
 
 /// One material's results.
 #[derive(Debug)]
 pub struct MaterialResult {
+    /// The material.
     pub material: Material,
-    /// Indices into [`BatchResult::entries`].
+    /// Indices into [`BatchResult::entries`] of its fitted experiments.
     pub entries: Vec<usize>,
+    /// Mean ± sd of the joint fits' estimates (Table I).
     pub summary: Summary,
+    /// The pooled fit, when asked for ([`BatchOptions::pooled`]), or why it failed.
     pub pooled: Option<Result<FitReport, FitError>>,
+    /// Mean ± sd over the experiments of the paper's per-sensor averages, when asked for.
     pub paper: Option<Summary>,
 }
 
 /// Everything a batch produced.
 #[derive(Debug)]
 pub struct BatchResult {
+    /// One per manifest, in the order [`load_paths`] returns them.
     pub entries: Vec<Entry>,
+    /// One per material of the fitted experiments, presets first in Table I's order (steel,
+    /// PTFE, brass), then the others by name.
     pub materials: Vec<MaterialResult>,
     /// Over all fitted experiments.
     pub summary: Summary,
@@ -280,7 +293,9 @@ pub fn fit_loaded(
 pub struct ExperimentEntry<'a> {
     /// The manifest's path as given.
     pub path: &'a Path,
+    /// The joint fit.
     pub report: &'a FitReport,
+    /// The paper's protocol (the entry's `paper`), when it was run.
     pub paper: Option<&'a PaperProtocol>,
 }
 
@@ -295,20 +310,25 @@ impl Serialize for ExperimentEntry<'_> {
     }
 }
 
-/// A file that could not be loaded or fitted.
+/// A file that could not be loaded or fitted, or a pooled fit that failed.
 #[derive(Debug, Clone, Serialize)]
 pub struct ErrorJson {
+    /// The manifest's path, or `pooled fit of <material>`.
     pub path: String,
+    /// The error message.
     pub error: String,
 }
 
 /// The whole `granfit fit --json` document.
 #[derive(Debug, Clone, Serialize)]
 pub struct FitDocument<'a> {
+    /// Every fitted experiment.
     pub experiments: Vec<ExperimentEntry<'a>>,
     /// Mean ± standard deviation over all fitted experiments (see `materials` for one per
     /// material).
     pub summary: Summary,
+    /// One Table-I row per material.
     pub materials: Vec<MaterialRow<'a>>,
+    /// Every manifest that could not be loaded or fitted, and every failed pooled fit.
     pub errors: Vec<ErrorJson>,
 }

@@ -1,6 +1,6 @@
 //! Which dissipation law explains a recording best: every law of a list fitted to every
-//! experiment, with information criteria (`granfit compare`; the model document,
-//! `docs/model.md`, "Comparing laws").
+//! experiment, with information criteria (`granfit compare`; `docs/model.md` §13, "Comparing
+//! dissipation laws").
 //!
 //! Each law is fitted with the same settings (nuisances, windows, weights), so the laws differ
 //! only in their dissipation parameters. With `Φ̂` the fit's objective (½‖r‖²) and `n` the
@@ -79,30 +79,37 @@ impl CompareSettings {
 /// One law's fit of one experiment and its criteria.
 #[derive(Debug, Clone)]
 pub struct LawFit {
+    /// The law fitted.
     pub law: Law,
     /// The fit (or why there is none).
     pub fit: Result<FitReport, FitError>,
     /// Fitted parameters k (law and nuisances).
     pub k: usize,
-    /// `−2 ln L`, AIC and BIC (see the module docs; NaN without a fit).
+    /// `−2 ln L = n_eff ln(2Φ̂/n)` (see the module docs; NaN without a fit).
     pub minus_two_log_l: f64,
+    /// `AIC = −2 ln L + 2k` (NaN without a fit).
     pub aic: f64,
+    /// `BIC = −2 ln L + k ln n_eff` (NaN without a fit).
     pub bic: f64,
     /// Akaike weight among the experiment's laws (0 without a fit).
     pub akaike_weight: f64,
-    /// BIC − the best BIC.
+    /// BIC − the experiment's best BIC (NaN without a fit, or when no law was fitted).
     pub delta_bic: f64,
 }
 
 /// Every law's fit of one experiment.
 #[derive(Debug, Clone)]
 pub struct ExperimentComparison {
+    /// The experiment's name.
     pub name: String,
-    /// Samples compared (n) and effective observations (n_eff; see the module docs).
+    /// Samples compared, n (of the best-fitting law's fit; 0 when no law was fitted).
     pub samples: usize,
+    /// Effective observations `n_eff = n (1 − ρ)/(1 + ρ)`, at least 1 (see the module docs).
     pub n_eff: f64,
-    /// The lag-1 residual autocorrelation ρ behind `n_eff`.
+    /// The lag-1 residual autocorrelation ρ behind `n_eff` (clamped to [0, 0.99]; 0 without
+    /// standard errors).
     pub rho: f64,
+    /// Every law's fit, in the settings' order.
     pub laws: Vec<LawFit>,
     /// The law with the smallest BIC (`None` when no law could be fitted).
     pub best: Option<Law>,
@@ -111,12 +118,15 @@ pub struct ExperimentComparison {
 /// One law's criteria summed over a batch.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct LawTotal {
+    /// The law.
     pub law: Law,
+    /// Its AIC summed over the experiments every law fitted.
     pub aic: f64,
+    /// Its BIC summed over the same experiments.
     pub bic: f64,
-    /// Akaike weight of the summed AIC.
+    /// Akaike weight of the summed AIC (0 when no experiment was fitted by every law).
     pub akaike_weight: f64,
-    /// Experiments this law is the best of (by BIC).
+    /// Experiments this law is the best of (by BIC), over all experiments.
     pub wins: usize,
     /// Experiments it was fitted to.
     pub fitted: usize,
@@ -125,6 +135,7 @@ pub struct LawTotal {
 /// A batch's comparison: per experiment, and summed over the experiments every law fitted.
 #[derive(Debug, Clone)]
 pub struct Comparison {
+    /// Every experiment's comparison, in the batch's order.
     pub experiments: Vec<ExperimentComparison>,
     /// Per law, over the experiments where every law was fitted.
     pub totals: Vec<LawTotal>,

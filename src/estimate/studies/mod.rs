@@ -1,7 +1,9 @@
 //! What many fits make: the paper's per-sensor protocol, summaries and pooled fits
 //! ([`protocol`]), batches of manifests and their JSON document ([`batch`]), Table I ([`table`]),
 //! the comparison of dissipation laws ([`compare`]), profile likelihoods ([`profile`](mod@profile))
-//! and the paper's D/Δ maps ([`scan`], with the files it writes: [`scan_files`]).
+//! and the paper's D/Δ maps ([`scan`], with the files it writes: [`scan_files`]). The model
+//! document, `docs/model.md`, describes them: §11 (protocol, Table I, scans), §13 (comparison),
+//! §7 "Profile likelihood".
 
 pub mod batch;
 pub mod compare;

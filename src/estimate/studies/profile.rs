@@ -2,7 +2,7 @@
 //! (`granfit profile`; the model document, `docs/model.md`, §7 "Profile likelihood").
 //!
 //! This module owns the profile of one parameter θ of the dissipation law (α, γ or τ): the fit
-//! is done once, then θ is held on a grid of values around θ̂ ([`FitSettings::hold`]) and every
+//! is done once, then θ is held on a grid of values around θ̂ ([`ParameterSettings::hold`]) and every
 //! other parameter — the law's other parameter, the impact velocity, the gains, the RC constant
 //! and the trigger offsets, as the fit settings and the manifest make them — is re-fitted at
 //! each grid point. The profile is `Φ_p(θ) = min_{others} Φ`, reported as
@@ -36,6 +36,8 @@
 //! signed root `r(θ) = √(2 ΔΦ(θ))`, exact for a parabola; the first crossing walking outwards
 //! counts. A side whose profile reaches the bound (or a failed fit) before crossing is open
 //! (`None`, `null` in JSON).
+//!
+//! [`ParameterSettings::hold`]: crate::estimate::parameters::ParameterSettings::hold
 
 use crate::chain::law::LawParam;
 use crate::chain::law::{Law, Params};
@@ -201,11 +203,12 @@ impl ParameterProfile {
 pub struct ProfileReport {
     /// The fit the profiles are centred on.
     pub fit: FitReport,
+    /// The profiles, in the order of [`ProfileSettings::resolve`].
     pub parameters: Vec<ParameterProfile>,
 }
 
 impl ProfileReport {
-    /// The `granfit profile --json` document: `{"name", "law", "parameters": [{"name",
+    /// The `granfit profile --json` document: `{"name", "law", "converged", "parameters": [{"name",
     /// "estimate", "std", "interval_95", "wald_95", "threshold", "hessian_std",
     /// "cost_at_estimate", "profile": [[value, cost], …], "notes"}, …]}`.
     pub fn document(&self) -> Value {
@@ -425,7 +428,7 @@ fn walk(
         let raw = c.estimate + dir * step as f64 * h;
         let value = if (raw - edge) * dir >= 0.0 { edge } else { raw };
         if (value - states.last().expect("a state").value) * dir <= 0.0 {
-            break; // θ̂ (or the previous point) is on the bound
+            break; // θ̂ (or the last point) is on the bound
         }
         let last = states.last().expect("a state");
         let start = match states.len() {

@@ -1,9 +1,9 @@
-//! The paper's protocol, and better.
+//! The paper's protocol (`docs/model.md` §11), and better.
 //!
 //! * **The paper's way, per experiment** ([`fit_paper_protocol`]): one fit per sensor, at four
 //!   sensors spread along the chain, averaged (the paper's "(α_j, γ_j) averaged over four
 //!   sensors located throughout the bead chain").
-//! * **Joint fit, per experiment** (the default; [`super::fit_experiment`]): all sensors in one
+//! * **Joint fit, per experiment** (the default; [`crate::estimate::fit_experiment`]): all sensors in one
 //!   objective, with standard errors.
 //! * **Across experiments** ([`summarize`]): mean ± standard deviation of the per-experiment
 //!   estimates — the paper's Table I.
@@ -50,18 +50,24 @@ pub fn spread_sensors(available: &[usize], count: usize) -> Vec<usize> {
 pub const PAPER_SENSORS_PER_EXPERIMENT: usize = 4;
 
 /// The paper's per-sensor protocol for one experiment (serialized as the `paper` entry of the
-/// JSON document, [`super::report`]).
+/// JSON document, [`crate::estimate::report`]).
 #[derive(Debug, Clone)]
 pub struct PaperProtocol {
+    /// The experiment's name.
     pub name: String,
+    /// The sensor beads fitted one by one ([`spread_sensors`]).
     pub sensors: Vec<usize>,
     /// One fit per sensor.
     pub fits: Vec<FitReport>,
-    /// Mean and sample standard deviation of the per-sensor α̂ and γ̂.
+    /// Mean of the per-sensor α̂.
     pub alpha: f64,
+    /// Sample standard deviation of the per-sensor α̂ (NaN with one sensor).
     pub alpha_std: f64,
+    /// Mean of the per-sensor γ̂.
     pub gamma: f64,
+    /// Sample standard deviation of the per-sensor γ̂ (NaN with one sensor).
     pub gamma_std: f64,
+    /// Wall time of the per-sensor fits (s).
     pub seconds: f64,
 }
 
@@ -106,10 +112,14 @@ pub fn fit_paper_protocol(
 /// `alpha_mean`, `alpha_sd`, `gamma_mean`, `gamma_sd`, `n`).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Summary {
+    /// Mean of α̂.
     pub alpha_mean: f64,
+    /// Sample standard deviation of α̂ (divisor n − 1; NaN for n < 2).
     #[serde(rename = "alpha_sd")]
     pub alpha_std: f64,
+    /// Mean of γ̂.
     pub gamma_mean: f64,
+    /// Sample standard deviation of γ̂ (divisor n − 1; NaN for n < 2).
     #[serde(rename = "gamma_sd")]
     pub gamma_std: f64,
     /// Number of experiments.

@@ -1,11 +1,13 @@
-//! Grid scans of the objectives over (α, γ) and the paper's valley-intersection estimate.
+//! Grid scans of the objectives over (α, γ) and the paper's valley-intersection estimate
+//! (`docs/model.md` §11).
 //!
 //! The paper (Fig. 2a, b) maps D(α, γ) (Eq. 2) and Δ_n(α, γ) (Eq. 3) on a grid; each map has a
 //! valley of minima, neither alone fixes both parameters, and the estimate for a sensor is the
 //! intersection of the two valleys; the experiment's estimate is the average over four
 //! sensors. This module owns the grid evaluation (parallel, forward-only simulations through a
 //! caller-supplied closure), the valley extraction and the intersection; D and Δ_n themselves
-//! are [`crate::estimate::objective::PaperMetrics`]'. The files a scan writes are built by [`super::scan_files`], its figures by `crate::figures::scan`.
+//! are [`crate::estimate::objective::PaperMetrics`]'. The files a scan writes are built by
+//! [`super::scan_files`], its figures by `crate::figures::scan` (feature `figures`).
 
 use super::protocol::spread_sensors;
 use crate::chain::law::{Law, LawParam, Params};
@@ -20,21 +22,32 @@ use serde::Serialize;
 /// An inclusive, evenly spaced axis `start:end:n`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Axis {
+    /// The first value.
     pub start: f64,
+    /// The last value (above or below `start`).
     pub end: f64,
+    /// Number of values, at least 2.
     pub n: usize,
 }
 
 /// Why an axis or a scan is unusable.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ScanError {
+    /// An axis text that is not `START:END:N`.
     #[error("axis '{text}': {problem} (expected START:END:N with N ≥ 2, e.g. 1.0:2.5:41)")]
-    Axis { text: String, problem: String },
+    Axis {
+        /// The text given.
+        text: String,
+        /// What is wrong with it.
+        problem: String,
+    },
+    /// No grid point could be evaluated (the first point's error).
     #[error("every grid point failed to simulate (first error: {0})")]
     AllFailed(String),
 }
 
 impl Axis {
+    /// The axis of `n` values from `start` to `end` (unchecked; [`Axis::parse`] checks).
     pub fn new(start: f64, end: f64, n: usize) -> Self {
         Axis { start, end, n }
     }
@@ -113,9 +126,13 @@ impl Axis {
 /// (`alpha[j]`, `gamma[i]`); NaN where the simulation failed.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Grid {
+    /// The α values (the columns).
     pub alpha: Vec<f64>,
+    /// The γ values (the rows; mm/ms² per (mm/ms)^α).
     pub gamma: Vec<f64>,
+    /// The objectives' names, one per map.
     pub names: Vec<String>,
+    /// One map per name, `maps[k][i][j]` at (`alpha[j]`, `gamma[i]`).
     pub maps: Vec<Vec<Vec<f64>>>,
     /// Grid points whose evaluation failed.
     pub failures: usize,
@@ -269,21 +286,30 @@ impl Default for ScanSettings {
 /// Why an experiment scan failed.
 #[derive(Debug, thiserror::Error)]
 pub enum ExperimentScanError {
+    /// The recording cannot be made a target (or a scanned sensor is not recorded).
     #[error("{name}: {source}")]
     Objective {
+        /// The experiment's name.
         name: String,
+        /// Why.
         #[source]
         source: ObjectiveError,
     },
+    /// The experiment's scene cannot be simulated.
     #[error("{name}: {source}")]
     Simulation {
+        /// The experiment's name.
         name: String,
+        /// Why.
         #[source]
         source: SimError,
     },
+    /// The grid evaluation failed (every point).
     #[error("{name}: {source}")]
     Scan {
+        /// The experiment's name.
         name: String,
+        /// Why.
         #[source]
         source: ScanError,
     },
@@ -296,29 +322,36 @@ pub enum ExperimentScanError {
 /// One sensor's valley intersection.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SensorEstimate {
+    /// The sensor bead n.
     pub bead: usize,
     /// Curve of minima of Δ_n: (α, γ_min(α), Δ_n there).
     pub valley: Vec<(f64, f64, f64)>,
-    /// Intersection with the D valley, and whether the valleys truly cross on the grid.
+    /// α of the intersection with the D valley.
     pub alpha: f64,
+    /// γ of the intersection.
     pub gamma: f64,
+    /// Whether the valleys truly cross on the grid (else: where they come closest).
     pub crossed: bool,
 }
 
 /// Result of [`scan_experiment`].
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ExperimentScan {
+    /// The experiment's name.
     pub name: String,
     /// Maps: `D` first, then `delta_bead_<n>` for each scanned sensor.
     pub grid: Grid,
     /// Curve of minima of D.
     pub valley_d: Vec<(f64, f64, f64)>,
+    /// Each scanned sensor whose valley meets the D valley, with its intersection.
     pub sensors: Vec<SensorEstimate>,
-    /// The paper's estimate: the intersections averaged over the sensors.
+    /// The paper's estimate of α: the intersections averaged over `sensors`.
     pub alpha: f64,
+    /// The paper's estimate of γ, likewise.
     pub gamma: f64,
-    /// Grid spacings (the resolution of the estimate).
+    /// Grid spacing in α (the resolution of the estimate).
     pub alpha_step: f64,
+    /// Grid spacing in γ.
     pub gamma_step: f64,
 }
 

@@ -1,6 +1,6 @@
 //! The paper's Table I over a batch: one row per material ([`MaterialRow`]: m, E, ν, α ± sd and
 //! γ ± sd over the experiments, n, the pooled fit and the paper's protocol), as CSV
-//! ([`write_table_csv`]) and as text ([`table_text`]).
+//! ([`write_table_csv`]) and as text ([`table_text`]); `docs/model.md` §11.
 
 use super::protocol::Summary;
 use crate::chain::material::Material;
@@ -11,13 +11,18 @@ use serde::Serialize;
 /// per-sensor protocol.
 #[derive(Debug, Clone, Serialize)]
 pub struct MaterialRow<'a> {
+    /// The material's name.
     pub material: String,
+    /// Table I's m: the mass (g) of one bead of the material's reference radius.
     pub mass_g: f64,
+    /// Young's modulus E (GPa).
     pub young_gpa: f64,
+    /// Poisson ratio ν.
     pub poisson: f64,
     /// Mean ± standard deviation over the experiments' joint fits.
     #[serde(flatten)]
     pub summary: Summary,
+    /// The pooled fit, when one was run and succeeded.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub pooled: Option<PooledEntry<'a>>,
     /// Mean ± standard deviation over experiments of the paper's per-sensor averages.
@@ -26,6 +31,7 @@ pub struct MaterialRow<'a> {
 }
 
 impl MaterialRow<'_> {
+    /// The row of material `m` with the joint fits' `summary`, without pooled fit or protocol.
     pub fn new(m: &Material, summary: Summary) -> Self {
         MaterialRow {
             material: m.name.clone(),
