@@ -10,8 +10,11 @@ use std::path::Path;
 /// How a series is drawn.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Style {
+    /// A solid line through the points.
     Line,
+    /// A dashed line through the points.
     Dashed,
+    /// Filled circles at the points.
     Points,
     /// Small dots, for dense sampled recordings.
     Dots,
@@ -24,14 +27,18 @@ pub enum Style {
 /// One data series.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Series {
+    /// Its legend entry (empty: not in the legend).
     pub label: String,
+    /// The data points `(x, y)`, in the axes' units.
     pub points: Vec<(f64, f64)>,
+    /// How it is drawn.
     pub style: Style,
     /// Index into the palette.
     pub color: usize,
 }
 
 impl Series {
+    /// A series of `points` drawn in `style` and palette colour `color`, labelled `label`.
     pub fn new(
         label: impl Into<String>,
         points: Vec<(f64, f64)>,
@@ -51,21 +58,30 @@ impl Series {
 /// and down of the point, in the palette colour `color`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Note {
+    /// The data point `(x, y)` it labels.
     pub at: (f64, f64),
+    /// The text.
     pub text: String,
+    /// Pixels right and down of the point.
     pub offset: (i32, i32),
+    /// Index into the palette.
     pub color: usize,
 }
 
 /// A chart of series.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Figure {
+    /// The caption above the chart.
     pub title: String,
-    /// Axis labels, with units.
+    /// The x axis' label, with its unit.
     pub x_label: String,
+    /// The y axis' label, with its unit.
     pub y_label: String,
+    /// Logarithmic x axis (non-positive x values are dropped).
     pub log_x: bool,
+    /// Logarithmic y axis (non-positive y values are dropped).
     pub log_y: bool,
+    /// The series, drawn in order (later ones on top).
     pub series: Vec<Series>,
     /// Where the legend goes (default upper right).
     pub legend: Legend,
@@ -74,9 +90,12 @@ pub struct Figure {
 /// Legend placement.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Legend {
+    /// Upper right corner (default).
     #[default]
     UpperRight,
+    /// Upper left corner.
     UpperLeft,
+    /// Lower right corner.
     LowerRight,
 }
 

@@ -1,5 +1,5 @@
 //! The figures of `granfit compare`: a recording against each law's best fit at two sensors, and
-//! the residuals of every law there (the model document, `docs/model.md`, "Comparing laws").
+//! the residuals of every law there (`docs/model.md` §13, "Comparing dissipation laws").
 
 use super::paper::{simulator, traces, traces_vs_models, FigureError};
 use super::{Figure, Series, Style};

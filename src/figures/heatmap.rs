@@ -11,14 +11,22 @@ use std::path::Path;
 /// A grid of values `z[i][j]` at (`x[j]`, `y[i]`) with overlaid curves and markers.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Heatmap {
+    /// The caption above the map.
     pub title: String,
+    /// The x axis' label, with its unit.
     pub x_label: String,
+    /// The y axis' label, with its unit.
     pub y_label: String,
+    /// The grid's x values (the columns; at least 2).
     pub x: Vec<f64>,
+    /// The grid's y values (the rows; at least 2).
     pub y: Vec<f64>,
+    /// The values, `z[i][j]` at (`x[j]`, `y[i]`); non-finite cells are grey.
     pub z: Vec<Vec<f64>>,
     /// Colour by log10(z) (for objectives spanning decades).
     pub log_z: bool,
+    /// Curves and markers drawn over the map: [`Style::Points`] as crosses, [`Style::Dashed`]
+    /// dashed, every other style as a line.
     pub curves: Vec<Series>,
 }
 

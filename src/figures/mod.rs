@@ -10,12 +10,13 @@
 //! - [`work_precision`](mod@work_precision): the simulator's work-precision figure (error against run time);
 //! - [`profile`]: a profile likelihood with its threshold and both 95 % intervals
 //!   ([`profile_figure`]);
-//! - [`scan`]: the maps of a D/Δ scan ([`scan::heatmap`]);
+//! - [`scan`]: the maps of a D/Δ scan ([`scan::heatmap`]) and every file `granfit scan` writes
+//!   ([`scan::write_scan`]);
 //! - [`render`]: the output file (`.svg` or `.png`, by extension), font, palette and axes.
 //!
 //! The drawing modules take plain data; only [`paper`] knows experiments and the simulator.
 //! The recorded peaks and the noise level they use are those of the model document,
-//! `docs/model.md` ("Noise").
+//! `docs/model.md` (§7 "Peaks", §10 "Noise").
 
 pub mod chart;
 pub mod compare;

@@ -26,19 +26,36 @@ use std::path::{Path, PathBuf};
 /// Why a figure could not be built.
 #[derive(Debug, thiserror::Error)]
 pub enum FigureError {
+    /// The experiment has no traces.
     #[error("{name}: the experiment has no recordings")]
-    NoTraces { name: String },
+    NoTraces {
+        /// The experiment's name.
+        name: String,
+    },
+    /// A sensor asked for is not recorded.
     #[error("{name}: sensor bead {bead} is not recorded")]
-    NoSensor { name: String, bead: usize },
+    NoSensor {
+        /// The experiment's name.
+        name: String,
+        /// The bead asked for.
+        bead: usize,
+    },
+    /// A sensor's first pulse could not be located.
     #[error("{name}, bead {bead}: {message}")]
     Pulse {
+        /// The experiment's name.
         name: String,
+        /// The sensor bead.
         bead: usize,
+        /// The pulse locator's message.
         message: String,
     },
+    /// The scene could not be simulated.
     #[error("{name}: {source}")]
     Simulation {
+        /// The experiment's name.
         name: String,
+        /// Why.
         #[source]
         source: SimError,
     },

@@ -13,12 +13,28 @@ use std::sync::Once;
 /// Why a figure could not be written.
 #[derive(Debug, thiserror::Error)]
 pub enum PlotError {
+    /// The backend failed to draw or write the file (or its folder could not be made).
     #[error("{path}: {message}")]
-    Draw { path: String, message: String },
+    Draw {
+        /// The file (or folder).
+        path: String,
+        /// The backend's or the file system's message.
+        message: String,
+    },
+    /// The file's extension is neither `.svg` nor `.png`.
     #[error("{path}: unsupported figure format (expected .svg or .png)")]
-    Format { path: String },
+    Format {
+        /// The file.
+        path: String,
+    },
+    /// Nothing could be drawn (no finite data, or a grid that does not match its values).
     #[error("{path}: nothing to plot ({what})")]
-    Empty { path: String, what: String },
+    Empty {
+        /// The file.
+        path: String,
+        /// What is missing.
+        what: String,
+    },
 }
 
 /// A chart on linear f64 axes, as both kinds of figure draw them.

@@ -16,9 +16,11 @@ use std::path::{Path, PathBuf};
 /// One measured point: a method at one tolerance, forward or with sensitivities.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WorkPrecisionRow {
+    /// The integration method.
     pub method: Method,
     /// Whether the run computed the sensitivities too.
     pub sensitivities: bool,
+    /// The integrator's relative tolerance.
     pub rtol: f64,
     /// Median wall time of one run (ms).
     pub median_ms: f64,
@@ -51,7 +53,9 @@ const KINDS: [(Method, bool, usize); 4] = [
 /// The work-precision chart and the rtol labels of its markers.
 #[derive(Debug, Clone, PartialEq)]
 pub struct WorkPrecisionFigure {
+    /// The chart.
     pub figure: Figure,
+    /// One rtol label per marker.
     pub notes: Vec<Note>,
 }
 
