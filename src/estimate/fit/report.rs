@@ -1,6 +1,6 @@
 //! The report of one fit ([`FitReport`]): the estimates with their standard errors, the
 //! nuisances, the uncertainty budget and the goodness of fit, the paper's D and Δ_n, and what the
-//! fit cost. Its JSON form is [`crate::estimate::report`]'s.
+//! fit cost. Its JSON form is `estimate::report`'s.
 
 use super::outcome::FitStatus;
 use super::settings::SolverKind;
@@ -16,7 +16,7 @@ use nalgebra::{DMatrix, DVector};
 /// The result of one fit.
 ///
 /// Serialized (serde) as an experiment's entry of the `granfit fit --json` document
-/// ([`crate::estimate::report`]).
+/// (`estimate::report`).
 #[derive(Debug, Clone)]
 pub struct FitReport {
     /// The experiment's name (several, joined by '+', for a pooled fit).
@@ -77,7 +77,7 @@ pub struct FitReport {
     pub parameters: ParameterLayout,
     /// `(JᵀJ, Jᵀr)` at the fit, over `parameters`: the local quadratic model of Φ, which lets a
     /// pooled fit start from the combination of its experiments' fits
-    /// ([`crate::estimate::studies::protocol::fit_pooled`]).
+    /// (`fit_pooled`, `estimate::studies::protocol`).
     pub normal_equations: Option<(DMatrix<f64>, DVector<f64>)>,
     /// Per experiment: the impact velocity, the sensor gains and the RC constant, fitted or
     /// held (a held value has no standard error).

@@ -1,7 +1,7 @@
 //! The paper's distances as printed: D (Eq. 2), the mean relative error of the peaks, and
 //! Δ_n (Eq. 3), the time-mean relative shape error of sensor n after rescaling the recording so
 //! that the maxima match, over the objective's windows (see [`super`]; `docs/model.md` §7).
-//! They are reported beside the fit and mapped by [`crate::estimate::studies::scan`]; the fit
+//! They are reported beside the fit and mapped by `estimate::studies::scan`; the fit
 //! itself minimises their least-squares forms ([`super::residuals`]).
 
 use super::target::Target;

@@ -20,15 +20,15 @@
 //! [`BASELINE_MIN_SAMPLES`] (20) samples it is 0 and the [`Baseline`] (and the report) says so.
 //! The mean, not the median: it is linear in the samples, so its influence (each pre-pulse
 //! sample moves it by `1/n_b`) enters the standard errors exactly
-//! ([`mod@crate::estimate::inference::influence`]). On zero-baseline data it subtracts a mean of
+//! (`estimate::inference::influence`). On zero-baseline data it subtracts a mean of
 //! noise (σ/√n_b: 0.07σ for the first steel sensor's ≈ 200 samples), which leaves the recovery
 //! and the calibration of the bundled tests unchanged. [`BaselineRule::None`] trusts the zero.
 //!
 //! # Trigger offset
 //! For a file whose `t = 0` is not exactly the striker's first contact,
-//! [`ParameterSettings::fit_trigger`](crate::estimate::ParameterSettings::fit_trigger) compares
-//! the model as `F(t_file + t₀)`: [`Target::request_at`] shifts every simulated time by
-//! t₀ (the stencils stay the same) and `∂F/∂t₀ = dF/dt` is the time derivative of the same
+//! `ParameterSettings::fit_trigger` (`estimate::parameters`) compares the model as
+//! `F(t_file + t₀)`: [`Target::request_at`] shifts every simulated time by t₀ (the stencils
+//! stay the same) and `∂F/∂t₀ = dF/dt` is the time derivative of the same
 //! 4-point Lagrange interpolant ([`SensorTarget::dstencil`]; for the peak through the parabola's
 //! weights). The column is accurate to 1e-4 (relative) against central differences
 //! (`tests/it/fit_trigger.rs`) and needs no sensitivities, so forward-only evaluations have it
@@ -70,7 +70,7 @@
 //! standard errors of α̂ and γ̂ are flat for `w_Δ/w_D` between 10 and 1000 and twice as large at
 //! 1:1 (a relative peak error is less noisy than the same shape error, whose noise the window
 //! average does not remove); 20 keeps the peak term (the paper's D), which a single-sensor fit
-//! needs. The standard errors ([`crate::estimate::inference`]) are valid for any weights.
+//! needs. The standard errors (`estimate::inference`) are valid for any weights.
 //!
 //! # The paper's D and Δ_n
 //! [`Target::paper_metrics`], over the same windows: `D = mean_n |F̂_m(n) − F_m(n)| / F̄_m` and

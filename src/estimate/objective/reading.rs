@@ -40,7 +40,8 @@ impl Stated {
     }
 }
 
-/// The reading of one member at a parameter vector (see [`crate::estimate::parameters::ParameterLayout::reading`]).
+/// The reading of one member at a parameter vector (see `ParameterLayout::reading`,
+/// `estimate::parameters`).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Reading {
     /// The impact velocity to simulate at (m/s; `None`: the scene's).

@@ -1,5 +1,5 @@
 //! The residual vector of the combined objective: where each sensor's rows are and how they are
-//! weighted ([`ResidualLayout`], built once with the target), and their evaluation at one
+//! weighted ([`ResidualLayout`](super::ResidualLayout), built once with the target), and their evaluation at one
 //! simulation with the Jacobian columns the simulation provides ([`Target::evaluate_reading`]).
 //!
 //! # The model reading
@@ -38,7 +38,7 @@
 //! trigger offset from the time derivative of the interpolant, τ from the filter's derivative,
 //! a gain analytically (above), the impact velocity from the simulator's velocity sensitivity
 //! `∂F/∂v` (the forward sensitivity from the striker's initial velocity;
-//! [`crate::estimate::fit::problem`]).
+//! `estimate::fit::problem`).
 
 use super::reading::Reading;
 use super::sensor::SensorTarget;

@@ -72,8 +72,8 @@ pub struct Parameter {
     pub bounds: (f64, f64),
     /// Convergence tolerance of a step.
     pub step_tolerance: StepTolerance,
-    /// Gaussian prior (`None`: none; a stated nuisance's uncertainty, see
-    /// [`super::layout`]).
+    /// Gaussian prior (`None`: none; a stated nuisance's uncertainty, see the docs of
+    /// `parameters::layout`).
     pub prior: Option<Prior>,
     /// Where a nuisance starts and, for the report, the value it is held at without a fit: the
     /// prior mean or the stated value (0 for α, γ and t₀, whose starts come from the start

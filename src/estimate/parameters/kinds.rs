@@ -25,7 +25,7 @@ pub enum ParameterKind {
         /// The sensor bead.
         bead: usize,
         /// The experiment's index in the fit (`None`: shared by every experiment that records
-        /// that bead, [`ParameterSettings::shared_gains`](super::ParameterSettings::shared_gains)).
+        /// that bead, `ParameterSettings::shared_gains`).
         experiment: Option<usize>,
     },
     /// The sensors' RC time constant τ (µs) of one experiment.

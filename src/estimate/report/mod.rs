@@ -1,6 +1,6 @@
 //! A fit's entry of the JSON document of `granfit fit --json` ([`put_fit`], [`FitReport`]'s
 //! `Serialize`), a pooled fit's entry ([`PooledEntry`]), and the `value ± sd` text form
-//! ([`pm`]). The batch document around them is [`crate::estimate::studies::batch`]'s:
+//! ([`pm`]). The batch document around them is `estimate::studies::batch`'s:
 //!
 //! ```json
 //! {"experiments": [{"name": "steel-01", "alpha": 1.81, "gamma": -5.58, "alpha_std": 0.006,
@@ -132,7 +132,7 @@ fn by_bead(values: impl Iterator<Item = (usize, f64)>) -> BTreeMap<String, f64> 
 
 /// Writes an experiment's keys of a fit (see the module docs), with `path` after `name` when
 /// given; the batch document adds `paper` after them
-/// ([`crate::estimate::studies::batch::ExperimentEntry`]).
+/// (`ExperimentEntry`, `estimate::studies::batch`).
 pub fn put_fit<M: SerializeMap>(
     m: &mut M,
     r: &FitReport,
