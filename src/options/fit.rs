@@ -535,8 +535,8 @@ impl TableCommand {
     }
 }
 
-/// The [`Value`] a documented default text stands for (used to check that each default is the
-/// library's): parsed as the command line parses it.
+/// The [`Value`] a documented default text stands for, parsed as the command line parses it:
+/// the tests compare it with the library's default.
 pub fn parse_default<T>(def: &OptionDef<T>) -> Option<Result<Value, OptionError>> {
     def.default
         .as_deref()

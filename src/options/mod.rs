@@ -3,7 +3,8 @@
 //! the setter that stores a value — and a `settings()` that turns them into the library's
 //! settings, with an [`OptionError`] that names the option. The command line builds its flags
 //! (help, parsing, completion) from these tables and the Python package its keyword arguments,
-//! so that an option is one entry here plus its test.
+//! so that an option is one entry here plus its test (their references: `docs/cli.md`,
+//! `docs/python.md`).
 //!
 //! A name is the Python keyword (`window_us`) and, with `-` for `_`, the flag (`--window-us`);
 //! errors write option names between backticks, which each front end spells its own way
