@@ -1,5 +1,6 @@
 //! The maps of a D/Δ scan as heatmaps with their valleys, their intersections and the fit
-//! ([`heatmap`]; the paper's Fig. 2a, b), and every file `granfit scan` writes ([`write_scan`]).
+//! ([`heatmap`]; the paper's Fig. 2a, b, `docs/model.md` §11), and every file `granfit scan`
+//! writes ([`write_scan`]).
 
 use super::{Heatmap, Series, Style};
 use crate::estimate::studies::scan::ExperimentScan;

@@ -1,5 +1,6 @@
 //! A fit from experiments to report: targets and simulators for the experiments, the
-//! parameters their manifests and the settings make, the noise units when there are priors, the
+//! parameters their manifests and the settings make, the noise units when there are priors
+//! (`docs/model.md` §8, "Priors and noise units"), the
 //! optimiser runs ([`super::optimise`]) and the report, built once from the finished run with
 //! its standard errors, budget and goodness of fit.
 

@@ -1,4 +1,5 @@
-//! Bound-constrained Gauss–Newton with a backtracking line search, as an argmin [`Solver`].
+//! Bound-constrained Gauss–Newton with a backtracking line search, as an argmin [`Solver`]: the
+//! default optimiser of `docs/model.md` §7, "Optimiser".
 //!
 //! Each iteration, at θ with residuals r and Jacobian J (one simulation with sensitivities):
 //! 1. the step p minimises `½‖J p + r‖²` subject to `lb ≤ θ + p ≤ ub` ([`super::qp`], Clarabel);

@@ -1,5 +1,6 @@
 //! L-BFGS, the alternative optimiser (`--solver lbfgs`): argmin's [`LBFGS`] on box-transformed
-//! parameters with a backtracking line search that survives failed simulations.
+//! parameters with a backtracking line search that survives failed simulations (`docs/model.md`
+//! §7, "Optimiser").
 //!
 //! * **Bounds.** argmin's L-BFGS is unconstrained, so it works on `u` with
 //!   `θ_i = lb_i + (ub_i − lb_i) σ(u_i)`, σ the logistic function: every trial point is inside

@@ -1,4 +1,5 @@
-//! The bound-constrained Gauss–Newton step as a small QP, solved with Clarabel:
+//! The bound-constrained Gauss–Newton step (`docs/model.md` §7, "Optimiser") as a small QP,
+//! solved with Clarabel:
 //!
 //! ```text
 //! minimise ½ ‖J p + r‖² = ½ pᵀ (JᵀJ) p + (Jᵀr)ᵀ p + const   subject to   lb ≤ θ + p ≤ ub

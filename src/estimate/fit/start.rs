@@ -1,4 +1,4 @@
-//! The deterministic initial guess, and the fallback starts.
+//! The deterministic initial guess, and the fallback starts (`docs/model.md` §7, "Optimiser").
 //!
 //! The objective has a long curved valley (the paper's D valley: many (α, γ) give the same
 //! peak decay; Fig. 2a) crossed by the shape term's valley. Gauss–Newton converges from any

@@ -1,5 +1,6 @@
 //! How each recorded sample moves the fit: the influence functions the sandwich covariance of
-//! [`super::uncertainty`] needs, computed from the objective's residual layout. This module
+//! [`super::uncertainty`] needs (`docs/model.md` §7, "Uncertainty"), computed from the
+//! objective's residual layout. This module
 //! depends on the objective and feeds the uncertainty code; neither of those depends on it.
 //!
 //! For a Jacobian `J` of the residuals (one column per fitted parameter), a perturbation `δy`

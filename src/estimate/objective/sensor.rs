@@ -1,5 +1,6 @@
 //! One sensor's part of a fit target: its window of the recording, the recorded peak, the
-//! stencils that interpolate the simulation to its samples, its baseline and pre-pulse noise.
+//! stencils that interpolate the simulation to its samples, its baseline and pre-pulse noise
+//! (`docs/model.md` §7–8).
 
 use crate::signal::baseline::Baseline;
 use crate::signal::noise::NoiseEstimate;

@@ -1,6 +1,7 @@
 //! What defines the objective: how each sensor's window is chosen ([`WindowRule`]), the weights
 //! of its peak and shape residuals ([`Weights`]), the peak estimator and the baseline rule
-//! ([`ObjectiveSettings`]), and why a recording cannot be made a target ([`ObjectiveError`]).
+//! ([`ObjectiveSettings`]), and why a recording cannot be made a target ([`ObjectiveError`]);
+//! `docs/model.md` §7.
 
 use crate::settings::SettingsError;
 use crate::signal::baseline::BaselineRule;

@@ -1,5 +1,6 @@
 //! A fit target ([`Target`]): the chosen sensors' windows of one experiment, found from the
-//! recording alone, and the simulation request that records exactly those samples.
+//! recording alone, and the simulation request that records exactly those samples
+//! (`docs/model.md` §7, "Windows"; §12 for a statically loaded chain's baseline).
 
 use super::reading::Stated;
 use super::rows::ResidualLayout;

@@ -1,6 +1,7 @@
 //! One entry of a fit's parameter vector ([`Parameter`]: kind, bounds, step tolerance, prior),
 //! where a member's nuisance value comes from ([`Value`], [`MemberNuisances`]), and a fitted
-//! value with its standard error and the bound it ended on ([`Estimate`]).
+//! value with its standard error and the bound it ended on ([`Estimate`]). A prior is the
+//! Gaussian of `docs/model.md` §8, "Priors and noise units".
 
 use super::kinds::ParameterKind;
 use crate::chain::law::StepSize;

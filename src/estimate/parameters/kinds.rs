@@ -1,5 +1,6 @@
 //! What each entry of a fit's parameter vector is ([`ParameterKind`]), the nuisance groups of
-//! the uncertainty budget ([`NuisanceGroup`]) and how a group is treated ([`NuisanceMode`]).
+//! the uncertainty budget ([`NuisanceGroup`]) and how a group is treated ([`NuisanceMode`]);
+//! the nuisances are those of `docs/model.md` §8.
 
 use crate::chain::law::{Law, LawParam};
 use serde::Serialize;

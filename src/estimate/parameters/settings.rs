@@ -2,8 +2,8 @@
 //! parameters it holds, the box of each law parameter ([`Bounds`]), the trigger offsets, how each
 //! nuisance group (impact velocity, sensor gains, RC) is treated ([`NuisanceMode`]: as the
 //! manifest says by default) and bounded, and when a step in each counts as converged
-//! ([`StepTolerances`]). [`super::ParameterLayout::for_members`] turns them into the fit's
-//! parameter vector.
+//! ([`StepTolerances`]); the bounds of `docs/model.md` §7 ("Optimiser") and the nuisances of §8.
+//! [`super::ParameterLayout::for_members`] turns them into the fit's parameter vector.
 
 use super::kinds::NuisanceMode;
 use crate::chain::law::{Law, LawParam, Params, StepSize};

@@ -1,5 +1,6 @@
 //! What `granfit scan` writes besides its figures: the grid and the valleys as CSV
-//! ([`write_grid_csv`], [`write_valleys_csv`]) and the summary ([`estimate_summary`]).
+//! ([`write_grid_csv`], [`write_valleys_csv`]) and the summary ([`estimate_summary`]);
+//! `docs/model.md` §11.
 
 use super::scan::{Axis, ExperimentScan};
 use crate::estimate::fit::FitReport;
