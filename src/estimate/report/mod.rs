@@ -12,27 +12,32 @@
 //!  "errors": [{"path": "...", "error": "..."}]}
 //! ```
 //!
-//! With `--fit-trigger` each experiment also has `trigger_offset_us` and
-//! `trigger_offset_std_us` (and a pooled fit `trigger_offsets_us`, one per experiment); every
-//! experiment has `baseline_n` (`bead_<n>` keys: the baseline subtracted, N) and `notes`
-//! (e.g. a sensor whose baseline could not be estimated and was taken as 0).
+//! Besides those, every experiment has `path` (in a batch), `material`, `law` (the
+//! dissipation law fitted, `laplacian` by default; a law without α and γ, Kuwabara–Kono, writes
+//! `tau_us` and `tau_us_std` instead of the α and γ keys), `<parameter>_bound`, `D_raw`,
+//! `status`, `failed_simulations`, `cost`, `cost_ratio`, `sensors`, `samples`, `start` (the
+//! law's parameters), `starts`, `hac_bandwidth_samples`, `residual_rho`, `alpha_std_white` and
+//! `gamma_std_white`, and:
 //!
-//! Every experiment has `law` (the dissipation law fitted, `laplacian` by default); a law
-//! without α and γ (Kuwabara–Kono) writes `tau_us`, `tau_us_std` and `tau_us_bound` instead of
-//! the α and γ keys, and `start` lists the law's parameters.
+//! - with `--fit-trigger`, `trigger_offset_us`, `trigger_offset_std_us` and
+//!   `trigger_offset_bound`;
+//! - `baseline_n` (`bead_<n>` keys: the baseline subtracted, N) and `notes` (e.g. a sensor whose
+//!   baseline could not be estimated and was taken as 0);
+//! - `impact_velocity_m_s` and `impact_velocity_std_m_s` (null when the velocity is held),
+//!   `gains` and `gains_std` (`bead_<n>` keys; std null when held), `rc_us` and `rc_std_us` when
+//!   the sensors have an RC;
+//! - `noise_units` (whether the data rows were scaled to noise units: the fit has priors) and
+//!   `noise` (`bead_<n>`: `{sd_n, rho, samples, source}`);
+//! - `covariance` (`{names: [...], matrix: [[...]]}`, every fitted parameter, the names of
+//!   [`crate::estimate::parameters::Parameter::name`]);
+//! - `budget` (`{alpha: {statistical, velocity, gains, rc, trigger, numerical, total}, gamma:
+//!   {...}}`, null for a group the fit does not have;
+//!   [`crate::estimate::inference::diagnostics`]);
+//! - `goodness_of_fit` (`{sensors: [{experiment, bead, rms_n, noise_n, noise_source, ratio,
+//!   threshold, autocorrelation, noise_autocorrelation}], reduced_chi2, verdict, explains}`).
 //!
-//! Every experiment also has `impact_velocity_m_s` and
-//! `impact_velocity_std_m_s` (null when the velocity is held), `gains` and `gains_std`
-//! (`bead_<n>` keys; std null when held), `rc_us` and `rc_std_us` when the sensors have an RC,
-//! `noise_units` (whether the data rows were scaled to noise units: the fit has priors),
-//! `noise` (`bead_<n>`: `{sd_n, rho, samples, source}`), `covariance`
-//! (`{names: [...], matrix: [[...]]}`, every fitted parameter, the names of
-//! [`crate::estimate::parameters::Parameter::name`]), `budget`
-//! (`{alpha: {statistical, velocity, gains, rc, trigger, numerical, total}, gamma: {...}}`, null
-//! for a group the fit does not have; [`crate::estimate::inference::diagnostics`]) and `goodness_of_fit`
-//! (`{sensors: [{bead, rms_n, noise_n, ratio, threshold, autocorrelation,
-//! noise_autocorrelation, noise_source}], reduced_chi2, verdict, explains}`). A pooled fit's
-//! entry in `materials` adds `nuisances`: the list of each experiment's
+//! A pooled fit's entry in `materials` ([`PooledEntry`]) has `trigger_offsets_us` (one per
+//! experiment) instead of `trigger_offset_us`, and `nuisances`: the list of each experiment's
 //! `{impact_velocity_m_s, impact_velocity_std_m_s, gains, gains_std, rc_us, rc_std_us}`.
 //!
 //! Non-finite numbers (a missing standard error) are written as `null`.
