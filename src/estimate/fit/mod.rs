@@ -1,8 +1,9 @@
-//! The fit itself (`docs/model.md` §7, "Optimiser"): its settings ([`settings`]), the least-squares problem the optimisers see
-//! ([`problem`]), the bounded Gauss–Newton step as a box QP ([`qp`], Clarabel), the start
-//! search ([`start`]), the optimisers ([`gauss_newton`], default, and [`lbfgs`]) and the runs
-//! that choose among their results ([`optimise`]), how a fit ended ([`outcome`]), and the
-//! driver ([`driver`]) that turns a finished run into a [`FitReport`] ([`report`]).
+//! The fit itself (`docs/model.md` §7, "Optimiser"): its settings ([`settings`]), the
+//! least-squares problem the optimisers see ([`problem`]), the bounded Gauss–Newton step as a
+//! box QP ([`qp`], Clarabel), the start search ([`start`]), the optimisers ([`gauss_newton`],
+//! default, and [`lbfgs`]) and the runs that choose among their results ([`optimise`]), how a
+//! fit ended ([`outcome`]), and the driver ([`driver`]) that turns a finished run into a
+//! [`FitReport`] ([`report`]).
 
 pub mod driver;
 pub mod gauss_newton;

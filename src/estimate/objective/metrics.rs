@@ -36,7 +36,8 @@ impl Target {
     }
 
     /// [`Target::paper_metrics`] of the model readings `readings` (per sensor, at the window's
-    /// recorded times: gains and RC included, [`Evaluation::readings`](super::Evaluation::readings)).
+    /// recorded times: gains and RC included,
+    /// [`Evaluation::readings`](super::Evaluation::readings)).
     pub fn paper_metrics_of(&self, readings: &[Vec<f64>]) -> PaperMetrics {
         let mut delta = Vec::new();
         let mut delta_raw = Vec::new();

@@ -42,8 +42,9 @@
 //! By the envelope theorem the simulated peak's derivative is the parabola's at its vertex (the
 //! smoothed `∂F/∂θ` at the peak time; no term from the moving vertex). The pulse is located on a
 //! 9-sample moving average ([`crate::signal::pulse`]: the first stretch above 70 % of its
-//! maximum, until it falls below 50 %) and the parabola re-centred on its vertex. Mean bias over 400 realisations at 1 % noise: +0.02 … +0.09 % of the peak (the raw
-//! maximum's: +1.3 … +5.6 %; `tests/it/fit_objective.rs`).
+//! maximum, until it falls below 50 %) and the parabola re-centred on its vertex. Mean bias
+//! over 400 realisations at 1 % noise: +0.02 … +0.09 % of the peak (the raw maximum's: +1.3 …
+//! +5.6 %; `tests/it/fit_objective.rs`).
 //!
 //! # Sampling
 //! The simulation is recorded at every k-th recorded time of the windows, k·Δt ≤ τ/15 (k = 2

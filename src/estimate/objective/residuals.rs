@@ -1,6 +1,7 @@
 //! The residual vector of the combined objective: where each sensor's rows are and how they are
-//! weighted ([`ResidualLayout`](super::ResidualLayout), built once with the target), and their evaluation at one
-//! simulation with the Jacobian columns the simulation provides ([`Target::evaluate_reading`]).
+//! weighted ([`ResidualLayout`](super::ResidualLayout), built once with the target), and their
+//! evaluation at one simulation with the Jacobian columns the simulation provides
+//! ([`Target::evaluate_reading`]).
 //!
 //! # The model reading
 //! Sensor n reads `g_n · HP_τ(F_n)` (docs/model.md §8): its gain times the piezo's RC high-pass

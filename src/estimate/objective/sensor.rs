@@ -30,11 +30,13 @@ pub struct SensorTarget {
     pub peak: PeakFit,
     /// Raw maximum of the window's samples (the paper's literal `max_t F`), N.
     pub raw_max: f64,
-    /// Per window sample: the first of four simulation rows (in [`Target::request`](super::Target::request)) and the
-    /// 4-point Lagrange weights that interpolate the simulation to the sample's time.
+    /// Per window sample: the first of four simulation rows (in
+    /// [`Target::request`](super::Target::request)) and the 4-point Lagrange weights that
+    /// interpolate the simulation to the sample's time.
     pub stencil: Vec<(usize, [f64; 4])>,
     /// Per window sample: the time derivative (µs⁻¹) of the same Lagrange interpolant, which
-    /// gives `∂F/∂t₀` of the trigger offset ([`Target::evaluate_with`](super::Target::evaluate_with)).
+    /// gives `∂F/∂t₀` of the trigger offset
+    /// ([`Target::evaluate_with`](super::Target::evaluate_with)).
     pub dstencil: Vec<[f64; 4]>,
     /// Column of this sensor in the simulation (its index in the target's sensors).
     pub col: usize,

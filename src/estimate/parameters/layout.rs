@@ -135,9 +135,10 @@ impl ParameterLayout {
 
     /// The parameters of a fit of experiments stating `stated` (one per member, the fit's
     /// order) with `settings`: [`ParameterLayout::for_fit`]'s, then the nuisances each
-    /// [`NuisanceMode`](super::NuisanceMode) and each manifest make parameters (see the module docs and
-    /// [`super::nuisances`]), with the members' readings. Bad statements (a zero sd, `--free rc`
-    /// without a stated RC, shared gains whose priors disagree) are errors naming the experiment.
+    /// [`NuisanceMode`](super::NuisanceMode) and each manifest make parameters (see the module
+    /// docs and [`super::nuisances`]), with the members' readings. Bad statements (a zero sd,
+    /// `--free rc` without a stated RC, shared gains whose priors disagree) are errors naming
+    /// the experiment.
     pub fn for_members(
         settings: &ParameterSettings,
         stated: &[Stated],

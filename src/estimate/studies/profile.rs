@@ -2,10 +2,10 @@
 //! (`granfit profile`; the model document, `docs/model.md`, §7 "Profile likelihood").
 //!
 //! This module owns the profile of one parameter θ of the dissipation law (α, γ or τ): the fit
-//! is done once, then θ is held on a grid of values around θ̂ ([`ParameterSettings::hold`]) and every
-//! other parameter — the law's other parameter, the impact velocity, the gains, the RC constant
-//! and the trigger offsets, as the fit settings and the manifest make them — is re-fitted at
-//! each grid point. The profile is `Φ_p(θ) = min_{others} Φ`, reported as
+//! is done once, then θ is held on a grid of values around θ̂ ([`ParameterSettings::hold`]) and
+//! every other parameter — the law's other parameter, the impact velocity, the gains, the RC
+//! constant and the trigger offsets, as the fit settings and the manifest make them — is
+//! re-fitted at each grid point. The profile is `Φ_p(θ) = min_{others} Φ`, reported as
 //! `ΔΦ(θ) = Φ_p(θ) − Φ(θ̂)` (Φ = ½‖r‖², the fit's objective).
 //!
 //! # The grid
@@ -428,7 +428,7 @@ fn walk(
         let raw = c.estimate + dir * step as f64 * h;
         let value = if (raw - edge) * dir >= 0.0 { edge } else { raw };
         if (value - states.last().expect("a state").value) * dir <= 0.0 {
-            break; // θ̂ (or the last point) is on the bound
+            break; // θ̂ (or the point before this one) is on the bound
         }
         let last = states.last().expect("a state");
         let start = match states.len() {

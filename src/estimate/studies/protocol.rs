@@ -3,8 +3,8 @@
 //! * **The paper's way, per experiment** ([`fit_paper_protocol`]): one fit per sensor, at four
 //!   sensors spread along the chain, averaged (the paper's "(α_j, γ_j) averaged over four
 //!   sensors located throughout the bead chain").
-//! * **Joint fit, per experiment** (the default; [`crate::estimate::fit_experiment`]): all sensors in one
-//!   objective, with standard errors.
+//! * **Joint fit, per experiment** (the default; [`crate::estimate::fit_experiment`]): all
+//!   sensors in one objective, with standard errors.
 //! * **Across experiments** ([`summarize`]): mean ± standard deviation of the per-experiment
 //!   estimates — the paper's Table I.
 //! * **Pooled** ([`fit_pooled`]): one (α, γ) shared by all experiments of a material, fitted to

@@ -343,7 +343,8 @@ pub struct ExperimentScan {
     pub grid: Grid,
     /// Curve of minima of D.
     pub valley_d: Vec<(f64, f64, f64)>,
-    /// Each scanned sensor whose valley meets the D valley, with its intersection.
+    /// Each scanned sensor with its valley intersection (one whose valley has no α in common
+    /// with the D valley's is left out).
     pub sensors: Vec<SensorEstimate>,
     /// The paper's estimate of α: the intersections averaged over `sensors`.
     pub alpha: f64,
