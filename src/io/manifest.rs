@@ -116,11 +116,17 @@ impl MaterialSpec {
 /// A manifest's content, as written in the file (before defaults and path resolution).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Manifest {
+    /// `name` (default: the manifest's file stem).
     pub name: Option<String>,
+    /// `material`, a `[material]` table or `pattern`.
     pub material: MaterialSpec,
+    /// `beads`: N, the chain's beads without the striker, in 1..=[`MAX_BEADS`].
     pub beads: usize,
+    /// `radius_mm`: the beads' radius (mm; default 2.38, the paper's).
     pub radius_mm: Option<f64>,
+    /// `wall = true | false` (default true); `None` also when a `[wall]` table is given.
     pub wall: Option<bool>,
+    /// `impact_velocity_m_s`: the striker's speed (m/s, finite, > 0).
     pub impact_velocity_m_s: f64,
     /// `impact_velocity_sd_m_s`: the stated speed's standard uncertainty (m/s).
     pub impact_velocity_sd_m_s: Option<f64>,

@@ -9,10 +9,9 @@
 
 /// Appends `x` as the files write it: exactly the text of `{}` (the shortest decimal that
 /// parses back to the same `f64`, never in exponent notation: `0.6`, `12.3456`, `1`, `-0`,
-/// `0.0000001`, `100000000000000000000`), formatted fast: a short decimal directly
-/// ([`write_short_decimal`]), anything else from Żmij's shortest digits, placed here without an
-/// exponent. Non-finite values print as `{}` does (`NaN`,
-/// `inf`, `-inf`).
+/// `0.0000001`, `100000000000000000000`), formatted fast: a short decimal directly, anything
+/// else from Żmij's shortest digits, placed here without an exponent. Non-finite values print
+/// as `{}` does (`NaN`, `inf`, `-inf`).
 pub fn write_number(out: &mut Vec<u8>, x: f64) {
     if write_short_decimal(out, x) {
         return;

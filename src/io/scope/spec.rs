@@ -100,14 +100,25 @@ pub enum TimeParam {
 /// is as written in the manifest (`None` or empty: the documented default).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct ScopeFormat {
+    /// `skip_lines`: lines before the header row (default: the header row is found).
     pub skip_lines: Option<usize>,
+    /// `header`: whether there is a header row (default true; false: columns are named by
+    /// 1-based numbers only).
     pub header: Option<bool>,
+    /// `delimiter`: `,`, `;` or tab (default: detected among them).
     pub delimiter: Option<char>,
+    /// `decimal`: `.` or `,` (default `.`).
     pub decimal: Option<char>,
+    /// `time_column` (default: the first column).
     pub time_column: Option<ColumnKey>,
+    /// `time_unit` (default µs).
     pub time_unit: Option<TimeUnit>,
+    /// `time_start`, in `time_unit`: time = time_start + k · time_increment (default 0 when
+    /// `time_increment` is given).
     pub time_start: Option<TimeParam>,
+    /// `time_increment`, in `time_unit` (default none: the time column holds times).
     pub time_increment: Option<TimeParam>,
+    /// `time_offset_us`: added to every time after the unit conversion (µs; default 0).
     pub time_offset_us: Option<f64>,
     /// Column → sensor bead (empty: every `bead_<n>` header).
     pub columns: BTreeMap<String, usize>,

@@ -429,8 +429,11 @@ fn record_sensor(
 /// Where [`write()`] puts experiment `name` in `dir`.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct OutputPaths {
+    /// `dir/NAME.toml`.
     pub manifest: PathBuf,
+    /// `dir/NAME.csv`.
     pub traces: PathBuf,
+    /// `dir/NAME.truth.json`.
     pub truth: PathBuf,
 }
 
@@ -527,7 +530,10 @@ pub fn write(
 /// One experiment of the paper's programme.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PaperExperiment {
+    /// The paper's chain of one material at one of [`PAPER_VELOCITIES`], named
+    /// `<material>-<nn>`.
     pub spec: SynthSpec,
+    /// The material's Table I (α, γ).
     pub params: Params,
     /// [`seed_from_name`] of the base seed and the name.
     pub seed: u64,

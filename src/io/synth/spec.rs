@@ -378,39 +378,70 @@ impl SynthSettings {
 /// Why a synthetic experiment could not be made or written.
 #[derive(Debug, thiserror::Error)]
 pub enum SynthError {
+    /// A spec or settings value outside its range.
     #[error("{field} = {value} is not allowed (expected {expected})")]
     Invalid {
+        /// The spec's or the settings' field (`sensors`, `noise_frac`, …).
         field: &'static str,
+        /// The value given.
         value: String,
+        /// What is allowed.
         expected: String,
     },
+    /// The simulation of the clean signal failed.
     #[error(transparent)]
     Sim(#[from] SimError),
     /// A size beyond the [`limits`](crate::limits) (sampling interval, samples × sensors,
     /// tolerance, beads), refused before any work.
     #[error(transparent)]
     Limit(#[from] LimitError),
+    /// For the default record length: the farthest sensor shows no pulse (a peak above 1 % of
+    /// the largest force at the sensors) in a simulation of up to 10⁷ µs.
     #[error(
         "no pulse reached sensor bead {bead} within {until_us} µs (weak or over-damped chain?)"
     )]
-    NoPulse { bead: usize, until_us: f64 },
+    NoPulse {
+        /// The sensor bead searched (the farthest).
+        bead: usize,
+        /// How far the search simulated (µs).
+        until_us: f64,
+    },
+    /// The default record length is under one sampling step: the trigger offset is about as
+    /// late as the farthest sensor's pulse peak plus [`TAIL_US`], or later.
     #[error(
         "the default record would end at {record_us} µs: the trigger offset {offset_us} µs is \
          later than the last pulse; give the record length (record_us, --record-us) explicitly"
     )]
-    EmptyRecord { record_us: f64, offset_us: f64 },
+    EmptyRecord {
+        /// The default length, the farthest sensor's pulse peak minus the offset plus the tail,
+        /// rounded to the grid (µs, file axis; < `step_us`).
+        record_us: f64,
+        /// `trigger_offset_us` (µs).
+        offset_us: f64,
+    },
+    /// An output file exists and `force` is off.
     #[error("{} exists; refusing to overwrite it (use force)", .0.display())]
     Exists(PathBuf),
+    /// A file or folder could not be read, created or written.
     #[error("{}: {source}", path.display())]
     Io {
+        /// The file or folder.
         path: PathBuf,
+        /// The operating system's error.
         #[source]
         source: std::io::Error,
     },
+    /// The manifest or the traces could not be written.
     #[error(transparent)]
     Load(#[from] LoadError),
+    /// A truth file's JSON does not parse as a `Truth`.
     #[error("{}: not a truth file: {message}", path.display())]
-    BadTruth { path: PathBuf, message: String },
+    BadTruth {
+        /// The truth file.
+        path: PathBuf,
+        /// serde_json's message.
+        message: String,
+    },
 }
 
 /// `Ok` when `ok`, else the [`SynthError::Invalid`] of `field` = `v`.

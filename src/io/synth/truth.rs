@@ -33,12 +33,14 @@ pub struct Truth {
     pub granfit_version: String,
     /// Experiment name (the files' stem).
     pub name: String,
-    /// The manifest's and the traces' file names (beside the truth file).
+    /// The manifest's file name, `NAME.toml` (beside the truth file).
     pub manifest: String,
+    /// The traces' file name, `NAME.csv` (beside the truth file).
     pub traces: String,
-    /// The parameters of the clean signal (for a law without α and γ, the values its
-    /// [`Params`] holds them at).
+    /// α of the clean signal (for a law without α, the value its [`Params`] holds it at).
     pub alpha: f64,
+    /// γ of the clean signal, mm/ms² per (mm/ms)^α (for a law without γ, the value its
+    /// [`Params`] holds it at).
     pub gamma: f64,
     /// The dissipation law of the clean signal (absent: the paper's, `laplacian`).
     #[serde(default, skip_serializing_if = "is_laplacian")]
@@ -56,8 +58,9 @@ pub struct Truth {
     pub settings: SynthSettings,
     /// The seed of this experiment's random streams (= `settings.seed`).
     pub seed: u64,
-    /// The realised record length (µs, file axis) and number of samples per sensor.
+    /// The realised record length (µs, file axis).
     pub record_us: f64,
+    /// Samples per sensor.
     pub samples: usize,
     /// The largest clean force over all sensors and samples (N): σ's reference.
     pub clean_peak_n: f64,
@@ -68,10 +71,11 @@ pub struct Truth {
     /// `F = round(gain · F_clean(t_true) + baseline + N(0, σ²), resolution)`, or with the
     /// lab-recording impairments the model with the RC high-pass and AR(1) noise.
     pub signal_model: String,
-    /// The impact velocity simulated and the one the manifest states (m/s), when they differ
+    /// The impact velocity simulated (m/s), when it differs from the stated one
     /// (`settings.velocity_error` ≠ 0; absent: both are `impact_velocity_m_s`, the chain's).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub impact_velocity_true_m_s: Option<f64>,
+    /// The impact velocity the manifest states (m/s), when it differs from the simulated one.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub impact_velocity_stated_m_s: Option<f64>,
     /// The true RC time constant of the sensors (µs; absent: ideal sensors). The stated one
