@@ -59,6 +59,7 @@ pub enum LimitError {
         count(*samples), if *columns == 1 { "" } else { "s" }, count(*samples * *columns as f64)
     )]
     TooManyValues {
+        /// What asked for them (a request, a grid and its step).
         what: String,
         /// Samples asked for (an `f64`: it may exceed any integer).
         samples: f64,
@@ -71,32 +72,59 @@ pub enum LimitError {
          1e-14 the integrator's error test asks for less than f64 rounding and the step size \
          collapses", show(*value)
     )]
-    Rtol { what: String, value: f64, max: f64 },
+    Rtol {
+        /// The field (`rtol`, `stiff_rtol`), or on the command line its flag.
+        what: String,
+        /// The tolerance given.
+        value: f64,
+        /// The bound it must stay under.
+        max: f64,
+    },
     /// More than [`MAX_ITERATIONS`] iterations.
     #[error(
         "{what} {value} is not allowed (at most 1000): a fit converges in under 30 iterations \
          (the default); each costs a simulation with sensitivities per experiment"
     )]
-    Iterations { what: String, value: u64 },
+    Iterations {
+        /// The field (`max_iterations`), or on the command line its flag.
+        what: String,
+        /// The iterations given.
+        value: u64,
+    },
     /// More than [`MAX_SCAN_POINTS`] grid points.
     #[error(
         "{what} asks for {} grid points; at most 100000 are allowed: each point is a simulation \
          (the default grid has 41 × 41 = 1681)",
         count(*points)
     )]
-    ScanPoints { what: String, points: f64 },
+    ScanPoints {
+        /// What asked for the grid (its fields, or on the command line its flags).
+        what: String,
+        /// α points × γ points (an `f64`: it may exceed any integer).
+        points: f64,
+    },
     /// A sampling interval shorter than [`MIN_STEP_US`].
     #[error(
         "{what} {} is not allowed (expected a sampling interval of at least 0.001 µs, 1 GHz, \
          beyond any force sensor)", show(*value)
     )]
-    Step { what: String, value: f64 },
+    Step {
+        /// The field (`step_us`), or on the command line its flag.
+        what: String,
+        /// The sampling interval given (µs).
+        value: f64,
+    },
     /// More than [`MAX_BEADS`] beads.
     #[error(
         "{what} {value} is not allowed (at most {MAX_BEADS} beads, as in manifests: a simulation \
          costs about 0.4 ms per bead)"
     )]
-    Beads { what: String, value: usize },
+    Beads {
+        /// The field, or on the command line its flag.
+        what: String,
+        /// The beads given.
+        value: usize,
+    },
 }
 
 impl LimitError {

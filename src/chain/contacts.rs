@@ -13,6 +13,7 @@
 pub struct Contacts {
     /// N, the chain beads (the striker not counted).
     pub n: usize,
+    /// Whether contact N + 1, bead N against the wall, exists.
     pub wall: bool,
 }
 

@@ -4,7 +4,7 @@
 //! [`PAPER_RADIUS_MM`], Young's modulus and Poisson ratio. A bead of another radius keeps the
 //! material's density, so its mass scales as (R / 2.38 mm)³ ([`Material::mass_at_radius_g`]).
 //! The contact stiffness of two beads is Hertz's ([`hertz_stiffness`]; the model document,
-//! `docs/model.md`, "Equations of motion").
+//! `docs/model.md`, "Contacts and the wall").
 
 use serde::{Deserialize, Serialize};
 
@@ -32,13 +32,22 @@ pub const PRESET_NAMES: [&str; 3] = ["steel", "ptfe", "brass"];
 /// Why a material is not physical.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum MaterialError {
+    /// A name that is no preset (nor, in a manifest, a `[materials.NAME]` table).
     #[error("unknown material preset '{name}' (expected one of: steel, ptfe, brass)")]
-    UnknownPreset { name: String },
+    UnknownPreset {
+        /// The name given.
+        name: String,
+    },
+    /// A property that is not finite or out of its range.
     #[error("material '{name}': {field} = {value} is not physical (expected {expected})")]
     NotPhysical {
+        /// The material's name.
         name: String,
+        /// `mass_g`, `young_gpa`, `poisson` or `reference_radius_mm`.
         field: &'static str,
+        /// Its value (g, GPa, dimensionless, mm).
         value: f64,
+        /// The range it must be in.
         expected: &'static str,
     },
 }

@@ -69,6 +69,7 @@ pub struct Chain {
     /// Contact stiffness (N/mm^{3/2}) of contact c = 1..=N; index N+1 is the wall (0 without
     /// one); index 0 is unused (0).
     pub k: Vec<f64>,
+    /// Whether bead N meets a wall (contact N + 1).
     pub wall: bool,
     /// Striker speed (mm/ms).
     pub v_imp: f64,
@@ -107,6 +108,8 @@ impl<const NS: usize> Contact<NS> {
 }
 
 impl Chain {
+    /// The coefficients of `scene` (validated first): masses, Hertz stiffnesses, the wall
+    /// contact and, under a static load, its equilibrium.
     pub fn new(scene: &Scene) -> Result<Self, SceneError> {
         scene.validate()?;
         let n = scene.n_beads();

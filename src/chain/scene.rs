@@ -17,6 +17,7 @@ use serde::{Deserialize, Serialize};
 /// One bead: its material and radius.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Bead {
+    /// Its material (mass at the reference radius, E, ν).
     pub material: Material,
     /// Radius (mm).
     pub radius_mm: f64,
@@ -34,7 +35,8 @@ impl Bead {
 pub struct Scene {
     /// `beads[0]` is the striker; `beads[1..=N]` the chain.
     pub beads: Vec<Bead>,
-    /// Rigid wall after bead N (default in manifests: true).
+    /// A wall after bead N, its contact law `support.wall_contact` (default in manifests:
+    /// true).
     pub wall: bool,
     /// Striker speed at first contact, m/s (= mm/ms).
     pub impact_velocity_m_s: f64,
@@ -125,29 +127,48 @@ impl WallContact {
 /// Why a scene cannot be simulated.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SceneError {
+    /// No bead besides the striker (the value: N, the beads after it).
     #[error("the chain needs at least 1 bead besides the striker (got {0})")]
     TooFewBeads(usize),
+    /// A radius that is not finite and > 0.
     #[error("bead {index}: radius {value} mm is not physical (expected a finite radius > 0)")]
-    BadRadius { index: usize, value: f64 },
+    BadRadius {
+        /// The bead (0: the striker).
+        index: usize,
+        /// Its radius (mm).
+        value: f64,
+    },
+    /// An impact velocity (m/s) that is not finite and > 0.
     #[error("impact velocity {0} m/s is not physical (expected a finite speed > 0)")]
     BadVelocity(f64),
+    /// A bead's material is not physical.
     #[error("bead {index}: {source}")]
     Material {
+        /// The bead (0: the striker).
         index: usize,
+        /// What is wrong with its material.
         #[source]
         source: MaterialError,
     },
+    /// A precompression (N) that is not finite and ≥ 0.
     #[error("precompression {0} N is not physical (expected a finite force >= 0 N)")]
     BadPrecompression(f64),
+    /// A tilt (degrees) outside [0, 90).
     #[error("tilt {0} degrees is not allowed (expected an angle in [0, 90) degrees)")]
     BadTilt(f64),
+    /// A precompression or tilt in a scene without a wall.
     #[error("a static load (precompression or tilt) needs a wall to hold the chain (the scene has none)")]
     StaticLoadWithoutWall,
+    /// A flat wall's elastic constant out of range.
     #[error("wall '{name}': {field} = {value} is not physical (expected {expected})")]
     BadWall {
+        /// The wall material's name.
         name: String,
+        /// `young_gpa` or `poisson`.
         field: &'static str,
+        /// Its value (GPa, or dimensionless).
         value: f64,
+        /// The range it must be in.
         expected: &'static str,
     },
 }

@@ -14,6 +14,7 @@ use nalgebra::DMatrix;
 /// The sensors of one run, with the coefficients they need.
 #[derive(Debug, Clone)]
 pub struct SensorSet {
+    /// The sensor beads (1..=N), in column order.
     pub beads: Vec<usize>,
     /// (k_left, k_right) per sensor; k_right = 0 for bead N without a wall.
     k: Vec<(f64, f64)>,

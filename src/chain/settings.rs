@@ -103,6 +103,8 @@ impl SimSettings {
             .unwrap_or((STIFF_RTOL_PER_RTOL * self.rtol).min(0.1))
     }
 
+    /// Checks the ranges: `rtol` and `stiff_rtol` in [[`limits::MIN_RTOL`], 1),
+    /// `front_force_rel` in (0, 1), `quiet_force_rel` in [0, 1).
     pub fn validate(&self) -> Result<(), SimError> {
         if let Some(r) = self.stiff_rtol {
             if !(r.is_finite() && r > 0.0 && r < 1.0) {

@@ -31,13 +31,18 @@ use nalgebra::DMatrix;
 /// Counters of one simulation.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
 pub struct SimStats {
+    /// Accepted steps.
     pub accepted: usize,
+    /// Steps rejected by the error test (or with a non-finite error).
     pub rejected: usize,
     /// Steps redone because a skipped bead had to join.
     pub vetoed: usize,
+    /// Right-hand-side evaluations.
     pub rhs_evals: usize,
     /// Bead evaluations summed over right-hand-side calls (the work measure of skipping).
     pub bead_evals: usize,
+    /// Accepted steps after which the integrated window of beads moved or the sensitivities
+    /// jumped at a contact switch.
     pub window_changes: usize,
 }
 
@@ -57,7 +62,9 @@ impl From<IntegratorStats> for SimStats {
 /// Sensor forces (N) at the requested times, and their parameter derivatives.
 #[derive(Debug, Clone)]
 pub struct Simulation {
+    /// The requested sample times (µs after the striker's first contact), one per row.
     pub times_us: Vec<f64>,
+    /// The requested sensor beads, one per column.
     pub sensors: Vec<usize>,
     /// The dissipation law simulated.
     pub law: Law,
@@ -74,6 +81,7 @@ pub struct Simulation {
     pub contact_force: DMatrix<f64>,
     /// The state at the last requested time, `(y_i, v_i)` for beads 0..=N (mm, mm/ms).
     pub final_state: Vec<f64>,
+    /// The integration's counters.
     pub stats: SimStats,
 }
 
@@ -105,13 +113,17 @@ impl Simulation {
 /// A scene ready to simulate repeatedly (the fit's inner loop): its coefficients and buffers
 /// are kept between runs.
 pub struct Simulator {
+    /// The scene's coefficients (its impact velocity set by
+    /// [`Simulator::set_impact_velocity`]).
     pub chain: Chain,
+    /// How every run integrates.
     pub settings: SimSettings,
     integrator: Integrator,
     rosenbrock: Rosenbrock,
 }
 
 impl Simulator {
+    /// The simulator of `scene`, after checking the scene and `settings`.
     pub fn new(scene: &Scene, settings: SimSettings) -> Result<Self, SimError> {
         settings.validate()?;
         Ok(Simulator {

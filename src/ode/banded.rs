@@ -25,7 +25,9 @@ use std::ops::Range;
 /// ∂a_n/∂y_{n+1})`, `av[n]` likewise for the velocities (entries beyond the window are 0).
 #[derive(Debug, Clone, Default)]
 pub struct TridiagonalJacobian {
+    /// `∂a_n/∂y_{n−1}, ∂a_n/∂y_n, ∂a_n/∂y_{n+1}` per block n (the rows of K).
     pub ay: Vec<[f64; 3]>,
+    /// `∂a_n/∂v_{n−1}, ∂a_n/∂v_n, ∂a_n/∂v_{n+1}` per block n (the rows of C).
     pub av: Vec<[f64; 3]>,
 }
 

@@ -14,6 +14,7 @@ use std::ops::Range;
 pub struct DenseStep<'a> {
     /// Time at the start of the step.
     pub t: f64,
+    /// Step size (the step ends at `t + h`).
     pub h: f64,
     /// Blocks integrated in this step.
     pub window: Range<usize>,

@@ -156,6 +156,7 @@ pub struct ExplicitRk {
 }
 
 impl ExplicitRk {
+    /// The stepper of `tab`, its buffers empty until the first step sizes them.
     pub fn new(tab: &'static Tableau) -> Self {
         ExplicitRk {
             tab,

@@ -12,11 +12,13 @@ use std::ops::Range;
 
 /// The embedded explicit Runge–Kutta integrator, with caller-reusable buffers.
 pub struct Integrator {
+    /// Tolerance, method and step limits of every integration.
     pub settings: IntegratorSettings,
     stepper: ExplicitRk,
 }
 
 impl Integrator {
+    /// The integrator of `settings.method`.
     pub fn new(settings: IntegratorSettings) -> Self {
         Integrator {
             settings,

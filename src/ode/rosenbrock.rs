@@ -34,13 +34,17 @@ const _: () = assert!(S == 4);
 /// hJ Σ γ_ij k_j`, `z₁ = z + Σ b_i k_i`, embedded `b̂`.
 #[derive(Debug, Clone, Copy)]
 pub struct RosenbrockTableau {
+    /// The method's name.
     pub name: &'static str,
+    /// The diagonal γ of every stage.
     pub gamma: f64,
     /// Strictly lower triangular.
     pub alpha: [[f64; S]; S],
     /// Strictly lower triangular (the diagonal is `gamma`).
     pub gamma_ij: [[f64; S]; S],
+    /// Solution weights (order 3).
     pub b: [f64; S],
+    /// Embedded solution weights (order 2).
     pub b_hat: [f64; S],
 }
 
@@ -94,12 +98,17 @@ pub const ROS34PW2: RosenbrockTableau = RosenbrockTableau {
 /// `e = (b − b̂) Γ⁻¹`, Γ the full lower-triangular `γ_ij` with diagonal γ.
 #[derive(Debug, Clone, Copy)]
 pub struct Transformed {
+    /// The diagonal γ (the stage matrix is `1/(hγ) − J`).
     pub gamma: f64,
     /// Stage nodes `Σ_j α_ij`.
     pub node: [f64; S],
+    /// `a_ij`: stage i's argument is `z + Σ_j a_ij U_j` (strictly lower triangular).
     pub a: [[f64; S]; S],
+    /// `c_ij`: stage i's right-hand side adds `Σ_j (c_ij / h) U_j` (strictly lower triangular).
     pub c: [[f64; S]; S],
+    /// Solution weights: `z₁ = z + Σ m_i U_i`.
     pub m: [f64; S],
+    /// Error weights: the local error estimate is `Σ e_i U_i`.
     pub e: [f64; S],
 }
 
@@ -167,11 +176,13 @@ pub struct RosenbrockW {
 /// The Rosenbrock–W integrator. `settings.method` is ignored (the method is ROS34PW2);
 /// `settings.beta` is the PI exponent (default 0).
 pub struct Rosenbrock {
+    /// Tolerance and step limits of every integration (`method` ignored).
     pub settings: IntegratorSettings,
     stepper: RosenbrockW,
 }
 
 impl Rosenbrock {
+    /// The ROS34PW2 integrator with `settings`.
     pub fn new(settings: IntegratorSettings) -> Self {
         Rosenbrock {
             settings,
@@ -196,6 +207,8 @@ impl Rosenbrock {
 }
 
 impl RosenbrockW {
+    /// The stepper of `tableau` (transformed once), its buffers empty until the first step
+    /// sizes them.
     pub fn new(tableau: &RosenbrockTableau) -> Self {
         RosenbrockW {
             tab: tableau.transformed(),

@@ -82,7 +82,9 @@ impl Default for IntegratorSettings {
 /// Counters of one integration.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
 pub struct IntegratorStats {
+    /// Accepted steps.
     pub accepted: usize,
+    /// Steps rejected by the error test (or with a non-finite error).
     pub rejected: usize,
     /// Steps retried because the window had to widen.
     pub vetoed: usize,
@@ -98,12 +100,35 @@ pub struct IntegratorStats {
 /// How an integration failed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum IntegratorError {
+    /// A retried step fell below `h_min_rel · (|t| + 1)`.
     #[error("step size {h:e} too small at t = {t} (component {component} fails the error test)")]
-    StepTooSmall { t: f64, h: f64, component: usize },
+    StepTooSmall {
+        /// The step's start (the system's time unit).
+        t: f64,
+        /// The step that was too small.
+        h: f64,
+        /// Index in the state of the component with the largest error (0 when a window that
+        /// cannot widen forced the step down).
+        component: usize,
+    },
+    /// The state or its error became NaN or infinite and shorter steps did not help, or the
+    /// start state is outside every window's domain.
     #[error("non-finite state at t = {t} in component {component}")]
-    NonFinite { t: f64, component: usize },
+    NonFinite {
+        /// The step's start (the system's time unit).
+        t: f64,
+        /// Index in the state of the offending component (0 when none is known).
+        component: usize,
+    },
+    /// More than `max_steps` attempted steps.
     #[error("more than {max_steps} steps before t = {t}")]
-    MaxSteps { t: f64, max_steps: usize },
+    MaxSteps {
+        /// Where the integration stopped (the system's time unit).
+        t: f64,
+        /// The settings' `max_steps`.
+        max_steps: usize,
+    },
+    /// A setting out of range (the message says which).
     #[error("invalid settings: {0}")]
     Settings(String),
 }

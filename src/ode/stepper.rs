@@ -13,11 +13,14 @@ use super::system::{OdeSystem, Rhs};
 use super::tableau::ControllerConstants;
 use std::ops::Range;
 
-/// The error test's tolerance: the norm uses `rtol * (scales[j] + |z_i|)` for component j of
-/// each block (see [`super::system::ErrorScales`]).
+/// The error test's tolerance: the norm divides component i's error by
+/// `rtol * (scales[j] + max(|z_i|, |z₁_i|))`, j its index in its block, z and z₁ the step's
+/// start and candidate (see [`super::system::ErrorScales`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ErrorControl {
+    /// Relative tolerance.
     pub rtol: f64,
+    /// Absolute scale per component of a block (`f64::INFINITY`: outside the error test).
     pub scales: Vec<f64>,
 }
 
@@ -28,7 +31,12 @@ pub enum Attempt {
     Vetoed,
     /// The candidate's scaled error norm (≤ 1 passes; NaN or infinite: retried with a tenth of
     /// the step) and the component that contributed most to it.
-    Done { err: f64, worst: usize },
+    Done {
+        /// The scaled error norm.
+        err: f64,
+        /// Index in the state of the component with the largest scaled error.
+        worst: usize,
+    },
 }
 
 /// One adaptive one-step method for the system `S`, with caller-reusable buffers.

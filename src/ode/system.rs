@@ -25,6 +25,7 @@ pub trait Rhs {
 /// `rtol * (scale + |z|)`; a scale of `f64::INFINITY` excludes the component from error
 /// control.
 pub trait ErrorScales {
+    /// One scale per component of a block (`block_len` of them).
     fn error_scales(&self) -> &[f64];
 }
 

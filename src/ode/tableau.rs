@@ -16,7 +16,9 @@ pub enum ErrorEstimate {
     /// DOP853's blend of a 5th- and a 3rd-order estimate, `E_q[i] = Σ_j e^{(q)}_j k_j[i]`, norm
     /// `|h| S₅ / sqrt(n (S₅ + 0.01 S₃))` with `S_q = Σ_i (E_q[i] / sc_i)²`.
     Blended {
+        /// The weights `e^{(5)}_j` of the 5th-order estimate.
         e5: &'static [f64],
+        /// The weights `e^{(3)}_j` of the 3rd-order estimate.
         e3: &'static [f64],
     },
 }
@@ -28,15 +30,18 @@ pub struct ControllerConstants {
     pub exponent: f64,
     /// Default PI stabilisation exponent β.
     pub beta: f64,
-    /// Bounds of `h / h_new` after an accepted step: the step grows at most `1 / fac_min`
-    /// times and shrinks at most `fac_max` times.
+    /// Lower bound of `h / h_new` after an accepted step: the step grows at most `1 / fac_min`
+    /// times.
     pub fac_min: f64,
+    /// Upper bound of `h / h_new` after an accepted step: the step shrinks at most `fac_max`
+    /// times.
     pub fac_max: f64,
 }
 
 /// One embedded Runge–Kutta pair with its dense output.
 #[derive(Debug)]
 pub struct Tableau {
+    /// The method's name (`DOPRI5`, `DOP853`).
     pub name: &'static str,
     /// Order of the propagated solution.
     pub order: u32,
@@ -48,10 +53,12 @@ pub struct Tableau {
     /// Index of the FSAL stage, the derivative at the end of the step: stages `1..fsal` advance
     /// the step, stages after `fsal` serve only the dense output.
     pub fsal: usize,
+    /// How the local error is estimated.
     pub error: ErrorEstimate,
     /// Rows of the continuous extension's own weights: `rcont[3 + m] = h Σ_j dense[m][j] k_j`
     /// (the first three coefficients are the cubic Hermite part shared by both pairs).
     pub dense: &'static [&'static [f64]],
+    /// The step-size controller's constants for this pair.
     pub controller: ControllerConstants,
 }
 

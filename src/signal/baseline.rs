@@ -49,6 +49,7 @@ pub enum BaselineStatus {
 /// One sensor's baseline estimate.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Baseline {
+    /// The sensor bead.
     pub bead: usize,
     /// The offset subtracted from the recording (N; 0 unless `status` is `Estimated`).
     pub value_n: f64,
@@ -56,6 +57,7 @@ pub struct Baseline {
     pub samples: usize,
     /// Standard error of the mean for white noise, σ̂/√samples (N; NaN when not estimated).
     pub std_n: f64,
+    /// Whether it was estimated, and if not why.
     pub status: BaselineStatus,
 }
 

@@ -23,7 +23,7 @@
 //! ```
 //!
 //! It needs no quiet stretch (it works on the comparison window, pulse included, and on a
-//! recording that starts late), which is why it is the one kept: the fit's noise floor uses it
+//! recording that starts late), which is why the fit's noise floor uses it
 //! (`estimate::objective::Target::noise_levels`). A pre-pulse sample standard
 //! deviation ([`crate::signal::stats::mean_std`]) estimates the same σ only where the
 //! recording has enough samples before the pulse; the baseline's standard error uses that,
@@ -63,9 +63,13 @@ pub enum NoiseSource {
 /// from and where they were.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct NoiseEstimate {
+    /// σ, the marginal sd (N; the sample sd about the mean).
     pub sd_n: f64,
+    /// ρ, the lag-1 autocorrelation about the mean, in [−1, 1] (0 for white noise).
     pub rho: f64,
+    /// Samples it was estimated from.
     pub samples: usize,
+    /// Which samples those were.
     pub source: NoiseSource,
 }
 

@@ -101,6 +101,8 @@ pub fn parabola_peak(t: &[f64], y: &[f64], center: usize, h: f64) -> Option<Peak
 /// The first pulse of a recording: its unbiased peak, half-rise time and raw maximum.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Pulse {
+    /// The unbiased peak: the vertex of the parabola fitted over the top, centred on the
+    /// vertex (value in N, time in µs).
     pub peak: PeakFit,
     /// Half-rise time τ (µs): peak time minus the last half-peak crossing before it.
     pub rise_time_us: f64,

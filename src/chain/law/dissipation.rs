@@ -14,6 +14,7 @@ pub const N_SENS: usize = 2;
 /// `|L|^α ln|L|` → 0 as L → 0).
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Damping {
+    /// D(L), an acceleration (mm/ms²).
     pub d: f64,
     /// ∂D/∂L
     pub d_l: f64,

@@ -18,9 +18,8 @@
 //! FMA (4 lanes) when the CPU has them (detected once per [`Pow`]; the same bits either way,
 //! every operation being the same IEEE operation per lane), elsewhere when the target has FMA
 //! (aarch64). Without FMA, and for α above [`FAST_ALPHA_MAX`], `|x|^α` is `(α ln|x|).exp()` by
-//! the standard library, as before the kernel (measured on x86-64: an SSE2 kernel with Dekker
-//! products instead of FMA is 3× slower than the standard library; 2 lanes do not pay for
-//! twice the work). Measured on the benchmark scene's right-hand side (Xeon with AVX-512):
+//! the standard library (measured on x86-64: an SSE2 kernel with Dekker products instead of FMA
+//! is 3× slower than the standard library; 2 lanes do not pay for twice the work). Measured on the benchmark scene's right-hand side (Xeon with AVX-512):
 //! 11.6 ns per bead with the standard library's power, 10.1 with AVX2, 8.4 with AVX-512.
 //! `x = 0` gives 0 (and ln = −∞); an infinite or NaN `x` gives itself.
 
@@ -120,6 +119,9 @@ fn estrin12(x: f64, c: &[f64; 12]) -> f64 {
 }
 
 impl Pow {
+    /// `|x|^α` on the fastest kernel the build or the CPU offers (the target's FMA, else
+    /// AVX-512, else AVX2 with FMA), or the standard library's power without one and for α
+    /// outside (0, [`FAST_ALPHA_MAX`]].
     pub fn new(alpha: f64) -> Self {
         let kernel = if !(alpha > 0.0 && alpha <= FAST_ALPHA_MAX) {
             Kernel::Std
@@ -142,7 +144,7 @@ impl Pow {
 
     /// Whether batches run on the vectorised kernel (false: the standard library's
     /// `(α ln|x|).exp()`, on a CPU without FMA or for α outside (0, [`FAST_ALPHA_MAX`]]). The
-    /// two agree within a few ulp, so simulations agree at the rounding level, not bit for bit.
+    /// two agree within a few ulp, so simulations agree at the rounding level, not bitwise.
     pub fn is_vectorised(&self) -> bool {
         self.kernel != Kernel::Std
     }
@@ -347,7 +349,7 @@ mod tests {
     /// The batches (with and without ln; the scalar too where it is the kernel) against `powf`,
     /// within 4 ulp, and `ln`
     /// against `f64::ln` within 2 ulp (through their magnitudes). (Without FMA the power is
-    /// the standard library's `(α ln x).exp()`, as before the kernel: nothing to check.)
+    /// the standard library's `(α ln x).exp()` itself: nothing to check.)
     fn check(x: f64, alpha: f64) {
         let pw = Pow::new(alpha);
         if pw.kernel == Kernel::Std {
@@ -419,7 +421,7 @@ mod tests {
         }
     }
 
-    /// The AVX2 and AVX-512 batches agree bit for bit (where the CPU has both).
+    /// The AVX2 and AVX-512 batches give the same bits (where the CPU has both).
     #[test]
     #[cfg(target_arch = "x86_64")]
     fn instruction_sets_agree() {

@@ -24,6 +24,7 @@ pub struct PowerDamping {
 }
 
 impl PowerDamping {
+    /// The damping at `p`'s α and γ (γ in mm/ms² per (mm/ms)^α).
     pub fn new(p: &Params) -> Self {
         PowerDamping {
             gamma: p.value(LawParam::Gamma),
