@@ -445,7 +445,8 @@ impl Chain {
                 let mut ds = (left.fs[q] - right.fs[q]) * im;
                 if D::BEAD_TERM {
                     let d_theta = if q < N_SENS { bead[j].d_theta[q] } else { 0.0 };
-                    // Two additions, in the paper law's order since the first release.
+                    // Two additions in this order, not one expression: the paper law's results
+                    // depend on this rounding.
                     ds += bead[j].d_l * (left.s[q][1] - right.s[q][1]);
                     ds += d_theta;
                 }

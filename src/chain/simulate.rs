@@ -186,7 +186,7 @@ impl Simulator {
     }
 
     /// Simulates at impact velocity `v_m_s` (m/s, = mm/ms) from now on, without rebuilding the
-    /// chain. A velocity that is not finite and > 0 is refused (and the old one kept).
+    /// chain. A velocity that is not finite and > 0 is refused (the current one is kept).
     pub fn set_impact_velocity(&mut self, v_m_s: f64) -> Result<(), SimError> {
         if !(v_m_s.is_finite() && v_m_s > 0.0) {
             return Err(SimError::Scene(SceneError::BadVelocity(v_m_s)));

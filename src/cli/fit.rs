@@ -225,7 +225,7 @@ pub fn text_report(result: &BatchResult, paper: bool) -> String {
 
 /// One experiment's nuisances, its uncertainty budget as a small table and the verdict; only
 /// for a fit with velocity, gain or RC parameters, or one whose model does not explain the
-/// recording (empty otherwise, so that plain fits print as before).
+/// recording (empty otherwise: a plain fit prints its estimates, notes and table only).
 pub fn nuisance_text(r: &FitReport) -> String {
     let gof = r.goodness_of_fit.as_ref();
     let explains = gof.is_none_or(|g| g.explains);

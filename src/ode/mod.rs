@@ -9,7 +9,7 @@
 //! with the chain's tridiagonal Jacobian and its stage solves ([`banded`]). Also: the continuous
 //! extension of an accepted step ([`dense`]), what the loop asks of a system, one capability per
 //! trait ([`system`]), and the root finder that locates events on the dense output ([`root`]).
-//! Nothing here knows about granular chains; [`crate::chain`] supplies the system.
+//! Nothing here knows about granular chains; `chain` supplies the system.
 
 pub mod banded;
 pub mod controller;

@@ -32,8 +32,8 @@ impl Method {
 #[serde(rename_all = "kebab-case")]
 pub enum StiffSolver {
     /// In the stiff regime only (default): a power-law damping (`laplacian`, `contact`) with
-    /// α < 1, whose derivative `α|L|^{α−1}` is unbounded at L = 0. Never for α ≥ 1 or the other
-    /// laws, whose explicit results stay as they were.
+    /// α < 1, whose derivative `α|L|^{α−1}` is unbounded at L = 0. For α ≥ 1 and the other
+    /// laws, the explicit pair.
     #[default]
     Auto,
     /// Never: always the explicit pair.

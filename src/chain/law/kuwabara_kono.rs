@@ -5,8 +5,8 @@
 //! f_c = max(0, k_c (δ_c^{3/2} + (3/2) τ δ_c^{1/2} δ̇_c)),    a_n = (f_n − f_{n+1}) / m_n
 //! ```
 //!
-//! θ = (τ), in µs in [`Params::tau_us`] and in the sensitivity slot (∂/∂τ per µs); the model
-//! computes in ms. The force is continuous where a contact opens or closes (it vanishes at
+//! θ = (τ), in µs in [`Params`] (`tau_us`, [`LawParam::Tau`]) and in the sensitivity slot
+//! (∂/∂τ per µs); the model computes in ms. The force is continuous where a contact opens or closes (it vanishes at
 //! δ = 0 whatever δ̇), so the velocity sensitivities do not jump there; the clamp `max(0, ·)`
 //! (a contact separating faster than `δ < −(3/2) τ δ̇` pulls nothing) is a kink, continuous,
 //! with no jump either. `∂f/∂δ = k ((3/2) δ^{1/2} + (3/4) τ δ̇ δ^{−1/2})` is unbounded as
