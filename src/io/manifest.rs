@@ -1,51 +1,13 @@
-//! The manifest: the TOML file that describes one experiment.
+//! The manifest: the TOML file that describes one experiment (its chain, impact velocity,
+//! traces file and sensors), read into a [`Manifest`] and written back
+//! ([`Manifest::to_toml_string`]).
 //!
-//! ```toml
-//! name = "steel-01"            # optional; defaults to the file stem
-//! material = "steel"           # a preset (steel | ptfe | brass), or a [material] table instead
-//! beads = 70                   # N, the chain without the striker
-//! radius_mm = 2.38             # optional, default 2.38
-//! wall = true                  # optional, default true
-//! impact_velocity_m_s = 1.77   # striker speed (the striker is bead 0, of the chain's material)
-//! impact_velocity_sd_m_s = 0.03  # optional: its standard uncertainty, 0 < sd < the speed;
-//!                              #   the fit then estimates the speed with this prior
-//! traces = "steel-01.csv"      # optional; relative to the manifest's folder (or a [traces]
-//!                              #   table for an oscilloscope's file: see `io::scope`)
-//!
-//! [sensors]                    # optional: gains and RC of the sensors (see `io::calibration`)
-//! gain_sd = 0.03
-//!
-//! [material]                   # only when no preset is named
-//! name = "mysteel"             # optional, default "custom"
-//! mass_g = 0.45                # mass of one bead of radius 2.38 mm (or reference_radius_mm)
-//! young_gpa = 193
-//! poisson = 0.30
-//! reference_radius_mm = 2.38   # optional, default 2.38
-//! ```
-//!
-//! Any crystal (the model document, `docs/model.md`, "Crystals: patterns, strikers, walls,
-//! static load"; tables read in [`super::chain`]):
-//!
-//! ```toml
-//! pattern = ["steel", "brass"]  # instead of `material`: repeated along the chain, bead 1 first
-//! precompression_n = 2.0       # optional, default 0: static force on bead 1 toward the wall (N)
-//! tilt_deg = 4.0               # optional, default 0: the guide's tilt toward the wall, [0, 90)
-//!
-//! [materials.mybrass]          # a custom material a pattern (or [striker], [wall]) names
-//! mass_g = 0.48                # the keys of [material]; `name` defaults to the table's NAME
-//! young_gpa = 103
-//! poisson = 0.34
-//!
-//! [striker]                    # optional; default: a bead like bead 1
-//! material = "brass"           # a preset or a [materials.NAME]; or mass_g, young_gpa, poisson
-//! radius_mm = 3.0              # optional, default the chain's radius; mass follows the density
-//!
-//! [wall]                       # instead of `wall = true`: a flat wall (sphere-on-flat Hertz)
-//! material = "steel"           # a preset or a [materials.NAME]; or young_gpa, poisson (and
-//!                              #   name); or `rigid = true` for the rigid limit
-//! ```
-//! `[traces]` (an oscilloscope file as it comes) is documented in [`super::scope`], `[sensors]`
-//! in [`super::calibration`]. A manifest without `impact_velocity_sd_m_s`, `[sensors]` and a
+//! The keys, their units and defaults are documented in `docs/manifest.md`, and each
+//! [`Manifest`] field names its key. The crystal keys (`pattern`, `[materials.NAME]`,
+//! `[striker]`, `[wall]`, `precompression_n`, `tilt_deg`) are the model document's
+//! (`docs/model.md`, "Crystals: patterns, strikers, walls, static load"), their tables read in
+//! [`super::chain`]; `[traces]` is read in [`super::scope`], `[sensors]` in
+//! [`super::calibration`]. A manifest without `impact_velocity_sd_m_s`, `[sensors]` and a
 //! `[traces]` table states an exact impact velocity, ideal sensors of gain 1 and traces in
 //! granfit's own layout (or none). Unknown keys are errors. Integers are accepted where a number
 //! is expected. Each table is read through one `Table` reader (`io/table.rs`: key checks, typed
@@ -144,9 +106,9 @@ pub struct Manifest {
     pub striker: Option<StrikerSpec>,
     /// A `[wall]` table given instead of `wall = true` (then `wall` is `None`).
     pub wall_contact: Option<WallContact>,
-    /// `precompression_n` (N).
+    /// `precompression_n`: static force pushing bead 1 toward the wall (N; default 0).
     pub precompression_n: Option<f64>,
-    /// `tilt_deg` (degrees).
+    /// `tilt_deg`: the guide's tilt toward the wall, in [0, 90) degrees (default 0).
     pub tilt_deg: Option<f64>,
 }
 

@@ -7,8 +7,8 @@
 //! message starts with the file (and, for CSV, the line, the column and its name) and says what
 //! was expected; unknown keys get a "did you mean". Nothing here panics on any input. It also
 //! writes both files ([`Experiment::save`], [`Manifest::to_toml_string`], [`Traces::write_csv`])
-//! so that a write → load round trip is exact, and makes synthetic experiments ([`synth`]: the
-//! recording model of the model document, `docs/model.md`).
+//! so that a write → load round trip is exact, and makes synthetic experiments ([`synth`], whose
+//! docs state the recording model).
 //!
 //! Units are the files' units: time in µs, force in N, speed in m/s, radius in mm.
 //!

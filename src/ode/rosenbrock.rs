@@ -1,6 +1,7 @@
 //! The linearly implicit Rosenbrock–W stepper for stiff chains, [`RosenbrockW`], and its
 //! integrator [`Rosenbrock`] (the step loop of [`super::driver`], with error control, dense
-//! output and the same moving window as the explicit pairs).
+//! output and the same moving window as the explicit pairs): the model document's stiff path
+//! (`docs/model.md`, "Stiff regime").
 //!
 //! The method is Rang & Angermann's ROS34PW2 (*BIT* 45, 2005): 4 stages, order 3 with an
 //! embedded order-2 estimate, L-stable and stiffly accurate, and a **W-method** — its order

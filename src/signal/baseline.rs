@@ -7,8 +7,8 @@
 //! baseline is taken as 0 and the [`Baseline`] says so. The mean, not the median: it is linear
 //! in the samples, so its influence on a fit enters the standard errors exactly. Its standard
 //! error is the sample standard deviation of the same samples over √n
-//! ([`crate::signal::stats::mean_std`]). The model document, `docs/model.md`, describes the
-//! sensor model the baseline belongs to.
+//! ([`crate::signal::stats::mean_std`]). The model document states the rule (`docs/model.md`,
+//! §8 "Beyond the paper", "Baselines").
 
 use super::pulse::Pulse;
 use super::stats::mean_std;

@@ -5,7 +5,7 @@
 //! small statistics ([`stats`]).
 //!
 //! The definitions (half-rise time, unbiased parabola peak, pre-pulse baseline) are those of
-//! the model document, `docs/model.md` (sections "Noise" and "Windows").
+//! the model document, `docs/model.md` (sections "Windows", "Noise" and "Beyond the paper").
 
 pub mod baseline;
 pub mod grid;

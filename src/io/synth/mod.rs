@@ -7,7 +7,7 @@
 //!
 //! # The recording model
 //!
-//! (The model document, `docs/model.md`, "Noise", describes it beside the simulator's.)
+//! (Its settings on the command line: `docs/cli.md`, "`granfit synth`".)
 //!
 //! For sensor bead `n` (gain `g_n`, baseline `b_n`) and recorded time `t` (the file's `time_us`):
 //!
