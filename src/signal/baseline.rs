@@ -7,8 +7,8 @@
 //! baseline is taken as 0 and the [`Baseline`] says so. The mean, not the median: it is linear
 //! in the samples, so its influence on a fit enters the standard errors exactly. Its standard
 //! error is the sample standard deviation of the same samples over √n
-//! ([`crate::signal::stats::mean_std`]). The model document, `docs/model.md`, describes the
-//! sensor model the baseline belongs to.
+//! ([`crate::signal::stats::mean_std`]). The model document states the rule (`docs/model.md`,
+//! §8 "Beyond the paper", "Baselines").
 
 use super::pulse::Pulse;
 use super::stats::mean_std;
@@ -49,6 +49,7 @@ pub enum BaselineStatus {
 /// One sensor's baseline estimate.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Baseline {
+    /// The sensor bead.
     pub bead: usize,
     /// The offset subtracted from the recording (N; 0 unless `status` is `Estimated`).
     pub value_n: f64,
@@ -56,6 +57,7 @@ pub struct Baseline {
     pub samples: usize,
     /// Standard error of the mean for white noise, σ̂/√samples (N; NaN when not estimated).
     pub std_n: f64,
+    /// Whether it was estimated, and if not why.
     pub status: BaselineStatus,
 }
 
