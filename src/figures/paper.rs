@@ -77,10 +77,10 @@ pub fn recorded_pulses(
         .map(|(bead, col)| {
             find_pulse(&tr.time_us, col, rule)
                 .map(|p| (bead, p))
-                .map_err(|message| FigureError::Pulse {
+                .map_err(|e| FigureError::Pulse {
                     name: exp.name.clone(),
                     bead,
-                    message,
+                    message: e.to_string(),
                 })
         })
         .collect()
@@ -305,13 +305,12 @@ pub fn traces_vs_models(
         name: exp.name.clone(),
         bead,
     })?;
-    let pulse = find_pulse(&tr.time_us, col, &PeakRule::default()).map_err(|message| {
-        FigureError::Pulse {
+    let pulse =
+        find_pulse(&tr.time_us, col, &PeakRule::default()).map_err(|e| FigureError::Pulse {
             name: exp.name.clone(),
             bead,
-            message,
-        }
-    })?;
+            message: e.to_string(),
+        })?;
     let (from_us, to_us) = (
         pulse.peak.time_us - 8.0 * pulse.rise_time_us,
         pulse.peak.time_us + 8.0 * pulse.rise_time_us + 150.0,

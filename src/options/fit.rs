@@ -109,7 +109,6 @@ pub struct FitOptions {
 pub fn fit_options<T: 'static>(
     get: impl Fn(&mut T) -> &mut FitOptions + Copy + Send + Sync + 'static,
 ) -> Vec<OptionDef<T>> {
-    let d = FitSettings::default();
     let mut defs = vec![
         OptionDef::new(
             "sensors",
@@ -123,7 +122,19 @@ pub fn fit_options<T: 'static>(
         law_option(move |t: &mut T| &mut get(t).law),
     ];
     defs.extend(start_options(move |t: &mut T| &mut get(t).start));
-    defs.extend([
+    defs.extend(bound_options(get));
+    defs.extend(objective_options(get));
+    defs.extend(recording_options(move |t: &mut T| &mut get(t).recording));
+    defs.extend(nuisance_options(get));
+    defs
+}
+
+/// `tau_bounds_us`, `solver` and `bounds`: what is searched, and how.
+fn bound_options<T: 'static>(
+    get: impl Fn(&mut T) -> &mut FitOptions + Copy + Send + Sync + 'static,
+) -> Vec<OptionDef<T>> {
+    let d = FitSettings::default();
+    vec![
         OptionDef::new(
             "tau_bounds_us",
             Kind::Numbers(&["LO", "HI"]),
@@ -164,6 +175,15 @@ pub fn fit_options<T: 'static>(
             format!("{},{}", pair(a), pair(g))
         })
         .negative(),
+    ]
+}
+
+/// `window_us` … `covariance`: the objective, the integrator and the standard errors.
+fn objective_options<T: 'static>(
+    get: impl Fn(&mut T) -> &mut FitOptions + Copy + Send + Sync + 'static,
+) -> Vec<OptionDef<T>> {
+    let d = FitSettings::default();
+    vec![
         OptionDef::new(
             "window_us",
             Kind::Number,
@@ -229,9 +249,15 @@ pub fn fit_options<T: 'static>(
             },
         )
         .default(d.uncertainty.method.choice_name()),
-    ]);
-    defs.extend(recording_options(move |t: &mut T| &mut get(t).recording));
-    defs.extend([
+    ]
+}
+
+/// `trigger_bound_us` … `numerical_budget`: the nuisances and the uncertainty budget.
+fn nuisance_options<T: 'static>(
+    get: impl Fn(&mut T) -> &mut FitOptions + Copy + Send + Sync + 'static,
+) -> Vec<OptionDef<T>> {
+    let d = FitSettings::default();
+    vec![
         OptionDef::new(
             "trigger_bound_us",
             Kind::Number,
@@ -287,8 +313,7 @@ pub fn fit_options<T: 'static>(
             },
         )
         .default(d.uncertainty.numerical_budget.choice_name()),
-    ]);
-    defs
+    ]
 }
 
 /// `lo,hi`.

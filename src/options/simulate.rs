@@ -85,45 +85,9 @@ impl CommandOptions for SimulateOptions {
                 },
             )
             .default(SimSettings::default().rtol.to_string()),
-            OptionDef::new(
-                "sensors",
-                Kind::Beads,
-                "Sensor beads, comma separated (default: the recording's).",
-                |c: &mut Self, v| {
-                    c.sensors = Some(v.beads());
-                    Ok(())
-                },
-            ),
-            OptionDef::new(
-                "until_us",
-                Kind::Number,
-                "Last sample time in µs, sampling every `step_us` from 0 (default: the \
-                 recording's times).",
-                |c: &mut Self, v| {
-                    c.until_us = Some(v.number());
-                    Ok(())
-                },
-            ),
-            OptionDef::new(
-                "step_us",
-                Kind::Number,
-                "Sampling interval in µs with `until_us`.",
-                |c: &mut Self, v| {
-                    c.step_us = v.number();
-                    Ok(())
-                },
-            )
-            .default(DEFAULT_STEP_US.to_string()),
-            OptionDef::new(
-                "times_us",
-                Kind::Series,
-                "Sample times in µs, strictly increasing (default: the recording's).",
-                |c: &mut Self, v| {
-                    c.times_us = Some(v.numbers());
-                    Ok(())
-                },
-            )
-            .only(Front::Python),
+        ]);
+        defs.extend(sampling_options());
+        defs.extend([
             OptionDef::new(
                 "sensitivities",
                 Kind::Switch,
@@ -170,6 +134,51 @@ impl CommandOptions for SimulateOptions {
         ]);
         Options::new(defs)
     }
+}
+
+/// `sensors`, `until_us`, `step_us` and `times_us`: where and when the forces are sampled.
+fn sampling_options() -> Vec<OptionDef<SimulateOptions>> {
+    vec![
+        OptionDef::new(
+            "sensors",
+            Kind::Beads,
+            "Sensor beads, comma separated (default: the recording's).",
+            |c: &mut SimulateOptions, v| {
+                c.sensors = Some(v.beads());
+                Ok(())
+            },
+        ),
+        OptionDef::new(
+            "until_us",
+            Kind::Number,
+            "Last sample time in µs, sampling every `step_us` from 0 (default: the \
+             recording's times).",
+            |c: &mut SimulateOptions, v| {
+                c.until_us = Some(v.number());
+                Ok(())
+            },
+        ),
+        OptionDef::new(
+            "step_us",
+            Kind::Number,
+            "Sampling interval in µs with `until_us`.",
+            |c: &mut SimulateOptions, v| {
+                c.step_us = v.number();
+                Ok(())
+            },
+        )
+        .default(DEFAULT_STEP_US.to_string()),
+        OptionDef::new(
+            "times_us",
+            Kind::Series,
+            "Sample times in µs, strictly increasing (default: the recording's).",
+            |c: &mut SimulateOptions, v| {
+                c.times_us = Some(v.numbers());
+                Ok(())
+            },
+        )
+        .only(Front::Python),
+    ]
 }
 
 impl SimulateOptions {

@@ -96,235 +96,255 @@ impl CommandOptions for SynthOptions {
 
     /// The options of `granfit synth`.
     fn options() -> Options<Self> {
-        let d = SynthSettings::default();
-        let mut defs = vec![
-            OptionDef::new(
-                "paper",
-                Kind::Switch,
-                "Make the paper's programme instead of one experiment: steel, PTFE and brass, \
-                 ten each at 1.77, 1.77, 1.55, 1.55, 1.40, 1.40, 1.04, 1.04, 0.79, 0.79 m/s, 70 \
-                 beads, a wall, sensors 9,16,24,31,40,50,56,63, at Table I's (α, γ); named \
-                 steel-01 … brass-10, each seeded from `seed` and its name.",
-                |c: &mut Self, v| {
-                    c.paper = v.switch();
-                    Ok(())
-                },
-            )
-            .conflicts(SINGLE),
-            OptionDef::new(
-                "scene",
-                Kind::Path,
-                "Take the chain (material or pattern, beads, radius, wall, striker, static load, \
-                 impact velocity) from this manifest (default: none; give `material` instead); \
-                 the experiment's manifest keeps every one of those keys (`radius_mm` and \
-                 `velocity` override the manifest's). Its traces are ignored.",
-                |c: &mut Self, v| {
-                    c.scene = Some(v.path());
-                    Ok(())
-                },
-            )
-            .conflicts(&["material", "beads", "no_wall"]),
-            OptionDef::new(
-                "material",
-                Kind::Choice(Preset::docs()),
-                "Material preset (required without `paper` or `scene`).",
-                |c: &mut Self, v| {
-                    c.material = Some(v.choice());
-                    Ok(())
-                },
-            )
-            .required_unless(&["paper", "scene"]),
-            OptionDef::new(
-                "beads",
-                Kind::Count,
-                "Chain length N, the striker not counted.",
-                |c: &mut Self, v| {
-                    c.beads = Some(usize::try_from(v.count()).unwrap_or(usize::MAX));
-                    Ok(())
-                },
-            )
-            .default(PAPER_BEADS.to_string()),
-            OptionDef::new(
-                "radius_mm",
-                Kind::Number,
-                "Bead radius in mm.",
-                |c: &mut Self, v| {
-                    c.radius_mm = Some(v.number());
-                    Ok(())
-                },
-            )
-            .default(PAPER_RADIUS_MM.to_string())
-            .negative(),
-            OptionDef::new(
-                "no_wall",
-                Kind::Switch,
-                "No rigid wall after bead N (default: a wall).",
-                |c: &mut Self, v| {
-                    c.no_wall = v.switch();
-                    Ok(())
-                },
-            ),
-            OptionDef::new(
-                "velocity",
-                Kind::Number,
-                "Impact velocity in m/s (required without `paper`; default with `scene`: the \
-                 manifest's).",
-                |c: &mut Self, v| {
-                    c.velocity = Some(v.number());
-                    Ok(())
-                },
-            )
-            .required_unless(&["paper", "scene"])
-            .negative(),
-        ];
+        let mut defs = chain_options();
         defs.extend(law_options(|c: &mut Self| &mut c.law));
-        defs.extend([
-            OptionDef::new(
-                "sensors",
-                Kind::Beads,
-                "Sensor beads, comma separated.",
-                |c: &mut Self, v| {
-                    c.sensors = Some(v.beads());
-                    Ok(())
-                },
-            )
-            .default(
-                PAPER_SENSORS
-                    .iter()
-                    .map(|b| b.to_string())
-                    .collect::<Vec<_>>()
-                    .join(","),
-            ),
-            OptionDef::new(
-                "name",
-                Kind::Text,
-                "Experiment name, the files' stem (default: the material and the velocity, e.g. \
-                 steel-1p77).",
-                |c: &mut Self, v| {
-                    c.name = Some(v.text());
-                    Ok(())
-                },
-            ),
-            setting("step_us", "Sampling interval in µs.", |c: &mut Self| {
-                &mut c.settings.step_us
-            })
-            .default(d.step_us.to_string()),
-            stated(
-                "record_us",
-                "Last recorded time in µs (default: the farthest sensor's pulse peak + 100 µs).",
-                |c: &mut Self| &mut c.settings.record_us,
-            ),
-            setting(
-                "noise",
-                "White-noise σ as a fraction of the largest clean peak over all sensors.",
-                |c: &mut Self| &mut c.settings.noise_frac,
-            )
-            .default(d.noise_frac.to_string()),
-            setting(
-                "gain_sd",
-                "Per-sensor gain error: each trace is multiplied by a draw of N(1, gain_sd).",
-                |c: &mut Self| &mut c.settings.gain_sd,
-            )
-            .default(d.gain_sd.to_string()),
-            setting(
-                "baseline_n",
-                "Baseline offset added to every sensor, N.",
-                |c: &mut Self| &mut c.settings.baseline_n,
-            )
-            .default(d.baseline_n.to_string()),
-            setting(
-                "baseline_sd_n",
-                "Per-sensor spread of the baseline: offsets drawn from N(baseline_n, \
-                 baseline_sd_n), N.",
-                |c: &mut Self| &mut c.settings.baseline_sd_n,
-            )
-            .default(d.baseline_sd_n.to_string()),
-            setting(
-                "trigger_offset_us",
-                "Trigger-time offset in µs: the true time of the file's t = 0, so t_true = \
-                 time_us + offset; a positive offset shows every pulse that much earlier.",
-                |c: &mut Self| &mut c.settings.trigger_offset_us,
-            )
-            .default(d.trigger_offset_us.to_string()),
-            setting(
-                "resolution_n",
-                "Forces are rounded to a multiple of this, N; 0 keeps full precision.",
-                |c: &mut Self| &mut c.settings.resolution_n,
-            )
-            .default(d.resolution_n.to_string()),
-            setting(
-                "rtol",
-                "Relative tolerance of the clean simulation.",
-                |c: &mut Self| &mut c.settings.rtol,
-            )
-            .default(d.rtol.to_string()),
-            setting(
-                "velocity_error",
-                "Relative error of the stated impact velocity: the chain is simulated at v·(1 + \
-                 E) while the manifest states v (`velocity` or the scene's); in (-1, 1].",
-                |c: &mut Self| &mut c.settings.velocity_error,
-            )
-            .default(d.velocity_error.to_string()),
-            stated(
-                "velocity_sd_m_s",
-                "Stated standard uncertainty of the impact velocity, written into the manifest \
-                 as `impact_velocity_sd_m_s`, m/s; in (0, v) (default: not written).",
-                |c: &mut Self| &mut c.settings.velocity_sd_m_s,
-            ),
-            stated(
-                "rc_us",
-                "RC time constant of the sensors' first-order high-pass, µs: the clean force is \
-                 filtered from t = 0 before gains, baselines and noise (default: ideal sensors).",
-                |c: &mut Self| &mut c.settings.rc_us,
-            ),
-            stated(
-                "rc_stated_us",
-                "RC stated in the manifest (`[sensors] rc_us`), µs (default: `rc_us`, the true \
-                 one).",
-                |c: &mut Self| &mut c.settings.rc_stated_us,
-            ),
-            stated(
-                "rc_sd_us",
-                "Stated standard uncertainty of the RC (`[sensors] rc_sd_us`), µs; needs \
-                 `rc_us` or `rc_stated_us` (default: not written).",
-                |c: &mut Self| &mut c.settings.rc_sd_us,
-            ),
-            setting(
-                "noise_rho",
-                "Lag-1 correlation ρ of AR(1) noise, e_k = ρ e_(k-1) + sqrt(1-ρ²) σ w_k \
-                 (stationary, marginal sd σ as `noise` sets it); |ρ| < 1 (0: white noise).",
-                |c: &mut Self| &mut c.settings.noise_rho,
-            )
-            .default(d.noise_rho.to_string()),
-            stated(
-                "gain_sd_stated",
-                "Stated calibration uncertainty of the gains (`[sensors] gain_sd`), in (0, 0.5); \
-                 the true spread is `gain_sd` (default: not written).",
-                |c: &mut Self| &mut c.settings.gain_sd_stated,
-            ),
-            OptionDef::new(
-                "seed",
-                Kind::Count,
-                "Random seed; with `paper` the base from which each experiment's seed is \
-                 derived by name.",
-                |c: &mut Self, v| {
-                    c.settings.seed = v.count();
-                    Ok(())
-                },
-            )
-            .default(d.seed.to_string()),
-            OptionDef::new(
-                "force",
-                Kind::Switch,
-                "Overwrite existing output files (default: refuse, before writing anything).",
-                |c: &mut Self, v| {
-                    c.force = v.switch();
-                    Ok(())
-                },
-            ),
-        ]);
+        defs.extend(recording_options());
+        defs.extend(impairment_options());
         Options::new(defs)
     }
+}
+
+/// `paper` … `velocity`: the chain and its impact.
+fn chain_options() -> Vec<OptionDef<SynthOptions>> {
+    vec![
+        OptionDef::new(
+            "paper",
+            Kind::Switch,
+            "Make the paper's programme instead of one experiment: steel, PTFE and brass, \
+             ten each at 1.77, 1.77, 1.55, 1.55, 1.40, 1.40, 1.04, 1.04, 0.79, 0.79 m/s, 70 \
+             beads, a wall, sensors 9,16,24,31,40,50,56,63, at Table I's (α, γ); named \
+             steel-01 … brass-10, each seeded from `seed` and its name.",
+            |c: &mut SynthOptions, v| {
+                c.paper = v.switch();
+                Ok(())
+            },
+        )
+        .conflicts(SINGLE),
+        OptionDef::new(
+            "scene",
+            Kind::Path,
+            "Take the chain (material or pattern, beads, radius, wall, striker, static load, \
+             impact velocity) from this manifest (default: none; give `material` instead); \
+             the experiment's manifest keeps every one of those keys (`radius_mm` and \
+             `velocity` override the manifest's). Its traces are ignored.",
+            |c: &mut SynthOptions, v| {
+                c.scene = Some(v.path());
+                Ok(())
+            },
+        )
+        .conflicts(&["material", "beads", "no_wall"]),
+        OptionDef::new(
+            "material",
+            Kind::Choice(Preset::docs()),
+            "Material preset (required without `paper` or `scene`).",
+            |c: &mut SynthOptions, v| {
+                c.material = Some(v.choice());
+                Ok(())
+            },
+        )
+        .required_unless(&["paper", "scene"]),
+        OptionDef::new(
+            "beads",
+            Kind::Count,
+            "Chain length N, the striker not counted.",
+            |c: &mut SynthOptions, v| {
+                c.beads = Some(usize::try_from(v.count()).unwrap_or(usize::MAX));
+                Ok(())
+            },
+        )
+        .default(PAPER_BEADS.to_string()),
+        OptionDef::new(
+            "radius_mm",
+            Kind::Number,
+            "Bead radius in mm.",
+            |c: &mut SynthOptions, v| {
+                c.radius_mm = Some(v.number());
+                Ok(())
+            },
+        )
+        .default(PAPER_RADIUS_MM.to_string())
+        .negative(),
+        OptionDef::new(
+            "no_wall",
+            Kind::Switch,
+            "No rigid wall after bead N (default: a wall).",
+            |c: &mut SynthOptions, v| {
+                c.no_wall = v.switch();
+                Ok(())
+            },
+        ),
+        OptionDef::new(
+            "velocity",
+            Kind::Number,
+            "Impact velocity in m/s (required without `paper`; default with `scene`: the \
+             manifest's).",
+            |c: &mut SynthOptions, v| {
+                c.velocity = Some(v.number());
+                Ok(())
+            },
+        )
+        .required_unless(&["paper", "scene"])
+        .negative(),
+    ]
+}
+
+/// `sensors` … `rtol`: the sensors, the sampling and the clean recording's noise.
+fn recording_options() -> Vec<OptionDef<SynthOptions>> {
+    let d = SynthSettings::default();
+    vec![
+        OptionDef::new(
+            "sensors",
+            Kind::Beads,
+            "Sensor beads, comma separated.",
+            |c: &mut SynthOptions, v| {
+                c.sensors = Some(v.beads());
+                Ok(())
+            },
+        )
+        .default(
+            PAPER_SENSORS
+                .iter()
+                .map(|b| b.to_string())
+                .collect::<Vec<_>>()
+                .join(","),
+        ),
+        OptionDef::new(
+            "name",
+            Kind::Text,
+            "Experiment name, the files' stem (default: the material and the velocity, e.g. \
+             steel-1p77).",
+            |c: &mut SynthOptions, v| {
+                c.name = Some(v.text());
+                Ok(())
+            },
+        ),
+        setting(
+            "step_us",
+            "Sampling interval in µs.",
+            |c: &mut SynthOptions| &mut c.settings.step_us,
+        )
+        .default(d.step_us.to_string()),
+        stated(
+            "record_us",
+            "Last recorded time in µs (default: the farthest sensor's pulse peak + 100 µs).",
+            |c: &mut SynthOptions| &mut c.settings.record_us,
+        ),
+        setting(
+            "noise",
+            "White-noise σ as a fraction of the largest clean peak over all sensors.",
+            |c: &mut SynthOptions| &mut c.settings.noise_frac,
+        )
+        .default(d.noise_frac.to_string()),
+        setting(
+            "gain_sd",
+            "Per-sensor gain error: each trace is multiplied by a draw of N(1, gain_sd).",
+            |c: &mut SynthOptions| &mut c.settings.gain_sd,
+        )
+        .default(d.gain_sd.to_string()),
+        setting(
+            "baseline_n",
+            "Baseline offset added to every sensor, N.",
+            |c: &mut SynthOptions| &mut c.settings.baseline_n,
+        )
+        .default(d.baseline_n.to_string()),
+        setting(
+            "baseline_sd_n",
+            "Per-sensor spread of the baseline: offsets drawn from N(baseline_n, \
+             baseline_sd_n), N.",
+            |c: &mut SynthOptions| &mut c.settings.baseline_sd_n,
+        )
+        .default(d.baseline_sd_n.to_string()),
+        setting(
+            "trigger_offset_us",
+            "Trigger-time offset in µs: the true time of the file's t = 0, so t_true = \
+             time_us + offset; a positive offset shows every pulse that much earlier.",
+            |c: &mut SynthOptions| &mut c.settings.trigger_offset_us,
+        )
+        .default(d.trigger_offset_us.to_string()),
+        setting(
+            "resolution_n",
+            "Forces are rounded to a multiple of this, N; 0 keeps full precision.",
+            |c: &mut SynthOptions| &mut c.settings.resolution_n,
+        )
+        .default(d.resolution_n.to_string()),
+        setting(
+            "rtol",
+            "Relative tolerance of the clean simulation.",
+            |c: &mut SynthOptions| &mut c.settings.rtol,
+        )
+        .default(d.rtol.to_string()),
+    ]
+}
+
+/// `velocity_error` … `force`: a lab's errors and what was stated of them, the seed, overwriting.
+fn impairment_options() -> Vec<OptionDef<SynthOptions>> {
+    let d = SynthSettings::default();
+    vec![
+        setting(
+            "velocity_error",
+            "Relative error of the stated impact velocity: the chain is simulated at v·(1 + \
+             E) while the manifest states v (`velocity` or the scene's); in (-1, 1].",
+            |c: &mut SynthOptions| &mut c.settings.velocity_error,
+        )
+        .default(d.velocity_error.to_string()),
+        stated(
+            "velocity_sd_m_s",
+            "Stated standard uncertainty of the impact velocity, written into the manifest \
+             as `impact_velocity_sd_m_s`, m/s; in (0, v) (default: not written).",
+            |c: &mut SynthOptions| &mut c.settings.velocity_sd_m_s,
+        ),
+        stated(
+            "rc_us",
+            "RC time constant of the sensors' first-order high-pass, µs: the clean force is \
+             filtered from t = 0 before gains, baselines and noise (default: ideal sensors).",
+            |c: &mut SynthOptions| &mut c.settings.rc_us,
+        ),
+        stated(
+            "rc_stated_us",
+            "RC stated in the manifest (`[sensors] rc_us`), µs (default: `rc_us`, the true \
+             one).",
+            |c: &mut SynthOptions| &mut c.settings.rc_stated_us,
+        ),
+        stated(
+            "rc_sd_us",
+            "Stated standard uncertainty of the RC (`[sensors] rc_sd_us`), µs; needs \
+             `rc_us` or `rc_stated_us` (default: not written).",
+            |c: &mut SynthOptions| &mut c.settings.rc_sd_us,
+        ),
+        setting(
+            "noise_rho",
+            "Lag-1 correlation ρ of AR(1) noise, e_k = ρ e_(k-1) + sqrt(1-ρ²) σ w_k \
+             (stationary, marginal sd σ as `noise` sets it); |ρ| < 1 (0: white noise).",
+            |c: &mut SynthOptions| &mut c.settings.noise_rho,
+        )
+        .default(d.noise_rho.to_string()),
+        stated(
+            "gain_sd_stated",
+            "Stated calibration uncertainty of the gains (`[sensors] gain_sd`), in (0, 0.5); \
+             the true spread is `gain_sd` (default: not written).",
+            |c: &mut SynthOptions| &mut c.settings.gain_sd_stated,
+        ),
+        OptionDef::new(
+            "seed",
+            Kind::Count,
+            "Random seed; with `paper` the base from which each experiment's seed is \
+             derived by name.",
+            |c: &mut SynthOptions, v| {
+                c.settings.seed = v.count();
+                Ok(())
+            },
+        )
+        .default(d.seed.to_string()),
+        OptionDef::new(
+            "force",
+            Kind::Switch,
+            "Overwrite existing output files (default: refuse, before writing anything).",
+            |c: &mut SynthOptions, v| {
+                c.force = v.switch();
+                Ok(())
+            },
+        ),
+    ]
 }
 
 impl SynthOptions {

@@ -110,22 +110,54 @@ pub struct Pulse {
     pub peak_index: usize,
 }
 
+/// Why a recording has no pulse [`find_pulse`] can measure.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum PulseError {
+    /// Fewer than 10 samples.
+    #[error("only {samples} samples")]
+    TooFewSamples {
+        /// The recording's samples.
+        samples: usize,
+    },
+    /// The smoothed recording never rises above zero.
+    #[error("no positive force in the recording (expected a pulse)")]
+    NoPositiveForce,
+    /// No sample reaches 70 % of the smoothed maximum.
+    #[error("no pulse found")]
+    NotFound,
+    /// No half-peak crossing before the peak.
+    #[error(
+        "the pulse is already above half its peak at the first sample (the recording starts too \
+         late)"
+    )]
+    StartsTooLate,
+    /// The half-rise time is not positive.
+    #[error("cannot measure the pulse's rise time")]
+    NoRiseTime,
+    /// Too few samples over the top for the parabola.
+    #[error("fewer than 5 samples within {half_width_us:.3} µs of the peak, or no peak")]
+    NarrowTop {
+        /// The half-width of the parabola's span, µs.
+        half_width_us: f64,
+    },
+}
+
 /// Finds the first pulse of a noisy recording (see the module docs): the first stretch where
 /// the smoothed recording rises above 70 % of its maximum (and until it falls below 50 %), its
 /// top, the half-rise time and the parabola peak (re-centred on the vertex).
-pub fn find_pulse(t: &[f64], y: &[f64], rule: &PeakRule) -> Result<Pulse, String> {
+pub fn find_pulse(t: &[f64], y: &[f64], rule: &PeakRule) -> Result<Pulse, PulseError> {
     if t.len() < 10 {
-        return Err(format!("only {} samples", t.len()));
+        return Err(PulseError::TooFewSamples { samples: t.len() });
     }
     let s = moving_average(y, rule.smoothing_samples);
     let smax = s.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
     if smax.is_nan() || smax <= 0.0 {
-        return Err("no positive force in the recording (expected a pulse)".into());
+        return Err(PulseError::NoPositiveForce);
     }
     let start = s
         .iter()
         .position(|&v| v >= 0.7 * smax)
-        .ok_or("no pulse found")?;
+        .ok_or(PulseError::NotFound)?;
     // The pulse lasts until the smoothed recording falls below half the maximum (hysteresis:
     // noise at the 70 % crossing does not end it).
     let mut top = start;
@@ -140,16 +172,15 @@ pub fn find_pulse(t: &[f64], y: &[f64], rule: &PeakRule) -> Result<Pulse, String
     let cross = s[..top]
         .iter()
         .rposition(|&v| v < level)
-        .ok_or("the pulse is already above half its peak at the first sample (the recording starts too late)")?;
+        .ok_or(PulseError::StartsTooLate)?;
     let frac = (level - s[cross]) / (s[cross + 1] - s[cross]);
     let t_half = t[cross] + frac * (t[cross + 1] - t[cross]);
     let tau0 = t[top] - t_half;
     if tau0.is_nan() || tau0 <= 0.0 {
-        return Err("cannot measure the pulse's rise time".into());
+        return Err(PulseError::NoRiseTime);
     }
     let h = rule.half_width_rise_times * tau0;
-    let mut peak = parabola_peak(t, y, top, h)
-        .ok_or_else(|| format!("fewer than 5 samples within {h:.3} µs of the peak, or no peak"))?;
+    let mut peak = parabola_peak(t, y, top, h).ok_or(PulseError::NarrowTop { half_width_us: h })?;
     // Re-centre on the vertex (at most 3 times) so that the fit is symmetric about the top.
     for _ in 0..3 {
         let center = nearest(t, peak.time_us);

@@ -4,6 +4,7 @@
 
 use granfit::options::compare::CompareOptions;
 use granfit::options::fit::{parse_default, FitCommand, TableCommand};
+use granfit::options::law::LawOptions;
 use granfit::options::profile::ProfileOptions;
 use granfit::options::scan::{PlotOptions, ScanOptions};
 use granfit::options::simulate::SimulateOptions;
@@ -124,12 +125,14 @@ fn documented_defaults_change_nothing() {
     });
     same(ScanOptions::default, |c| (c.check().ok(), c.settings()));
     same(
-        || {
-            let mut c = SynthOptions::default();
-            c.material = Some(granfit::options::choices::Preset::Steel);
-            c.velocity = Some(1.5);
-            c.law.values = [Some(1.8), Some(-5.0), None];
-            c
+        || SynthOptions {
+            material: Some(granfit::options::choices::Preset::Steel),
+            velocity: Some(1.5),
+            law: LawOptions {
+                values: [Some(1.8), Some(-5.0), None],
+                ..Default::default()
+            },
+            ..Default::default()
         },
         |c| c.jobs(None).map(|(j, _)| j).ok(),
     );

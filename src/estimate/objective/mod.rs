@@ -96,4 +96,4 @@ pub use settings::{ObjectiveError, ObjectiveSettings, Weights, WindowRule};
 pub use target::Target;
 
 pub use crate::signal::baseline::{Baseline, BaselineRule, BaselineStatus, BASELINE_MIN_SAMPLES};
-pub use crate::signal::pulse::{find_pulse, parabola_peak, PeakFit, PeakRule, Pulse};
+pub use crate::signal::pulse::{find_pulse, parabola_peak, PeakFit, PeakRule, Pulse, PulseError};

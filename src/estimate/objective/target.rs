@@ -55,12 +55,12 @@ fn sensor_window(
 ) -> Result<Window, ObjectiveError> {
     let no_pulse = |problem: String| ObjectiveError::NoPulse { bead, problem };
     let w = &settings.window;
-    let first = find_pulse(t, raw, &settings.peak).map_err(no_pulse)?;
+    let first = find_pulse(t, raw, &settings.peak).map_err(|e| no_pulse(e.to_string()))?;
     let (baseline, y) =
         estimate_baseline(bead, t, raw, &first, settings.baseline, w.lead_rise_times);
     // The pulse again, on the corrected recording (its half-peak level moved).
     let pulse = if baseline.value_n != 0.0 {
-        find_pulse(t, &y, &settings.peak).map_err(no_pulse)?
+        find_pulse(t, &y, &settings.peak).map_err(|e| no_pulse(e.to_string()))?
     } else {
         first
     };
