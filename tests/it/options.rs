@@ -9,7 +9,7 @@ use granfit::options::profile::ProfileOptions;
 use granfit::options::scan::{PlotOptions, ScanOptions};
 use granfit::options::simulate::SimulateOptions;
 use granfit::options::synth::SynthOptions;
-use granfit::options::{CommandOptions, Front, Kind, OptionDef, Options, Spelling};
+use granfit::options::{CommandOptions, Front, Kind, OptionDef, Options, Spelling, Value};
 use std::path::Path;
 use std::process::Command;
 
@@ -104,12 +104,21 @@ fn documented_defaults_change_nothing() {
         base: impl Fn() -> T,
         out: impl Fn(&T) -> R,
     ) {
-        let want = out(&base());
-        for def in T::options().iter() {
+        let opts = T::options();
+        for def in opts.iter() {
             let Some(v) = parse_default(def) else {
                 continue;
             };
-            let mut t = base();
+            // The options it needs (switches) are given on both sides.
+            let with_needs = || {
+                let mut t = base();
+                for r in def.requires {
+                    opts.set(&mut t, r, Value::Switch(true)).unwrap();
+                }
+                t
+            };
+            let want = out(&with_needs());
+            let mut t = with_needs();
             def.set(&mut t, v.unwrap()).unwrap();
             assert_eq!(out(&t), want, "{}: default of {}", T::COMMAND, def.name);
         }
