@@ -13,7 +13,7 @@ use granfit::estimate::studies::scan::{scan_experiment, Axis, ExperimentScan};
 use granfit::estimate::studies::scan_files::estimate_summary;
 use granfit::estimate::{fit_experiment, FitReport};
 use granfit::figures::scan::write_scan;
-use granfit::figures::{default_models, default_sensors, save_all, validation_figures};
+use granfit::figures::{plot_figures, save_all};
 use granfit::io::load_manifest;
 use granfit::options::scan::{PlotOptions, ScanOptions};
 use numpy::ndarray::{Array1, Array2};
@@ -345,33 +345,14 @@ pub fn plot(
     let input = input("plot", exp_or_path)?;
     let mut o = PlotOptions::default();
     plot_command().apply(&mut o, &[], options, &[])?;
-    let given = o.fixed().map_err(option_error)?;
-    let compare = o.models().map_err(option_error)?;
-    let mut settings = o.recording.fit_settings();
-    settings.parameters.law = o.law;
-    let sensors = o.sensors.clone();
+    o.fixed().map_err(option_error)?;
+    o.models().map_err(option_error)?;
     run_released(py, move || {
         let exp = input.experiment()?;
-        let path = exp.manifest_path.clone();
-        if exp.traces.is_none() {
-            return Err(format!("{}: no recordings to plot", path.display()));
-        }
-        let (best, cov, exp) = match given {
-            Some(p) => (p, None, (*exp).clone()),
-            None => {
-                let fit = fit_experiment(&exp, &settings)
-                    .map_err(|e| format!("{}: fit failed: {e}", path.display()))?;
-                let cov = fit.uncertainty.as_ref().map(|u| u.covariance);
-                (fit.params(), cov, fit.corrected(&exp))
-            }
-        };
-        let sensors = sensors.unwrap_or_else(|| default_sensors(&exp));
-        let mut models = compare.unwrap_or_else(|| default_models(best));
-        models.push(best);
+        let plotted = plot_figures(&exp, &o).map_err(|e| e.to_string())?;
         std::fs::create_dir_all(&out)
             .map_err(|e| format!("cannot create {}: {e}", out.display()))?;
-        let figures =
-            validation_figures(&exp, best, cov, &sensors, &models).map_err(|e| e.to_string())?;
+        let figures = plotted.figures;
         save_all(&out, &figures).map_err(|e| e.to_string())
     })
 }

@@ -9,7 +9,8 @@
 use super::{failure, input_error, option_failure, Failure, Opts};
 use granfit::estimate::report::pm;
 use granfit::estimate::studies::compare::{compare_experiment, summarize, Comparison};
-use granfit::figures::{compare_figures, default_sensors, save_all};
+use granfit::figures::compare::comparison_figures;
+use granfit::figures::save_all;
 use granfit::io::load_paths;
 use granfit::options::compare::CompareOptions;
 use std::io::Write;
@@ -98,8 +99,8 @@ pub fn run(a: Args) -> Result<(), Failure> {
     }
 }
 
-/// Each experiment's figures: the recording as the best law's fit read it (baselines and
-/// trigger offset), every law's best fit.
+/// Each experiment's figures ([`comparison_figures`]): the recording as the best law's fit
+/// read it, every law's best fit as its sensors read it.
 fn write_figures(
     dir: &std::path::Path,
     experiments: &[granfit::io::Experiment],
@@ -108,19 +109,9 @@ fn write_figures(
     std::fs::create_dir_all(dir)
         .map_err(|e| input_error(format!("cannot create {}: {e}", dir.display())))?;
     for (exp, c) in experiments.iter().zip(&comparison.experiments) {
-        let fits: Vec<_> = c.laws.iter().filter_map(|l| l.fit.as_ref().ok()).collect();
-        let Some(reference) = c
-            .laws
-            .iter()
-            .find(|l| Some(l.law) == c.best)
-            .and_then(|l| l.fit.as_ref().ok())
-        else {
+        let Some(figures) = comparison_figures(exp, c).map_err(|e| failure(e.to_string()))? else {
             continue;
         };
-        let read = reference.corrected(exp);
-        let models: Vec<_> = fits.iter().map(|r| r.params()).collect();
-        let figures = compare_figures(&read, &models, &default_sensors(&read))
-            .map_err(|e| failure(e.to_string()))?;
         let written = save_all(dir, &figures).map_err(|e| failure(e.to_string()))?;
         for p in written {
             eprintln!("wrote {}", p.display());

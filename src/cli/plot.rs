@@ -1,11 +1,9 @@
 //! `granfit plot`: the paper's validation figures for one experiment (Figs. 2c, 2d, 3/4 and the
-//! fit's residuals), as SVG and PNG.
+//! fit's residuals), as SVG and PNG, drawn as the sensors read the fitted model
+//! ([`granfit::figures::plot_figures`]).
 
 use super::{failure, input_error, option_failure, Failure, Opts};
-use granfit::estimate::fit_experiment;
-use granfit::figures::{
-    default_models, default_sensors, save_all, validation_figures, FigureError,
-};
+use granfit::figures::{plot_figures, save_all, FigureError, PlotFailure};
 use granfit::io::load_manifest;
 use granfit::options::scan::PlotOptions;
 use std::path::PathBuf;
@@ -22,51 +20,28 @@ pub struct Args {
 /// Runs `granfit plot`.
 pub fn run(a: Args) -> Result<(), Failure> {
     let c = a.options.read()?;
-    let fixed = c.fixed().map_err(option_failure)?;
-    let extra = c.models().map_err(option_failure)?;
+    c.fixed().map_err(option_failure)?;
+    c.models().map_err(option_failure)?;
     let exp = load_manifest(&a.manifest).map_err(|e| input_error(e.to_string()))?;
-    if exp.traces.is_none() {
-        return Err(input_error(format!(
-            "{}: no recordings to plot",
-            a.manifest.display()
-        )));
-    }
-    let (best, cov, exp) = match fixed {
-        Some(p) => (p, None, exp),
-        None => {
-            let mut settings = c.recording.fit_settings();
-            settings.parameters.law = c.law;
-            let fit = fit_experiment(&exp, &settings)
-                .map_err(|e| failure(format!("{}: fit failed: {e}", a.manifest.display())))?;
-            // Plot the recording as the fit read it: baselines removed, time moved by the
-            // fitted trigger offset.
-            let cov = fit.uncertainty.as_ref().map(|u| u.covariance);
-            (fit.params(), cov, fit.corrected(&exp))
+    let plotted = plot_figures(&exp, &c).map_err(|e| match e {
+        PlotFailure::Options(e) => option_failure(e),
+        PlotFailure::NoRecordings(_) | PlotFailure::Figure(FigureError::NoSensor { .. }) => {
+            input_error(e.to_string())
         }
-    };
-    let sensors = c.sensors.clone().unwrap_or_else(|| default_sensors(&exp));
-    let mut models = extra.unwrap_or_else(|| default_models(best));
-    models.push(best);
+        e => failure(e.to_string()),
+    })?;
     let out = c
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("plots-{}", exp.name)));
     std::fs::create_dir_all(&out)
         .map_err(|e| failure(format!("cannot create {}: {e}", out.display())))?;
-    let figures = validation_figures(&exp, best, cov, &sensors, &models).map_err(|e| match e {
-        FigureError::NoSensor { .. } => input_error(e.to_string()),
-        e => failure(e.to_string()),
-    })?;
-    save_all(&out, &figures).map_err(|e| failure(e.to_string()))?;
-    let at = if best.law().n_params() > 1 {
-        best.label_with(4)
-    } else {
-        best.describe()
-    };
+    save_all(&out, &plotted.figures).map_err(|e| failure(e.to_string()))?;
     println!(
-        "{}: {} figures at {at} → {}",
+        "{}: {} figures at {} → {}",
         exp.name,
-        figures.len(),
+        plotted.figures.len(),
+        plotted.at,
         out.display()
     );
     Ok(())

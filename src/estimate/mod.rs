@@ -31,7 +31,7 @@ pub mod studies;
 
 pub use fit::{
     fit_experiment, fit_experiments, fit_members, FitError, FitReport, FitSettings, FitStatus,
-    SolverKind, SolverSettings, StartSettings, FALLBACK_COST_RATIO,
+    Readout, SensorWindow, SolverKind, SolverSettings, StartSettings, FALLBACK_COST_RATIO,
 };
 pub use inference::{CovarianceMethod, NumericalBudget, UncertaintySettings};
 pub use objective::{ObjectiveSettings, Target, Weights, WindowRule};

@@ -5,6 +5,7 @@
 use super::render::{color, draw_legend, label, range, tick, with_backend, PlotError};
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::Path;
 
 /// How a series is drawn.
@@ -73,6 +74,8 @@ pub struct Note {
 pub struct Figure {
     /// The caption above the chart.
     pub title: String,
+    /// A second, smaller line under the title (empty: none), e.g. the conditions of the model.
+    pub subtitle: String,
     /// The x axis' label, with its unit.
     pub x_label: String,
     /// The y axis' label, with its unit.
@@ -200,8 +203,31 @@ impl Figure {
         yr: (f64, f64),
         notes: &[Note],
     ) -> Result<(), String> {
-        let mut chart = ChartBuilder::on(root)
-            .caption(&self.title, ("sans-serif", 24))
+        let body;
+        let area = if self.subtitle.is_empty() {
+            root
+        } else {
+            // The title, and the subtitle under it, centred above the chart.
+            let (w, _) = root.dim_in_pixel();
+            let centred = |size: i32| {
+                ("sans-serif", size)
+                    .into_font()
+                    .color(&BLACK)
+                    .pos(Pos::new(HPos::Center, VPos::Top))
+            };
+            let x = w as i32 / 2;
+            root.draw(&Text::new(self.title.clone(), (x, 10), centred(24)))
+                .map_err(|e| e.to_string())?;
+            root.draw(&Text::new(self.subtitle.clone(), (x, 42), centred(16)))
+                .map_err(|e| e.to_string())?;
+            body = root.split_vertically(64).1;
+            &body
+        };
+        let mut builder = ChartBuilder::on(area);
+        if self.subtitle.is_empty() {
+            builder.caption(&self.title, ("sans-serif", 24));
+        }
+        let mut chart = builder
             .margin(16)
             .x_label_area_size(50)
             .y_label_area_size(70)

@@ -1,22 +1,27 @@
-//! The paper's validation figures, built from an experiment and (fitted) parameters (the model
-//! document, `docs/model.md`, gives the model they compare with).
+//! The paper's validation figures of one experiment (the model document, `docs/model.md`,
+//! gives the model they compare with), drawn from a [`View`]: the recording as the fit read it
+//! and the model as its sensors read it — gain × RC high-pass of the force at the fitted impact
+//! velocity and trigger offset (§8) — so that each figure shows what the fit compared.
 //!
-//! - [`peak_profile`]: F_m(n) along the chain, recording against the model with a ±1 standard-deviation band
-//!   (the paper's Fig. 2c);
+//! - [`peak_profile`]: F_m(n) along the chain, the recorded peaks calibrated by the gains
+//!   against the model with its ±1 sd band from the full covariance (the paper's Fig. 2c);
 //! - [`velocity_vs_force`]: pulse velocity between successive sensors against F_m, log–log,
 //!   with the fitted slope and the 1/6 line (Fig. 2d);
-//! - [`traces_vs_models`]: force against time at one sensor, the recording against
-//!   simulations for several (α, γ) (Figs. 3 and 4);
-//! - [`residuals`]: recording minus model at every sensor;
+//! - [`traces_vs_models`]: force against time at one sensor, the recording against what the
+//!   sensor reads of several models (Figs. 3 and 4);
+//! - [`residuals`]: recording minus model at every sensor — for a fit, the fit's residuals;
 //! - [`validation_figures`]: all of them, as `granfit plot` writes them ([`save_all`]).
 //!
 //! Recorded peaks and their times come from the objective's unbiased estimator
-//! ([`crate::estimate::objective::find_pulse`]); the error bar of a recorded peak is the noise σ (from the
-//! samples before the first pulse) propagated through the estimator's weights.
+//! ([`crate::estimate::objective::find_pulse`]); the error bar of a recorded peak is the noise σ
+//! (from the samples before the first pulse) propagated through the estimator's weights, and
+//! the gain's sd where the gain was fitted.
 
+use super::view::{band_factor, model_peaks, peak_band, View};
 use super::{Figure, Legend, PlotError, Series, Style};
 use crate::chain::law::{Law, LawParam, Params};
-use crate::chain::simulate::{Request, SimError, SimSettings, Simulator};
+use crate::chain::simulate::SimError;
+use crate::estimate::fit::Readout;
 use crate::io::{Experiment, Traces};
 use crate::signal::noise::{ar1_noise, NoiseSource};
 use crate::signal::pulse::{find_pulse, PeakRule, Pulse};
@@ -107,118 +112,80 @@ pub fn noise_std(exp: &Experiment, pulses: &[(usize, Pulse)]) -> Result<f64, Fig
     Ok(if dof > 0.0 { (ss / dof).sqrt() } else { 0.0 })
 }
 
-/// ±1 standard-deviation points of a 2 × 2 covariance of the law's two parameters θ = (θ₀, θ₁)
-/// (α, γ for the paper's law): θ̂ ± √λ_k e_k along its principal axes; for a one-parameter
-/// law only `cov[0][0]` is used.
-pub fn std_points(best: Params, cov: [[f64; 2]; 2]) -> Vec<Params> {
-    let theta = best.theta();
-    if theta.len() == 1 {
-        let s = cov[0][0].max(0.0).sqrt();
-        return [-1.0, 1.0]
-            .iter()
-            .map(|sign| best.with_theta(&[theta[0] + sign * s]))
-            .collect();
-    }
-    let m = nalgebra::Matrix2::new(cov[0][0], cov[0][1], cov[1][0], cov[1][1]);
-    let eig = m.symmetric_eigen();
-    let mut out = Vec::new();
-    for k in 0..2 {
-        let l = eig.eigenvalues[k].max(0.0).sqrt();
-        let e = eig.eigenvectors.column(k);
-        for sign in [-1.0, 1.0] {
-            out.push(best.with_theta(&[theta[0] + sign * l * e[0], theta[1] + sign * l * e[1]]));
-        }
-    }
-    out
-}
-
-pub(super) fn simulator(exp: &Experiment) -> Result<Simulator, FigureError> {
-    let settings = SimSettings {
-        rtol: 1e-7,
-        ..Default::default()
-    };
-    Simulator::new(&exp.scene(), settings).map_err(|source| FigureError::Simulation {
-        name: exp.name.clone(),
-        source,
-    })
-}
-
-/// Peak force of every bead 1..=N, over the recording's time span stretched so that the pulse
-/// reaches the last bead too (by the ratio of N to the farthest recorded sensor).
-fn model_peaks(
-    exp: &Experiment,
-    sim: &mut Simulator,
-    p: Params,
-) -> Result<Vec<(f64, f64)>, FigureError> {
-    let tr = traces(exp)?;
-    let last = tr
-        .beads
-        .iter()
-        .copied()
-        .max()
-        .unwrap_or(exp.chain.beads)
-        .max(1);
-    let until =
-        tr.time_us.last().copied().unwrap_or(0.0) * (exp.chain.beads as f64 / last as f64).max(1.0);
-    let req = Request::grid((1..=exp.chain.beads).collect(), until, 0.2, false);
-    let out = sim.run(p, &req).map_err(|source| FigureError::Simulation {
-        name: exp.name.clone(),
-        source,
-    })?;
-    Ok((0..exp.chain.beads)
-        .map(|j| ((j + 1) as f64, out.force.column(j).max()))
-        .collect())
-}
-
-/// F_m(n) along the chain (Fig. 2c): the recorded peaks with error bars, the model at `best`,
-/// and the band spanned by the models at the ±1 standard-deviation points of `cov` (if given).
-pub fn peak_profile(
-    exp: &Experiment,
-    best: Params,
-    cov: Option<[[f64; 2]; 2]>,
-) -> Result<Figure, FigureError> {
+/// F_m(n) along the chain (Fig. 2c): the recorded peaks calibrated by the sensors' gains (the
+/// fitted ones, else the stated: peak / g_n), with error bars of the noise and each fitted
+/// gain's sd; the peaks a calibrated sensor reads of the model at every bead; and, for a fit
+/// with standard errors, the model's ±1 sd band from the full covariance ([`peak_band`]), drawn
+/// exaggerated by a stated factor where it would be thinner than 2 % of the axis.
+pub fn peak_profile(view: &View) -> Result<Figure, FigureError> {
+    let exp = &view.exp;
     let rule = PeakRule::default();
     let pulses = recorded_pulses(exp, &rule)?;
     let noise = noise_std(exp, &pulses)?;
-    let mut sim = simulator(exp)?;
-    let fit = model_peaks(exp, &mut sim, best)?;
+    let mut sim = view.simulator()?;
+    let line = model_peaks(view, &mut sim, &view.readout)?;
+    let calibrated: Vec<(f64, f64, f64)> = pulses
+        .iter()
+        .map(|(b, p)| {
+            let g = view.readout.gain(*b);
+            let sd_g = view
+                .readout
+                .gains
+                .iter()
+                .find(|(q, _)| q == b)
+                .map_or(0.0, |(_, n)| n.std());
+            let noise_sd = noise * p.peak.weights.iter().map(|w| w * w).sum::<f64>().sqrt();
+            let value = p.peak.value / g;
+            let bar = ((noise_sd / g).powi(2) + (value * sd_g / g).powi(2)).sqrt();
+            (*b as f64, value, bar)
+        })
+        .collect();
     let mut series = Vec::new();
-    if let Some(cov) = cov {
-        let mut lo: Vec<f64> = fit.iter().map(|p| p.1).collect();
-        let mut hi = lo.clone();
-        for q in std_points(best, cov) {
-            for (k, (_, f)) in model_peaks(exp, &mut sim, q)?.into_iter().enumerate() {
-                lo[k] = lo[k].min(f);
-                hi[k] = hi[k].max(f);
-            }
-        }
-        let pts = fit.iter().zip(&lo).map(|(p, l)| (p.0, *l)).collect();
-        series.push(Series::new("model ± 1 sd", pts, Style::Band(hi), 0));
+    if let Some(sd) = peak_band(view, &mut sim)? {
+        let top = line
+            .iter()
+            .map(|p| p.1)
+            .chain(calibrated.iter().map(|p| p.1 + p.2))
+            .fold(0.0, f64::max);
+        // Visible where the sensors are.
+        let (first, last) = (
+            pulses.first().map_or(1, |p| p.0),
+            pulses.last().map_or(1, |p| p.0),
+        );
+        let k = band_factor(&sd[first - 1..last.max(first)], top);
+        let label = if k > 1.0 {
+            format!("model ± 1 sd, band drawn × {k} (full covariance)")
+        } else {
+            "model ± 1 sd (full covariance)".to_string()
+        };
+        let lo = line
+            .iter()
+            .zip(&sd)
+            .map(|(p, s)| (p.0, p.1 - k * s))
+            .collect();
+        let hi = line.iter().zip(&sd).map(|(p, s)| p.1 + k * s).collect();
+        series.push(Series::new(label, lo, Style::Band(hi), 2));
     }
-    let label = match best.law() {
-        Law::Laplacian => format!("model {}", best.label_with(3)),
-        _ => model_label(&best),
+    let label = match view.readout.params.law() {
+        Law::Laplacian => format!("model {}", view.readout.params.label_with(3)),
+        _ => model_label(&view.readout.params),
     };
-    series.push(Series::new(label, fit, Style::Line, 0));
-    let bars = pulses
-        .iter()
-        .map(|(_, p)| noise * p.peak.weights.iter().map(|w| w * w).sum::<f64>().sqrt())
-        .collect();
-    let pts = pulses
-        .iter()
-        .map(|(b, p)| (*b as f64, p.peak.value))
-        .collect();
+    series.push(Series::new(label, line, Style::Line, 0));
+    let fitted_gains = view.readout.gains.iter().any(|(_, g)| g.fitted.is_some());
     series.push(Series::new(
-        "recording (peak ± 1 sd)",
-        pts,
-        Style::ErrorBars(bars),
+        if fitted_gains {
+            "recording / fitted gain (peak ± 1 sd)"
+        } else {
+            "recording (peak ± 1 sd)"
+        },
+        calibrated.iter().map(|p| (p.0, p.1)).collect(),
+        Style::ErrorBars(calibrated.iter().map(|p| p.2).collect()),
         1,
     ));
+    let (title, subtitle) = conditions(view, format!("{}: force maxima along the chain", exp.name));
     Ok(Figure {
-        title: format!(
-            "{}: force maxima along the chain (v_imp = {} m/s)",
-            exp.name, exp.chain.impact_velocity_m_s
-        ),
+        title,
+        subtitle,
         x_label: "bead n".into(),
         y_label: "peak force F_m (N)".into(),
         series,
@@ -226,13 +193,30 @@ pub fn peak_profile(
     })
 }
 
+/// A figure's title and subtitle: `title` with `(v_imp = 1.3 m/s)` when the model has nothing
+/// but the law fitted, else `title` and the nuisances as the subtitle ([`Readout::describe`]:
+/// `v 1.316 m/s fitted (1.30 stated), 8 gains 0.90–1.05 fitted, …`).
+pub fn conditions(view: &View, title: String) -> (String, String) {
+    if view.readout.any_fitted() || view.readout.rc_us.is_some() {
+        (title, view.readout.describe())
+    } else {
+        let v = view.readout.velocity_m_s.value;
+        (format!("{title} (v_imp = {v} m/s)"), String::new())
+    }
+}
+
 /// (F_m in N, V in m/s) points, and the log–log slope when there are at least two.
 pub type VelocityPoints = (Vec<(f64, f64)>, Option<f64>);
 
-/// Pulse velocity between successive sensors (m/s) against the mean of their peak forces (N),
-/// and the least-squares slope of log V against log F_m.
-pub fn pulse_velocities(exp: &Experiment) -> Result<VelocityPoints, FigureError> {
-    let pulses = recorded_pulses(exp, &PeakRule::default())?;
+/// Pulse velocity between successive sensors (m/s) against the mean of their peak forces (N,
+/// calibrated by the gains as in [`peak_profile`]), and the least-squares slope of log V
+/// against log F_m.
+pub fn pulse_velocities(view: &View) -> Result<VelocityPoints, FigureError> {
+    let exp = &view.exp;
+    let mut pulses = recorded_pulses(exp, &PeakRule::default())?;
+    for (b, p) in pulses.iter_mut() {
+        p.peak.value /= view.readout.gain(*b);
+    }
     let two_r = 2.0 * exp.chain.radius_mm;
     let mut pts = Vec::new();
     for w in pulses.windows(2) {
@@ -253,8 +237,9 @@ pub fn pulse_velocities(exp: &Experiment) -> Result<VelocityPoints, FigureError>
 }
 
 /// Velocity against force, log–log (Fig. 2d), with the fitted power law and the 1/6 line.
-pub fn velocity_vs_force(exp: &Experiment) -> Result<Figure, FigureError> {
-    let (pts, slope) = pulse_velocities(exp)?;
+pub fn velocity_vs_force(view: &View) -> Result<Figure, FigureError> {
+    let exp = &view.exp;
+    let (pts, slope) = pulse_velocities(view)?;
     let (mx, _) = mean_std(pts.iter().map(|p| p.0.ln()));
     let (my, _) = mean_std(pts.iter().map(|p| p.1.ln()));
     let (fmin, fmax) = pts.iter().fold((f64::INFINITY, 0.0f64), |(a, b), p| {
@@ -289,17 +274,20 @@ pub fn velocity_vs_force(exp: &Experiment) -> Result<Figure, FigureError> {
         log_y: true,
         series,
         legend: Legend::LowerRight,
+        ..Default::default()
     })
 }
 
-/// Force against time at sensor `bead` over its pulse: the recording and the model at each of
-/// `models` (Figs. 3, 4; the span covers the pulse and 150 µs after it, where PTFE shows its
-/// secondary pulse).
+/// Force against time at sensor `bead` over its pulse: the recording and what the sensor reads
+/// of each of `models` — each a readout with its own law parameters and nuisances (the
+/// comparison models of `granfit plot` re-use the fit's) — (Figs. 3, 4; the span covers the
+/// pulse and 150 µs after it, where PTFE shows its secondary pulse).
 pub fn traces_vs_models(
-    exp: &Experiment,
+    view: &View,
     bead: usize,
-    models: &[Params],
+    models: &[Readout],
 ) -> Result<Figure, FigureError> {
+    let exp = &view.exp;
     let tr = traces(exp)?;
     let col = tr.column(bead).ok_or_else(|| FigureError::NoSensor {
         name: exp.name.clone(),
@@ -315,42 +303,30 @@ pub fn traces_vs_models(
         pulse.peak.time_us - 8.0 * pulse.rise_time_us,
         pulse.peak.time_us + 8.0 * pulse.rise_time_us + 150.0,
     );
-    let keep: Vec<usize> = (0..tr.time_us.len())
-        .filter(|&i| tr.time_us[i] >= from_us && tr.time_us[i] <= to_us)
-        .collect();
-    let times: Vec<f64> = keep.iter().map(|&i| tr.time_us[i]).collect();
+    // From the first sample, where the sensor is at rest, so that the high-pass starts there.
+    let last = tr.time_us.partition_point(|&t| t <= to_us);
+    let times = &tr.time_us[..last];
+    let shown = times.partition_point(|&t| t < from_us);
     let mut series = vec![Series::new(
         "recording",
-        keep.iter().map(|&i| (tr.time_us[i], col[i])).collect(),
+        (shown..last).map(|i| (tr.time_us[i], col[i])).collect(),
         Style::Dots,
         7,
     )];
-    let mut sim = simulator(exp)?;
-    for (k, p) in models.iter().enumerate() {
-        let req = Request {
-            sensors: vec![bead],
-            times_us: times.clone(),
-            sensitivities: false,
-            velocity_sensitivity: false,
-            contacts: vec![],
-        };
-        let out = sim
-            .run(*p, &req)
-            .map_err(|source| FigureError::Simulation {
-                name: exp.name.clone(),
-                source,
-            })?;
-        let pts = times
-            .iter()
-            .copied()
-            .zip(out.force.column(0).iter().copied())
-            .collect();
-        series.push(Series::new(model_label(p), pts, Style::Line, k));
+    let mut sim = view.simulator()?;
+    for (k, r) in models.iter().enumerate() {
+        let shift = r.t0_us() - view.readout.t0_us();
+        let at: Vec<f64> = times.iter().map(|t| t + shift).collect();
+        let out = view.read(&mut sim, r, &[bead], &at)?;
+        let pts = (shown..last).map(|i| (times[i], out[(i, 0)])).collect();
+        series.push(Series::new(model_label(&r.params), pts, Style::Line, k));
     }
+    let (title, subtitle) = conditions(view, format!("{}: force at bead {bead}", exp.name));
     Ok(Figure {
-        title: format!("{}: force at bead {bead}", exp.name),
+        title,
+        subtitle,
         x_label: "time after impact (µs)".into(),
-        y_label: "force (N)".into(),
+        y_label: "force as the sensor reads it (N)".into(),
         series,
         ..Default::default()
     })
@@ -365,50 +341,70 @@ pub fn model_label(p: &Params) -> String {
     }
 }
 
-/// Recording minus model at `best`, every sensor, over the whole record; sensor k is shifted
-/// up by k × 8σ (σ: the noise level) so that the traces do not overlap.
-pub fn residuals(exp: &Experiment, best: Params) -> Result<Figure, FigureError> {
+/// Recording minus model, every sensor; sensor k is shifted up by k × 8σ (σ: the noise level)
+/// so that the traces do not overlap. For a fit, the fit's own residuals: each sensor's window
+/// with the model reading at the fit ([`crate::estimate::FitReport::windows`]); at given parameters, the whole
+/// record against what the sensors read of the model ([`View::read`]).
+pub fn residuals(view: &View) -> Result<Figure, FigureError> {
+    let exp = &view.exp;
     let tr = traces(exp)?;
-    let mut sim = simulator(exp)?;
-    let req = Request {
-        sensors: tr.beads.clone(),
-        times_us: tr.time_us.clone(),
-        sensitivities: false,
-        velocity_sensitivity: false,
-        contacts: vec![],
-    };
-    let out = sim
-        .run(best, &req)
-        .map_err(|source| FigureError::Simulation {
-            name: exp.name.clone(),
-            source,
-        })?;
     let pulses = recorded_pulses(exp, &PeakRule::default())?;
     let noise = noise_std(exp, &pulses)?;
     let step = if noise > 0.0 { 8.0 * noise } else { 1.0 };
-    let series = tr
-        .iter()
-        .enumerate()
-        .map(|(j, (bead, col))| {
-            let shift = j as f64 * step;
-            let pts = tr
-                .time_us
+    let per_sensor: Vec<(usize, Vec<(f64, f64)>)> = match view.fit.and_then(|f| f.windows.first()) {
+        Some(windows) => {
+            let t0 = view.readout.t0_us();
+            windows
                 .iter()
-                .zip(col)
-                .zip(out.force.column(j).iter())
-                .map(|((t, y), f)| (*t, y - f + shift))
-                .collect();
+                .map(|w| {
+                    let t = w.times_us.iter().map(|t| t + t0);
+                    (w.bead, t.zip(w.residuals()).collect())
+                })
+                .collect()
+        }
+        None => {
+            let mut sim = view.simulator()?;
+            let out = view.read(&mut sim, &view.readout, &tr.beads, &tr.time_us)?;
+            tr.iter()
+                .enumerate()
+                .map(|(j, (bead, col))| {
+                    let model = out.column(j);
+                    let r = tr.time_us.iter().zip(col).zip(model.iter());
+                    (bead, r.map(|((t, y), f)| (*t, y - f)).collect())
+                })
+                .collect()
+        }
+    };
+    let series = per_sensor
+        .into_iter()
+        .enumerate()
+        .map(|(j, (bead, pts))| {
+            let shift = j as f64 * step;
+            let pts = pts.into_iter().map(|(t, r)| (t, r + shift)).collect();
             Series::new(format!("bead {bead} (+{shift:.3} N)"), pts, Style::Line, j)
         })
         .collect();
+    let p = &view.readout.params;
+    let at = match p.law() {
+        Law::Laplacian => p.label_with(3),
+        _ => model_label(p),
+    };
+    let title = match view.fit {
+        Some(_) => format!(
+            "{}: residuals of the fit at {at}, each sensor's window",
+            exp.name
+        ),
+        None => format!("{}: residuals at {at}", exp.name),
+    };
+    let (title, subtitle) = conditions(view, title);
     Ok(Figure {
-        title: match best.law() {
-            Law::Laplacian => format!("{}: residuals at {}", exp.name, best.label_with(3)),
-            _ => format!("{}: residuals at {}", exp.name, model_label(&best)),
-        },
+        title,
+        subtitle,
         x_label: "time after impact (µs)".into(),
-        y_label: "recording − model, shifted per sensor (N)".into(),
+        y_label: "recording − model as read, shifted per sensor (N)".into(),
         series,
+        // The traces climb to the right: the upper left is free.
+        legend: Legend::UpperLeft,
         ..Default::default()
     })
 }
@@ -439,26 +435,25 @@ pub fn default_models(best: Params) -> Vec<Params> {
     }
 }
 
-/// The validation figures of `exp` at `best` (±1 standard-deviation band from `cov`, if given),
-/// by file stem: `peaks_along_chain`, `velocity_vs_force`, `residuals`, and `force_bead_<n>` for
-/// each of `sensors` with the recording against each of `models`.
+/// The validation figures of `view`, by file stem: `peaks_along_chain`, `velocity_vs_force`,
+/// `residuals`, and `force_bead_<n>` for each of `sensors` with the recording against what the
+/// sensor reads of each of `models` (at the view's nuisances).
 pub fn validation_figures(
-    exp: &Experiment,
-    best: Params,
-    cov: Option<[[f64; 2]; 2]>,
+    view: &View,
     sensors: &[usize],
     models: &[Params],
 ) -> Result<Vec<(String, Figure)>, FigureError> {
     let mut figures = vec![
-        (
-            "peaks_along_chain".to_string(),
-            peak_profile(exp, best, cov)?,
-        ),
-        ("velocity_vs_force".to_string(), velocity_vs_force(exp)?),
-        ("residuals".to_string(), residuals(exp, best)?),
+        ("peaks_along_chain".to_string(), peak_profile(view)?),
+        ("velocity_vs_force".to_string(), velocity_vs_force(view)?),
+        ("residuals".to_string(), residuals(view)?),
     ];
+    let readouts: Vec<Readout> = models.iter().map(|p| view.readout.at(*p)).collect();
     for &b in sensors {
-        figures.push((format!("force_bead_{b}"), traces_vs_models(exp, b, models)?));
+        figures.push((
+            format!("force_bead_{b}"),
+            traces_vs_models(view, b, &readouts)?,
+        ));
     }
     Ok(figures)
 }

@@ -4,15 +4,23 @@
 //! (docs/model.md §7, "Profile likelihood"; [`crate::estimate::profile()`]).
 
 use super::chart::{Figure, Legend, Series, Style};
+use crate::chain::law::LawParam;
 use crate::estimate::profile::ParameterProfile;
 
-/// The symbol of a law parameter and its unit (empty for α).
-pub fn parameter_symbol(name: &str) -> (&str, &str) {
-    match name {
-        "alpha" => ("α", ""),
-        "gamma" => ("γ", " (mm/ms² per (mm/ms)^α)"),
-        "tau_us" => ("τ", " (µs)"),
-        other => (other, ""),
+/// The symbol of a law parameter and its unit in parentheses (empty for a pure number), from
+/// the law parameter table ([`LawParam::spec`]); a name not in it is its own symbol.
+pub fn parameter_symbol(name: &str) -> (&str, String) {
+    match LawParam::of_name(name) {
+        Some(q) => {
+            let s = q.spec();
+            let unit = if s.unit.is_empty() {
+                String::new()
+            } else {
+                format!(" ({})", s.unit)
+            };
+            (s.symbol, unit)
+        }
+        None => (name, String::new()),
     }
 }
 

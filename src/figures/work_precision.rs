@@ -107,6 +107,7 @@ pub fn work_precision(rows: &[WorkPrecisionRow], title: &str) -> WorkPrecisionFi
         log_y: true,
         series,
         legend: Legend::UpperRight,
+        ..Default::default()
     };
     WorkPrecisionFigure { figure, notes }
 }

@@ -26,7 +26,8 @@ fn out(name: &str) -> PathBuf {
 fn velocity_slope_is_near_one_sixth() {
     for k in 1..=10 {
         let exp = load_manifest(&manifest(&format!("steel-{k:02}"))).unwrap();
-        let (pts, slope) = pulse_velocities(&exp).unwrap();
+        let (pts, slope) =
+            pulse_velocities(&View::stated(&exp, granfit::Params::new(1.8, -5.0))).unwrap();
         assert_eq!(pts.len(), 7);
         let s = slope.unwrap();
         assert!((s - 1.0 / 6.0).abs() < 0.015, "steel-{k:02}: slope {s}");
@@ -41,7 +42,7 @@ fn peak_profile_agrees_with_the_truth() {
     let path = manifest("steel-05");
     let exp = load_manifest(&path).unwrap();
     let truth = Truth::load(&Truth::path_for_manifest(&path)).unwrap();
-    let fig = peak_profile(&exp, truth.params(), Some([[1e-4, 0.0], [0.0, 1e-2]])).unwrap();
+    let fig = peak_profile(&View::stated(&exp, truth.params())).unwrap();
     let model = fig.series.iter().find(|s| s.style == Style::Line).unwrap();
     let rec = fig
         .series
@@ -62,19 +63,62 @@ fn peak_profile_agrees_with_the_truth() {
             "bead {b}: recorded {f} vs model {m} (± {e})"
         );
     }
-    let band = fig
-        .series
-        .iter()
-        .find(|s| matches!(s.style, Style::Band(_)))
-        .unwrap();
-    let Style::Band(up) = &band.style else {
-        unreachable!()
-    };
-    assert!(band.points.iter().zip(up).all(|(lo, hi)| lo.1 <= *hi));
+    // Without a fit there is no covariance, and no band.
+    assert!(!fig.series.iter().any(|s| matches!(s.style, Style::Band(_))));
     fig.save(&out("fm.svg")).unwrap();
     let svg = std::fs::read_to_string(out("fm.svg")).unwrap();
     for text in ["bead n", "peak force F_m (N)", "recording", "model"] {
         assert!(svg.contains(text), "missing '{text}'");
+    }
+}
+
+/// The band of a fit's peak profile is the full covariance propagated linearly: for a fit of
+/// (α, γ) alone it lies between the envelope of the models at the ±1 sd points along the
+/// covariance's principal axes (|J e_k| √λ_k for the larger k) and √2 times that envelope
+/// (√Σ_k (J e_k)² λ_k), where the model is linear over ±1 sd; 5 % allows for its curvature.
+#[test]
+fn peak_band_is_the_covariance_propagated() {
+    use granfit::estimate::{fit_experiment, FitSettings, Readout};
+    let exp = load_manifest(&manifest("steel-05")).unwrap();
+    let fit = fit_experiment(&exp, &FitSettings::default()).unwrap();
+    let view = View::of_fit(&exp, &fit);
+    let mut sim = view.simulator().unwrap();
+    let sd = peak_band(&view, &mut sim).unwrap().expect("a band");
+    let line = model_peaks(&view, &mut sim, &view.readout).unwrap();
+    let cov = fit.uncertainty.as_ref().unwrap().covariance;
+    let m = nalgebra::Matrix2::new(cov[0][0], cov[0][1], cov[1][0], cov[1][1]);
+    let eig = m.symmetric_eigen();
+    let mut envelope = vec![0.0f64; line.len()];
+    for k in 0..2 {
+        let l = eig.eigenvalues[k].max(0.0).sqrt();
+        let e = eig.eigenvectors.column(k);
+        let theta = view.readout.params.theta().to_vec();
+        for sign in [-1.0, 1.0] {
+            let p = view
+                .readout
+                .params
+                .with_theta(&[theta[0] + sign * l * e[0], theta[1] + sign * l * e[1]]);
+            let peaks = model_peaks(
+                &view,
+                &mut sim,
+                &Readout {
+                    params: p,
+                    ..view.readout.clone()
+                },
+            )
+            .unwrap();
+            for (n, (q, p0)) in peaks.iter().zip(&line).enumerate() {
+                envelope[n] = envelope[n].max((q.1 - p0.1).abs());
+            }
+        }
+    }
+    for n in 8..line.len() {
+        let (s, env) = (sd[n], envelope[n]);
+        assert!(
+            s >= 0.95 * env && s <= 1.05 * std::f64::consts::SQRT_2 * env,
+            "bead {}: band sd {s} vs envelope {env}",
+            n + 1
+        );
     }
 }
 
@@ -83,11 +127,15 @@ fn traces_and_residuals_render() {
     let path = manifest("ptfe-03");
     let exp = load_manifest(&path).unwrap();
     let truth = Truth::load(&Truth::path_for_manifest(&path)).unwrap();
-    let models = [granfit::Params::new(1.0, -1.56), truth.params()];
-    let fig = traces_vs_models(&exp, 40, &models).unwrap();
+    let view = View::stated(&exp, truth.params());
+    let models: Vec<_> = [granfit::Params::new(1.0, -1.56), truth.params()]
+        .iter()
+        .map(|p| view.readout.at(*p))
+        .collect();
+    let fig = traces_vs_models(&view, 40, &models).unwrap();
     assert_eq!(fig.series.len(), 3);
     fig.save(&out("ptfe-40.png")).unwrap();
-    let res = residuals(&exp, truth.params()).unwrap();
+    let res = residuals(&view).unwrap();
     // At the truth the residual is the noise: its RMS about each sensor's shift is close to
     // the stated σ.
     let mut all = Vec::new();
@@ -102,7 +150,7 @@ fn traces_and_residuals_render() {
         truth.noise_sigma_n
     );
     res.save(&out("ptfe-res.svg")).unwrap();
-    assert!(traces_vs_models(&exp, 41, &models).is_err());
+    assert!(traces_vs_models(&view, 41, &models).is_err());
 }
 
 /// The work-precision figure of a small synthetic table (two methods, forward and with

@@ -13,6 +13,7 @@ mod fit_objective;
 mod fit_recovery;
 mod fit_robustness;
 mod fit_trigger;
+mod lab_figures;
 mod law_calibration;
 mod laws;
 mod limits;

@@ -8,6 +8,7 @@ use super::optimise::{optimise, Optimised};
 use super::outcome::{FitError, FitStatus};
 use super::problem::{FitProblem, Member, Point};
 use super::qp::box_qp;
+use super::readout::SensorWindow;
 use super::report::FitReport;
 use super::settings::FitSettings;
 use crate::chain::law::LawParam;
@@ -301,7 +302,28 @@ fn finish(
         goodness_of_fit: Some(inf.goodness_of_fit),
         noise: inf.noise,
         noise_units: head.noise_units,
+        windows: targets
+            .iter()
+            .zip(&point.members)
+            .map(|(t, (_, ev))| windows(t, ev))
+            .collect(),
+        x,
     })
+}
+
+/// Each sensor's window of `target` with the model reading of `ev` there.
+fn windows(target: &Target, ev: &Evaluation) -> Vec<SensorWindow> {
+    target
+        .sensors
+        .iter()
+        .zip(&ev.readings)
+        .map(|(s, model)| SensorWindow {
+            bead: s.bead,
+            times_us: s.times_us.clone(),
+            recorded: s.force.clone(),
+            model: model.clone(),
+        })
+        .collect()
 }
 
 /// The law's parameters at `x` in slot order: the fitted ones as `estimate` gives them, the

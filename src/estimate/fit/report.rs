@@ -3,6 +3,7 @@
 //! fit cost. Its JSON form is `estimate::report`'s.
 
 use super::outcome::FitStatus;
+use super::readout::SensorWindow;
 use super::settings::SolverKind;
 use crate::chain::law::{Law, LawParam, Params};
 use crate::estimate::inference::{Budget, GoodnessOfFit, NuisanceEstimates, Uncertainty};
@@ -90,6 +91,11 @@ pub struct FitReport {
     /// Per experiment and sensor: the noise estimate (sd, lag-1 autocorrelation) the noise
     /// units and the goodness of fit use.
     pub noise: Vec<Vec<NoiseEstimate>>,
+    /// The fitted parameter vector over `parameters` (the point the report describes).
+    pub x: DVector<f64>,
+    /// Per experiment and fitted sensor: the window the fit compared, with the recording and
+    /// the model reading at `x` ([`SensorWindow`]).
+    pub windows: Vec<Vec<SensorWindow>>,
     /// Whether the data rows were put in noise units (the fit has priors; see
     /// [`crate::estimate::objective`]).
     pub noise_units: bool,
