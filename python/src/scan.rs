@@ -327,8 +327,10 @@ pub fn scan(
 
 /// Writes the paper's validation figures of one experiment, as ``granfit plot``: force maxima
 /// along the chain (Fig. 2c), pulse velocity against force (Fig. 2d), force against time
-/// beside models (Figs. 3, 4) and the fit's residuals, each as SVG and PNG, into ``out``.
-/// ``alpha`` and ``gamma`` draw at that (α, γ) instead of fitting (no ±sd band then);
+/// beside models (Figs. 3, 4) and the fit's residuals, each as SVG and PNG, into ``out``. The
+/// model is drawn as the sensors read it (gain × RC high-pass of the force at the fitted
+/// velocity and trigger offset). ``alpha`` and ``gamma`` draw at that (α, γ) with the stated
+/// nuisances instead of fitting (no ±sd band then);
 /// ``compare`` also takes a sequence of (α, γ) pairs.
 ///
 /// Returns the paths written (pathlib.Path), in order. Raises GranfitError for a file that
