@@ -36,7 +36,8 @@ pub(crate) fn synth_command() -> Command<SynthOptions> {
 /// ``paper=True``: the list of the 30 manifests' paths). ``scene`` is a manifest path, a
 /// ``granfit.Experiment`` or a ``granfit.Scene``: its chain (a crystal's pattern, materials,
 /// striker, wall, precompression_n, tilt_deg too) is simulated and kept in the manifest
-/// written, and ``velocity`` defaults to its impact velocity.
+/// written, and ``velocity`` defaults to its impact velocity. ``campaign=NAME`` makes a
+/// campaign (a shot per ``velocities`` × ``repeats``) and returns the path of ``NAME.toml``.
 ///
 /// Raises GranfitError for a bad value (naming the keyword) or an existing output (without
 /// ``force``); nothing is written then. The GIL is released while it works.

@@ -291,6 +291,54 @@ pub enum LoadErrorKind {
         suggestion: Option<String>,
     },
 
+    // ---- campaigns (a campaign file and its shots table) ----
+    /// A shots table without rows (or without even a header).
+    #[error(
+        "the shots table has no shots (expected a header `name,traces,...` and one row per shot)"
+    )]
+    NoShots,
+    /// A shots table whose header has no `name` column.
+    #[error("the header has no `name` column (expected `name` and, e.g., `traces`, `impact_velocity_m_s`)")]
+    NoNameColumn,
+    /// A shots-table column that is not a manifest key a shot may set.
+    #[error("unknown column {}{} (expected one of: {})", quote(column),
+        suggestion.as_ref().map(|s| format!(" (did you mean `{s}`?)")).unwrap_or_default(),
+        expected.join(", "))]
+    UnknownColumn {
+        /// The header field as written.
+        column: String,
+        /// The closest allowed column, when close enough to be a typo.
+        suggestion: Option<String>,
+        /// The columns allowed.
+        expected: &'static [&'static str],
+    },
+    /// The same shot name twice in a shots table.
+    #[error("shot \"{name}\" is already on line {first_line} (expected each shot name once)")]
+    DuplicateShot {
+        /// The name.
+        name: String,
+        /// The 1-based line of its first row.
+        first_line: usize,
+    },
+    /// `campaign.toml#NAME` names no shot of the campaign.
+    #[error("no shot \"{name}\" in the campaign{} (shots: {})",
+        suggestion.as_ref().map(|s| format!(" (did you mean \"{s}\"?)")).unwrap_or_default(),
+        list_names(shots))]
+    NoSuchShot {
+        /// The name asked for.
+        name: String,
+        /// The closest shot name, when close enough to be a typo.
+        suggestion: Option<String>,
+        /// The campaign's shots.
+        shots: Vec<String>,
+    },
+    /// One experiment was asked for, and the file is a campaign of several.
+    #[error("a campaign of {} shots: name one as <campaign file>#<name> (shots: {})", shots.len(), list_names(shots))]
+    ShotNeeded {
+        /// The campaign's shots.
+        shots: Vec<String>,
+    },
+
     // ---- oscilloscope files ([traces] table) ----
     /// A column the manifest's `[traces]` table names is not in the file's header.
     #[error("no column {} (named by `{key}` in the manifest); the header has {}{}",
@@ -514,4 +562,19 @@ pub(crate) fn quote(text: &str) -> String {
     } else {
         format!("{text:?}")
     }
+}
+
+/// Shot names for a message: the first eight, then how many more.
+fn list_names(names: &[String]) -> String {
+    const SHOWN: usize = 8;
+    let mut s = names
+        .iter()
+        .take(SHOWN)
+        .map(String::as_str)
+        .collect::<Vec<_>>()
+        .join(", ");
+    if names.len() > SHOWN {
+        s.push_str(&format!(", … {} more", names.len() - SHOWN));
+    }
+    s
 }

@@ -26,10 +26,12 @@
 //! - [`manifest`]: the manifest file;
 //! - [`experiment`]: an experiment (chain + recordings) and its conversion to and from a
 //!   manifest;
-//! - [`load`]: reading files and folders of manifests;
+//! - [`campaign`]: a campaign file (shared `[defaults]` and a shots table);
+//! - [`load`]: reading files and folders of manifests and campaigns;
 //! - [`synth`]: synthetic experiments.
 
 pub mod calibration;
+pub mod campaign;
 pub mod chain;
 pub mod error;
 pub mod experiment;
@@ -46,6 +48,7 @@ pub mod traces;
 
 pub use crate::limits::MAX_BEADS;
 pub use calibration::{BeadCalibration, SensorCalibration};
+pub use campaign::{load_campaign, shot_path, Campaign};
 pub use chain::{ChainSpec, Crystal, Striker};
 pub use error::{LoadError, LoadErrorDetails, LoadErrorKind, TracesError};
 pub use experiment::Experiment;

@@ -10,9 +10,11 @@ use super::{CommandOptions, Kind, OptionDef, OptionError, Options};
 use crate::chain::law::Params;
 use crate::chain::material::PAPER_RADIUS_MM;
 use crate::chain::simulate::SimError;
+use crate::io::campaign::write_campaign;
 use crate::io::synth::{
-    check_outputs, paper_programme, synthesize_crystal, write, OutputConflict, OutputPaths,
-    SynthError, SynthSettings, SynthSpec, Truth, PAPER_BEADS, PAPER_SENSORS,
+    check_outputs, paper_programme, seed_from_name, synthesize_crystal, write, write_shot,
+    OutputConflict, OutputPaths, SynthError, SynthSettings, SynthSpec, Truth, PAPER_BEADS,
+    PAPER_SENSORS,
 };
 use crate::io::{load_manifest, ChainSpec, Crystal, Experiment};
 use std::path::{Path, PathBuf};
@@ -56,6 +58,12 @@ pub struct SynthOptions {
     pub sensors: Option<Vec<usize>>,
     /// `name`.
     pub name: Option<String>,
+    /// `campaign`: write the experiments as one campaign of this name.
+    pub campaign: Option<String>,
+    /// `velocities`: the campaign's impact velocities (m/s).
+    pub velocities: Option<Vec<f64>>,
+    /// `repeats`: shots per velocity of the campaign.
+    pub repeats: Option<usize>,
     /// The recording and its impairments (`step_us` … `gain_sd_stated`, `seed`).
     pub settings: SynthSettings,
     /// `force`.
@@ -183,7 +191,7 @@ fn chain_options() -> Vec<OptionDef<SynthOptions>> {
                 Ok(())
             },
         )
-        .required_unless(&["paper", "scene"])
+        .required_unless(&["paper", "scene", "velocities"])
         .negative(),
     ]
 }
@@ -217,7 +225,43 @@ fn recording_options() -> Vec<OptionDef<SynthOptions>> {
                 c.name = Some(v.text());
                 Ok(())
             },
-        ),
+        )
+        .conflicts(&["campaign"]),
+        OptionDef::new(
+            "campaign",
+            Kind::Text,
+            "Make a campaign of this name instead of one experiment: a shot per velocity of \
+             `velocities` (default: `velocity`) and repeat, named NAME-001, NAME-002, …, each \
+             seeded from `seed` and its name; writes each shot's traces and truth, NAME.toml \
+             (the shared set-up in [defaults]) and NAME.shots.csv (a row per shot) — no \
+             manifest per shot (default: none).",
+            |c: &mut SynthOptions, v| {
+                c.campaign = Some(v.text());
+                Ok(())
+            },
+        )
+        .conflicts(&["paper"]),
+        OptionDef::new(
+            "velocities",
+            Kind::Series,
+            "The campaign's impact velocities in m/s, comma separated (default: `velocity`).",
+            |c: &mut SynthOptions, v| {
+                c.velocities = Some(v.numbers());
+                Ok(())
+            },
+        )
+        .requires(&["campaign"]),
+        OptionDef::new(
+            "repeats",
+            Kind::Count,
+            "Shots per velocity of the campaign.",
+            |c: &mut SynthOptions, v| {
+                c.repeats = Some(usize::try_from(v.count()).unwrap_or(usize::MAX));
+                Ok(())
+            },
+        )
+        .default("1".to_string())
+        .requires(&["campaign"]),
         setting(
             "step_us",
             "Sampling interval in µs.",
@@ -375,7 +419,38 @@ impl SynthOptions {
         let (spec, crystal, input) = self.single_spec(given)?;
         let params = self.law.params()?;
         spec.validate().map_err(|e| synth_error(e, ""))?;
-        Ok((vec![(spec, params, settings, crystal)], input))
+        let Some(campaign) = &self.campaign else {
+            return Ok((vec![(spec, params, settings, crystal)], input));
+        };
+        let velocities = self
+            .velocities
+            .clone()
+            .unwrap_or_else(|| vec![spec.chain.impact_velocity_m_s]);
+        if let Some(v) = velocities.iter().find(|v| !(v.is_finite() && **v > 0.0)) {
+            return Err(OptionError::invalid(format!(
+                "`velocities` {v} is not physical (expected finite speeds > 0 m/s)"
+            )));
+        }
+        let repeats = self.repeats.unwrap_or(1);
+        if repeats == 0 || velocities.is_empty() {
+            return Err(OptionError::invalid(
+                "a campaign needs at least one shot (`velocities` and `repeats` ≥ 1)",
+            ));
+        }
+        let mut jobs = Vec::new();
+        for &v in &velocities {
+            for _ in 0..repeats {
+                let mut shot = spec.clone();
+                shot.name = format!("{campaign}-{:03}", jobs.len() + 1);
+                shot.chain.impact_velocity_m_s = v;
+                let s = SynthSettings {
+                    seed: seed_from_name(settings.seed, &shot.name),
+                    ..settings
+                };
+                jobs.push((shot, params, s, crystal.clone()));
+            }
+        }
+        Ok((jobs, input))
     }
 
     /// The spec of one experiment, its crystal and the manifest read for it.
@@ -416,11 +491,14 @@ impl SynthOptions {
             }
             spec.chain.radius_mm = r;
         }
-        if let Some(v) = self.velocity {
+        if let Some(v) = self
+            .velocity
+            .or_else(|| self.velocities.as_ref().and_then(|v| v.first().copied()))
+        {
             spec.chain.impact_velocity_m_s = v;
         }
         let v = spec.chain.impact_velocity_m_s;
-        if v.is_nan() && self.velocity.is_none() {
+        if v.is_nan() {
             return Err(OptionError::invalid(
                 "`velocity` is required (or `scene`, or `paper`)",
             ));
@@ -450,7 +528,16 @@ impl SynthOptions {
         let (jobs, input) = self.jobs(given)?;
         let inputs: Vec<PathBuf> = input.into_iter().collect();
         let names = jobs.iter().map(|(spec, _, _, _)| spec.name.as_str());
-        check_outputs(out_dir, names, &inputs, self.force).map_err(|c| match c {
+        let campaign = self.campaign.as_ref().map(|c| {
+            let toml = out_dir.join(format!("{c}.toml"));
+            let shots = out_dir.join(format!("{c}.shots.csv"));
+            (c, toml, shots)
+        });
+        let extra: Vec<&Path> = campaign
+            .iter()
+            .flat_map(|(_, t, s)| [t.as_path(), s.as_path()])
+            .collect();
+        check_outputs(out_dir, names, &extra, &inputs, self.force).map_err(|c| match c {
             OutputConflict::Input(p) => OptionError::invalid(format!(
                 "{} is an input (`scene`); granfit never overwrites its inputs",
                 p.display()
@@ -461,14 +548,26 @@ impl SynthOptions {
             )),
         })?;
         let mut manifests = Vec::new();
+        let mut shots = Vec::new();
         for (spec, params, s, crystal) in &jobs {
             let context = format!("{}: ", spec.name);
             let (exp, truth) = synthesize_crystal(spec, crystal, *params, s)
                 .map_err(|e| synth_error(e, &context))?;
-            let paths =
-                write(out_dir, &exp, &truth, self.force).map_err(|e| synth_error(e, &context))?;
-            written(&paths, &exp, &truth, s);
-            manifests.push(paths.manifest);
+            let Some((_, toml, _)) = &campaign else {
+                let paths = write(out_dir, &exp, &truth, self.force)
+                    .map_err(|e| synth_error(e, &context))?;
+                written(&paths, &exp, &truth, s);
+                manifests.push(paths.manifest);
+                continue;
+            };
+            let (paths, shot) = write_shot(out_dir, toml, &exp, &truth, self.force)
+                .map_err(|e| synth_error(e, &context))?;
+            written(&paths, &shot, &truth, s);
+            shots.push(shot);
+        }
+        if let Some((name, toml, _)) = &campaign {
+            write_campaign(toml, name, &shots).map_err(|e| OptionError::invalid(e.to_string()))?;
+            manifests.push(toml.clone());
         }
         Ok(manifests)
     }

@@ -4,6 +4,7 @@ mod common;
 mod fit_support;
 mod reference;
 
+mod campaign;
 mod compare;
 mod crystals;
 mod figures;

@@ -109,11 +109,16 @@ fn documented_defaults_change_nothing() {
             let Some(v) = parse_default(def) else {
                 continue;
             };
-            // The options it needs (switches) are given on both sides.
+            // The options it needs (switches, or a name) are given on both sides.
             let with_needs = || {
                 let mut t = base();
                 for r in def.requires {
-                    opts.set(&mut t, r, Value::Switch(true)).unwrap();
+                    let kind = opts.iter().find(|d| d.name == *r).map(|d| &d.kind);
+                    let v = match kind {
+                        Some(Kind::Text) => Value::Text("needed".into()),
+                        _ => Value::Switch(true),
+                    };
+                    opts.set(&mut t, r, v).unwrap();
                 }
                 t
             };

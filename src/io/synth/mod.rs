@@ -472,9 +472,18 @@ pub enum OutputConflict {
 pub fn check_outputs<'n>(
     dir: &Path,
     names: impl IntoIterator<Item = &'n str>,
+    extra: &[&Path],
     inputs: &[PathBuf],
     force: bool,
 ) -> Result<(), OutputConflict> {
+    for p in extra {
+        if inputs.iter().any(|i| same_file(i, p)) {
+            return Err(OutputConflict::Input(p.to_path_buf()));
+        }
+        if !force && p.exists() {
+            return Err(OutputConflict::Exists(p.to_path_buf()));
+        }
+    }
     for name in names {
         let paths = OutputPaths::new(dir, name);
         if let Some(p) = paths
@@ -525,6 +534,56 @@ pub fn write(
         source,
     })?;
     Ok(paths)
+}
+
+/// Writes one shot of a campaign (the campaign file `campaign`, written afterwards by [`crate::io::campaign::write_campaign`]) into `dir`: its traces and truth, no
+/// manifest. Returns the paths (`manifest` is the shot's `campaign.toml#NAME`) and the
+/// experiment as the campaign file will give it back.
+pub fn write_shot(
+    dir: &Path,
+    campaign: &Path,
+    exp: &Experiment,
+    truth: &Truth,
+    force: bool,
+) -> Result<(OutputPaths, Experiment), SynthError> {
+    validate_name(&exp.name)?;
+    let mut paths = OutputPaths::new(dir, &exp.name);
+    paths.manifest = crate::io::campaign::shot_path(campaign, &exp.name);
+    if !force {
+        if let Some(p) = [&paths.traces, &paths.truth]
+            .into_iter()
+            .find(|p| p.exists())
+        {
+            return Err(SynthError::Exists(p.to_path_buf()));
+        }
+    }
+    std::fs::create_dir_all(dir).map_err(|source| SynthError::Io {
+        path: dir.to_path_buf(),
+        source,
+    })?;
+    let mut e = exp.clone();
+    e.manifest_path = campaign.to_path_buf();
+    e.traces_path = Some(paths.traces.clone());
+    if let Some(t) = &e.traces {
+        t.write_csv(&paths.traces)?;
+    }
+    let mut t = truth.clone();
+    t.manifest = format!("{}#{}", file_name(campaign), exp.name);
+    t.traces = format!("{}.csv", exp.name);
+    write_text(&paths.truth, &t.to_json())?;
+    Ok((paths, e))
+}
+
+fn file_name(p: &Path) -> String {
+    p.file_name()
+        .map_or_else(String::new, |n| n.to_string_lossy().into_owned())
+}
+
+fn write_text(path: &Path, text: &str) -> Result<(), SynthError> {
+    std::fs::write(path, text).map_err(|source| SynthError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
 }
 
 /// One experiment of the paper's programme.
