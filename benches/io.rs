@@ -8,7 +8,7 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use granfit::chain::material::Material;
-use granfit::io::{load_traces, simulation_csv, Traces};
+use granfit::io::{load_paths, load_traces, simulation_csv, Traces};
 use granfit::*;
 use std::hint::black_box;
 use std::path::Path;
@@ -153,6 +153,48 @@ fn bench(c: &mut Criterion) {
         b.iter(|| baseline_simulation_csv(black_box(&sim)))
     });
     g.finish();
+
+    // A 500-shot campaign (each shot a 2800 × 8 recording, all steel-01's), against the same
+    // 500 shots as a folder of manifests.
+    let dir = std::env::temp_dir().join(format!("granfit-bench-campaign-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(dir.join("manifests")).unwrap();
+    std::fs::copy(&path, dir.join("steel-01.csv")).unwrap();
+    std::fs::copy(&path, dir.join("manifests/steel-01.csv")).unwrap();
+    let mut shots = String::from("name,traces,impact_velocity_m_s\n");
+    for i in 0..500 {
+        let v = 1.0 + 0.001 * i as f64;
+        shots.push_str(&format!("shot-{i:03},steel-01.csv,{v}\n"));
+        std::fs::write(
+            dir.join(format!("manifests/shot-{i:03}.toml")),
+            format!(
+                "name = \"shot-{i:03}\"\nmaterial = \"steel\"\nbeads = 70\n\
+                 impact_velocity_m_s = {v}\ntraces = \"steel-01.csv\"\n"
+            ),
+        )
+        .unwrap();
+    }
+    std::fs::write(dir.join("shots.csv"), shots).unwrap();
+    let campaign = dir.join("campaign.toml");
+    std::fs::write(
+        &campaign,
+        "shots = \"shots.csv\"\n[defaults]\nmaterial = \"steel\"\nbeads = 70\n",
+    )
+    .unwrap();
+    let folder = dir.join("manifests");
+    assert!(load_paths(std::slice::from_ref(&campaign))
+        .iter()
+        .all(|(_, r)| r.is_ok()));
+    let mut g = c.benchmark_group("campaign_500");
+    g.sample_size(10);
+    g.bench_function("load", |b| {
+        b.iter(|| load_paths(black_box(std::slice::from_ref(&campaign))))
+    });
+    g.bench_function("baseline/load_manifests", |b| {
+        b.iter(|| load_paths(black_box(std::slice::from_ref(&folder))))
+    });
+    g.finish();
+    let _ = std::fs::remove_dir_all(&dir);
 
     // The whole process, as a user runs it (issue 12: ≤ 5 ms).
     let exe = env!("CARGO_BIN_EXE_granfit");

@@ -206,7 +206,7 @@ class Table:
     def csv(self) -> Optional[pathlib.Path]: ...
     def to_dict(self) -> Dict[str, Any]: ...
 
-def load(path: PathLike) -> Experiment: ...
+def load(path: PathLike) -> Union[Experiment, List[Experiment]]: ...
 def load_dir(path: Union[PathLike, Sequence[PathLike]]) -> List[Experiment]: ...
 def simulate(
     target: Union[Experiment, Scene],
@@ -376,7 +376,7 @@ def synth(
     name: Optional[str] = None,
     campaign: Optional[str] = None,
     velocities: Optional[Sequence[float]] = None,
-    repeats: int = 1,
+    repeats: Optional[int] = None,
     step_us: float = 0.2,
     record_us: Optional[float] = None,
     noise: float = 0.01,

@@ -3,7 +3,7 @@
 use crate::{error, finite_opt, json_loads, run_released};
 use granfit::chain::material::{Material, PAPER_RADIUS_MM};
 use granfit::io::synth::PAPER_BEADS;
-use granfit::io::{load_manifest, load_paths, ChainSpec, Crystal};
+use granfit::io::{is_campaign, load_manifest, load_paths, ChainSpec, Crystal};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::prelude::*;
@@ -49,6 +49,17 @@ fn material_dict<'py>(py: Python<'py>, m: &Material) -> PyResult<Bound<'py, PyDi
 
 #[pymethods]
 impl Experiment {
+    /// Pickling (``pickle``, ``concurrent.futures``, Dask): the experiment as its manifest and
+    /// traces text, read back exactly.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, (String,))> {
+        let state =
+            serde_json::to_string(&self.inner.to_state()).map_err(|e| error(e.to_string()))?;
+        let from_state = py
+            .import("granfit._granfit")?
+            .getattr("_experiment_from_state")?;
+        Ok((from_state, (state,)))
+    }
+
     /// The manifest's ``name``, or its file stem.
     #[getter]
     fn name(&self) -> &str {
@@ -273,13 +284,29 @@ impl Scene {
 }
 
 /// Loads one experiment: the manifest at ``path`` (str or os.PathLike) and the traces it
-/// names.
+/// names; or one shot of a campaign, ``"campaign.toml#NAME"``. A campaign file itself gives
+/// the list of its shots' experiments.
 ///
 /// Raises GranfitError (naming the file and, where it applies, the line, column and key) if
-/// the manifest or its traces do not load.
+/// the manifest or its traces do not load (for a campaign: the first shot that does not).
 #[pyfunction]
-pub fn load(py: Python<'_>, path: PathBuf) -> PyResult<Experiment> {
-    run_released(py, move || load_manifest(&path).map_err(|e| e.to_string())).map(Experiment::new)
+pub fn load(py: Python<'_>, path: PathBuf) -> PyResult<PyObject> {
+    if is_campaign(&path) {
+        let list = load_dir(py, &path.into_pyobject(py)?.into_any())?;
+        return Ok(list.into_pyobject(py)?.into_any().unbind());
+    }
+    let exp = run_released(py, move || load_manifest(&path).map_err(|e| e.to_string()))?;
+    Ok(Experiment::new(exp).into_pyobject(py)?.into_any().unbind())
+}
+
+/// An experiment from its pickled state (``Experiment.__reduce__``).
+#[pyfunction]
+pub fn _experiment_from_state(state: &str) -> PyResult<Experiment> {
+    let state: granfit::io::ExperimentState =
+        serde_json::from_str(state).map_err(|e| error(e.to_string()))?;
+    granfit::io::Experiment::from_state(&state)
+        .map(Experiment::new)
+        .map_err(|e| error(e.to_string()))
 }
 
 /// Loads every manifest (``*.toml``, sorted by name) in a folder, in parallel; also takes a

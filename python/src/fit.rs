@@ -633,8 +633,9 @@ pub fn table(
         let text = table_text(&rows);
         if let Some(c) = &csv {
             let cannot = |e: &dyn std::fmt::Display| format!("cannot write {}: {e}", c.display());
-            let file = std::fs::File::create(c).map_err(|e| cannot(&e))?;
-            write_table_csv(&rows, std::io::BufWriter::new(file)).map_err(|e| cannot(&e))?;
+            let mut bytes = Vec::new();
+            write_table_csv(&rows, &mut bytes).map_err(|e| cannot(&e))?;
+            granfit::io::files::write_atomic(c, bytes).map_err(|e| cannot(&e))?;
         }
         drop(rows);
         let fitted: Vec<FitResult> = result

@@ -117,6 +117,7 @@ fn _granfit(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("GranfitError", m.py().get_type::<GranfitError>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_class::<experiment::Experiment>()?;
+    m.add_function(wrap_pyfunction!(experiment::_experiment_from_state, m)?)?;
     m.add_class::<experiment::Scene>()?;
     m.add_class::<simulate::Simulation>()?;
     m.add_class::<fit::FitResult>()?;

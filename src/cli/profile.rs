@@ -101,7 +101,8 @@ fn write_outputs(
         .map_err(|e| failure(format!("cannot create {}: {e}", out.display())))?;
     let output = |name: &str| output_file(exp, out, name);
     let p = output("profile.json")?;
-    std::fs::write(&p, json).map_err(|e| failure(format!("cannot write {}: {e}", p.display())))?;
+    granfit::io::files::write_atomic(&p, json)
+        .map_err(|e| failure(format!("cannot write {}: {e}", p.display())))?;
     for param in &report.parameters {
         let fig = profile_figure(param, &report.fit.name);
         for ext in ["svg", "png"] {

@@ -62,7 +62,7 @@ pub fn run(a: Args) -> Result<(), Failure> {
     .map_err(|e| failure(format!("{what}{e}")))?;
     let text = simulation_csv(&result).map_err(|e| failure(e.to_string()))?;
     match &c.out {
-        Some(path) => std::fs::write(path, text)
+        Some(path) => granfit::io::files::write_atomic(path, text)
             .map_err(|e| failure(format!("cannot write {}: {e}", path.display()))),
         None => std::io::stdout()
             .write_all(text.as_bytes())

@@ -54,7 +54,8 @@ pub fn run(a: Args) -> Result<(), Failure> {
         .map_err(|e| failure(format!("cannot write to stdout: {e}")))?;
     let cannot =
         |e: &dyn std::fmt::Display| failure(format!("cannot write {}: {e}", csv.display()));
-    let file = std::fs::File::create(&csv).map_err(|e| cannot(&e))?;
-    write_table_csv(&rows, std::io::BufWriter::new(file)).map_err(|e| cannot(&e))?;
+    let mut bytes = Vec::new();
+    write_table_csv(&rows, &mut bytes).map_err(|e| cannot(&e))?;
+    granfit::io::files::write_atomic(&csv, bytes).map_err(|e| cannot(&e))?;
     report_errors(&result)
 }

@@ -87,22 +87,34 @@ pub(super) fn with_backend(
         .map(|e| e.to_ascii_lowercase());
     // Both backends measure text with the registered font.
     register_font();
-    match ext.as_deref() {
-        Some("svg") => {
+    // Drawn beside the figure, then renamed over it: never a partial figure.
+    let (target, path) = (path, crate::io::files::temp_path(path));
+    let path = path.as_path();
+    let drawn = match ext.as_deref() {
+        Some("svg") => (|| {
             let root = SVGBackend::new(path, SIZE).into_drawing_area();
-            root.fill(&WHITE).map_err(|e| err(path, e))?;
-            draw(&root).map_err(|e| err(path, e))?;
-            root.present().map_err(|e| err(path, e))
-        }
-        Some("png") => {
+            root.fill(&WHITE).map_err(|e| err(target, e))?;
+            draw(&root).map_err(|e| err(target, e))?;
+            root.present().map_err(|e| err(target, e))
+        })(),
+        Some("png") => (|| {
             let root = BitMapBackend::new(path, SIZE).into_drawing_area();
-            root.fill(&WHITE).map_err(|e| err(path, e))?;
-            draw_png(&root).map_err(|e| err(path, e))?;
-            root.present().map_err(|e| err(path, e))
+            root.fill(&WHITE).map_err(|e| err(target, e))?;
+            draw_png(&root).map_err(|e| err(target, e))?;
+            root.present().map_err(|e| err(target, e))
+        })(),
+        _ => {
+            return Err(PlotError::Format {
+                path: target.display().to_string(),
+            })
         }
-        _ => Err(PlotError::Format {
-            path: path.display().to_string(),
-        }),
+    };
+    match drawn {
+        Ok(()) => crate::io::files::commit(path, target).map_err(|e| err(target, e)),
+        Err(e) => {
+            let _ = std::fs::remove_file(path);
+            Err(e)
+        }
     }
 }
 

@@ -6,6 +6,7 @@ use super::{Heatmap, Series, Style};
 use crate::estimate::studies::scan::ExperimentScan;
 use crate::estimate::studies::scan_files::{write_grid_csv, write_valleys_csv};
 use crate::estimate::FitReport;
+use crate::io::files::{commit, temp_path, write_atomic};
 use crate::io::{same_file, Experiment};
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
@@ -58,12 +59,14 @@ pub fn write_scan(
         ("valleys.csv", write_valleys_csv),
     ] {
         let p = output(name)?;
-        let file = std::fs::File::create(&p).map_err(|e| cannot(&p, &e))?;
+        let temp = temp_path(&p);
+        let file = std::fs::File::create(&temp).map_err(|e| cannot(&p, &e))?;
         writer(scan, BufWriter::new(file)).map_err(|e| cannot(&p, &e))?;
+        commit(&temp, &p).map_err(|e| cannot(&p, &e))?;
         written.push(p);
     }
     let p = output("estimate.json")?;
-    std::fs::write(&p, format!("{summary:#}\n")).map_err(|e| cannot(&p, &e))?;
+    write_atomic(&p, format!("{summary:#}\n")).map_err(|e| cannot(&p, &e))?;
     written.push(p);
     let at = (fit.alpha().value, fit.gamma().value);
     for (k, name) in scan.grid.names.iter().enumerate() {

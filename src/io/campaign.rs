@@ -611,7 +611,7 @@ pub fn write_campaign(path: &Path, name: &str, shots: &[Experiment]) -> Result<P
     let text = toml::to_string(&top).map_err(|e| invalid(e.to_string()))?;
     let shots_path = dir.join(&shots_name);
     let write = |p: &Path, bytes: &str| {
-        std::fs::write(p, bytes).map_err(|e| LoadError::new(p, LoadErrorKind::Write(e)))
+        super::files::write_atomic(p, bytes).map_err(|e| LoadError::new(p, LoadErrorKind::Write(e)))
     };
     write(&shots_path, &csv)?;
     write(path, &text)?;

@@ -20,6 +20,20 @@ use crate::chain::material::{Material, PAPER_RADIUS_MM};
 use crate::chain::scene::{Scene, Support};
 use std::path::{Path, PathBuf};
 
+/// An [`Experiment`] as text ([`Experiment::to_state`]): what moves it between processes
+/// (Python's pickle).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ExperimentState {
+    /// Where the manifest is (as given to the loader).
+    pub manifest_path: PathBuf,
+    /// The manifest's text.
+    pub manifest: String,
+    /// The traces file (resolved).
+    pub traces_path: Option<PathBuf>,
+    /// The traces as granfit's CSV (numbers written exactly).
+    pub traces: Option<String>,
+}
+
 /// One experiment: the chain, its material, the impact, and (optionally) the recordings.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Experiment {
@@ -170,6 +184,33 @@ impl Experiment {
             traces_path,
             traces,
         })
+    }
+
+    /// The experiment as text, for another process ([`Experiment::from_state`] gives it back
+    /// exactly): its manifest as written at `manifest_path`, and its traces as granfit's CSV.
+    pub fn to_state(&self) -> ExperimentState {
+        ExperimentState {
+            manifest_path: self.manifest_path.clone(),
+            manifest: self.to_manifest_at(&self.manifest_path).to_toml_string(),
+            traces_path: self.traces_path.clone(),
+            traces: self.traces.as_ref().and_then(|t| t.to_csv_string().ok()),
+        }
+    }
+
+    /// The experiment [`Experiment::to_state`] wrote, read without touching the disk.
+    pub fn from_state(state: &ExperimentState) -> Result<Experiment, LoadError> {
+        let path = &state.manifest_path;
+        let mut manifest = Manifest::from_toml_str(&state.manifest, path)?;
+        manifest.traces = None;
+        manifest.traces_format = None;
+        let beads = manifest.beads;
+        let mut exp = Experiment::from_manifest(manifest, path)?;
+        exp.traces_path = state.traces_path.clone();
+        if let Some(csv) = &state.traces {
+            let at = state.traces_path.as_deref().unwrap_or(path);
+            exp.traces = Some(Traces::parse_csv(csv.as_bytes(), at, beads)?);
+        }
+        Ok(exp)
     }
 
     /// The manifest that, written at `manifest_path`, loads back as this experiment: the

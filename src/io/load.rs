@@ -75,6 +75,14 @@ fn read_named(path: &Path) -> Result<Named, LoadError> {
     )))
 }
 
+/// Whether `path` is a campaign file (not one shot of it): TOML with `shots` or `[defaults]`.
+pub fn is_campaign(path: &Path) -> bool {
+    split_shot_path(path).is_none()
+        && read_file(path)
+            .ok()
+            .is_some_and(|b| manifest_text(&b, path).is_ok_and(is_campaign_text))
+}
+
 /// Loads one experiment: the manifest at `path` and the traces it names; or one shot of a
 /// campaign, `campaign.toml#NAME` (a campaign file alone when it has one shot).
 pub fn load_manifest(path: &Path) -> Result<Experiment, LoadError> {

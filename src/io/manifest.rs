@@ -232,9 +232,9 @@ impl Manifest {
         }
     }
 
-    /// Writes [`Manifest::to_toml_string`] to `path`.
+    /// Writes [`Manifest::to_toml_string`] to `path` (atomically).
     pub fn write(&self, path: &Path) -> Result<(), LoadError> {
-        std::fs::write(path, self.to_toml_string())
+        super::files::write_atomic(path, self.to_toml_string())
             .map_err(|e| LoadError::new(path, LoadErrorKind::Write(e)))
     }
 }

@@ -17,7 +17,7 @@
 //! - [`error`], `suggest`: what the loader reports; `numbers`: `{}`-exact writing and
 //!   `str::parse`-exact reading of numbers, fast;
 //! - `table`: reading a TOML table with those errors (what a new manifest table is built on);
-//!   `files`: reading a file whole; `fields`: the CSV fields, lines and `bead_<n>` names both
+//!   [`files`]: reading a file whole, writing one atomically; `fields`: the CSV fields, lines and `bead_<n>` names both
 //!   traces readers share;
 //! - [`traces`]: granfit's traces CSV; [`calibration`]: the `[sensors]` table; [`chain`]: the
 //!   chain a manifest describes, and the one constructor of its
@@ -36,7 +36,7 @@ pub mod chain;
 pub mod error;
 pub mod experiment;
 mod fields;
-mod files;
+pub mod files;
 pub mod load;
 pub mod manifest;
 mod numbers;
@@ -51,8 +51,8 @@ pub use calibration::{BeadCalibration, SensorCalibration};
 pub use campaign::{load_campaign, shot_path, Campaign};
 pub use chain::{ChainSpec, Crystal, Striker};
 pub use error::{LoadError, LoadErrorDetails, LoadErrorKind, TracesError};
-pub use experiment::Experiment;
-pub use load::{discover, load_manifest, load_paths, parse_manifest, same_file};
+pub use experiment::{Experiment, ExperimentState};
+pub use load::{discover, is_campaign, load_manifest, load_paths, parse_manifest, same_file};
 pub use manifest::{Manifest, MaterialSpec};
 pub use scope::{load_scope, parse_scope, ColumnKey, ScopeFormat, TimeParam, TimeUnit};
 pub use suggest::{did_you_mean, levenshtein};

@@ -152,13 +152,12 @@ impl Traces {
         Ok(self.render())
     }
 
-    /// Writes the traces to a CSV file (see [`Traces::write_csv_to`]).
+    /// Writes the traces to a CSV file (see [`Traces::write_csv_to`]), atomically
+    /// ([`super::files::write_atomic`]).
     pub fn write_csv(&self, path: &Path) -> Result<(), LoadError> {
         self.validate()
             .map_err(|e| LoadError::new(path, LoadErrorKind::InvalidTraces(e)))?;
-        let file = std::fs::File::create(path)
-            .map_err(|e| LoadError::new(path, LoadErrorKind::Write(e)))?;
-        self.write_csv_to(std::io::BufWriter::new(file))
+        super::files::write_atomic(path, self.render())
             .map_err(|e| LoadError::new(path, LoadErrorKind::Write(e)))
     }
 

@@ -452,3 +452,42 @@ fn the_cli_takes_campaigns() {
     );
     assert!(String::from_utf8_lossy(&out.stdout).starts_with("time_us,bead_5,bead_12,bead_20\n"));
 }
+
+/// An experiment's state (what Python pickles) gives it back exactly: a campaign's shot, a
+/// scope recording and a crystal.
+#[test]
+fn experiment_state_round_trips() {
+    let dir = tmpdir("state");
+    shots(&dir);
+    let campaign = write(&dir, "c.toml", DEFAULTS);
+    write(
+        &dir,
+        "shots.csv",
+        "name,traces,impact_velocity_m_s\ns1,s1.csv,1.0\n",
+    );
+    write(&dir, "r1.csv", "t,CH1\n0,0\n2e-7,0.5\n4e-7,1.0\n");
+    let scope = write(
+        &dir,
+        "scope.toml",
+        "material = \"brass\"\nbeads = 12\nimpact_velocity_m_s = 0.9\nprecompression_n = 2.5\n\
+         [traces]\nfile = \"r1.csv\"\ntime_unit = \"s\"\n[traces.columns]\nCH1 = 7\n\
+         [striker]\nradius_mm = 3.0\n[sensors]\nrc_us = 900\n",
+    );
+    let scene = write(
+        &dir,
+        "scene.toml",
+        "material = \"steel\"\nbeads = 5\nimpact_velocity_m_s = 1.1\nwall = false\n",
+    );
+    for path in [shot_path(&campaign, "s1"), scope, scene] {
+        let e = load_manifest(&path).unwrap();
+        let state = e.to_state();
+        let json = serde_json::to_string(&state).unwrap();
+        let back: ExperimentState = serde_json::from_str(&json).unwrap();
+        assert_eq!(
+            Experiment::from_state(&back).unwrap(),
+            e,
+            "{}",
+            path.display()
+        );
+    }
+}

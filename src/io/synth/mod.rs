@@ -529,7 +529,7 @@ pub fn write(
     let mut t = truth.clone();
     t.manifest = format!("{}.toml", exp.name);
     t.traces = format!("{}.csv", exp.name);
-    std::fs::write(&paths.truth, t.to_json()).map_err(|source| SynthError::Io {
+    crate::io::files::write_atomic(&paths.truth, t.to_json()).map_err(|source| SynthError::Io {
         path: paths.truth.clone(),
         source,
     })?;
@@ -580,7 +580,7 @@ fn file_name(p: &Path) -> String {
 }
 
 fn write_text(path: &Path, text: &str) -> Result<(), SynthError> {
-    std::fs::write(path, text).map_err(|source| SynthError::Io {
+    crate::io::files::write_atomic(path, text).map_err(|source| SynthError::Io {
         path: path.to_path_buf(),
         source,
     })
