@@ -15,12 +15,13 @@ use super::{failure, option_failure, Failure, Opts};
 use granfit::estimate::inference::{has_nuisances, BudgetLine};
 use granfit::estimate::report::pm;
 use granfit::estimate::studies::batch::{
-    fit_loaded, BatchOptions, BatchResult, EntryError, Protocol,
+    fit_stored, BatchOptions, BatchResult, EntryError, Protocol,
 };
 use granfit::estimate::studies::table::table_text;
 use granfit::estimate::{BoundSide, FitReport, FitSettings, FitStatus};
 use granfit::io::{load_paths, Experiment, LoadError};
 use granfit::options::fit::FitCommand;
+use granfit::options::results::ResultsOptions;
 use granfit::Law;
 use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
@@ -40,7 +41,13 @@ pub fn fit_with_progress(
     loaded: Vec<(PathBuf, Result<Experiment, LoadError>)>,
     settings: &FitSettings,
     opts: &BatchOptions,
-) -> BatchResult {
+    results: &ResultsOptions,
+) -> Result<BatchResult, Failure> {
+    let loaded = match results.shard().map_err(option_failure)? {
+        Some(shard) => shard.select(loaded),
+        None => loaded,
+    };
+    let store = results.store();
     let show = std::io::stderr().is_terminal();
     let bar = show.then(|| {
         let b = indicatif::ProgressBar::new(loaded.len() as u64);
@@ -59,11 +66,19 @@ pub fn fit_with_progress(
             b.inc(1);
         }
     };
-    let result = fit_loaded(loaded, settings, opts, &progress);
+    let result = fit_stored(loaded, settings, opts, store.as_ref(), &progress);
     if let Some(b) = bar {
         b.finish_and_clear();
     }
-    result
+    if let Some(s) = &store {
+        eprintln!(
+            "granfit: {} of {} results reused from {}",
+            result.reused,
+            result.entries.len(),
+            s.dir.display()
+        );
+    }
+    Ok(result)
 }
 
 /// The exit status of a batch: errors on stderr, and the code (2 for bad input, 1 for failed
@@ -75,6 +90,7 @@ pub fn report_errors(result: &BatchResult) -> Result<(), Failure> {
                 // The loader's messages start with the file.
                 EntryError::Load(le) => eprintln!("granfit: {le}"),
                 EntryError::Fit(fe) => eprintln!("granfit: {}: {fe}", e.path.display()),
+                EntryError::Results(re) => eprintln!("granfit: {re}"),
             }
         }
     }
@@ -117,7 +133,7 @@ pub fn run(a: Args) -> Result<(), Failure> {
         paper,
         pooled: c.pooled,
     };
-    let result = fit_with_progress(load_paths(&a.paths), &settings, &opts);
+    let result = fit_with_progress(load_paths(&a.paths), &settings, &opts, &c.results)?;
     let text = if c.json {
         let mut s = serde_json::to_string_pretty(&result.document())
             .map_err(|e| failure(format!("cannot write JSON: {e}")))?;

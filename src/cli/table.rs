@@ -45,7 +45,7 @@ pub fn run(a: Args) -> Result<(), Failure> {
         paper: c.paper,
         pooled: !c.no_pooled,
     };
-    let result = fit_with_progress(loaded, &settings, &opts);
+    let result = fit_with_progress(loaded, &settings, &opts, &c.results)?;
     let rows = result.rows();
     let mut out = table_text(&rows);
     out.push_str(&format!("(CSV: {})\n", csv.display()));

@@ -6,6 +6,7 @@
 
 use super::choices::Choice;
 use super::law::{law_option, start_options, StartOptions};
+use super::results::{results_options, ResultsOptions};
 use super::{exactly, CommandOptions, Front, Kind, OptionDef, OptionError, Options, Value};
 use crate::chain::law::{Law, LawParam};
 use crate::estimate::inference::{CovarianceMethod, NumericalBudget};
@@ -420,6 +421,8 @@ pub struct FitCommand {
     pub protocol: Protocol,
     /// `pooled`.
     pub pooled: bool,
+    /// `results`, `resume`, `shard`.
+    pub results: ResultsOptions,
 }
 
 impl CommandOptions for FitCommand {
@@ -433,6 +436,7 @@ impl CommandOptions for FitCommand {
             |c| &mut c.pooled,
         ));
         defs.push(json_option(|c: &mut Self| &mut c.json));
+        defs.extend(results_options(|c: &mut Self| &mut c.results));
         Options::new(defs)
     }
 }
@@ -509,6 +513,8 @@ pub struct TableCommand {
     pub paper: bool,
     /// `no_pooled`.
     pub no_pooled: bool,
+    /// `results`, `resume`, `shard`.
+    pub results: ResultsOptions,
 }
 
 impl CommandOptions for TableCommand {
@@ -549,6 +555,7 @@ impl CommandOptions for TableCommand {
                 },
             ),
         ]);
+        defs.extend(results_options(|c: &mut Self| &mut c.results));
         Options::new(defs)
     }
 }

@@ -23,6 +23,7 @@ pub mod compare;
 pub mod fit;
 pub mod law;
 pub mod profile;
+pub mod results;
 pub mod scan;
 pub mod simulate;
 pub mod synth;
@@ -76,7 +77,7 @@ pub enum Front {
 }
 
 /// A value as a front end read it, checked against the option's [`Kind`].
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum Value {
     /// [`Kind::Switch`].
     Switch(bool),

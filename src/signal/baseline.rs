@@ -35,7 +35,7 @@ pub enum BaselineRule {
 pub const BASELINE_MIN_SAMPLES: usize = 20;
 
 /// What the baseline rule did for one sensor.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum BaselineStatus {
     /// Estimated from the pre-pulse samples and subtracted.
@@ -47,7 +47,7 @@ pub enum BaselineStatus {
 }
 
 /// One sensor's baseline estimate.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
 pub struct Baseline {
     /// The sensor bead.
     pub bead: usize,

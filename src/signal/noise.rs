@@ -47,7 +47,7 @@ pub fn white_noise_std(y: &[f64]) -> f64 {
 pub const MAX_NOISE_RHO: f64 = 0.97;
 
 /// Where a sensor's noise estimate comes from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum NoiseSource {
     /// The samples before the comparison window (the baseline's).
@@ -61,7 +61,7 @@ pub enum NoiseSource {
 
 /// A sensor's noise: marginal sd σ (N), lag-1 autocorrelation ρ, the samples it was estimated
 /// from and where they were.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct NoiseEstimate {
     /// σ, the marginal sd (N; the sample sd about the mean).
     pub sd_n: f64,

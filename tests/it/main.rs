@@ -26,6 +26,7 @@ mod nuisance_jacobian;
 mod nuisance_recovery;
 mod options;
 mod profile;
+mod results;
 mod scan;
 mod scope;
 mod simulator;

@@ -28,7 +28,7 @@ pub enum LawParam {
 }
 
 /// A step in a parameter: absolute, or relative to the value with a floor under it.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
 pub enum StepSize {
     /// `this`.
     Absolute(f64),
@@ -415,6 +415,30 @@ impl Serialize for Params {
         m.serialize_field("tau_us", &self.value(LawParam::Tau))?;
         m.serialize_field("law", &self.law)?;
         m.end()
+    }
+}
+
+/// Read from what [`Serialize`] writes: the law's own parameters give θ.
+impl<'de> serde::Deserialize<'de> for Params {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        #[derive(serde::Deserialize)]
+        struct Written {
+            alpha: f64,
+            gamma: f64,
+            tau_us: f64,
+            law: Law,
+        }
+        let w = Written::deserialize(d)?;
+        let mut theta = [0.0; MAX_LAW_PARAMS];
+        for (slot, p) in theta.iter_mut().zip(w.law.params()) {
+            *slot = match p {
+                LawParam::Alpha => w.alpha,
+                LawParam::Gamma => w.gamma,
+                LawParam::Tau => w.tau_us,
+            };
+        }
+        // As written (not validated again): a report's base may hold any value it was fitted at.
+        Ok(Params { law: w.law, theta })
     }
 }
 

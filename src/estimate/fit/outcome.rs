@@ -9,7 +9,7 @@ use nalgebra::DVector;
 use serde::Serialize;
 
 /// Why a fit stopped (kept apart from errors: every status comes with a result).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum FitStatus {
     /// The last step was below the tolerances at the final integrator tolerance.

@@ -226,7 +226,7 @@ impl Readout {
 
 /// One sensor's window as the fit compared it at its end point: the recorded samples and the
 /// model reading there ([`FitReport::windows`]).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SensorWindow {
     /// The sensor bead.
     pub bead: usize,

@@ -13,7 +13,7 @@ use crate::signal::baseline::BaselineRule;
 use serde::Serialize;
 
 /// The optimiser.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum SolverKind {
     /// Bounded Gauss–Newton with a line search ([`super::gauss_newton`]; default).

@@ -42,7 +42,7 @@ use serde::Serialize;
 pub const GOF_SIGMAS: f64 = 4.0;
 
 /// One experiment's nuisances as fitted (or held: `std` is `None` for a fixed value).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub struct NuisanceEstimates {
     /// The impact velocity (m/s).
     pub velocity_m_s: Estimate,
@@ -54,7 +54,7 @@ pub struct NuisanceEstimates {
 
 /// The budget of one parameter's standard error (see the module docs). `None`: not computed
 /// (a group the fit does not have, or a singular sub-problem).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize, Default)]
 pub struct BudgetLine {
     /// The sandwich standard error with every nuisance held at its estimate.
     pub statistical: Option<f64>,
@@ -73,7 +73,7 @@ pub struct BudgetLine {
 }
 
 /// The uncertainty budget of α̂ and γ̂ (in the parameters' units).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
 pub struct Budget {
     /// The budget of the first fitted law parameter (α̂ for the paper's law).
     pub alpha: BudgetLine,
@@ -83,7 +83,7 @@ pub struct Budget {
 }
 
 /// How well one sensor's recording is explained.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub struct SensorFit {
     /// The experiment (its index in the fit).
     pub experiment: usize,
@@ -106,7 +106,7 @@ pub struct SensorFit {
 }
 
 /// The goodness of fit (see the module docs).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub struct GoodnessOfFit {
     /// Every sensor of every experiment.
     pub sensors: Vec<SensorFit>,

@@ -59,7 +59,7 @@ use nalgebra::DMatrix;
 use serde::Serialize;
 
 /// How the residual covariance is estimated.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum CovarianceMethod {
     /// Newey–West with Andrews' bandwidth (default).
@@ -137,7 +137,7 @@ impl NumericalBudget {
 }
 
 /// The uncertainty of a fit. The 2 × 2 fields are those of the reported pair (α̂, γ̂).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub struct Uncertainty {
     /// Covariance of (α̂, γ̂).
     pub covariance: [[f64; 2]; 2],

@@ -9,7 +9,7 @@ use crate::chain::simulate::Simulation;
 use serde::Serialize;
 
 /// The paper's distances at one θ (see the module docs).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub struct PaperMetrics {
     /// Eq. (2) with unbiased peaks (dimensionless: relative to the mean recorded peak).
     pub d: f64,

@@ -9,7 +9,7 @@ use nalgebra::DVector;
 use serde::Serialize;
 
 /// Where a member's nuisance value comes from: a constant, or an entry of the parameter vector.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Value {
     /// Held at this value (in the nuisance's unit).
@@ -37,7 +37,7 @@ impl Value {
 
 /// One experiment's sensor reading `g_n · HP_τ(F_n)` and impact velocity in terms of the
 /// parameter vector.
-#[derive(Debug, Clone, PartialEq, Serialize, Default)]
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize, Default)]
 pub struct MemberNuisances {
     /// The entry of the impact velocity (`None`: the scene's, exactly).
     pub velocity: Option<usize>,
@@ -50,7 +50,7 @@ pub struct MemberNuisances {
 }
 
 /// A Gaussian prior `θ ~ N(mean, std²)`: one extra residual `(θ − mean)/std`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
 pub struct Prior {
     /// The prior mean μ (in the parameter's unit): the stated value.
     pub mean: f64,
@@ -62,7 +62,7 @@ pub struct Prior {
 pub type StepTolerance = StepSize;
 
 /// One entry of the parameter vector.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub struct Parameter {
     /// Short name for reports (`alpha`, `gamma`, `tau_us`, `t0[e]`, `velocity[e]`,
     /// `gain[e].bead_n`, `gain.bead_n`, `rc[e]`, `rc`).
@@ -90,7 +90,7 @@ impl Parameter {
 }
 
 /// Which bound a parameter ended on.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum BoundSide {
     /// The lower bound.
@@ -100,7 +100,7 @@ pub enum BoundSide {
 }
 
 /// A fitted parameter.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
 pub struct Estimate {
     /// The fitted (or held) value, in the parameter's unit.
     pub value: f64,

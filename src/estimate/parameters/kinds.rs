@@ -6,7 +6,7 @@ use crate::chain::law::{Law, LawParam};
 use serde::Serialize;
 
 /// What a parameter is.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ParameterKind {
     /// A parameter of the dissipation law (α, γ, τ).

@@ -48,7 +48,7 @@ pub fn describe(p: &Params) -> String {
 }
 
 /// The parameter vector of a fit (see the module docs).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub struct ParameterLayout {
     parameters: Vec<Parameter>,
     /// The law and the values of its parameters that are not fitted (the dashpot's α = 1, the

@@ -9,16 +9,16 @@
 //! `docs/model.md` §11).
 
 use super::protocol::{fit_paper_protocol, fit_pooled, summarize, PaperProtocol, Summary};
+pub use super::results::ExperimentEntry;
+use super::results::{inputs_hash, ResultStore, ResultsError};
 use super::table::MaterialRow;
 use crate::chain::material::{Material, PRESET_NAMES};
 use crate::chain::model::Params;
 use crate::estimate::fit::{fit_experiment, FitError, FitReport, FitSettings};
-use crate::estimate::report::{put_fit, PooledEntry};
+use crate::estimate::report::PooledEntry;
 use crate::io::{load_paths, Experiment, LoadError};
 use rayon::prelude::*;
-use serde::ser::{SerializeMap, Serializer};
 use serde::Serialize;
-use std::path::Path;
 use std::path::PathBuf;
 
 /// Which protocol `granfit fit` runs (`--protocol`).
@@ -49,6 +49,9 @@ pub enum EntryError {
     /// The fit could not be done.
     #[error("{0}")]
     Fit(#[from] FitError),
+    /// The fit's result could not be written to the results folder.
+    #[error(transparent)]
+    Results(#[from] ResultsError),
 }
 
 /// One manifest of a batch.
@@ -96,6 +99,9 @@ pub struct BatchResult {
     pub materials: Vec<MaterialResult>,
     /// Over all fitted experiments.
     pub summary: Summary,
+    /// Entries whose result was read from a results folder instead of fitted
+    /// ([`fit_stored`] resuming).
+    pub reused: usize,
 }
 
 impl BatchResult {
@@ -111,7 +117,7 @@ impl BatchResult {
     pub fn fit_errors(&self) -> usize {
         self.entries
             .iter()
-            .filter(|e| matches!(e.result, Err(EntryError::Fit(_))))
+            .filter(|e| matches!(e.result, Err(EntryError::Fit(_) | EntryError::Results(_))))
             .count()
             + self
                 .materials
@@ -200,27 +206,42 @@ pub fn fit_loaded(
     opts: &BatchOptions,
     progress: &(dyn Fn(&str) + Sync),
 ) -> BatchResult {
+    fit_stored(loaded, settings, opts, None, progress)
+}
+
+/// [`fit_loaded`] writing each experiment's result into `store` as soon as it is fitted (and,
+/// when resuming, reusing those it holds for the same inputs: [`BatchResult::reused`]).
+pub fn fit_stored(
+    loaded: Vec<(PathBuf, Result<Experiment, LoadError>)>,
+    settings: &FitSettings,
+    opts: &BatchOptions,
+    store: Option<&ResultStore>,
+    progress: &(dyn Fn(&str) + Sync),
+) -> BatchResult {
+    let described = format!("{settings:?} {opts:?}");
+    if let Some(s) = store {
+        s.remove_stale();
+    }
+    let reused = std::sync::atomic::AtomicUsize::new(0);
     let entries: Vec<Entry> = loaded
         .into_par_iter()
         .map(|(path, r)| {
             let result = r.map_err(EntryError::from).and_then(|exp| {
-                let report = fit_experiment(&exp, settings)?;
-                let paper = if opts.paper {
-                    // Each per-sensor fit starts from the joint fit (its trigger offset too).
-                    let mut s = settings.clone();
-                    s.start.trigger_us = settings
-                        .parameters
-                        .fit_trigger
-                        .then(|| report.trigger_values_us());
-                    Some(fit_paper_protocol(&exp, &s, Some(report.params()))?)
-                } else {
-                    None
+                let Some(store) = store else {
+                    return fit_one(exp, settings, opts);
                 };
-                Ok(Fitted {
-                    experiment: exp,
-                    report,
-                    paper,
-                })
+                let hash = inputs_hash(&exp, &described);
+                if let Some((report, paper)) = store.resume(&path, &hash) {
+                    reused.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    return Ok(Fitted {
+                        experiment: exp,
+                        report,
+                        paper,
+                    });
+                }
+                let fitted = fit_one(exp, settings, opts)?;
+                store.save(&path, &hash, &fitted.report, fitted.paper.as_ref())?;
+                Ok(fitted)
             });
             let name = path
                 .file_stem()
@@ -229,6 +250,42 @@ pub fn fit_loaded(
             Entry { path, result }
         })
         .collect();
+    let mut result = summarize_batch(entries, settings, opts);
+    result.reused = reused.into_inner();
+    result
+}
+
+/// The joint fit of one experiment and, when asked for, the paper's protocol.
+fn fit_one(
+    exp: Experiment,
+    settings: &FitSettings,
+    opts: &BatchOptions,
+) -> Result<Fitted, EntryError> {
+    let report = fit_experiment(&exp, settings)?;
+    let paper = if opts.paper {
+        // Each per-sensor fit starts from the joint fit (its trigger offset too).
+        let mut s = settings.clone();
+        s.start.trigger_us = settings
+            .parameters
+            .fit_trigger
+            .then(|| report.trigger_values_us());
+        Some(fit_paper_protocol(&exp, &s, Some(report.params()))?)
+    } else {
+        None
+    };
+    Ok(Fitted {
+        experiment: exp,
+        report,
+        paper,
+    })
+}
+
+/// The per-material results of fitted entries.
+fn summarize_batch(
+    entries: Vec<Entry>,
+    settings: &FitSettings,
+    opts: &BatchOptions,
+) -> BatchResult {
     // Group by material.
     let mut groups: Vec<(Material, Vec<usize>)> = Vec::new();
     for (i, e) in entries.iter().enumerate() {
@@ -284,29 +341,7 @@ pub fn fit_loaded(
         summary: summarize(&all),
         entries,
         materials,
-    }
-}
-
-/// One experiment's entry of the document: its fit, the manifest's path and the paper's
-/// protocol when it was run.
-#[derive(Debug, Clone, Copy)]
-pub struct ExperimentEntry<'a> {
-    /// The manifest's path as given.
-    pub path: &'a Path,
-    /// The joint fit.
-    pub report: &'a FitReport,
-    /// The paper's protocol (the entry's `paper`), when it was run.
-    pub paper: Option<&'a PaperProtocol>,
-}
-
-impl Serialize for ExperimentEntry<'_> {
-    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        let mut m = s.serialize_map(None)?;
-        put_fit(&mut m, self.report, Some(self.path))?;
-        if let Some(p) = self.paper {
-            m.serialize_entry("paper", p)?;
-        }
-        m.end()
+        reused: 0,
     }
 }
 
