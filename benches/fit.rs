@@ -10,14 +10,19 @@
 //! * `compare/steel-01_four_laws`: `granfit compare` of steel-01 — the four dissipation laws
 //!   fitted (in parallel) and ranked — target ≤ 0.5 s;
 //! * `table/paper_30`: what `granfit table data/paper` computes — the 30 experiments loaded and
-//!   fitted in parallel, Table I and a pooled fit per material — target ≤ 1.5 s wall.
+//!   fitted in parallel, Table I and a pooled fit per material — target ≤ 1.5 s wall;
+//! * `table/paper_30_results` against `table/baseline/paper_30_joint`: the 30 joint fits with
+//!   every result written to a `--results` folder, against the same without (target: ≤ 5 %
+//!   more).
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use granfit::estimate::studies::batch::{run_batch, BatchOptions};
+use granfit::estimate::studies::batch::{fit_stored, run_batch, BatchOptions};
 use granfit::estimate::studies::compare::{compare_experiment, CompareSettings};
+use granfit::estimate::studies::results::ResultStore;
 use granfit::estimate::ParameterSettings;
 use granfit::estimate::{fit_experiment, FitSettings};
 use granfit::io::load_manifest;
+use granfit::io::load_paths;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -109,7 +114,24 @@ fn bench(c: &mut Criterion) {
             r
         })
     });
+    let joint = BatchOptions {
+        paper: false,
+        pooled: false,
+    };
+    let store = ResultStore {
+        dir: std::env::temp_dir().join(format!("granfit-bench-results-{}", std::process::id())),
+        resume: false,
+    };
+    let table = |store: Option<&ResultStore>| {
+        let loaded = load_paths(std::slice::from_ref(&dir));
+        let r = fit_stored(loaded, &settings, &joint, store, &|_| {});
+        assert_eq!(r.fit_errors() + r.load_errors(), 0);
+        r
+    };
+    g.bench_function("paper_30_results", |b| b.iter(|| table(Some(&store))));
+    g.bench_function("baseline/paper_30_joint", |b| b.iter(|| table(None)));
     g.finish();
+    let _ = std::fs::remove_dir_all(&store.dir);
 }
 
 criterion_group!(benches, bench);

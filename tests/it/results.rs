@@ -324,3 +324,39 @@ fn shards_make_the_whole_campaign() {
     assert_eq!(bad.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&bad.stderr).contains("expected K/N with 1 <= K <= N"));
 }
+
+/// A stored report is the report: every field, the windows and matrices too, bit for bit
+/// (compared through `Debug`, which writes each number exactly); and a pooled table built
+/// from resumed joint fits is the clean one.
+#[test]
+fn a_stored_report_is_the_report() {
+    use granfit::estimate::studies::results::{inputs_hash, ResultStore};
+    use granfit::estimate::FitSettings;
+    let dir = tmpdir("lossless");
+    campaign(&dir, "1.3", "1");
+    let exp = granfit::io::load_manifest(&dir.join("lab/run.toml")).unwrap();
+    let mut settings = FitSettings::default();
+    settings.parameters.fit_trigger = true;
+    let report = granfit::estimate::fit_experiment(&exp, &settings).unwrap();
+    assert!(report.normal_equations.is_some() && !report.windows.is_empty());
+    let store = ResultStore {
+        dir: dir.join("r"),
+        resume: true,
+    };
+    let hash = inputs_hash(&exp, "settings");
+    store
+        .save(&exp.manifest_path, &hash, &report, None)
+        .unwrap();
+    let (back, paper) = store.resume(&exp.manifest_path, &hash).unwrap();
+    assert!(paper.is_none());
+    assert_eq!(format!("{back:?}"), format!("{report:?}"));
+    assert!(store.resume(&exp.manifest_path, "other").is_none());
+
+    let dir = tmpdir("lossless-table");
+    campaign(&dir, "1.2,1.5", "2");
+    let args = ["table", "lab/run.toml", "--csv", "t.csv", "--results", "p"];
+    let clean = ok(&granfit(&args, &dir));
+    let resumed = granfit(&[&args[..], &["--resume"]].concat(), &dir);
+    assert_eq!(reused(&resumed), (4, 4));
+    assert_eq!(ok(&resumed), clean);
+}

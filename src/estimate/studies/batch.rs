@@ -10,7 +10,7 @@
 
 use super::protocol::{fit_paper_protocol, fit_pooled, summarize, PaperProtocol, Summary};
 pub use super::results::ExperimentEntry;
-use super::results::{inputs_hash, ResultStore, ResultsError};
+use super::results::{inputs_hash, ResultStore, ResultsError, Stored};
 use super::table::MaterialRow;
 use crate::chain::material::{Material, PRESET_NAMES};
 use crate::chain::model::Params;
@@ -223,33 +223,56 @@ pub fn fit_stored(
         s.remove_stale();
     }
     let reused = std::sync::atomic::AtomicUsize::new(0);
-    let entries: Vec<Entry> = loaded
-        .into_par_iter()
-        .map(|(path, r)| {
-            let result = r.map_err(EntryError::from).and_then(|exp| {
-                let Some(store) = store else {
-                    return fit_one(exp, settings, opts);
-                };
-                let hash = inputs_hash(&exp, &described);
-                if let Some((report, paper)) = store.resume(&path, &hash) {
-                    reused.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                    return Ok(Fitted {
-                        experiment: exp,
-                        report,
-                        paper,
-                    });
-                }
-                let fitted = fit_one(exp, settings, opts)?;
-                store.save(&path, &hash, &fitted.report, fitted.paper.as_ref())?;
-                Ok(fitted)
-            });
-            let name = path
-                .file_stem()
-                .map_or_else(String::new, |s| s.to_string_lossy().into_owned());
-            progress(&name);
-            Entry { path, result }
-        })
-        .collect();
+    // Results go to one writer thread as they are fitted, so that no fit waits on the disk.
+    let (queue, written) = std::sync::mpsc::channel::<Stored>();
+    let mut entries: Vec<Entry> = Vec::new();
+    let failed = std::thread::scope(|scope| {
+        let writer = store.map(|s| scope.spawn(move || s.save_all(written)));
+        let queue = queue; // moved in, dropped when the fits are done
+        entries = loaded
+            .into_par_iter()
+            .enumerate()
+            .map(|(i, (path, r))| {
+                let result = r.map_err(EntryError::from).and_then(|exp| {
+                    let Some(store) = store else {
+                        return fit_one(exp, settings, opts);
+                    };
+                    let hash = inputs_hash(&exp, &described);
+                    if let Some((report, paper)) = store.resume(&path, &hash) {
+                        reused.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        return Ok(Fitted {
+                            experiment: exp,
+                            report,
+                            paper,
+                        });
+                    }
+                    let fitted = fit_one(exp, settings, opts)?;
+                    let stored = Stored {
+                        entry: i,
+                        path: path.clone(),
+                        hash,
+                        report: fitted.report.clone(),
+                        paper: fitted.paper.clone(),
+                    };
+                    // The writer stops only when this queue is dropped.
+                    let _ = queue.send(stored);
+                    Ok(fitted)
+                });
+                let name = path
+                    .file_stem()
+                    .map_or_else(String::new, |s| s.to_string_lossy().into_owned());
+                progress(&name);
+                Entry { path, result }
+            })
+            .collect();
+        drop(queue);
+        writer.map_or_else(Vec::new, |w| w.join().unwrap_or_default())
+    });
+    for (i, e) in failed {
+        if let Some(entry) = entries.get_mut(i) {
+            entry.result = Err(EntryError::Results(e));
+        }
+    }
     let mut result = summarize_batch(entries, settings, opts);
     result.reused = reused.into_inner();
     result

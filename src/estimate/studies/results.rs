@@ -6,7 +6,7 @@
 //! a JSON document with the granfit version, the hash of the fit's inputs ([`inputs_hash`]: the
 //! experiment's manifest and recording as text, the fit's settings and what else the batch
 //! computes, the version), the experiment's path, `result` — the object `granfit fit --json`
-//! prints for it — and `record`, the whole report in a lossless binary form (CBOR, hex), from
+//! prints for it — and `record`, the whole report in a lossless binary form (CBOR, base64), from
 //! which a resumed run ([`ResultStore::resume`]) rebuilds exactly what the fit returned. A file
 //! whose hash or version differs, or that does not parse, is not reused (the experiment is fitted
 //! again and its file replaced).
@@ -117,8 +117,93 @@ struct FitReportDef {
     goodness_of_fit: Option<GoodnessOfFit>,
     noise: Vec<Vec<NoiseEstimate>>,
     x: DVector<f64>,
+    #[serde(with = "windows")]
     windows: Vec<Vec<SensorWindow>>,
     noise_units: bool,
+}
+
+/// Numbers as one byte string (little-endian `f64`s): a window's samples, fast to write.
+struct F64s(Vec<f64>);
+
+impl Serialize for F64s {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let bytes: Vec<u8> = self.0.iter().flat_map(|x| x.to_le_bytes()).collect();
+        s.serialize_bytes(&bytes)
+    }
+}
+
+impl<'de> Deserialize<'de> for F64s {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Bytes;
+        impl serde::de::Visitor<'_> for Bytes {
+            type Value = F64s;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("little-endian f64 bytes")
+            }
+            fn visit_bytes<E: serde::de::Error>(self, b: &[u8]) -> Result<F64s, E> {
+                if !b.len().is_multiple_of(8) {
+                    return Err(E::custom("not a whole number of f64"));
+                }
+                let mut out = Vec::with_capacity(b.len() / 8);
+                for c in b.chunks_exact(8) {
+                    let mut w = [0u8; 8];
+                    w.copy_from_slice(c);
+                    out.push(f64::from_le_bytes(w));
+                }
+                Ok(F64s(out))
+            }
+        }
+        d.deserialize_bytes(Bytes)
+    }
+}
+
+/// [`SensorWindow`]s with their samples as byte strings.
+mod windows {
+    use super::{F64s, SensorWindow};
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    #[derive(Serialize, Deserialize)]
+    struct Window {
+        bead: usize,
+        times_us: F64s,
+        recorded: F64s,
+        model: F64s,
+    }
+
+    pub fn serialize<S: Serializer>(w: &[Vec<SensorWindow>], s: S) -> Result<S::Ok, S::Error> {
+        let out: Vec<Vec<Window>> = w
+            .iter()
+            .map(|e| {
+                e.iter()
+                    .map(|w| Window {
+                        bead: w.bead,
+                        times_us: F64s(w.times_us.clone()),
+                        recorded: F64s(w.recorded.clone()),
+                        model: F64s(w.model.clone()),
+                    })
+                    .collect()
+            })
+            .collect();
+        out.serialize(s)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(
+        d: D,
+    ) -> Result<Vec<Vec<SensorWindow>>, D::Error> {
+        let w: Vec<Vec<Window>> = Vec::deserialize(d)?;
+        Ok(w.into_iter()
+            .map(|e| {
+                e.into_iter()
+                    .map(|w| SensorWindow {
+                        bead: w.bead,
+                        times_us: w.times_us.0,
+                        recorded: w.recorded.0,
+                        model: w.model.0,
+                    })
+                    .collect()
+            })
+            .collect())
+    }
 }
 
 /// A report in its lossless form.
@@ -155,9 +240,23 @@ struct Document<'a> {
     record: String,
 }
 
+/// A fitted result on its way to the folder ([`ResultStore::save_all`]).
+pub struct Stored {
+    /// The entry's position in its batch.
+    pub entry: usize,
+    /// The experiment's path.
+    pub path: PathBuf,
+    /// Its inputs hash ([`inputs_hash`]).
+    pub hash: String,
+    /// Its joint fit.
+    pub report: FitReport,
+    /// The paper's protocol, when it was run.
+    pub paper: Option<PaperProtocol>,
+}
+
 /// The part of a result file a resumed run reads.
 #[derive(Deserialize)]
-struct Stored {
+struct Written {
     granfit_version: String,
     inputs_hash: String,
     record: String,
@@ -174,44 +273,96 @@ fn fnv1a(mut h: u64, bytes: &[u8]) -> u64 {
 
 const FNV_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
 
-/// The hash of what a fit's result depends on: the experiment (its manifest and recording, as
-/// text), `settings` (a description of the fit's settings and what else is computed) and the
+/// The hash of what a fit's result depends on: the experiment (its manifest as text, its
+/// recording bit for bit), `settings` (a description of the fit's settings and what else is computed) and the
 /// granfit version, as 16 hex digits.
 pub fn inputs_hash(exp: &Experiment, settings: &str) -> String {
-    let state = exp.to_state();
+    let manifest = exp.to_manifest_at(&exp.manifest_path).to_toml_string();
     let mut h = FNV_OFFSET;
     for part in [
         env!("CARGO_PKG_VERSION"),
         settings,
-        &state.manifest_path.to_string_lossy(),
-        &state.manifest,
-        state.traces.as_deref().unwrap_or(""),
+        &exp.manifest_path.to_string_lossy(),
+        &manifest,
     ] {
         h = fnv1a(h, part.as_bytes());
         h = fnv1a(h, &[0xff]);
     }
+    // The recording: its times, sensor beads and forces, bit for bit (FNV's step on whole
+    // 64-bit words).
+    if let Some(t) = &exp.traces {
+        let words = t
+            .time_us
+            .iter()
+            .chain(t.forces.iter().flatten())
+            .map(|x| x.to_bits())
+            .chain(t.beads.iter().map(|&b| b as u64));
+        for w in words {
+            h = (h ^ w).wrapping_mul(0x0100_0000_01b3);
+        }
+    }
     format!("{h:016x}")
 }
 
-fn hex(bytes: &[u8]) -> String {
-    let mut s = String::with_capacity(2 * bytes.len());
-    for b in bytes {
-        s.push_str(&format!("{b:02x}"));
+const BASE64: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+
+/// Standard base64 (RFC 4648, with `=` padding).
+fn base64(bytes: &[u8]) -> String {
+    let mut out = Vec::with_capacity(bytes.len().div_ceil(3) * 4);
+    let whole = bytes.len() / 3 * 3;
+    for c in bytes[..whole].chunks_exact(3) {
+        let n = (u32::from(c[0]) << 16) | (u32::from(c[1]) << 8) | u32::from(c[2]);
+        out.extend_from_slice(&[
+            BASE64[(n >> 18) as usize & 63],
+            BASE64[(n >> 12) as usize & 63],
+            BASE64[(n >> 6) as usize & 63],
+            BASE64[n as usize & 63],
+        ]);
     }
-    s
+    for c in bytes[whole..].chunks(3) {
+        let n = (u32::from(c[0]) << 16)
+            | (u32::from(*c.get(1).unwrap_or(&0)) << 8)
+            | u32::from(*c.get(2).unwrap_or(&0));
+        for (k, shift) in [18, 12, 6, 0].into_iter().enumerate() {
+            out.push(if k <= c.len() {
+                BASE64[(n >> shift) as usize & 63]
+            } else {
+                b'='
+            });
+        }
+    }
+    String::from_utf8(out).unwrap_or_default()
 }
 
-fn unhex(s: &str) -> Option<Vec<u8>> {
-    let s = s.as_bytes();
-    if !s.len().is_multiple_of(2) {
+/// The bytes of [`base64`] text (`None` for anything else).
+fn unbase64(text: &str) -> Option<Vec<u8>> {
+    let s = text.as_bytes();
+    if !s.len().is_multiple_of(4) {
         return None;
     }
-    s.chunks(2)
-        .map(|p| {
-            let d = |c: u8| (c as char).to_digit(16);
-            Some((d(p[0])? * 16 + d(p[1])?) as u8)
-        })
-        .collect()
+    let mut table = [u8::MAX; 256];
+    for (i, &c) in BASE64.iter().enumerate() {
+        table[c as usize] = i as u8;
+    }
+    let value = |c: u8| match table[c as usize] {
+        u8::MAX => None,
+        v => Some(u32::from(v)),
+    };
+    let mut out = Vec::with_capacity(s.len() / 4 * 3);
+    for q in s.chunks(4) {
+        let pad = q.iter().rev().take_while(|&&c| c == b'=').count();
+        if pad > 2 {
+            return None;
+        }
+        let mut n = 0u32;
+        for &c in &q[..4 - pad] {
+            n = (n << 6) | value(c)?;
+        }
+        n <<= 6 * pad as u32;
+        let bytes = [(n >> 16) as u8, (n >> 8) as u8, n as u8];
+        out.extend_from_slice(&bytes[..3 - pad]);
+    }
+    Some(out)
 }
 
 impl ResultStore {
@@ -308,7 +459,7 @@ impl ResultStore {
                 report,
                 paper,
             },
-            record: hex(&cbor),
+            record: base64(&cbor),
         };
         let mut text = serde_json::to_string_pretty(&doc).map_err(|e| encode(e.to_string()))?;
         text.push('\n');
@@ -320,6 +471,19 @@ impl ResultStore {
         write_atomic(&file, text).map_err(|source| ResultsError::Write { path: file, source })
     }
 
+    /// Writes every result `queue` brings, as it comes, until the queue is closed; returns the
+    /// entries that could not be written, with why.
+    pub fn save_all(&self, queue: std::sync::mpsc::Receiver<Stored>) -> Vec<(usize, ResultsError)> {
+        queue
+            .into_iter()
+            .filter_map(|s| {
+                self.save(&s.path, &s.hash, &s.report, s.paper.as_ref())
+                    .err()
+                    .map(|e| (s.entry, e))
+            })
+            .collect()
+    }
+
     /// The stored result of the experiment at `path` when resuming and its file holds one for
     /// inputs hash `hash` (`None` otherwise: fit it).
     pub fn resume(&self, path: &Path, hash: &str) -> Option<(FitReport, Option<PaperProtocol>)> {
@@ -327,11 +491,11 @@ impl ResultStore {
             return None;
         }
         let text = std::fs::read(self.file(path)).ok()?;
-        let stored: Stored = serde_json::from_slice(&text).ok()?;
+        let stored: Written = serde_json::from_slice(&text).ok()?;
         if stored.inputs_hash != hash || stored.granfit_version != env!("CARGO_PKG_VERSION") {
             return None;
         }
-        let cbor = unhex(&stored.record)?;
+        let cbor = unbase64(&stored.record)?;
         let record: Record = ciborium::from_reader(cbor.as_slice()).ok()?;
         let paper = record.paper.map(|p| PaperProtocol {
             name: p.name,
@@ -410,11 +574,25 @@ mod tests {
         }
     }
 
-    /// Hex encoding round-trips every byte.
+    /// Base64 round-trips every byte at every length, and gives RFC 4648's test vectors.
     #[test]
-    fn hex_round_trips() {
-        let bytes: Vec<u8> = (0..=255).collect();
-        assert_eq!(unhex(&hex(&bytes)).unwrap(), bytes);
-        assert!(unhex("abc").is_none() && unhex("zz").is_none());
+    fn base64_round_trips() {
+        for (plain, coded) in [
+            ("", ""),
+            ("f", "Zg=="),
+            ("fo", "Zm8="),
+            ("foo", "Zm9v"),
+            ("foob", "Zm9vYg=="),
+            ("fooba", "Zm9vYmE="),
+            ("foobar", "Zm9vYmFy"),
+        ] {
+            assert_eq!(base64(plain.as_bytes()), coded);
+            assert_eq!(unbase64(coded).unwrap(), plain.as_bytes());
+        }
+        let bytes: Vec<u8> = (0..=255).cycle().take(1000).collect();
+        for n in 0..300 {
+            assert_eq!(unbase64(&base64(&bytes[..n])).unwrap(), &bytes[..n]);
+        }
+        assert!(unbase64("abc").is_none() && unbase64("ab!=").is_none());
     }
 }
