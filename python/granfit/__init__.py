@@ -24,6 +24,7 @@ simulating and fitting.
 """
 
 import inspect as _inspect
+import os as _os
 import textwrap as _textwrap
 
 from . import _granfit
@@ -69,14 +70,69 @@ def _doc_line(p):
     return f"    {head}:\n{body}"
 
 
+# The functions that take `executor=`: each experiment of a list is one task.
+_SPREAD = ("fit", "compare", "profile")
+
+def _task(name, item, options):
+    """One task of `executor=`: the extension's `name` on one experiment (module-level, so
+    that every executor can pickle it); with ``errors="return"`` an error is the result."""
+    try:
+        return getattr(_granfit, name)(item, **options)
+    except GranfitError as e:
+        if options.get("errors") == "return":
+            return e
+        raise
+
+
+def _experiments(target):
+    """The experiments a target names, in order (paths — files, folders, campaigns — are
+    loaded, experiments kept), and whether it names one experiment as such (an experiment or
+    a manifest's path, not a list, a folder or a campaign)."""
+    if isinstance(target, Experiment):
+        return [target], True
+    if not isinstance(target, (list, tuple)):
+        if _os.path.isdir(target):
+            return load_dir(target), False
+        one = load(target)
+        return (one, False) if isinstance(one, list) else ([one], True)
+    out = []
+    for item in target:
+        out.extend([item] if isinstance(item, Experiment) else load_dir(item))
+    return out, False
+
+
+def _spread(name, executor, args, kwargs):
+    """`name(target, **options)` with each experiment of the target a task on `executor`."""
+    if args:
+        target, rest = args[0], args[1:]
+    else:
+        target, rest = kwargs.pop("target"), ()
+    if rest:
+        raise TypeError(f"{name}: options are keywords")
+    if kwargs.get("pooled"):
+        raise GranfitError(
+            f"{name}: executor= fits each experiment on its own; pooled=True needs them together"
+        )
+    task = "_compare_one" if name == "compare" else name
+    experiments, single = _experiments(target)
+    futures = [executor.submit(_task, task, e, kwargs) for e in experiments]
+    results = [f.result() for f in futures]
+    if name == "compare":
+        return _granfit._compare_combine(results, **kwargs)
+    return results[0] if single else results
+
+
 def _public(name):
     """The public function `name`: the extension's, with the signature and the docstring of
-    its command's options."""
+    its command's options (`executor=` runs the functions of `_SPREAD` on an executor)."""
     ext = getattr(_granfit, name)
     params = _granfit._options(name)
 
     def function(*args, **kwargs):
-        return ext(*args, **kwargs)
+        executor = kwargs.pop("executor", None) if name in _SPREAD else None
+        if executor is None:
+            return ext(*args, **kwargs)
+        return _spread(name, executor, args, kwargs)
 
     function.__name__ = function.__qualname__ = name
     function.__module__ = __name__

@@ -260,6 +260,7 @@ def fit(
     protocol: Literal["joint", "paper"] = "joint",
     pooled: bool = False,
     errors: Literal["raise", "return"] = "raise",
+    executor: Optional[Any] = None,
 ) -> FitResult: ...
 @overload
 def fit(
@@ -321,6 +322,7 @@ def compare(
     shared_gains: bool = False,
     numerical_budget: Literal["auto", "always", "never"] = "auto",
     laws: Optional[Union[str, Sequence[LawName]]] = None,
+    executor: Optional[Any] = None,
 ) -> Dict[str, Any]:
     """Every law of ``laws`` (default all four) fitted to every experiment and ranked by BIC
     with Akaike weights: the ``granfit compare --json`` document (``law`` must stay the
@@ -352,6 +354,7 @@ def profile(
     free: Optional[Nuisances] = None,
     shared_gains: bool = False,
     numerical_budget: Literal["auto", "always", "never"] = "auto",
+    executor: Optional[Any] = None,
 ) -> Dict[str, Any]:
     """Profile likelihoods of the law's parameters with their 95 % intervals beside the Wald
     intervals: the ``granfit profile --json`` document."""

@@ -4,25 +4,28 @@
 //! (`CompareOptions::options`, `ProfileOptions::options`): the fit options and their own.
 
 use crate::fit::{inputs, load_inputs, Input, TARGET};
-use crate::options::{as_keywords, option_error, Command};
+use crate::options::{as_keywords, option_error, Command, EXECUTOR};
 use crate::{error, json_loads, run_released};
-use granfit::options::CommandOptions;
 use granfit::chain::law::Law;
 use granfit::estimate::studies::compare::{compare_experiment, summarize};
 use granfit::estimate::studies::profile as profile_of;
+use granfit::estimate::studies::results::{decode_comparison, encode_comparison};
+use granfit::io::Experiment;
 use granfit::options::compare::CompareOptions;
 use granfit::options::profile::ProfileOptions;
+use granfit::options::CommandOptions;
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyBytes, PyDict};
 use rayon::prelude::*;
+use std::sync::Arc;
 
 /// `granfit.compare` over the options of `granfit compare`.
 pub(crate) fn compare_command() -> Command<CompareOptions> {
     Command {
         name: "compare",
         table: CompareOptions::options(),
-        params: &[TARGET],
+        params: &[TARGET, EXECUTOR],
         positional: vec![],
     }
 }
@@ -32,7 +35,7 @@ pub(crate) fn profile_command() -> Command<ProfileOptions> {
     Command {
         name: "profile",
         table: ProfileOptions::options(),
-        params: &[TARGET],
+        params: &[TARGET, EXECUTOR],
         positional: vec![],
     }
 }
@@ -58,29 +61,10 @@ pub fn compare<'py>(
     target: &Bound<'py, PyAny>,
     options: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let mut c = CompareOptions::default();
-    compare_command().apply(&mut c, &[], options, &[])?;
-    let settings = c.settings().map_err(|e| {
-        if c.fit.law != Law::default() {
-            // The fit's law is a keyword of granfit.fit, not of compare.
-            error(as_keywords(&e))
-        } else {
-            option_error(e)
-        }
-    })?;
+    let settings = compare_settings(options)?;
     let (inputs, _) = inputs(target)?;
     let json = run_released(py, move || {
-        let mut experiments = Vec::new();
-        for (path, r) in load_inputs(inputs) {
-            let e = r.map_err(|e| e.to_string())?;
-            if e.traces.is_none() {
-                return Err(format!(
-                    "{}: no recordings to compare (expected `traces`)",
-                    path.display()
-                ));
-            }
-            experiments.push(e);
-        }
+        let experiments = loaded_with_traces(inputs)?;
         let compared = experiments
             .par_iter()
             .map(|e| compare_experiment(e, &settings))
@@ -88,6 +72,79 @@ pub fn compare<'py>(
         let comparison = summarize(compared, &settings.laws);
         serde_json::to_string(&comparison).map_err(|e| format!("cannot write JSON: {e}"))
     })?;
+    json_loads(py, &json)
+}
+
+/// The settings of `compare`'s keywords.
+fn compare_settings(
+    options: Option<&Bound<'_, PyDict>>,
+) -> PyResult<granfit::estimate::studies::compare::CompareSettings> {
+    let mut c = CompareOptions::default();
+    compare_command().apply(&mut c, &[], options, &[])?;
+    c.settings().map_err(|e| {
+        if c.fit.law != Law::default() {
+            // The fit's law is a keyword of granfit.fit, not of compare.
+            error(as_keywords(&e))
+        } else {
+            option_error(e)
+        }
+    })
+}
+
+/// The experiments of `inputs`, each with recordings.
+fn loaded_with_traces(inputs: Vec<Input>) -> Result<Vec<Arc<Experiment>>, String> {
+    let mut experiments = Vec::new();
+    for (path, r) in load_inputs(inputs) {
+        let e = r.map_err(|e| e.to_string())?;
+        if e.traces.is_none() {
+            return Err(format!(
+                "{}: no recordings to compare (expected `traces`)",
+                path.display()
+            ));
+        }
+        experiments.push(e);
+    }
+    Ok(experiments)
+}
+
+/// One experiment's comparison (``executor=``'s task of ``compare``), in its lossless binary
+/// form for ``_compare_combine``.
+#[pyfunction]
+#[pyo3(signature = (target, **options))]
+pub fn _compare_one<'py>(
+    py: Python<'py>,
+    target: &Bound<'py, PyAny>,
+    options: Option<&Bound<'py, PyDict>>,
+) -> PyResult<Bound<'py, PyBytes>> {
+    let settings = compare_settings(options)?;
+    let (inputs, _) = inputs(target)?;
+    let bytes = run_released(py, move || {
+        let experiments = loaded_with_traces(inputs)?;
+        match experiments.as_slice() {
+            [e] => encode_comparison(&compare_experiment(e, &settings)),
+            _ => Err("_compare_one: expected one experiment".to_string()),
+        }
+    })?;
+    Ok(PyBytes::new(py, &bytes))
+}
+
+/// ``compare``'s document of comparisons ``_compare_one`` made, in their order: what
+/// ``compare`` of all of them at once returns.
+#[pyfunction]
+#[pyo3(signature = (records, **options))]
+pub fn _compare_combine<'py>(
+    py: Python<'py>,
+    records: Vec<Vec<u8>>,
+    options: Option<&Bound<'py, PyDict>>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let settings = compare_settings(options)?;
+    let compared = records
+        .iter()
+        .map(|r| decode_comparison(r))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(error)?;
+    let comparison = summarize(compared, &settings.laws);
+    let json = serde_json::to_string(&comparison).map_err(|e| error(e.to_string()))?;
     json_loads(py, &json)
 }
 
@@ -119,8 +176,8 @@ pub fn profile<'py>(
         (mut v, true) if v.len() == 1 => v.remove(0),
         _ => {
             return Err(PyTypeError::new_err(
-                "profile: expected one granfit.Experiment or manifest path (not a folder or a \
-                 list)",
+                "profile: expected one granfit.Experiment or manifest path (not a folder, a \
+                 campaign or a list; one shot of a campaign is \"campaign.toml#NAME\")",
             ))
         }
     };

@@ -3,9 +3,8 @@
 //! `TableCommand::options`), read by `crate::options`; `errors=` is Python's own.
 
 use crate::experiment::Experiment;
-use crate::options::{option_error, raises, Command, Param, ERRORS};
+use crate::options::{option_error, raises, Command, Param, ERRORS, EXECUTOR};
 use crate::{error, finite, finite_opt, json_loads, object_dir, run_released};
-use granfit::options::CommandOptions;
 use granfit::chain::law::LawParam;
 use granfit::estimate::report::PooledEntry;
 use granfit::estimate::studies::batch::{
@@ -17,6 +16,7 @@ use granfit::estimate::{
 };
 use granfit::io::{discover, load_paths, same_file, LoadError};
 use granfit::options::fit::{FitCommand, TableCommand};
+use granfit::options::CommandOptions;
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2};
 use pyo3::exceptions::{PyAttributeError, PyTypeError};
@@ -41,7 +41,7 @@ pub(crate) fn fit_command() -> Command<FitCommand> {
     Command {
         name: "fit",
         table: FitCommand::options(),
-        params: &[TARGET, ERRORS],
+        params: &[TARGET, ERRORS, EXECUTOR],
         positional: vec![],
     }
 }
@@ -127,8 +127,44 @@ impl FitResult {
     }
 }
 
+/// A fit from its pickled state (``FitResult.__reduce__``).
+#[pyfunction]
+pub fn _fit_result_from_state(
+    record: &[u8],
+    path: Option<PathBuf>,
+    pooled_n: Option<usize>,
+) -> PyResult<FitResult> {
+    let (report, paper) = granfit::estimate::studies::results::decode_report(record)
+        .map_err(|e| error(format!("cannot read a pickled FitResult: {e}")))?;
+    Ok(FitResult::new(report, path, paper, pooled_n))
+}
+
 #[pymethods]
 impl FitResult {
+    /// Pickling (``pickle``, ``concurrent.futures``, Dask): the whole report in its lossless
+    /// binary form, read back exactly.
+    #[allow(clippy::type_complexity)]
+    fn __reduce__<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> PyResult<(
+        Bound<'py, PyAny>,
+        (
+            Bound<'py, pyo3::types::PyBytes>,
+            Option<PathBuf>,
+            Option<usize>,
+        ),
+    )> {
+        let record =
+            granfit::estimate::studies::results::encode_report(&self.report, self.paper.as_ref())
+                .map_err(error)?;
+        let from_state = py
+            .import("granfit._granfit")?
+            .getattr("_fit_result_from_state")?;
+        let bytes = pyo3::types::PyBytes::new(py, &record);
+        Ok((from_state, (bytes, self.path.clone(), self.pooled_n)))
+    }
+
     /// A law parameter's estimate (``alpha``, ``gamma``, ``tau_us``) or its standard deviation
     /// (``alpha_std``, …): None if the fit has none.
     fn __getattr__(&self, name: &str) -> PyResult<Option<f64>> {
@@ -387,7 +423,10 @@ pub(crate) fn inputs(target: &Bound<'_, PyAny>) -> PyResult<(Vec<Input>, bool)> 
         return Ok((items, false));
     }
     match one(target)? {
-        Input::Path(p) if p.is_dir() => Ok((vec![Input::Path(p)], false)),
+        // A folder or a campaign names many experiments.
+        Input::Path(p) if p.is_dir() || granfit::io::is_campaign(&p) => {
+            Ok((vec![Input::Path(p)], false))
+        }
         i => Ok((vec![i], true)),
     }
 }
@@ -437,7 +476,7 @@ fn fit_one(
 
 /// Fits one experiment, or many in parallel, with the options of ``granfit fit``.
 ///
-/// One experiment gives one ``FitResult``; a folder or a list gives a list of them, fitted in
+/// One experiment gives one ``FitResult``; a folder, a campaign or a list gives a list of them, fitted in
 /// parallel by the library's thread pool. The GIL is released while fitting, so Python threads
 /// can fit side by side. ``pooled=True`` fits one (α, γ) shared by all the experiments given
 /// (one material; started from their joint fits) and returns that one ``FitResult`` (its

@@ -118,6 +118,7 @@ fn _granfit(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_class::<experiment::Experiment>()?;
     m.add_function(wrap_pyfunction!(experiment::_experiment_from_state, m)?)?;
+    m.add_function(wrap_pyfunction!(fit::_fit_result_from_state, m)?)?;
     m.add_class::<experiment::Scene>()?;
     m.add_class::<simulate::Simulation>()?;
     m.add_class::<fit::FitResult>()?;
@@ -129,6 +130,8 @@ fn _granfit(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(fit::fit, m)?)?;
     m.add_function(wrap_pyfunction!(fit::table, m)?)?;
     m.add_function(wrap_pyfunction!(compare::compare, m)?)?;
+    m.add_function(wrap_pyfunction!(compare::_compare_one, m)?)?;
+    m.add_function(wrap_pyfunction!(compare::_compare_combine, m)?)?;
     m.add_function(wrap_pyfunction!(compare::profile, m)?)?;
     m.add_function(wrap_pyfunction!(synth::synth, m)?)?;
     m.add_function(wrap_pyfunction!(scan::scan, m)?)?;

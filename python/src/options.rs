@@ -25,7 +25,7 @@ pub(crate) struct Param {
     pub name: &'static str,
     /// Positional (before the keywords) or keyword-only.
     pub positional: bool,
-    /// The default as Python shows it (`None`: required).
+    /// The default as Python shows it (`None`: required; `Some("None")`: Python's None).
     pub default: Option<&'static str>,
     /// Its Python type, for the docstring.
     pub ty: &'static str,
@@ -554,8 +554,12 @@ pub(crate) fn describe<'py, T: Default + PartialEq>(
         d.set_item("type", p.ty)?;
         d.set_item("positional", p.positional)?;
         d.set_item("required", p.default.is_none())?;
-        d.set_item("default", p.default)?;
-        d.set_item("documented", p.default)?;
+        let default = match p.default {
+            Some("None") => py.None().into_bound(py),
+            other => other.into_pyobject(py)?.into_any(),
+        };
+        d.set_item("default", &default)?;
+        d.set_item("documented", &default)?;
         d.set_item("help", p.help)?;
         d.set_item("choices", py.None())?;
         d.set_item("numbers", py.None())?;
@@ -622,6 +626,20 @@ pub(crate) const ERRORS: Param = Param {
     ty: "str",
     help: "\"raise\": the first file that does not load or fit that fails raises \
            GranfitError; \"return\": each is returned in place of its result.",
+};
+
+/// `executor=` of `fit`, `compare` and `profile`: handled by the Python layer
+/// (`granfit/__init__.py`), which runs each experiment as a task on it.
+pub(crate) const EXECUTOR: Param = Param {
+    name: "executor",
+    positional: false,
+    default: Some("None"),
+    ty: "concurrent.futures.Executor",
+    help: "Any concurrent.futures.Executor (a ProcessPoolExecutor started with \"spawn\", a \
+           Dask distributed.Client's get_executor(), an mpi4py MPIPoolExecutor): each \
+           experiment of the target (a list, a folder or a campaign) is one task on it, with \
+           the same options; the results come back in the target's order and equal the \
+           serial ones. None: in this process, in parallel threads. Not with pooled=True.",
 };
 
 /// Whether `errors=` (of `call`) asks to raise.

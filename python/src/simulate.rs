@@ -5,10 +5,10 @@
 use crate::experiment::{Experiment, Scene};
 use crate::options::{option_error, Command, Param};
 use crate::{object_dir, run_released};
-use granfit::options::CommandOptions;
 use granfit::chain::law::{Law, LawParam};
 use granfit::chain::simulate::{SimStats, Simulator};
 use granfit::options::simulate::SimulateOptions;
+use granfit::options::CommandOptions;
 use nalgebra::DMatrix;
 use numpy::ndarray::{Array1, Array2};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyUntypedArrayMethods};

@@ -5,8 +5,8 @@
 use crate::experiment::{Experiment, Scene};
 use crate::options::{message, Command, Param};
 use crate::run_released;
-use granfit::options::CommandOptions;
 use granfit::options::synth::SynthOptions;
+use granfit::options::CommandOptions;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::path::PathBuf;

@@ -9,6 +9,7 @@
 use super::{failure, input_error, option_failure, Failure, Opts};
 use granfit::estimate::report::pm;
 use granfit::estimate::studies::compare::{compare_experiment, summarize, Comparison};
+use granfit::estimate::studies::results::inputs_hash;
 use granfit::figures::compare::comparison_figures;
 use granfit::figures::save_all;
 use granfit::io::load_paths;
@@ -39,14 +40,39 @@ pub fn run(a: Args) -> Result<(), Failure> {
             )));
         }
     }
-    let loaded = load_paths(&a.paths);
-    let mut bad = 0;
+    let mut loaded = load_paths(&a.paths);
+    if let Some(shard) = c.results.shard().map_err(option_failure)? {
+        loaded = shard.select(loaded);
+    }
+    let store = c.results.store();
+    if let Some(s) = &store {
+        s.remove_stale();
+    }
+    let described = format!("{settings:?}");
+    let (mut bad, mut reused) = (0, 0);
     let mut experiments = Vec::new();
     let mut compared = Vec::new();
+    let total = loaded.len();
     for (path, exp) in loaded {
         match exp {
             Ok(e) if e.traces.is_some() => {
-                compared.push(compare_experiment(&e, &settings));
+                let stored = store.as_ref().map(|s| (s, inputs_hash(&e, &described)));
+                let resumed = stored
+                    .as_ref()
+                    .and_then(|(s, hash)| s.resume_comparison(&path, hash));
+                reused += usize::from(resumed.is_some());
+                let cmp = match resumed {
+                    Some(cmp) => cmp,
+                    None => {
+                        let cmp = compare_experiment(&e, &settings);
+                        if let Some((s, hash)) = &stored {
+                            s.save_comparison(&path, hash, &cmp)
+                                .map_err(|e| failure(e.to_string()))?;
+                        }
+                        cmp
+                    }
+                };
+                compared.push(cmp);
                 experiments.push(e);
             }
             Ok(_) => {
@@ -61,6 +87,12 @@ pub fn run(a: Args) -> Result<(), Failure> {
                 bad += 1;
             }
         }
+    }
+    if let Some(s) = &store {
+        eprintln!(
+            "granfit: {reused} of {total} results reused from {}",
+            s.dir.display()
+        );
     }
     let comparison = summarize(compared, &settings.laws);
     if let Some(dir) = &c.out {

@@ -68,9 +68,8 @@ pub fn same_file(a: &Path, b: &Path) -> bool {
 /// manifest or its traces): then a bad-input failure, so that no input is ever overwritten.
 pub fn output_file(exp: &Experiment, out: &Path, name: &str) -> Result<PathBuf, Failure> {
     let p = out.join(name);
-    let inputs = std::iter::once(&exp.manifest_path).chain(exp.traces_path.as_ref());
-    for i in inputs {
-        if same_file(i, &p) {
+    for i in exp.files() {
+        if same_file(&i, &p) {
             return Err(input_error(format!(
                 "{} is an input; not overwriting it",
                 p.display()

@@ -29,7 +29,7 @@ pub fn run(a: Args) -> Result<(), Failure> {
     let manifest = a.manifest.as_path();
     let exp = load_manifest(manifest).map_err(|e| input_error(e.to_string()))?;
     if let Some(out) = &c.out {
-        if exp.files().into_iter().any(|p| same_file(p, out)) {
+        if exp.files().iter().any(|p| same_file(p, out)) {
             return Err(input_error(format!(
                 "--out {} is one of the inputs; granfit never overwrites its inputs",
                 out.display()

@@ -42,9 +42,7 @@ pub fn write_scan(
         message: e.to_string(),
     };
     std::fs::create_dir_all(out).map_err(|e| cannot(out, &e))?;
-    let inputs: Vec<&PathBuf> = std::iter::once(&exp.manifest_path)
-        .chain(exp.traces_path.as_ref())
-        .collect();
+    let inputs = exp.files();
     let output = |name: &str| -> Result<PathBuf, ScanFilesError> {
         let p = out.join(name);
         match inputs.iter().any(|i| same_file(i, &p)) {

@@ -241,6 +241,7 @@ impl Campaign {
         let mut exp = Experiment::from_manifest(manifest, &self.path)
             .map_err(|e| self.relocate(e, shot, None))?;
         exp.name = shot.name.clone();
+        exp.manifest_path = shot_path(&self.path, &shot.name);
         Ok(exp)
     }
 

@@ -39,7 +39,8 @@ pub struct ExperimentState {
 pub struct Experiment {
     /// The manifest's `name`, or its file stem.
     pub name: String,
-    /// Where the manifest is (as given to the loader).
+    /// Where the manifest is (as given to the loader; `campaign.toml#NAME` for a campaign's
+    /// shot, see [`Experiment::manifest_file`]).
     pub manifest_path: PathBuf,
     /// The chain and its impact.
     pub chain: ChainSpec,
@@ -85,11 +86,19 @@ impl Experiment {
         self.crystal.scene(&self.chain)
     }
 
-    /// The files it was loaded from: the manifest and, if it names one, the traces file.
-    pub fn files(&self) -> Vec<&Path> {
-        std::iter::once(self.manifest_path.as_path())
-            .chain(self.traces_path.as_deref())
+    /// The files it was loaded from: the manifest (for a campaign's shot, the campaign file)
+    /// and, if it names one, the traces file.
+    pub fn files(&self) -> Vec<PathBuf> {
+        std::iter::once(self.manifest_file())
+            .chain(self.traces_path.clone())
             .collect()
+    }
+
+    /// The manifest's file: `manifest_path`, or for a campaign's shot (`campaign.toml#NAME`)
+    /// the campaign file.
+    pub fn manifest_file(&self) -> PathBuf {
+        super::campaign::split_shot_path(&self.manifest_path)
+            .map_or_else(|| self.manifest_path.clone(), |(file, _)| file)
     }
 
     /// The sensor beads of the traces, in file order (empty without traces).

@@ -3,6 +3,7 @@
 
 use super::choices::Choice;
 use super::fit::{fit_options, json_option, FitOptions};
+use super::results::{results_options, ResultsOptions};
 use super::{CommandOptions, Front, Kind, OptionDef, OptionError, Options};
 use crate::chain::law::Law;
 use crate::estimate::studies::compare::CompareSettings;
@@ -19,6 +20,8 @@ pub struct CompareOptions {
     pub json: bool,
     /// `out`: the folder of the figures.
     pub out: Option<PathBuf>,
+    /// `results`, `resume`, `shard`.
+    pub results: ResultsOptions,
 }
 
 impl CommandOptions for CompareOptions {
@@ -51,6 +54,7 @@ impl CommandOptions for CompareOptions {
             )
             .only(Front::Cli),
         ]);
+        defs.extend(results_options(|c: &mut Self| &mut c.results));
         Options::new(defs)
     }
 }

@@ -97,7 +97,8 @@ fn a_campaign_is_its_shots_manifests() {
         assert_eq!(shot.impact_velocity_sd_m_s, Some(0.02));
         assert_eq!(shot.traces, single.traces);
         assert_eq!(shot.traces_path, single.traces_path);
-        assert_eq!(shot.manifest_path, campaign);
+        assert_eq!(shot.manifest_path, shot_path(&campaign, &e.name));
+        assert_eq!(shot.manifest_file(), campaign);
         let settings = FitSettings::default();
         let (a, b) = (
             fit_experiment(shot, &settings).unwrap(),

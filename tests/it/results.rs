@@ -360,3 +360,26 @@ fn a_stored_report_is_the_report() {
     assert_eq!(reused(&resumed), (4, 4));
     assert_eq!(ok(&resumed), clean);
 }
+
+/// `granfit compare --results`: a resumed comparison prints the clean one's document byte for
+/// byte, reusing every stored experiment.
+#[test]
+fn a_comparison_resumes() {
+    let dir = tmpdir("compare");
+    campaign(&dir, "1.2,1.5", "1");
+    let args = [
+        "compare",
+        "lab/run.toml",
+        "--laws",
+        "laplacian,contact",
+        "--json",
+        "--results",
+        "c",
+    ];
+    let first = granfit(&args, &dir);
+    let clean = ok(&first);
+    assert_eq!(reused(&first), (0, 2));
+    let again = granfit(&[&args[..], &["--resume"]].concat(), &dir);
+    assert_eq!(reused(&again), (2, 2));
+    assert_eq!(ok(&again), clean);
+}

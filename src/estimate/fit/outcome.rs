@@ -48,6 +48,10 @@ pub enum FitError {
     /// The optimiser failed (its message).
     #[error("the optimiser failed: {0}")]
     Solver(String),
+    /// A fit that failed in another process, read back from its result (its message as it
+    /// was written).
+    #[error("{0}")]
+    Elsewhere(String),
 }
 
 impl FitError {

@@ -11,9 +11,10 @@
 //! whose hash or version differs, or that does not parse, is not reused (the experiment is fitted
 //! again and its file replaced).
 
+use super::compare::{ExperimentComparison, LawFit};
 use super::protocol::PaperProtocol;
 use crate::chain::law::{Law, LawParam, Params};
-use crate::estimate::fit::{FitReport, FitStatus, SensorWindow, SolverKind};
+use crate::estimate::fit::{FitError, FitReport, FitStatus, SensorWindow, SolverKind};
 use crate::estimate::inference::{Budget, GoodnessOfFit, NuisanceEstimates, Uncertainty};
 use crate::estimate::objective::PaperMetrics;
 use crate::estimate::parameters::{Estimate, ParameterLayout};
@@ -232,11 +233,11 @@ struct Record {
 
 /// A result file.
 #[derive(Serialize)]
-struct Document<'a> {
+struct Document<'a, R: Serialize> {
     granfit_version: &'static str,
     inputs_hash: String,
     path: String,
-    result: ExperimentEntry<'a>,
+    result: &'a R,
     record: String,
 }
 
@@ -365,6 +366,125 @@ fn unbase64(text: &str) -> Option<Vec<u8>> {
     Some(out)
 }
 
+/// A report (and the paper's protocol, when it was run) in its lossless binary form (CBOR):
+/// what a result file's `record` holds, and what Python pickles.
+pub fn encode_report(report: &FitReport, paper: Option<&PaperProtocol>) -> Result<Vec<u8>, String> {
+    let record = Record {
+        report: Report(report.clone()),
+        paper: paper.map(|p| Paper {
+            name: p.name.clone(),
+            sensors: p.sensors.clone(),
+            fits: p.fits.iter().cloned().map(Report).collect(),
+            alpha: p.alpha,
+            alpha_std: p.alpha_std,
+            gamma: p.gamma,
+            gamma_std: p.gamma_std,
+            seconds: p.seconds,
+        }),
+    };
+    let mut cbor = Vec::new();
+    ciborium::into_writer(&record, &mut cbor).map_err(|e| e.to_string())?;
+    Ok(cbor)
+}
+
+/// The report (and paper protocol) [`encode_report`] wrote, exactly.
+pub fn decode_report(bytes: &[u8]) -> Result<(FitReport, Option<PaperProtocol>), String> {
+    let record: Record = ciborium::from_reader(bytes).map_err(|e| e.to_string())?;
+    let paper = record.paper.map(|p| PaperProtocol {
+        name: p.name,
+        sensors: p.sensors,
+        fits: p.fits.into_iter().map(|r| r.0).collect(),
+        alpha: p.alpha,
+        alpha_std: p.alpha_std,
+        gamma: p.gamma,
+        gamma_std: p.gamma_std,
+        seconds: p.seconds,
+    });
+    Ok((record.report.0, paper))
+}
+
+/// The lossless form of a law's fit in a comparison (a failed fit as its message).
+#[derive(Serialize, Deserialize)]
+struct LawFitRecord {
+    law: Law,
+    fit: Result<Report, String>,
+    k: usize,
+    minus_two_log_l: f64,
+    aic: f64,
+    bic: f64,
+    akaike_weight: f64,
+    delta_bic: f64,
+}
+
+/// The lossless form of one experiment's comparison.
+#[derive(Serialize, Deserialize)]
+struct ComparisonRecord {
+    name: String,
+    samples: usize,
+    n_eff: f64,
+    rho: f64,
+    laws: Vec<LawFitRecord>,
+    best: Option<Law>,
+}
+
+/// One experiment's comparison of laws in a lossless binary form (CBOR; a failed fit keeps
+/// its message): what a comparison done in another process sends back.
+pub fn encode_comparison(c: &ExperimentComparison) -> Result<Vec<u8>, String> {
+    let record = ComparisonRecord {
+        name: c.name.clone(),
+        samples: c.samples,
+        n_eff: c.n_eff,
+        rho: c.rho,
+        laws: c
+            .laws
+            .iter()
+            .map(|l| LawFitRecord {
+                law: l.law,
+                fit: match &l.fit {
+                    Ok(r) => Ok(Report(r.clone())),
+                    Err(e) => Err(e.to_string()),
+                },
+                k: l.k,
+                minus_two_log_l: l.minus_two_log_l,
+                aic: l.aic,
+                bic: l.bic,
+                akaike_weight: l.akaike_weight,
+                delta_bic: l.delta_bic,
+            })
+            .collect(),
+        best: c.best,
+    };
+    let mut cbor = Vec::new();
+    ciborium::into_writer(&record, &mut cbor).map_err(|e| e.to_string())?;
+    Ok(cbor)
+}
+
+/// The comparison [`encode_comparison`] wrote (a failed fit as [`FitError::Elsewhere`]).
+pub fn decode_comparison(bytes: &[u8]) -> Result<ExperimentComparison, String> {
+    let r: ComparisonRecord = ciborium::from_reader(bytes).map_err(|e| e.to_string())?;
+    Ok(ExperimentComparison {
+        name: r.name,
+        samples: r.samples,
+        n_eff: r.n_eff,
+        rho: r.rho,
+        laws: r
+            .laws
+            .into_iter()
+            .map(|l| LawFit {
+                law: l.law,
+                fit: l.fit.map(|r| r.0).map_err(FitError::Elsewhere),
+                k: l.k,
+                minus_two_log_l: l.minus_two_log_l,
+                aic: l.aic,
+                bic: l.bic,
+                akaike_weight: l.akaike_weight,
+                delta_bic: l.delta_bic,
+            })
+            .collect(),
+        best: r.best,
+    })
+}
+
 impl ResultStore {
     /// Removes what killed runs left in the folder: hidden temporary files
     /// (`.NAME.partial-PID-N.json`, [`crate::io::files::temp_path`]) older than ten seconds
@@ -431,44 +551,59 @@ impl ResultStore {
         report: &FitReport,
         paper: Option<&PaperProtocol>,
     ) -> Result<(), ResultsError> {
-        let encode = |message: String| ResultsError::Encode {
-            path: path.to_path_buf(),
-            message,
+        let cbor = encode_report(report, paper).map_err(|m| encode_error(path, m))?;
+        let entry = ExperimentEntry {
+            path,
+            report,
+            paper,
         };
-        let record = Record {
-            report: Report(report.clone()),
-            paper: paper.map(|p| Paper {
-                name: p.name.clone(),
-                sensors: p.sensors.clone(),
-                fits: p.fits.iter().cloned().map(Report).collect(),
-                alpha: p.alpha,
-                alpha_std: p.alpha_std,
-                gamma: p.gamma,
-                gamma_std: p.gamma_std,
-                seconds: p.seconds,
-            }),
-        };
-        let mut cbor = Vec::new();
-        ciborium::into_writer(&record, &mut cbor).map_err(|e| encode(e.to_string()))?;
+        self.write(&self.file(path), path, hash, &entry, &cbor)
+    }
+
+    /// Writes one experiment's comparison of laws (`granfit compare --results`), beside the
+    /// fits as `<name>-<hash>.compare.json`.
+    pub fn save_comparison(
+        &self,
+        path: &Path,
+        hash: &str,
+        c: &ExperimentComparison,
+    ) -> Result<(), ResultsError> {
+        let cbor = encode_comparison(c).map_err(|m| encode_error(path, m))?;
+        self.write(&self.comparison_file(path), path, hash, c, &cbor)
+    }
+
+    /// The result file of a comparison.
+    pub fn comparison_file(&self, path: &Path) -> PathBuf {
+        self.file(path).with_extension("compare.json")
+    }
+
+    /// Writes a result document: `result` as `--json` prints it, `record` losslessly.
+    fn write(
+        &self,
+        file: &Path,
+        path: &Path,
+        hash: &str,
+        result: &impl Serialize,
+        record: &[u8],
+    ) -> Result<(), ResultsError> {
         let doc = Document {
             granfit_version: env!("CARGO_PKG_VERSION"),
             inputs_hash: hash.to_string(),
             path: path.display().to_string(),
-            result: ExperimentEntry {
-                path,
-                report,
-                paper,
-            },
-            record: base64(&cbor),
+            result,
+            record: base64(record),
         };
-        let mut text = serde_json::to_string_pretty(&doc).map_err(|e| encode(e.to_string()))?;
+        let mut text =
+            serde_json::to_string_pretty(&doc).map_err(|e| encode_error(path, e.to_string()))?;
         text.push('\n');
         std::fs::create_dir_all(&self.dir).map_err(|source| ResultsError::Write {
             path: self.dir.clone(),
             source,
         })?;
-        let file = self.file(path);
-        write_atomic(&file, text).map_err(|source| ResultsError::Write { path: file, source })
+        write_atomic(file, text).map_err(|source| ResultsError::Write {
+            path: file.to_path_buf(),
+            source,
+        })
     }
 
     /// Writes every result `queue` brings, as it comes, until the queue is closed; returns the
@@ -487,27 +622,32 @@ impl ResultStore {
     /// The stored result of the experiment at `path` when resuming and its file holds one for
     /// inputs hash `hash` (`None` otherwise: fit it).
     pub fn resume(&self, path: &Path, hash: &str) -> Option<(FitReport, Option<PaperProtocol>)> {
+        decode_report(&self.read(&self.file(path), hash)?).ok()
+    }
+
+    /// The stored comparison of the experiment at `path`, as [`ResultStore::resume`].
+    pub fn resume_comparison(&self, path: &Path, hash: &str) -> Option<ExperimentComparison> {
+        decode_comparison(&self.read(&self.comparison_file(path), hash)?).ok()
+    }
+
+    /// The record of the result file `file` when resuming and it is of inputs hash `hash`.
+    fn read(&self, file: &Path, hash: &str) -> Option<Vec<u8>> {
         if !self.resume {
             return None;
         }
-        let text = std::fs::read(self.file(path)).ok()?;
+        let text = std::fs::read(file).ok()?;
         let stored: Written = serde_json::from_slice(&text).ok()?;
         if stored.inputs_hash != hash || stored.granfit_version != env!("CARGO_PKG_VERSION") {
             return None;
         }
-        let cbor = unbase64(&stored.record)?;
-        let record: Record = ciborium::from_reader(cbor.as_slice()).ok()?;
-        let paper = record.paper.map(|p| PaperProtocol {
-            name: p.name,
-            sensors: p.sensors,
-            fits: p.fits.into_iter().map(|r| r.0).collect(),
-            alpha: p.alpha,
-            alpha_std: p.alpha_std,
-            gamma: p.gamma,
-            gamma_std: p.gamma_std,
-            seconds: p.seconds,
-        });
-        Some((record.report.0, paper))
+        unbase64(&stored.record)
+    }
+}
+
+fn encode_error(path: &Path, message: String) -> ResultsError {
+    ResultsError::Encode {
+        path: path.to_path_buf(),
+        message,
     }
 }
 
