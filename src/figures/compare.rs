@@ -1,7 +1,8 @@
 //! The figures of `granfit compare`: a recording against each law's best fit at two sensors, and
 //! the residuals of every law there (`docs/model.md` §13, "Comparing dissipation laws").
 
-use super::paper::{default_sensors, traces, traces_vs_models, FigureError};
+use super::paper::{default_sensors, traces_vs_models, FigureError};
+use super::view::traces;
 use super::view::View;
 use super::{Figure, Series, Style};
 use crate::chain::law::Params;

@@ -17,60 +17,16 @@
 //! (from the samples before the first pulse) propagated through the estimator's weights, and
 //! the gain's sd where the gain was fitted.
 
-use super::view::{band_factor, model_peaks, peak_band, View};
+pub use super::view::FigureError;
+use super::view::{band_factor, model_peaks, peak_band, traces, View};
 use super::{Figure, Legend, PlotError, Series, Style};
 use crate::chain::law::{Law, LawParam, Params};
-use crate::chain::simulate::SimError;
 use crate::estimate::fit::Readout;
-use crate::io::{Experiment, Traces};
+use crate::io::Experiment;
 use crate::signal::noise::{ar1_noise, NoiseSource};
 use crate::signal::pulse::{find_pulse, PeakRule, Pulse};
 use crate::signal::stats::{mean_std, slope};
 use std::path::{Path, PathBuf};
-
-/// Why a figure could not be built.
-#[derive(Debug, thiserror::Error)]
-pub enum FigureError {
-    /// The experiment has no traces.
-    #[error("{name}: the experiment has no recordings")]
-    NoTraces {
-        /// The experiment's name.
-        name: String,
-    },
-    /// A sensor asked for is not recorded.
-    #[error("{name}: sensor bead {bead} is not recorded")]
-    NoSensor {
-        /// The experiment's name.
-        name: String,
-        /// The bead asked for.
-        bead: usize,
-    },
-    /// A sensor's first pulse could not be located.
-    #[error("{name}, bead {bead}: {message}")]
-    Pulse {
-        /// The experiment's name.
-        name: String,
-        /// The sensor bead.
-        bead: usize,
-        /// The pulse locator's message.
-        message: String,
-    },
-    /// The scene could not be simulated.
-    #[error("{name}: {source}")]
-    Simulation {
-        /// The experiment's name.
-        name: String,
-        /// Why.
-        #[source]
-        source: SimError,
-    },
-}
-
-pub(super) fn traces(exp: &Experiment) -> Result<&Traces, FigureError> {
-    exp.traces.as_ref().ok_or_else(|| FigureError::NoTraces {
-        name: exp.name.clone(),
-    })
-}
 
 /// The first pulse of every recorded sensor.
 pub fn recorded_pulses(

@@ -4,12 +4,56 @@
 //! `docs/model.md` §8), and the fit they come from; and the model's peaks along the chain with
 //! their ±1 sd band from the fit's full covariance ([`model_peaks`], [`peak_band`]).
 
-use super::paper::{traces, FigureError};
 use crate::chain::law::Params;
+use crate::chain::simulate::SimError;
 use crate::chain::simulate::{Request, Simulator};
 use crate::estimate::fit::{FitReport, Readout};
 use crate::estimate::parameters::ParameterKind;
-use crate::io::Experiment;
+use crate::io::{Experiment, Traces};
+
+/// Why a figure could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum FigureError {
+    /// The experiment has no traces.
+    #[error("{name}: the experiment has no recordings")]
+    NoTraces {
+        /// The experiment's name.
+        name: String,
+    },
+    /// A sensor asked for is not recorded.
+    #[error("{name}: sensor bead {bead} is not recorded")]
+    NoSensor {
+        /// The experiment's name.
+        name: String,
+        /// The bead asked for.
+        bead: usize,
+    },
+    /// A sensor's first pulse could not be located.
+    #[error("{name}, bead {bead}: {message}")]
+    Pulse {
+        /// The experiment's name.
+        name: String,
+        /// The sensor bead.
+        bead: usize,
+        /// The pulse locator's message.
+        message: String,
+    },
+    /// The scene could not be simulated.
+    #[error("{name}: {source}")]
+    Simulation {
+        /// The experiment's name.
+        name: String,
+        /// Why.
+        #[source]
+        source: SimError,
+    },
+}
+
+pub(super) fn traces(exp: &Experiment) -> Result<&Traces, FigureError> {
+    exp.traces.as_ref().ok_or_else(|| FigureError::NoTraces {
+        name: exp.name.clone(),
+    })
+}
 
 /// The recording, the model as its sensors read it, and the fit behind them.
 #[derive(Debug, Clone)]

@@ -46,28 +46,7 @@ pub const SHOT_COLUMNS: &[&str] = &[
 /// shot), loaded or not.
 pub type Loaded = Vec<(PathBuf, Result<Experiment, LoadError>)>;
 
-/// The separator between a campaign file and a shot's name in a path: `campaign.toml#NAME`.
-pub const SHOT_SEPARATOR: char = '#';
-
-/// How the shot `name` of the campaign at `campaign` is named among experiments
-/// (`campaign.toml#NAME`): the path the commands print and [`super::load_manifest`] reads.
-pub fn shot_path(campaign: &Path, name: &str) -> PathBuf {
-    let mut s = campaign.as_os_str().to_owned();
-    s.push(format!("{SHOT_SEPARATOR}{name}"));
-    PathBuf::from(s)
-}
-
-/// `campaign.toml#NAME` split into the campaign file and the shot's name, when `path` is not
-/// itself a file and the part before the last `#` is.
-pub fn split_shot_path(path: &Path) -> Option<(PathBuf, String)> {
-    if path.exists() {
-        return None;
-    }
-    let text = path.to_str()?;
-    let (file, name) = text.rsplit_once(SHOT_SEPARATOR)?;
-    let file = PathBuf::from(file);
-    file.is_file().then(|| (file, name.to_string()))
-}
+pub use super::files::{shot_path, split_shot_path, SHOT_SEPARATOR};
 
 /// Whether manifest-like text is a campaign file: TOML with a top-level `shots` key or a
 /// `[defaults]` table (no manifest has either).

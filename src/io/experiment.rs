@@ -97,7 +97,7 @@ impl Experiment {
     /// The manifest's file: `manifest_path`, or for a campaign's shot (`campaign.toml#NAME`)
     /// the campaign file.
     pub fn manifest_file(&self) -> PathBuf {
-        super::campaign::split_shot_path(&self.manifest_path)
+        super::files::split_shot_path(&self.manifest_path)
             .map_or_else(|| self.manifest_path.clone(), |(file, _)| file)
     }
 

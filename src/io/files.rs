@@ -1,10 +1,11 @@
 //! Reading input files whole (the one place that turns a path into bytes, with the loader's
 //! errors for a missing file, a folder and any other I/O failure) and writing output files
 //! atomically ([`write_atomic`]; [`temp_path`] and [`commit`] for a writer that needs a path),
-//! so that an interrupted run never leaves a partial file.
+//! so that an interrupted run never leaves a partial file; and the path of one shot of a
+//! campaign, `campaign.toml#NAME` ([`shot_path`], [`split_shot_path`]).
 
 use super::error::{LoadError, LoadErrorKind};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Reads a whole file, mapping "not found" and other I/O errors.
 pub(crate) fn read_file(path: &Path) -> Result<Vec<u8>, LoadError> {
@@ -24,9 +25,32 @@ pub(crate) fn read_file(path: &Path) -> Result<Vec<u8>, LoadError> {
     })
 }
 
+/// The separator between a campaign file and a shot's name in a path: `campaign.toml#NAME`.
+pub const SHOT_SEPARATOR: char = '#';
+
+/// How the shot `name` of the campaign at `campaign` is named among experiments
+/// (`campaign.toml#NAME`): the path the commands print and [`super::load_manifest`] reads.
+pub fn shot_path(campaign: &Path, name: &str) -> PathBuf {
+    let mut s = campaign.as_os_str().to_owned();
+    s.push(format!("{SHOT_SEPARATOR}{name}"));
+    PathBuf::from(s)
+}
+
+/// `campaign.toml#NAME` split into the campaign file and the shot's name, when `path` is not
+/// itself a file and the part before the last `#` is.
+pub fn split_shot_path(path: &Path) -> Option<(PathBuf, String)> {
+    if path.exists() {
+        return None;
+    }
+    let text = path.to_str()?;
+    let (file, name) = text.rsplit_once(SHOT_SEPARATOR)?;
+    let file = PathBuf::from(file);
+    file.is_file().then(|| (file, name.to_string()))
+}
+
 /// Where [`write_atomic`] writes before renaming: a hidden file beside `path` with the same
 /// extension (a figure's backend picks its format from it), unique to this process and call.
-pub fn temp_path(path: &Path) -> std::path::PathBuf {
+pub fn temp_path(path: &Path) -> PathBuf {
     use std::sync::atomic::{AtomicUsize, Ordering};
     static COUNTER: AtomicUsize = AtomicUsize::new(0);
     let n = COUNTER.fetch_add(1, Ordering::Relaxed);

@@ -6,6 +6,7 @@
 //! compared ([`FitReport::windows`] holds the fit's own reading of each sensor's window).
 
 use super::report::FitReport;
+pub use super::report::SensorWindow;
 use crate::chain::law::Params;
 use crate::chain::simulate::{Request, SimError, SimSettings, Simulator};
 use crate::estimate::parameters::Estimate;
@@ -221,30 +222,5 @@ impl Readout {
             parts.push(format!("t₀ {:.2} µs fitted", t0.value));
         }
         parts.join(", ")
-    }
-}
-
-/// One sensor's window as the fit compared it at its end point: the recorded samples and the
-/// model reading there ([`FitReport::windows`]).
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct SensorWindow {
-    /// The sensor bead.
-    pub bead: usize,
-    /// The window's sample times on the file's time axis (µs; model time is this plus t₀).
-    pub times_us: Vec<f64>,
-    /// The recording there, its baseline removed (N).
-    pub recorded: Vec<f64>,
-    /// The model reading `g_n · HP_τ(F_n(t + t₀))` at the fit (N).
-    pub model: Vec<f64>,
-}
-
-impl SensorWindow {
-    /// Recording − model at each sample (N): the fit's residual in force units.
-    pub fn residuals(&self) -> Vec<f64> {
-        self.recorded
-            .iter()
-            .zip(&self.model)
-            .map(|(y, m)| y - m)
-            .collect()
     }
 }

@@ -3,7 +3,6 @@
 //! fit cost. Its JSON form is `estimate::report`'s.
 
 use super::outcome::FitStatus;
-use super::readout::SensorWindow;
 use super::settings::SolverKind;
 use crate::chain::law::{Law, LawParam, Params};
 use crate::estimate::inference::{Budget, GoodnessOfFit, NuisanceEstimates, Uncertainty};
@@ -184,5 +183,30 @@ impl FitReport {
             }
         }
         out
+    }
+}
+
+/// One sensor's window as the fit compared it at its end point: the recorded samples and the
+/// model reading there ([`FitReport::windows`]).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SensorWindow {
+    /// The sensor bead.
+    pub bead: usize,
+    /// The window's sample times on the file's time axis (µs; model time is this plus t₀).
+    pub times_us: Vec<f64>,
+    /// The recording there, its baseline removed (N).
+    pub recorded: Vec<f64>,
+    /// The model reading `g_n · HP_τ(F_n(t + t₀))` at the fit (N).
+    pub model: Vec<f64>,
+}
+
+impl SensorWindow {
+    /// Recording − model at each sample (N): the fit's residual in force units.
+    pub fn residuals(&self) -> Vec<f64> {
+        self.recorded
+            .iter()
+            .zip(&self.model)
+            .map(|(y, m)| y - m)
+            .collect()
     }
 }

@@ -9,6 +9,7 @@ pub mod batch;
 pub mod compare;
 pub mod profile;
 pub mod protocol;
+pub mod record;
 pub mod results;
 pub mod scan;
 pub mod scan_files;
