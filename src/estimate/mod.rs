@@ -1,4 +1,5 @@
-//! Estimating a dissipation law's parameters from recordings, in rooms along the data path:
+//! Estimating a dissipation law's parameters from recordings, in rooms along the data path
+//! (below the block-arrow linear algebra of pooled fits, [`arrow`], which knows none of them):
 //! what a fit compares ([`objective`]: targets, residuals, the paper's D and Δ_n), its parameter
 //! vector ([`parameters`]), what the fit knows of its uncertainty ([`inference`]), the fit
 //! itself ([`fit`]: settings, problem, start, Gauss–Newton and L-BFGS, the driver and its
@@ -22,6 +23,7 @@
 //! parameters (the model compared as `F(t_file + t₀)`); stated uncertainties of the impact
 //! velocity, sensor gains and RC make them parameters with priors.
 
+pub mod arrow;
 pub mod fit;
 pub mod inference;
 pub mod objective;
@@ -31,7 +33,8 @@ pub mod studies;
 
 pub use fit::{
     fit_experiment, fit_experiments, fit_members, FitError, FitReport, FitSettings, FitStatus,
-    Readout, SensorWindow, SolverKind, SolverSettings, StartSettings, FALLBACK_COST_RATIO,
+    Readout, SensorWindow, SolverKind, SolverSettings, StartSettings, Structure,
+    FALLBACK_COST_RATIO,
 };
 pub use inference::{CovarianceMethod, NumericalBudget, UncertaintySettings};
 pub use objective::{ObjectiveSettings, Target, Weights, WindowRule};

@@ -7,7 +7,7 @@ use crate::chain::material::Material;
 use crate::estimate::inference::{CovarianceMethod, NumericalBudget};
 use crate::estimate::parameters::NuisanceGroup;
 use crate::estimate::studies::batch::Protocol;
-use crate::estimate::SolverKind;
+use crate::estimate::{SolverKind, Structure};
 use crate::io::did_you_mean;
 use crate::signal::baseline::BaselineRule;
 
@@ -95,6 +95,12 @@ choice!(SolverKind, [
     SolverKind::Lbfgs => "lbfgs", ["l-bfgs"]; "L-BFGS on box-transformed parameters",
 ]);
 
+choice!(Structure, [
+    Structure::Auto => "auto"; "block-arrow for several experiments, dense for one",
+    Structure::Dense => "dense"; "dense P × P normal equations and covariance",
+    Structure::Arrow => "arrow", ["block-arrow"]; "each experiment's own parameters in its own blocks, the shared ones by a Schur complement",
+]);
+
 choice!(CovarianceMethod, [
     CovarianceMethod::Hac => "hac"; "AR(1)-prewhitened Newey–West with Andrews' bandwidth",
     CovarianceMethod::White => "white"; "independent samples (right for white noise only)",
@@ -169,6 +175,7 @@ mod tests {
     fn every_choice_is_named_once() {
         check::<Law>();
         check::<SolverKind>();
+        check::<Structure>();
         check::<CovarianceMethod>();
         check::<BaselineRule>();
         check::<NuisanceGroup>();

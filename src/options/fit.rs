@@ -12,7 +12,7 @@ use crate::chain::law::{Law, LawParam};
 use crate::estimate::inference::{CovarianceMethod, NumericalBudget};
 use crate::estimate::parameters::{NuisanceGroup, NuisanceMode};
 use crate::estimate::studies::batch::Protocol;
-use crate::estimate::{FitSettings, SolverKind};
+use crate::estimate::{FitSettings, SolverKind, Structure};
 use crate::signal::baseline::BaselineRule;
 use std::path::PathBuf;
 
@@ -78,6 +78,8 @@ pub struct FitOptions {
     pub tau_bounds_us: Option<(f64, f64)>,
     /// `solver`.
     pub solver: SolverKind,
+    /// `structure`.
+    pub structure: Structure,
     /// `bounds`: α lo, hi, γ lo, hi.
     pub bounds: Option<[f64; 4]>,
     /// `window_us`.
@@ -157,6 +159,20 @@ fn bound_options<T: 'static>(
             },
         )
         .default(d.solver.kind.choice_name()),
+        OptionDef::new(
+            "structure",
+            Kind::Choice(Structure::docs()),
+            "How the normal equations and the covariance of a fit of several experiments are \
+             computed: auto (block-arrow for several experiments, dense for one), dense or \
+             arrow (each experiment's own parameters in its own blocks, the shared ones by a \
+             Schur complement; linear in the number of experiments). The results agree to \
+             rounding.",
+            move |t, v| {
+                get(t).structure = v.choice();
+                Ok(())
+            },
+        )
+        .default(d.solver.structure.choice_name()),
         OptionDef::new(
             "bounds",
             Kind::Numbers(&["ALPHA_LO", "ALPHA_HI", "GAMMA_LO", "GAMMA_HI"]),
@@ -384,6 +400,7 @@ impl FitOptions {
         }
         let solver = &mut s.solver;
         solver.kind = self.solver;
+        solver.structure = self.structure;
         solver.rtol = self.rtol.unwrap_or(d.solver.rtol);
         solver.final_rtol = self
             .final_rtol

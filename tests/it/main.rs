@@ -25,6 +25,7 @@ mod nuisance_goodness;
 mod nuisance_jacobian;
 mod nuisance_recovery;
 mod options;
+mod pooled;
 mod profile;
 mod results;
 mod scan;

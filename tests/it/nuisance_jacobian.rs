@@ -62,7 +62,7 @@ fn problem() -> (FitProblem, DVector<f64>) {
 fn nuisance_columns_match_finite_differences() {
     let (problem, x) = problem();
     let rtol = 1e-11;
-    let j = problem.point(&x, rtol).unwrap().jacobian.clone();
+    let j = problem.point(&x, rtol).unwrap().jacobian.to_dense();
     let layout = problem.layout().clone();
     for (i, p) in layout.iter().enumerate() {
         let h = match p.kind {

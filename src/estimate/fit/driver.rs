@@ -15,7 +15,7 @@ use crate::chain::law::LawParam;
 use crate::chain::simulate::{SimSettings, Simulation, Simulator};
 use crate::estimate::inference::{
     budget, goodness_of_fit, has_nuisances, influence, nuisance_estimates, sandwich_with_priors,
-    Budget, GoodnessOfFit, NuisanceEstimates, Uncertainty,
+    Block, Budget, GoodnessOfFit, NuisanceEstimates, Uncertainty,
 };
 use crate::estimate::objective::{Evaluation, Stated, Target};
 use crate::estimate::parameters::{Estimate, ParameterLayout};
@@ -23,6 +23,7 @@ use crate::io::Experiment;
 use crate::settings::SettingsError;
 use crate::signal::noise::{ar1_noise, white_noise_std, NoiseEstimate, NoiseSource};
 use nalgebra::{DMatrix, DVector};
+use rayon::prelude::*;
 use std::time::Instant;
 
 /// Fits one experiment (all its sensors jointly, or `settings.objective.sensors`).
@@ -93,7 +94,10 @@ pub fn fit_members(
     }
     let noise_units = layout.has_priors();
     let (members, noise) = in_noise_units(members, &layout, settings)?;
-    let optimised = optimise(FitProblem::new(members, layout), settings)?;
+    let optimised = optimise(
+        FitProblem::new(members, layout).with_structure(settings.solver.structure),
+        settings,
+    )?;
     let head = ReportHead {
         name,
         material,
@@ -124,7 +128,9 @@ fn in_noise_units(
         return Ok((members, noise));
     }
     if noise.iter().flatten().any(Option::is_none) {
-        let prelim = optimise(FitProblem::new(members, layout.without_priors()), settings)?;
+        let problem = FitProblem::new(members, layout.without_priors())
+            .with_structure(settings.solver.structure);
+        let prelim = optimise(problem, settings)?;
         let point = prelim
             .problem
             .point(&prelim.x, settings.solver.final_rtol)
@@ -200,10 +206,8 @@ fn inference(
     let layout = problem.layout();
     let x = &point.x;
     let blocks = influence_blocks(targets, point);
-    let prior_rows = layout.n_priors();
     let unc = &settings.uncertainty;
-    let uncertainty =
-        sandwich_with_priors(&point.jacobian, prior_rows, &blocks, unc, layout.pair());
+    let uncertainty = sandwich_with_priors(&point.jacobian, &blocks, unc, layout.pair());
     fill_from_residuals(&mut noise, targets, &point.members);
     let noise: Vec<Vec<NoiseEstimate>> = noise
         .into_iter()
@@ -218,7 +222,7 @@ fn inference(
     };
     let budget = uncertainty.as_ref().map(|u| {
         let j = &point.jacobian;
-        budget(layout, j, prior_rows, &blocks, unc, numerical, Some(u.std))
+        budget(layout, j, &blocks, unc, numerical, Some(u.std))
     });
     Inference {
         budget,
@@ -261,7 +265,6 @@ fn finish(
         _ => f64::NAN,
     };
     let counts = problem.counts();
-    let j = &point.jacobian;
     Ok(FitReport {
         name: head.name,
         material: head.material,
@@ -295,7 +298,7 @@ fn finish(
         cost_ratio: point.cost / floor,
         trigger_start_us: layout.trigger_values(&start),
         baselines: targets.iter().map(Target::baselines).collect(),
-        normal_equations: Some((j.tr_mul(j), j.tr_mul(&point.residuals))),
+        normal_equations: Some((point.normal().to_dense(), point.gradient())),
         parameters: layout,
         nuisances: inf.nuisances,
         budget: inf.budget,
@@ -347,26 +350,31 @@ fn law_estimates(
 }
 
 /// Every recorded sample's influence on the normal equations at `point`, member by member
-/// (each with its own rows of the Jacobian), for the sandwich covariance.
-fn influence_blocks(targets: &[Target], point: &Point) -> Vec<(Vec<f64>, DMatrix<f64>)> {
-    let mut blocks = Vec::new();
-    let mut row = 0;
-    for (target, (sim, ev)) in targets.iter().zip(&point.members) {
-        let n = ev.residuals.len();
-        let jac = point.jacobian.rows(row, n).into_owned();
-        row += n;
-        blocks.extend(influence(target, sim, ev, &jac));
+/// (each sensor of a member with the member's block of the Jacobian), for the sandwich
+/// covariance; the members in parallel when there are several.
+fn influence_blocks(targets: &[Target], point: &Point) -> Vec<Vec<Block>> {
+    let one =
+        |((target, (sim, ev)), jac): ((&Target, &(Simulation, Evaluation)), &DMatrix<f64>)| {
+            influence(target, sim, ev, jac)
+        };
+    let members: Vec<_> = targets
+        .iter()
+        .zip(&point.members)
+        .zip(&point.jacobian.blocks)
+        .collect();
+    if targets.len() > 1 {
+        members.into_par_iter().map(one).collect()
+    } else {
+        members.into_iter().map(one).collect()
     }
-    blocks
 }
 
 /// How far (α̂, γ̂) move when the optimum `x` is re-solved at integrator tolerance `rtol`: one
 /// bounded Gauss–Newton step from it (`None` if the simulation or the step fails).
 fn numerical_move(problem: &FitProblem, x: &DVector<f64>, rtol: f64) -> Option<[f64; 2]> {
     let pt = problem.point(x, rtol).ok()?;
-    let (j, r) = (&pt.jacobian, &pt.residuals);
     let (lo, hi) = problem.layout().step_bounds(x);
-    let p = box_qp(&j.tr_mul(j), &j.tr_mul(r), &lo, &hi)?;
+    let p = box_qp(&pt.normal(), &pt.gradient(), &lo, &hi)?;
     let l = problem.layout();
     let [a, g] = l.pair();
     let m = [p[a].abs(), p[g].abs()];

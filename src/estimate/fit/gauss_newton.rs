@@ -178,10 +178,10 @@ impl Solver<FitProblem, GnState> for BoundedGaussNewton {
             }
             Err(e) => return Err(e),
         };
-        let (r, j) = (&pt.residuals, &pt.jacobian);
+        let r = &pt.residuals;
         let cost = 0.5 * r.norm_squared();
-        let h = j.tr_mul(j);
-        let g = j.tr_mul(r);
+        let h = pt.normal();
+        let g = pt.gradient();
         let (lo, hi) = self.layout.step_bounds(&x);
         let state = state.cost(cost).gradient(g.clone());
         let Some(p) = box_qp(&h, &g, &lo, &hi) else {
@@ -190,7 +190,7 @@ impl Solver<FitProblem, GnState> for BoundedGaussNewton {
         let slope = g.dot(&p);
         // The step's length in standard errors: moving θ by κ standard errors changes Φ by
         // about κ² Φ/m (m residuals, Φ ≈ ½ Σ var r_i at the optimum).
-        let predicted = -(slope + 0.5 * p.dot(&(&h * &p)));
+        let predicted = -(slope + 0.5 * p.dot(&h.mul(&p)));
         let kappa = (predicted.max(0.0) / (cost / r.len() as f64).max(f64::MIN_POSITIVE)).sqrt();
         let polished = self.rtol <= self.final_rtol;
         let kappa_tol = if polished {

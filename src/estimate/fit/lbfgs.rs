@@ -337,13 +337,12 @@ pub fn gn_step_in_se(problem: &FitProblem, x: &DVector<f64>, settings: &SolverSe
     let Ok(pt) = problem.point(x, settings.final_rtol) else {
         return f64::INFINITY;
     };
-    let j = &pt.jacobian;
-    let h = j.tr_mul(j);
-    let g = j.tr_mul(&pt.residuals);
+    let h = pt.normal();
+    let g = pt.gradient();
     let (lo, hi) = problem.layout().step_bounds(x);
     let Some(p) = box_qp(&h, &g, &lo, &hi) else {
         return f64::INFINITY;
     };
-    let predicted = -(g.dot(&p) + 0.5 * p.dot(&(&h * &p)));
+    let predicted = -(g.dot(&p) + 0.5 * p.dot(&h.mul(&p)));
     (predicted.max(0.0) / (pt.cost / pt.residuals.len() as f64)).sqrt()
 }

@@ -23,4 +23,4 @@ pub use outcome::{FitError, FitStatus};
 pub use problem::{Evaluator, FitProblem, Member};
 pub use readout::{Readout, SensorWindow};
 pub use report::FitReport;
-pub use settings::{FitSettings, SolverKind, SolverSettings, StartSettings};
+pub use settings::{FitSettings, SolverKind, SolverSettings, StartSettings, Structure};

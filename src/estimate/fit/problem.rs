@@ -35,8 +35,10 @@
 //! A simulation that fails is reported as a [`SimulationFailed`] error, never as NaN; the
 //! solvers reject such trial points and shorten the step.
 
+use super::settings::Structure;
 use crate::chain::law::{LawParam, Params};
 use crate::chain::simulate::{Request, SimError, Simulation, Simulator};
+use crate::estimate::arrow::{ArrowJacobian, Partition, SymArrow};
 use crate::estimate::objective::{Columns, Evaluation, Target};
 use crate::estimate::parameters::{describe, ParameterKind, ParameterLayout};
 use argmin::core::Error;
@@ -111,8 +113,10 @@ pub struct Point {
     pub members: Vec<(Simulation, Evaluation)>,
     /// The members' residuals stacked, then the prior residuals.
     pub residuals: DVector<f64>,
-    /// `∂r/∂x`, rows as `residuals`, one column per parameter (the layout's entries).
-    pub jacobian: DMatrix<f64>,
+    /// `∂r/∂x`, rows as `residuals`, one column per parameter (the layout's entries), by
+    /// member: each member's rows over the shared columns and its own
+    /// ([`FitProblem::partition`]).
+    pub jacobian: ArrowJacobian,
     /// `Φ = ½ ‖r‖²`, prior rows included.
     pub cost: f64,
 }
@@ -120,7 +124,12 @@ pub struct Point {
 impl Point {
     /// `∇Φ = Jᵀ r`.
     pub fn gradient(&self) -> DVector<f64> {
-        self.jacobian.tr_mul(&self.residuals)
+        self.jacobian.gradient(&self.residuals)
+    }
+
+    /// `JᵀJ` (block-arrow; the members' products in parallel when there are several).
+    pub fn normal(&self) -> SymArrow {
+        self.jacobian.normal(self.members.len() > 1)
     }
 }
 
@@ -137,6 +146,7 @@ pub struct Counts {
 pub struct FitProblem {
     members: Vec<Mutex<Member>>,
     layout: ParameterLayout,
+    partition: Partition,
     /// The last point evaluated (memoisation: the solvers ask for residuals, Jacobian and cost
     /// at the same θ).
     cache: RefCell<Option<Rc<Point>>>,
@@ -144,14 +154,31 @@ pub struct FitProblem {
 }
 
 impl FitProblem {
-    /// The problem of `members` over the parameters `layout`.
+    /// The problem of `members` over the parameters `layout`, its normal equations structured
+    /// as [`Structure::Auto`] says (see [`FitProblem::with_structure`]).
     pub fn new(members: Vec<Member>, layout: ParameterLayout) -> Self {
+        let partition = layout.partition(members.len(), Structure::Auto.is_arrow(members.len()));
         FitProblem {
             members: members.into_iter().map(Mutex::new).collect(),
             layout,
+            partition,
             cache: RefCell::new(None),
             counts: Cell::new(Counts::default()),
         }
+    }
+
+    /// The problem with its Jacobian split by `structure`: block-arrow (each member's own
+    /// parameters in its own columns) or dense.
+    pub fn with_structure(mut self, structure: Structure) -> Self {
+        let n = self.members.len();
+        self.partition = self.layout.partition(n, structure.is_arrow(n));
+        *self.cache.borrow_mut() = None;
+        self
+    }
+
+    /// Which columns are shared and which each member's own.
+    pub fn partition(&self) -> &Partition {
+        &self.partition
     }
 
     /// The members back (targets and evaluators), for a new problem over them.
@@ -378,75 +405,99 @@ impl FitProblem {
         Ok(p)
     }
 
-    /// The members' residuals stacked (then the prior rows), and the Jacobian: one column per
-    /// parameter, filled from the evaluation that provides it (see the module docs).
+    /// The members' residuals stacked (then the prior rows), and the Jacobian: each member's
+    /// block has the columns of the partition it may depend on, each filled from the
+    /// evaluation that provides it (see the module docs); the members' blocks in parallel.
     fn stack(
         &self,
         x: &DVector<f64>,
         members: &[(Simulation, Evaluation)],
-    ) -> (DVector<f64>, DMatrix<f64>) {
-        let (prior_r, prior_j) = self.layout.prior_residuals(x);
+    ) -> (DVector<f64>, ArrowJacobian) {
+        let (prior_r, priors) = self.layout.prior_rows(x);
         let sizes: Vec<usize> = members.iter().map(|(_, e)| e.residuals.len()).collect();
         let m: usize = sizes.iter().sum();
         let mut residuals = DVector::zeros(m + prior_r.len());
-        let mut jacobian = DMatrix::zeros(m + prior_r.len(), self.layout.len());
         let mut first = 0;
-        for (e, ((_, ev), &n)) in members.iter().zip(&sizes).enumerate() {
+        for ((_, ev), &n) in members.iter().zip(&sizes) {
             residuals.rows_mut(first, n).copy_from(&ev.residuals);
-            let theta_j = ev
-                .jacobian
-                .as_ref()
-                .expect("evaluations with sensitivities have a Jacobian");
-            let nuis = self.layout.member(e);
-            for (col, p) in self.layout.iter().enumerate() {
-                let source = match p.kind {
-                    ParameterKind::Law(_) => {
-                        let q = self.layout.slot_of(p.kind).expect("a parameter of the law");
-                        theta_j.column(q).into_owned()
-                    }
-                    ParameterKind::TriggerOffset { experiment } if experiment == e => ev
-                        .trigger_column
-                        .clone()
-                        .expect("evaluations with trigger offsets have a trigger column"),
-                    ParameterKind::Velocity { experiment } if experiment == e => ev
-                        .velocity_column
-                        .clone()
-                        .expect("evaluations with a velocity have its column"),
-                    ParameterKind::Gain { .. } => {
-                        let mut c = DVector::zeros(n);
-                        let mut any = false;
-                        for (k, v) in nuis.gains.iter().enumerate() {
-                            if v.parameter() == Some(col) {
-                                c += &ev.gain_columns[k];
-                                any = true;
-                            }
-                        }
-                        if !any {
-                            continue;
-                        }
-                        c
-                    }
-                    ParameterKind::Rc { .. } => {
-                        if nuis.rc.and_then(|r| r.parameter()) != Some(col) {
-                            continue;
-                        }
-                        ev.rc_column
-                            .clone()
-                            .expect("evaluations with a fitted RC have its column")
-                    }
-                    ParameterKind::TriggerOffset { .. } | ParameterKind::Velocity { .. } => {
-                        continue
-                    }
-                };
-                jacobian.view_mut((first, col), (n, 1)).copy_from(&source);
-            }
             first += n;
         }
         residuals.rows_mut(m, prior_r.len()).copy_from(&prior_r);
-        jacobian
-            .view_mut((m, 0), (prior_r.len(), self.layout.len()))
-            .copy_from(&prior_j);
+        let (layout, partition) = (&self.layout, &self.partition);
+        let block = |(e, (_, ev)): (usize, &(Simulation, Evaluation))| {
+            member_block(layout, partition, e, ev)
+        };
+        let blocks = if members.len() > 1 {
+            members.par_iter().enumerate().map(block).collect()
+        } else {
+            members.iter().enumerate().map(block).collect()
+        };
+        let jacobian = ArrowJacobian {
+            partition: self.partition.clone(),
+            blocks,
+            priors,
+        };
         (residuals, jacobian)
+    }
+}
+
+/// Member `e`'s block of the Jacobian: its rows, the columns of the partition's block.
+fn member_block(
+    layout: &ParameterLayout,
+    partition: &Partition,
+    e: usize,
+    ev: &Evaluation,
+) -> DMatrix<f64> {
+    {
+        let n = ev.residuals.len();
+        let theta_j = ev
+            .jacobian
+            .as_ref()
+            .expect("evaluations with sensitivities have a Jacobian");
+        let nuis = layout.member(e);
+        let mut out = DMatrix::zeros(n, partition.width(e));
+        for (k, col) in partition.columns(e).enumerate() {
+            let p = &layout[col];
+            let source = match p.kind {
+                ParameterKind::Law(_) => {
+                    let q = layout.slot_of(p.kind).expect("a parameter of the law");
+                    theta_j.column(q).into_owned()
+                }
+                ParameterKind::TriggerOffset { experiment } if experiment == e => ev
+                    .trigger_column
+                    .clone()
+                    .expect("evaluations with trigger offsets have a trigger column"),
+                ParameterKind::Velocity { experiment } if experiment == e => ev
+                    .velocity_column
+                    .clone()
+                    .expect("evaluations with a velocity have its column"),
+                ParameterKind::Gain { .. } => {
+                    let mut c = DVector::zeros(n);
+                    let mut any = false;
+                    for (k, v) in nuis.gains.iter().enumerate() {
+                        if v.parameter() == Some(col) {
+                            c += &ev.gain_columns[k];
+                            any = true;
+                        }
+                    }
+                    if !any {
+                        continue;
+                    }
+                    c
+                }
+                ParameterKind::Rc { .. } => {
+                    if nuis.rc.and_then(|r| r.parameter()) != Some(col) {
+                        continue;
+                    }
+                    ev.rc_column
+                        .clone()
+                        .expect("evaluations with a fitted RC have its column")
+                }
+                ParameterKind::TriggerOffset { .. } | ParameterKind::Velocity { .. } => continue,
+            };
+            out.set_column(k, &source);
+        }
+        out
     }
 }
 

@@ -15,28 +15,36 @@
 //! (non-finite input, no convergence) [`box_qp`] says so and the caller treats the step as
 //! impossible.
 
+use crate::estimate::arrow::SymArrow;
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus,
 };
-use nalgebra::{DMatrix, DVector};
+use nalgebra::DVector;
 
 /// Minimises `½ pᵀ h p + gᵀ p` over `lo ≤ p ≤ hi` (`lo ≤ 0 ≤ hi`); `None` when Clarabel
-/// finds no solution.
-pub fn box_qp(h: &DMatrix<f64>, g: &DVector<f64>, lo: &[f64], hi: &[f64]) -> Option<DVector<f64>> {
+/// finds no solution. `h` is passed to Clarabel with its block-arrow sparsity (a pooled fit's
+/// experiments' own parameters do not couple), so the step's cost grows linearly with them.
+pub fn box_qp(h: &SymArrow, g: &DVector<f64>, lo: &[f64], hi: &[f64]) -> Option<DVector<f64>> {
     let n = g.len();
-    assert!(h.nrows() == n && h.ncols() == n && lo.len() == n && hi.len() == n);
-    let d = DVector::from_iterator(n, (0..n).map(|i| scale(h[(i, i)])));
-    let mut hs = DMatrix::from_fn(n, n, |i, j| h[(i, j)] * d[i] * d[j]);
+    assert!(h.partition.n == n && lo.len() == n && hi.len() == n);
+    let diag = h.diagonal();
+    let d = DVector::from_iterator(n, diag.iter().map(|&hii| scale(hii)));
+    let mut entries: Vec<(usize, usize, f64)> = h
+        .upper_entries()
+        .into_iter()
+        .map(|(i, j, v)| (i, j, v * d[i] * d[j]))
+        .collect();
     // A tiny ridge keeps the QP strictly convex when JᵀJ is (nearly) singular.
-    let ridge = 1e-12 * hs.trace().max(1e-300);
-    for i in 0..n {
-        hs[(i, i)] += ridge;
+    let trace: f64 = entries.iter().filter(|e| e.0 == e.1).map(|e| e.2).sum();
+    let ridge = 1e-12 * trace.max(1e-300);
+    for e in entries.iter_mut().filter(|e| e.0 == e.1) {
+        e.2 += ridge;
     }
     let gs = g.component_mul(&d);
     let los: Vec<f64> = (0..n).map(|i| lo[i] / d[i]).collect();
     let his: Vec<f64> = (0..n).map(|i| hi[i] / d[i]).collect();
-    let z = clarabel_qp(&hs, &gs, &los, &his)?;
+    let z = clarabel_qp(n, entries, &gs, &los, &his)?;
     Some(DVector::from_iterator(
         n,
         (0..n).map(|i| (z[i] * d[i]).clamp(lo[i], hi[i])),
@@ -51,20 +59,31 @@ fn scale(hii: f64) -> f64 {
     }
 }
 
-fn clarabel_qp(h: &DMatrix<f64>, g: &DVector<f64>, lo: &[f64], hi: &[f64]) -> Option<DVector<f64>> {
-    if !(h.iter().all(|v| v.is_finite()) && g.iter().all(|v| v.is_finite())) {
+/// Clarabel on the QP of the upper-triangle `entries` `(row, column, value)` of P (each once).
+fn clarabel_qp(
+    n: usize,
+    mut entries: Vec<(usize, usize, f64)>,
+    g: &DVector<f64>,
+    lo: &[f64],
+    hi: &[f64],
+) -> Option<DVector<f64>> {
+    if !(entries.iter().all(|e| e.2.is_finite()) && g.iter().all(|v| v.is_finite())) {
         return None;
     }
-    let n = g.len();
-    // Upper triangle of P, column-compressed: column j holds rows 0..=j.
-    let (mut colptr, mut rowval, mut nzval) = (vec![0], Vec::new(), Vec::new());
+    // Column-compressed: by column, rows ascending within each.
+    entries.sort_unstable_by_key(|&(i, j, _)| (j, i));
+    let mut colptr = Vec::with_capacity(n + 1);
+    let (mut rowval, mut nzval) = (Vec::with_capacity(entries.len()), Vec::new());
+    let mut k = 0;
     for j in 0..n {
-        for i in 0..=j {
-            rowval.push(i);
-            nzval.push(h[(i, j)]);
-        }
         colptr.push(rowval.len());
+        while k < entries.len() && entries[k].1 == j {
+            rowval.push(entries[k].0);
+            nzval.push(entries[k].2);
+            k += 1;
+        }
     }
+    colptr.push(rowval.len());
     let p = CscMatrix::new(n, n, colptr, rowval, nzval);
     let q: Vec<f64> = g.iter().copied().collect();
     // A p + s = b, s ≥ 0:  p_i ≤ hi_i  and  −p_i ≤ −lo_i (rows 2i and 2i + 1).
@@ -101,6 +120,7 @@ fn clarabel_qp(h: &DMatrix<f64>, g: &DVector<f64>, lo: &[f64], hi: &[f64]) -> Op
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::DMatrix;
 
     fn qp_value(h: &DMatrix<f64>, g: &DVector<f64>, p: &DVector<f64>) -> f64 {
         0.5 * p.dot(&(h * p)) + g.dot(p)
@@ -185,7 +205,8 @@ mod tests {
             ([-0.1, -10.0], [0.2, 10.0]),
             ([-1.0, -0.5], [0.0, 0.0]),
         ] {
-            let p = box_qp(&h, &g, &lo, &hi).expect("Clarabel solves it");
+            let p =
+                box_qp(&SymArrow::from_dense(h.clone()), &g, &lo, &hi).expect("Clarabel solves it");
             let q = active_set_qp(&h, &g, &lo, &hi);
             assert!((&p - &q).norm() < 1e-6, "{p} vs {q}");
         }
@@ -198,7 +219,7 @@ mod tests {
         let h = m2(1.0, 0.0, 1.0);
         let g = DVector::from_vec(vec![1.0, -1.0]);
         let (lo, hi) = ([-0.5, -10.0], [10.0, 0.0]);
-        let p = box_qp(&h, &g, &lo, &hi).expect("Clarabel solves it");
+        let p = box_qp(&SymArrow::from_dense(h.clone()), &g, &lo, &hi).expect("Clarabel solves it");
         assert!((p[0] + 0.5).abs() < 1e-6 && p[1].abs() < 1e-6, "{p}");
         let q = active_set_qp(&h, &g, &lo, &hi);
         assert!((&p - &q).norm() < 1e-6, "{p} vs {q}");
@@ -215,7 +236,8 @@ mod tests {
             ([-0.1, -10.0, -0.2], [0.2, 10.0, 0.1]),
             ([-1.0, -0.5, 0.0], [0.0, 0.0, 0.3]),
         ] {
-            let p = box_qp(&h, &g, &lo, &hi).expect("Clarabel solves it");
+            let p =
+                box_qp(&SymArrow::from_dense(h.clone()), &g, &lo, &hi).expect("Clarabel solves it");
             let q = active_set_qp(&h, &g, &lo, &hi);
             assert!((&p - &q).norm() < 1e-6, "{p} vs {q}");
         }
@@ -226,7 +248,7 @@ mod tests {
         let g = DVector::from_fn(n, |i, _| (i as f64) - 3.5);
         let lo = vec![-0.05; n];
         let hi = vec![0.1; n];
-        let p = box_qp(&h, &g, &lo, &hi).expect("Clarabel solves it");
+        let p = box_qp(&SymArrow::from_dense(h.clone()), &g, &lo, &hi).expect("Clarabel solves it");
         let q = active_set_qp(&h, &g, &lo, &hi);
         assert!((&p - &q).norm() < 1e-6, "{p} vs {q}");
     }

@@ -23,6 +23,32 @@ pub enum SolverKind {
     Lbfgs,
 }
 
+/// How the normal equations and the covariance of a fit of several experiments are computed
+/// ([`crate::estimate::arrow`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Structure {
+    /// Block-arrow when several experiments are fitted together, dense for one (default).
+    #[default]
+    Auto,
+    /// Dense P × P matrices, whatever the fit.
+    Dense,
+    /// Block-arrow: each experiment's own parameters (trigger offset, velocity, gains, RC) in
+    /// its own blocks, the shared ones by a Schur complement.
+    Arrow,
+}
+
+impl Structure {
+    /// Whether a fit of `members` experiments uses the block-arrow structure.
+    pub fn is_arrow(self, members: usize) -> bool {
+        match self {
+            Structure::Auto => members > 1,
+            Structure::Dense => false,
+            Structure::Arrow => true,
+        }
+    }
+}
+
 /// The optimiser and its tolerances; see each field for its default.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SolverSettings {
@@ -43,6 +69,10 @@ pub struct SolverSettings {
     /// see [`super::gauss_newton`]); each parameter's own step tolerance is the other test
     /// ([`crate::estimate::parameters::StepTolerances`]).
     pub step_tol_se: f64,
+    /// How the normal equations and the covariance are computed (default
+    /// [`Structure::Auto`]: block-arrow for several experiments, dense for one; the two agree
+    /// to rounding).
+    pub structure: Structure,
 }
 
 impl Default for SolverSettings {
@@ -53,6 +83,7 @@ impl Default for SolverSettings {
             final_rtol: 1e-7,
             max_iterations: 30,
             step_tol_se: 0.05,
+            structure: Structure::Auto,
         }
     }
 }

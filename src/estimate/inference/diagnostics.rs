@@ -32,10 +32,11 @@
 //! the verdict says so.
 
 use super::uncertainty::{sandwich_subset, Block, UncertaintySettings};
+use crate::estimate::arrow::ArrowJacobian;
 use crate::estimate::objective::{Evaluation, Target};
 use crate::estimate::parameters::{Estimate, NuisanceGroup, ParameterKind, ParameterLayout};
 use crate::signal::noise::{NoiseEstimate, NoiseSource};
-use nalgebra::{DMatrix, DVector};
+use nalgebra::DVector;
 use serde::Serialize;
 
 /// Standard deviations of the sampling error the goodness-of-fit threshold allows.
@@ -171,9 +172,8 @@ pub fn nuisance_estimates(
 /// tighter tolerance, `total` the full standard errors.
 pub fn budget(
     layout: &ParameterLayout,
-    jacobian: &DMatrix<f64>,
-    prior_rows: usize,
-    blocks: &[Block],
+    jacobian: &ArrowJacobian,
+    blocks: &[Vec<Block>],
     settings: &UncertaintySettings,
     numerical: Option<[f64; 2]>,
     total: Option<[f64; 2]>,
@@ -185,8 +185,7 @@ pub fn budget(
     let sd_with = |extra: &[usize]| -> Option<[f64; 2]> {
         let mut cols = law_cols.clone();
         cols.extend_from_slice(extra);
-        let u = sandwich_subset(jacobian, prior_rows, blocks, settings, &cols, pick)?;
-        Some(u.std)
+        sandwich_subset(jacobian, blocks, settings, &cols, pick)
     };
     let stat = sd_with(&[]);
     let growth = |group: NuisanceGroup| -> Option<[f64; 2]> {

@@ -13,5 +13,6 @@ pub use diagnostics::{
 };
 pub use influence::influence;
 pub use uncertainty::{
-    sandwich_with_priors, CovarianceMethod, NumericalBudget, Uncertainty, UncertaintySettings,
+    sandwich_with_priors, Block, CovarianceMethod, NumericalBudget, Uncertainty,
+    UncertaintySettings,
 };

@@ -54,8 +54,10 @@
 //!
 //! [`Target::scale_to_noise`]: crate::estimate::objective::Target::scale_to_noise
 
+use crate::estimate::arrow::{ArrowJacobian, Sandwich, SymArrow};
 use crate::settings::{require, SettingsError};
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, DVector};
+use rayon::prelude::*;
 use serde::Serialize;
 
 /// How the residual covariance is estimated.
@@ -164,11 +166,12 @@ pub struct Uncertainty {
     pub full_std: Vec<f64>,
 }
 
-/// One sensor's data residuals `e` and influences `g` (P × n) over its series.
+/// One sensor's data residuals `e` and influences `g` (w × n) over its series: `w` the columns
+/// of its experiment's block of the Jacobian ([`ArrowJacobian::blocks`]).
 pub type Block = (Vec<f64>, DMatrix<f64>);
 
 /// Pooled lag-1 autocorrelation of the residual series.
-fn lag1(series: &[Vec<f64>]) -> f64 {
+fn lag1<'a>(series: impl Iterator<Item = &'a [f64]>) -> f64 {
     let (mut num, mut den) = (0.0, 0.0);
     for e in series {
         for k in 1..e.len() {
@@ -237,19 +240,21 @@ fn newey_west(s: &[f64], p: usize, b: f64) -> DMatrix<f64> {
 }
 
 /// `H⁻¹ S H⁻¹` for `H = JᵀJ` (see the module docs), with the 2 × 2 fields for the columns
-/// `pair` (α and γ). `None` when H is singular or the result is not finite.
+/// `pair` (α and γ; shared columns). `blocks[e]` are experiment e's sensors. `None` when H is
+/// singular or the result is not finite.
 pub fn sandwich(
-    jacobian: &DMatrix<f64>,
-    blocks: &[Block],
+    jacobian: &ArrowJacobian,
+    blocks: &[Vec<Block>],
     settings: &UncertaintySettings,
     pair: [usize; 2],
 ) -> Option<Uncertainty> {
-    sandwich_with_priors(jacobian, 0, blocks, settings, pair)
+    sandwich_with_priors(jacobian, blocks, settings, pair)
 }
 
-/// The white-noise meat `Σ_blocks NW_1(g_k e_k)` of `blocks`, and per block the prewhitened
-/// residuals `u_k = e_k − φ e_{k−1}` (`u_0 = e_0`) with their recoloured influences
-/// `h_k = g_k + φ h_{k+1}` (`np` per sample, flattened), so that `Σ g_k e_k = Σ h_k u_k`.
+/// The white-noise meat `Σ_blocks NW_1(g_k e_k)` of one experiment's `blocks` (`np` columns)
+/// and per block the prewhitened residuals `u_k = e_k − φ e_{k−1}` (`u_0 = e_0`) with their
+/// recoloured influences `h_k = g_k + φ h_{k+1}` (`np` per sample, flattened), so that
+/// `Σ g_k e_k = Σ h_k u_k`.
 #[allow(clippy::type_complexity)]
 fn prewhiten(
     blocks: &[Block],
@@ -286,24 +291,42 @@ fn prewhiten(
     (s_white, whitened, recoloured)
 }
 
-/// [`sandwich`] of a Jacobian whose last `prior_rows` rows are prior residuals (see the module
-/// docs).
-pub fn sandwich_with_priors(
-    jacobian: &DMatrix<f64>,
-    prior_rows: usize,
-    blocks: &[Block],
+/// One experiment's prewhitened series: its white-noise meat, whitened residuals and
+/// recoloured influences ([`prewhiten`]).
+type Whitened = (DMatrix<f64>, Vec<Vec<f64>>, Vec<Vec<f64>>);
+
+/// The covariances of a fit in block-arrow parts: the estimate's (HAC or white, as `settings`
+/// say) and the white-noise one, with the residuals' lag-1 autocorrelation, the prewhitening
+/// coefficient and the bandwidth.
+struct Covariances {
+    cov: Sandwich,
+    white: Sandwich,
+    rho: f64,
+    phi: f64,
+    b: f64,
+}
+
+/// The sandwich's parts (see the module docs): experiments' meats in parallel when there are
+/// several; the meat in noise units plus the prior rows' `J_pᵀJ_p`.
+fn covariances(
+    jacobian: &ArrowJacobian,
+    blocks: &[Vec<Block>],
     settings: &UncertaintySettings,
-    pair: [usize; 2],
-) -> Option<Uncertainty> {
+) -> Option<Covariances> {
+    let part = &jacobian.partition;
+    assert_eq!(
+        blocks.len(),
+        part.members(),
+        "one list of blocks per experiment"
+    );
+    let parallel = part.members() > 1;
     let np = jacobian.ncols();
-    let jp = jacobian.rows(jacobian.nrows() - prior_rows, prior_rows);
-    let s_prior = jp.tr_mul(&jp);
-    let h = jacobian.tr_mul(jacobian);
-    let hinv = h.try_inverse()?;
-    let residuals: Vec<Vec<f64>> = blocks.iter().map(|(e, _)| e.clone()).collect();
-    let rho = lag1(&residuals);
-    let m: usize = blocks.iter().map(|(e, _)| e.len()).sum();
-    let mean_n = m as f64 / blocks.len().max(1) as f64;
+    let inv = jacobian.normal(parallel).inverse()?;
+    let all = || blocks.iter().flatten();
+    let rho = lag1(all().map(|(e, _)| e.as_slice()));
+    let m: usize = all().map(|(e, _)| e.len()).sum();
+    let n_blocks = all().count();
+    let mean_n = m as f64 / n_blocks.max(1) as f64;
     let dof = m as f64 / (m as f64 - np as f64).max(1.0);
     // Prewhitening: e_k = φ e_{k−1} + u_k (u_0 = e_0) turns Σ g_k e_k into Σ h_m u_m with
     // h_m = g_m + φ h_{m+1}; the whitened u are nearly independent.
@@ -311,77 +334,134 @@ pub fn sandwich_with_priors(
         CovarianceMethod::White => 0.0,
         CovarianceMethod::Hac => rho.clamp(0.0, MAX_PREWHITEN_RHO),
     };
-    let (s_white, whitened, recoloured) = prewhiten(blocks, np, phi);
+    let white_of = |(e, b): (usize, &Vec<Block>)| prewhiten(b, part.width(e), phi);
+    let whitened: Vec<Whitened> = if parallel {
+        blocks.par_iter().enumerate().map(white_of).collect()
+    } else {
+        blocks.iter().enumerate().map(white_of).collect()
+    };
     let b = match settings.method {
         CovarianceMethod::White => 1.0,
         CovarianceMethod::Hac => settings
             .bandwidth_samples
-            .unwrap_or_else(|| andrews_bandwidth(lag1(&whitened), mean_n))
+            .unwrap_or_else(|| {
+                let series = whitened.iter().flat_map(|w| w.1.iter().map(Vec::as_slice));
+                andrews_bandwidth(lag1(series), mean_n)
+            })
             .max(1.0),
     };
-    let mut s_hac = DMatrix::zeros(np, np);
-    if settings.method == CovarianceMethod::Hac {
-        for (u, hcol) in whitened.iter().zip(&recoloured) {
+    let hac_of = |(e, (_, us, hs)): (usize, &Whitened)| {
+        let w = part.width(e);
+        let mut out = DMatrix::zeros(w, w);
+        for (u, hcol) in us.iter().zip(hs) {
             let s: Vec<f64> = (0..u.len())
-                .flat_map(|k| (0..np).map(move |a| hcol[k * np + a] * u[k]))
+                .flat_map(|k| (0..w).map(move |a| hcol[k * w + a] * u[k]))
                 .collect();
-            s_hac += newey_west(&s, np, b);
+            out += newey_west(&s, w, b);
         }
-    }
-    let (cov_w, cov_hac) = if prior_rows == 0 {
-        (&hinv * s_white * &hinv * dof, &hinv * s_hac * &hinv * dof)
-    } else {
-        (
-            &hinv * (s_white * dof + &s_prior) * &hinv,
-            &hinv * (s_hac * dof + &s_prior) * &hinv,
-        )
+        out
     };
+    let s_prior = jacobian.prior_normal();
+    let meat = |parts: &mut dyn Iterator<Item = (usize, &DMatrix<f64>)>| {
+        let mut s = SymArrow::zeros(part.clone());
+        for (e, m) in parts {
+            s.add_block(e, m);
+        }
+        let mut total = SymArrow::zeros(part.clone());
+        total.add_scaled(dof, &s);
+        total.add_scaled(1.0, &s_prior);
+        total
+    };
+    let white = inv.sandwich(&meat(&mut whitened.iter().map(|w| &w.0).enumerate()));
     let cov = match settings.method {
-        CovarianceMethod::White => cov_w.clone(),
-        CovarianceMethod::Hac => cov_hac,
+        CovarianceMethod::White => white.clone(),
+        CovarianceMethod::Hac => {
+            let hac: Vec<DMatrix<f64>> = if parallel {
+                whitened.par_iter().enumerate().map(hac_of).collect()
+            } else {
+                whitened.iter().enumerate().map(hac_of).collect()
+            };
+            inv.sandwich(&meat(&mut hac.iter().enumerate()))
+        }
     };
-    let full_std: Vec<f64> = (0..np).map(|i| cov[(i, i)].sqrt()).collect();
+    Some(Covariances {
+        cov,
+        white,
+        rho,
+        phi,
+        b,
+    })
+}
+
+/// The standard errors of the columns `pair` from the covariances `c`, and the white-noise
+/// ones; `None` unless every column's standard error and the pair's white ones are finite and
+/// positive.
+fn pair_std(c: &Covariances, pair: [usize; 2]) -> Option<(DVector<f64>, [f64; 2], [f64; 2])> {
+    let full_var = c.cov.diagonal();
+    let full_std = full_var.map(f64::sqrt);
     let [a, g] = pair;
     let std = [full_std[a], full_std[g]];
-    let white_std = [cov_w[(a, a)].sqrt(), cov_w[(g, g)].sqrt()];
-    if !(full_std
+    let white_std = [
+        c.white.shared_entry(a, a).sqrt(),
+        c.white.shared_entry(g, g).sqrt(),
+    ];
+    let ok = full_std
         .iter()
         .chain(&white_std)
-        .all(|v| v.is_finite() && *v > 0.0))
-    {
-        return None;
-    }
+        .all(|v| v.is_finite() && *v > 0.0);
+    ok.then_some((full_std, std, white_std))
+}
+
+/// [`sandwich`]: the Jacobian's prior rows (`(θ − μ)/σ`, [`ArrowJacobian::priors`]) enter as
+/// independent observations of unit variance (see the module docs).
+pub fn sandwich_with_priors(
+    jacobian: &ArrowJacobian,
+    blocks: &[Vec<Block>],
+    settings: &UncertaintySettings,
+    pair: [usize; 2],
+) -> Option<Uncertainty> {
+    let c = covariances(jacobian, blocks, settings)?;
+    let (full_std, std, white_std) = pair_std(&c, pair)?;
+    let [a, g] = pair;
+    let cov = c.cov.to_dense();
+    let np = cov.nrows();
     Some(Uncertainty {
         covariance: [[cov[(a, a)], cov[(a, g)]], [cov[(g, a)], cov[(g, g)]]],
         std,
         correlation: cov[(a, g)] / (std[0] * std[1]),
         white_std,
         inflation: [std[0] / white_std[0], std[1] / white_std[1]],
-        rho,
-        prewhitening: phi,
-        bandwidth_samples: b,
+        rho: c.rho,
+        prewhitening: c.phi,
+        bandwidth_samples: c.b,
         method: settings.method,
         full_covariance: (0..np)
             .map(|i| (0..np).map(|j| cov[(i, j)]).collect())
             .collect(),
-        full_std,
+        full_std: full_std.iter().copied().collect(),
     })
 }
 
-/// The sandwich over the parameter columns `cols` only (the others held at their estimates):
-/// the Jacobian's columns and the influences' rows `cols`, `pair` given as positions in `cols`.
+/// The standard errors of the pair over the parameter columns `cols` only (the others held at
+/// their estimates): the Jacobian's columns and the influences' rows `cols`, `pair` given as
+/// positions in `cols` (shared columns). `None` as [`sandwich`].
 pub fn sandwich_subset(
-    jacobian: &DMatrix<f64>,
-    prior_rows: usize,
-    blocks: &[Block],
+    jacobian: &ArrowJacobian,
+    blocks: &[Vec<Block>],
     settings: &UncertaintySettings,
     cols: &[usize],
     pair: [usize; 2],
-) -> Option<Uncertainty> {
-    let j = jacobian.select_columns(cols);
-    let b: Vec<Block> = blocks
+) -> Option<[f64; 2]> {
+    let (j, keep) = jacobian.select_columns(cols);
+    let b: Vec<Vec<Block>> = blocks
         .iter()
-        .map(|(e, g)| (e.clone(), g.select_rows(cols)))
+        .zip(&keep)
+        .map(|(bs, k)| {
+            bs.iter()
+                .map(|(e, g)| (e.clone(), g.select_rows(k)))
+                .collect()
+        })
         .collect();
-    sandwich_with_priors(&j, prior_rows, &b, settings, pair)
+    let c = covariances(&j, &b, settings)?;
+    pair_std(&c, pair).map(|(_, std, _)| std)
 }

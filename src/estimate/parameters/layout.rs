@@ -37,6 +37,7 @@ use super::kinds::{NuisanceGroup, ParameterKind};
 use super::nuisances::NuisanceBuilder;
 use super::settings::ParameterSettings;
 use crate::chain::law::{Law, LawParam, Params};
+use crate::estimate::arrow::Partition;
 use crate::estimate::objective::{Reading, Stated};
 use crate::settings::SettingsError;
 use nalgebra::{DMatrix, DVector};
@@ -397,6 +398,53 @@ impl ParameterLayout {
             j[(row, i)] = 1.0 / q.std;
         }
         (r, j)
+    }
+
+    /// [`ParameterLayout::prior_residuals`] with each prior row as the column it depends on
+    /// and its derivative there (`1/σ`).
+    pub fn prior_rows(&self, x: &DVector<f64>) -> (DVector<f64>, Vec<(usize, f64)>) {
+        self.check(x);
+        let with: Vec<(usize, Prior)> = self
+            .parameters
+            .iter()
+            .enumerate()
+            .filter_map(|(i, p)| p.prior.map(|q| (i, q)))
+            .collect();
+        let r = DVector::from_iterator(
+            with.len(),
+            with.iter().map(|(i, q)| (x[*i] - q.mean) / q.std),
+        );
+        (r, with.iter().map(|(i, q)| (*i, 1.0 / q.std)).collect())
+    }
+
+    /// The columns of a fit of `members` experiments split into shared ones and each
+    /// experiment's own (its trigger offset, velocity, gains and RC), for the block-arrow
+    /// normal equations; with `arrow` false every column shared (dense).
+    pub fn partition(&self, members: usize, arrow: bool) -> Partition {
+        if !arrow {
+            return Partition::dense(self.len(), members);
+        }
+        let mut shared = Vec::new();
+        let mut locals = vec![Vec::new(); members];
+        for (i, p) in self.parameters.iter().enumerate() {
+            let own = match p.kind {
+                ParameterKind::Law(_) => None,
+                ParameterKind::TriggerOffset { experiment }
+                | ParameterKind::Velocity { experiment } => Some(experiment),
+                ParameterKind::Gain { experiment, .. } | ParameterKind::Rc { experiment } => {
+                    experiment
+                }
+            };
+            match own.filter(|&e| e < members) {
+                Some(e) => locals[e].push(i),
+                None => shared.push(i),
+            }
+        }
+        Partition {
+            n: self.len(),
+            shared,
+            locals,
+        }
     }
 
     fn check(&self, x: &DVector<f64>) {
