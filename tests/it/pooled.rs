@@ -183,3 +183,68 @@ fn a_pooled_fit_recovers_every_shot() {
     let one = fit_experiments(&e[..1], &settings(Structure::Auto)).expect("one shot");
     assert!(r.alpha().std.unwrap() * 2.0 < one.alpha().std.unwrap());
 }
+
+/// Coverage of the pooled standard errors over 100 noise replicates of a 4-shot campaign
+/// (each shot its own velocity off by N(0, 2 %) with a 2 % sd stated, gains N(1, 3 %) with
+/// `gain_sd = 0.03` stated, a fitted 0.4 µs trigger offset; 42 parameters): the truth within
+/// ±1 sd in 55–82 % and within ±2 sd in 88–100 % of the fits, for α, for γ and for the 400
+/// velocities — about 3 binomial sd of 100 replicates around the nominal 68.3 % and 95.4 %
+/// (an sd too small by a third would cover ±2 sd in ~85 %).
+#[test]
+fn pooled_standard_errors_cover_the_truth() {
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, Normal};
+    use rayon::prelude::*;
+    const REPLICATES: u64 = 100;
+    let truth = Lab::steel().params;
+    let z: Vec<([f64; 2], Vec<f64>)> = (0..REPLICATES)
+        .into_par_iter()
+        .map(|r| {
+            let mut rng = rand::rngs::StdRng::seed_from_u64(70_000 + r);
+            let labs: Vec<Lab> = (0..4)
+                .map(|k| Lab {
+                    velocity_error: Normal::new(0.0, 0.02).unwrap().sample(&mut rng),
+                    seed: 3000 + 4 * r + k as u64,
+                    ..shot(k)
+                })
+                .collect();
+            let exps: Vec<Experiment> = labs
+                .iter()
+                .enumerate()
+                .map(|(k, l)| l.recording(80_000 + 4 * r + k as u64).0)
+                .collect();
+            let e: Vec<&Experiment> = exps.iter().collect();
+            let f = fit_experiments(&e, &settings(Structure::Auto)).expect("pooled fit");
+            assert_eq!(f.status, FitStatus::Converged);
+            let zt = [LawParam::Alpha, LawParam::Gamma].map(|q| {
+                let est = f.law_estimate(q).unwrap();
+                (est.value - truth.value(q)) / est.std.unwrap()
+            });
+            let zv = labs
+                .iter()
+                .zip(&f.nuisances)
+                .map(|(l, n)| z(n.velocity_m_s.value, n.velocity_m_s.std, l.v_true()))
+                .collect();
+            (zt, zv)
+        })
+        .collect();
+    let cover = |zs: &[f64], lim: f64| {
+        zs.iter().filter(|v| v.abs() <= lim).count() as f64 / zs.len() as f64
+    };
+    let series: [(&str, Vec<f64>); 3] = [
+        ("alpha", z.iter().map(|(t, _)| t[0]).collect()),
+        ("gamma", z.iter().map(|(t, _)| t[1]).collect()),
+        ("velocity", z.iter().flat_map(|(_, v)| v.clone()).collect()),
+    ];
+    for (name, zs) in &series {
+        let (c1, c2) = (cover(zs, 1.0), cover(zs, 2.0));
+        println!(
+            "{name}: ±1 sd {:.1} %, ±2 sd {:.1} % of {}",
+            100.0 * c1,
+            100.0 * c2,
+            zs.len()
+        );
+        assert!((0.55..=0.82).contains(&c1), "{name}: ±1 sd covers {c1}");
+        assert!(c2 >= 0.88, "{name}: ±2 sd covers {c2}");
+    }
+}
