@@ -1,11 +1,13 @@
 //! `granfit profile`: profile likelihoods of the law's parameters of one experiment, with the
-//! profile 95 % interval beside the Wald interval (`granfit::estimate::profile`).
+//! profile 95 % interval beside the Wald interval (`granfit::estimate::profile`); with
+//! `--results DIR` kept in `DIR` and, with `--resume`, reused when its inputs are the same.
 //!
 //! Exit codes: 2 for bad input (a manifest that does not load, an unknown or foreign parameter
 //! name, a bad option, an output that would overwrite an input), 1 when the fit fails.
 
 use super::{failure, input_error, option_failure, output_file, Failure, Opts};
 use granfit::estimate::studies::profile::{profile, ParameterProfile, ProfileReport};
+use granfit::estimate::studies::results::inputs_hash;
 use granfit::estimate::FitError;
 use granfit::figures::profile::decimals;
 use granfit::figures::profile_figure;
@@ -36,7 +38,34 @@ pub fn run(a: Args) -> Result<(), Failure> {
     let c = a.options.read()?;
     let (settings, grid) = c.settings().map_err(option_failure)?;
     let exp = load_manifest(&a.manifest).map_err(|e| input_error(e.to_string()))?;
-    let report = profile(&exp, &settings, &grid).map_err(|e| fit_failure(&a.manifest, e))?;
+    let store = c.results.store();
+    if let Some(s) = &store {
+        s.remove_stale();
+    }
+    let stored = store
+        .as_ref()
+        .map(|s| (s, inputs_hash(&exp, &format!("{settings:?} {grid:?}"))));
+    let resumed = stored
+        .as_ref()
+        .and_then(|(s, hash)| s.resume_profile(&a.manifest, hash));
+    let reused = usize::from(resumed.is_some());
+    let report = match resumed {
+        Some(r) => r,
+        None => {
+            let r = profile(&exp, &settings, &grid).map_err(|e| fit_failure(&a.manifest, e))?;
+            if let Some((s, hash)) = &stored {
+                s.save_profile(&a.manifest, hash, &r)
+                    .map_err(|e| failure(e.to_string()))?;
+            }
+            r
+        }
+    };
+    if let Some(s) = &store {
+        eprintln!(
+            "granfit: {reused} of 1 results reused from {}",
+            s.dir.display()
+        );
+    }
     let mut doc = format!("{:#}\n", report.document());
     if let Some(out) = &c.out {
         write_outputs(&exp, out, &report, &doc)?;

@@ -2,6 +2,7 @@
 //! profile and the grid; [`ProfileOptions::settings`] makes the fit's and the grid's settings.
 
 use super::fit::{fit_options, json_option, FitOptions};
+use super::results::{results_options, ResultsOptions};
 use super::{CommandOptions, Front, Kind, OptionDef, OptionError, Options};
 use crate::estimate::studies::ProfileSettings;
 use crate::estimate::FitSettings;
@@ -22,6 +23,8 @@ pub struct ProfileOptions {
     pub json: bool,
     /// `out`.
     pub out: Option<PathBuf>,
+    /// `results`, `resume`.
+    pub results: ResultsOptions,
 }
 
 impl Default for ProfileOptions {
@@ -34,6 +37,7 @@ impl Default for ProfileOptions {
             width_sd: g.width_sd,
             json: false,
             out: None,
+            results: ResultsOptions::default(),
         }
     }
 }
@@ -89,6 +93,12 @@ impl CommandOptions for ProfileOptions {
             )
             .only(Front::Cli),
         ];
+        // One experiment: its result can be kept and reused, there is nothing to shard.
+        defs.extend(
+            results_options(|c: &mut Self| &mut c.results)
+                .into_iter()
+                .filter(|d| d.name != "shard"),
+        );
         defs.extend(fit_options(|c: &mut Self| &mut c.fit));
         Options::new(defs)
     }

@@ -383,3 +383,35 @@ fn a_comparison_resumes() {
     assert_eq!(reused(&again), (2, 2));
     assert_eq!(ok(&again), clean);
 }
+
+/// `granfit profile --results` keeps a shot's profiles: `--resume` prints the same document
+/// without re-fitting, other settings (another grid) profile again.
+#[test]
+fn a_profile_resumes() {
+    let dir = tmpdir("profile");
+    campaign(&dir, "1.4", "1");
+    let shot = format!("lab/run.toml#{}", "run-001");
+    let args = [
+        "profile",
+        shot.as_str(),
+        "--params",
+        "alpha",
+        "--points",
+        "4",
+        "--json",
+        "--results",
+        "p",
+    ];
+    let first = granfit(&args, &dir);
+    let clean = ok(&first);
+    assert_eq!(reused(&first), (0, 1));
+    let again = granfit(&[&args[..], &["--resume"]].concat(), &dir);
+    assert_eq!(reused(&again), (1, 1));
+    assert_eq!(ok(&again), clean);
+    let other = granfit(
+        &[&args[..], &["--resume", "--width-sd", "3"]].concat(),
+        &dir,
+    );
+    assert_eq!(reused(&other), (0, 1));
+    assert_ne!(ok(&other), clean);
+}

@@ -147,7 +147,7 @@ fn resolve_name(name: &str, law: Law) -> Result<LawParam, SettingsError> {
 }
 
 /// One grid point of a profile.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub struct ProfilePoint {
     /// The value θ is held at.
     pub value: f64,

@@ -12,8 +12,12 @@
 //! again and its file replaced).
 
 use super::compare::ExperimentComparison;
+use super::profile::ProfileReport;
 use super::protocol::PaperProtocol;
-pub use super::record::{decode_comparison, decode_report, encode_comparison, encode_report};
+pub use super::record::{
+    decode_comparison, decode_profile, decode_report, encode_comparison, encode_profile,
+    encode_report,
+};
 use crate::estimate::fit::FitReport;
 use crate::estimate::report::put_fit;
 use crate::io::files::write_atomic;
@@ -302,6 +306,28 @@ impl ResultStore {
     /// The result file of a comparison.
     pub fn comparison_file(&self, path: &Path) -> PathBuf {
         self.file(path).with_extension("compare.json")
+    }
+
+    /// Writes one experiment's profiles (`granfit profile --results`), beside its fit as
+    /// `<name>-<hash>.profile.json` (`result`: the `granfit profile --json` document).
+    pub fn save_profile(
+        &self,
+        path: &Path,
+        hash: &str,
+        r: &ProfileReport,
+    ) -> Result<(), ResultsError> {
+        let cbor = encode_profile(r).map_err(|m| encode_error(path, m))?;
+        self.write(&self.profile_file(path), path, hash, &r.document(), &cbor)
+    }
+
+    /// The result file of a profile.
+    pub fn profile_file(&self, path: &Path) -> PathBuf {
+        self.file(path).with_extension("profile.json")
+    }
+
+    /// The stored profiles of the experiment at `path`, as [`ResultStore::resume`].
+    pub fn resume_profile(&self, path: &Path, hash: &str) -> Option<ProfileReport> {
+        decode_profile(&self.read(&self.profile_file(path), hash)?).ok()
     }
 
     /// Writes a result document: `result` as `--json` prints it, `record` losslessly.
