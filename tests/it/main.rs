@@ -7,6 +7,7 @@ mod reference;
 mod campaign;
 mod compare;
 mod crystals;
+mod design;
 mod figures;
 mod fit_calibration;
 mod fit_cli;

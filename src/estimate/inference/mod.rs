@@ -1,9 +1,11 @@
 //! What a fit knows of its own uncertainty: every recorded sample's influence on the estimate
 //! ([`mod@influence`]), the sandwich covariance with a HAC residual covariance ([`uncertainty`]),
-//! and the diagnostics of a fitted recording — nuisance estimates, the uncertainty budget and
-//! the goodness of fit ([`diagnostics`]; `docs/model.md` §7–8).
+//! the diagnostics of a fitted recording — nuisance estimates, the uncertainty budget and
+//! the goodness of fit ([`diagnostics`]; `docs/model.md` §7–8) — and the covariance a fit would
+//! report on a recording of a known noise model ([`expected`], §14).
 
 pub mod diagnostics;
+pub mod expected;
 pub mod influence;
 pub mod uncertainty;
 

@@ -1,0 +1,195 @@
+//! Planning an experiment (`docs/model.md` §14): the standard deviation `granfit design`
+//! predicts is the spread of what `granfit fit` estimates on replicates of the recording, and
+//! the sensors it chooses are the best of the layouts it could have chosen.
+
+use crate::fit_support;
+
+use fit_support::lab::Lab;
+use granfit::chain::law::Params;
+use granfit::estimate::studies::design::{choose_sensors, predict, DesignSettings, DesignTarget};
+use granfit::estimate::{fit_experiment, FitSettings, FitStatus, ParameterSettings};
+use granfit::LawParam;
+use rayon::prelude::*;
+
+/// Sample sd of `v`.
+fn spread(v: &[f64]) -> f64 {
+    let n = v.len() as f64;
+    let m = v.iter().sum::<f64>() / n;
+    (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
+}
+
+/// The predicted sd of α and γ against the spread of α̂, γ̂ over `n` noise replicates of `lab`
+/// fitted with `settings`: within `tol` (relative). With 300 replicates the sample sd has a
+/// relative standard error of 1/√598 = 4.1 %.
+fn check_prediction(what: &str, lab: &Lab, settings: &FitSettings, n: u64, tol: f64) {
+    let (clean, _) = lab.clean();
+    let d = DesignSettings {
+        noise: granfit::estimate::studies::design::NoiseModel {
+            frac: lab.noise_frac,
+            rho: lab.rho,
+            sd_n: None,
+        },
+        ..DesignSettings::at(lab.params)
+    };
+    let p = predict(&clean, settings, &d).expect("a prediction");
+    let fits: Vec<[f64; 4]> = (0..n)
+        .into_par_iter()
+        .map(|r| {
+            let (e, _) = lab.recording(20_000 + r);
+            let f = fit_experiment(&e, settings).expect("fit");
+            assert_eq!(f.status, FitStatus::Converged);
+            let (a, g) = (f.alpha(), f.gamma());
+            [a.value, g.value, a.std.unwrap(), g.std.unwrap()]
+        })
+        .collect();
+    for (k, q) in [LawParam::Alpha, LawParam::Gamma].into_iter().enumerate() {
+        let predicted = p.std_of(q).unwrap();
+        let values: Vec<f64> = fits.iter().map(|f| f[k]).collect();
+        let observed = spread(&values);
+        let reported = fits.iter().map(|f| f[2 + k]).sum::<f64>() / n as f64;
+        println!(
+            "{what}, {q:?}: predicted sd {predicted:.4e}, spread of {n} fits {observed:.4e} \
+             ({:+.1} %), mean reported sd {reported:.4e}",
+            100.0 * (predicted / observed - 1.0)
+        );
+        assert!(
+            (predicted / observed - 1.0).abs() <= tol,
+            "{what}, {q:?}: predicted {predicted} against a spread of {observed}"
+        );
+    }
+}
+
+/// The issue's benchmark scene: 70 steel beads, 1.55 m/s, (1.74, −4.9), the paper's 8 sensors,
+/// every 0.2 µs, 1 % white noise: the prediction within ±10 % of the spread of 300 fits.
+#[test]
+fn the_prediction_is_the_spread_of_fitted_replicates() {
+    let lab = Lab {
+        params: Params::new(1.74, -4.9),
+        v_stated: 1.55,
+        ..Lab::steel()
+    };
+    check_prediction(
+        "steel, white noise",
+        &lab,
+        &FitSettings::default(),
+        300,
+        0.10,
+    );
+}
+
+/// With the velocity stated to 2 %, gains to 3 % (the replicates drawn from those priors: each
+/// its own velocity error and gains) and a fitted trigger offset, under AR(1) noise (ρ 0.8):
+/// within ±15 % of the spread of 300 fits.
+#[test]
+fn the_prediction_holds_with_nuisances_and_ar1_noise() {
+    let settings = FitSettings {
+        parameters: ParameterSettings {
+            fit_trigger: true,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let lab = Lab {
+        velocity_sd_rel: Some(0.02),
+        gain_sd_stated: Some(0.03),
+        rho: 0.8,
+        ..Lab::steel()
+    };
+    let (clean, _) = lab.clean();
+    let d = DesignSettings {
+        noise: granfit::estimate::studies::design::NoiseModel {
+            frac: lab.noise_frac,
+            rho: lab.rho,
+            sd_n: None,
+        },
+        ..DesignSettings::at(lab.params)
+    };
+    let p = predict(&clean, &settings, &d).expect("a prediction");
+    assert_eq!(p.parameters.len(), 2 + 1 + 1 + 8);
+    let n = 300;
+    let fits: Vec<[f64; 2]> = (0..n)
+        .into_par_iter()
+        .map(|r| {
+            use rand::SeedableRng;
+            use rand_distr::{Distribution, Normal};
+            let mut rng = rand::rngs::StdRng::seed_from_u64(30_000 + r);
+            let l = Lab {
+                velocity_error: Normal::new(0.0, 0.02).unwrap().sample(&mut rng),
+                gain_sd: 0.03,
+                seed: 5_000 + r,
+                ..lab.clone()
+            };
+            let (e, _) = l.recording(40_000 + r);
+            let f = fit_experiment(&e, &settings).expect("fit");
+            assert_eq!(f.status, FitStatus::Converged);
+            [f.alpha().value, f.gamma().value]
+        })
+        .collect();
+    for (k, q) in [LawParam::Alpha, LawParam::Gamma].into_iter().enumerate() {
+        let predicted = p.std_of(q).unwrap();
+        let observed = spread(&fits.iter().map(|f| f[k]).collect::<Vec<_>>());
+        println!(
+            "nuisances + AR(1), {q:?}: predicted {predicted:.4e}, spread {observed:.4e} ({:+.1} %)",
+            100.0 * (predicted / observed - 1.0)
+        );
+        assert!((predicted / observed - 1.0).abs() <= 0.15, "{q:?}");
+    }
+    // The budget adds up: statistical² + each group's growth² ≈ total² only when the groups
+    // are uncorrelated; at least every part is below the total.
+    for (name, b) in &p.budget {
+        assert!(b.statistical <= b.total * (1.0 + 1e-9), "{name}: {b:?}");
+        for g in [b.velocity, b.gains, b.trigger].into_iter().flatten() {
+            assert!(g <= b.total, "{name}: {b:?}");
+        }
+    }
+}
+
+/// Choosing 3 of 8 candidate beads for α: the choice is the best of all 56 layouts (checked
+/// by exhaustive search), and it beats the paper's first three sensors.
+#[test]
+fn the_chosen_sensors_are_the_best_layout() {
+    let lab = Lab {
+        params: Params::new(1.74, -4.9),
+        v_stated: 1.55,
+        ..Lab::steel()
+    };
+    let (clean, _) = lab.clean();
+    let settings = FitSettings::default();
+    let d = DesignSettings::at(lab.params);
+    let candidates = [5, 12, 20, 30, 40, 50, 60, 68];
+    let c = choose_sensors(&clean, &settings, &d, 3, &candidates, DesignTarget::Alpha)
+        .expect("a choice");
+    let mut best = (f64::INFINITY, vec![]);
+    for i in 0..8 {
+        for j in i + 1..8 {
+            for k in j + 1..8 {
+                let s = vec![candidates[i], candidates[j], candidates[k]];
+                let dd = DesignSettings {
+                    sensors: Some(s.clone()),
+                    ..d.clone()
+                };
+                let m = predict(&clean, &settings, &dd)
+                    .map_or(f64::INFINITY, |p| p.std_of(LawParam::Alpha).unwrap());
+                if m < best.0 {
+                    best = (m, s);
+                }
+            }
+        }
+    }
+    println!(
+        "chosen {:?} (sd α {:.4e}, {} evaluations), exhaustive best {:?} ({:.4e})",
+        c.sensors, c.merit, c.evaluations, best.1, best.0
+    );
+    assert!(
+        c.merit <= best.0 * (1.0 + 1e-9),
+        "{:?} against {:?}",
+        c.sensors,
+        best.1
+    );
+    let paper = DesignSettings {
+        sensors: Some(vec![9, 16, 24]),
+        ..d
+    };
+    let p = predict(&clean, &settings, &paper).unwrap();
+    assert!(c.merit <= p.std_of(LawParam::Alpha).unwrap());
+}
