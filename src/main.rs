@@ -42,6 +42,12 @@ enum Cmd {
     /// included) is re-fitted; the interval is where the profile crosses the threshold that
     /// makes it agree with the sandwich sd for a parabola. The Wald interval is printed beside.
     Profile(cli::profile::Args),
+    /// Predict the standard deviations a fit would report before the experiment is recorded.
+    ///
+    /// At assumed law parameters and a noise model, on the manifest's scene: each parameter's
+    /// predicted sd and budget, their correlation and identifiability, the best sensors for an
+    /// estimate (--choose-sensors), and a campaign's precision (--velocities, --shots).
+    Design(cli::design::Args),
 }
 
 fn main() -> ExitCode {
@@ -54,6 +60,7 @@ fn main() -> ExitCode {
         Cmd::Plot(a) => cli::plot::run(a),
         Cmd::Compare(a) => cli::compare::run(a),
         Cmd::Profile(a) => cli::profile::run(a),
+        Cmd::Design(a) => cli::design::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -4,6 +4,7 @@
 //! subcommands call the library and print; nothing else.
 
 pub mod compare;
+pub mod design;
 pub mod fit;
 pub mod plot;
 pub mod profile;

@@ -7,6 +7,7 @@ use crate::chain::material::Material;
 use crate::estimate::inference::{CovarianceMethod, NumericalBudget};
 use crate::estimate::parameters::NuisanceGroup;
 use crate::estimate::studies::batch::Protocol;
+use crate::estimate::studies::design::DesignTarget;
 use crate::estimate::{SolverKind, Structure};
 use crate::io::did_you_mean;
 use crate::signal::baseline::BaselineRule;
@@ -101,6 +102,12 @@ choice!(Structure, [
     Structure::Arrow => "arrow", ["block-arrow"]; "each experiment's own parameters in its own blocks, the shared ones by a Schur complement",
 ]);
 
+choice!(DesignTarget, [
+    DesignTarget::Alpha => "alpha"; "the predicted sd of α",
+    DesignTarget::Gamma => "gamma"; "the predicted sd of γ",
+    DesignTarget::Det => "det", ["d-optimal"]; "the determinant of the predicted covariance of the law's parameters (D-optimality)",
+]);
+
 choice!(CovarianceMethod, [
     CovarianceMethod::Hac => "hac"; "AR(1)-prewhitened Newey–West with Andrews' bandwidth",
     CovarianceMethod::White => "white"; "independent samples (right for white noise only)",
@@ -176,6 +183,7 @@ mod tests {
         check::<Law>();
         check::<SolverKind>();
         check::<Structure>();
+        check::<DesignTarget>();
         check::<CovarianceMethod>();
         check::<BaselineRule>();
         check::<NuisanceGroup>();

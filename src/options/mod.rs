@@ -20,6 +20,7 @@
 
 pub mod choices;
 pub mod compare;
+pub mod design;
 pub mod fit;
 pub mod law;
 pub mod profile;

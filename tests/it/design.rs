@@ -6,7 +6,9 @@ use crate::fit_support;
 
 use fit_support::lab::Lab;
 use granfit::chain::law::Params;
-use granfit::estimate::studies::design::{choose_sensors, predict, DesignSettings, DesignTarget};
+use granfit::estimate::studies::design::{
+    choose_sensors, predict, DesignSettings, DesignTarget, NoiseModel,
+};
 use granfit::estimate::{fit_experiment, FitSettings, FitStatus, ParameterSettings};
 use granfit::LawParam;
 use rayon::prelude::*;
@@ -24,7 +26,7 @@ fn spread(v: &[f64]) -> f64 {
 fn check_prediction(what: &str, lab: &Lab, settings: &FitSettings, n: u64, tol: f64) {
     let (clean, _) = lab.clean();
     let d = DesignSettings {
-        noise: granfit::estimate::studies::design::NoiseModel {
+        noise: NoiseModel {
             frac: lab.noise_frac,
             rho: lab.rho,
             sd_n: None,
@@ -97,7 +99,7 @@ fn the_prediction_holds_with_nuisances_and_ar1_noise() {
     };
     let (clean, _) = lab.clean();
     let d = DesignSettings {
-        noise: granfit::estimate::studies::design::NoiseModel {
+        noise: NoiseModel {
             frac: lab.noise_frac,
             rho: lab.rho,
             sd_n: None,
@@ -145,7 +147,8 @@ fn the_prediction_holds_with_nuisances_and_ar1_noise() {
 }
 
 /// Choosing 3 of 8 candidate beads for α: the choice is the best of all 56 layouts (checked
-/// by exhaustive search), and it beats the paper's first three sensors.
+/// by exhaustive search at the same noise sd, the choice's), and it beats the paper's first
+/// three sensors.
 #[test]
 fn the_chosen_sensors_are_the_best_layout() {
     let lab = Lab {
@@ -159,17 +162,27 @@ fn the_chosen_sensors_are_the_best_layout() {
     let candidates = [5, 12, 20, 30, 40, 50, 60, 68];
     let c = choose_sensors(&clean, &settings, &d, 3, &candidates, DesignTarget::Alpha)
         .expect("a choice");
+    let fixed = DesignSettings {
+        noise: NoiseModel {
+            sd_n: Some(c.prediction.noise_sd_n[0]),
+            ..d.noise
+        },
+        ..d.clone()
+    };
+    let sd_at = |sensors: Vec<usize>| {
+        let dd = DesignSettings {
+            sensors: Some(sensors),
+            ..fixed.clone()
+        };
+        predict(&clean, &settings, &dd)
+            .map_or(f64::INFINITY, |p| p.std_of(LawParam::Alpha).unwrap())
+    };
     let mut best = (f64::INFINITY, vec![]);
     for i in 0..8 {
         for j in i + 1..8 {
             for k in j + 1..8 {
                 let s = vec![candidates[i], candidates[j], candidates[k]];
-                let dd = DesignSettings {
-                    sensors: Some(s.clone()),
-                    ..d.clone()
-                };
-                let m = predict(&clean, &settings, &dd)
-                    .map_or(f64::INFINITY, |p| p.std_of(LawParam::Alpha).unwrap());
+                let m = sd_at(s.clone());
                 if m < best.0 {
                     best = (m, s);
                 }
@@ -180,16 +193,100 @@ fn the_chosen_sensors_are_the_best_layout() {
         "chosen {:?} (sd α {:.4e}, {} evaluations), exhaustive best {:?} ({:.4e})",
         c.sensors, c.merit, c.evaluations, best.1, best.0
     );
+    // The choice's designs are sliced from one simulation, the exhaustive ones simulated
+    // each: they agree to the integrator's tolerance, far below the designs' differences.
     assert!(
-        c.merit <= best.0 * (1.0 + 1e-9),
+        c.merit <= best.0 * (1.0 + 1e-4),
         "{:?} against {:?}",
         c.sensors,
         best.1
     );
-    let paper = DesignSettings {
-        sensors: Some(vec![9, 16, 24]),
+    assert!(c.merit <= sd_at(vec![9, 16, 24]));
+}
+
+/// Four of the 70 beads for α: the chosen layout's predicted sd is at most that of each of 200
+/// random 4-sensor layouts and of the paper's 9, 24, 40, 63 (at the same noise sd); and over
+/// 200 noise replicates fitted with each, the spread of α̂ with the chosen sensors is smaller
+/// than with the paper's by the predicted factor, within ±15 %.
+#[test]
+fn four_chosen_sensors_beat_random_layouts_and_the_replicates_confirm_it() {
+    use rand::seq::SliceRandom;
+    use rand::SeedableRng;
+    let lab = Lab {
+        params: Params::new(1.74, -4.9),
+        v_stated: 1.55,
+        ..Lab::steel()
+    };
+    let (clean, _) = lab.clean();
+    let settings = FitSettings::default();
+    let d = DesignSettings::at(lab.params);
+    let all: Vec<usize> = (1..=70).collect();
+    let c = choose_sensors(&clean, &settings, &d, 4, &all, DesignTarget::Alpha).expect("a choice");
+    let sd = c.prediction.noise_sd_n[0];
+    let fixed = DesignSettings {
+        noise: NoiseModel {
+            sd_n: Some(sd),
+            ..d.noise
+        },
         ..d
     };
-    let p = predict(&clean, &settings, &paper).unwrap();
-    assert!(c.merit <= p.std_of(LawParam::Alpha).unwrap());
+    let sd_at = |sensors: &[usize]| {
+        let dd = DesignSettings {
+            sensors: Some(sensors.to_vec()),
+            ..fixed.clone()
+        };
+        predict(&clean, &settings, &dd)
+            .map_or(f64::INFINITY, |p| p.std_of(LawParam::Alpha).unwrap())
+    };
+    let mut rng = rand::rngs::StdRng::seed_from_u64(4);
+    let layouts: Vec<Vec<usize>> = (0..200)
+        .map(|_| {
+            let mut s: Vec<usize> = all.choose_multiple(&mut rng, 4).copied().collect();
+            s.sort_unstable();
+            s
+        })
+        .collect();
+    let worst_beaten = layouts
+        .par_iter()
+        .map(|s| sd_at(s))
+        .reduce(|| f64::INFINITY, f64::min);
+    let paper = [9, 24, 40, 63];
+    let sd_paper = sd_at(&paper);
+    println!(
+        "chosen {:?}: predicted sd α {:.4e}; best of 200 random layouts {worst_beaten:.4e}; \
+         paper {paper:?} {sd_paper:.4e}",
+        c.sensors, c.merit
+    );
+    assert!(c.merit <= worst_beaten * (1.0 + 1e-4));
+    assert!(c.merit <= sd_paper);
+    // Replicates at the same noise sd (N) for both layouts.
+    let spread_of = |sensors: &[usize]| {
+        let l = Lab {
+            sensors: Some(sensors.to_vec()),
+            ..lab.clone()
+        };
+        let peak = l.clean().1.clean_peak_n;
+        let l = Lab {
+            noise_frac: sd / peak,
+            ..l
+        };
+        let a: Vec<f64> = (0..200u64)
+            .into_par_iter()
+            .map(|r| {
+                let (e, _) = l.recording(60_000 + r);
+                let f = fit_experiment(&e, &settings).expect("fit");
+                assert_eq!(f.status, FitStatus::Converged);
+                f.alpha().value
+            })
+            .collect();
+        spread(&a)
+    };
+    let (chosen, paper_spread) = (spread_of(&c.sensors), spread_of(&paper));
+    let predicted = c.merit / sd_paper;
+    let observed = chosen / paper_spread;
+    println!("gain: predicted {predicted:.3}, observed {observed:.3} over 200 replicates each");
+    assert!(
+        (observed / predicted - 1.0).abs() <= 0.15,
+        "{observed} against {predicted}"
+    );
 }

@@ -3,6 +3,7 @@
 //! (`docs/cli.md`) names every flag, and bad values name the option in each front end's spelling.
 
 use granfit::options::compare::CompareOptions;
+use granfit::options::design::DesignOptions;
 use granfit::options::fit::{parse_default, FitCommand, TableCommand};
 use granfit::options::law::LawOptions;
 use granfit::options::profile::ProfileOptions;
@@ -64,7 +65,7 @@ fn check_table<T: CommandOptions>() {
 fn every_flag_is_in_the_help_and_the_reference() {
     let reference =
         std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/cli.md")).unwrap();
-    let commands: [(&str, Vec<String>); 8] = [
+    let commands: [(&str, Vec<String>); 9] = [
         (FitCommand::COMMAND, flags::<FitCommand>()),
         (TableCommand::COMMAND, flags::<TableCommand>()),
         (CompareOptions::COMMAND, flags::<CompareOptions>()),
@@ -73,6 +74,7 @@ fn every_flag_is_in_the_help_and_the_reference() {
         (SynthOptions::COMMAND, flags::<SynthOptions>()),
         (ScanOptions::COMMAND, flags::<ScanOptions>()),
         (PlotOptions::COMMAND, flags::<PlotOptions>()),
+        (DesignOptions::COMMAND, flags::<DesignOptions>()),
     ];
     for (command, flags) in commands {
         let text = help(command);
@@ -95,6 +97,7 @@ fn every_flag_is_in_the_help_and_the_reference() {
     check_table::<SynthOptions>();
     check_table::<ScanOptions>();
     check_table::<PlotOptions>();
+    check_table::<DesignOptions>();
 }
 
 /// Every documented default, given, changes nothing the command would do.
@@ -132,6 +135,7 @@ fn documented_defaults_change_nothing() {
         c.settings().map(|s| s.fit).ok()
     });
     same(ProfileOptions::default, |c| c.settings().ok());
+    same(DesignOptions::default, |c| c.settings().ok());
     same(SimulateOptions::default, |c| {
         let mut c = c.clone();
         c.law.values = [Some(1.8), Some(-5.0), None];

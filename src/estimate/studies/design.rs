@@ -12,8 +12,8 @@
 //! [`crate::estimate::arrow`]), each with its own nuisances.
 
 use crate::chain::law::{LawParam, Params};
-use crate::chain::simulate::{SimSettings, Simulator};
-use crate::estimate::fit::{FitError, FitProblem, FitSettings, Member};
+use crate::chain::simulate::{Request, SimError, SimSettings, Simulation, Simulator};
+use crate::estimate::fit::{Evaluator, FitError, FitProblem, FitSettings, Member};
 use crate::estimate::inference::expected::{expected_sandwich, expected_subset, SensorNoise};
 use crate::estimate::inference::influence;
 use crate::estimate::objective::{Stated, Target};
@@ -197,7 +197,9 @@ impl Prediction {
     /// The value of `target` (smaller is better): an sd, or the determinant of the law
     /// parameters' covariance (from their sds and correlation).
     pub fn merit(&self, target: DesignTarget) -> f64 {
-        let sd = |q| self.std_of(q).unwrap_or(f64::INFINITY);
+        // A one-parameter law's only parameter stands for either.
+        let first = self.parameters.first().map(|p| p.predicted_std);
+        let sd = |q| self.std_of(q).or(first).unwrap_or(f64::INFINITY);
         match target {
             DesignTarget::Alpha => sd(LawParam::Alpha),
             DesignTarget::Gamma => sd(LawParam::Gamma),
@@ -242,6 +244,119 @@ fn clean_recording(
     Ok((e, truth.clean_peak_n))
 }
 
+/// One velocity's noise-free recording of every candidate bead and its simulation with
+/// sensitivities at every recorded time: any sensor subset's recording and simulation are
+/// their rows and columns ([`Precomputed`]), so that choosing sensors simulates once.
+struct Shot {
+    v: f64,
+    recording: Experiment,
+    full: std::sync::Arc<Simulation>,
+}
+
+impl Shot {
+    fn new(
+        scene: &Experiment,
+        settings: &FitSettings,
+        d: &DesignSettings,
+        candidates: &[usize],
+        v: f64,
+    ) -> Result<Shot, FitError> {
+        let (recording, _) = clean_recording(scene, d, candidates, v)?;
+        let traces = recording.traces.as_ref().expect("a synthetic recording");
+        let req = Request {
+            sensors: candidates.to_vec(),
+            times_us: traces.time_us.clone(),
+            sensitivities: true,
+            velocity_sensitivity: true,
+            contacts: vec![],
+        };
+        let mut sim =
+            Simulator::new(&recording.scene(), SimSettings::default()).map_err(FitError::Scene)?;
+        sim.settings.rtol = settings.solver.final_rtol;
+        let full = sim
+            .run(d.params, &req)
+            .map_err(|e| FitError::Solver(format!("the design's scene: {e}")))?;
+        Ok(Shot {
+            v,
+            recording,
+            full: std::sync::Arc::new(full),
+        })
+    }
+
+    /// The recording of the beads `sensors` only.
+    fn recording_of(&self, sensors: &[usize]) -> Experiment {
+        let mut e = self.recording.clone();
+        let t = e.traces.as_mut().expect("a synthetic recording");
+        let cols: Vec<usize> = sensors
+            .iter()
+            .map(|b| t.beads.iter().position(|c| c == b).expect("a candidate"))
+            .collect();
+        t.forces = cols.iter().map(|&c| t.forces[c].clone()).collect();
+        t.beads = sensors.to_vec();
+        e
+    }
+}
+
+/// An evaluator that answers from a [`Shot`]'s simulation (the rows and columns of the request)
+/// at the design's parameters and velocity, and simulates anything else.
+struct Precomputed {
+    full: std::sync::Arc<Simulation>,
+    params: Params,
+    v: f64,
+    at_v: bool,
+    simulator: Simulator,
+}
+
+impl Evaluator for Precomputed {
+    fn simulate(&mut self, p: Params, req: &Request, rtol: f64) -> Result<Simulation, SimError> {
+        let f = &self.full;
+        let rows: Option<Vec<usize>> = req
+            .times_us
+            .iter()
+            .map(|t| f.times_us.binary_search_by(|x| x.total_cmp(t)).ok())
+            .collect();
+        let cols: Option<Vec<usize>> = req
+            .sensors
+            .iter()
+            .map(|b| f.sensors.iter().position(|c| c == b))
+            .collect();
+        match (rows, cols) {
+            (Some(rows), Some(cols))
+                if p == self.params && self.at_v && req.contacts.is_empty() =>
+            {
+                let pick = |m: &DMatrix<f64>| {
+                    DMatrix::from_fn(rows.len(), cols.len(), |i, j| m[(rows[i], cols[j])])
+                };
+                Ok(Simulation {
+                    times_us: req.times_us.clone(),
+                    sensors: req.sensors.clone(),
+                    law: f.law,
+                    force: pick(&f.force),
+                    dforce_dtheta: if req.sensitivities {
+                        f.dforce_dtheta.iter().map(pick).collect()
+                    } else {
+                        Vec::new()
+                    },
+                    dforce_dvelocity: f
+                        .dforce_dvelocity
+                        .as_ref()
+                        .filter(|_| req.sensitivities && req.velocity_sensitivity)
+                        .map(pick),
+                    contact_force: DMatrix::zeros(rows.len(), 0),
+                    final_state: f.final_state.clone(),
+                    stats: f.stats,
+                })
+            }
+            _ => self.simulator.simulate(p, req, rtol),
+        }
+    }
+
+    fn set_impact_velocity(&mut self, v_m_s: f64) -> Result<(), SimError> {
+        self.at_v = v_m_s == self.v;
+        Evaluator::set_impact_velocity(&mut self.simulator, v_m_s)
+    }
+}
+
 /// The design's sensors: given, the recording's, or the paper's.
 fn sensors_of(scene: &Experiment, d: &DesignSettings) -> Vec<usize> {
     d.sensors.clone().unwrap_or_else(|| {
@@ -259,18 +374,24 @@ pub fn predict(
     settings: &FitSettings,
     d: &DesignSettings,
 ) -> Result<Prediction, FitError> {
-    predict_with(scene, settings, d, &sensors_of(scene, d))
+    predict_with(scene, settings, d, &sensors_of(scene, d), &[])
 }
 
-/// [`predict`] at the sensors `sensors`.
+/// [`predict`] at the sensors `sensors`, from the precomputed `shots` where they have the
+/// velocity (simulating the others).
 fn predict_with(
     scene: &Experiment,
     settings: &FitSettings,
     d: &DesignSettings,
     sensors: &[usize],
+    shots: &[Shot],
 ) -> Result<Prediction, FitError> {
     settings.validate()?;
     d.validate()?;
+    // The recording holds exactly the design's sensors: the fit takes them all.
+    let mut settings = settings.clone();
+    settings.objective.sensors = None;
+    let settings = &settings;
     let velocities = d
         .velocities
         .clone()
@@ -280,12 +401,32 @@ fn predict_with(
     let mut stated = Vec::new();
     let mut sds = Vec::new();
     for &v in &velocities {
-        let (rec, peak) = clean_recording(scene, d, sensors, v)?;
+        let shot = shots.iter().find(|s| s.v == v);
+        let (rec, peak) = match shot {
+            Some(s) => {
+                let rec = s.recording_of(sensors);
+                let peak = rec.traces.as_ref().map_or(0.0, |t| {
+                    t.forces.iter().flatten().fold(0.0, |m: f64, f| m.max(*f))
+                });
+                (rec, peak)
+            }
+            None => clean_recording(scene, d, sensors, v)?,
+        };
         let sd = d.noise.sd_n.unwrap_or(d.noise.frac * peak);
         let target = Target::new(&rec, &settings.objective)?;
         for _ in 0..d.shots {
             let sim =
                 Simulator::new(&rec.scene(), SimSettings::default()).map_err(FitError::Scene)?;
+            let evaluator: Box<dyn Evaluator> = match shot {
+                Some(s) => Box::new(Precomputed {
+                    full: s.full.clone(),
+                    params: d.params,
+                    v,
+                    at_v: true,
+                    simulator: sim,
+                }),
+                None => Box::new(sim),
+            };
             stated.push(Stated::of(&rec, &target.request.sensors));
             noise.push(vec![
                 SensorNoise {
@@ -297,7 +438,7 @@ fn predict_with(
             sds.push(sd);
             members.push(Member {
                 target: target.clone(),
-                evaluator: Box::new(sim),
+                evaluator,
             });
         }
     }
@@ -513,7 +654,10 @@ pub struct SensorChoice {
 }
 
 /// The `k` sensor beads among `candidates` that minimise `target`: greedy forward selection
-/// (from the best pair), then exchanges of one chosen bead for one other until none improves.
+/// (from the best single sensor, or the best pair when no single one determines the
+/// parameters), then exchanges of one chosen bead for one other until none improves. Every
+/// candidate is simulated once per velocity ([`Shot`]); the noise sd is `noise_frac` of the
+/// largest peak over all the candidates, whichever are chosen.
 pub fn choose_sensors(
     scene: &Experiment,
     settings: &FitSettings,
@@ -527,22 +671,55 @@ pub fn choose_sensors(
         let expected = format!("2 to {} (the candidates)", candidates.len());
         return Err(SettingsError::value("choose_sensors", k, &expected).into());
     }
+    let velocities = d
+        .velocities
+        .clone()
+        .unwrap_or_else(|| vec![scene.chain.impact_velocity_m_s]);
+    let shots: Vec<Shot> = velocities
+        .par_iter()
+        .map(|&v| Shot::new(scene, settings, d, candidates, v))
+        .collect::<Result<_, _>>()?;
+    // The noise is the instrument's: a fraction of the largest peak over every candidate,
+    // whichever sensors are chosen.
+    let mut d = d.clone();
+    if d.noise.sd_n.is_none() {
+        let peak = shots
+            .iter()
+            .flat_map(|s| {
+                s.recording
+                    .traces
+                    .iter()
+                    .flat_map(|t| t.forces.iter().flatten())
+            })
+            .fold(0.0, |m: f64, f| m.max(*f));
+        d.noise.sd_n = Some(d.noise.frac * peak);
+    }
+    let d = &d;
     let evaluations = std::sync::atomic::AtomicUsize::new(0);
     let merit = |set: &[usize]| -> f64 {
         evaluations.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let mut s = set.to_vec();
         s.sort_unstable();
-        predict_with(scene, settings, d, &s).map_or(f64::INFINITY, |p| p.merit(target))
+        predict_with(scene, settings, d, &s, &shots).map_or(f64::INFINITY, |p| p.merit(target))
     };
     let best_of = |sets: Vec<Vec<usize>>| -> Option<(f64, Vec<usize>)> {
         sets.into_par_iter()
             .map(|s| (merit(&s), s))
             .min_by(|a, b| a.0.total_cmp(&b.0))
     };
-    let pairs: Vec<Vec<usize>> = (0..candidates.len())
-        .flat_map(|i| (i + 1..candidates.len()).map(move |j| vec![candidates[i], candidates[j]]))
-        .collect();
-    let (mut value, mut chosen) = best_of(pairs).expect("at least two candidates");
+    // From the best single sensor when one determines the parameters, else the best pair.
+    let singles: Vec<Vec<usize>> = candidates.iter().map(|&c| vec![c]).collect();
+    let (mut value, mut chosen) = match best_of(singles) {
+        Some((v, s)) if v.is_finite() => (v, s),
+        _ => {
+            let pairs: Vec<Vec<usize>> = (0..candidates.len())
+                .flat_map(|i| {
+                    (i + 1..candidates.len()).map(move |j| vec![candidates[i], candidates[j]])
+                })
+                .collect();
+            best_of(pairs).expect("at least two candidates")
+        }
+    };
     while chosen.len() < k {
         let sets = candidates
             .iter()
@@ -566,11 +743,111 @@ pub fn choose_sensors(
         }
     }
     chosen.sort_unstable();
-    let prediction = predict_with(scene, settings, d, &chosen)?;
+    let prediction = predict_with(scene, settings, d, &chosen, &shots)?;
     Ok(SensorChoice {
         sensors: chosen,
         merit: value,
         evaluations: evaluations.into_inner() + 1,
         prediction,
     })
+}
+
+/// The predictions of each velocity of `d` alone (with its shots), when it has several.
+pub fn per_velocity(
+    scene: &Experiment,
+    settings: &FitSettings,
+    d: &DesignSettings,
+    sensors: &[usize],
+) -> Result<Vec<Prediction>, FitError> {
+    use rayon::prelude::*;
+    let Some(vs) = d.velocities.as_ref().filter(|v| v.len() > 1) else {
+        return Ok(Vec::new());
+    };
+    vs.par_iter()
+        .map(|&v| {
+            let one = DesignSettings {
+                velocities: Some(vec![v]),
+                ..d.clone()
+            };
+            predict_with(scene, settings, &one, sensors, &[])
+        })
+        .collect()
+}
+
+/// The sensors `d` records on `scene` (given, the recording's, or the paper's).
+pub fn design_sensors(scene: &Experiment, d: &DesignSettings) -> Vec<usize> {
+    sensors_of(scene, d)
+}
+
+/// [`predict`] at the sensors `sensors`.
+pub fn predict_at(
+    scene: &Experiment,
+    settings: &FitSettings,
+    d: &DesignSettings,
+    sensors: &[usize],
+) -> Result<Prediction, FitError> {
+    predict_with(scene, settings, d, sensors, &[])
+}
+
+/// The `granfit design --json` document: `parameters[{name, value, predicted_std, budget}]`
+/// (a budget for the law's parameters), `correlation`, `identifiability{names, eigenvalues,
+/// eigenvectors, weakest}`, `design{sensors, velocities, shots, noise_sd_n}`, `warnings`, with
+/// several velocities `per_velocity[{velocity, parameters}]`, and when choosing sensors
+/// `choice{candidates, chosen, target, merit, evaluations}`.
+pub fn design_document(
+    p: &Prediction,
+    per_velocity: &[Prediction],
+    choice: Option<(&SensorChoice, &[usize], DesignTarget)>,
+) -> serde_json::Value {
+    use serde_json::{json, Value};
+    let num = |v: f64| if v.is_finite() { json!(v) } else { Value::Null };
+    let params = |p: &Prediction| -> Vec<Value> {
+        p.parameters
+            .iter()
+            .map(|q| {
+                let mut o = json!({
+                    "name": q.name,
+                    "value": num(q.value),
+                    "predicted_std": num(q.predicted_std),
+                });
+                if let Some((_, b)) = p.budget.iter().find(|(n, _)| *n == q.name) {
+                    o["budget"] = serde_json::to_value(b).unwrap_or(Value::Null);
+                }
+                o
+            })
+            .collect()
+    };
+    let mut doc = json!({
+        "parameters": params(p),
+        "correlation": p.correlation.iter().map(|r| r.iter().map(|v| num(*v)).collect::<Vec<_>>()).collect::<Vec<_>>(),
+        "identifiability": {
+            "names": p.identifiability.names,
+            "eigenvalues": p.identifiability.eigenvalues.iter().map(|v| num(*v)).collect::<Vec<_>>(),
+            "eigenvectors": p.identifiability.eigenvectors,
+            "weakest": p.identifiability.weakest,
+        },
+        "design": {
+            "sensors": p.sensors,
+            "velocities": p.velocities,
+            "shots": p.shots,
+            "noise_sd_n": p.noise_sd_n,
+        },
+        "warnings": p.warnings,
+    });
+    if !per_velocity.is_empty() {
+        doc["per_velocity"] = per_velocity
+            .iter()
+            .map(|q| json!({"velocity": q.velocities[0], "parameters": params(q)}))
+            .collect();
+    }
+    if let Some((c, candidates, target)) = choice {
+        doc["choice"] = json!({
+            "candidates": candidates,
+            "chosen": c.sensors,
+            "target": target,
+            "merit": num(c.merit),
+            "evaluations": c.evaluations,
+        });
+    }
+    doc
 }

@@ -1,0 +1,232 @@
+//! The options of `granfit design` ([`DesignOptions`]): the law's assumed parameters, the
+//! noise model, what is recorded, a campaign's velocities and repeats, the sensor choice, and
+//! the fit options of `granfit fit` (its `sensors` are the design's); [`DesignOptions::settings`]
+//! makes the fit's and the design's settings.
+
+use super::choices::Choice;
+use super::fit::{fit_options, json_option, FitOptions};
+use super::law::{law_options, LawOptions};
+use super::simulate::DEFAULT_STEP_US;
+use super::{CommandOptions, Kind, OptionDef, OptionError, Options};
+use crate::chain::law::Params;
+use crate::estimate::studies::design::{DesignSettings, DesignTarget, NoiseModel};
+use crate::estimate::FitSettings;
+
+/// The options of `granfit design` (`granfit.design`) as given.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DesignOptions {
+    /// The fit options (`law` among them; their `sensors` are the design's).
+    pub fit: FitOptions,
+    /// `alpha`, `gamma`, `tau_us` (the law is the fit's `law`).
+    pub values: LawOptions,
+    /// `noise_n`.
+    pub noise_n: Option<f64>,
+    /// `noise_frac`.
+    pub noise_frac: f64,
+    /// `noise_rho`.
+    pub noise_rho: f64,
+    /// `until_us`.
+    pub until_us: Option<f64>,
+    /// `step_us`.
+    pub step_us: f64,
+    /// `velocities`.
+    pub velocities: Option<Vec<f64>>,
+    /// `shots`.
+    pub shots: usize,
+    /// `choose_sensors`.
+    pub choose_sensors: Option<usize>,
+    /// `candidates`.
+    pub candidates: Option<Vec<usize>>,
+    /// `target`.
+    pub target: DesignTarget,
+    /// `json`.
+    pub json: bool,
+}
+
+impl Default for DesignOptions {
+    fn default() -> Self {
+        let n = NoiseModel::default();
+        DesignOptions {
+            fit: FitOptions::default(),
+            values: LawOptions::default(),
+            noise_n: None,
+            noise_frac: n.frac,
+            noise_rho: n.rho,
+            until_us: None,
+            step_us: DEFAULT_STEP_US,
+            velocities: None,
+            shots: 1,
+            choose_sensors: None,
+            candidates: None,
+            target: DesignTarget::default(),
+            json: false,
+        }
+    }
+}
+
+impl CommandOptions for DesignOptions {
+    const COMMAND: &'static str = "design";
+
+    /// The options of `granfit design`.
+    fn options() -> Options<Self> {
+        let n = NoiseModel::default();
+        // The law's values; the law itself is the fit options' `law`.
+        let mut defs: Vec<OptionDef<Self>> = law_options(|c: &mut Self| &mut c.values)
+            .into_iter()
+            .filter(|d| d.name != "law")
+            .collect();
+        defs.extend([
+            OptionDef::new(
+                "noise_n",
+                Kind::Number,
+                "Noise sd of every sample, N (default: `noise_frac` of the largest clean peak).",
+                |c: &mut Self, v| {
+                    c.noise_n = Some(v.number());
+                    Ok(())
+                },
+            ),
+            OptionDef::new(
+                "noise_frac",
+                Kind::Number,
+                "Noise sd as a fraction of the largest clean peak over the sensors, when \
+                 `noise_n` is not given.",
+                |c: &mut Self, v| {
+                    c.noise_frac = v.number();
+                    Ok(())
+                },
+            )
+            .default(n.frac.to_string()),
+            OptionDef::new(
+                "noise_rho",
+                Kind::Number,
+                "Lag-1 correlation of successive noise samples (AR(1); 0 is white noise).",
+                |c: &mut Self, v| {
+                    c.noise_rho = v.number();
+                    Ok(())
+                },
+            )
+            .default(n.rho.to_string())
+            .negative(),
+            OptionDef::new(
+                "until_us",
+                Kind::Number,
+                "Last recorded time in µs (default: the recording's, else the farthest \
+                 sensor's pulse peak + 100 µs).",
+                |c: &mut Self, v| {
+                    c.until_us = Some(v.number());
+                    Ok(())
+                },
+            ),
+            OptionDef::new(
+                "step_us",
+                Kind::Number,
+                "Sampling interval in µs.",
+                |c: &mut Self, v| {
+                    c.step_us = v.number();
+                    Ok(())
+                },
+            )
+            .default(DEFAULT_STEP_US.to_string()),
+            OptionDef::new(
+                "velocities",
+                Kind::Series,
+                "Impact velocities of a campaign in m/s, comma separated: the prediction for \
+                 each, and for the campaign that pools them (default: the manifest's).",
+                |c: &mut Self, v| {
+                    c.velocities = Some(v.numbers());
+                    Ok(())
+                },
+            ),
+            OptionDef::new(
+                "shots",
+                Kind::Count,
+                "Shots per velocity of the campaign.",
+                |c: &mut Self, v| {
+                    c.shots = usize::try_from(v.count()).unwrap_or(usize::MAX);
+                    Ok(())
+                },
+            )
+            .default("1"),
+            OptionDef::new(
+                "choose_sensors",
+                Kind::Count,
+                "Choose this many sensor beads among `candidates` that minimise the predicted \
+                 `target` (greedy, then exchanges), and report the design there (default: \
+                 predict the given sensors).",
+                |c: &mut Self, v| {
+                    c.choose_sensors = Some(usize::try_from(v.count()).unwrap_or(usize::MAX));
+                    Ok(())
+                },
+            ),
+            OptionDef::new(
+                "candidates",
+                Kind::Beads,
+                "Beads `choose_sensors` chooses from, comma separated (default: every bead).",
+                |c: &mut Self, v| {
+                    c.candidates = Some(v.beads());
+                    Ok(())
+                },
+            )
+            .requires(&["choose_sensors"]),
+            OptionDef::new(
+                "target",
+                Kind::Choice(DesignTarget::docs()),
+                "What `choose_sensors` minimises: alpha or gamma (its predicted sd), or det \
+                 (the determinant of their predicted covariance, D-optimality).",
+                |c: &mut Self, v| {
+                    c.target = v.choice();
+                    Ok(())
+                },
+            )
+            .default(DesignTarget::default().choice_name()),
+            json_option(|c: &mut Self| &mut c.json),
+        ]);
+        // The fit options; `sensors` there is the design's (recorded and fitted).
+        defs.extend(
+            fit_options(|c: &mut Self| &mut c.fit)
+                .into_iter()
+                .map(|mut d| {
+                    if d.name == "sensors" {
+                        d.help = "Sensor beads recorded and fitted, comma separated (default: the \
+                          recording's, else 9,16,24,31,40,50,56,63)."
+                            .into();
+                    }
+                    d
+                }),
+        );
+        Options::new(defs)
+    }
+}
+
+impl DesignOptions {
+    /// The fit settings and the design, checked. Without values the law's parameters are at
+    /// their typical values ([`Params::typical`]).
+    pub fn settings(&self) -> Result<(FitSettings, DesignSettings), OptionError> {
+        let settings = self.fit.settings()?;
+        let law = LawOptions {
+            law: self.fit.law,
+            values: self.values.values,
+        };
+        let params = if law.values.iter().all(Option::is_none) {
+            Params::typical(law.law)
+        } else {
+            law.params()?
+        };
+        let d = DesignSettings {
+            params,
+            noise: NoiseModel {
+                sd_n: self.noise_n,
+                frac: self.noise_frac,
+                rho: self.noise_rho,
+            },
+            sensors: self.fit.sensors.clone(),
+            until_us: self.until_us,
+            step_us: self.step_us,
+            velocities: self.velocities.clone(),
+            shots: self.shots,
+        };
+        d.validate()
+            .map_err(|e| OptionError::invalid(e.to_string()))?;
+        Ok((settings, d))
+    }
+}
