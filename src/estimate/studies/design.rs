@@ -19,7 +19,7 @@ use crate::estimate::inference::influence;
 use crate::estimate::objective::{Stated, Target};
 use crate::estimate::parameters::{NuisanceGroup, ParameterKind, ParameterLayout};
 use crate::io::synth::{synthesize_crystal, SynthSettings, SynthSpec, PAPER_SENSORS};
-use crate::io::Experiment;
+use crate::io::{Experiment, Traces};
 use crate::settings::SettingsError;
 use crate::signal::noise::NoiseEstimate;
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
@@ -254,6 +254,9 @@ struct Shot {
 }
 
 impl Shot {
+    /// The shot at `v` of the beads `candidates`: one simulation with sensitivities at the
+    /// design's times (`until_us`, else the recording's last time, every `step_us`); without
+    /// either, the recording's length comes from a noise-free synthesis first.
     fn new(
         scene: &Experiment,
         settings: &FitSettings,
@@ -261,11 +264,37 @@ impl Shot {
         candidates: &[usize],
         v: f64,
     ) -> Result<Shot, FitError> {
-        let (recording, _) = clean_recording(scene, d, candidates, v)?;
-        let traces = recording.traces.as_ref().expect("a synthetic recording");
+        let until = d.until_us.or_else(|| {
+            scene
+                .traces
+                .as_ref()
+                .and_then(|t| t.time_us.last().copied())
+        });
+        let recording = match until {
+            Some(until) => {
+                let n = (until / d.step_us + 1e-9).floor() as usize;
+                let mut e = scene.clone();
+                e.chain.impact_velocity_m_s = v;
+                let v0 = scene.chain.impact_velocity_m_s;
+                e.impact_velocity_sd_m_s = scene.impact_velocity_sd_m_s.map(|sd| sd * v / v0);
+                e.traces = Some(Traces {
+                    time_us: (0..=n).map(|k| k as f64 * d.step_us).collect(),
+                    beads: candidates.to_vec(),
+                    forces: Vec::new(),
+                });
+                e
+            }
+            None => clean_recording(scene, d, candidates, v)?.0,
+        };
+        let times = recording
+            .traces
+            .as_ref()
+            .expect("a recording")
+            .time_us
+            .clone();
         let req = Request {
             sensors: candidates.to_vec(),
-            times_us: traces.time_us.clone(),
+            times_us: times,
             sensitivities: true,
             velocity_sensitivity: true,
             contacts: vec![],
@@ -276,6 +305,12 @@ impl Shot {
         let full = sim
             .run(d.params, &req)
             .map_err(|e| FitError::Solver(format!("the design's scene: {e}")))?;
+        let mut recording = recording;
+        if let Some(t) = recording.traces.as_mut() {
+            t.forces = (0..candidates.len())
+                .map(|c| full.force.column(c).iter().copied().collect())
+                .collect();
+        }
         Ok(Shot {
             v,
             recording,
@@ -396,37 +431,42 @@ fn predict_with(
         .velocities
         .clone()
         .unwrap_or_else(|| vec![scene.chain.impact_velocity_m_s]);
+    let own: Vec<Shot>;
+    let shots = if shots.is_empty() {
+        use rayon::prelude::*;
+        own = velocities
+            .par_iter()
+            .map(|&v| Shot::new(scene, settings, d, sensors, v))
+            .collect::<Result<_, _>>()?;
+        &own
+    } else {
+        shots
+    };
     let mut members = Vec::new();
     let mut noise = Vec::new();
     let mut stated = Vec::new();
     let mut sds = Vec::new();
     for &v in &velocities {
-        let shot = shots.iter().find(|s| s.v == v);
-        let (rec, peak) = match shot {
-            Some(s) => {
-                let rec = s.recording_of(sensors);
-                let peak = rec.traces.as_ref().map_or(0.0, |t| {
-                    t.forces.iter().flatten().fold(0.0, |m: f64, f| m.max(*f))
-                });
-                (rec, peak)
-            }
-            None => clean_recording(scene, d, sensors, v)?,
-        };
+        let s = shots
+            .iter()
+            .find(|s| s.v == v)
+            .ok_or_else(|| FitError::Solver(format!("no simulation of the design at {v} m/s")))?;
+        let rec = s.recording_of(sensors);
+        let peak = rec.traces.as_ref().map_or(0.0, |t| {
+            t.forces.iter().flatten().fold(0.0, |m: f64, f| m.max(*f))
+        });
         let sd = d.noise.sd_n.unwrap_or(d.noise.frac * peak);
         let target = Target::new(&rec, &settings.objective)?;
         for _ in 0..d.shots {
             let sim =
                 Simulator::new(&rec.scene(), SimSettings::default()).map_err(FitError::Scene)?;
-            let evaluator: Box<dyn Evaluator> = match shot {
-                Some(s) => Box::new(Precomputed {
-                    full: s.full.clone(),
-                    params: d.params,
-                    v,
-                    at_v: true,
-                    simulator: sim,
-                }),
-                None => Box::new(sim),
-            };
+            let evaluator: Box<dyn Evaluator> = Box::new(Precomputed {
+                full: s.full.clone(),
+                params: d.params,
+                v,
+                at_v: true,
+                simulator: sim,
+            });
             stated.push(Stated::of(&rec, &target.request.sensors));
             noise.push(vec![
                 SensorNoise {
