@@ -147,6 +147,7 @@ fit = _public("fit")
 table = _public("table")
 compare = _public("compare")
 profile = _public("profile")
+design = _public("design")
 simulate = _public("simulate")
 synth = _public("synth")
 scan = _public("scan")
@@ -162,6 +163,7 @@ __all__ = [
     "Table",
     "__version__",
     "compare",
+    "design",
     "fit",
     "load",
     "load_dir",

@@ -362,6 +362,47 @@ def profile(
 ) -> Dict[str, Any]:
     """Profile likelihoods of the law's parameters with their 95 % intervals beside the Wald
     intervals: the ``granfit profile --json`` document."""
+def design(
+    scene: Union[Experiment, PathLike],
+    *,
+    alpha: Optional[float] = None,
+    gamma: Optional[float] = None,
+    tau_us: Optional[float] = None,
+    noise_n: Optional[float] = None,
+    noise_frac: float = 0.01,
+    noise_rho: float = 0.0,
+    until_us: Optional[float] = None,
+    step_us: float = 0.2,
+    velocities: Optional[Sequence[float]] = None,
+    shots: int = 1,
+    choose_sensors: Optional[int] = None,
+    candidates: Optional[Union[Sequence[int], str]] = None,
+    target: Literal["alpha", "gamma", "det"] = "alpha",
+    sensors: Optional[Union[Sequence[int], str]] = None,
+    law: LawName = "laplacian",
+    alpha0: Optional[float] = None,
+    gamma0: Optional[float] = None,
+    tau0_us: Optional[float] = None,
+    tau_bounds_us: Optional[Tuple[float, float]] = None,
+    solver: Literal["gn", "lbfgs"] = "gn",
+    structure: Literal["auto", "dense", "arrow"] = "auto",
+    bounds: Optional[Tuple[float, float, float, float]] = None,
+    window_us: Optional[float] = None,
+    weights: Optional[Tuple[float, float]] = None,
+    rtol: Optional[float] = None,
+    final_rtol: Optional[float] = None,
+    max_iterations: Optional[int] = None,
+    covariance: Literal["hac", "white"] = "hac",
+    baseline: Literal["pre-pulse", "none"] = "pre-pulse",
+    fit_trigger: bool = False,
+    trigger_bound_us: Optional[float] = None,
+    fix: Optional[Nuisances] = None,
+    free: Optional[Nuisances] = None,
+    shared_gains: bool = False,
+    numerical_budget: Literal["auto", "always", "never"] = "auto",
+) -> Dict[str, Any]:
+    """The standard deviations ``granfit.fit`` would report on a recording of the scene, before
+    it is recorded: the ``granfit design --json`` document."""
 @overload
 def synth(out_dir: PathLike, *, paper: Literal[True], seed: int = 1, force: bool = False, **settings: Any) -> List[pathlib.Path]: ...
 @overload

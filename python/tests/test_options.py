@@ -12,7 +12,7 @@ import granfit
 from granfit import _granfit
 
 STUBS = pathlib.Path(__file__).resolve().parents[1] / "granfit" / "__init__.pyi"
-COMMANDS = ["fit", "table", "compare", "profile", "simulate", "synth", "scan", "plot"]
+COMMANDS = ["fit", "table", "compare", "profile", "design", "simulate", "synth", "scan", "plot"]
 MISSING = object()
 
 

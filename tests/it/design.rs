@@ -290,3 +290,109 @@ fn four_chosen_sensors_beat_random_layouts_and_the_replicates_confirm_it() {
         "{observed} against {predicted}"
     );
 }
+
+/// A campaign of one shot at each of 1.77 and 1.04 m/s, pooled: the predicted sd of (α, γ)
+/// against the spread of 150 pooled fits of noise replicates (each pair fitted together, each
+/// shot its own trigger offset), within ±15 % (the sample sd of 150 has a relative standard
+/// error of 5.8 %); and the pooled prediction is below either velocity's alone.
+#[test]
+fn a_pooled_campaign_is_predicted() {
+    use granfit::estimate::fit_experiments;
+    let settings = FitSettings {
+        parameters: ParameterSettings {
+            fit_trigger: true,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let labs = [1.77, 1.04].map(|v| Lab {
+        v_stated: v,
+        ..Lab::steel()
+    });
+    let (scene, _) = labs[0].clean();
+    let d = DesignSettings {
+        velocities: Some(vec![1.77, 1.04]),
+        ..DesignSettings::at(labs[0].params)
+    };
+    let p = predict(&scene, &settings, &d).expect("a prediction");
+    let sensors = p.sensors.clone();
+    let each = granfit::estimate::studies::design::per_velocity(&scene, &settings, &d, &sensors)
+        .expect("each velocity");
+    let fits: Vec<[f64; 2]> = (0..150u64)
+        .into_par_iter()
+        .map(|r| {
+            let exps: Vec<_> = labs
+                .iter()
+                .enumerate()
+                .map(|(k, l)| l.recording(70_000 + 2 * r + k as u64).0)
+                .collect();
+            let e: Vec<_> = exps.iter().collect();
+            let f = fit_experiments(&e, &settings).expect("pooled fit");
+            assert_eq!(f.status, FitStatus::Converged);
+            [f.alpha().value, f.gamma().value]
+        })
+        .collect();
+    for (k, q) in [LawParam::Alpha, LawParam::Gamma].into_iter().enumerate() {
+        let predicted = p.std_of(q).unwrap();
+        let observed = spread(&fits.iter().map(|f| f[k]).collect::<Vec<_>>());
+        println!(
+            "pooled 1.77 + 1.04 m/s, {q:?}: predicted {predicted:.4e}, spread {observed:.4e} \
+             ({:+.1} %); alone {:.4e}, {:.4e}",
+            100.0 * (predicted / observed - 1.0),
+            each[0].std_of(q).unwrap(),
+            each[1].std_of(q).unwrap()
+        );
+        assert!((predicted / observed - 1.0).abs() <= 0.15, "{q:?}");
+        assert!(each.iter().all(|e| predicted < e.std_of(q).unwrap()));
+    }
+}
+
+/// `granfit design` on the bundled steel-01: the text report names the predicted sd, `--json`
+/// the document's keys; a bad option and a missing manifest are bad input (exit 2).
+#[test]
+fn the_command_line_reports_and_refuses_bad_input() {
+    use std::process::Command;
+    let run = |args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_granfit"))
+            .arg("design")
+            .args(args)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .expect("run granfit")
+    };
+    let m = "data/paper/steel-01.toml";
+    let text = run(&[m, "--alpha", "1.74", "--gamma", "-4.9"]);
+    assert!(text.status.success());
+    let out = String::from_utf8_lossy(&text.stdout);
+    assert!(
+        out.contains("predicted sd") && out.contains("identifiability"),
+        "{out}"
+    );
+    let json = run(&[m, "--json", "--velocities", "1.77,1.04"]);
+    assert!(json.status.success());
+    let doc: serde_json::Value = serde_json::from_slice(&json.stdout).unwrap();
+    for key in [
+        "parameters",
+        "correlation",
+        "identifiability",
+        "design",
+        "per_velocity",
+    ] {
+        assert!(doc.get(key).is_some(), "{key}");
+    }
+    assert!(doc["parameters"][0]["budget"]["total"].as_f64().unwrap() > 0.0);
+    for bad in [
+        vec![m, "--noise-rho", "1.5"],
+        vec![m, "--alpha", "1.7"],
+        vec!["no-such.toml"],
+        vec![m, "--choose-sensors", "1"],
+    ] {
+        let o = run(&bad);
+        assert_eq!(
+            o.status.code(),
+            Some(2),
+            "{bad:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    }
+}

@@ -696,7 +696,7 @@ pub struct SensorChoice {
 /// The `k` sensor beads among `candidates` that minimise `target`: greedy forward selection
 /// (from the best single sensor, or the best pair when no single one determines the
 /// parameters), then exchanges of one chosen bead for one other until none improves. Every
-/// candidate is simulated once per velocity ([`Shot`]); the noise sd is `noise_frac` of the
+/// candidate is simulated once per velocity (one simulation with sensitivities, from which each layout is sliced); the noise sd is `noise_frac` of the
 /// largest peak over all the candidates, whichever are chosen.
 pub fn choose_sensors(
     scene: &Experiment,
