@@ -378,6 +378,8 @@ def design(
     choose_sensors: Optional[int] = None,
     candidates: Optional[Union[Sequence[int], str]] = None,
     target: Literal["alpha", "gamma", "det"] = "alpha",
+    velocity_sd_m_s: Optional[float] = None,
+    gain_sd: Optional[float] = None,
     sensors: Optional[Union[Sequence[int], str]] = None,
     law: LawName = "laplacian",
     alpha0: Optional[float] = None,

@@ -39,6 +39,10 @@ pub struct DesignOptions {
     pub candidates: Option<Vec<usize>>,
     /// `target`.
     pub target: DesignTarget,
+    /// `velocity_sd_m_s`.
+    pub velocity_sd_m_s: Option<f64>,
+    /// `gain_sd`.
+    pub gain_sd: Option<f64>,
     /// `json`.
     pub json: bool,
 }
@@ -59,6 +63,8 @@ impl Default for DesignOptions {
             choose_sensors: None,
             candidates: None,
             target: DesignTarget::default(),
+            velocity_sd_m_s: None,
+            gain_sd: None,
             json: false,
         }
     }
@@ -179,6 +185,27 @@ impl CommandOptions for DesignOptions {
                 },
             )
             .default(DesignTarget::default().choice_name()),
+            OptionDef::new(
+                "velocity_sd_m_s",
+                Kind::Number,
+                "Stated sd of the impact velocity, m/s, instead of the manifest's \
+                 impact_velocity_sd_m_s (a prior on the fitted velocity; scaled with the \
+                 velocity for a campaign's others).",
+                |c: &mut Self, v| {
+                    c.velocity_sd_m_s = Some(v.number());
+                    Ok(())
+                },
+            ),
+            OptionDef::new(
+                "gain_sd",
+                Kind::Number,
+                "Stated sd of the sensor gains instead of the manifest's [sensors] gain_sd (a \
+                 prior on each fitted gain).",
+                |c: &mut Self, v| {
+                    c.gain_sd = Some(v.number());
+                    Ok(())
+                },
+            ),
             json_option(|c: &mut Self| &mut c.json),
         ]);
         // The fit options; `sensors` there is the design's (recorded and fitted).
@@ -224,6 +251,8 @@ impl DesignOptions {
             step_us: self.step_us,
             velocities: self.velocities.clone(),
             shots: self.shots,
+            velocity_sd_m_s: self.velocity_sd_m_s,
+            gain_sd: self.gain_sd,
         };
         d.validate()
             .map_err(|e| OptionError::invalid(e.to_string()))?;

@@ -61,8 +61,9 @@ fn check_prediction(what: &str, lab: &Lab, settings: &FitSettings, n: u64, tol: 
     }
 }
 
-/// The benchmark scene: 70 steel beads, 1.55 m/s, (1.74, −4.9), the paper's 8 sensors,
-/// every 0.2 µs, 1 % white noise: the prediction within ±10 % of the spread of 300 fits.
+/// The benchmark scene: 70 steel beads, 1.55 m/s, (1.74, −4.9), the paper's 8 sensors, every
+/// 0.2 µs, 1 % noise, white and AR(1) with ρ 0.8: the prediction within ±10 % of the spread of
+/// 300 fits.
 #[test]
 fn the_prediction_is_the_spread_of_fitted_replicates() {
     let lab = Lab {
@@ -70,13 +71,30 @@ fn the_prediction_is_the_spread_of_fitted_replicates() {
         v_stated: 1.55,
         ..Lab::steel()
     };
-    check_prediction(
-        "steel, white noise",
-        &lab,
-        &FitSettings::default(),
-        300,
-        0.10,
-    );
+    let fit = FitSettings::default();
+    check_prediction("steel, white noise", &lab, &fit, 300, 0.10);
+    let ar1 = Lab { rho: 0.8, ..lab };
+    check_prediction("steel, AR(1) 0.8", &ar1, &fit, 300, 0.10);
+}
+
+/// The bundled PTFE and brass scenes (70 beads, 1.77 m/s, Table I's (α, γ), the paper's
+/// sensors, 1 % white noise): the prediction within ±10 % of the spread of 300 fits each.
+#[test]
+fn the_prediction_holds_for_ptfe_and_brass() {
+    use granfit::chain::material::Material;
+    for (material, params) in [
+        (Material::ptfe(), Params::new(1.68, -1.56)),
+        (Material::brass(), Params::new(1.85, -6.84)),
+    ] {
+        let name = material.name.clone();
+        let lab = Lab {
+            material,
+            params,
+            v_stated: 1.77,
+            ..Lab::steel()
+        };
+        check_prediction(&name, &lab, &FitSettings::default(), 300, 0.10);
+    }
 }
 
 /// With the velocity stated to 2 %, gains to 3 % (the replicates drawn from those priors: each

@@ -78,6 +78,11 @@ pub struct DesignSettings {
     pub velocities: Option<Vec<f64>>,
     /// Shots per velocity (default 1).
     pub shots: usize,
+    /// The stated sd of the impact velocity (m/s; default: the manifest's
+    /// `impact_velocity_sd_m_s`), scaled with the velocity for a campaign's others.
+    pub velocity_sd_m_s: Option<f64>,
+    /// The stated sd of the sensor gains (default: the manifest's `[sensors]` `gain_sd`).
+    pub gain_sd: Option<f64>,
 }
 
 impl DesignSettings {
@@ -91,7 +96,21 @@ impl DesignSettings {
             step_us: 0.2,
             velocities: None,
             shots: 1,
+            velocity_sd_m_s: None,
+            gain_sd: None,
         }
+    }
+
+    /// `scene` with the stated uncertainties this design overrides.
+    fn stated(&self, scene: &Experiment) -> Experiment {
+        let mut e = scene.clone();
+        if let Some(sd) = self.velocity_sd_m_s {
+            e.impact_velocity_sd_m_s = Some(sd);
+        }
+        if let Some(sd) = self.gain_sd {
+            e.calibration.gain_sd = Some(sd);
+        }
+        e
     }
 
     /// Checks every field.
@@ -111,6 +130,12 @@ impl DesignSettings {
         require(self.shots >= 1, "shots", self.shots, ">= 1")?;
         let s = self.step_us;
         require(s.is_finite() && s > 0.0, "step_us", s, "> 0")?;
+        if let Some(sd) = self.velocity_sd_m_s {
+            require(sd.is_finite() && sd > 0.0, "velocity_sd_m_s", sd, "> 0")?;
+        }
+        if let Some(sd) = self.gain_sd {
+            require(sd > 0.0 && sd < 0.5, "gain_sd", sd, "in (0, 0.5)")?;
+        }
         if let Some(v) = &self.velocities {
             let ok = !v.is_empty() && v.iter().all(|v| v.is_finite() && *v > 0.0);
             require(ok, "velocities", format!("{v:?}"), "positive velocities")?;
@@ -409,7 +434,7 @@ pub fn predict(
     settings: &FitSettings,
     d: &DesignSettings,
 ) -> Result<Prediction, FitError> {
-    predict_with(scene, settings, d, &sensors_of(scene, d), &[])
+    predict_with(&d.stated(scene), settings, d, &sensors_of(scene, d), &[])
 }
 
 /// [`predict`] at the sensors `sensors`, from the precomputed `shots` where they have the
@@ -696,8 +721,9 @@ pub struct SensorChoice {
 /// The `k` sensor beads among `candidates` that minimise `target`: greedy forward selection
 /// (from the best single sensor, or the best pair when no single one determines the
 /// parameters), then exchanges of one chosen bead for one other until none improves. Every
-/// candidate is simulated once per velocity (one simulation with sensitivities, from which each layout is sliced); the noise sd is `noise_frac` of the
-/// largest peak over all the candidates, whichever are chosen.
+/// candidate is simulated once per velocity (one simulation with sensitivities, from which
+/// each layout is sliced); the noise sd is `noise_frac` of the largest peak over all the
+/// candidates, whichever are chosen.
 pub fn choose_sensors(
     scene: &Experiment,
     settings: &FitSettings,
@@ -707,6 +733,7 @@ pub fn choose_sensors(
     target: DesignTarget,
 ) -> Result<SensorChoice, FitError> {
     use rayon::prelude::*;
+    let scene = &d.stated(scene);
     if k < 2 || k > candidates.len() {
         let expected = format!("2 to {} (the candidates)", candidates.len());
         return Err(SettingsError::value("choose_sensors", k, &expected).into());
@@ -803,6 +830,7 @@ pub fn per_velocity(
     let Some(vs) = d.velocities.as_ref().filter(|v| v.len() > 1) else {
         return Ok(Vec::new());
     };
+    let scene = &d.stated(scene);
     vs.par_iter()
         .map(|&v| {
             let one = DesignSettings {
@@ -826,7 +854,7 @@ pub fn predict_at(
     d: &DesignSettings,
     sensors: &[usize],
 ) -> Result<Prediction, FitError> {
-    predict_with(scene, settings, d, sensors, &[])
+    predict_with(&d.stated(scene), settings, d, sensors, &[])
 }
 
 /// The `granfit design --json` document: `parameters[{name, value, predicted_std, budget}]`
