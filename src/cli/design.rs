@@ -5,15 +5,17 @@
 //! Exit codes: 2 for bad input (a manifest that does not load, a bad option), 1 when the
 //! design cannot be evaluated (its scene cannot be simulated, or it determines nothing).
 
-use super::{failure, input_error, option_failure, Failure, Opts};
+use super::{failure, input_error, option_failure, output_file, Failure, Opts};
 use granfit::estimate::studies::design::{
-    choose_sensors, design_document, design_sensors, per_velocity, predict_at, Prediction,
+    choose_sensors, design_document, design_sensors, per_velocity, predict_at, sensor_sweep,
+    DesignSettings, Prediction,
 };
-use granfit::estimate::FitError;
-use granfit::io::load_manifest;
+use granfit::estimate::{FitError, FitSettings};
+use granfit::figures::design::{budget_figure, sensor_figure, velocity_figure};
+use granfit::io::{load_manifest, Experiment};
 use granfit::options::design::DesignOptions;
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// `granfit design`'s arguments: the manifest and the options of the library's table.
 #[derive(clap::Args, Debug)]
@@ -63,12 +65,24 @@ pub fn run(a: Args) -> Result<(), Failure> {
         }
     };
     let each = per_velocity(&scene, &settings, &d, &prediction.sensors).map_err(what)?;
+    let choice_doc = choice
+        .as_ref()
+        .map(|ch| (ch, candidates.as_slice(), c.target));
+    let json = format!("{:#}\n", design_document(&prediction, &each, choice_doc));
+    if let Some(out) = &c.out {
+        write_outputs(&scene, &settings, &d, &prediction, &each, out, &json).map_err(|f| {
+            if f.code == 2 {
+                f
+            } else {
+                Failure {
+                    message: format!("{}: {}", a.manifest.display(), f.message),
+                    ..f
+                }
+            }
+        })?;
+    }
     let text = if c.json {
-        let choice = choice
-            .as_ref()
-            .map(|ch| (ch, candidates.as_slice(), c.target));
-        let doc = design_document(&prediction, &each, choice);
-        format!("{doc:#}\n")
+        json
     } else {
         text_report(
             &scene.name,
@@ -80,6 +94,47 @@ pub fn run(a: Args) -> Result<(), Failure> {
     std::io::stdout()
         .write_all(text.as_bytes())
         .map_err(|e| failure(format!("cannot write to stdout: {e}")))
+}
+
+/// Writes the figures and the JSON into `out` (never over an input).
+fn write_outputs(
+    scene: &Experiment,
+    settings: &FitSettings,
+    d: &DesignSettings,
+    p: &Prediction,
+    each: &[Prediction],
+    out: &Path,
+    json: &str,
+) -> Result<(), Failure> {
+    std::fs::create_dir_all(out)
+        .map_err(|e| failure(format!("cannot create {}: {e}", out.display())))?;
+    let beads: Vec<usize> = (1..=scene.chain.beads).collect();
+    let sweep =
+        sensor_sweep(scene, settings, d, &p.sensors, &beads).map_err(|e| failure(e.to_string()))?;
+    let velocities = if each.is_empty() {
+        let v = scene.chain.impact_velocity_m_s;
+        let sweep = DesignSettings {
+            velocities: Some((0..9).map(|k| v * (0.6 + 0.1 * k as f64)).collect()),
+            ..d.clone()
+        };
+        per_velocity(scene, settings, &sweep, &p.sensors).map_err(|e| failure(e.to_string()))?
+    } else {
+        each.to_vec()
+    };
+    let figures = [
+        ("design-sensors", sensor_figure(&scene.name, p, &sweep)),
+        ("design-velocity", velocity_figure(&scene.name, &velocities)),
+        ("design-budget", budget_figure(&scene.name, p)),
+    ];
+    for (stem, fig) in &figures {
+        for ext in ["svg", "png"] {
+            let path = output_file(scene, out, &format!("{stem}.{ext}"))?;
+            fig.save(&path).map_err(|e| failure(e.to_string()))?;
+        }
+    }
+    let path = output_file(scene, out, "design.json")?;
+    granfit::io::files::write_atomic(&path, json)
+        .map_err(|e| failure(format!("cannot write {}: {e}", path.display())))
 }
 
 /// The text report: the design, each parameter's predicted sd, the law's budget, the law's

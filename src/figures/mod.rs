@@ -13,6 +13,9 @@
 //! - [`work_precision`](mod@work_precision): the simulator's work-precision figure (error against run time);
 //! - [`profile`]: a profile likelihood with its threshold and both 95 % intervals
 //!   ([`profile_figure`]);
+//! - [`design`]: a design's predicted sd against one more sensor's position and the impact
+//!   velocity, and its budget ([`design::sensor_figure`], [`design::velocity_figure`],
+//!   [`design::budget_figure`]);
 //! - [`scan`]: the maps of a D/Δ scan ([`scan::heatmap`]) and every file `granfit scan` writes
 //!   ([`scan::write_scan`]);
 //! - [`render`]: the output file (`.svg` or `.png`, by extension), font, palette and axes.
@@ -24,6 +27,7 @@
 
 pub mod chart;
 pub mod compare;
+pub mod design;
 pub mod heatmap;
 pub mod paper;
 pub mod plot;

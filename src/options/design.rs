@@ -7,10 +7,11 @@ use super::choices::Choice;
 use super::fit::{fit_options, json_option, FitOptions};
 use super::law::{law_options, LawOptions};
 use super::simulate::DEFAULT_STEP_US;
-use super::{CommandOptions, Kind, OptionDef, OptionError, Options};
+use super::{CommandOptions, Front, Kind, OptionDef, OptionError, Options};
 use crate::chain::law::Params;
 use crate::estimate::studies::design::{DesignSettings, DesignTarget, NoiseModel};
 use crate::estimate::FitSettings;
+use std::path::PathBuf;
 
 /// The options of `granfit design` (`granfit.design`) as given.
 #[derive(Debug, Clone, PartialEq)]
@@ -45,6 +46,8 @@ pub struct DesignOptions {
     pub gain_sd: Option<f64>,
     /// `json`.
     pub json: bool,
+    /// `out`.
+    pub out: Option<PathBuf>,
 }
 
 impl Default for DesignOptions {
@@ -66,6 +69,7 @@ impl Default for DesignOptions {
             velocity_sd_m_s: None,
             gain_sd: None,
             json: false,
+            out: None,
         }
     }
 }
@@ -207,6 +211,19 @@ impl CommandOptions for DesignOptions {
                 },
             ),
             json_option(|c: &mut Self| &mut c.json),
+            OptionDef::new(
+                "out",
+                Kind::Path,
+                "Also write, into this folder, the figures design-sensors (the predicted sd \
+                 with one more sensor at each bead), design-velocity (against the impact \
+                 velocity: the campaign's, else 9 from 0.6 to 1.4 times the manifest's) and \
+                 design-budget (.svg and .png), and design.json (default: no files).",
+                |c: &mut Self, v| {
+                    c.out = Some(v.path());
+                    Ok(())
+                },
+            )
+            .only(Front::Cli),
         ]);
         // The fit options; `sensors` there is the design's (recorded and fitted).
         defs.extend(

@@ -399,6 +399,23 @@ fn the_command_line_reports_and_refuses_bad_input() {
         assert!(doc.get(key).is_some(), "{key}");
     }
     assert!(doc["parameters"][0]["budget"]["total"].as_f64().unwrap() > 0.0);
+    let out = std::env::temp_dir().join(format!("granfit-design-out-{}", std::process::id()));
+    let figures = run(&[m, "--out", out.to_str().unwrap()]);
+    assert!(figures.status.success());
+    for f in ["design-sensors", "design-velocity", "design-budget"] {
+        for ext in ["svg", "png"] {
+            let p = out.join(format!("{f}.{ext}"));
+            assert!(
+                std::fs::metadata(&p).is_ok_and(|m| m.len() > 1000),
+                "{}",
+                p.display()
+            );
+        }
+    }
+    let written: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("design.json")).unwrap()).unwrap();
+    assert!(written.get("parameters").is_some());
+    let _ = std::fs::remove_dir_all(&out);
     for bad in [
         vec![m, "--noise-rho", "1.5"],
         vec![m, "--alpha", "1.7"],

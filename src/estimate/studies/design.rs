@@ -919,3 +919,59 @@ pub fn design_document(
     }
     doc
 }
+
+/// The predicted sd of the law's parameters (slot order) when one more sensor is put at each
+/// bead of `beads` not among `sensors`: `(bead, sds)` per bead, from one simulation of every
+/// bead per velocity. A bead whose design fails has infinite sds.
+pub fn sensor_sweep(
+    scene: &Experiment,
+    settings: &FitSettings,
+    d: &DesignSettings,
+    sensors: &[usize],
+    beads: &[usize],
+) -> Result<Vec<(usize, Vec<f64>)>, FitError> {
+    use rayon::prelude::*;
+    settings.validate()?;
+    d.validate()?;
+    let scene = &d.stated(scene);
+    let mut all: Vec<usize> = sensors.iter().chain(beads).copied().collect();
+    all.sort_unstable();
+    all.dedup();
+    let velocities = d
+        .velocities
+        .clone()
+        .unwrap_or_else(|| vec![scene.chain.impact_velocity_m_s]);
+    let shots: Vec<Shot> = velocities
+        .par_iter()
+        .map(|&v| Shot::new(scene, settings, d, &all, v))
+        .collect::<Result<_, _>>()?;
+    // The noise of the given design, whichever sensor is added.
+    let base = predict_with(scene, settings, d, sensors, &shots)?;
+    let fixed = DesignSettings {
+        noise: NoiseModel {
+            sd_n: Some(base.noise_sd_n[0]),
+            ..d.noise
+        },
+        ..d.clone()
+    };
+    let n_law = base.budget.len();
+    Ok(beads
+        .par_iter()
+        .filter(|b| !sensors.contains(b))
+        .map(|&b| {
+            let mut s = sensors.to_vec();
+            s.push(b);
+            s.sort_unstable();
+            let sds = predict_with(scene, settings, &fixed, &s, &shots).map_or_else(
+                |_| vec![f64::INFINITY; n_law],
+                |p| {
+                    p.parameters[..n_law]
+                        .iter()
+                        .map(|q| q.predicted_std)
+                        .collect()
+                },
+            );
+            (b, sds)
+        })
+        .collect())
+}
