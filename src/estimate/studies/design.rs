@@ -274,7 +274,10 @@ fn clean_recording(
 /// their rows and columns ([`Precomputed`]), so that choosing sensors simulates once.
 struct Shot {
     v: f64,
-    recording: Experiment,
+    /// The recording's experiment without its traces (cloned per layout).
+    bare: Experiment,
+    /// Every candidate's noise-free trace.
+    traces: Traces,
     full: std::sync::Arc<Simulation>,
 }
 
@@ -330,29 +333,36 @@ impl Shot {
         let full = sim
             .run(d.params, &req)
             .map_err(|e| FitError::Solver(format!("the design's scene: {e}")))?;
-        let mut recording = recording;
-        if let Some(t) = recording.traces.as_mut() {
-            t.forces = (0..candidates.len())
-                .map(|c| full.force.column(c).iter().copied().collect())
-                .collect();
-        }
+        let mut bare = recording;
+        let mut traces = bare.traces.take().expect("a recording");
+        traces.beads = candidates.to_vec();
+        traces.forces = (0..candidates.len())
+            .map(|c| full.force.column(c).iter().copied().collect())
+            .collect();
         Ok(Shot {
             v,
-            recording,
+            bare,
+            traces,
             full: std::sync::Arc::new(full),
         })
     }
 
     /// The recording of the beads `sensors` only.
     fn recording_of(&self, sensors: &[usize]) -> Experiment {
-        let mut e = self.recording.clone();
-        let t = e.traces.as_mut().expect("a synthetic recording");
-        let cols: Vec<usize> = sensors
+        let t = &self.traces;
+        let forces = sensors
             .iter()
-            .map(|b| t.beads.iter().position(|c| c == b).expect("a candidate"))
+            .map(|b| {
+                let c = t.beads.iter().position(|c| c == b).expect("a candidate");
+                t.forces[c].clone()
+            })
             .collect();
-        t.forces = cols.iter().map(|&c| t.forces[c].clone()).collect();
-        t.beads = sensors.to_vec();
+        let mut e = self.bare.clone();
+        e.traces = Some(Traces {
+            time_us: t.time_us.clone(),
+            beads: sensors.to_vec(),
+            forces,
+        });
         e
     }
 }
@@ -445,6 +455,19 @@ fn predict_with(
     d: &DesignSettings,
     sensors: &[usize],
     shots: &[Shot],
+) -> Result<Prediction, FitError> {
+    predict_parts(scene, settings, d, sensors, shots, true)
+}
+
+/// [`predict_with`]; with `full` false only the sds and correlations (no budget, no
+/// identifiability: what a sensor search compares).
+fn predict_parts(
+    scene: &Experiment,
+    settings: &FitSettings,
+    d: &DesignSettings,
+    sensors: &[usize],
+    shots: &[Shot],
+    full: bool,
 ) -> Result<Prediction, FitError> {
     settings.validate()?;
     d.validate()?;
@@ -541,7 +564,21 @@ fn predict_with(
     if std.iter().any(|v| !v.is_finite()) {
         return Err(singular());
     }
-    let budget = budgets(&layout, &point.jacobian, &influences, &noise, &std);
+    let budget = if full {
+        budgets(&layout, &point.jacobian, &influences, &noise, &std)
+    } else {
+        // The law's totals only (a sensor search reads the sds).
+        layout
+            .fitted_law()
+            .map(|(_, e)| {
+                let b = PredictedBudget {
+                    total: std[e],
+                    ..Default::default()
+                };
+                (layout[e].name.clone(), b)
+            })
+            .collect()
+    };
     let parameters = layout
         .iter()
         .zip(x.iter())
@@ -578,7 +615,16 @@ fn predict_with(
         parameters,
         budget,
         correlation,
-        identifiability: identifiability(&layout, &x, &dense),
+        identifiability: if full {
+            identifiability(&layout, &x, &dense)
+        } else {
+            Identifiability {
+                names: Vec::new(),
+                eigenvalues: Vec::new(),
+                eigenvectors: Vec::new(),
+                weakest: String::new(),
+            }
+        },
         warnings,
     })
 }
@@ -752,12 +798,7 @@ pub fn choose_sensors(
     if d.noise.sd_n.is_none() {
         let peak = shots
             .iter()
-            .flat_map(|s| {
-                s.recording
-                    .traces
-                    .iter()
-                    .flat_map(|t| t.forces.iter().flatten())
-            })
+            .flat_map(|s| s.traces.forces.iter().flatten())
             .fold(0.0, |m: f64, f| m.max(*f));
         d.noise.sd_n = Some(d.noise.frac * peak);
     }
@@ -767,7 +808,8 @@ pub fn choose_sensors(
         evaluations.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let mut s = set.to_vec();
         s.sort_unstable();
-        predict_with(scene, settings, d, &s, &shots).map_or(f64::INFINITY, |p| p.merit(target))
+        predict_parts(scene, settings, d, &s, &shots, false)
+            .map_or(f64::INFINITY, |p| p.merit(target))
     };
     let best_of = |sets: Vec<Vec<usize>>| -> Option<(f64, Vec<usize>)> {
         sets.into_par_iter()
@@ -962,7 +1004,7 @@ pub fn sensor_sweep(
             let mut s = sensors.to_vec();
             s.push(b);
             s.sort_unstable();
-            let sds = predict_with(scene, settings, &fixed, &s, &shots).map_or_else(
+            let sds = predict_parts(scene, settings, &fixed, &s, &shots, false).map_or_else(
                 |_| vec![f64::INFINITY; n_law],
                 |p| {
                     p.parameters[..n_law]
