@@ -380,6 +380,7 @@ def design(
     target: Literal["alpha", "gamma", "det"] = "alpha",
     velocity_sd_m_s: Optional[float] = None,
     gain_sd: Optional[float] = None,
+    tolerance: Optional[str] = None,
     sensors: Optional[Union[Sequence[int], str]] = None,
     law: LawName = "laplacian",
     alpha0: Optional[float] = None,

@@ -8,7 +8,7 @@ use super::fit::{fit_options, json_option, FitOptions};
 use super::law::{law_options, LawOptions};
 use super::simulate::DEFAULT_STEP_US;
 use super::{CommandOptions, Front, Kind, OptionDef, OptionError, Options};
-use crate::chain::law::Params;
+use crate::chain::law::{LawParam, Params};
 use crate::estimate::studies::design::{DesignSettings, DesignTarget, NoiseModel};
 use crate::estimate::FitSettings;
 use std::path::PathBuf;
@@ -44,6 +44,8 @@ pub struct DesignOptions {
     pub velocity_sd_m_s: Option<f64>,
     /// `gain_sd`.
     pub gain_sd: Option<f64>,
+    /// `tolerance`: per law parameter, the largest acceptable predicted sd.
+    pub tolerance: Vec<(LawParam, f64)>,
     /// `json`.
     pub json: bool,
     /// `out`.
@@ -68,6 +70,7 @@ impl Default for DesignOptions {
             target: DesignTarget::default(),
             velocity_sd_m_s: None,
             gain_sd: None,
+            tolerance: Vec::new(),
             json: false,
             out: None,
         }
@@ -210,6 +213,17 @@ impl CommandOptions for DesignOptions {
                     Ok(())
                 },
             ),
+            OptionDef::new(
+                "tolerance",
+                Kind::Text,
+                "Largest acceptable predicted sd per law parameter, NAME=SD comma separated \
+                 (alpha=0.01,gamma=0.05): a prediction above it is warned of, as one above the \
+                 parameter's range is (default: none).",
+                |c: &mut Self, v| {
+                    c.tolerance = parse_tolerances(&v.text())?;
+                    Ok(())
+                },
+            ),
             json_option(|c: &mut Self| &mut c.json),
             OptionDef::new(
                 "out",
@@ -270,9 +284,36 @@ impl DesignOptions {
             shots: self.shots,
             velocity_sd_m_s: self.velocity_sd_m_s,
             gain_sd: self.gain_sd,
+            tolerances: self.tolerance.clone(),
         };
         d.validate()
             .map_err(|e| OptionError::invalid(e.to_string()))?;
         Ok((settings, d))
     }
+}
+
+/// `NAME=SD,…` of `tolerance`, each NAME a law parameter (with a "did you mean").
+fn parse_tolerances(text: &str) -> Result<Vec<(LawParam, f64)>, OptionError> {
+    let bad = |m: String| OptionError::invalid(format!("`tolerance` {m}"));
+    text.split(',')
+        .map(str::trim)
+        .filter(|s| !s.is_empty())
+        .map(|item| {
+            let (name, sd) = item
+                .split_once('=')
+                .ok_or_else(|| bad(format!("{item:?}: expected NAME=SD")))?;
+            let q = LawParam::of_name(name.trim()).ok_or_else(|| {
+                let hint = crate::io::did_you_mean(name.trim(), &LawParam::names())
+                    .map_or(String::new(), |h| format!("; did you mean {h}?"));
+                bad(format!(
+                    "{name:?} is not a law parameter (expected alpha, gamma or tau_us{hint})"
+                ))
+            })?;
+            let sd: f64 = sd
+                .trim()
+                .parse()
+                .map_err(|_| bad(format!("{item:?}: {sd:?} is not a number")))?;
+            Ok((q, sd))
+        })
+        .collect()
 }

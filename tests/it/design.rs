@@ -416,7 +416,15 @@ fn the_command_line_reports_and_refuses_bad_input() {
         serde_json::from_slice(&std::fs::read(out.join("design.json")).unwrap()).unwrap();
     assert!(written.get("parameters").is_some());
     let _ = std::fs::remove_dir_all(&out);
+    let strict = run(&[m, "--tolerance", "alpha=1e-4"]);
+    let out = String::from_utf8_lossy(&strict.stdout);
+    assert!(
+        out.contains("warning: alpha is not determined to the stated tolerance"),
+        "{out}"
+    );
     for bad in [
+        vec![m, "--tolerance", "beta=0.1"],
+        vec![m, "--tolerance", "alpha"],
         vec![m, "--noise-rho", "1.5"],
         vec![m, "--alpha", "1.7"],
         vec!["no-such.toml"],

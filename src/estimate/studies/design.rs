@@ -83,6 +83,9 @@ pub struct DesignSettings {
     pub velocity_sd_m_s: Option<f64>,
     /// The stated sd of the sensor gains (default: the manifest's `[sensors]` `gain_sd`).
     pub gain_sd: Option<f64>,
+    /// Largest acceptable sd per law parameter: a prediction above it is warned of (default
+    /// none).
+    pub tolerances: Vec<(LawParam, f64)>,
 }
 
 impl DesignSettings {
@@ -98,6 +101,7 @@ impl DesignSettings {
             shots: 1,
             velocity_sd_m_s: None,
             gain_sd: None,
+            tolerances: Vec::new(),
         }
     }
 
@@ -135,6 +139,14 @@ impl DesignSettings {
         }
         if let Some(sd) = self.gain_sd {
             require(sd > 0.0 && sd < 0.5, "gain_sd", sd, "in (0, 0.5)")?;
+        }
+        for (q, t) in &self.tolerances {
+            require(
+                t.is_finite() && *t > 0.0,
+                "tolerance",
+                format!("{}={t}", q.name()),
+                "> 0",
+            )?;
         }
         if let Some(v) = &self.velocities {
             let ok = !v.is_empty() && v.iter().all(|v| v.is_finite() && *v > 0.0);
@@ -596,7 +608,7 @@ fn predict_parts(
                 .collect()
         })
         .collect();
-    let warnings = layout
+    let mut warnings: Vec<String> = layout
         .iter()
         .zip(&std)
         .filter(|(p, s)| p.kind.is_law() && **s > p.bounds.1 - p.bounds.0)
@@ -607,6 +619,18 @@ fn predict_parts(
             )
         })
         .collect();
+    for (q, tol) in &d.tolerances {
+        if let Some(e) = layout.index_of(ParameterKind::Law(*q)) {
+            if std[e] > *tol {
+                warnings.push(format!(
+                    "{} is not determined to the stated tolerance: its predicted sd {:.3e} \
+                     exceeds {tol}",
+                    q.name(),
+                    std[e]
+                ));
+            }
+        }
+    }
     Ok(Prediction {
         sensors: sensors.to_vec(),
         velocities,
@@ -902,8 +926,8 @@ pub fn predict_at(
 /// The `granfit design --json` document: `parameters[{name, value, predicted_std, budget}]`
 /// (a budget for the law's parameters), `correlation`, `identifiability{names, eigenvalues,
 /// eigenvectors, weakest}`, `design{sensors, velocities, shots, noise_sd_n}`, `warnings`, with
-/// several velocities `per_velocity[{velocity, parameters}]`, and when choosing sensors
-/// `choice{candidates, chosen, target, merit, evaluations}`.
+/// several velocities `per_velocity[{velocity, parameters}]`, and when choosing sensors the
+/// `candidates` (beads) and `choice{candidates, chosen, target, merit, evaluations}`.
 pub fn design_document(
     p: &Prediction,
     per_velocity: &[Prediction],
@@ -951,6 +975,7 @@ pub fn design_document(
             .collect();
     }
     if let Some((c, candidates, target)) = choice {
+        doc["candidates"] = json!(candidates);
         doc["choice"] = json!({
             "candidates": candidates,
             "chosen": c.sensors,
