@@ -15,7 +15,7 @@ use granfit::figures::save_all;
 use granfit::io::load_paths;
 use granfit::options::compare::CompareOptions;
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// `granfit compare`'s arguments: the manifests and the options of the library's table.
 #[derive(clap::Args, Debug)]
@@ -27,18 +27,24 @@ pub struct Args {
     pub options: Opts<CompareOptions>,
 }
 
+/// `--out DIR` must be a folder and none of the inputs.
+fn check_out(paths: &[PathBuf], dir: &Path) -> Result<(), Failure> {
+    let clash = paths.iter().any(|p| super::same_file(p, dir));
+    if clash || dir.is_file() {
+        return Err(input_error(format!(
+            "--out {} is a file or one of the inputs (expected a folder for the figures)",
+            dir.display()
+        )));
+    }
+    Ok(())
+}
+
 /// Runs `granfit compare`.
 pub fn run(a: Args) -> Result<(), Failure> {
     let c = a.options.read()?;
     let settings = c.settings().map_err(option_failure)?;
     if let Some(dir) = &c.out {
-        let clash = a.paths.iter().any(|p| super::same_file(p, dir));
-        if clash || dir.is_file() {
-            return Err(input_error(format!(
-                "--out {} is a file or one of the inputs (expected a folder for the figures)",
-                dir.display()
-            )));
-        }
+        check_out(&a.paths, dir)?;
     }
     let mut loaded = load_paths(&a.paths);
     if let Some(shard) = c.results.shard().map_err(option_failure)? {

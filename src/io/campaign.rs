@@ -388,6 +388,34 @@ fn read_shots(bytes: &[u8], path: &Path) -> Result<Vec<Shot>, LoadError> {
     let header_line = header
         .position()
         .map_or(1, |p| line_at(bytes, p.byte() as usize));
+    let columns = header_columns(&header, header_line, path)?;
+    let Some(name_col) = columns.iter().position(|c| *c == "name") else {
+        return Err(LoadError::new(path, LoadErrorKind::NoNameColumn).at_line(Some(header_line)));
+    };
+    let mut shots = Vec::new();
+    let mut seen: HashMap<String, usize> = HashMap::new();
+    for record in records {
+        let record = record.map_err(syntax)?;
+        let line = record
+            .position()
+            .map_or(0, |p| line_at(bytes, p.byte() as usize));
+        if record.iter().all(str::is_empty) {
+            continue;
+        }
+        shots.push(shot_of(&record, line, &columns, name_col, path, &mut seen));
+    }
+    if shots.is_empty() {
+        return Err(LoadError::new(path, LoadErrorKind::NoShots));
+    }
+    Ok(shots)
+}
+
+/// The columns a shots table's header names (each one of [`SHOT_COLUMNS`], none twice).
+fn header_columns(
+    header: &csv::StringRecord,
+    header_line: usize,
+    path: &Path,
+) -> Result<Vec<&'static str>, LoadError> {
     let mut columns: Vec<&'static str> = Vec::new();
     for (i, field) in header.iter().enumerate() {
         let Some(&c) = SHOT_COLUMNS.iter().find(|c| **c == field) else {
@@ -413,88 +441,83 @@ fn read_shots(bytes: &[u8], path: &Path) -> Result<Vec<Shot>, LoadError> {
         }
         columns.push(c);
     }
-    let Some(name_col) = columns.iter().position(|c| *c == "name") else {
-        return Err(LoadError::new(path, LoadErrorKind::NoNameColumn).at_line(Some(header_line)));
+    Ok(columns)
+}
+
+/// One row of a shots table at `line`: its name and cells, or the first thing wrong with it
+/// (a row of the wrong length, a bad cell, no name, a name `seen` before).
+fn shot_of(
+    record: &csv::StringRecord,
+    line: usize,
+    columns: &[&'static str],
+    name_col: usize,
+    path: &Path,
+    seen: &mut HashMap<String, usize>,
+) -> Shot {
+    let mut shot = Shot {
+        name: record.get(name_col).unwrap_or("").to_string(),
+        line,
+        cells: Vec::new(),
+        error: None,
     };
-    let mut shots = Vec::new();
-    let mut seen: HashMap<String, usize> = HashMap::new();
-    for record in records {
-        let record = record.map_err(syntax)?;
-        let line = record
-            .position()
-            .map_or(0, |p| line_at(bytes, p.byte() as usize));
-        if record.iter().all(str::is_empty) {
+    if record.len() != columns.len() {
+        shot.error = Some(
+            LoadError::new(
+                path,
+                LoadErrorKind::RowLength {
+                    found: record.len(),
+                    expected: columns.len(),
+                },
+            )
+            .at_line(Some(line)),
+        );
+    }
+    for (i, (cell, column)) in record.iter().zip(columns).enumerate() {
+        if cell.is_empty() || *column == "name" {
             continue;
         }
-        let mut shot = Shot {
-            name: record.get(name_col).unwrap_or("").to_string(),
-            line,
-            cells: Vec::new(),
-            error: None,
-        };
-        if record.len() != columns.len() {
-            shot.error = Some(
-                LoadError::new(
-                    path,
-                    LoadErrorKind::RowLength {
-                        found: record.len(),
-                        expected: columns.len(),
-                    },
-                )
-                .at_line(Some(line)),
-            );
-        }
-        for (i, (cell, column)) in record.iter().zip(&columns).enumerate() {
-            if cell.is_empty() || *column == "name" {
-                continue;
+        match cell_value(column, cell) {
+            Ok(v) => shot.cells.push((i, column, v)),
+            Err(kind) if shot.error.is_none() => {
+                shot.error = Some(
+                    LoadError::new(path, kind)
+                        .at(Some(line), Some(i + 1))
+                        .in_column(*column),
+                );
             }
-            match cell_value(column, cell) {
-                Ok(v) => shot.cells.push((i, column, v)),
-                Err(kind) if shot.error.is_none() => {
-                    shot.error = Some(
-                        LoadError::new(path, kind)
-                            .at(Some(line), Some(i + 1))
-                            .in_column(*column),
-                    );
-                }
-                Err(_) => {}
-            }
+            Err(_) => {}
         }
-        if shot.name.is_empty() {
-            shot.name = format!("line-{line}");
-            shot.error = Some(
-                LoadError::new(
-                    path,
-                    LoadErrorKind::InvalidValue {
-                        key: "name".into(),
-                        value: "\"\"".into(),
-                        expected: expected_of("name"),
-                    },
-                )
-                .at(Some(line), Some(name_col + 1))
-                .in_column("name"),
-            );
-        } else if let Some(&first_line) = seen.get(&shot.name) {
-            shot.error = Some(
-                LoadError::new(
-                    path,
-                    LoadErrorKind::DuplicateShot {
-                        name: shot.name.clone(),
-                        first_line,
-                    },
-                )
-                .at(Some(line), Some(name_col + 1))
-                .in_column("name"),
-            );
-        } else {
-            seen.insert(shot.name.clone(), line);
-        }
-        shots.push(shot);
     }
-    if shots.is_empty() {
-        return Err(LoadError::new(path, LoadErrorKind::NoShots));
+    if shot.name.is_empty() {
+        shot.name = format!("line-{line}");
+        shot.error = Some(
+            LoadError::new(
+                path,
+                LoadErrorKind::InvalidValue {
+                    key: "name".into(),
+                    value: "\"\"".into(),
+                    expected: expected_of("name"),
+                },
+            )
+            .at(Some(line), Some(name_col + 1))
+            .in_column("name"),
+        );
+    } else if let Some(&first_line) = seen.get(&shot.name) {
+        shot.error = Some(
+            LoadError::new(
+                path,
+                LoadErrorKind::DuplicateShot {
+                    name: shot.name.clone(),
+                    first_line,
+                },
+            )
+            .at(Some(line), Some(name_col + 1))
+            .in_column("name"),
+        );
+    } else {
+        seen.insert(shot.name.clone(), line);
     }
-    Ok(shots)
+    shot
 }
 
 /// Loads a campaign file whole: one entry per shot (see [`Campaign::load_all`]), or the one

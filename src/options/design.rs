@@ -82,163 +82,13 @@ impl CommandOptions for DesignOptions {
 
     /// The options of `granfit design`.
     fn options() -> Options<Self> {
-        let n = NoiseModel::default();
         // The law's values; the law itself is the fit options' `law`.
         let mut defs: Vec<OptionDef<Self>> = law_options(|c: &mut Self| &mut c.values)
             .into_iter()
             .filter(|d| d.name != "law")
             .collect();
-        defs.extend([
-            OptionDef::new(
-                "noise_n",
-                Kind::Number,
-                "Noise sd of every sample, N (default: `noise_frac` of the largest clean peak).",
-                |c: &mut Self, v| {
-                    c.noise_n = Some(v.number());
-                    Ok(())
-                },
-            ),
-            OptionDef::new(
-                "noise_frac",
-                Kind::Number,
-                "Noise sd as a fraction of the largest clean peak over the sensors, when \
-                 `noise_n` is not given.",
-                |c: &mut Self, v| {
-                    c.noise_frac = v.number();
-                    Ok(())
-                },
-            )
-            .default(n.frac.to_string()),
-            OptionDef::new(
-                "noise_rho",
-                Kind::Number,
-                "Lag-1 correlation of successive noise samples (AR(1); 0 is white noise).",
-                |c: &mut Self, v| {
-                    c.noise_rho = v.number();
-                    Ok(())
-                },
-            )
-            .default(n.rho.to_string())
-            .negative(),
-            OptionDef::new(
-                "until_us",
-                Kind::Number,
-                "Last recorded time in µs (default: the recording's, else the farthest \
-                 sensor's pulse peak + 100 µs).",
-                |c: &mut Self, v| {
-                    c.until_us = Some(v.number());
-                    Ok(())
-                },
-            ),
-            OptionDef::new(
-                "step_us",
-                Kind::Number,
-                "Sampling interval in µs.",
-                |c: &mut Self, v| {
-                    c.step_us = v.number();
-                    Ok(())
-                },
-            )
-            .default(DEFAULT_STEP_US.to_string()),
-            OptionDef::new(
-                "velocities",
-                Kind::Series,
-                "Impact velocities of a campaign in m/s, comma separated: the prediction for \
-                 each, and for the campaign that pools them (default: the manifest's).",
-                |c: &mut Self, v| {
-                    c.velocities = Some(v.numbers());
-                    Ok(())
-                },
-            ),
-            OptionDef::new(
-                "shots",
-                Kind::Count,
-                "Shots per velocity of the campaign.",
-                |c: &mut Self, v| {
-                    c.shots = usize::try_from(v.count()).unwrap_or(usize::MAX);
-                    Ok(())
-                },
-            )
-            .default("1"),
-            OptionDef::new(
-                "choose_sensors",
-                Kind::Count,
-                "Choose this many sensor beads among `candidates` that minimise the predicted \
-                 `target` (greedy, then exchanges), and report the design there (default: \
-                 predict the given sensors).",
-                |c: &mut Self, v| {
-                    c.choose_sensors = Some(usize::try_from(v.count()).unwrap_or(usize::MAX));
-                    Ok(())
-                },
-            ),
-            OptionDef::new(
-                "candidates",
-                Kind::Beads,
-                "Beads `choose_sensors` chooses from, comma separated (default: every bead).",
-                |c: &mut Self, v| {
-                    c.candidates = Some(v.beads());
-                    Ok(())
-                },
-            )
-            .requires(&["choose_sensors"]),
-            OptionDef::new(
-                "target",
-                Kind::Choice(DesignTarget::docs()),
-                "What `choose_sensors` minimises: alpha or gamma (its predicted sd), or det \
-                 (the determinant of their predicted covariance, D-optimality).",
-                |c: &mut Self, v| {
-                    c.target = v.choice();
-                    Ok(())
-                },
-            )
-            .default(DesignTarget::default().choice_name()),
-            OptionDef::new(
-                "velocity_sd_m_s",
-                Kind::Number,
-                "Stated sd of the impact velocity, m/s, instead of the manifest's \
-                 impact_velocity_sd_m_s (a prior on the fitted velocity; scaled with the \
-                 velocity for a campaign's others).",
-                |c: &mut Self, v| {
-                    c.velocity_sd_m_s = Some(v.number());
-                    Ok(())
-                },
-            ),
-            OptionDef::new(
-                "gain_sd",
-                Kind::Number,
-                "Stated sd of the sensor gains instead of the manifest's [sensors] gain_sd (a \
-                 prior on each fitted gain).",
-                |c: &mut Self, v| {
-                    c.gain_sd = Some(v.number());
-                    Ok(())
-                },
-            ),
-            OptionDef::new(
-                "tolerance",
-                Kind::Text,
-                "Largest acceptable predicted sd per law parameter, NAME=SD comma separated \
-                 (alpha=0.01,gamma=0.05): a prediction above it is warned of, as one above the \
-                 parameter's range is (default: none).",
-                |c: &mut Self, v| {
-                    c.tolerance = parse_tolerances(&v.text())?;
-                    Ok(())
-                },
-            ),
-            json_option(|c: &mut Self| &mut c.json),
-            OptionDef::new(
-                "out",
-                Kind::Path,
-                "Also write, into this folder, the figures design-sensors (the predicted sd \
-                 with one more sensor at each bead), design-velocity (against the impact \
-                 velocity: the campaign's, else 9 from 0.6 to 1.4 times the manifest's) and \
-                 design-budget (.svg and .png), and design.json (default: no files).",
-                |c: &mut Self, v| {
-                    c.out = Some(v.path());
-                    Ok(())
-                },
-            )
-            .only(Front::Cli),
-        ]);
+        defs.extend(noise_and_record_options());
+        defs.extend(choice_and_output_options());
         // The fit options; `sensors` there is the design's (recorded and fitted).
         defs.extend(
             fit_options(|c: &mut Self| &mut c.fit)
@@ -316,4 +166,167 @@ fn parse_tolerances(text: &str) -> Result<Vec<(LawParam, f64)>, OptionError> {
             Ok((q, sd))
         })
         .collect()
+}
+
+/// `noise_n`, `noise_frac`, `noise_rho`, `until_us`, `step_us`, `velocities`, `shots`.
+fn noise_and_record_options() -> Vec<OptionDef<DesignOptions>> {
+    let n = NoiseModel::default();
+    vec![
+        OptionDef::new(
+            "noise_n",
+            Kind::Number,
+            "Noise sd of every sample, N (default: `noise_frac` of the largest clean peak).",
+            |c: &mut DesignOptions, v| {
+                c.noise_n = Some(v.number());
+                Ok(())
+            },
+        ),
+        OptionDef::new(
+            "noise_frac",
+            Kind::Number,
+            "Noise sd as a fraction of the largest clean peak over the sensors, when \
+             `noise_n` is not given.",
+            |c: &mut DesignOptions, v| {
+                c.noise_frac = v.number();
+                Ok(())
+            },
+        )
+        .default(n.frac.to_string()),
+        OptionDef::new(
+            "noise_rho",
+            Kind::Number,
+            "Lag-1 correlation of successive noise samples (AR(1); 0 is white noise).",
+            |c: &mut DesignOptions, v| {
+                c.noise_rho = v.number();
+                Ok(())
+            },
+        )
+        .default(n.rho.to_string())
+        .negative(),
+        OptionDef::new(
+            "until_us",
+            Kind::Number,
+            "Last recorded time in µs (default: the recording's, else the farthest \
+             sensor's pulse peak + 100 µs).",
+            |c: &mut DesignOptions, v| {
+                c.until_us = Some(v.number());
+                Ok(())
+            },
+        ),
+        OptionDef::new(
+            "step_us",
+            Kind::Number,
+            "Sampling interval in µs.",
+            |c: &mut DesignOptions, v| {
+                c.step_us = v.number();
+                Ok(())
+            },
+        )
+        .default(DEFAULT_STEP_US.to_string()),
+        OptionDef::new(
+            "velocities",
+            Kind::Series,
+            "Impact velocities of a campaign in m/s, comma separated: the prediction for \
+             each, and for the campaign that pools them (default: the manifest's).",
+            |c: &mut DesignOptions, v| {
+                c.velocities = Some(v.numbers());
+                Ok(())
+            },
+        ),
+        OptionDef::new(
+            "shots",
+            Kind::Count,
+            "Shots per velocity of the campaign.",
+            |c: &mut DesignOptions, v| {
+                c.shots = usize::try_from(v.count()).unwrap_or(usize::MAX);
+                Ok(())
+            },
+        )
+        .default("1"),
+    ]
+}
+
+/// `choose_sensors`, `candidates`, `target`, `velocity_sd_m_s`, `gain_sd`, `tolerance`, `json`,
+/// `out`.
+fn choice_and_output_options() -> Vec<OptionDef<DesignOptions>> {
+    vec![
+        OptionDef::new(
+            "choose_sensors",
+            Kind::Count,
+            "Choose this many sensor beads among `candidates` that minimise the predicted \
+             `target` (greedy, then exchanges), and report the design there (default: \
+             predict the given sensors).",
+            |c: &mut DesignOptions, v| {
+                c.choose_sensors = Some(usize::try_from(v.count()).unwrap_or(usize::MAX));
+                Ok(())
+            },
+        ),
+        OptionDef::new(
+            "candidates",
+            Kind::Beads,
+            "Beads `choose_sensors` chooses from, comma separated (default: every bead).",
+            |c: &mut DesignOptions, v| {
+                c.candidates = Some(v.beads());
+                Ok(())
+            },
+        )
+        .requires(&["choose_sensors"]),
+        OptionDef::new(
+            "target",
+            Kind::Choice(DesignTarget::docs()),
+            "What `choose_sensors` minimises: alpha or gamma (its predicted sd), or det \
+             (the determinant of their predicted covariance, D-optimality).",
+            |c: &mut DesignOptions, v| {
+                c.target = v.choice();
+                Ok(())
+            },
+        )
+        .default(DesignTarget::default().choice_name()),
+        OptionDef::new(
+            "velocity_sd_m_s",
+            Kind::Number,
+            "Stated sd of the impact velocity, m/s, instead of the manifest's \
+             impact_velocity_sd_m_s (a prior on the fitted velocity; scaled with the \
+             velocity for a campaign's others).",
+            |c: &mut DesignOptions, v| {
+                c.velocity_sd_m_s = Some(v.number());
+                Ok(())
+            },
+        ),
+        OptionDef::new(
+            "gain_sd",
+            Kind::Number,
+            "Stated sd of the sensor gains instead of the manifest's [sensors] gain_sd (a \
+             prior on each fitted gain).",
+            |c: &mut DesignOptions, v| {
+                c.gain_sd = Some(v.number());
+                Ok(())
+            },
+        ),
+        OptionDef::new(
+            "tolerance",
+            Kind::Text,
+            "Largest acceptable predicted sd per law parameter, NAME=SD comma separated \
+             (alpha=0.01,gamma=0.05): a prediction above it is warned of, as one above the \
+             parameter's range is (default: none).",
+            |c: &mut DesignOptions, v| {
+                c.tolerance = parse_tolerances(&v.text())?;
+                Ok(())
+            },
+        ),
+        json_option(|c: &mut DesignOptions| &mut c.json),
+        OptionDef::new(
+            "out",
+            Kind::Path,
+            "Also write, into this folder, the figures design-sensors (the predicted sd \
+             with one more sensor at each bead), design-velocity (against the impact \
+             velocity: the campaign's, else 9 from 0.6 to 1.4 times the manifest's) and \
+             design-budget (.svg and .png), and design.json (default: no files).",
+            |c: &mut DesignOptions, v| {
+                c.out = Some(v.path());
+                Ok(())
+            },
+        )
+        .only(Front::Cli),
+    ]
 }

@@ -107,6 +107,8 @@ impl CommandOptions for SynthOptions {
         let mut defs = chain_options();
         defs.extend(law_options(|c: &mut Self| &mut c.law));
         defs.extend(recording_options());
+        defs.extend(campaign_options());
+        defs.extend(sampling_options());
         defs.extend(impairment_options());
         Options::new(defs)
     }
@@ -196,37 +198,9 @@ fn chain_options() -> Vec<OptionDef<SynthOptions>> {
     ]
 }
 
-/// `sensors` … `rtol`: the sensors, the sampling and the clean recording's noise.
-fn recording_options() -> Vec<OptionDef<SynthOptions>> {
-    let d = SynthSettings::default();
+/// `campaign`, `velocities`, `repeats`: a campaign instead of one experiment.
+fn campaign_options() -> Vec<OptionDef<SynthOptions>> {
     vec![
-        OptionDef::new(
-            "sensors",
-            Kind::Beads,
-            "Sensor beads, comma separated.",
-            |c: &mut SynthOptions, v| {
-                c.sensors = Some(v.beads());
-                Ok(())
-            },
-        )
-        .default(
-            PAPER_SENSORS
-                .iter()
-                .map(|b| b.to_string())
-                .collect::<Vec<_>>()
-                .join(","),
-        ),
-        OptionDef::new(
-            "name",
-            Kind::Text,
-            "Experiment name, the files' stem (default: the material and the velocity, e.g. \
-             steel-1p77).",
-            |c: &mut SynthOptions, v| {
-                c.name = Some(v.text());
-                Ok(())
-            },
-        )
-        .conflicts(&["campaign"]),
         OptionDef::new(
             "campaign",
             Kind::Text,
@@ -262,6 +236,46 @@ fn recording_options() -> Vec<OptionDef<SynthOptions>> {
         )
         .default("1".to_string())
         .requires(&["campaign"]),
+    ]
+}
+
+/// `sensors`, `name`: what is recorded and what it is called.
+fn recording_options() -> Vec<OptionDef<SynthOptions>> {
+    vec![
+        OptionDef::new(
+            "sensors",
+            Kind::Beads,
+            "Sensor beads, comma separated.",
+            |c: &mut SynthOptions, v| {
+                c.sensors = Some(v.beads());
+                Ok(())
+            },
+        )
+        .default(
+            PAPER_SENSORS
+                .iter()
+                .map(|b| b.to_string())
+                .collect::<Vec<_>>()
+                .join(","),
+        ),
+        OptionDef::new(
+            "name",
+            Kind::Text,
+            "Experiment name, the files' stem (default: the material and the velocity, e.g. \
+             steel-1p77).",
+            |c: &mut SynthOptions, v| {
+                c.name = Some(v.text());
+                Ok(())
+            },
+        )
+        .conflicts(&["campaign"]),
+    ]
+}
+
+/// `step_us` … `rtol`: the sampling and the clean recording's noise.
+fn sampling_options() -> Vec<OptionDef<SynthOptions>> {
+    let d = SynthSettings::default();
+    vec![
         setting(
             "step_us",
             "Sampling interval in µs.",

@@ -68,11 +68,143 @@ pub(super) fn predict_parts(
     } else {
         shots
     };
+    let Members {
+        mut members,
+        noise,
+        stated,
+        sds,
+    } = members_of(settings, d, sensors, shots, &velocities)?;
+    let layout = ParameterLayout::for_members(&settings.parameters, &stated)?;
+    if layout.has_priors() {
+        let long_run = NoiseEstimate {
+            sd_n: 1.0,
+            rho: d.noise.rho,
+            samples: 0,
+            source: crate::signal::noise::NoiseSource::PrePulse,
+        }
+        .long_run_sd();
+        for (m, &sd) in members.iter_mut().zip(&sds) {
+            let n = m.target.sensors.len();
+            m.target.scale_to_noise(&vec![sd * long_run; n]);
+        }
+    }
+    let x = layout.vector(d.params, &vec![0.0; members.len()]);
+    let problem =
+        FitProblem::new(members, layout.clone()).with_structure(settings.solver.structure);
+    let point = problem
+        .point(&x, settings.solver.final_rtol)
+        .map_err(|e| FitError::Solver(format!("the design's scene cannot be simulated: {e}")))?;
+    let targets = problem.targets();
+    let influences: Vec<Vec<DMatrix<f64>>> = targets
+        .iter()
+        .zip(&point.members)
+        .zip(&point.jacobian.blocks)
+        .map(|((t, (sim, ev)), j)| influence(t, sim, ev, j).into_iter().map(|b| b.1).collect())
+        .collect();
+    let singular = || FitError::Solver("the design does not determine the parameters".into());
+    let cov = expected_sandwich(&point.jacobian, &influences, &noise).ok_or_else(singular)?;
+    let dense = cov.to_dense();
+    let std: Vec<f64> = (0..layout.len()).map(|i| dense[(i, i)].sqrt()).collect();
+    if std.iter().any(|v| !v.is_finite()) {
+        return Err(singular());
+    }
+    let budget = budget_of(full, &layout, &point.jacobian, &influences, &noise, &std);
+    let parameters = parameters_of(&layout, &x, &std);
+    let correlation = correlation_of(&dense, &std);
+    let warnings = warnings(&layout, &std, d);
+    Ok(Prediction {
+        sensors: sensors.to_vec(),
+        velocities,
+        shots: d.shots,
+        noise_sd_n: sds,
+        parameters,
+        budget,
+        correlation,
+        identifiability: if full {
+            identifiability(&layout, &x, &dense)
+        } else {
+            Identifiability::default()
+        },
+        warnings,
+    })
+}
+
+/// The law parameters' budgets ([`budgets`]), or with `full` false their totals only (a
+/// sensor search reads the sds).
+fn budget_of(
+    full: bool,
+    layout: &ParameterLayout,
+    jac: &crate::estimate::arrow::ArrowJacobian,
+    influences: &[Vec<DMatrix<f64>>],
+    noise: &[Vec<SensorNoise>],
+    std: &[f64],
+) -> Vec<(String, PredictedBudget)> {
+    if full {
+        return budgets(layout, jac, influences, noise, std);
+    }
+    layout
+        .fitted_law()
+        .map(|(_, e)| {
+            let b = PredictedBudget {
+                total: std[e],
+                ..Default::default()
+            };
+            (layout[e].name.clone(), b)
+        })
+        .collect()
+}
+
+/// Each parameter's name, value and predicted sd.
+fn parameters_of(
+    layout: &ParameterLayout,
+    x: &DVector<f64>,
+    std: &[f64],
+) -> Vec<PredictedParameter> {
+    layout
+        .iter()
+        .zip(x.iter())
+        .zip(std)
+        .map(|((p, &v), &s)| PredictedParameter {
+            name: p.name.clone(),
+            value: v,
+            predicted_std: s,
+        })
+        .collect()
+}
+
+/// The correlation matrix of the covariance `cov` with standard deviations `std`.
+fn correlation_of(cov: &DMatrix<f64>, std: &[f64]) -> Vec<Vec<f64>> {
+    (0..std.len())
+        .map(|i| {
+            (0..std.len())
+                .map(|j| cov[(i, j)] / (std[i] * std[j]))
+                .collect()
+        })
+        .collect()
+}
+
+/// The members of a design's problem (each velocity `shots` times, from its shot), their
+/// sensors' noise, stated nuisances and noise sd.
+struct Members {
+    members: Vec<Member>,
+    noise: Vec<Vec<SensorNoise>>,
+    stated: Vec<Stated>,
+    sds: Vec<f64>,
+}
+
+/// [`Members`] of the design `d` at `sensors`, from `shots`.
+fn members_of(
+    settings: &FitSettings,
+    d: &DesignSettings,
+    sensors: &[usize],
+    shots: &[Shot],
+    velocities: &[f64],
+) -> Result<Members, FitError> {
     let mut members = Vec::new();
     let mut noise = Vec::new();
     let mut stated = Vec::new();
     let mut sds = Vec::new();
-    for &v in &velocities {
+    for &v in velocities {
         let s = shots
             .iter()
             .find(|s| s.v == v)
@@ -108,75 +240,20 @@ pub(super) fn predict_parts(
             });
         }
     }
-    let layout = ParameterLayout::for_members(&settings.parameters, &stated)?;
-    if layout.has_priors() {
-        let long_run = NoiseEstimate {
-            sd_n: 1.0,
-            rho: d.noise.rho,
-            samples: 0,
-            source: crate::signal::noise::NoiseSource::PrePulse,
-        }
-        .long_run_sd();
-        for (m, &sd) in members.iter_mut().zip(&sds) {
-            let n = m.target.sensors.len();
-            m.target.scale_to_noise(&vec![sd * long_run; n]);
-        }
-    }
-    let x = layout.vector(d.params, &vec![0.0; members.len()]);
-    let problem =
-        FitProblem::new(members, layout.clone()).with_structure(settings.solver.structure);
-    let point = problem
-        .point(&x, settings.solver.final_rtol)
-        .map_err(|e| FitError::Solver(format!("the design's scene cannot be simulated: {e}")))?;
-    let targets = problem.targets();
-    let influences: Vec<Vec<DMatrix<f64>>> = targets
-        .iter()
-        .zip(&point.members)
-        .zip(&point.jacobian.blocks)
-        .map(|((t, (sim, ev)), j)| influence(t, sim, ev, j).into_iter().map(|b| b.1).collect())
-        .collect();
-    let singular = || FitError::Solver("the design does not determine the parameters".into());
-    let cov = expected_sandwich(&point.jacobian, &influences, &noise).ok_or_else(singular)?;
-    let dense = cov.to_dense();
-    let std: Vec<f64> = (0..layout.len()).map(|i| dense[(i, i)].sqrt()).collect();
-    if std.iter().any(|v| !v.is_finite()) {
-        return Err(singular());
-    }
-    let budget = if full {
-        budgets(&layout, &point.jacobian, &influences, &noise, &std)
-    } else {
-        // The law's totals only (a sensor search reads the sds).
-        layout
-            .fitted_law()
-            .map(|(_, e)| {
-                let b = PredictedBudget {
-                    total: std[e],
-                    ..Default::default()
-                };
-                (layout[e].name.clone(), b)
-            })
-            .collect()
-    };
-    let parameters = layout
-        .iter()
-        .zip(x.iter())
-        .zip(&std)
-        .map(|((p, &v), &s)| PredictedParameter {
-            name: p.name.clone(),
-            value: v,
-            predicted_std: s,
-        })
-        .collect();
-    let correlation = (0..layout.len())
-        .map(|i| {
-            (0..layout.len())
-                .map(|j| dense[(i, j)] / (std[i] * std[j]))
-                .collect()
-        })
-        .collect();
+    Ok(Members {
+        members,
+        noise,
+        stated,
+        sds,
+    })
+}
+
+/// The warnings of a prediction: a law parameter whose predicted sd `std` exceeds its range or
+/// the design's stated tolerance.
+fn warnings(layout: &ParameterLayout, std: &[f64], d: &DesignSettings) -> Vec<String> {
     let mut warnings: Vec<String> = layout
         .iter()
-        .zip(&std)
+        .zip(std)
         .filter(|(p, s)| p.kind.is_law() && **s > p.bounds.1 - p.bounds.0)
         .map(|(p, s)| {
             format!(
@@ -197,26 +274,7 @@ pub(super) fn predict_parts(
             }
         }
     }
-    Ok(Prediction {
-        sensors: sensors.to_vec(),
-        velocities,
-        shots: d.shots,
-        noise_sd_n: sds,
-        parameters,
-        budget,
-        correlation,
-        identifiability: if full {
-            identifiability(&layout, &x, &dense)
-        } else {
-            Identifiability {
-                names: Vec::new(),
-                eigenvalues: Vec::new(),
-                eigenvectors: Vec::new(),
-                weakest: String::new(),
-            }
-        },
-        warnings,
-    })
+    warnings
 }
 
 /// The law parameters' predicted budgets (see [`PredictedBudget`]).

@@ -168,8 +168,8 @@ pub struct PredictedBudget {
 }
 
 /// The eigen-decomposition of the information matrix `Cov⁻¹` in relative parameters (each
-/// divided by its magnitude; trigger offsets per µs), weakest first.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+/// divided by its magnitude; trigger offsets per µs), weakest first (empty: not computed).
+#[derive(Debug, Clone, PartialEq, Serialize, Default)]
 pub struct Identifiability {
     /// The parameters, in the eigenvectors' order.
     pub names: Vec<String>,
