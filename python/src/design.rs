@@ -5,9 +5,7 @@
 use crate::fit::{inputs, load_inputs, Input};
 use crate::options::{option_error, Command, Param};
 use crate::{json_loads, run_released};
-use granfit::estimate::studies::design::{
-    choose_sensors, design_document, design_sensors, per_velocity, predict_at,
-};
+use granfit::estimate::studies::design::{design_document, run_design};
 use granfit::options::design::DesignOptions;
 use granfit::options::CommandOptions;
 use pyo3::exceptions::PyTypeError;
@@ -72,30 +70,9 @@ pub fn design<'py>(
             .next()
             .ok_or("no experiment")?;
         let scene = scene.map_err(|e| e.to_string())?;
-        let what = |e: granfit::estimate::FitError| format!("{}: {e}", path.display());
-        let candidates: Vec<usize> = c
-            .candidates
-            .clone()
-            .unwrap_or_else(|| (1..=scene.chain.beads).collect());
-        let (prediction, choice) = match c.choose_sensors {
-            Some(k) => {
-                let ch = choose_sensors(&scene, &settings, &d, k, &candidates, c.target)
-                    .map_err(what)?;
-                (ch.prediction.clone(), Some(ch))
-            }
-            None => {
-                let sensors = design_sensors(&scene, &d);
-                (
-                    predict_at(&scene, &settings, &d, &sensors).map_err(what)?,
-                    None,
-                )
-            }
-        };
-        let each = per_velocity(&scene, &settings, &d, &prediction.sensors).map_err(what)?;
-        let choice = choice
-            .as_ref()
-            .map(|ch| (ch, candidates.as_slice(), c.target));
-        Ok(design_document(&prediction, &each, choice).to_string())
+        let run = run_design(&scene, &settings, &d, c.search().as_ref())
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+        Ok(design_document(&run).to_string())
     })?;
     json_loads(py, &json)
 }

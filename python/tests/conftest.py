@@ -38,3 +38,23 @@ def steel01():
     import granfit
 
     return granfit.load(PAPER / "steel-01.toml")
+
+
+def synth_campaign(tmp_path, velocities=(1.0, 1.4), repeats=2, **extra):
+    """A small steel campaign "run" (30 beads, sensors 5, 12, 20, velocity sd stated) written
+    into tmp_path by granfit.synth; returns the campaign file's path."""
+    import granfit
+
+    return granfit.synth(
+        tmp_path,
+        material="steel",
+        beads=30,
+        sensors=[5, 12, 20],
+        alpha=1.7,
+        gamma=-5.0,
+        velocities=list(velocities),
+        repeats=repeats,
+        campaign="run",
+        velocity_sd_m_s=0.02,
+        **extra,
+    )

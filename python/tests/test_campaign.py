@@ -6,26 +6,11 @@ import pickle
 import numpy as np
 
 import granfit
-from conftest import PAPER
-
-
-def make_campaign(tmp_path):
-    return granfit.synth(
-        tmp_path,
-        material="steel",
-        beads=30,
-        sensors=[5, 12, 20],
-        alpha=1.7,
-        gamma=-5.0,
-        velocities=[1.0, 1.4],
-        repeats=2,
-        campaign="run",
-        velocity_sd_m_s=0.02,
-    )
+from conftest import PAPER, synth_campaign
 
 
 def test_a_campaign_loads_as_its_shots(tmp_path):
-    path = make_campaign(tmp_path)
+    path = synth_campaign(tmp_path)
     assert path.name == "run.toml"
     shots = granfit.load(path)
     assert [e.name for e in shots] == ["run-001", "run-002", "run-003", "run-004"]
@@ -38,7 +23,7 @@ def test_a_campaign_loads_as_its_shots(tmp_path):
 
 
 def test_experiments_pickle_exactly(tmp_path):
-    path = make_campaign(tmp_path)
+    path = synth_campaign(tmp_path)
     for e in [granfit.load(PAPER / "steel-01.toml"), granfit.load(f"{path}#run-002")]:
         back = pickle.loads(pickle.dumps(e))
         assert (back.name, back.path, back.beads) == (e.name, e.path, e.beads)

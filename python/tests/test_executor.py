@@ -9,22 +9,12 @@ import numpy as np
 import pytest
 
 import granfit
+from conftest import synth_campaign
 
 
 def campaign(tmp_path, velocities, repeats):
-    return granfit.synth(
-        tmp_path,
-        material="steel",
-        beads=30,
-        sensors=[5, 12, 20],
-        alpha=1.7,
-        gamma=-5.0,
-        velocities=velocities,
-        repeats=repeats,
-        campaign="run",
-        velocity_sd_m_s=0.02,
-        gain_sd=0.02,
-        gain_sd_stated=0.02,
+    return synth_campaign(
+        tmp_path, velocities, repeats, gain_sd=0.02, gain_sd_stated=0.02
     )
 
 

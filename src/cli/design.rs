@@ -7,8 +7,7 @@
 
 use super::{failure, input_error, option_failure, output_file, Failure, Opts};
 use granfit::estimate::studies::design::{
-    choose_sensors, design_document, design_sensors, per_velocity, predict_at, sensor_sweep,
-    DesignSettings, Prediction,
+    design_document, per_velocity, run_design, sensor_sweep, DesignRun, DesignSettings,
 };
 use granfit::estimate::{FitError, FitSettings};
 use granfit::figures::design::{budget_figure, sensor_figure, velocity_figure};
@@ -46,31 +45,10 @@ pub fn run(a: Args) -> Result<(), Failure> {
             ..f
         }
     };
-    let candidates: Vec<usize> = c
-        .candidates
-        .clone()
-        .unwrap_or_else(|| (1..=scene.chain.beads).collect());
-    let (prediction, choice) = match c.choose_sensors {
-        Some(k) => {
-            let ch =
-                choose_sensors(&scene, &settings, &d, k, &candidates, c.target).map_err(what)?;
-            (ch.prediction.clone(), Some(ch))
-        }
-        None => {
-            let sensors = design_sensors(&scene, &d);
-            (
-                predict_at(&scene, &settings, &d, &sensors).map_err(what)?,
-                None,
-            )
-        }
-    };
-    let each = per_velocity(&scene, &settings, &d, &prediction.sensors).map_err(what)?;
-    let choice_doc = choice
-        .as_ref()
-        .map(|ch| (ch, candidates.as_slice(), c.target));
-    let json = format!("{:#}\n", design_document(&prediction, &each, choice_doc));
+    let run = run_design(&scene, &settings, &d, c.search().as_ref()).map_err(what)?;
+    let json = format!("{:#}\n", design_document(&run));
     if let Some(out) = &c.out {
-        write_outputs(&scene, &settings, &d, &prediction, &each, out, &json).map_err(|f| {
+        write_outputs(&scene, &settings, &d, &run, out, &json).map_err(|f| {
             if f.code == 2 {
                 f
             } else {
@@ -84,12 +62,7 @@ pub fn run(a: Args) -> Result<(), Failure> {
     let text = if c.json {
         json
     } else {
-        text_report(
-            &scene.name,
-            &prediction,
-            &each,
-            choice.as_ref().map(|c| c.evaluations),
-        )
+        text_report(&scene.name, &run)
     };
     std::io::stdout()
         .write_all(text.as_bytes())
@@ -101,11 +74,11 @@ fn write_outputs(
     scene: &Experiment,
     settings: &FitSettings,
     d: &DesignSettings,
-    p: &Prediction,
-    each: &[Prediction],
+    run: &DesignRun,
     out: &Path,
     json: &str,
 ) -> Result<(), Failure> {
+    let (p, each) = (&run.prediction, &run.per_velocity);
     std::fs::create_dir_all(out)
         .map_err(|e| failure(format!("cannot create {}: {e}", out.display())))?;
     let beads: Vec<usize> = (1..=scene.chain.beads).collect();
@@ -139,12 +112,9 @@ fn write_outputs(
 
 /// The text report: the design, each parameter's predicted sd, the law's budget, the law's
 /// correlation, the weakest combination, warnings, and each velocity alone.
-fn text_report(
-    name: &str,
-    p: &Prediction,
-    each: &[Prediction],
-    evaluations: Option<usize>,
-) -> String {
+fn text_report(name: &str, run: &DesignRun) -> String {
+    let (p, each) = (&run.prediction, &run.per_velocity);
+    let evaluations = run.choice.as_ref().map(|c| c.0.evaluations);
     let beads: Vec<String> = p.sensors.iter().map(usize::to_string).collect();
     let vs: Vec<String> = p.velocities.iter().map(|v| format!("{v}")).collect();
     let mut s = format!(

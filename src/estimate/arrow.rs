@@ -65,6 +65,21 @@ impl Partition {
         self.shared.len() + self.locals[e].len()
     }
 
+    /// The diagonal, by column, of a symmetric matrix of this partition with shared block
+    /// `shared` and the experiments' own blocks `own`.
+    fn diagonal(&self, shared: &DMatrix<f64>, own: &[DMatrix<f64>]) -> DVector<f64> {
+        let mut d = DVector::zeros(self.n);
+        for (k, &c) in self.shared.iter().enumerate() {
+            d[c] = shared[(k, k)];
+        }
+        for (l, block) in self.locals.iter().zip(own) {
+            for (k, &c) in l.iter().enumerate() {
+                d[c] = block[(k, k)];
+            }
+        }
+        d
+    }
+
     /// Where column `c` is: `Ok(k)` the k-th shared column, `Err((e, k))` the k-th own column of
     /// experiment e. Panics if no block has it.
     fn locate(&self, c: usize) -> Result<usize, (usize, usize)> {
@@ -133,11 +148,6 @@ impl ArrowJacobian {
     /// Number of columns P.
     pub fn ncols(&self) -> usize {
         self.partition.n
-    }
-
-    /// Number of prior rows.
-    pub fn n_priors(&self) -> usize {
-        self.priors.len()
     }
 
     /// `Jᵀ r` for residuals `r` stacked as the rows.
@@ -300,34 +310,9 @@ impl SymArrow {
         }
     }
 
-    /// `self += f · other` (the same partition).
-    pub fn add_scaled(&mut self, f: f64, other: &SymArrow) {
-        assert_eq!(
-            self.partition, other.partition,
-            "matrices of other partitions"
-        );
-        self.ss += &other.ss * f;
-        for (a, b) in self.sl.iter_mut().zip(&other.sl) {
-            *a += b * f;
-        }
-        for (a, b) in self.ll.iter_mut().zip(&other.ll) {
-            *a += b * f;
-        }
-    }
-
     /// The diagonal, by column.
     pub fn diagonal(&self) -> DVector<f64> {
-        let p = &self.partition;
-        let mut d = DVector::zeros(p.n);
-        for (k, &c) in p.shared.iter().enumerate() {
-            d[c] = self.ss[(k, k)];
-        }
-        for (e, l) in p.locals.iter().enumerate() {
-            for (k, &c) in l.iter().enumerate() {
-                d[c] = self.ll[e][(k, k)];
-            }
-        }
-        d
+        self.partition.diagonal(&self.ss, &self.ll)
     }
 
     /// `H x`.
@@ -492,17 +477,7 @@ pub struct Sandwich {
 impl Sandwich {
     /// The diagonal, by column.
     pub fn diagonal(&self) -> DVector<f64> {
-        let p = &self.partition;
-        let mut d = DVector::zeros(p.n);
-        for (k, &c) in p.shared.iter().enumerate() {
-            d[c] = self.shared[(k, k)];
-        }
-        for (e, l) in p.locals.iter().enumerate() {
-            for (k, &c) in l.iter().enumerate() {
-                d[c] = self.own[e][(k, k)];
-            }
-        }
-        d
+        self.partition.diagonal(&self.shared, &self.own)
     }
 
     /// The entry of the columns `i` and `j`, both shared.

@@ -9,7 +9,7 @@ use super::law::{law_options, LawOptions};
 use super::simulate::DEFAULT_STEP_US;
 use super::{CommandOptions, Front, Kind, OptionDef, OptionError, Options};
 use crate::chain::law::{LawParam, Params};
-use crate::estimate::studies::design::{DesignSettings, DesignTarget, NoiseModel};
+use crate::estimate::studies::design::{DesignSettings, DesignTarget, NoiseModel, SensorSearch};
 use crate::estimate::FitSettings;
 use std::path::PathBuf;
 
@@ -107,6 +107,15 @@ impl CommandOptions for DesignOptions {
 }
 
 impl DesignOptions {
+    /// The sensor search `choose_sensors`, `candidates` and `target` ask for, if any.
+    pub fn search(&self) -> Option<SensorSearch> {
+        self.choose_sensors.map(|k| SensorSearch {
+            k,
+            candidates: self.candidates.clone(),
+            target: self.target,
+        })
+    }
+
     /// The fit settings and the design, checked. Without values the law's parameters are at
     /// their typical values ([`Params::typical`]).
     pub fn settings(&self) -> Result<(FitSettings, DesignSettings), OptionError> {

@@ -20,6 +20,35 @@ fn spread(v: &[f64]) -> f64 {
     (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
 }
 
+/// The benchmark scene: 70 steel beads at 1.55 m/s, (1.74, −4.9), the paper's sensors.
+fn benchmark_lab() -> Lab {
+    Lab {
+        params: Params::new(1.74, -4.9),
+        v_stated: 1.55,
+        ..Lab::steel()
+    }
+}
+
+/// The predicted sd of α of design `d` of `scene` at `sensors`, with the noise sd `sd_n` (N)
+/// whatever the sensors (infinite when the design determines nothing).
+fn sd_alpha_at(
+    scene: &granfit::io::Experiment,
+    settings: &FitSettings,
+    d: &DesignSettings,
+    sd_n: f64,
+    sensors: &[usize],
+) -> f64 {
+    let dd = DesignSettings {
+        noise: NoiseModel {
+            sd_n: Some(sd_n),
+            ..d.noise
+        },
+        sensors: Some(sensors.to_vec()),
+        ..d.clone()
+    };
+    predict(scene, settings, &dd).map_or(f64::INFINITY, |p| p.std_of(LawParam::Alpha).unwrap())
+}
+
 /// The predicted sd of α and γ against the spread of α̂, γ̂ over `n` noise replicates of `lab`
 /// fitted with `settings`: within `tol` (relative). With 300 replicates the sample sd has a
 /// relative standard error of 1/√598 = 4.1 %.
@@ -66,11 +95,7 @@ fn check_prediction(what: &str, lab: &Lab, settings: &FitSettings, n: u64, tol: 
 /// 300 fits.
 #[test]
 fn the_prediction_is_the_spread_of_fitted_replicates() {
-    let lab = Lab {
-        params: Params::new(1.74, -4.9),
-        v_stated: 1.55,
-        ..Lab::steel()
-    };
+    let lab = benchmark_lab();
     let fit = FitSettings::default();
     check_prediction("steel, white noise", &lab, &fit, 300, 0.10);
     let ar1 = Lab { rho: 0.8, ..lab };
@@ -169,31 +194,15 @@ fn the_prediction_holds_with_nuisances_and_ar1_noise() {
 /// three sensors.
 #[test]
 fn the_chosen_sensors_are_the_best_layout() {
-    let lab = Lab {
-        params: Params::new(1.74, -4.9),
-        v_stated: 1.55,
-        ..Lab::steel()
-    };
+    let lab = benchmark_lab();
     let (clean, _) = lab.clean();
     let settings = FitSettings::default();
     let d = DesignSettings::at(lab.params);
     let candidates = [5, 12, 20, 30, 40, 50, 60, 68];
     let c = choose_sensors(&clean, &settings, &d, 3, &candidates, DesignTarget::Alpha)
         .expect("a choice");
-    let fixed = DesignSettings {
-        noise: NoiseModel {
-            sd_n: Some(c.prediction.noise_sd_n[0]),
-            ..d.noise
-        },
-        ..d.clone()
-    };
     let sd_at = |sensors: Vec<usize>| {
-        let dd = DesignSettings {
-            sensors: Some(sensors),
-            ..fixed.clone()
-        };
-        predict(&clean, &settings, &dd)
-            .map_or(f64::INFINITY, |p| p.std_of(LawParam::Alpha).unwrap())
+        sd_alpha_at(&clean, &settings, &d, c.prediction.noise_sd_n[0], &sensors)
     };
     let mut best = (f64::INFINITY, vec![]);
     for i in 0..8 {
@@ -230,32 +239,14 @@ fn the_chosen_sensors_are_the_best_layout() {
 fn four_chosen_sensors_beat_random_layouts_and_the_replicates_confirm_it() {
     use rand::seq::SliceRandom;
     use rand::SeedableRng;
-    let lab = Lab {
-        params: Params::new(1.74, -4.9),
-        v_stated: 1.55,
-        ..Lab::steel()
-    };
+    let lab = benchmark_lab();
     let (clean, _) = lab.clean();
     let settings = FitSettings::default();
     let d = DesignSettings::at(lab.params);
     let all: Vec<usize> = (1..=70).collect();
     let c = choose_sensors(&clean, &settings, &d, 4, &all, DesignTarget::Alpha).expect("a choice");
     let sd = c.prediction.noise_sd_n[0];
-    let fixed = DesignSettings {
-        noise: NoiseModel {
-            sd_n: Some(sd),
-            ..d.noise
-        },
-        ..d
-    };
-    let sd_at = |sensors: &[usize]| {
-        let dd = DesignSettings {
-            sensors: Some(sensors.to_vec()),
-            ..fixed.clone()
-        };
-        predict(&clean, &settings, &dd)
-            .map_or(f64::INFINITY, |p| p.std_of(LawParam::Alpha).unwrap())
-    };
+    let sd_at = |sensors: &[usize]| sd_alpha_at(&clean, &settings, &d, sd, sensors);
     let mut rng = rand::rngs::StdRng::seed_from_u64(4);
     let layouts: Vec<Vec<usize>> = (0..200)
         .map(|_| {

@@ -36,7 +36,7 @@
 //!
 //! * **More parameters.** With trigger offsets or nuisances θ has more entries than (α, γ)
 //!   and everything above is the same with `P × P` matrices; the reported pair (the `pair`
-//!   entries of [`sandwich`], α and γ) has the marginal standard errors and correlation from
+//!   entries of [`sandwich_with_priors`], α and γ) has the marginal standard errors and correlation from
 //!   the full covariance (the other parameters' uncertainty included). This module knows
 //!   nothing of what the parameters are.
 //! * **Baselines.** A sensor whose baseline was estimated (the mean of its pre-pulse samples)
@@ -54,7 +54,7 @@
 //!
 //! [`Target::scale_to_noise`]: crate::estimate::objective::Target::scale_to_noise
 
-use crate::estimate::arrow::{ArrowJacobian, Sandwich, SymArrow};
+use crate::estimate::arrow::{ArrowJacobian, Sandwich};
 use crate::settings::{require, SettingsError};
 use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
@@ -239,18 +239,6 @@ fn newey_west(s: &[f64], p: usize, b: f64) -> DMatrix<f64> {
     out
 }
 
-/// `H⁻¹ S H⁻¹` for `H = JᵀJ` (see the module docs), with the 2 × 2 fields for the columns
-/// `pair` (α and γ; shared columns). `blocks[e]` are experiment e's sensors. `None` when H is
-/// singular or the result is not finite.
-pub fn sandwich(
-    jacobian: &ArrowJacobian,
-    blocks: &[Vec<Block>],
-    settings: &UncertaintySettings,
-    pair: [usize; 2],
-) -> Option<Uncertainty> {
-    sandwich_with_priors(jacobian, blocks, settings, pair)
-}
-
 /// The white-noise meat `Σ_blocks NW_1(g_k e_k)` of one experiment's `blocks` (`np` columns)
 /// and per block the prewhitened residuals `u_k = e_k − φ e_{k−1}` (`u_0 = e_0`) with their
 /// recoloured influences `h_k = g_k + φ h_{k+1}` (`np` per sample, flattened), so that
@@ -363,14 +351,11 @@ fn covariances(
     };
     let s_prior = jacobian.prior_normal();
     let meat = |parts: &mut dyn Iterator<Item = (usize, &DMatrix<f64>)>| {
-        let mut s = SymArrow::zeros(part.clone());
+        let mut s = s_prior.clone();
         for (e, m) in parts {
-            s.add_block(e, m);
+            s.add_block(e, &(m * dof));
         }
-        let mut total = SymArrow::zeros(part.clone());
-        total.add_scaled(dof, &s);
-        total.add_scaled(1.0, &s_prior);
-        total
+        s
     };
     let white = inv.sandwich(&meat(&mut whitened.iter().map(|w| &w.0).enumerate()));
     let cov = match settings.method {
@@ -412,8 +397,10 @@ fn pair_std(c: &Covariances, pair: [usize; 2]) -> Option<(DVector<f64>, [f64; 2]
     ok.then_some((full_std, std, white_std))
 }
 
-/// [`sandwich`]: the Jacobian's prior rows (`(θ − μ)/σ`, [`ArrowJacobian::priors`]) enter as
-/// independent observations of unit variance (see the module docs).
+/// `H⁻¹ S H⁻¹` for `H = JᵀJ` (see the module docs), with the 2 × 2 fields for the columns
+/// `pair` (α and γ; shared columns). `blocks[e]` are experiment e's sensors; the Jacobian's prior
+/// rows (`(θ − μ)/σ`, [`ArrowJacobian::priors`]) enter as independent observations of unit
+/// variance. `None` when H is singular or the result is not finite.
 pub fn sandwich_with_priors(
     jacobian: &ArrowJacobian,
     blocks: &[Vec<Block>],
@@ -444,7 +431,7 @@ pub fn sandwich_with_priors(
 
 /// The standard errors of the pair over the parameter columns `cols` only (the others held at
 /// their estimates): the Jacobian's columns and the influences' rows `cols`, `pair` given as
-/// positions in `cols` (shared columns). `None` as [`sandwich`].
+/// positions in `cols` (shared columns). `None` as [`sandwich_with_priors`].
 pub fn sandwich_subset(
     jacobian: &ArrowJacobian,
     blocks: &[Vec<Block>],

@@ -384,18 +384,10 @@ impl ParameterLayout {
     /// The prior residuals `(θ_i − μ_i)/σ_i` of the entries with a prior and their Jacobian
     /// (one row each, `1/σ_i` in column i); empty without priors.
     pub fn prior_residuals(&self, x: &DVector<f64>) -> (DVector<f64>, DMatrix<f64>) {
-        self.check(x);
-        let with: Vec<(usize, Prior)> = self
-            .parameters
-            .iter()
-            .enumerate()
-            .filter_map(|(i, p)| p.prior.map(|q| (i, q)))
-            .collect();
-        let mut r = DVector::zeros(with.len());
-        let mut j = DMatrix::zeros(with.len(), self.len());
-        for (row, (i, q)) in with.into_iter().enumerate() {
-            r[row] = (x[i] - q.mean) / q.std;
-            j[(row, i)] = 1.0 / q.std;
+        let (r, rows) = self.prior_rows(x);
+        let mut j = DMatrix::zeros(rows.len(), self.len());
+        for (row, (i, d)) in rows.into_iter().enumerate() {
+            j[(row, i)] = d;
         }
         (r, j)
     }

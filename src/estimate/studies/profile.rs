@@ -162,9 +162,10 @@ pub struct ProfilePoint {
 }
 
 /// The profile of one parameter.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub struct ParameterProfile {
-    /// `alpha`, `gamma` or `tau_us` ([`LawParam::name`]).
+    /// `alpha`, `gamma` or `tau_us` ([`LawParam::name`]; read back from `param`).
+    #[serde(skip_deserializing)]
     pub name: &'static str,
     /// The parameter.
     pub param: LawParam,

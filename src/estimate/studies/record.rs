@@ -4,7 +4,7 @@
 //! ([`super::results`], Python's pickle) is exactly the one computed.
 
 use super::compare::{ExperimentComparison, LawFit};
-use super::profile::{ParameterProfile, ProfilePoint, ProfileReport};
+use super::profile::{ParameterProfile, ProfileReport};
 use super::protocol::PaperProtocol;
 use crate::chain::law::{Law, LawParam, Params};
 use crate::estimate::fit::{FitError, FitReport, FitStatus, SensorWindow, SolverKind};
@@ -283,27 +283,12 @@ pub fn decode_comparison(bytes: &[u8]) -> Result<ExperimentComparison, String> {
     })
 }
 
-/// The lossless form of a [`ParameterProfile`] (its name is its parameter's).
-#[derive(Serialize, Deserialize)]
-struct ParameterProfileRecord {
-    param: LawParam,
-    estimate: f64,
-    std: f64,
-    hessian_std: f64,
-    threshold: f64,
-    cost_at_estimate: f64,
-    points: Vec<ProfilePoint>,
-    interval: [Option<f64>; 2],
-    wald: [f64; 2],
-    bounds: (f64, f64),
-    notes: Vec<String>,
-}
-
-/// The lossless form of a [`ProfileReport`].
+/// The lossless form of a [`ProfileReport`] (each profile's name is read back from its
+/// parameter).
 #[derive(Serialize, Deserialize)]
 struct ProfileRecord {
     fit: Report,
-    parameters: Vec<ParameterProfileRecord>,
+    parameters: Vec<ParameterProfile>,
 }
 
 /// One experiment's profiles in a lossless binary form (CBOR): what `granfit profile
@@ -311,23 +296,7 @@ struct ProfileRecord {
 pub fn encode_profile(r: &ProfileReport) -> Result<Vec<u8>, String> {
     let record = ProfileRecord {
         fit: Report(r.fit.clone()),
-        parameters: r
-            .parameters
-            .iter()
-            .map(|p| ParameterProfileRecord {
-                param: p.param,
-                estimate: p.estimate,
-                std: p.std,
-                hessian_std: p.hessian_std,
-                threshold: p.threshold,
-                cost_at_estimate: p.cost_at_estimate,
-                points: p.points.clone(),
-                interval: p.interval,
-                wald: p.wald,
-                bounds: p.bounds,
-                notes: p.notes.clone(),
-            })
-            .collect(),
+        parameters: r.parameters.clone(),
     };
     let mut cbor = Vec::new();
     ciborium::into_writer(&record, &mut cbor).map_err(|e| e.to_string())?;
@@ -337,25 +306,12 @@ pub fn encode_profile(r: &ProfileReport) -> Result<Vec<u8>, String> {
 /// The profiles [`encode_profile`] wrote.
 pub fn decode_profile(bytes: &[u8]) -> Result<ProfileReport, String> {
     let r: ProfileRecord = ciborium::from_reader(bytes).map_err(|e| e.to_string())?;
+    let mut parameters = r.parameters;
+    for p in &mut parameters {
+        p.name = p.param.name();
+    }
     Ok(ProfileReport {
         fit: r.fit.0,
-        parameters: r
-            .parameters
-            .into_iter()
-            .map(|p| ParameterProfile {
-                name: p.param.name(),
-                param: p.param,
-                estimate: p.estimate,
-                std: p.std,
-                hessian_std: p.hessian_std,
-                threshold: p.threshold,
-                cost_at_estimate: p.cost_at_estimate,
-                points: p.points,
-                interval: p.interval,
-                wald: p.wald,
-                bounds: p.bounds,
-                notes: p.notes,
-            })
-            .collect(),
+        parameters,
     })
 }

@@ -1,19 +1,17 @@
-//! The `granfit design --json` document of a prediction ([`design_document`]).
+//! The `granfit design --json` document of a design request ([`design_document`]).
 
-use super::search::SensorChoice;
-use super::types::{DesignTarget, Prediction};
+use super::run::DesignRun;
+use super::types::Prediction;
 
 /// The `granfit design --json` document: `parameters[{name, value, predicted_std, budget}]`
 /// (a budget for the law's parameters), `correlation`, `identifiability{names, eigenvalues,
 /// eigenvectors, weakest}`, `design{sensors, velocities, shots, noise_sd_n}`, `warnings`, with
 /// several velocities `per_velocity[{velocity, parameters}]`, and when choosing sensors the
 /// `candidates` (beads) and `choice{candidates, chosen, target, merit, evaluations}`.
-pub fn design_document(
-    p: &Prediction,
-    per_velocity: &[Prediction],
-    choice: Option<(&SensorChoice, &[usize], DesignTarget)>,
-) -> serde_json::Value {
+pub fn design_document(run: &DesignRun) -> serde_json::Value {
     use serde_json::{json, Value};
+    let p = &run.prediction;
+    let per_velocity = &run.per_velocity;
     let num = |v: f64| if v.is_finite() { json!(v) } else { Value::Null };
     let params = |p: &Prediction| -> Vec<Value> {
         p.parameters
@@ -54,7 +52,7 @@ pub fn design_document(
             .map(|q| json!({"velocity": q.velocities[0], "parameters": params(q)}))
             .collect();
     }
-    if let Some((c, candidates, target)) = choice {
+    if let Some((c, candidates, target)) = &run.choice {
         doc["candidates"] = json!(candidates);
         doc["choice"] = json!({
             "candidates": candidates,

@@ -14,16 +14,19 @@
 //!
 //! The rooms: the settings and results ([`types`]), one noise-free simulation per velocity from
 //! which every sensor layout is sliced (`shot`), the prediction ([`predict`](mod@predict)),
-//! the sensor search and sweep ([`search`]) and the JSON document ([`document`]).
+//! the sensor search and sweep ([`search`]), a whole request ([`run`]) and the JSON document
+//! ([`document`]).
 
 pub mod document;
 pub mod predict;
+pub mod run;
 pub mod search;
 mod shot;
 pub mod types;
 
 pub use document::design_document;
 pub use predict::{design_sensors, per_velocity, predict, predict_at};
+pub use run::{run_design, DesignRun, SensorSearch};
 pub use search::{choose_sensors, sensor_sweep, SensorChoice};
 pub use types::{
     DesignSettings, DesignTarget, Identifiability, NoiseModel, PredictedBudget, PredictedParameter,

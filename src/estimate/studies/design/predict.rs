@@ -53,17 +53,10 @@ pub(super) fn predict_parts(
     let mut settings = settings.clone();
     settings.objective.sensors = None;
     let settings = &settings;
-    let velocities = d
-        .velocities
-        .clone()
-        .unwrap_or_else(|| vec![scene.chain.impact_velocity_m_s]);
+    let velocities = d.velocities_of(scene);
     let own: Vec<Shot>;
     let shots = if shots.is_empty() {
-        use rayon::prelude::*;
-        own = velocities
-            .par_iter()
-            .map(|&v| Shot::new(scene, settings, d, sensors, v))
-            .collect::<Result<_, _>>()?;
+        own = Shot::all(scene, settings, d, sensors)?;
         &own
     } else {
         shots
@@ -210,9 +203,7 @@ fn members_of(
             .find(|s| s.v == v)
             .ok_or_else(|| FitError::Solver(format!("no simulation of the design at {v} m/s")))?;
         let rec = s.recording_of(sensors);
-        let peak = rec.traces.as_ref().map_or(0.0, |t| {
-            t.forces.iter().flatten().fold(0.0, |m: f64, f| m.max(*f))
-        });
+        let peak = s.peak(Some(sensors));
         let sd = d.noise.sd_n.unwrap_or(d.noise.frac * peak);
         let target = Target::new(&rec, &settings.objective)?;
         for _ in 0..d.shots {

@@ -43,22 +43,12 @@ pub fn choose_sensors(
         let expected = format!("2 to {} (the candidates)", candidates.len());
         return Err(SettingsError::value("choose_sensors", k, &expected).into());
     }
-    let velocities = d
-        .velocities
-        .clone()
-        .unwrap_or_else(|| vec![scene.chain.impact_velocity_m_s]);
-    let shots: Vec<Shot> = velocities
-        .par_iter()
-        .map(|&v| Shot::new(scene, settings, d, candidates, v))
-        .collect::<Result<_, _>>()?;
+    let shots = Shot::all(scene, settings, d, candidates)?;
     // The noise is the instrument's: a fraction of the largest peak over every candidate,
     // whichever sensors are chosen.
     let mut d = d.clone();
     if d.noise.sd_n.is_none() {
-        let peak = shots
-            .iter()
-            .flat_map(|s| s.traces.forces.iter().flatten())
-            .fold(0.0, |m: f64, f| m.max(*f));
+        let peak = shots.iter().map(|s| s.peak(None)).fold(0.0, f64::max);
         d.noise.sd_n = Some(d.noise.frac * peak);
     }
     let d = &d;
@@ -137,14 +127,7 @@ pub fn sensor_sweep(
     let mut all: Vec<usize> = sensors.iter().chain(beads).copied().collect();
     all.sort_unstable();
     all.dedup();
-    let velocities = d
-        .velocities
-        .clone()
-        .unwrap_or_else(|| vec![scene.chain.impact_velocity_m_s]);
-    let shots: Vec<Shot> = velocities
-        .par_iter()
-        .map(|&v| Shot::new(scene, settings, d, &all, v))
-        .collect::<Result<_, _>>()?;
+    let shots = Shot::all(scene, settings, d, &all)?;
     // The noise of the given design, whichever sensor is added.
     let base = predict_with(scene, settings, d, sensors, &shots)?;
     let fixed = DesignSettings {

@@ -122,6 +122,31 @@ impl Shot {
         })
     }
 
+    /// One shot of `beads` per velocity of the design, simulated in parallel.
+    pub(super) fn all(
+        scene: &Experiment,
+        settings: &FitSettings,
+        d: &DesignSettings,
+        beads: &[usize],
+    ) -> Result<Vec<Shot>, FitError> {
+        use rayon::prelude::*;
+        d.velocities_of(scene)
+            .par_iter()
+            .map(|&v| Shot::new(scene, settings, d, beads, v))
+            .collect()
+    }
+
+    /// The largest noise-free force over the beads `sensors` (all the shot's when `None`), N.
+    pub(super) fn peak(&self, sensors: Option<&[usize]>) -> f64 {
+        self.traces
+            .beads
+            .iter()
+            .zip(&self.traces.forces)
+            .filter(|(b, _)| sensors.is_none_or(|s| s.contains(b)))
+            .flat_map(|(_, f)| f)
+            .fold(0.0, |m: f64, f| m.max(*f))
+    }
+
     /// The recording of the beads `sensors` only.
     pub(super) fn recording_of(&self, sensors: &[usize]) -> Experiment {
         let t = &self.traces;

@@ -87,6 +87,13 @@ impl DesignSettings {
         }
     }
 
+    /// The impact velocities of the design on `scene`: its campaign's, else the manifest's.
+    pub(super) fn velocities_of(&self, scene: &Experiment) -> Vec<f64> {
+        self.velocities
+            .clone()
+            .unwrap_or_else(|| vec![scene.chain.impact_velocity_m_s])
+    }
+
     /// `scene` with the stated uncertainties this design overrides.
     pub(super) fn stated(&self, scene: &Experiment) -> Experiment {
         let mut e = scene.clone();
