@@ -48,6 +48,12 @@ enum Cmd {
     /// predicted sd and budget, their correlation and identifiability, the best sensors for an
     /// estimate (--choose-sensors), and a campaign's precision (--velocities, --shots).
     Design(cli::design::Args),
+    /// Sample the posterior of the law's parameters and the nuisances with NUTS.
+    ///
+    /// The likelihood of every recorded sample in the fit's windows under each sensor's AR(1)
+    /// noise, the manifest's nuisance priors and the law's (--prior); chains start at the fit.
+    /// Prints mean, sd, quantiles, R̂ and ESS beside the Laplace approximation and the fit.
+    Sample(cli::sample::Args),
 }
 
 fn main() -> ExitCode {
@@ -61,6 +67,7 @@ fn main() -> ExitCode {
         Cmd::Compare(a) => cli::compare::run(a),
         Cmd::Profile(a) => cli::profile::run(a),
         Cmd::Design(a) => cli::design::run(a),
+        Cmd::Sample(a) => cli::sample::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -8,6 +8,7 @@ pub mod design;
 pub mod fit;
 pub mod plot;
 pub mod profile;
+pub mod sample;
 pub mod scan;
 pub mod simulate;
 pub mod synth;

@@ -4,8 +4,9 @@
 //! vector ([`parameters`]), what the fit knows of its uncertainty ([`inference`]), the fit
 //! itself ([`fit`]: settings, problem, start, Gauss–Newton and L-BFGS, the driver and its
 //! report), the report's JSON ([`report`]), and what many fits make ([`studies`]: the paper's
-//! protocol, batches and Table I, law comparison, profiles, scans). Each room imports only the
-//! rooms before it in this list.
+//! protocol, batches and Table I, law comparison, profiles, scans), and the posterior sampled
+//! ([`posterior`]: the sample likelihood with NUTS, `granfit sample`). Each room imports only
+//! the rooms before it in this list.
 //!
 //! ```
 //! use granfit::io::load_manifest;
@@ -28,6 +29,7 @@ pub mod fit;
 pub mod inference;
 pub mod objective;
 pub mod parameters;
+pub mod posterior;
 pub mod report;
 pub mod studies;
 

@@ -14,6 +14,7 @@
 //! |---|---|
 //! | `fit`, `table`, `compare` | [`fit::FitOptions`] ([`fit::fit_options`]), with [`fit::FitCommand`], [`fit::TableCommand`], [`compare::CompareOptions`] |
 //! | `profile` | [`profile::ProfileOptions`] |
+//! | `sample` | [`sample::SampleOptions`] |
 //! | `simulate` | [`simulate::SimulateOptions`] |
 //! | `synth` | [`synth::SynthOptions`] |
 //! | `scan`, `plot` | [`scan::ScanOptions`], [`scan::PlotOptions`] |
@@ -25,6 +26,7 @@ pub mod fit;
 pub mod law;
 pub mod profile;
 pub mod results;
+pub mod sample;
 pub mod scan;
 pub mod simulate;
 pub mod synth;

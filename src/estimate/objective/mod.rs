@@ -90,7 +90,7 @@ mod target;
 pub use metrics::PaperMetrics;
 pub use reading::{Reading, Stated};
 pub use residuals::{Columns, Evaluation};
-pub use rows::{ResidualLayout, SensorRows};
+pub use rows::{ResidualLayout, SensorRows, Whitening};
 pub use sensor::SensorTarget;
 pub use settings::{ObjectiveError, ObjectiveSettings, Weights, WindowRule};
 pub use target::Target;

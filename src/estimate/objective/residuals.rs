@@ -159,9 +159,50 @@ impl Target {
         out: &mut DVector<f64>,
     ) {
         let rows = &self.residuals.sensors[n];
+        if let Some(w) = rows.whitening {
+            out[rows.peak] = 0.0;
+            for (k, i) in rows.shapes.clone().enumerate() {
+                out[i] = gain * w.row(d, k);
+            }
+            return;
+        }
         out[rows.peak] = rows.peak_weight * (gain * grad) / self.mean_peak;
         for (k, (i, c)) in rows.shapes.clone().zip(&rows.shape_weights).enumerate() {
             out[i] = c * (d[k] - f[k] / fm * grad) / fm;
+        }
+    }
+
+    /// Writes sensor `n`'s data rows for the model reading `gain · f` into `r`, and (with
+    /// `gain_column`) the column of its gain: the D + Δ rows, or the whitened errors of the
+    /// sample likelihood ([`Whitening`](super::Whitening)).
+    fn data_rows(
+        &self,
+        n: usize,
+        (f, fm, gain): (&[f64], f64, f64),
+        r: &mut DVector<f64>,
+        gain_column: Option<&mut DVector<f64>>,
+    ) {
+        let (rows, s) = (&self.residuals.sensors[n], &self.sensors[n]);
+        if let Some(w) = rows.whitening {
+            let u: Vec<f64> = f.iter().zip(&s.force).map(|(f, y)| gain * f - y).collect();
+            r[rows.peak] = 0.0;
+            for (k, i) in rows.shapes.clone().enumerate() {
+                r[i] = w.row(&u, k);
+            }
+            if let Some(c) = gain_column {
+                for (k, i) in rows.shapes.clone().enumerate() {
+                    c[i] = w.row(f, k);
+                }
+            }
+            return;
+        }
+        let fe = s.peak.value;
+        r[rows.peak] = rows.peak_weight * (gain * fm - fe) / self.mean_peak;
+        for (k, (i, c)) in rows.shapes.clone().zip(&rows.shape_weights).enumerate() {
+            r[i] = c * (f[k] / fm - s.force[k] / fe);
+        }
+        if let Some(c) = gain_column {
+            c[rows.peak] = rows.peak_weight * fm / self.mean_peak;
         }
     }
 
@@ -210,24 +251,18 @@ impl Target {
         // The derivative series the simulation gives: the law's parameters, and the velocity's.
         let theta: Vec<&DMatrix<f64>> = sens.iter().flatten().copied().collect();
         let late: Vec<&DMatrix<f64>> = velocity.into_iter().collect();
-        for (n, (s, rows)) in self.sensors.iter().zip(&self.residuals.sensors).enumerate() {
+        for (n, s) in self.sensors.iter().enumerate() {
             let gain = reading.gain(n);
             let series = (theta.as_slice(), late.as_slice());
             let (f, derivs) = reading_series(s, sim, series, tau, want_rc, cols.trigger);
             let views: Vec<&[f64]> = derivs.iter().map(Vec::as_slice).collect();
             let (mut peak, grad) = self.sim_peak(s, &f, &views);
-            let (fm, fe) = (peak.value, s.peak.value);
-            r[rows.peak] = rows.peak_weight * (gain * fm - fe) / self.mean_peak;
-            for (k, (i, c)) in rows.shapes.clone().zip(&rows.shape_weights).enumerate() {
-                r[i] = c * (f[k] / fm - s.force[k] / fe);
-            }
+            let fm = peak.value;
+            let mut gain_column = cols.gains.then(|| DVector::zeros(m));
+            self.data_rows(n, (&f, fm, gain), &mut r, gain_column.as_mut());
+            gain_columns.extend(gain_column);
             for (col, (d, g)) in out_cols.iter_mut().zip(views.iter().zip(&grad)) {
                 self.residual_column(n, (&f, fm, gain), (d, *g), col);
-            }
-            if cols.gains {
-                let mut c = DVector::zeros(m);
-                c[rows.peak] = rows.peak_weight * fm / self.mean_peak;
-                gain_columns.push(c);
             }
             // The first two law parameters' (a one-parameter law's second is 0).
             let slot = |q: usize| if q < theta.len() { gain * grad[q] } else { 0.0 };

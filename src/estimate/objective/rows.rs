@@ -19,6 +19,56 @@ pub struct SensorRows {
     /// κ_n, the noise-unit factor already in both weights (1 without priors; see
     /// [`Target::scale_to_noise`](super::Target::scale_to_noise)).
     pub kappa: f64,
+    /// In the sample likelihood (`docs/model.md` §15), the AR(1) whitening that replaces the
+    /// D + Δ rows: the peak row is 0 and shape row k is the whitened error of the reading
+    /// ([`Whitening::row`]); `None`: the combined objective's rows.
+    pub whitening: Option<Whitening>,
+}
+
+/// The AR(1) whitening of one sensor's errors `u_k = g f_k − y_k` (model reading minus
+/// recording) under noise of marginal sd σ and lag-1 correlation ρ: row 0 is `u_0/σ`, row k > 0
+/// `(u_k − ρ u_{k−1}) / (σ sqrt(1 − ρ²))`, so that ½ Σ rows² is the negative log-likelihood of
+/// the window up to a constant (the exact AR(1) likelihood, its first sample from the
+/// stationary law).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Whitening {
+    /// `1/σ`, the first row's factor (N⁻¹).
+    pub first: f64,
+    /// `1/(σ sqrt(1 − ρ²))`, the factor of `u_k` in the later rows (N⁻¹).
+    pub current: f64,
+    /// `ρ/(σ sqrt(1 − ρ²))`, the factor of `u_{k−1}` in them (N⁻¹).
+    pub previous: f64,
+}
+
+impl Whitening {
+    /// The whitening of noise with marginal sd `sd_n` (N, > 0) and lag-1 correlation `rho`
+    /// (clamped to ±0.999).
+    pub fn new(sd_n: f64, rho: f64) -> Self {
+        let rho = rho.clamp(-0.999, 0.999);
+        let innovation = sd_n * (1.0 - rho * rho).sqrt();
+        Whitening {
+            first: 1.0 / sd_n,
+            current: 1.0 / innovation,
+            previous: rho / innovation,
+        }
+    }
+
+    /// Row k of the series `u` (an error, or a derivative of the reading along a parameter:
+    /// the rows are linear in it).
+    pub fn row(&self, u: &[f64], k: usize) -> f64 {
+        if k == 0 {
+            self.first * u[0]
+        } else {
+            self.current * u[k] - self.previous * u[k - 1]
+        }
+    }
+
+    /// The log-likelihood's constant of `n` samples, `−(n/2) log 2π + log(first) +
+    /// (n − 1) log(current)` (what ½ Σ rows² leaves out; fixed while σ and ρ are).
+    pub fn log_normaliser(&self, n: usize) -> f64 {
+        let half_log_2pi = 0.5 * (2.0 * std::f64::consts::PI).ln();
+        -(n as f64) * half_log_2pi + self.first.ln() + (n.saturating_sub(1) as f64) * self.current.ln()
+    }
 }
 
 impl SensorRows {
@@ -59,6 +109,7 @@ impl ResidualLayout {
                     .map(|dt| (w.shapes * dt / (ns * s.length_us)).sqrt())
                     .collect(),
                 kappa: 1.0,
+                whitening: None,
             });
             i += 1 + n;
         }

@@ -167,4 +167,9 @@ pub enum ObjectiveError {
     /// The settings are invalid ([`ObjectiveSettings::validate`]).
     #[error("invalid objective settings: {0}")]
     Settings(#[from] SettingsError),
+    /// A sensor's noise cannot make a likelihood ([`Target::use_sample_likelihood`]).
+    ///
+    /// [`Target::use_sample_likelihood`]: super::Target::use_sample_likelihood
+    #[error("no likelihood: {0}")]
+    Noise(String),
 }

@@ -3,7 +3,7 @@
 //! (`docs/model.md` §7, "Windows"; §12 for a statically loaded chain's baseline).
 
 use super::reading::Stated;
-use super::rows::ResidualLayout;
+use super::rows::{ResidualLayout, Whitening};
 use super::sensor::SensorTarget;
 use super::settings::{ObjectiveError, ObjectiveSettings};
 use crate::chain::model::Chain;
@@ -310,6 +310,43 @@ impl Target {
             };
             rows.scale(kappa);
         }
+    }
+
+    /// Replaces the D + Δ rows by the sample likelihood's (`docs/model.md` §15): each sensor's
+    /// window samples under Gaussian AR(1) noise `noise[n]` (σ, ρ), whitened
+    /// ([`Whitening`](super::Whitening)), so that `½‖r‖²` is the negative log-likelihood of the
+    /// recorded samples up to [`Target::log_normaliser`]. Sensors whose σ is not positive and
+    /// finite are an error.
+    pub fn use_sample_likelihood(&mut self, noise: &[NoiseEstimate]) -> Result<(), ObjectiveError> {
+        if noise.len() != self.sensors.len() {
+            return Err(ObjectiveError::Noise(format!(
+                "{} noise estimates for {} sensors",
+                noise.len(),
+                self.sensors.len()
+            )));
+        }
+        for ((s, rows), n) in self.sensors.iter().zip(&mut self.residuals.sensors).zip(noise) {
+            if !(n.sd_n > 0.0 && n.sd_n.is_finite() && n.rho.is_finite()) {
+                return Err(ObjectiveError::Noise(format!(
+                    "sensor at bead {}: noise sd {} N, lag-1 correlation {} (it needs a positive,\
+                     finite sd)",
+                    s.bead, n.sd_n, n.rho
+                )));
+            }
+            rows.whitening = Some(Whitening::new(n.sd_n, n.rho));
+            rows.kappa = 1.0;
+        }
+        Ok(())
+    }
+
+    /// The constant the sample likelihood's `½‖r‖²` leaves out: `log p(y | θ) = −½‖r‖² +
+    /// log_normaliser()` (0 for the D + Δ rows).
+    pub fn log_normaliser(&self) -> f64 {
+        self.sensors
+            .iter()
+            .zip(&self.residuals.sensors)
+            .filter_map(|(s, r)| r.whitening.map(|w| w.log_normaliser(s.times_us.len())))
+            .sum()
     }
 
     /// Sensor n's noise from its pre-pulse samples if there are at least `min_samples`, else
