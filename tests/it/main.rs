@@ -27,6 +27,7 @@ mod nuisance_jacobian;
 mod nuisance_recovery;
 mod options;
 mod pooled;
+mod posterior;
 mod profile;
 mod results;
 mod scan;

@@ -23,7 +23,9 @@ pub mod run;
 pub mod transform;
 
 pub use prior::{parse_prior, parse_priors, LawPrior, PriorError};
-pub use run::{sample_experiments, ParameterSummary, SampleError, SampleReport};
+pub use run::{
+    sample_experiments, sample_with, MakeEvaluator, ParameterSummary, SampleError, SampleReport,
+};
 
 use crate::chain::law::LawParam;
 

@@ -13,7 +13,9 @@ use super::transform::Coordinates;
 use super::SampleSettings;
 use crate::chain::law::LawParam;
 use crate::chain::simulate::{SimSettings, Simulator};
-use crate::estimate::fit::{fit_experiments, FitError, FitProblem, FitReport, FitSettings, Member};
+use crate::estimate::fit::{
+    fit_members, Evaluator, FitError, FitProblem, FitReport, FitSettings, Member,
+};
 use crate::estimate::objective::{ObjectiveError, Target};
 use crate::estimate::parameters::{ParameterKind, ParameterLayout};
 use crate::io::Experiment;
@@ -132,28 +134,58 @@ pub fn sample_experiments(
     settings: &SampleSettings,
     tick: &(dyn Fn(usize) + Sync),
 ) -> Result<SampleReport, SampleError> {
+    let scenes: Vec<_> = exps.iter().map(|e| e.scene()).collect();
+    let simulator = |e: usize| -> Result<Box<dyn Evaluator>, String> {
+        let sim = Simulator::new(&scenes[e], SimSettings::default()).map_err(|e| e.to_string())?;
+        Ok(Box::new(sim))
+    };
+    sample_with(exps, &simulator, fit_settings, settings, tick)
+}
+
+/// What simulates experiment e's scene (a fresh one per call: each chain has its own).
+pub type MakeEvaluator<'a> = dyn Fn(usize) -> Result<Box<dyn Evaluator>, String> + Sync + 'a;
+
+/// [`sample_experiments`] with the evaluators `make` builds (the simulator, or a stand-in in
+/// tests).
+pub fn sample_with(
+    exps: &[&Experiment],
+    make: &MakeEvaluator,
+    fit_settings: &FitSettings,
+    settings: &SampleSettings,
+    tick: &(dyn Fn(usize) + Sync),
+) -> Result<SampleReport, SampleError> {
     let started = Instant::now();
     settings.validate()?;
-    let fit = fit_experiments(exps, fit_settings)?;
+    let mut targets = Vec::with_capacity(exps.len());
+    let mut members = Vec::with_capacity(exps.len());
+    for (e, exp) in exps.iter().enumerate() {
+        let target = Target::new(exp, &fit_settings.objective)?;
+        members.push(Member {
+            target: target.clone(),
+            evaluator: make(e).map_err(|m| SampleError::Fit(FitError::Solver(m)))?,
+        });
+        targets.push(target);
+    }
+    let names: Vec<&str> = exps.iter().map(|e| e.name.as_str()).collect();
+    let material = exps
+        .first()
+        .map(|e| e.chain.material.name.clone())
+        .unwrap_or_default();
+    let fit = fit_members(names.join("+"), material, members, fit_settings, started)?;
     let layout = fit.parameters.clone();
     let law_priors = law_prior_entries(&layout, &settings.priors)?;
-    let mut targets = Vec::with_capacity(exps.len());
-    for (exp, noise) in exps.iter().zip(&fit.noise) {
-        let mut t = Target::new(exp, &fit_settings.objective)?;
+    for (t, noise) in targets.iter_mut().zip(&fit.noise) {
         t.use_sample_likelihood(noise)?;
-        targets.push(t);
     }
-    let scenes: Vec<_> = exps.iter().map(|e| e.scene()).collect();
     let rtol = settings.rtol.unwrap_or(fit_settings.solver.rtol);
     let make_problem = || -> Result<FitProblem, String> {
         let members = targets
             .iter()
-            .zip(&scenes)
-            .map(|(t, scene)| {
-                let sim = Simulator::new(scene, SimSettings::default()).map_err(|e| e.to_string())?;
+            .enumerate()
+            .map(|(e, t)| {
                 Ok(Member {
                     target: t.clone(),
-                    evaluator: Box::new(sim),
+                    evaluator: make(e)?,
                 })
             })
             .collect::<Result<Vec<_>, String>>()?;
