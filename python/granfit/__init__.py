@@ -148,6 +148,7 @@ table = _public("table")
 compare = _public("compare")
 profile = _public("profile")
 design = _public("design")
+sample = _public("sample")
 simulate = _public("simulate")
 synth = _public("synth")
 scan = _public("scan")
@@ -169,6 +170,7 @@ __all__ = [
     "load_dir",
     "plot",
     "profile",
+    "sample",
     "scan",
     "simulate",
     "synth",

@@ -406,6 +406,21 @@ def design(
 ) -> Dict[str, Any]:
     """The standard deviations ``granfit.fit`` would report on a recording of the scene, before
     it is recorded: the ``granfit design --json`` document."""
+def sample(
+    target: Union[Experiment, PathLike, Sequence[Union[Experiment, PathLike]]],
+    *,
+    chains: int = 4,
+    draws: int = 1000,
+    tune: int = 1000,
+    seed: int = 1,
+    max_depth: int = 10,
+    prior: Optional[Union[str, Sequence[str]]] = None,
+    pooled: bool = False,
+    **fit_options: Any,
+) -> Dict[str, Any]:
+    """The posterior of the law's parameters and the nuisances, sampled with NUTS: the ``granfit
+    sample --json`` document with ``posterior`` and ``sample_stats`` (numpy arrays of shape
+    (chains, draws)) for ``arviz.from_dict``."""
 @overload
 def synth(out_dir: PathLike, *, paper: Literal[True], seed: int = 1, force: bool = False, **settings: Any) -> List[pathlib.Path]: ...
 @overload

@@ -20,6 +20,7 @@ mod design;
 mod experiment;
 mod fit;
 mod options;
+mod sample;
 mod scan;
 mod simulate;
 mod synth;
@@ -87,7 +88,7 @@ pub(crate) fn object_dir(o: &Bound<'_, PyAny>) -> PyResult<Vec<String>> {
 }
 
 /// The parameters of the function `command` (``fit``, ``table``, ``compare``, ``profile``,
-/// ``design``, ``simulate``, ``synth``, ``scan``, ``plot``) in signature order, each a dict (see
+/// ``design``, ``sample``, ``simulate``, ``synth``, ``scan``, ``plot``) in signature order, each a dict (see
 /// `options::describe`): the package builds the signatures and docstrings from them.
 #[pyfunction]
 fn _options<'py>(py: Python<'py>, command: &str) -> PyResult<Bound<'py, pyo3::types::PyList>> {
@@ -97,13 +98,14 @@ fn _options<'py>(py: Python<'py>, command: &str) -> PyResult<Bound<'py, pyo3::ty
         "compare" => options::describe(py, &compare::compare_command()),
         "profile" => options::describe(py, &compare::profile_command()),
         "design" => options::describe(py, &design::design_command()),
+        "sample" => options::describe(py, &sample::sample_command()),
         "simulate" => options::describe(py, &simulate::simulate_command()),
         "synth" => options::describe(py, &synth::synth_command()),
         "scan" => options::describe(py, &scan::scan_command()),
         "plot" => options::describe(py, &scan::plot_command()),
         other => Err(error(format!(
-            "no command {other:?} (expected fit, table, compare, profile, design, simulate, \
-             synth, scan or plot)"
+            "no command {other:?} (expected fit, table, compare, profile, design, sample, \
+             simulate, synth, scan or plot)"
         ))),
     }
 }
@@ -136,6 +138,7 @@ fn _granfit(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(compare::_compare_combine, m)?)?;
     m.add_function(wrap_pyfunction!(compare::profile, m)?)?;
     m.add_function(wrap_pyfunction!(design::design, m)?)?;
+    m.add_function(wrap_pyfunction!(sample::sample, m)?)?;
     m.add_function(wrap_pyfunction!(synth::synth, m)?)?;
     m.add_function(wrap_pyfunction!(scan::scan, m)?)?;
     m.add_function(wrap_pyfunction!(scan::plot, m)?)?;

@@ -34,6 +34,8 @@ pub struct ChainDraws {
     pub energy: Vec<f64>,
     /// Tree depth of each kept draw.
     pub depth: Vec<u64>,
+    /// Whether each kept draw's trajectory diverged.
+    pub diverging: Vec<bool>,
     /// Kept draws whose trajectory diverged.
     pub divergences: usize,
     /// Kept draws whose tree reached the largest depth.
@@ -116,6 +118,7 @@ where
         out.energy.push(stats.point.energy);
         out.depth.push(stats.depth);
         out.divergences += usize::from(progress.diverging);
+        out.diverging.push(progress.diverging);
         out.max_depth_hits += usize::from(stats.maxdepth_reached);
     }
     out.counters = counters.lock().unwrap_or_else(|p| p.into_inner()).clone();
