@@ -52,7 +52,7 @@ def test_arviz_reads_the_posterior(posterior):
     assert list(s.index) == ["alpha", "gamma"]
     ours = {p["name"]: p for p in posterior["parameters"]}
     for name in ["alpha", "gamma"]:
-        # ArviZ's rank-normalised R-hat and bulk ESS are the same estimators.
+        # ArviZ's rank-normalised split R-hat, bulk and tail ESS are the same estimators.
         assert float(az.rhat(idata)[name]) == pytest.approx(ours[name]["rhat"], rel=1e-6)
         assert float(az.ess(idata, method="bulk")[name]) == pytest.approx(
             ours[name]["ess_bulk"], rel=1e-6
@@ -61,11 +61,11 @@ def test_arviz_reads_the_posterior(posterior):
             ours[name]["ess_tail"], rel=1e-6
         )
     assert int(idata.sample_stats["diverging"].sum()) == posterior["divergences"]
-    assert np.allclose(az.bfmi(idata), [c["e_bfmi"] for c in posterior["per_chain"]])
+    assert np.allclose(az.bfmi(idata), [c["e_bfmi"] for c in posterior["per_chain"]], rtol=1e-9)
 
 
 def test_bad_input_is_a_granfit_error():
-    with pytest.raises(granfit.GranfitError, match="did you mean `alpha`"):
+    with pytest.raises(granfit.GranfitError, match=r"did you mean \W?alpha"):
         granfit.sample(PAPER / "steel-01.toml", prior="alpah=normal(1.8,0.1)", **SMALL)
     with pytest.raises(granfit.GranfitError, match="draws"):
         granfit.sample(PAPER / "steel-01.toml", chains=1, draws=0)

@@ -4,6 +4,7 @@
 
 use granfit::options::compare::CompareOptions;
 use granfit::options::design::DesignOptions;
+use granfit::options::sample::SampleOptions;
 use granfit::options::fit::{parse_default, FitCommand, TableCommand};
 use granfit::options::law::LawOptions;
 use granfit::options::profile::ProfileOptions;
@@ -75,6 +76,7 @@ fn every_flag_is_in_the_help_and_the_reference() {
         (ScanOptions::COMMAND, flags::<ScanOptions>()),
         (PlotOptions::COMMAND, flags::<PlotOptions>()),
         (DesignOptions::COMMAND, flags::<DesignOptions>()),
+        (SampleOptions::COMMAND, flags::<SampleOptions>()),
     ];
     for (command, flags) in commands {
         let text = help(command);
@@ -98,6 +100,7 @@ fn every_flag_is_in_the_help_and_the_reference() {
     check_table::<ScanOptions>();
     check_table::<PlotOptions>();
     check_table::<DesignOptions>();
+    check_table::<SampleOptions>();
 }
 
 /// Every documented default, given, changes nothing the command would do.
@@ -136,6 +139,7 @@ fn documented_defaults_change_nothing() {
     });
     same(ProfileOptions::default, |c| c.settings().ok());
     same(DesignOptions::default, |c| c.settings().ok());
+    same(SampleOptions::default, |c| c.settings().ok());
     same(SimulateOptions::default, |c| {
         let mut c = c.clone();
         c.law.values = [Some(1.8), Some(-5.0), None];

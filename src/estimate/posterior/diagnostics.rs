@@ -166,9 +166,10 @@ pub fn rhat(chains: &[Vec<f64>]) -> f64 {
     bulk.max(tail)
 }
 
-/// The effective sample size of chains of equal length (Stan's estimator: the combined
-/// autocorrelation `1 − (W − mean autocovariance_t)/var⁺`, summed in pairs by Geyer's initial
-/// monotone sequence).
+/// The effective sample size of chains of equal length: Stan's estimator as ArviZ writes it
+/// (the combined autocorrelation `ρ_t = 1 − (W − mean autocovariance_t)/var⁺`, summed while
+/// Geyer's pairs `ρ_2k + ρ_2k+1` stay positive, the pairs made monotone, τ at least
+/// `1/log10(M n)`).
 fn ess_raw(chains: &[Vec<f64>]) -> f64 {
     let m = chains.len();
     let n = chains[0].len();
@@ -178,29 +179,46 @@ fn ess_raw(chains: &[Vec<f64>]) -> f64 {
     let acov: Vec<Vec<f64>> = chains.iter().map(|c| autocovariance(c)).collect();
     let means: Vec<f64> = chains.iter().map(|c| mean(c)).collect();
     let nf = n as f64;
-    let w = acov.iter().map(|a| a[0] * nf / (nf - 1.0)).sum::<f64>() / m as f64;
-    let b_over_n = if m > 1 { variance(&means) } else { 0.0 };
-    let var_plus = (nf - 1.0) / nf * w + b_over_n;
-    if var_plus <= 0.0 || !var_plus.is_finite() {
-        return (m * n) as f64;
+    let mean_var = acov.iter().map(|a| a[0]).sum::<f64>() / m as f64 * nf / (nf - 1.0);
+    let mut var_plus = mean_var * (nf - 1.0) / nf;
+    if m > 1 {
+        var_plus += variance(&means);
     }
-    let rho = |t: usize| 1.0 - (w - acov.iter().map(|a| a[t]).sum::<f64>() / m as f64) / var_plus;
-    // Geyer: pairs P_k = ρ_2k + ρ_2k+1 while positive, made monotone.
-    let mut sum = 0.0;
-    let mut prev = f64::INFINITY;
-    let mut t = 0;
-    while t + 1 < n {
-        let mut p = rho(t) + rho(t + 1);
-        if p <= 0.0 {
-            break;
+    let total = (m * n) as f64;
+    if var_plus <= 0.0 || !var_plus.is_finite() {
+        return total;
+    }
+    let rho = |t: usize| 1.0 - (mean_var - acov.iter().map(|a| a[t]).sum::<f64>() / m as f64) / var_plus;
+    let mut r = vec![0.0; n];
+    r[0] = 1.0;
+    let (mut even, mut odd) = (1.0, rho(1));
+    r[1] = odd;
+    // Geyer's initial positive sequence.
+    let mut t = 1;
+    while t + 3 < n && even + odd > 0.0 {
+        even = rho(t + 1);
+        odd = rho(t + 2);
+        if even + odd >= 0.0 {
+            r[t + 1] = even;
+            r[t + 2] = odd;
         }
-        p = p.min(prev);
-        prev = p;
-        sum += p;
         t += 2;
     }
-    let tau = (-1.0 + 2.0 * sum).max(1.0 / ((m * n) as f64).log10());
-    (m * n) as f64 / tau
+    let max_t = t - 2;
+    if even > 0.0 {
+        r[max_t + 1] = even;
+    }
+    // Geyer's initial monotone sequence.
+    let mut t = 1;
+    while t + 2 <= max_t {
+        if r[t + 1] + r[t + 2] > r[t - 1] + r[t] {
+            r[t + 1] = (r[t - 1] + r[t]) / 2.0;
+            r[t + 2] = r[t + 1];
+        }
+        t += 2;
+    }
+    let tau = -1.0 + 2.0 * r[..=max_t].iter().sum::<f64>() + r[max_t + 1];
+    total / tau.max(1.0 / total.log10())
 }
 
 /// Autocovariances (divided by n) of one chain at lags 0…n−1.
@@ -255,7 +273,8 @@ pub fn quantile(v: &[f64], p: f64) -> f64 {
     s[lo] + (h - lo as f64) * (s[hi] - s[lo])
 }
 
-/// A chain's E-BFMI: `Σ (E_n − E_{n−1})² / Σ (E_n − Ē)²` of its energies (NaN with fewer than 2).
+/// A chain's E-BFMI: `Σ (E_n − E_{n−1})² / Σ (E_n − Ē)²` of its energies (Stan's and ArviZ's
+/// `bfmi`; NaN with fewer than 2).
 pub fn e_bfmi(energy: &[f64]) -> f64 {
     if energy.len() < 2 {
         return f64::NAN;
