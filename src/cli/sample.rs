@@ -8,7 +8,9 @@
 //! chain fails.
 
 use super::{failure, input_error, option_failure, output_file, Failure, Opts};
+use granfit::estimate::posterior::predictive::predictive_bands;
 use granfit::estimate::posterior::{sample_experiments, SampleError, SampleReport};
+use granfit::figures::posterior::{pair_figure, predictive_figure};
 use granfit::estimate::FitError;
 use granfit::figures::profile::decimals;
 use granfit::io::{load_manifest, Experiment};
@@ -71,7 +73,7 @@ pub fn run(a: Args) -> Result<(), Failure> {
     let report = report.map_err(|e| sample_failure(&what, e))?;
     let doc = format!("{:#}\n", report.document());
     if let Some(out) = &c.out {
-        write_outputs(&exps[0], out, &report, &doc)?;
+        write_outputs(&refs, out, &report, &doc)?;
     }
     let text = if c.json { doc } else { text_report(&report) };
     std::io::stdout()
@@ -183,19 +185,48 @@ pub fn text_report(r: &SampleReport) -> String {
 
 /// Writes the draws and the JSON into `out` (never over an input).
 fn write_outputs(
-    exp: &Experiment,
+    exps: &[&Experiment],
     out: &Path,
     report: &SampleReport,
     json: &str,
 ) -> Result<(), Failure> {
     std::fs::create_dir_all(out)
         .map_err(|e| failure(format!("cannot create {}: {e}", out.display())))?;
+    // Never over any shot's inputs.
+    let path = |name: &str| -> Result<PathBuf, Failure> {
+        let mut p = out.join(name);
+        for e in exps {
+            p = output_file(e, out, name)?;
+        }
+        Ok(p)
+    };
     let write = |name: &str, text: &str| -> Result<(), Failure> {
-        let p = output_file(exp, out, name)?;
+        let p = path(name)?;
         granfit::io::files::write_atomic(&p, text)
             .map_err(|e| failure(format!("cannot write {}: {e}", p.display())))
     };
     write("sample.json", json)?;
     write("draws.csv", &report.draws_csv())?;
+    let save = |name: &str, fig: &granfit::figures::Figure| -> Result<(), Failure> {
+        for ext in ["svg", "png"] {
+            let p = path(&format!("{name}.{ext}"))?;
+            fig.save(&p).map_err(|e| failure(e.to_string()))?;
+        }
+        Ok(())
+    };
+    if let Some(fig) = pair_figure(report) {
+        save("posterior-pair", &fig)?;
+    }
+    // Two sensors: the first and the last of the first shot.
+    let n = report.targets.first().map_or(0, |t| t.sensors.len());
+    let sensors: Vec<usize> = if n > 1 { vec![0, n - 1] } else { vec![0] };
+    let bands = predictive_bands(report, exps, &sensors, PREDICTIVE_DRAWS)
+        .map_err(|e| failure(e.to_string()))?;
+    for b in bands.iter().filter(|b| b.member == 0) {
+        save(&format!("posterior-predictive-{}", b.bead), &predictive_figure(&report.fit.name, b))?;
+    }
     Ok(())
 }
+
+/// Draws the predictive bands are computed at (a forward solve each).
+const PREDICTIVE_DRAWS: usize = 200;

@@ -2,7 +2,7 @@
 //! error bars, shaded bands) on linear or logarithmic axes, optionally with text [`Note`]s at
 //! data points ([`Figure::save_with_notes`]).
 
-use super::render::{color, draw_legend, label, range, tick, with_backend, PlotError};
+use super::render::{color, draw_legend, label, range, tick_within, with_backend, PlotError};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
@@ -237,8 +237,8 @@ impl Figure {
             .configure_mesh()
             .x_desc(&self.x_label)
             .y_desc(&self.y_label)
-            .x_label_formatter(&|v| tick(*v, self.log_x))
-            .y_label_formatter(&|v| tick(*v, self.log_y))
+            .x_label_formatter(&|v| tick_within(*v, self.log_x, xr.1 - xr.0))
+            .y_label_formatter(&|v| tick_within(*v, self.log_y, yr.1 - yr.0))
             .label_style(("sans-serif", 16))
             .axis_desc_style(("sans-serif", 18))
             .draw()

@@ -31,6 +31,7 @@ pub mod design;
 pub mod heatmap;
 pub mod paper;
 pub mod plot;
+pub mod posterior;
 pub mod profile;
 pub mod render;
 pub mod scan;

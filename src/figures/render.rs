@@ -145,7 +145,10 @@ pub(super) fn range(values: impl Iterator<Item = f64>, log: bool) -> Option<(f64
 /// decimals, trailing zeros dropped, so that a tick at rounding-level 1e-9 reads 0; on a log
 /// axis values under 1e-3 are written in exponent form to 2 significant figures, `3.2e-5`,
 /// narrow enough for the label area).
-pub(super) fn tick(v: f64, log: bool) -> String {
+///
+/// On a linear axis of `span` (its range; infinite: not known) at least the decimals that tell
+/// ticks a tenth of the span apart (a narrow range about a large value, -5.5883 to -5.5805).
+pub(super) fn tick_within(v: f64, log: bool, span: f64) -> String {
     let x = if log { 10f64.powf(v) } else { v };
     if x == 0.0 || !x.is_finite() {
         return "0".into();
@@ -156,7 +159,12 @@ pub(super) fn tick(v: f64, log: bool) -> String {
         let mantissa = mantissa.trim_end_matches('0').trim_end_matches('.');
         return format!("{mantissa}e{exponent}");
     }
-    let digits = (2 - x.abs().log10().floor() as i32).clamp(0, 6) as usize;
+    let resolve = if !log && span.is_finite() && span > 0.0 {
+        -(span / 10.0).log10().floor() as i32
+    } else {
+        0
+    };
+    let digits = (2 - x.abs().log10().floor() as i32).max(resolve).clamp(0, 8) as usize;
     let s = format!("{x:.digits$}");
     let s = if s.contains('.') {
         s.trim_end_matches('0').trim_end_matches('.').to_string()
@@ -200,7 +208,11 @@ pub(super) fn label<'a, DB: DrawingBackend + 'a>(
 
 #[cfg(test)]
 pub(super) mod tests {
-    use super::tick;
+    use super::tick_within;
+
+    fn tick(v: f64, log: bool) -> String {
+        tick_within(v, log, f64::INFINITY)
+    }
 
     #[test]
     fn log_ticks_under_a_thousandth_keep_their_digits() {
@@ -208,6 +220,8 @@ pub(super) mod tests {
         assert_eq!(tick(-6.0, true), "1e-6");
         assert_eq!(tick(-2.0, true), "0.01");
         assert_eq!(tick(1e-9, false), "0");
+        assert_eq!(tick_within(-5.5883, false, 0.02), "-5.5883");
+        assert_eq!(tick_within(1.80, false, 0.02), "1.8");
     }
 
     pub(crate) fn tmp(name: &str) -> std::path::PathBuf {

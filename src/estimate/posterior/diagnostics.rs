@@ -74,10 +74,13 @@ pub fn normal_quantile(p: f64) -> f64 {
     }
 }
 
-/// The complementary error function (Numerical Recipes' erfcc; relative error below 1.2e-7):
-/// the check of [`normal_quantile`].
-#[cfg(test)]
-fn erfc(x: f64) -> f64 {
+/// The standard normal CDF Φ(x) (through [`erfc`]).
+pub fn normal_cdf(x: f64) -> f64 {
+    0.5 * erfc(-x / std::f64::consts::SQRT_2)
+}
+
+/// The complementary error function (Numerical Recipes' erfcc; relative error below 1.2e-7).
+pub fn erfc(x: f64) -> f64 {
     let z = x.abs();
     let t = 1.0 / (1.0 + 0.5 * z);
     let r = t

@@ -12,12 +12,16 @@
 //! | [`chains`] | NUTS chains in parallel |
 //! | [`diagnostics`] | R̂, bulk and tail ESS, E-BFMI, quantiles |
 //! | [`run`] | one run: fit, Laplace approximation, chains, summary |
+//! | [`predictive`] | posterior-predictive bands on the recorded traces |
+//! | [`calibration`] | simulation-based calibration of the whole |
 //! | `document` | its JSON document and draws CSV |
 
+pub mod calibration;
 pub mod chains;
 pub mod density;
 pub mod diagnostics;
 mod document;
+pub mod predictive;
 pub mod prior;
 pub mod run;
 pub mod transform;

@@ -89,6 +89,8 @@ pub struct SampleReport {
     pub fit: FitReport,
     /// The parameters sampled, in the fit's order.
     pub parameters: ParameterLayout,
+    /// Each experiment's target in the sample likelihood.
+    pub targets: Vec<Target>,
     /// Per parameter: its summary.
     pub summary: Vec<ParameterSummary>,
     /// Per chain: its draws and statistics.
@@ -101,6 +103,8 @@ pub struct SampleReport {
     pub warnings: Vec<String>,
     /// What was asked.
     pub settings: SampleSettings,
+    /// The integrator tolerance of every density evaluation.
+    pub rtol: f64,
     /// Wall time (s), fit included.
     pub seconds: f64,
 }
@@ -225,11 +229,13 @@ pub fn sample_with(
     let mut report = SampleReport {
         summary: Vec::new(),
         parameters: layout,
+        targets,
         chains,
         laplace: (mode, cov),
         e_bfmi,
         warnings: Vec::new(),
         settings: settings.clone(),
+        rtol,
         seconds: 0.0,
         fit,
     };
