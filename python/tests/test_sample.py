@@ -65,7 +65,7 @@ def test_arviz_reads_the_posterior(posterior):
 
 
 def test_bad_input_is_a_granfit_error():
-    with pytest.raises(granfit.GranfitError, match=r"did you mean \W?alpha"):
+    with pytest.raises(granfit.GranfitError, match="did you mean 'alpha'"):
         granfit.sample(PAPER / "steel-01.toml", prior="alpah=normal(1.8,0.1)", **SMALL)
     with pytest.raises(granfit.GranfitError, match="draws"):
         granfit.sample(PAPER / "steel-01.toml", chains=1, draws=0)

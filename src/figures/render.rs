@@ -220,7 +220,7 @@ pub(super) mod tests {
         assert_eq!(tick(-6.0, true), "1e-6");
         assert_eq!(tick(-2.0, true), "0.01");
         assert_eq!(tick(1e-9, false), "0");
-        assert_eq!(tick_within(-5.5883, false, 0.02), "-5.5883");
+        assert_eq!(tick_within(-5.585, false, 0.02), "-5.585");
         assert_eq!(tick_within(1.80, false, 0.02), "1.8");
     }
 

@@ -213,6 +213,6 @@ mod tests {
         o.draws = 100;
         o.prior = vec!["alpah=normal(1,1)".into()];
         let e = o.settings().unwrap_err().to_string();
-        assert!(e.contains("did you mean `alpha`"), "{e}");
+        assert!(e.contains("did you mean 'alpha'"), "{e}");
     }
 }

@@ -66,7 +66,7 @@ fn check_table<T: CommandOptions>() {
 fn every_flag_is_in_the_help_and_the_reference() {
     let reference =
         std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/cli.md")).unwrap();
-    let commands: [(&str, Vec<String>); 9] = [
+    let commands: [(&str, Vec<String>); 10] = [
         (FitCommand::COMMAND, flags::<FitCommand>()),
         (TableCommand::COMMAND, flags::<TableCommand>()),
         (CompareOptions::COMMAND, flags::<CompareOptions>()),

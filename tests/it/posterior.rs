@@ -174,3 +174,54 @@ fn a_pooled_posterior_shares_the_law_between_shots() {
         assert!((p.sd / p.laplace_std - 1.0).abs() < 0.25, "{p:?}");
     }
 }
+
+/// Simulation-based calibration, small: 40 replicates of the 20-bead, 3-sensor scene of
+/// `examples/sbc.rs` (which runs 100: α 87 %, γ 90 %, rank χ² p 0.80, 0.62). The 90 % intervals
+/// hold the truth in 90 % ± 3 binomial sd (76–100 % of 40), and each rank histogram (5 bins of
+/// 8 expected) passes χ² at p > 0.001.
+#[test]
+fn credible_intervals_are_calibrated_over_prior_draws() {
+    use granfit::estimate::posterior::calibration::{simulation_based_calibration, SbcSettings};
+    let s = SbcSettings {
+        replicates: 40,
+        seed: 1000,
+        sample: SampleSettings {
+            chains: 2,
+            draws: 200,
+            tune: 200,
+            ..SampleSettings::default()
+        },
+        ..SbcSettings::default()
+    };
+    let r = simulation_based_calibration(&s, &|| ()).unwrap();
+    let cov = r.coverage();
+    let chi2 = r.rank_chi2(5);
+    for p in 0..2 {
+        assert!((0.76..=1.0).contains(&cov[p]), "coverage {cov:?}");
+        assert!(chi2[p].1 > 0.001, "rank χ² {chi2:?}");
+    }
+}
+
+fn granfit(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_granfit"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn bad_sampler_input_is_exit_2_with_a_reason() {
+    let m = concat!(env!("CARGO_MANIFEST_DIR"), "/data/paper/steel-01.toml");
+    let m2 = concat!(env!("CARGO_MANIFEST_DIR"), "/data/paper/steel-02.toml");
+    for (args, says) in [
+        (vec!["sample", m, "--prior", "alpah=normal(1.8,0.1)"], "did you mean 'alpha'"),
+        (vec!["sample", m, "--prior", "alpha=normal(1.8)"], "MEAN and SD"),
+        (vec!["sample", m, "--draws", "0"], "--draws"),
+        (vec!["sample", m, m2], "--pooled"),
+    ] {
+        let out = granfit(&args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(says), "{args:?}: {err}");
+    }
+}

@@ -56,7 +56,7 @@ impl std::fmt::Display for LawPrior {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PriorError {
     /// Not `NAME=normal(MEAN,SD)` or `NAME=uniform`.
-    #[error("prior `{text}`: {problem} (expected NAME=normal(MEAN,SD) or NAME=uniform, e.g. alpha=normal(1.8,0.1))")]
+    #[error("prior '{text}': {problem} (expected NAME=normal(MEAN,SD) or NAME=uniform, e.g. alpha=normal(1.8,0.1))")]
     Malformed {
         /// The text given.
         text: String,
@@ -64,7 +64,7 @@ pub enum PriorError {
         problem: String,
     },
     /// The name is no parameter of the law.
-    #[error("prior on `{name}`: the {law} law has no such parameter (it has {known}){hint}")]
+    #[error("prior on '{name}': the {law} law has no such parameter (it has {known}){hint}")]
     Unknown {
         /// The name given.
         name: String,
@@ -72,23 +72,24 @@ pub enum PriorError {
         law: Law,
         /// Its parameters, comma separated.
         known: String,
-        /// `; did you mean …?`, or empty.
+        /// `; did you mean '…'?`, or empty.
         hint: String,
     },
     /// The same parameter twice.
-    #[error("two priors on `{0}`")]
+    #[error("two priors on '{0}'")]
     Repeated(String),
 }
 
 /// Parses one prior, `NAME=normal(MEAN,SD)` or `NAME=uniform`, of a parameter of `law`.
 pub fn parse_prior(text: &str, law: Law) -> Result<(LawParam, LawPrior), PriorError> {
+    // Names are quoted '…': a front end spells only option names between backticks.
     let malformed = |problem: &str| PriorError::Malformed {
         text: text.to_string(),
         problem: problem.to_string(),
     };
     let (name, dist) = text
         .split_once('=')
-        .ok_or_else(|| malformed("no `=`"))?;
+        .ok_or_else(|| malformed("no '='"))?;
     let name = name.trim();
     let param = law
         .params()
@@ -109,10 +110,10 @@ pub fn parse_prior(text: &str, law: Law) -> Result<(LawParam, LawPrior), PriorEr
         return Err(malformed("normal takes two numbers, MEAN and SD"));
     };
     let num = |s: &str| s.parse::<f64>().ok().filter(|v| v.is_finite());
-    let mean = num(mean).ok_or_else(|| malformed(&format!("MEAN `{mean}` is not a finite number")))?;
+    let mean = num(mean).ok_or_else(|| malformed(&format!("MEAN '{mean}' is not a finite number")))?;
     let sd = num(sd)
         .filter(|v| *v > 0.0)
-        .ok_or_else(|| malformed(&format!("SD `{sd}` is not a finite number > 0")))?;
+        .ok_or_else(|| malformed(&format!("SD '{sd}' is not a finite number > 0")))?;
     Ok((param, LawPrior::Normal { mean, sd }))
 }
 
@@ -138,7 +139,7 @@ fn unknown(name: &str, law: Law) -> PriorError {
         .map(|n| (strsim::jaro_winkler(name, n), *n))
         .fold((0.0, ""), |b, c| if c.0 > b.0 { c } else { b });
     let hint = if best.0 >= 0.8 {
-        format!("; did you mean `{}`?", best.1)
+        format!("; did you mean '{}'?", best.1)
     } else {
         String::new()
     };
@@ -166,7 +167,7 @@ mod tests {
             (LawParam::Gamma, LawPrior::Uniform)
         );
         let e = parse_prior("alpah=normal(1.8,0.1)", law).unwrap_err().to_string();
-        assert!(e.contains("did you mean `alpha`"), "{e}");
+        assert!(e.contains("did you mean 'alpha'"), "{e}");
         let e = parse_prior("tau_us=normal(1,1)", law).unwrap_err().to_string();
         assert!(e.contains("has no such parameter"), "{e}");
         for bad in ["alpha", "alpha=normal(1.8)", "alpha=normal(1.8,-1)", "alpha=cauchy(0,1)"] {
