@@ -23,8 +23,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let done = AtomicUsize::new(0);
     let tick = || {
         let n = done.fetch_add(1, Ordering::Relaxed) + 1;
-        if n % 10 == 0 {
-            eprintln!("{n}/{replicates} replicates, {:.0} s", started.elapsed().as_secs_f64());
+        if n.is_multiple_of(10) {
+            eprintln!(
+                "{n}/{replicates} replicates, {:.0} s",
+                started.elapsed().as_secs_f64()
+            );
         }
     };
     let r = simulation_based_calibration(&settings, &tick)?;

@@ -10,8 +10,8 @@
 use super::{failure, input_error, option_failure, output_file, Failure, Opts};
 use granfit::estimate::posterior::predictive::predictive_bands;
 use granfit::estimate::posterior::{sample_experiments, SampleError, SampleReport};
-use granfit::figures::posterior::{pair_figure, predictive_figure};
 use granfit::estimate::FitError;
+use granfit::figures::posterior::{pair_figure, predictive_figure};
 use granfit::figures::profile::decimals;
 use granfit::io::{load_manifest, Experiment};
 use granfit::options::sample::SampleOptions;
@@ -127,7 +127,16 @@ pub fn text_report(r: &SampleReport) -> String {
     );
     out.push_str(&format!(
         "{:<14} {:>22} {:>12} {:>12} {:>12} {:>6} {:>6} {:>6} {:>22} {:>22}\n",
-        "param", "mean ± sd", "5 %", "50 %", "95 %", "R̂", "ESS b", "ESS t", "Laplace", "fit (D + Δ)"
+        "param",
+        "mean ± sd",
+        "5 %",
+        "50 %",
+        "95 %",
+        "R̂",
+        "ESS b",
+        "ESS t",
+        "Laplace",
+        "fit (D + Δ)"
     ));
     let mut nuisances = 0;
     for p in &r.summary {
@@ -168,7 +177,12 @@ pub fn text_report(r: &SampleReport) -> String {
     let depth: Vec<String> = r
         .chains
         .iter()
-        .map(|c| format!("{:.1}", c.depth.iter().sum::<u64>() as f64 / c.depth.len().max(1) as f64))
+        .map(|c| {
+            format!(
+                "{:.1}",
+                c.depth.iter().sum::<u64>() as f64 / c.depth.len().max(1) as f64
+            )
+        })
         .collect();
     let bfmi: Vec<String> = r.e_bfmi.iter().map(|e| format!("{e:.2}")).collect();
     out.push_str(&format!(
@@ -223,7 +237,10 @@ fn write_outputs(
     let bands = predictive_bands(report, exps, &sensors, PREDICTIVE_DRAWS)
         .map_err(|e| failure(e.to_string()))?;
     for b in bands.iter().filter(|b| b.member == 0) {
-        save(&format!("posterior-predictive-{}", b.bead), &predictive_figure(&report.fit.name, b))?;
+        save(
+            &format!("posterior-predictive-{}", b.bead),
+            &predictive_figure(&report.fit.name, b),
+        )?;
     }
     Ok(())
 }

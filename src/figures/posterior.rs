@@ -15,7 +15,12 @@ const PAIR_DRAWS: usize = 4000;
 /// The points of the `k`-sd ellipse of covariance `c` about `m`.
 fn ellipse(m: (f64, f64), c: Matrix2<f64>, k: f64) -> Vec<(f64, f64)> {
     let l = c.cholesky().map(|l| l.l()).unwrap_or_else(|| {
-        Matrix2::new(c[(0, 0)].max(0.0).sqrt(), 0.0, 0.0, c[(1, 1)].max(0.0).sqrt())
+        Matrix2::new(
+            c[(0, 0)].max(0.0).sqrt(),
+            0.0,
+            0.0,
+            c[(1, 1)].max(0.0).sqrt(),
+        )
     });
     (0..=120)
         .map(|i| {
@@ -34,7 +39,12 @@ pub fn pair_figure(r: &SampleReport) -> Option<Figure> {
     }
     let (a, b) = (r.parameter_draws(0).concat(), r.parameter_draws(1).concat());
     let step = (a.len() / PAIR_DRAWS).max(1);
-    let pts: Vec<(f64, f64)> = a.iter().zip(&b).step_by(step).map(|(x, y)| (*x, *y)).collect();
+    let pts: Vec<(f64, f64)> = a
+        .iter()
+        .zip(&b)
+        .step_by(step)
+        .map(|(x, y)| (*x, *y))
+        .collect();
     let mut series = vec![Series::new(
         format!("posterior draws ({} shown)", pts.len()),
         pts,
@@ -100,7 +110,12 @@ pub fn predictive_figure(name: &str, b: &PredictiveBand) -> Figure {
                 2,
             ),
             Series::new("recorded", pts(&b.recorded), Style::Dots, 0),
-            Series::new("posterior median reading", pts(&b.reading[1]), Style::Line, 1),
+            Series::new(
+                "posterior median reading",
+                pts(&b.reading[1]),
+                Style::Line,
+                1,
+            ),
         ],
         legend: Legend::UpperRight,
         ..Default::default()

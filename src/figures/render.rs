@@ -164,7 +164,9 @@ pub(super) fn tick_within(v: f64, log: bool, span: f64) -> String {
     } else {
         0
     };
-    let digits = (2 - x.abs().log10().floor() as i32).max(resolve).clamp(0, 8) as usize;
+    let digits = (2 - x.abs().log10().floor() as i32)
+        .max(resolve)
+        .clamp(0, 8) as usize;
     let s = format!("{x:.digits$}");
     let s = if s.contains('.') {
         s.trim_end_matches('0').trim_end_matches('.').to_string()

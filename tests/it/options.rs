@@ -4,10 +4,10 @@
 
 use granfit::options::compare::CompareOptions;
 use granfit::options::design::DesignOptions;
-use granfit::options::sample::SampleOptions;
 use granfit::options::fit::{parse_default, FitCommand, TableCommand};
 use granfit::options::law::LawOptions;
 use granfit::options::profile::ProfileOptions;
+use granfit::options::sample::SampleOptions;
 use granfit::options::scan::{PlotOptions, ScanOptions};
 use granfit::options::simulate::SimulateOptions;
 use granfit::options::synth::SynthOptions;

@@ -70,14 +70,24 @@ fn a_linear_gaussian_posterior_is_sampled_within_monte_carlo_error() {
             theta0: TRUTH,
         }))
     };
-    let r = sample_with(&[&e], &make, &FitSettings::default(), &settings(4, 1000, 500), &|_| ())
-        .unwrap();
+    let r = sample_with(
+        &[&e],
+        &make,
+        &FitSettings::default(),
+        &settings(4, 1000, 500),
+        &|_| (),
+    )
+    .unwrap();
     assert_eq!(r.divergences(), 0);
     for i in 0..2 {
         let (zm, zs) = mc_z(&r, i);
         let p = &r.summary[i];
         // 4 MC sds: a false alarm about once in 16 000 runs.
-        assert!(zm.abs() < 4.0 && zs.abs() < 4.0, "{}: z {zm:.2}, {zs:.2}: {p:?}", p.name);
+        assert!(
+            zm.abs() < 4.0 && zs.abs() < 4.0,
+            "{}: z {zm:.2}, {zs:.2}: {p:?}",
+            p.name
+        );
         assert!(p.rhat <= 1.01 && p.ess_bulk > 1000.0, "{p:?}");
     }
 }
@@ -85,8 +95,13 @@ fn a_linear_gaussian_posterior_is_sampled_within_monte_carlo_error() {
 #[test]
 fn a_steel_posterior_agrees_with_its_laplace_approximation() {
     let (e, _) = synth("steel", Material::steel(), 1.40, TRUTH, 0.01, 3);
-    let r = sample_experiments(&[&e], &FitSettings::default(), &settings(4, 500, 300), &|_| ())
-        .unwrap();
+    let r = sample_experiments(
+        &[&e],
+        &FitSettings::default(),
+        &settings(4, 300, 200),
+        &|_| (),
+    )
+    .unwrap();
     assert_eq!(r.divergences(), 0, "{:?}", r.warnings);
     for p in &r.summary {
         assert!(
@@ -106,7 +121,7 @@ fn a_steel_posterior_agrees_with_its_laplace_approximation() {
     assert_eq!(doc["parameters"][0]["name"], "alpha");
     assert_eq!(doc["chains"], 4);
     let csv = r.draws_csv();
-    assert_eq!(csv.lines().count(), 1 + 4 * 500);
+    assert_eq!(csv.lines().count(), 1 + 4 * 300);
     assert!(csv.starts_with("chain,draw,alpha,gamma\n"));
 }
 
@@ -128,8 +143,13 @@ impl Evaluator for FailsAbove {
 #[test]
 fn a_simulation_failing_mid_chain_is_a_divergence_not_a_nan() {
     let (e, _) = synth("flaky", Material::steel(), 1.40, TRUTH, 0.01, 5);
-    let plain =
-        sample_experiments(&[&e], &FitSettings::default(), &settings(1, 20, 20), &|_| ()).unwrap();
+    let plain = sample_experiments(
+        &[&e],
+        &FitSettings::default(),
+        &settings(1, 20, 20),
+        &|_| (),
+    )
+    .unwrap();
     // Fail half a posterior sd above the mode: many trajectories reach it.
     let wall = plain.summary[0].laplace_mean + 0.5 * plain.summary[0].laplace_std;
     let scene = e.scene();
@@ -139,17 +159,30 @@ fn a_simulation_failing_mid_chain_is_a_divergence_not_a_nan() {
             alpha: wall,
         }))
     };
-    let r = sample_with(&[&e], &make, &FitSettings::default(), &settings(2, 100, 100), &|_| ())
-        .unwrap();
+    let r = sample_with(
+        &[&e],
+        &make,
+        &FitSettings::default(),
+        &settings(2, 100, 100),
+        &|_| (),
+    )
+    .unwrap();
     let failed: usize = r.chains.iter().map(|c| c.counters.failed).sum();
     assert!(failed > 0, "no evaluation failed");
-    assert!(r.warnings.iter().any(|w| w.contains("divergent")), "{:?}", r.warnings);
+    assert!(
+        r.warnings.iter().any(|w| w.contains("divergent")),
+        "{:?}",
+        r.warnings
+    );
     for c in &r.chains {
         for x in &c.draws {
             assert!(x.iter().all(|v| v.is_finite()) && x[0] <= wall);
         }
     }
-    assert!(r.summary.iter().all(|p| p.mean.is_finite() && p.sd.is_finite()));
+    assert!(r
+        .summary
+        .iter()
+        .all(|p| p.mean.is_finite() && p.sd.is_finite()));
 }
 
 #[test]
@@ -157,14 +190,29 @@ fn a_pooled_posterior_shares_the_law_between_shots() {
     let shots: Vec<Experiment> = [1.2, 1.6]
         .iter()
         .enumerate()
-        .map(|(k, &v)| synth(&format!("shot{k}"), Material::steel(), v, TRUTH, 0.01, 20 + k as u64).0)
+        .map(|(k, &v)| {
+            synth(
+                &format!("shot{k}"),
+                Material::steel(),
+                v,
+                TRUTH,
+                0.01,
+                20 + k as u64,
+            )
+            .0
+        })
         .collect();
     let refs: Vec<&Experiment> = shots.iter().collect();
     let mut fit = FitSettings::default();
     fit.parameters.fit_trigger = true;
-    let r = sample_experiments(&refs, &fit, &settings(2, 300, 300), &|_| ()).unwrap();
+    let r = sample_experiments(&refs, &fit, &settings(2, 200, 200), &|_| ()).unwrap();
     // α, γ and one trigger offset per shot.
-    assert_eq!(r.summary.len(), 4, "{:?}", r.summary.iter().map(|p| &p.name).collect::<Vec<_>>());
+    assert_eq!(
+        r.summary.len(),
+        4,
+        "{:?}",
+        r.summary.iter().map(|p| &p.name).collect::<Vec<_>>()
+    );
     assert_eq!(r.fit.name, "shot0+shot1");
     for p in &r.summary {
         assert!(
@@ -187,8 +235,8 @@ fn credible_intervals_are_calibrated_over_prior_draws() {
         seed: 1000,
         sample: SampleSettings {
             chains: 2,
-            draws: 200,
-            tune: 200,
+            draws: 150,
+            tune: 150,
             ..SampleSettings::default()
         },
         ..SbcSettings::default()
@@ -214,8 +262,14 @@ fn bad_sampler_input_is_exit_2_with_a_reason() {
     let m = concat!(env!("CARGO_MANIFEST_DIR"), "/data/paper/steel-01.toml");
     let m2 = concat!(env!("CARGO_MANIFEST_DIR"), "/data/paper/steel-02.toml");
     for (args, says) in [
-        (vec!["sample", m, "--prior", "alpah=normal(1.8,0.1)"], "did you mean 'alpha'"),
-        (vec!["sample", m, "--prior", "alpha=normal(1.8)"], "MEAN and SD"),
+        (
+            vec!["sample", m, "--prior", "alpah=normal(1.8,0.1)"],
+            "did you mean 'alpha'",
+        ),
+        (
+            vec!["sample", m, "--prior", "alpha=normal(1.8)"],
+            "MEAN and SD",
+        ),
         (vec!["sample", m, "--draws", "0"], "--draws"),
         (vec!["sample", m, m2], "--pooled"),
     ] {

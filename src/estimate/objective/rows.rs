@@ -67,7 +67,9 @@ impl Whitening {
     /// (n − 1) log(current)` (what ½ Σ rows² leaves out; fixed while σ and ρ are).
     pub fn log_normaliser(&self, n: usize) -> f64 {
         let half_log_2pi = 0.5 * (2.0 * std::f64::consts::PI).ln();
-        -(n as f64) * half_log_2pi + self.first.ln() + (n.saturating_sub(1) as f64) * self.current.ln()
+        -(n as f64) * half_log_2pi
+            + self.first.ln()
+            + (n.saturating_sub(1) as f64) * self.current.ln()
     }
 }
 

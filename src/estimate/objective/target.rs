@@ -325,7 +325,12 @@ impl Target {
                 self.sensors.len()
             )));
         }
-        for ((s, rows), n) in self.sensors.iter().zip(&mut self.residuals.sensors).zip(noise) {
+        for ((s, rows), n) in self
+            .sensors
+            .iter()
+            .zip(&mut self.residuals.sensors)
+            .zip(noise)
+        {
             if !(n.sd_n > 0.0 && n.sd_n.is_finite() && n.rho.is_finite()) {
                 return Err(ObjectiveError::Noise(format!(
                     "sensor at bead {}: noise sd {} N, lag-1 correlation {} (it needs a positive,\

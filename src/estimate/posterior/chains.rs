@@ -10,6 +10,10 @@ use nuts_rs::rand::SeedableRng;
 use nuts_rs::{Chain, CpuMath, DiagNutsSettings, Settings};
 use rayon::prelude::*;
 
+/// The first step size in the whitened coordinates (NUTS' adapted step on a standard normal of
+/// a few to a few tens of dimensions is 0.5–1).
+const INITIAL_STEP: f64 = 0.5;
+
 /// How many iterations, how deep, from which seed.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ChainSettings {
@@ -96,6 +100,8 @@ where
         ..DiagNutsSettings::default()
     };
     nuts.store_divergences = false;
+    // The coordinates are whitened: a standard normal's step, not nuts-rs' generic 0.1.
+    nuts.adapt_options.step_size_settings.initial_step = INITIAL_STEP;
     let mut rng = nuts_rs::rand::rngs::ChaCha8Rng::seed_from_u64(chain_seed(s.seed, c));
     let mut chain = nuts.new_chain(c as u64, CpuMath::new(density), &mut rng);
     chain

@@ -191,7 +191,8 @@ fn ess_raw(chains: &[Vec<f64>]) -> f64 {
     if var_plus <= 0.0 || !var_plus.is_finite() {
         return total;
     }
-    let rho = |t: usize| 1.0 - (mean_var - acov.iter().map(|a| a[t]).sum::<f64>() / m as f64) / var_plus;
+    let rho =
+        |t: usize| 1.0 - (mean_var - acov.iter().map(|a| a[t]).sum::<f64>() / m as f64) / var_plus;
     let mut r = vec![0.0; n];
     r[0] = 1.0;
     let (mut even, mut odd) = (1.0, rho(1));
@@ -230,7 +231,14 @@ fn autocovariance(c: &[f64]) -> Vec<f64> {
     let m = mean(c);
     let d: Vec<f64> = c.iter().map(|x| x - m).collect();
     (0..n)
-        .map(|t| d[..n - t].iter().zip(&d[t..]).map(|(a, b)| a * b).sum::<f64>() / n as f64)
+        .map(|t| {
+            d[..n - t]
+                .iter()
+                .zip(&d[t..])
+                .map(|(a, b)| a * b)
+                .sum::<f64>()
+                / n as f64
+        })
         .collect()
 }
 
@@ -310,7 +318,10 @@ mod tests {
         for p in [1e-10, 1e-4, 0.01, 0.025, 0.3, 0.5, 0.8, 0.975, 0.999_999] {
             let x = normal_quantile(p);
             let back = 0.5 * erfc(-x / std::f64::consts::SQRT_2);
-            assert!((back - p).abs() <= 1e-6 * p.min(1.0 - p), "{p}: {x} → {back}");
+            assert!(
+                (back - p).abs() <= 1e-6 * p.min(1.0 - p),
+                "{p}: {x} → {back}"
+            );
         }
         assert!((normal_quantile(0.975) - 1.959_963_984_540_054).abs() < 1e-6);
     }

@@ -87,7 +87,10 @@ impl SampleSettings {
             ));
         }
         if !(1..=15).contains(&self.max_depth) {
-            return bad(format!("`max_depth` is {} (expected 1 to 15)", self.max_depth));
+            return bad(format!(
+                "`max_depth` is {} (expected 1 to 15)",
+                self.max_depth
+            ));
         }
         if let Some(r) = self.rtol {
             if !(r > 0.0 && r < 1e-2) {

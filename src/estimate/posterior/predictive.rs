@@ -57,7 +57,9 @@ pub fn predictive_bands(
     // readings[draw][member][sensor] at the window samples.
     let mut readings = Vec::new();
     for x in all.iter().step_by(step) {
-        let evs = problem.forward(x, r.rtol).map_err(|e| fail(e.to_string()))?;
+        let evs = problem
+            .forward(x, r.rtol)
+            .map_err(|e| fail(e.to_string()))?;
         readings.push(evs.into_iter().map(|ev| ev.readings).collect::<Vec<_>>());
     }
     let mut rng = rand::rngs::StdRng::seed_from_u64(r.settings.seed);

@@ -87,9 +87,7 @@ pub fn parse_prior(text: &str, law: Law) -> Result<(LawParam, LawPrior), PriorEr
         text: text.to_string(),
         problem: problem.to_string(),
     };
-    let (name, dist) = text
-        .split_once('=')
-        .ok_or_else(|| malformed("no '='"))?;
+    let (name, dist) = text.split_once('=').ok_or_else(|| malformed("no '='"))?;
     let name = name.trim();
     let param = law
         .params()
@@ -110,7 +108,8 @@ pub fn parse_prior(text: &str, law: Law) -> Result<(LawParam, LawPrior), PriorEr
         return Err(malformed("normal takes two numbers, MEAN and SD"));
     };
     let num = |s: &str| s.parse::<f64>().ok().filter(|v| v.is_finite());
-    let mean = num(mean).ok_or_else(|| malformed(&format!("MEAN '{mean}' is not a finite number")))?;
+    let mean =
+        num(mean).ok_or_else(|| malformed(&format!("MEAN '{mean}' is not a finite number")))?;
     let sd = num(sd)
         .filter(|v| *v > 0.0)
         .ok_or_else(|| malformed(&format!("SD '{sd}' is not a finite number > 0")))?;
@@ -166,18 +165,30 @@ mod tests {
             parse_prior("gamma = uniform", law).unwrap(),
             (LawParam::Gamma, LawPrior::Uniform)
         );
-        let e = parse_prior("alpah=normal(1.8,0.1)", law).unwrap_err().to_string();
+        let e = parse_prior("alpah=normal(1.8,0.1)", law)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("did you mean 'alpha'"), "{e}");
-        let e = parse_prior("tau_us=normal(1,1)", law).unwrap_err().to_string();
+        let e = parse_prior("tau_us=normal(1,1)", law)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("has no such parameter"), "{e}");
-        for bad in ["alpha", "alpha=normal(1.8)", "alpha=normal(1.8,-1)", "alpha=cauchy(0,1)"] {
-            assert!(matches!(
-                parse_prior(bad, law),
-                Err(PriorError::Malformed { .. })
-            ), "{bad}");
+        for bad in [
+            "alpha",
+            "alpha=normal(1.8)",
+            "alpha=normal(1.8,-1)",
+            "alpha=cauchy(0,1)",
+        ] {
+            assert!(
+                matches!(parse_prior(bad, law), Err(PriorError::Malformed { .. })),
+                "{bad}"
+            );
         }
         let two = ["alpha=uniform".to_string(), "alpha=normal(2,1)".to_string()];
-        assert!(matches!(parse_priors(&two, law), Err(PriorError::Repeated(_))));
+        assert!(matches!(
+            parse_priors(&two, law),
+            Err(PriorError::Repeated(_))
+        ));
         let (lp, d) = LawPrior::Normal { mean: 1.0, sd: 0.5 }.log_density(2.0);
         assert!((lp + 2.0).abs() < 1e-15 && (d + 4.0).abs() < 1e-15);
     }

@@ -306,10 +306,13 @@ fn laplace(
             let trial = layout.clip(&(&x - &step * t));
             if let Ok((c, tg, th)) = objective(&trial) {
                 if c <= cost {
-                    moved = (&trial - &x).iter().zip(h.diagonal().iter()).any(|(d, hh)| {
-                        // A step above 1e-6 of a Laplace sd.
-                        d.abs() * hh.sqrt() > 1e-6
-                    });
+                    moved = (&trial - &x)
+                        .iter()
+                        .zip(h.diagonal().iter())
+                        .any(|(d, hh)| {
+                            // A step above 1e-6 of a Laplace sd.
+                            d.abs() * hh.sqrt() > 1e-6
+                        });
                     (x, cost, g, h) = (trial, c, tg, th);
                     break;
                 }
@@ -373,14 +376,14 @@ fn warnings(r: &SampleReport) -> Vec<String> {
     let chains = r.chains.len();
     let min_ess = ESS_MIN_PER_CHAIN * chains as f64;
     for p in &r.summary {
-        if chains > 1 && !(p.rhat <= RHAT_MAX) {
+        if chains > 1 && (p.rhat > RHAT_MAX || p.rhat.is_nan()) {
             w.push(format!(
                 "R̂ of {} is {:.3} (above {RHAT_MAX}): the chains disagree; run longer (--draws, --tune)",
                 p.name, p.rhat
             ));
         }
         for (what, ess) in [("bulk", p.ess_bulk), ("tail", p.ess_tail)] {
-            if !(ess >= min_ess) {
+            if ess < min_ess || ess.is_nan() {
                 w.push(format!(
                     "{what} ESS of {} is {ess:.0} (below {min_ess:.0}, {ESS_MIN_PER_CHAIN} per chain): \
                      its {} are uncertain; run longer",

@@ -215,8 +215,20 @@ mod tests {
     #[test]
     fn the_whitened_gradient_is_the_chain_rule() {
         let mode = DVector::from_vec(vec![1.8, -5.0, 0.2]);
-        let cov = DMatrix::from_row_slice(3, 3, &[0.01, -0.004, 0.0, -0.004, 0.04, 0.001, 0.0, 0.001, 0.09]);
-        let c = Coordinates::new(&mode, &cov, &[(0.5, 3.0), (-50.0, -1e-6), (f64::NEG_INFINITY, f64::INFINITY)]);
+        let cov = DMatrix::from_row_slice(
+            3,
+            3,
+            &[0.01, -0.004, 0.0, -0.004, 0.04, 0.001, 0.0, 0.001, 0.09],
+        );
+        let c = Coordinates::new(
+            &mode,
+            &cov,
+            &[
+                (0.5, 3.0),
+                (-50.0, -1e-6),
+                (f64::NEG_INFINITY, f64::INFINITY),
+            ],
+        );
         // log p(x) = −½ Σ x², so ∂/∂x = −x.
         let f = |z: &[f64]| {
             let m = c.map(z);
@@ -231,7 +243,11 @@ mod tests {
             a[i] += h;
             b[i] -= h;
             let fd = (f(&a) - f(&b)) / (2.0 * h);
-            assert!((fd - g[i]).abs() < 1e-6 * fd.abs().max(1.0), "{i}: {fd} vs {}", g[i]);
+            assert!(
+                (fd - g[i]).abs() < 1e-6 * fd.abs().max(1.0),
+                "{i}: {fd} vs {}",
+                g[i]
+            );
         }
         let back = c.z_of(&m.x);
         assert!((back - DVector::from_column_slice(&z)).amax() < 1e-8);
