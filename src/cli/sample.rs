@@ -13,7 +13,7 @@ use granfit::estimate::posterior::{sample_experiments, SampleError, SampleReport
 use granfit::estimate::FitError;
 use granfit::figures::posterior::{pair_figure, predictive_figure};
 use granfit::figures::profile::decimals;
-use granfit::io::{load_manifest, Experiment};
+use granfit::io::{load_paths, Experiment};
 use granfit::options::sample::SampleOptions;
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
@@ -21,7 +21,8 @@ use std::path::{Path, PathBuf};
 /// `granfit sample`'s arguments: the manifests and the options of the library's table.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Experiment manifests (TOML) with recordings: one, or several with --pooled.
+    /// Experiment manifests (TOML) with recordings: one, or several (folders, campaign files)
+    /// with --pooled.
     #[arg(required = true)]
     manifests: Vec<PathBuf>,
     #[command(flatten)]
@@ -41,17 +42,16 @@ fn sample_failure(what: &str, e: SampleError) -> Failure {
 pub fn run(a: Args) -> Result<(), Failure> {
     let c = a.options.read()?;
     let (fit, settings) = c.settings().map_err(option_failure)?;
-    if a.manifests.len() > 1 && !c.pooled {
+    let exps = load_paths(&a.manifests)
+        .into_iter()
+        .map(|(_, r)| r.map_err(|e| input_error(e.to_string())))
+        .collect::<Result<Vec<Experiment>, Failure>>()?;
+    if exps.len() > 1 && !c.pooled {
         return Err(input_error(format!(
-            "{} manifests given: sample one, or give --pooled for one posterior shared by all",
-            a.manifests.len()
+            "{} experiments given: sample one, or give --pooled for one posterior shared by all",
+            exps.len()
         )));
     }
-    let exps = a
-        .manifests
-        .iter()
-        .map(|m| load_manifest(m).map_err(|e| input_error(e.to_string())))
-        .collect::<Result<Vec<Experiment>, Failure>>()?;
     let refs: Vec<&Experiment> = exps.iter().collect();
     let bars = progress_bars(settings.chains, (settings.tune + settings.draws) as u64);
     let tick = |chain: usize| {
