@@ -37,7 +37,7 @@ pub fn predictive_bands(
     sensors: &[usize],
     draws: usize,
 ) -> Result<Vec<PredictiveBand>, SampleError> {
-    let fail = |m: String| SampleError::Laplace(format!("posterior predictive: {m}"));
+    let fail = SampleError::Predictive;
     let members = r
         .targets
         .iter()

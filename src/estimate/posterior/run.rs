@@ -46,6 +46,9 @@ pub enum SampleError {
     /// A chain could not run.
     #[error(transparent)]
     Chain(#[from] ChainError),
+    /// The posterior-predictive solves failed ([`super::predictive::predictive_bands`]).
+    #[error("the posterior predictive: {0}")]
+    Predictive(String),
 }
 
 /// One parameter's posterior summary beside the Laplace approximation and the fit.
