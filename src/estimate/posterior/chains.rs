@@ -50,6 +50,13 @@ pub struct ChainDraws {
     pub counters: Counters,
 }
 
+impl ChainDraws {
+    /// The mean tree depth of the kept draws (0 without draws).
+    pub fn mean_depth(&self) -> f64 {
+        self.depth.iter().sum::<u64>() as f64 / self.depth.len().max(1) as f64
+    }
+}
+
 /// A chain that could not run (its start, or an unrecoverable sampler error).
 #[derive(Debug, thiserror::Error)]
 #[error("chain {chain}: {message}")]

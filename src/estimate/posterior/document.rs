@@ -50,7 +50,7 @@ impl SampleReport {
                 json!({
                     "divergences": c.divergences,
                     "max_depth_hits": c.max_depth_hits,
-                    "mean_tree_depth": c.depth.iter().sum::<u64>() as f64 / c.depth.len().max(1) as f64,
+                    "mean_tree_depth": c.mean_depth(),
                     "step_size": num(c.step_size),
                     "e_bfmi": num(*e),
                     "evaluations": c.counters.evaluations,

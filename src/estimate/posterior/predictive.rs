@@ -4,9 +4,9 @@
 //! ([`PredictiveBand`]).
 
 use super::diagnostics::quantile;
+use super::run::{members_of, simulators};
 use super::run::{SampleError, SampleReport};
-use crate::chain::simulate::{SimSettings, Simulator};
-use crate::estimate::fit::{FitProblem, Member};
+use crate::estimate::fit::FitProblem;
 use crate::io::Experiment;
 use rand::{Rng, SeedableRng};
 use rand_distr::StandardNormal;
@@ -38,19 +38,9 @@ pub fn predictive_bands(
     draws: usize,
 ) -> Result<Vec<PredictiveBand>, SampleError> {
     let fail = SampleError::Predictive;
-    let members = r
-        .targets
-        .iter()
-        .zip(exps)
-        .map(|(t, e)| {
-            let sim = Simulator::new(&e.scene(), SimSettings::default())
-                .map_err(|e| fail(e.to_string()))?;
-            Ok(Member {
-                target: t.clone(),
-                evaluator: Box::new(sim),
-            })
-        })
-        .collect::<Result<Vec<_>, SampleError>>()?;
+    let scenes: Vec<_> = exps.iter().map(|e| e.scene()).collect();
+    let make = simulators(&scenes);
+    let members = members_of(&r.targets, &make).map_err(fail)?;
     let problem = FitProblem::new(members, r.parameters.clone());
     let all: Vec<&nalgebra::DVector<f64>> = r.chains.iter().flat_map(|c| &c.draws).collect();
     let step = (all.len() / draws.max(1)).max(1);

@@ -12,6 +12,7 @@ use super::prior::{LawPrior, PriorError};
 use super::transform::Coordinates;
 use super::SampleSettings;
 use crate::chain::law::LawParam;
+use crate::chain::scene::Scene;
 use crate::chain::simulate::{SimSettings, Simulator};
 use crate::estimate::fit::{
     fit_members, Evaluator, FitError, FitProblem, FitReport, FitSettings, Member,
@@ -19,6 +20,7 @@ use crate::estimate::fit::{
 use crate::estimate::objective::{ObjectiveError, Target};
 use crate::estimate::parameters::{ParameterKind, ParameterLayout};
 use crate::io::Experiment;
+use crate::signal::stats::mean_std;
 use nalgebra::{DMatrix, DVector};
 use rand::{Rng, SeedableRng};
 use rand_distr::StandardNormal;
@@ -142,11 +144,32 @@ pub fn sample_experiments(
     tick: &(dyn Fn(usize) + Sync),
 ) -> Result<SampleReport, SampleError> {
     let scenes: Vec<_> = exps.iter().map(|e| e.scene()).collect();
-    let simulator = |e: usize| -> Result<Box<dyn Evaluator>, String> {
+    let make = simulators(&scenes);
+    sample_with(exps, &make, fit_settings, settings, tick)
+}
+
+/// An evaluator factory of the simulators of `scenes` (one per experiment).
+pub(super) fn simulators(
+    scenes: &[Scene],
+) -> impl Fn(usize) -> Result<Box<dyn Evaluator>, String> + Sync + '_ {
+    |e| {
         let sim = Simulator::new(&scenes[e], SimSettings::default()).map_err(|e| e.to_string())?;
-        Ok(Box::new(sim))
-    };
-    sample_with(exps, &simulator, fit_settings, settings, tick)
+        Ok(Box::new(sim) as Box<dyn Evaluator>)
+    }
+}
+
+/// One member per target, each with the evaluator `make` builds for it.
+pub(super) fn members_of(targets: &[Target], make: &MakeEvaluator) -> Result<Vec<Member>, String> {
+    targets
+        .iter()
+        .enumerate()
+        .map(|(e, t)| {
+            Ok(Member {
+                target: t.clone(),
+                evaluator: make(e)?,
+            })
+        })
+        .collect()
 }
 
 /// What simulates experiment e's scene (a fresh one per call: each chain has its own).
@@ -186,17 +209,8 @@ pub fn sample_with(
     }
     let rtol = settings.rtol.unwrap_or(fit_settings.solver.rtol);
     let make_problem = || -> Result<FitProblem, String> {
-        let members = targets
-            .iter()
-            .enumerate()
-            .map(|(e, t)| {
-                Ok(Member {
-                    target: t.clone(),
-                    evaluator: make(e)?,
-                })
-            })
-            .collect::<Result<Vec<_>, String>>()?;
-        Ok(FitProblem::new(members, layout.clone()).with_structure(fit_settings.solver.structure))
+        Ok(FitProblem::new(members_of(&targets, make)?, layout.clone())
+            .with_structure(fit_settings.solver.structure))
     };
     let problem = make_problem().map_err(SampleError::Laplace)?;
     let (mode, cov) = laplace(&problem, &fit.x, &law_priors, rtol)?;
@@ -341,9 +355,7 @@ fn summarise(r: &SampleReport, priors: &[(usize, LawPrior)]) -> Vec<ParameterSum
         .map(|i| {
             let chains = r.parameter_draws(i);
             let all = chains.concat();
-            let n = all.len() as f64;
-            let mean = all.iter().sum::<f64>() / n;
-            let sd = (all.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+            let (mean, sd) = mean_std(all.iter().copied());
             let prior = match r.parameters[i].kind {
                 ParameterKind::Law(_) => Some(
                     priors
